@@ -1,0 +1,70 @@
+cmake_minimum_required(VERSION 3.25)
+project(rig VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+option(RIG_WERROR "Treat warnings as errors (CI turns this on)" OFF)
+set(RIG_SANITIZE "" CACHE STRING "Sanitizers to build with: address,undefined or thread (empty: none)")
+option(RIG_BUILD_BENCHMARKS "Build the Google Benchmark microbenchmarks" ON)
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+if(RIG_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(RIG_SANITIZE)
+  add_compile_options(-fsanitize=${RIG_SANITIZE} -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${RIG_SANITIZE})
+endif()
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Boost 1.74 REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(fmt REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(GTest REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(OpenSSL REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
+
+# The version the binaries report and the sessions record.
+execute_process(COMMAND git describe --always --dirty --tags
+                WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                OUTPUT_VARIABLE RIG_GIT_DESCRIBE OUTPUT_STRIP_TRAILING_WHITESPACE
+                ERROR_QUIET)
+if(NOT RIG_GIT_DESCRIBE)
+  set(RIG_GIT_DESCRIBE "unknown")
+endif()
+set(RIG_VERSION_STRING "${PROJECT_VERSION}+${RIG_GIT_DESCRIBE}")
+
+enable_testing()
+include(GoogleTest)
+
+# Each component owns its CMakeLists.txt; the order is the dependency order.
+set(RIG_COMPONENTS
+    rig/base
+    rig/math
+    drivers/modbus
+    drivers/can
+    drivers/ins
+    drivers/table
+    drivers/power
+    sim
+    rig
+    tests)
+foreach(component IN LISTS RIG_COMPONENTS)
+  if(EXISTS ${CMAKE_SOURCE_DIR}/${component}/CMakeLists.txt)
+    add_subdirectory(${component})
+  endif()
+endforeach()
