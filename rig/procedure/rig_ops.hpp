@@ -1,0 +1,115 @@
+#pragma once
+// The seam between the procedure engine and the rig: every physical action a procedure step can
+// take, as blocking calls with deadlines. The daemon implements it (`rig::daemon::DaemonRigOps`)
+// on top of the safety supervisor, the devices and the session; the engine never touches a
+// driver. Every call returns within its timeout, or early with `Errc::aborted` when the run is
+// aborted (operator abort, SIGTERM) or with the supervisor's reason when it stopped the table.
+//
+// Threading: the engine runs a procedure on its own thread and calls these from there; the
+// implementation forwards to the daemon's event loop and Modbus workers and waits.
+//
+// Worked example (what the engine does for `move` + `settle` + `capture`):
+//
+//   auto moved = ops.move_pose({.roll_deg = 180, .pitch_deg = 0, .heading_deg = 0}, {});
+//   if (!moved) return step_failed(moved.error());
+//   auto settled = ops.settle({.spread_deg = 0.005, .window = 2s, .timeout = 60s});
+//   auto capture = ops.capture({.name = "roll180", .duration = 10s});
+//   // capture->mean is C_out^N averaged on SO(3); capture->pose is the housing pose C_box^N
+//   // the table kinematics give for the axes during the capture.
+#include <Eigen/Geometry>
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "drivers/ins/ins.hpp"
+#include "rig/base/result.hpp"
+#include "rig/math/attitude.hpp"
+#include "rig/math/table_kinematics.hpp"
+
+namespace rig::procedure {
+
+using Seconds = std::chrono::duration<double>;
+
+struct MoveOptions {
+  std::optional<double> speed_dps;   ///< default: the rig config's move speed
+  std::optional<double> accel_dps2;  ///< default: the rig config's move acceleration
+  Seconds timeout{120};              ///< until every axis is in position
+};
+
+enum class InsCondition { booted, operational, aligned };
+
+struct SettleOptions {
+  double spread_deg = 0.005;  ///< max angular deviation from the window's mean
+  Seconds window{2};          ///< the INS must stay within spread for this long
+  Seconds timeout{60};
+};
+
+struct SettleResult {
+  Seconds took{0};
+  double spread_deg = 0;
+};
+
+struct CaptureOptions {
+  std::string name;            ///< unique within the run; names the capture file in the session
+  Seconds duration{10};
+  double max_lost_fraction = 0.01;  ///< samples lost (counter gaps, dropped) beyond this fails
+  Seconds stale_after{0.5};    ///< no sample for this long fails the capture
+  bool require_aligned = true;
+};
+
+struct CaptureResult {
+  std::string name;
+  Eigen::Quaterniond mean;        ///< SO(3) mean of C_out^N
+  double spread_deg = 0;          ///< max angular deviation from the mean
+  Eigen::Vector3d std_deg{0, 0, 0};  ///< per-axis std deviation
+  std::size_t samples = 0;
+  std::size_t lost = 0;
+  bool compensated = false;       ///< every sample had compensation active
+  math::AxisAngles axes;          ///< table axes (reported) during the capture
+  Eigen::Matrix3d pose;           ///< housing pose C_box^N from the nominal kinematics
+  std::chrono::system_clock::time_point started, finished;
+};
+
+/// Progress for `rigctl watch` and the control API's progress stream.
+struct Progress {
+  std::string step;     ///< "main/3 capture roll180"
+  double fraction = 0;  ///< 0..1 within the step, when known
+  std::string message;
+};
+
+class RigOps {
+ public:
+  virtual ~RigOps() = default;
+
+  /// The table geometry (survey) and soft limits the rig runs with: used by the validator
+  /// before anything moves, and by the engine for poses.
+  virtual const math::TableGeometry& table_geometry() const = 0;
+
+  virtual Result<void> set_ins_power(bool on) = 0;
+  virtual Result<void> wait_ins(InsCondition condition, Seconds timeout) = 0;
+  /// Moves the housing to a pose (through the table kinematics) and waits until in position.
+  virtual Result<void> move_pose(const math::Euler& pose, const MoveOptions& options) = 0;
+  virtual Result<void> move_axes(const math::AxisAngles& axes, const MoveOptions& options) = 0;
+  virtual Result<SettleResult> settle(const SettleOptions& options) = 0;
+  virtual Result<CaptureResult> capture(const CaptureOptions& options) = 0;
+  /// Controlled stop of the table, then hold. Used by teardown; safe to call at any time.
+  virtual Result<void> stop_table() = 0;
+
+  virtual Result<ins::Identity> ins_identity() = 0;
+  virtual Result<ins::ParameterSet> read_pending() = 0;
+  virtual Result<ins::ParameterSet> read_active() = 0;
+  virtual Result<std::uint32_t> read_stored_crc() = 0;
+  virtual Result<void> write_misalignment(const ins::ParameterSet& set) = 0;
+  virtual Result<void> store_parameters() = 0;
+  /// Power off, wait `off_time`, power on, wait for boot-up.
+  virtual Result<void> power_cycle(Seconds off_time, Seconds boot_timeout) = 0;
+
+  /// True once the run was asked to abort; long steps check it.
+  virtual bool abort_requested() const = 0;
+  virtual void report_progress(const Progress& progress) = 0;
+};
+
+}  // namespace rig::procedure
