@@ -1,4 +1,6 @@
-# The CanBus interface; the backends add their sources to rig_can below.
-add_library(rig_can INTERFACE)
+# The CanBus interface and its backends (SocketCAN, socketcand), the socketcand codec and the
+# candump log.
+add_library(rig_can STATIC bus_core.cpp)
 add_library(rig::can ALIAS rig_can)
-target_link_libraries(rig_can INTERFACE rig::base)
+target_include_directories(rig_can PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(rig_can PUBLIC rig::base Boost::headers Threads::Threads)

@@ -1,0 +1,68 @@
+#include "drivers/can/bus_core.hpp"
+
+#include <algorithm>
+#include <cstdio>
+
+namespace rig::can {
+
+bool passes_filters(const Frame& frame, const std::vector<Filter>& filters) {
+  if (filters.empty() || frame.error) return true;
+  return std::any_of(filters.begin(), filters.end(), [&](const Filter& f) {
+    return f.extended == frame.extended && (frame.id & f.mask) == (f.id & f.mask);
+  });
+}
+
+ListenerId BusCore::add_listener(Listener listener) {
+  const ListenerId id = next_id_++;
+  listeners_.emplace_back(id, std::make_shared<Listener>(std::move(listener)));
+  return id;
+}
+
+ListenerId BusCore::add_event_listener(EventListener listener) {
+  const ListenerId id = next_id_++;
+  event_listeners_.emplace_back(id, std::make_shared<EventListener>(std::move(listener)));
+  return id;
+}
+
+void BusCore::remove_listener(ListenerId id) {
+  std::erase_if(listeners_, [id](const auto& p) { return p.first == id; });
+  std::erase_if(event_listeners_, [id](const auto& p) { return p.first == id; });
+}
+
+void BusCore::call_listeners(const Frame& frame, TimePoint t, Direction d) {
+  const auto snapshot = listeners_;
+  for (const auto& [id, fn] : snapshot)
+    (*fn)(frame, t, d);
+}
+
+bool BusCore::deliver_rx(const Frame& frame, TimePoint t) {
+  if (!passes_filters(frame, filters_)) return false;
+  if (frame.error) {
+    ++counters_.error_frames;
+    call_listeners(frame, t, Direction::rx);
+    emit(
+        BusEvent::Kind::error_frame, "error frame received (class bits 0x" + [&] {
+          char buf[16];
+          std::snprintf(buf, sizeof buf, "%X", static_cast<unsigned>(frame.id));
+          return std::string(buf);
+        }() + ")");
+    return true;
+  }
+  ++counters_.rx_frames;
+  call_listeners(frame, t, Direction::rx);
+  return true;
+}
+
+void BusCore::deliver_tx(const Frame& frame, TimePoint t) {
+  ++counters_.tx_frames;
+  call_listeners(frame, t, Direction::tx);
+}
+
+void BusCore::emit(BusEvent::Kind kind, std::string message) {
+  const BusEvent event{kind, std::move(message)};
+  const auto snapshot = event_listeners_;
+  for (const auto& [id, fn] : snapshot)
+    (*fn)(event);
+}
+
+}  // namespace rig::can

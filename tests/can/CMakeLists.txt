@@ -1,0 +1,3 @@
+add_executable(test_virtual_bus test_virtual_bus.cpp)
+target_link_libraries(test_virtual_bus PRIVATE rig::sim_can GTest::gtest_main)
+gtest_discover_tests(test_virtual_bus DISCOVERY_TIMEOUT 30)
