@@ -1,0 +1,113 @@
+#pragma once
+// Small helpers for strict YAML configuration sections: every error names file:line (from
+// yaml-cpp's marks), unknown keys are errors, values are type-checked. Used by the Modbus
+// endpoint loader, the table profiles and the simulator's configuration.
+//
+// Worked example:
+//
+//   rig::yamlcfg::Section s(node, "config/tables/generic-3axis.yaml", "coils");
+//   if (auto r = s.only({"drives_enable", "stop", "fault_reset"}); !r) return r.error();
+//   auto stop = s.get<int>("stop", 1);       // 1 if absent; error "file:12: coils.stop: expected
+//   if (!stop) return stop.error();          //   an integer, got 'x'" on a wrong type
+#include <yaml-cpp/yaml.h>
+
+#include <initializer_list>
+#include <string>
+#include <string_view>
+
+#include "rig/base/result.hpp"
+
+namespace rig::yamlcfg {
+
+/// "file:line" of a node (1-based line), or just "file" when the node has no position.
+inline std::string position(const YAML::Node& node, std::string_view file) {
+  const YAML::Mark mark = node.Mark();
+  if (mark.line < 0) return std::string(file);
+  return std::string(file) + ":" + std::to_string(mark.line + 1);
+}
+
+class Section {
+ public:
+  Section(YAML::Node node, std::string_view file, std::string section)
+      : node_(std::move(node)), file_(file), section_(std::move(section)) {}
+
+  const YAML::Node& node() const { return node_; }
+  const std::string& file() const { return file_; }
+  const std::string& name() const { return section_; }
+  bool has(std::string_view key) const { return node_.IsMap() && node_[std::string(key)]; }
+  YAML::Node operator[](std::string_view key) const { return node_[std::string(key)]; }
+  Section child(std::string_view key) const {
+    return Section(node_[std::string(key)], file_, section_ + "." + std::string(key));
+  }
+
+  /// An error "file:line: section: what".
+  Error error(const YAML::Node& at, const std::string& what) const {
+    return Error(Errc::invalid_argument, position(at, file_) + ": " + section_ + ": " + what);
+  }
+  Error error(const std::string& what) const { return error(node_, what); }
+
+  /// The node must be a mapping whose keys are all in `known`.
+  Result<void> only(std::initializer_list<std::string_view> known) const {
+    if (!node_.IsMap()) return error("expected a mapping of keys to values");
+    for (const auto& kv : node_) {
+      const std::string key = kv.first.as<std::string>();
+      bool found = false;
+      for (auto k : known)
+        found = found || k == key;
+      if (!found) {
+        std::string list;
+        for (auto k : known)
+          list += (list.empty() ? "" : ", ") + std::string(k);
+        return error(kv.first, "unknown key '" + key + "' (known: " + list + ")");
+      }
+    }
+    return ok();
+  }
+
+  /// The value at `key` as T, or `fallback` when the key is absent.
+  template <class T>
+  Result<T> get(std::string_view key, T fallback) const {
+    if (!has(key)) return fallback;
+    return as<T>(node_[std::string(key)], key);
+  }
+
+  /// The value at `key` as T; absent is an error.
+  template <class T>
+  Result<T> require(std::string_view key) const {
+    if (!has(key)) return error("missing key '" + std::string(key) + "'");
+    return as<T>(node_[std::string(key)], key);
+  }
+
+  template <class T>
+  Result<T> as(const YAML::Node& value, std::string_view key) const {
+    try {
+      if (!value.IsScalar()) throw YAML::Exception(value.Mark(), "not a scalar");
+      return value.as<T>();
+    } catch (const YAML::Exception&) {
+      return Error(Errc::invalid_argument, position(value, file_) + ": " + section_ + "." +
+                                               std::string(key) + ": expected " + type_name<T>() +
+                                               ", got '" + scalar_text(value) + "'");
+    }
+  }
+
+ private:
+  static std::string scalar_text(const YAML::Node& value) {
+    if (value.IsScalar()) return value.Scalar();
+    if (value.IsMap()) return "a mapping";
+    if (value.IsSequence()) return "a list";
+    return "nothing";
+  }
+  template <class T>
+  static const char* type_name() {
+    if constexpr (std::is_same_v<T, bool>) return "true or false";
+    if constexpr (std::is_integral_v<T>) return "an integer";
+    if constexpr (std::is_floating_point_v<T>) return "a number";
+    return "a string";
+  }
+
+  YAML::Node node_;
+  std::string file_;
+  std::string section_;
+};
+
+}  // namespace rig::yamlcfg
