@@ -1,0 +1,7 @@
+# rig::math: attitude math, table kinematics, the misalignment methods (METHODS.md).
+add_library(rig_math STATIC
+  attitude.cpp
+  table_kinematics.cpp
+)
+add_library(rig::math ALIAS rig_math)
+target_link_libraries(rig_math PUBLIC Eigen3::Eigen rig::base yaml-cpp)

@@ -1,0 +1,6 @@
+add_executable(test_math
+  test_attitude.cpp
+  test_table_kinematics.cpp
+)
+target_link_libraries(test_math PRIVATE rig::math GTest::gtest_main)
+gtest_discover_tests(test_math DISCOVERY_TIMEOUT 60)
