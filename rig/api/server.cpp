@@ -1,0 +1,801 @@
+#include "rig/api/server.hpp"
+
+#include <fcntl.h>
+#include <fmt/format.h>
+#include <grp.h>
+#include <spdlog/spdlog.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <boost/asio/dispatch.hpp>
+#include <boost/asio/local/stream_protocol.hpp>
+#include <boost/asio/post.hpp>
+#include <boost/asio/write.hpp>
+#include <cerrno>
+#include <cstring>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+namespace rig::api {
+
+namespace asio = boost::asio;
+using stream = asio::local::stream_protocol;
+
+namespace {
+
+std::string errno_text(int e) {
+  return std::strerror(e);
+}
+
+json error_response(const json& id, const RpcError& e) {
+  return json{{"jsonrpc", "2.0"}, {"id", id}, {"error", e.to_json()}};
+}
+
+RpcError rpc(Code code, std::string message, json data = nullptr) {
+  return RpcError{static_cast<int>(code), std::move(message), std::move(data)};
+}
+
+std::vector<gid_t> supplementary_groups(pid_t pid) {
+  std::vector<gid_t> groups;
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("Groups:", 0) != 0) continue;
+    std::istringstream fields(line.substr(7));
+    long g = 0;
+    while (fields >> g)
+      groups.push_back(static_cast<gid_t>(g));
+  }
+  return groups;
+}
+
+// What a connect() to an existing socket file says about who holds it.
+enum class Probe { live, dead, not_socket, absent };
+
+Probe probe_socket(const std::string& path) {
+  struct stat st {};
+  if (::lstat(path.c_str(), &st) != 0) return Probe::absent;
+  if (!S_ISSOCK(st.st_mode)) return Probe::not_socket;
+  int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
+  if (fd < 0) return Probe::live;  // cannot tell: be safe, do not remove it
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::strncpy(addr.sun_path, path.c_str(), sizeof addr.sun_path - 1);
+  int r = ::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
+  int e = errno;
+  ::close(fd);
+  if (r == 0 || e == EAGAIN || e == EINPROGRESS) return Probe::live;
+  if (e == ECONNREFUSED || e == ENOENT) return Probe::dead;
+  return Probe::live;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+
+class Session;
+
+struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
+  Impl(asio::any_io_executor ex, Server& s) : executor(ex), acceptor(ex), server(&s) {}
+
+  struct Method {
+    Handler handler;
+  };
+
+  asio::any_io_executor executor;
+  stream::acceptor acceptor;
+  Server* server;
+  std::map<std::string, Method, std::less<>> methods;
+  std::set<std::string, std::less<>> streams;
+  std::map<std::uint64_t, std::shared_ptr<Session>> sessions;
+  std::vector<std::function<void(const ClientInfo&)>> disconnect_callbacks;
+  std::uint64_t next_id = 1;
+  std::atomic<bool> running{false};
+  ino_t socket_inode = 0;
+  dev_t socket_dev = 0;
+
+  void accept();
+  void admit(stream::socket socket);
+  void dispatch(const std::shared_ptr<Session>& session, const json& request,
+                std::function<void(json)> deliver);
+  void closed(std::uint64_t id);
+};
+
+class Session : public std::enable_shared_from_this<Session> {
+ public:
+  Session(std::weak_ptr<Server::Impl> server, stream::socket socket, ClientInfo info,
+          const ServerOptions& options)
+      : server_(std::move(server)),
+        socket_(std::move(socket)),
+        info_(std::move(info)),
+        options_(options) {}
+
+  ClientInfo& info() { return info_; }
+  std::set<std::string, std::less<>>& streams() { return streams_; }
+  std::uint64_t dropped() const { return dropped_; }
+  std::size_t queued_messages() const { return queue_.size(); }
+  std::size_t queued_bytes() const { return queued_bytes_; }
+  bool open() const { return open_; }
+
+  void start() { read(); }
+
+  /// Queues one line (without its newline). Responses are never dropped.
+  void send(std::string text, bool droppable) {
+    if (!open_ || closing_) return;
+    text.push_back('\n');
+    if (droppable) {
+      while (!queue_.empty() && (queue_.size() >= options_.queue_messages ||
+                                 queued_bytes_ + text.size() > options_.queue_bytes)) {
+        auto victim = std::find_if(queue_.begin() + (writing_ ? 1 : 0), queue_.end(),
+                                   [](const Outgoing& o) { return o.droppable; });
+        if (victim == queue_.end()) {
+          note_drop();
+          return;
+        }
+        queued_bytes_ -= victim->text.size();
+        queue_.erase(victim);
+        note_drop();
+      }
+    }
+    queued_bytes_ += text.size();
+    queue_.push_back({std::move(text), droppable});
+    write();
+  }
+
+  void send_json(const json& message, bool droppable) {
+    send(message.dump(-1, ' ', false, json::error_handler_t::replace), droppable);
+  }
+
+  /// Sends what is queued, then closes.
+  void close_after_flush() {
+    if (!open_) return;
+    closing_ = true;
+    if (!writing_) shutdown();
+  }
+
+  void shutdown() {
+    if (!open_) return;
+    open_ = false;
+    boost::system::error_code ignored;
+    socket_.shutdown(stream::socket::shutdown_both, ignored);
+    socket_.close(ignored);
+    if (auto s = server_.lock()) s->closed(info_.id);
+  }
+
+ private:
+  struct Outgoing {
+    std::string text;
+    bool droppable;
+  };
+
+  void note_drop() {
+    if (dropped_ == 0 || dropped_ % 1000 == 0)
+      spdlog::warn("api: {} reads too slowly; dropping notifications ({} so far)", info_.describe(),
+                   dropped_ + 1);
+    ++dropped_;
+    drop_notice_due_ = true;
+  }
+
+  void read() {
+    if (!open_ || closing_ || reading_) return;
+    if (queued_bytes_ > options_.queue_bytes) {
+      read_paused_ = true;  // the client does not read its answers: stop taking requests
+      return;
+    }
+    reading_ = true;
+    socket_.async_read_some(
+        asio::buffer(buffer_),
+        [self = shared_from_this()](boost::system::error_code ec, std::size_t n) {
+          self->reading_ = false;
+          if (ec) {
+            if (ec != asio::error::operation_aborted && ec != asio::error::eof)
+              spdlog::debug("api: {} read: {}", self->info_.describe(), ec.message());
+            self->closing_ = true;
+            if (!self->writing_) self->shutdown();
+            return;
+          }
+          self->input_.append(self->buffer_.data(), n);
+          self->take_lines();
+          self->read();
+        });
+  }
+
+  void take_lines() {
+    std::size_t start = 0;
+    while (open_ && !closing_) {
+      auto nl = input_.find('\n', start);
+      if (nl == std::string::npos) break;
+      if (nl - start > options_.max_request_bytes) return too_large();
+      std::string_view line(input_.data() + start, nl - start);
+      start = nl + 1;
+      if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+      if (line.find_first_not_of(" \t") == std::string_view::npos) continue;
+      handle_line(line);
+    }
+    input_.erase(0, start);
+    if (input_.size() > options_.max_request_bytes) too_large();
+  }
+
+  void too_large() {
+    input_.clear();
+    send_json(error_response(nullptr, rpc(Code::invalid_request,
+                                          fmt::format("request line longer than {} bytes: the "
+                                                      "connection is closed; send one JSON "
+                                                      "object per line, each under the limit",
+                                                      options_.max_request_bytes))),
+              false);
+    spdlog::warn("api: {} sent a request over {} bytes; closing it", info_.describe(),
+                 options_.max_request_bytes);
+    close_after_flush();
+  }
+
+  void handle_line(std::string_view line) {
+    auto server = server_.lock();
+    if (!server) return;
+    json request;
+    try {
+      request = json::parse(line);
+    } catch (const json::parse_error& e) {
+      std::string what = e.what();
+      auto pos = what.find("] ");
+      if (pos != std::string::npos) what = what.substr(pos + 2);
+      send_json(error_response(nullptr,
+                               rpc(Code::parse_error, "parse error: the line is not JSON (" + what +
+                                                          "); send one JSON-RPC object per line")),
+                false);
+      return;
+    }
+    auto self = shared_from_this();
+    if (request.is_array()) {
+      if (request.empty()) {
+        send_json(error_response(nullptr, rpc(Code::invalid_request,
+                                              "empty batch: send at least one request")),
+                  false);
+        return;
+      }
+      struct Batch {
+        std::vector<json> answers;
+        std::size_t pending = 0;
+      };
+      auto batch = std::make_shared<Batch>();
+      batch->pending = request.size();
+      std::weak_ptr<Session> weak = self;
+      auto member_done = [batch, weak](json answer) {
+        if (!answer.is_null()) batch->answers.push_back(std::move(answer));
+        if (--batch->pending != 0) return;
+        if (batch->answers.empty()) return;
+        if (auto s = weak.lock()) s->send_json(json(std::move(batch->answers)), false);
+      };
+      for (const auto& member : request)
+        server->dispatch(self, member, member_done);
+      return;
+    }
+    std::weak_ptr<Session> weak = self;
+    server->dispatch(self, request, [weak](json answer) {
+      if (answer.is_null()) return;
+      if (auto s = weak.lock()) s->send_json(answer, false);
+    });
+  }
+
+  void write() {
+    if (writing_ || queue_.empty() || !open_) return;
+    writing_ = true;
+    asio::async_write(
+        socket_, asio::buffer(queue_.front().text),
+        [self = shared_from_this()](boost::system::error_code ec, std::size_t) {
+          self->writing_ = false;
+          if (!self->open_) return;
+          if (ec) {
+            self->shutdown();
+            return;
+          }
+          self->queued_bytes_ -= self->queue_.front().text.size();
+          self->queue_.pop_front();
+          if (self->queue_.empty() && self->drop_notice_due_ && !self->closing_) {
+            self->drop_notice_due_ = false;
+            self->send_json({{"jsonrpc", "2.0"},
+                             {"method", "dropped"},
+                             {"params", {{"dropped", self->dropped_}}}},
+                            true);
+          }
+          if (self->queue_.empty() && self->closing_) return self->shutdown();
+          self->write();
+          if (self->read_paused_ && self->queued_bytes_ <= self->options_.queue_bytes) {
+            self->read_paused_ = false;
+            self->read();
+          }
+        });
+  }
+
+  std::weak_ptr<Server::Impl> server_;
+  stream::socket socket_;
+  ClientInfo info_;
+  const ServerOptions options_;
+  std::array<char, 64 * 1024> buffer_{};
+  std::string input_;
+  std::deque<Outgoing> queue_;
+  std::size_t queued_bytes_ = 0;
+  std::uint64_t dropped_ = 0;
+  std::set<std::string, std::less<>> streams_;
+  bool open_ = true, closing_ = false, writing_ = false, reading_ = false, read_paused_ = false;
+  bool drop_notice_due_ = false;
+};
+
+// ---------------------------------------------------------------------------------------------
+
+struct Reply::State {
+  asio::any_io_executor executor;
+  std::weak_ptr<Server::Impl> server;  // answers only while the server runs
+  json id;
+  bool notification = false;
+  std::string method;
+  std::function<void(json)> deliver;
+  std::atomic<bool> done{false};
+
+  bool live() const;
+
+  void complete(json answer) {
+    if (done.exchange(true)) {
+      spdlog::warn("api: '{}' was answered twice; the second answer is ignored", method);
+      return;
+    }
+    if (!live()) return;
+    auto deliver_fn = std::move(deliver);
+    asio::dispatch(executor, [deliver_fn = std::move(deliver_fn), answer = std::move(answer),
+                              notification = notification]() mutable {
+      deliver_fn(notification ? json(nullptr) : std::move(answer));
+    });
+  }
+
+  ~State() {
+    if (done.load() || !deliver || !live()) return;
+    done = true;
+    json answer =
+        notification
+            ? json(nullptr)
+            : error_response(id, rpc(Code::internal_error, "the daemon dropped '" + method +
+                                                               "' without answering (a bug: please "
+                                                               "report it with the daemon log)"));
+    asio::dispatch(executor, [deliver_fn = std::move(deliver), answer = std::move(answer)]() {
+      deliver_fn(answer);
+    });
+  }
+};
+
+bool Reply::State::live() const {
+  auto s = server.lock();
+  return s && s->running;
+}
+
+void Reply::result(json value) {
+  if (!state_) return;
+  state_->complete(json{{"jsonrpc", "2.0"}, {"id", state_->id}, {"result", std::move(value)}});
+}
+
+void Reply::fail(RpcError error) {
+  if (!state_) return;
+  state_->complete(error_response(state_->id, error));
+}
+
+void Reply::fail(const rig::Error& error) {
+  fail(to_rpc_error(error));
+}
+
+void Reply::finish(Result<json> r) {
+  if (r)
+    result(std::move(*r));
+  else
+    fail(r.error());
+}
+
+bool Reply::done() const {
+  return !state_ || state_->done.load();
+}
+bool Reply::is_notification() const {
+  return !state_ || state_->notification;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+void Server::Impl::accept() {
+  acceptor.async_accept(
+      [self = shared_from_this()](boost::system::error_code ec, stream::socket socket) {
+        if (!self->running) return;
+        if (ec) {
+          if (ec == asio::error::operation_aborted) return;
+          spdlog::warn("api: accept on {}: {}", self->server->options_.socket_path, ec.message());
+        } else {
+          self->admit(std::move(socket));
+        }
+        self->accept();
+      });
+}
+
+void Server::Impl::admit(stream::socket socket) {
+  const auto& opt = server->options_;
+  ClientInfo info;
+  info.id = next_id++;
+  info.connected = std::chrono::system_clock::now();
+  ucred cred{};
+  socklen_t len = sizeof cred;
+  if (::getsockopt(socket.native_handle(), SOL_SOCKET, SO_PEERCRED, &cred, &len) == 0) {
+    info.pid = cred.pid;
+    info.uid = cred.uid;
+    info.gid = cred.gid;
+  }
+
+  std::string refusal;
+  if (opt.allowed_uids.empty() && opt.allowed_gids.empty()) {
+    if (info.uid != 0 && info.uid != ::geteuid())
+      refusal = fmt::format(
+          "uid {} may not use rigd on {}: only uid {} and root are allowed; "
+          "list your uid or group in the daemon's api.allowed_uids/gids",
+          info.uid, opt.socket_path, ::geteuid());
+  } else {
+    bool allowed = std::find(opt.allowed_uids.begin(), opt.allowed_uids.end(), info.uid) !=
+                   opt.allowed_uids.end();
+    if (!allowed && !opt.allowed_gids.empty()) {
+      auto groups = supplementary_groups(info.pid);
+      groups.push_back(info.gid);
+      for (gid_t g : groups)
+        allowed = allowed || std::find(opt.allowed_gids.begin(), opt.allowed_gids.end(), g) !=
+                                 opt.allowed_gids.end();
+    }
+    if (!allowed)
+      refusal = fmt::format(
+          "uid {} (gid {}) may not use rigd on {}: allowed uids [{}], gids [{}]; "
+          "ask the rig's administrator to add you",
+          info.uid, info.gid, opt.socket_path, fmt::join(opt.allowed_uids, ", "),
+          fmt::join(opt.allowed_gids, ", "));
+  }
+  if (refusal.empty() && sessions.size() >= opt.max_clients)
+    refusal = fmt::format(
+        "too many clients ({} connected, the limit is {}); close another "
+        "rigctl/watch or raise the daemon's api.max_clients",
+        sessions.size(), opt.max_clients);
+
+  auto session = std::make_shared<Session>(weak_from_this(), std::move(socket), info, opt);
+  if (!refusal.empty()) {
+    spdlog::warn("api: refused pid {} uid {}: {}", info.pid, info.uid, refusal);
+    session->send_json(
+        error_response(nullptr, rpc(Code::rig_error, refusal, {{"errc", "rejected"}})), false);
+    session->close_after_flush();
+    // Not registered: the session keeps itself alive through its pending write.
+    return;
+  }
+  spdlog::info("api: {} connected", info.describe());
+  sessions[info.id] = session;
+  session->start();
+}
+
+void Server::Impl::closed(std::uint64_t id) {
+  auto it = sessions.find(id);
+  if (it == sessions.end()) return;
+  auto session = it->second;
+  sessions.erase(it);
+  ClientInfo info = session->info();
+  if (server->ownership_.release(id))
+    spdlog::info("api: {} disconnected; motion is free again", info.describe());
+  else
+    spdlog::info("api: {} disconnected", info.describe());
+  for (auto& cb : disconnect_callbacks)
+    cb(info);
+}
+
+void Server::Impl::dispatch(const std::shared_ptr<Session>& session, const json& request,
+                            std::function<void(json)> deliver) {
+  auto invalid = [&](const json& id, std::string message) {
+    deliver(error_response(id, rpc(Code::invalid_request, std::move(message))));
+  };
+  if (!request.is_object())
+    return invalid(nullptr,
+                   "a request must be a JSON object like {\"jsonrpc\":\"2.0\",\"id\":1,"
+                   "\"method\":\"status\"}, got " +
+                       describe(request));
+  json id = nullptr;
+  bool notification = true;
+  if (auto it = request.find("id"); it != request.end()) {
+    if (!it->is_string() && !it->is_number() && !it->is_null())
+      return invalid(nullptr, "\"id\" must be a number or a string, got " + describe(*it));
+    id = *it;
+    notification = false;
+  }
+  auto version = request.find("jsonrpc");
+  if (version == request.end() || *version != "2.0")
+    return invalid(id, "missing \"jsonrpc\": \"2.0\" (this is a JSON-RPC 2.0 server)");
+  auto method_it = request.find("method");
+  if (method_it == request.end() || !method_it->is_string())
+    return invalid(id, "missing \"method\" (a string such as \"status\")");
+  std::string method = method_it->get<std::string>();
+
+  json params = json::object();
+  if (auto p = request.find("params"); p != request.end() && !p->is_null()) {
+    if (!p->is_object()) {
+      if (notification) return deliver(nullptr);
+      return deliver(error_response(id, rpc(Code::invalid_params,
+                                            "parameters are by name: send \"params\" as an object "
+                                            "(got " +
+                                                describe(*p) + ")")));
+    }
+    params = *p;
+  }
+
+  auto found = methods.find(method);
+  if (found == methods.end()) {
+    if (notification) return deliver(nullptr);
+    std::vector<std::string> names;
+    for (const auto& [name, m] : methods)
+      names.push_back(name);
+    return deliver(error_response(
+        id, rpc(Code::method_not_found,
+                fmt::format("no method '{}'; methods: {}", method, fmt::join(names, ", ")))));
+  }
+
+  auto state = std::make_shared<Reply::State>();
+  state->executor = executor;
+  state->server = weak_from_this();
+  state->id = id;
+  state->notification = notification;
+  state->method = method;
+  state->deliver = std::move(deliver);
+  Handler handler = found->second.handler;  // a copy: the handler may re-register methods
+  Reply reply(state);
+  try {
+    handler(params, session->info(), reply);
+  } catch (const std::exception& e) {
+    spdlog::error("api: '{}' threw: {}", method, e.what());
+    reply.fail(rpc(Code::internal_error,
+                   fmt::format("'{}' failed inside the daemon: {} (a bug: please report it)",
+                               method, e.what())));
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+
+Server::Server(asio::any_io_executor executor, ServerOptions options)
+    : options_(std::move(options)), impl_(std::make_shared<Impl>(executor, *this)) {
+  register_call("hello", [this](const json& p, const ClientInfo& c) -> Result<json> {
+    if (auto r = reject_unknown(p, {"name"}, "hello"); !r) return r.error();
+    auto name = require_string(p, "name");
+    if (!name) return name.error();
+    auto it = impl_->sessions.find(c.id);
+    if (it != impl_->sessions.end()) it->second->info().name = *name;
+    ownership_.rename(c.id, *name);
+    return json{{"client", c.id}};
+  });
+  register_call("release", [this](const json& p, const ClientInfo& c) -> Result<json> {
+    if (auto r = reject_unknown(p, {}, "release"); !r) return r.error();
+    if (ownership_.release(c.id)) spdlog::info("api: {} released motion", c.describe());
+    return json::object();
+  });
+  register_call("subscribe", [this](const json& p, const ClientInfo& c) -> Result<json> {
+    if (auto r = reject_unknown(p, {"streams"}, "subscribe"); !r) return r.error();
+    auto it = p.find("streams");
+    std::vector<std::string> known(impl_->streams.begin(), impl_->streams.end());
+    if (it == p.end() || !it->is_array() || it->empty())
+      return bad_params(
+          fmt::format("parameter 'streams' must be a non-empty array of stream "
+                      "names; streams: {}",
+                      fmt::join(known, ", ")));
+    std::vector<std::string> wanted;
+    for (const auto& s : *it) {
+      if (!s.is_string() || !impl_->streams.contains(s.get<std::string>()))
+        return bad_params(
+            fmt::format("unknown stream {}; streams: {}", s.dump(), fmt::join(known, ", ")));
+      wanted.push_back(s.get<std::string>());
+    }
+    auto session = impl_->sessions.find(c.id);
+    if (session == impl_->sessions.end()) return Error(Errc::disconnected, "client is gone");
+    auto& mine = session->second->streams();
+    std::set<std::string, std::less<>> next = mine;
+    next.insert(wanted.begin(), wanted.end());
+    if (next.size() > options_.max_subscriptions)
+      return bad_params(
+          fmt::format("too many subscriptions ({} asked, the limit is {} per "
+                      "client)",
+                      next.size(), options_.max_subscriptions));
+    mine = std::move(next);
+    return json{{"subscribed", json(std::vector<std::string>(mine.begin(), mine.end()))}};
+  });
+  register_call("unsubscribe", [this](const json& p, const ClientInfo& c) -> Result<json> {
+    if (auto r = reject_unknown(p, {"streams"}, "unsubscribe"); !r) return r.error();
+    auto session = impl_->sessions.find(c.id);
+    if (session == impl_->sessions.end()) return Error(Errc::disconnected, "client is gone");
+    auto& mine = session->second->streams();
+    auto it = p.find("streams");
+    if (it == p.end() || it->is_null()) {
+      mine.clear();
+    } else {
+      if (!it->is_array())
+        return bad_params("parameter 'streams' must be an array of stream names, got " +
+                          describe(*it));
+      for (const auto& s : *it)
+        if (s.is_string()) mine.erase(s.get<std::string>());
+    }
+    return json::object();
+  });
+}
+
+Server::~Server() {
+  stop();
+  impl_->server = nullptr;
+}
+
+Result<void> Server::start() {
+  namespace fs = std::filesystem;
+  const std::string& path = options_.socket_path;
+  if (!options_.tcp_listen.empty())
+    return Error(Errc::invalid_argument,
+                 "api.tcp_listen '" + options_.tcp_listen +
+                     "': a TCP listener is not yet supported; use the Unix socket (forward it "
+                     "with `ssh -L /tmp/rigd.sock:" +
+                     path + "` for remote access)");
+  if (impl_->running) return ok();
+  if (path.empty()) return Error(Errc::invalid_argument, "the control socket path is empty");
+  if (path.size() >= sizeof(sockaddr_un::sun_path))
+    return Error(Errc::invalid_argument,
+                 fmt::format("socket path '{}' is {} bytes long; Unix sockets allow {}: choose a "
+                             "shorter path",
+                             path, path.size(), sizeof(sockaddr_un::sun_path) - 1));
+
+  fs::path parent = fs::path(path).parent_path();
+  if (!parent.empty()) {
+    std::error_code ec;
+    fs::create_directories(parent, ec);
+    if (ec)
+      return Error(Errc::io, fmt::format("cannot create the socket directory {}: {}; create it "
+                                         "(systemd: RuntimeDirectory=rig) or pass --socket",
+                                         parent.string(), ec.message()));
+  }
+
+  switch (probe_socket(path)) {
+    case Probe::live:
+      return Error(Errc::busy, "another rigd is already listening on " + path +
+                                   "; stop it first or pass --socket");
+    case Probe::not_socket:
+      return Error(Errc::invalid_argument,
+                   path + " exists and is not a socket; remove it or choose another --socket");
+    case Probe::dead:
+      if (::unlink(path.c_str()) != 0)
+        return Error(Errc::io,
+                     fmt::format("cannot remove the stale socket {}: {}", path, errno_text(errno)));
+      spdlog::info("api: removed the stale socket {} (no daemon answered on it)", path);
+      break;
+    case Probe::absent:
+      break;
+  }
+
+  gid_t group = static_cast<gid_t>(-1);
+  if (!options_.socket_group.empty()) {
+    std::vector<char> buf(16384);
+    struct group gr {
+    }, *found = nullptr;
+    while (::getgrnam_r(options_.socket_group.c_str(), &gr, buf.data(), buf.size(), &found) ==
+               ERANGE &&
+           buf.size() < (1u << 20))
+      buf.resize(buf.size() * 2);
+    if (!found)
+      return Error(Errc::invalid_argument,
+                   fmt::format("socket group '{}' does not exist; create it (groupadd {}) or "
+                               "change api.socket_group",
+                               options_.socket_group, options_.socket_group));
+    group = gr.gr_gid;
+  }
+
+  boost::system::error_code ec;
+  auto& acceptor = impl_->acceptor;
+  acceptor.open(stream(), ec);
+  if (!ec) acceptor.bind(stream::endpoint(path), ec);
+  if (ec) {
+    boost::system::error_code ignored;
+    acceptor.close(ignored);
+    return Error(Errc::io,
+                 fmt::format("cannot create the control socket {}: {}", path, ec.message()));
+  }
+  auto fail = [&](std::string message) -> Result<void> {
+    boost::system::error_code ignored;
+    acceptor.close(ignored);
+    ::unlink(path.c_str());
+    return Error(Errc::io, std::move(message));
+  };
+  if (::chmod(path.c_str(), options_.socket_mode) != 0)
+    return fail(fmt::format("cannot set mode {:o} on {}: {}", options_.socket_mode, path,
+                            errno_text(errno)));
+  if (group != static_cast<gid_t>(-1) && ::chown(path.c_str(), static_cast<uid_t>(-1), group) != 0)
+    return fail(
+        fmt::format("cannot give {} to group '{}': {}; run rigd as root or as a member "
+                    "of that group",
+                    path, options_.socket_group, errno_text(errno)));
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0) {
+    impl_->socket_inode = st.st_ino;
+    impl_->socket_dev = st.st_dev;
+  }
+  acceptor.listen(asio::socket_base::max_listen_connections, ec);
+  if (ec) return fail(fmt::format("cannot listen on {}: {}", path, ec.message()));
+  impl_->running = true;
+  spdlog::info("api: listening on {} (mode {:o})", path, options_.socket_mode);
+  impl_->accept();
+  return ok();
+}
+
+void Server::stop() {
+  if (!impl_->running) return;
+  impl_->running = false;
+  boost::system::error_code ignored;
+  impl_->acceptor.close(ignored);
+  auto sessions = impl_->sessions;
+  for (auto& [id, s] : sessions)
+    s->shutdown();
+  impl_->sessions.clear();
+  struct stat st {};
+  if (::stat(options_.socket_path.c_str(), &st) == 0 && st.st_ino == impl_->socket_inode &&
+      st.st_dev == impl_->socket_dev)
+    ::unlink(options_.socket_path.c_str());
+}
+
+void Server::register_method(std::string name, Handler handler) {
+  impl_->methods[std::move(name)] = Impl::Method{std::move(handler)};
+}
+
+void Server::register_call(std::string name, SyncHandler handler) {
+  register_method(std::move(name),
+                  [handler = std::move(handler)](const json& p, const ClientInfo& c, Reply r) {
+                    r.finish(handler(p, c));
+                  });
+}
+
+void Server::register_motion_method(std::string name, Handler handler) {
+  register_method(std::move(name), [this, handler = std::move(handler)](
+                                       const json& p, const ClientInfo& c, Reply r) {
+    if (auto claimed = ownership_.claim(c); !claimed) return r.fail(claimed.error());
+    handler(p, c, std::move(r));
+  });
+}
+
+void Server::register_motion_call(std::string name, SyncHandler handler) {
+  register_motion_method(
+      std::move(name), [handler = std::move(handler)](const json& p, const ClientInfo& c, Reply r) {
+        r.finish(handler(p, c));
+      });
+}
+
+void Server::add_stream(std::string name) {
+  impl_->streams.insert(std::move(name));
+}
+
+std::size_t Server::publish(std::string_view stream_name, const json& params) {
+  std::string text;
+  std::size_t count = 0;
+  for (auto& [id, s] : impl_->sessions) {
+    if (!s->streams().contains(stream_name)) continue;
+    if (text.empty())
+      text = json{{"jsonrpc", "2.0"}, {"method", stream_name}, {"params", params}}.dump(
+          -1, ' ', false, json::error_handler_t::replace);
+    s->send(text, true);
+    ++count;
+  }
+  return count;
+}
+
+void Server::on_disconnect(std::function<void(const ClientInfo&)> callback) {
+  impl_->disconnect_callbacks.push_back(std::move(callback));
+}
+
+std::vector<ClientStats> Server::clients() const {
+  std::vector<ClientStats> out;
+  for (const auto& [id, s] : impl_->sessions)
+    out.push_back({s->info(), s->queued_messages(), s->queued_bytes(), s->dropped(),
+                   std::vector<std::string>(s->streams().begin(), s->streams().end())});
+  return out;
+}
+
+}  // namespace rig::api

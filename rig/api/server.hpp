@@ -1,0 +1,168 @@
+#pragma once
+// The control API server (ICD E, docs/api.md): JSON-RPC 2.0, one JSON object per line, on a
+// Unix stream socket, run on the daemon's event loop (one thread; every method of `Server` and
+// every handler runs on that loop's executor).
+//
+// - Methods are registered by name. A handler gets the params (always an object), the calling
+//   client, and a `Reply` it completes exactly once, now or later (asynchronous handlers keep
+//   the Reply and complete it when the device answers). A Reply dropped without an answer sends
+//   -32603 so no caller waits forever. Notifications (no "id") run the handler and are never
+//   answered. Batches (arrays) are answered with an array once every member has its answer.
+// - Streams: clients `subscribe` to named streams; `publish(stream, params)` sends the
+//   notification {"jsonrpc":"2.0","method":stream,"params":params} to every subscriber. Each
+//   client has a bounded outgoing queue: when a notification does not fit, the oldest queued
+//   notification is dropped and counted (responses are never dropped), so a slow subscriber
+//   cannot stall the daemon. Once its queue drains, a client that lost notifications gets
+//   {"method":"dropped","params":{"dropped": total}}.
+// - Built in: `hello` {name} -> {client}, `release` {} -> {}, `subscribe` {streams} ->
+//   {subscribed}, `unsubscribe` {streams?} -> {}.
+// - Motion ownership: `register_motion_method` wraps a handler with the ownership check (1001
+//   "busy, owned by client N (...)"); the owner keeps motion until `release` or disconnect.
+// - Security: the socket gets `socket_mode` (0660) and optionally `socket_group`; each peer's
+//   SO_PEERCRED uid/gid is checked against `allowed_uids`/`allowed_gids` (both empty: the
+//   daemon's own uid and root only). A stale socket file is removed at start, but start refuses
+//   if a live server answers on it.
+//
+// Worked example (what rigd does):
+//
+//   asio::io_context io;
+//   api::Server server(io.get_executor(), {.socket_path = "/run/rig/rigd.sock",
+//                                          .socket_group = "rig"});
+//   server.add_stream("attitude");
+//   server.register_call("status", [&](const json&, const api::ClientInfo&) -> Result<json> {
+//     return json{{"version", rig::version()}, {"owner", server.ownership().to_json()}};
+//   });
+//   server.register_motion_method("table.enable",
+//       [&](const json& p, const api::ClientInfo&, api::Reply reply) {
+//         auto on = api::require_bool(p, "on");
+//         if (!on) return reply.fail(on.error());
+//         table.async_enable(*on, [reply](Result<void> r) mutable {   // completes later
+//           if (!r) return reply.fail(r.error());
+//           reply.result(json::object());
+//         });
+//       });
+//   if (auto started = server.start(); !started) { log(started.error().message()); return 3; }
+//   ...
+//   server.publish("attitude", {{"time", t}, {"roll", r}, {"pitch", p}, {"heading", h}});
+//
+// A person can then speak to it by hand:
+//   $ echo '{"jsonrpc":"2.0","id":1,"method":"status"}' | socat - UNIX-CONNECT:/run/rig/rigd.sock
+#include <sys/types.h>
+
+#include <atomic>
+#include <boost/asio/any_io_executor.hpp>
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "rig/api/client_info.hpp"
+#include "rig/api/ownership.hpp"
+#include "rig/api/params.hpp"
+#include "rig/api/rpc.hpp"
+
+namespace rig::api {
+
+struct ServerOptions {
+  std::string socket_path = "/run/rig/rigd.sock";
+  mode_t socket_mode = 0660;
+  std::string socket_group;         ///< chgrp the socket to this group (by name); empty: leave it
+  std::vector<uid_t> allowed_uids;  ///< peers allowed by uid
+  std::vector<gid_t> allowed_gids;  ///< peers allowed by primary or supplementary gid
+  std::size_t max_request_bytes = 1 << 20;  ///< a longer line gets -32600 and the client is closed
+  std::size_t max_clients = 32;
+  std::size_t max_subscriptions = 16;  ///< streams per client
+  std::size_t queue_messages = 1024;   ///< per-client outgoing queue bound (messages)
+  std::size_t queue_bytes = 4 << 20;   ///< per-client outgoing queue bound (bytes)
+  /// "host:port" for a TCP listener: not yet supported; `start()` refuses a non-empty value.
+  std::string tcp_listen;
+};
+
+/// The answer to one request. Copyable (copies share the request); complete it exactly once,
+/// from any thread (completion is dispatched to the server's executor). Later completions are
+/// ignored with a warning in the log. For notifications every completion is a no-op.
+class Reply {
+ public:
+  Reply() = default;
+
+  void result(json value);
+  void fail(const rig::Error& error);
+  void fail(RpcError error);
+  /// result(*r) or fail(r.error()).
+  void finish(Result<json> r);
+
+  bool done() const;
+  /// True when the request had no id: nothing will be sent.
+  bool is_notification() const;
+
+  struct State;
+  explicit Reply(std::shared_ptr<State> state) : state_(std::move(state)) {}
+
+ private:
+  std::shared_ptr<State> state_;
+};
+
+using Handler = std::function<void(const json& params, const ClientInfo& client, Reply reply)>;
+using SyncHandler = std::function<Result<json>(const json& params, const ClientInfo& client)>;
+
+/// A connected client's queue state, for the daemon's status and for tests.
+struct ClientStats {
+  ClientInfo info;
+  std::size_t queued_messages = 0;
+  std::size_t queued_bytes = 0;
+  std::uint64_t dropped = 0;  ///< notifications dropped because the client read too slowly
+  std::vector<std::string> streams;
+};
+
+class Server {
+ public:
+  Server(boost::asio::any_io_executor executor, ServerOptions options);
+  ~Server();
+  Server(const Server&) = delete;
+  Server& operator=(const Server&) = delete;
+
+  /// Creates the socket (directory, stale-file check, mode, group) and starts accepting.
+  /// Errors: "another rigd is already listening on /run/rig/rigd.sock; stop it first or pass
+  /// --socket", "cannot create /run/rig: Permission denied; ...", unknown group, TCP configured.
+  Result<void> start();
+  /// Closes the listener and every client, removes the socket file. Idempotent.
+  void stop();
+
+  /// Registers (or replaces) a method. Names of built-ins (hello, release, subscribe,
+  /// unsubscribe) may be replaced too.
+  void register_method(std::string name, Handler handler);
+  /// A handler that answers at once: its Result is the reply.
+  void register_call(std::string name, SyncHandler handler);
+  /// Like register_method, but the caller must own motion (claimed on first use); otherwise
+  /// the reply is 1001 naming the owner and the handler is not called.
+  void register_motion_method(std::string name, Handler handler);
+  void register_motion_call(std::string name, SyncHandler handler);
+
+  /// Declares a stream clients may subscribe to.
+  void add_stream(std::string name);
+  /// Sends {"jsonrpc":"2.0","method":stream,"params":params} to every subscriber of `stream`;
+  /// returns how many subscribers it was queued for.
+  std::size_t publish(std::string_view stream, const json& params);
+
+  Ownership& ownership() { return ownership_; }
+  const Ownership& ownership() const { return ownership_; }
+
+  /// Called on the loop after a client disconnected (its ownership already released).
+  void on_disconnect(std::function<void(const ClientInfo&)> callback);
+
+  std::vector<ClientStats> clients() const;
+  const ServerOptions& options() const { return options_; }
+
+  struct Impl;
+
+ private:
+  ServerOptions options_;
+  Ownership ownership_;
+  std::shared_ptr<Impl> impl_;
+};
+
+}  // namespace rig::api
