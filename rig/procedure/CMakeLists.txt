@@ -1,0 +1,9 @@
+# rig::procedure: the procedure language (loader, validator), the engine and the run record.
+add_library(rig_procedure STATIC
+  loader.cpp
+  validator.cpp
+)
+add_library(rig::procedure ALIAS rig_procedure)
+target_include_directories(rig_procedure PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(rig_procedure PUBLIC rig::base rig::math Eigen3::Eigen yaml-cpp
+                                           nlohmann_json::nlohmann_json)

@@ -1,0 +1,831 @@
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <set>
+#include <sstream>
+
+#include "rig/procedure/procedure.hpp"
+
+namespace rig::procedure {
+
+std::string Diagnostic::to_string() const {
+  if (line > 0) return file + ":" + std::to_string(line) + ": " + message;
+  return file + ": " + message;
+}
+
+std::string to_string(const std::vector<Diagnostic>& diagnostics) {
+  std::string out;
+  for (const auto& d : diagnostics) {
+    if (!out.empty()) out += '\n';
+    out += d.to_string();
+  }
+  return out;
+}
+
+std::string_view to_string(ParameterType type) {
+  switch (type) {
+    case ParameterType::number:
+      return "number";
+    case ParameterType::string:
+      return "string";
+    case ParameterType::boolean:
+      return "bool";
+    case ParameterType::list:
+      return "list";
+  }
+  return "?";
+}
+
+std::string_view to_string(Method method) {
+  switch (method) {
+    case Method::rate_table:
+      return "rate-table";
+    case Method::level_reversal:
+      return "level-reversal";
+    case Method::standing_reversal:
+      return "standing-reversal";
+    case Method::roll_reversal:
+      return "roll-reversal";
+  }
+  return "?";
+}
+
+std::array<bool, 3> observed_axes(Method method) {
+  switch (method) {
+    case Method::rate_table:
+      return {true, true, true};
+    case Method::level_reversal:
+      return {true, true, false};
+    case Method::standing_reversal:
+      return {false, false, true};
+    case Method::roll_reversal:
+      return {false, true, true};
+  }
+  return {false, false, false};
+}
+
+std::string_view to_string(Phase phase) {
+  switch (phase) {
+    case Phase::setup:
+      return "setup";
+    case Phase::main:
+      return "main";
+    case Phase::teardown:
+      return "teardown";
+  }
+  return "?";
+}
+
+std::string_view step_kind(const StepAction& action) {
+  static constexpr std::array<std::string_view, 11> kinds = {
+      "power",    "wait_ins", "move",        "settle", "capture", "compute",
+      "estimate", "upload",   "power_cycle", "verify", "report"};
+  return kinds[action.index()];
+}
+
+const std::vector<Step>& Procedure::steps(Phase phase) const {
+  switch (phase) {
+    case Phase::setup:
+      return setup;
+    case Phase::main:
+      return main;
+    case Phase::teardown:
+      return teardown;
+  }
+  return main;
+}
+
+nlohmann::json Procedure::parameter_values() const {
+  nlohmann::json out = nlohmann::json::object();
+  for (const auto& p : parameters)
+    out[p.name] = p.value;
+  return out;
+}
+
+std::string Validation::message() const {
+  if (diagnostics.empty()) return procedure ? "valid" : "not loaded";
+  return procedure::to_string(diagnostics);
+}
+
+namespace {
+
+std::string format_number(double v) {
+  std::ostringstream out;
+  out.precision(12);
+  out << v;
+  return out.str();
+}
+
+std::string join(const std::vector<std::string>& items, std::string_view sep = ", ") {
+  std::string out;
+  for (const auto& i : items) {
+    if (!out.empty()) out += sep;
+    out += i;
+  }
+  return out;
+}
+
+/// Parses YAML text and turns it into the procedure, collecting diagnostics.
+class Parser {
+ public:
+  Parser(std::string file, std::vector<Diagnostic>& diagnostics)
+      : file_(std::move(file)), diagnostics_(diagnostics) {}
+
+  void parse(const YAML::Node& root, const Overrides& overrides, Procedure& out);
+
+ private:
+  using Scope = std::map<std::string, YAML::Node>;
+
+  int line_of(const YAML::Node& node) const {
+    const auto mark = node.Mark();
+    return mark.line >= 0 ? mark.line + 1 : 0;
+  }
+  void error(const YAML::Node& at, std::string message) {
+    diagnostics_.push_back({file_, line_of(at), std::move(message)});
+  }
+  void error(int line, std::string message) {
+    diagnostics_.push_back({file_, line, std::move(message)});
+  }
+
+  bool check_map(const YAML::Node& node, const std::string& what) {
+    if (node.IsMap()) return true;
+    error(node, what + ": expected a map of keys (key: value), got " + describe(node));
+    return false;
+  }
+  static std::string describe(const YAML::Node& node) {
+    if (!node.IsDefined() || node.IsNull()) return "nothing";
+    if (node.IsSequence()) return "a list";
+    if (node.IsMap()) return "a map";
+    return "'" + node.Scalar() + "'";
+  }
+  void check_keys(const YAML::Node& map, const std::string& what,
+                  std::initializer_list<std::string_view> allowed) {
+    for (auto it = map.begin(); it != map.end(); ++it) {
+      const std::string key = it->first.Scalar();
+      if (std::find(allowed.begin(), allowed.end(), key) != allowed.end()) continue;
+      std::vector<std::string> names(allowed.begin(), allowed.end());
+      error(it->first, what + ": unknown key '" + key + "'; allowed keys: " + join(names));
+    }
+  }
+
+  /// Resolves `${name}`: a whole-value reference takes the value (number, list, ...), one
+  /// inside text is replaced by the value's text.
+  std::optional<YAML::Node> resolve(const YAML::Node& node, const std::string& what) {
+    if (!node.IsScalar()) return node;
+    const std::string& text = node.Scalar();
+    if (text.find("${") == std::string::npos) return node;
+    std::string out;
+    std::size_t pos = 0;
+    while (pos < text.size()) {
+      const auto start = text.find("${", pos);
+      if (start == std::string::npos) {
+        out += text.substr(pos);
+        break;
+      }
+      const auto end = text.find('}', start);
+      if (end == std::string::npos) {
+        error(node, what + ": '" + text + "' has '${' without a closing '}'");
+        return std::nullopt;
+      }
+      out += text.substr(pos, start - pos);
+      const std::string name = text.substr(start + 2, end - start - 2);
+      const auto found = scope_.find(name);
+      if (found == scope_.end()) {
+        std::vector<std::string> known;
+        for (const auto& [k, v] : scope_)
+          known.push_back(k);
+        error(node, what + ": undefined parameter '${" + name + "}'; define it under " +
+                        "'parameters:' (known: " + (known.empty() ? "none" : join(known)) + ")");
+        return std::nullopt;
+      }
+      if (start == 0 && end + 1 == text.size()) return found->second;
+      if (!found->second.IsScalar()) {
+        error(node, what + ": '${" + name + "}' is a list and cannot be used inside text");
+        return std::nullopt;
+      }
+      out += found->second.Scalar();
+      pos = end + 1;
+    }
+    return YAML::Node(out);
+  }
+
+  std::optional<double> as_number(const YAML::Node& raw, const std::string& what) {
+    auto node = resolve(raw, what);
+    if (!node) return std::nullopt;
+    double value = 0;
+    if (node->IsScalar() && YAML::convert<double>::decode(*node, value) && std::isfinite(value))
+      return value;
+    error(raw, what + ": expected a number, got " + describe(*node));
+    return std::nullopt;
+  }
+  std::optional<bool> as_bool(const YAML::Node& raw, const std::string& what) {
+    auto node = resolve(raw, what);
+    if (!node) return std::nullopt;
+    bool value = false;
+    if (node->IsScalar() && YAML::convert<bool>::decode(*node, value)) return value;
+    error(raw, what + ": expected true or false, got " + describe(*node));
+    return std::nullopt;
+  }
+  std::optional<std::string> as_string(const YAML::Node& raw, const std::string& what) {
+    auto node = resolve(raw, what);
+    if (!node) return std::nullopt;
+    if (node->IsScalar() && !node->Scalar().empty()) return node->Scalar();
+    error(raw, what + ": expected text, got " + describe(*node));
+    return std::nullopt;
+  }
+  std::optional<YAML::Node> as_list(const YAML::Node& raw, const std::string& what) {
+    auto node = resolve(raw, what);
+    if (!node) return std::nullopt;
+    if (node->IsSequence()) return node;
+    error(raw, what + ": expected a list [a, b, ...], got " + describe(*node));
+    return std::nullopt;
+  }
+  std::optional<std::vector<std::string>> as_string_list(const YAML::Node& raw,
+                                                         const std::string& what) {
+    auto list = as_list(raw, what);
+    if (!list) return std::nullopt;
+    std::vector<std::string> out;
+    for (const auto& item : *list) {
+      // Items of a list from a parameter have no mark of their own: report at the key.
+      auto s = as_string(item.Mark().line >= 0 ? item : raw, what);
+      if (!s) return std::nullopt;
+      out.push_back(*s);
+    }
+    return out;
+  }
+
+  /// Required (or optional) key of a map.
+  YAML::Node need(const YAML::Node& map, const std::string& key, const std::string& what) {
+    auto node = map[key];
+    if (!node.IsDefined() || node.IsNull()) {
+      error(map, what + ": missing required key '" + key + "'");
+      return YAML::Node(YAML::NodeType::Undefined);
+    }
+    return node;
+  }
+  static YAML::Node optional(const YAML::Node& map, const std::string& key) {
+    auto node = map[key];
+    if (node.IsDefined() && !node.IsNull()) return node;
+    return YAML::Node(YAML::NodeType::Undefined);
+  }
+  std::optional<double> need_number(const YAML::Node& map, const std::string& key,
+                                    const std::string& what) {
+    auto node = need(map, key, what);
+    if (!node.IsDefined()) return std::nullopt;
+    return as_number(node, what + ": " + key);
+  }
+  std::optional<double> opt_number(const YAML::Node& map, const std::string& key,
+                                   const std::string& what) {
+    auto node = optional(map, key);
+    if (!node.IsDefined()) return std::nullopt;
+    return as_number(node, what + ": " + key);
+  }
+  std::optional<std::string> need_string(const YAML::Node& map, const std::string& key,
+                                         const std::string& what) {
+    auto node = need(map, key, what);
+    if (!node.IsDefined()) return std::nullopt;
+    return as_string(node, what + ": " + key);
+  }
+  std::optional<Seconds> opt_seconds(const YAML::Node& map, const std::string& key,
+                                     const std::string& what) {
+    auto v = opt_number(map, key, what);
+    if (!v) return std::nullopt;
+    if (*v <= 0) {
+      error(map[key], what + ": " + key + " must be above 0 s, got " + format_number(*v));
+      return std::nullopt;
+    }
+    return Seconds(*v);
+  }
+
+  void parse_parameters(const YAML::Node& node, const Overrides& overrides, Procedure& out);
+  std::vector<Step> parse_steps(const YAML::Node& node, const std::string& where);
+  void parse_step(const YAML::Node& node, const std::string& where, std::vector<Step>& out);
+  std::optional<StepAction> parse_action(const std::string& kind, const YAML::Node& body,
+                                         const YAML::Node& item, std::string& label);
+  void parse_repeat(const YAML::Node& body, const std::string& where, std::vector<Step>& out);
+
+  std::string file_;
+  std::vector<Diagnostic>& diagnostics_;
+  Scope scope_;
+};
+
+std::optional<ParameterType> parameter_type(const std::string& text) {
+  if (text == "number") return ParameterType::number;
+  if (text == "string") return ParameterType::string;
+  if (text == "bool") return ParameterType::boolean;
+  if (text == "list") return ParameterType::list;
+  return std::nullopt;
+}
+
+/// The JSON value of a YAML value of a declared type, or why not.
+std::optional<std::string> to_json(const YAML::Node& node, ParameterType type,
+                                   nlohmann::json& out) {
+  switch (type) {
+    case ParameterType::number: {
+      double v = 0;
+      if (!node.IsScalar() || !YAML::convert<double>::decode(node, v) || !std::isfinite(v))
+        return "is not a number";
+      out = v;
+      return std::nullopt;
+    }
+    case ParameterType::boolean: {
+      bool v = false;
+      if (!node.IsScalar() || !YAML::convert<bool>::decode(node, v)) return "is not true or false";
+      out = v;
+      return std::nullopt;
+    }
+    case ParameterType::string:
+      if (!node.IsScalar()) return "is not text";
+      out = node.Scalar();
+      return std::nullopt;
+    case ParameterType::list: {
+      if (!node.IsSequence()) return "is not a list [a, b, ...]";
+      out = nlohmann::json::array();
+      for (const auto& item : node) {
+        if (!item.IsScalar()) return "has an item that is not a single value";
+        double v = 0;
+        if (YAML::convert<double>::decode(item, v) && std::isfinite(v))
+          out.push_back(v);
+        else
+          out.push_back(item.Scalar());
+      }
+      return std::nullopt;
+    }
+  }
+  return "has an unknown type";
+}
+
+void Parser::parse_parameters(const YAML::Node& node, const Overrides& overrides, Procedure& out) {
+  std::set<std::string> declared;
+  if (node.IsDefined() && !node.IsNull() && check_map(node, "parameters")) {
+    for (auto it = node.begin(); it != node.end(); ++it) {
+      Parameter p;
+      p.name = it->first.Scalar();
+      p.where = {file_, line_of(it->first)};
+      const std::string what = "parameter '" + p.name + "'";
+      declared.insert(p.name);
+      const YAML::Node spec = it->second;
+      if (!check_map(spec, what)) continue;
+      check_keys(spec, what, {"default", "type", "unit", "description", "min", "max"});
+      if (auto t = spec["type"]; t.IsDefined()) {
+        auto parsed = parameter_type(t.Scalar());
+        if (!parsed) {
+          error(t, what + ": unknown type '" + t.Scalar() + "'; use number, string, bool or list");
+          continue;
+        }
+        p.type = *parsed;
+      }
+      if (auto u = spec["unit"]; u.IsDefined()) p.unit = u.Scalar();
+      if (auto d = spec["description"]; d.IsDefined()) p.description = d.Scalar();
+      if (auto m = spec["min"]; m.IsDefined()) p.min = as_number(m, what + ": min");
+      if (auto m = spec["max"]; m.IsDefined()) p.max = as_number(m, what + ": max");
+      if ((p.min || p.max) && p.type != ParameterType::number)
+        error(it->first, what + ": min and max apply to numbers only");
+      std::string origin = "default";
+      const auto o = overrides.find(p.name);
+      YAML::Node value;
+      if (o == overrides.end()) {
+        value.reset(spec["default"]);
+      } else {
+        origin = "--set " + p.name + "=" + o->second;
+        try {
+          value.reset(p.type == ParameterType::string ? YAML::Node(o->second)
+                                                      : YAML::Load(o->second));
+        } catch (const YAML::Exception&) {
+          error(it->first,
+                what + ": " + origin + " is not a valid " + std::string(to_string(p.type)));
+          continue;
+        }
+        p.overridden = true;
+      }
+      if (!value.IsDefined() || value.IsNull()) {
+        error(it->first, what + ": missing required key 'default'");
+        continue;
+      }
+      if (auto why = to_json(value, p.type, p.value)) {
+        error(p.overridden ? it->first : value, what + ": " + origin + " value " + describe(value) +
+                                                    " " + *why + " (type " +
+                                                    std::string(to_string(p.type)) + ")");
+        continue;
+      }
+      if (p.type == ParameterType::number) {
+        const double v = p.value.get<double>();
+        if (p.min && v < *p.min)
+          error(p.overridden ? it->first : value, what + ": " + origin + " value " +
+                                                      format_number(v) + " is below min " +
+                                                      format_number(*p.min));
+        if (p.max && v > *p.max)
+          error(p.overridden ? it->first : value, what + ": " + origin + " value " +
+                                                      format_number(v) + " is above max " +
+                                                      format_number(*p.max));
+      }
+      scope_.erase(p.name);
+      scope_.emplace(p.name, value);
+      out.parameters.push_back(std::move(p));
+    }
+  }
+  for (const auto& [name, value] : overrides) {
+    if (declared.count(name)) continue;
+    std::vector<std::string> names(declared.begin(), declared.end());
+    error(node.IsDefined() ? line_of(node) : 1,
+          "--set " + name + "=" + value + ": the procedure has no parameter '" + name +
+              "' (parameters: " + (names.empty() ? "none" : join(names)) + ")");
+  }
+}
+
+std::vector<Step> Parser::parse_steps(const YAML::Node& node, const std::string& where) {
+  std::vector<Step> out;
+  if (!node.IsDefined() || node.IsNull()) return out;
+  if (!node.IsSequence()) {
+    error(node, where + ": expected a list of steps (- move: {...}), got " + describe(node));
+    return out;
+  }
+  for (const auto& item : node)
+    parse_step(item, where, out);
+  return out;
+}
+
+std::string pose_text(const math::Euler& e) {
+  return "roll " + format_number(e.roll_deg) + " pitch " + format_number(e.pitch_deg) +
+         " heading " + format_number(e.heading_deg);
+}
+
+void Parser::parse_step(const YAML::Node& item, const std::string& where, std::vector<Step>& out) {
+  if (!item.IsMap()) {
+    error(item, where + ": a step is a one-key map such as '- capture: {name: a, duration_s: 5}'" +
+                    ", got " + describe(item));
+    return;
+  }
+  std::string kind;
+  YAML::Node body;
+  std::optional<std::string> name;
+  std::optional<bool> stop;
+  for (auto it = item.begin(); it != item.end(); ++it) {
+    const std::string key = it->first.Scalar();
+    if (key == "name") {
+      name = as_string(it->second, where + ": step name");
+    } else if (key == "stop_on_failure") {
+      stop = as_bool(it->second, where + ": stop_on_failure");
+    } else if (kind.empty()) {
+      kind = key;
+      body = it->second;
+    } else {
+      error(it->first, where + ": one step per list item: found both '" + kind + "' and '" + key +
+                           "'; put each in its own '- ' item");
+    }
+  }
+  if (kind.empty()) {
+    error(item, where +
+                    ": the step has no kind (power, wait_ins, move, settle, capture, "
+                    "compute, estimate, upload, power_cycle, verify, report, repeat)");
+    return;
+  }
+  if (kind == "repeat") {
+    if (name || stop)
+      error(item, "repeat: name and stop_on_failure belong on the steps inside the repeat");
+    parse_repeat(body, where, out);
+    return;
+  }
+  if (body.IsNull()) body = YAML::Node(YAML::NodeType::Map);
+  std::string label;
+  auto action = parse_action(kind, body, item, label);
+  if (!action) return;
+  Step step;
+  step.action = std::move(*action);
+  step.name = name ? *name : label;
+  step.stop_on_failure = stop;
+  step.where = {file_, line_of(item)};
+  out.push_back(std::move(step));
+}
+
+void Parser::parse_repeat(const YAML::Node& body, const std::string& where,
+                          std::vector<Step>& out) {
+  if (!check_map(body, "repeat")) return;
+  check_keys(body, "repeat", {"over", "steps"});
+  auto over = need(body, "over", "repeat");
+  auto steps = need(body, "steps", "repeat");
+  if (!over.IsDefined() || !steps.IsDefined()) return;
+  if (!check_map(over, "repeat: over")) return;
+  if (over.size() != 1) {
+    error(over, "repeat: over takes exactly one variable, e.g. over: {heading: [0, 90, 180]}");
+    return;
+  }
+  const std::string var = over.begin()->first.Scalar();
+  auto values = as_list(over.begin()->second, "repeat: over: " + var);
+  if (!values) return;
+  if (values->size() == 0) {
+    error(over, "repeat: over: " + var + " has no values");
+    return;
+  }
+  if (!steps.IsSequence()) {
+    error(steps, "repeat: steps: expected a list of steps, got " + describe(steps));
+    return;
+  }
+  // (yaml-cpp's Node assignment rebinds the node it refers to: erase and emplace instead.)
+  std::optional<YAML::Node> saved;
+  if (auto found = scope_.find(var); found != scope_.end()) saved = found->second;
+  for (const auto& value : *values) {
+    if (!value.IsScalar()) {
+      error(over, "repeat: over: " + var + ": every value must be a single value");
+      break;
+    }
+    scope_.erase(var);
+    scope_.emplace(var, YAML::Node(value));
+    for (const auto& item : steps)
+      parse_step(item, where + ": repeat " + var + "=" + value.Scalar(), out);
+  }
+  scope_.erase(var);
+  if (saved) scope_.emplace(var, *saved);
+}
+
+std::optional<InsCondition> ins_condition(const std::string& text) {
+  if (text == "booted") return InsCondition::booted;
+  if (text == "operational") return InsCondition::operational;
+  if (text == "aligned") return InsCondition::aligned;
+  return std::nullopt;
+}
+
+std::optional<Method> method_named(const std::string& text) {
+  for (auto m : {Method::rate_table, Method::level_reversal, Method::standing_reversal,
+                 Method::roll_reversal})
+    if (to_string(m) == text) return m;
+  return std::nullopt;
+}
+
+std::optional<StepAction> Parser::parse_action(const std::string& kind, const YAML::Node& body,
+                                               const YAML::Node& item, std::string& label) {
+  const std::string& w = kind;
+  const std::set<std::string> known = {"power",       "wait_ins", "move",     "settle",
+                                       "capture",     "compute",  "estimate", "upload",
+                                       "power_cycle", "verify",   "report"};
+  if (!known.count(kind)) {
+    error(item, "unknown step '" + kind + "'; steps: power, wait_ins, move, settle, capture, " +
+                    "compute, estimate, upload, power_cycle, verify, report, repeat");
+    return std::nullopt;
+  }
+  if (!check_map(body, w)) return std::nullopt;
+  label = kind;
+
+  if (kind == "power") {
+    check_keys(body, w, {"on"});
+    PowerStep s;
+    if (auto n = need(body, "on", w); n.IsDefined())
+      if (auto v = as_bool(n, w + ": on")) s.on = *v;
+    label = s.on ? "power on" : "power off";
+    return s;
+  }
+  if (kind == "wait_ins") {
+    check_keys(body, w, {"until", "timeout_s"});
+    WaitInsStep s;
+    if (auto u = need_string(body, "until", w)) {
+      if (auto c = ins_condition(*u))
+        s.until = *c;
+      else
+        error(body["until"], w + ": until '" + *u + "' is not one of booted, operational, aligned");
+      label = "wait_ins " + *u;
+    }
+    if (auto t = opt_seconds(body, "timeout_s", w)) s.timeout = *t;
+    return s;
+  }
+  if (kind == "move") {
+    check_keys(body, w, {"pose", "axes", "speed_dps", "accel_dps2", "timeout_s"});
+    MoveStep s;
+    const auto pose = optional(body, "pose");
+    const auto axes = optional(body, "axes");
+    if (pose.IsDefined() == axes.IsDefined()) {
+      error(body, w + ": give exactly one of 'pose: {roll, pitch, heading}' and "
+                      "'axes: {inner, middle, outer}'");
+    } else if (pose.IsDefined()) {
+      if (check_map(pose, w + ": pose")) {
+        check_keys(pose, w + ": pose", {"roll", "pitch", "heading"});
+        math::Euler e;
+        auto r = opt_number(pose, "roll", w + ": pose");
+        auto p = opt_number(pose, "pitch", w + ": pose");
+        auto h = opt_number(pose, "heading", w + ": pose");
+        e.roll_deg = r.value_or(0);
+        e.pitch_deg = p.value_or(0);
+        e.heading_deg = h.value_or(0);
+        s.pose = e;
+        label = "move pose " + pose_text(e);
+      }
+    } else if (check_map(axes, w + ": axes")) {
+      check_keys(axes, w + ": axes", {"inner", "middle", "outer"});
+      math::AxisAngles a{};
+      a.inner_deg = opt_number(axes, "inner", w + ": axes").value_or(0);
+      a.middle_deg = opt_number(axes, "middle", w + ": axes").value_or(0);
+      a.outer_deg = opt_number(axes, "outer", w + ": axes").value_or(0);
+      s.axes = a;
+      label = "move axes inner " + format_number(a.inner_deg) + " middle " +
+              format_number(a.middle_deg) + " outer " + format_number(a.outer_deg);
+    }
+    s.options.speed_dps = opt_number(body, "speed_dps", w);
+    s.options.accel_dps2 = opt_number(body, "accel_dps2", w);
+    if (auto t = opt_seconds(body, "timeout_s", w)) s.options.timeout = *t;
+    return s;
+  }
+  if (kind == "settle") {
+    check_keys(body, w, {"spread_deg", "window_s", "timeout_s"});
+    SettleStep s;
+    if (auto v = opt_number(body, "spread_deg", w)) s.options.spread_deg = *v;
+    if (auto t = opt_seconds(body, "window_s", w)) s.options.window = *t;
+    if (auto t = opt_seconds(body, "timeout_s", w)) s.options.timeout = *t;
+    return s;
+  }
+  if (kind == "capture") {
+    check_keys(body, w,
+               {"name", "duration_s", "max_lost_fraction", "max_spread_deg", "stale_after_s",
+                "require_aligned"});
+    CaptureStep s;
+    if (auto n = need_string(body, "name", w)) s.options.name = *n;
+    if (auto n = need(body, "duration_s", w); n.IsDefined())
+      if (auto t = opt_seconds(body, "duration_s", w)) s.options.duration = *t;
+    if (auto v = opt_number(body, "max_lost_fraction", w)) s.options.max_lost_fraction = *v;
+    if (auto v = opt_number(body, "max_spread_deg", w)) s.max_spread_deg = *v;
+    if (auto t = opt_seconds(body, "stale_after_s", w)) s.options.stale_after = *t;
+    if (auto b = optional(body, "require_aligned"); b.IsDefined())
+      if (auto v = as_bool(b, w + ": require_aligned")) s.options.require_aligned = *v;
+    label = "capture " + s.options.name;
+    return s;
+  }
+  if (kind == "compute") {
+    check_keys(body, w, {"method", "name", "capture", "before", "after", "x_up"});
+    ComputeStep s;
+    if (auto n = need_string(body, "name", w)) s.name = *n;
+    if (auto m = need_string(body, "method", w)) {
+      if (auto parsed = method_named(*m)) {
+        s.method = *parsed;
+        if (s.method == Method::rate_table) {
+          if (auto c = need_string(body, "capture", w + " " + *m)) s.capture = *c;
+          for (const char* k : {"before", "after", "x_up"})
+            if (optional(body, k).IsDefined())
+              error(body[k], w + ": '" + k + "' does not apply to rate-table (it takes 'capture')");
+        } else {
+          if (auto c = need_string(body, "before", w + " " + *m)) s.before = *c;
+          if (auto c = need_string(body, "after", w + " " + *m)) s.after = *c;
+          if (optional(body, "capture").IsDefined())
+            error(body["capture"],
+                  w + ": 'capture' does not apply to " + *m + " (it takes 'before' and 'after')");
+          if (auto x = optional(body, "x_up"); x.IsDefined()) {
+            if (s.method != Method::standing_reversal)
+              error(x, w + ": 'x_up' applies to standing-reversal only");
+            else if (auto v = as_bool(x, w + ": x_up"))
+              s.x_up = *v;
+          }
+        }
+      } else {
+        error(body["method"], w + ": unknown method '" + *m +
+                                  "'; methods: rate-table, level-reversal, standing-reversal, "
+                                  "roll-reversal");
+      }
+    }
+    label = "compute " + s.name;
+    return s;
+  }
+  if (kind == "estimate") {
+    check_keys(body, w, {"name", "captures"});
+    EstimateStep s;
+    if (auto n = need_string(body, "name", w)) s.name = *n;
+    if (auto c = need(body, "captures", w); c.IsDefined())
+      if (auto list = as_string_list(c, w + ": captures")) s.captures = *list;
+    label = "estimate " + s.name;
+    return s;
+  }
+  if (kind == "upload") {
+    check_keys(body, w, {"from", "off_s", "boot_timeout_s", "limit_deg"});
+    UploadStep s;
+    if (auto f = need_string(body, "from", w)) s.from = *f;
+    if (auto t = opt_seconds(body, "off_s", w)) s.off = *t;
+    if (auto t = opt_seconds(body, "boot_timeout_s", w)) s.boot_timeout = *t;
+    s.limit_deg = opt_number(body, "limit_deg", w);
+    label = "upload " + s.from;
+    return s;
+  }
+  if (kind == "power_cycle") {
+    check_keys(body, w, {"off_s", "boot_timeout_s"});
+    PowerCycleStep s;
+    if (auto t = opt_seconds(body, "off_s", w)) s.off = *t;
+    if (auto t = opt_seconds(body, "boot_timeout_s", w)) s.boot_timeout = *t;
+    label = "power_cycle";
+    return s;
+  }
+  if (kind == "verify") {
+    check_keys(body, w, {"name", "capture", "tolerance_deg"});
+    VerifyStep s;
+    if (auto n = need_string(body, "name", w)) s.name = *n;
+    if (auto c = need_string(body, "capture", w)) s.capture = *c;
+    if (auto t = optional(body, "tolerance_deg"); t.IsDefined()) {
+      auto resolved = resolve(t, w + ": tolerance_deg");
+      if (resolved && resolved->IsScalar()) {
+        if (auto v = as_number(t, w + ": tolerance_deg"))
+          s.tolerance_deg = Eigen::Vector3d::Constant(*v);
+      } else if (resolved && check_map(t, w + ": tolerance_deg")) {
+        check_keys(t, w + ": tolerance_deg", {"roll", "pitch", "yaw"});
+        auto r = need_number(t, "roll", w + ": tolerance_deg");
+        auto p = need_number(t, "pitch", w + ": tolerance_deg");
+        auto y = need_number(t, "yaw", w + ": tolerance_deg");
+        if (r && p && y) s.tolerance_deg = Eigen::Vector3d(*r, *p, *y);
+      }
+    }
+    label = "verify " + s.name;
+    return s;
+  }
+  // report
+  check_keys(body, w, {"compare", "final"});
+  ReportStep s;
+  if (auto c = optional(body, "compare"); c.IsDefined())
+    if (auto list = as_string_list(c, w + ": compare")) s.compare = *list;
+  if (auto f = optional(body, "final"); f.IsDefined())
+    if (auto v = as_string(f, w + ": final")) s.final_name = *v;
+  return s;
+}
+
+void Parser::parse(const YAML::Node& root, const Overrides& overrides, Procedure& out) {
+  if (!root.IsMap()) {
+    error(root, "a procedure is a map with name, parameters, setup, main and teardown; got " +
+                    describe(root));
+    return;
+  }
+  check_keys(root, "procedure",
+             {"name", "description", "parameters", "setup", "main", "teardown", "stop_on_failure"});
+  if (auto n = need(root, "name", "procedure"); n.IsDefined()) {
+    if (n.IsScalar())
+      out.name = n.Scalar();
+    else
+      error(n, "procedure: name: expected text, got " + describe(n));
+  }
+  if (auto d = optional(root, "description"); d.IsDefined()) out.description = d.Scalar();
+  if (auto s = optional(root, "stop_on_failure"); s.IsDefined())
+    if (auto v = as_bool(s, "procedure: stop_on_failure")) out.stop_on_failure = *v;
+  parse_parameters(root["parameters"], overrides, out);
+  out.setup = parse_steps(root["setup"], "setup");
+  out.main = parse_steps(root["main"], "main");
+  out.teardown = parse_steps(root["teardown"], "teardown");
+  if (!root["main"].IsDefined() || (root["main"].IsSequence() && root["main"].size() == 0))
+    error(root, "procedure: 'main' needs at least one step");
+}
+
+}  // namespace
+
+Loaded parse_procedure(std::string_view text, const std::string& file, const Overrides& overrides) {
+  Loaded loaded;
+  loaded.procedure.file = file;
+  loaded.procedure.source_text = std::string(text);
+  try {
+    const YAML::Node root = YAML::Load(std::string(text));
+    Parser parser(file, loaded.diagnostics);
+    parser.parse(root, overrides, loaded.procedure);
+  } catch (const YAML::Exception& e) {
+    loaded.diagnostics.push_back(
+        {file, e.mark.line >= 0 ? e.mark.line + 1 : 0, "not valid YAML: " + e.msg});
+  }
+  // A repeat reports the same mistake once per iteration: keep the first.
+  std::vector<Diagnostic> unique;
+  for (auto& d : loaded.diagnostics)
+    if (std::find(unique.begin(), unique.end(), d) == unique.end()) unique.push_back(d);
+  loaded.diagnostics = std::move(unique);
+  return loaded;
+}
+
+Result<Procedure> load_procedure(const std::string& path, const Overrides& overrides) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Error(Errc::not_found, path + ": cannot open the procedure file; check the path");
+  std::ostringstream text;
+  text << in.rdbuf();
+  auto loaded = parse_procedure(text.str(), path, overrides);
+  if (!loaded.ok()) return Error(Errc::invalid_argument, to_string(loaded.diagnostics));
+  return std::move(loaded.procedure);
+}
+
+Validation validate_text(std::string_view text, const std::string& file, const Overrides& overrides,
+                         const RigLimits& limits) {
+  Validation out;
+  auto loaded = parse_procedure(text, file, overrides);
+  out.diagnostics = std::move(loaded.diagnostics);
+  // Steps with mistakes are kept with what could be read, so the rig checks still run.
+  auto more = validate(loaded.procedure, limits);
+  for (auto& d : more)
+    if (std::find(out.diagnostics.begin(), out.diagnostics.end(), d) == out.diagnostics.end())
+      out.diagnostics.push_back(std::move(d));
+  std::stable_sort(out.diagnostics.begin(), out.diagnostics.end(),
+                   [](const Diagnostic& a, const Diagnostic& b) { return a.line < b.line; });
+  out.procedure = std::move(loaded.procedure);
+  return out;
+}
+
+Validation validate_file(const std::string& path, const Overrides& overrides,
+                         const RigLimits& limits) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    Validation out;
+    out.diagnostics.push_back({path, 0, "cannot open the procedure file; check the path"});
+    return out;
+  }
+  std::ostringstream text;
+  text << in.rdbuf();
+  return validate_text(text.str(), path, overrides, limits);
+}
+
+}  // namespace rig::procedure

@@ -1,0 +1,229 @@
+#pragma once
+// A calibration procedure: the YAML language (docs/procedures.md), its loader and its validator.
+//
+// Loading turns a file into a `Procedure` whose steps are concrete: parameters (`${name}`) are
+// replaced by their values (defaults, or `--set name=value` overrides typed by the parameter's
+// declared type), `repeat` loops are expanded, and every value has been type-checked. Validating
+// then checks what needs the rig: poses reachable through the table kinematics and within each
+// axis' travel, speeds and accelerations within the rig's limits, names defined before they are
+// used, capture names unique, uploads from a source that gives all three axes. Nothing moves
+// before both passed. Every problem is a `Diagnostic` with file:line (1-based), and all of them
+// are collected, not only the first.
+//
+// Worked example (what `rigctl validate FILE --set capture_s=3` does):
+//
+//   rig::procedure::RigLimits limits{.geometry = rig.table_geometry()};
+//   limits.travel[1] = {.min_deg = -95, .max_deg = 95};          // middle axis
+//   auto checked = rig::procedure::validate_file("procedures/full-calibration.yaml",
+//                                                {{"capture_s", "3"}}, limits);
+//   if (!checked.ok()) {
+//     for (const auto& d : checked.diagnostics) std::cerr << d.to_string() << '\n';
+//     // procedures/full-calibration.yaml:14: move: pose pitch 120 is outside [-90, 90]
+//     return 1;
+//   }
+//   run(*checked.procedure);
+//
+// Or in two steps, when the procedure is needed even without a rig (for `rigctl replay`):
+//
+//   auto procedure = rig::procedure::load_procedure("procedures/x.yaml", {});
+//   if (!procedure) { std::cerr << procedure.error().message() << '\n'; return 1; }
+//   auto problems = rig::procedure::validate(*procedure, limits);   // empty: valid
+#include <Eigen/Core>
+#include <array>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <variant>
+#include <vector>
+
+#include "rig/base/result.hpp"
+#include "rig/math/attitude.hpp"
+#include "rig/math/table_kinematics.hpp"
+#include "rig/procedure/rig_ops.hpp"
+
+namespace rig::procedure {
+
+/// Where something was written: file and 1-based line (0 when there is no line).
+struct SourceLocation {
+  std::string file;
+  int line = 0;
+};
+
+/// One problem found while loading or validating, for a person to fix.
+struct Diagnostic {
+  std::string file;
+  int line = 0;  ///< 1-based; 0 when the problem is not on a line (file missing)
+  std::string message;
+
+  /// "procedures/x.yaml:14: move: pose pitch 120 is outside [-90, 90]"
+  std::string to_string() const;
+  bool operator==(const Diagnostic&) const = default;
+};
+
+/// All diagnostics, one per line: the message of a failed `load_procedure`.
+std::string to_string(const std::vector<Diagnostic>& diagnostics);
+
+/// `--set name=value` overrides; each value is parsed as the parameter's declared type
+/// ("3.5" for a number, "true" for a bool, "[0, 90, 180]" for a list, anything for a string).
+using Overrides = std::map<std::string, std::string>;
+
+enum class ParameterType { number, string, boolean, list };
+std::string_view to_string(ParameterType type);
+
+struct Parameter {
+  std::string name;
+  ParameterType type = ParameterType::number;
+  nlohmann::json value;  ///< the value the run uses: the default or the override
+  bool overridden = false;
+  std::string unit;
+  std::string description;
+  std::optional<double> min, max;
+  SourceLocation where;
+};
+
+enum class Method { rate_table, level_reversal, standing_reversal, roll_reversal };
+/// "rate-table", "level-reversal", "standing-reversal", "roll-reversal" (the YAML spelling).
+std::string_view to_string(Method method);
+/// Which canonical axes a method observes: {roll, pitch, yaw}.
+std::array<bool, 3> observed_axes(Method method);
+
+struct PowerStep {
+  bool on = true;
+};
+struct WaitInsStep {
+  InsCondition until = InsCondition::aligned;
+  Seconds timeout{120};
+};
+/// Exactly one of `pose` (housing attitude, through the kinematics) and `axes` is set.
+struct MoveStep {
+  std::optional<math::Euler> pose;
+  std::optional<math::AxisAngles> axes;
+  MoveOptions options;
+};
+struct SettleStep {
+  SettleOptions options;
+};
+struct CaptureStep {
+  CaptureOptions options;
+  double max_spread_deg = 0.05;  ///< measurement limit on the capture's spread
+};
+struct ComputeStep {
+  Method method = Method::rate_table;
+  std::string name;
+  std::string capture;  ///< rate-table
+  std::string before;   ///< reversal methods
+  std::string after;
+  bool x_up = true;  ///< standing-reversal: housing x axis points up
+};
+struct EstimateStep {
+  std::string name;
+  std::vector<std::string> captures;
+};
+struct UploadStep {
+  std::string from;                 ///< a compute (rate-table) or estimate name
+  Seconds off{2};                   ///< power-off time of the re-power
+  Seconds boot_timeout{30};         ///< until the INS booted again
+  std::optional<double> limit_deg;  ///< per-axis limit; default RigLimits/RunOptions
+};
+struct PowerCycleStep {
+  Seconds off{2};
+  Seconds boot_timeout{30};
+};
+struct VerifyStep {
+  std::string name;
+  std::string capture;
+  std::optional<Eigen::Vector3d> tolerance_deg;  ///< roll, pitch, yaw; default RunOptions
+};
+struct ReportStep {
+  std::vector<std::string> compare;  ///< compute/estimate names for the comparison table
+  std::string final_name;            ///< the result reported as the misalignment ("" = default)
+};
+
+using StepAction =
+    std::variant<PowerStep, WaitInsStep, MoveStep, SettleStep, CaptureStep, ComputeStep,
+                 EstimateStep, UploadStep, PowerCycleStep, VerifyStep, ReportStep>;
+
+/// The YAML key of a step kind: "power", "wait_ins", "move", ..., "report".
+std::string_view step_kind(const StepAction& action);
+
+struct Step {
+  std::string name;  ///< the step's `name:` or one made from what it does ("capture roll180")
+  std::optional<bool> stop_on_failure;  ///< unset: the procedure's
+  SourceLocation where;
+  StepAction action;
+
+  std::string_view kind() const { return step_kind(action); }
+};
+
+enum class Phase { setup, main, teardown };
+std::string_view to_string(Phase phase);
+
+struct Procedure {
+  std::string name;
+  std::string description;
+  std::string file;         ///< the path it was loaded from (or the name given to load_text)
+  std::string source_text;  ///< the YAML as read, kept for the session
+  std::vector<Parameter> parameters;
+  std::vector<Step> setup, main, teardown;  ///< repeats expanded, parameters substituted
+  bool stop_on_failure = true;
+
+  const std::vector<Step>& steps(Phase phase) const;
+  /// The parameter values the run uses, {name: value}.
+  nlohmann::json parameter_values() const;
+};
+
+/// What a file gave: the procedure (as far as it could be read) and every problem found.
+struct Loaded {
+  Procedure procedure;
+  std::vector<Diagnostic> diagnostics;
+  bool ok() const { return diagnostics.empty(); }
+};
+
+/// Parses YAML text; `file` names it in diagnostics. Never throws.
+///   auto loaded = parse_procedure("name: x\nmain:\n  - power: {on: true}\n", "x.yaml", {});
+///   // loaded.ok(), loaded.procedure.main[0].kind() == "power"
+Loaded parse_procedure(std::string_view text, const std::string& file, const Overrides& overrides);
+
+/// Reads and parses a file. The error (Errc::invalid_argument, or not_found when the file is
+/// missing) lists every diagnostic, one "file:line: message" per line.
+Result<Procedure> load_procedure(const std::string& path, const Overrides& overrides);
+
+/// Travel of one table axis; unset bounds = unlimited (a continuous axis).
+struct AxisTravel {
+  std::optional<double> min_deg;
+  std::optional<double> max_deg;
+};
+
+/// What the validator knows about the rig: its geometry and soft limits.
+struct RigLimits {
+  math::TableGeometry geometry{};
+  std::array<AxisTravel, 3> travel{};  ///< index: inner, middle, outer
+  double max_speed_dps = 60;
+  double max_accel_dps2 = 60;
+  double misalignment_limit_deg = 1.0;  ///< per axis, for uploads
+};
+
+/// Checks everything that needs the rig or the whole procedure (names, poses, limits, upload
+/// sources). Empty: valid.
+///   auto problems = validate(procedure, limits);
+///   // {"x.yaml:9: compute m1: capture 'roll180' is not defined before this step"}
+std::vector<Diagnostic> validate(const Procedure& procedure, const RigLimits& limits);
+
+struct Validation {
+  std::optional<Procedure> procedure;  ///< set when the file could be read, even if invalid
+  std::vector<Diagnostic> diagnostics;
+  bool ok() const { return procedure.has_value() && diagnostics.empty(); }
+  /// Every diagnostic, one per line ("valid" when there is none).
+  std::string message() const;
+};
+
+/// Load + validate: what `rigctl validate FILE --set k=v` and `procedure.validate` call.
+Validation validate_file(const std::string& path, const Overrides& overrides,
+                         const RigLimits& limits);
+/// The same for text (tests, the control API when it is handed a document).
+Validation validate_text(std::string_view text, const std::string& file, const Overrides& overrides,
+                         const RigLimits& limits);
+
+}  // namespace rig::procedure

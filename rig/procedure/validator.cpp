@@ -1,0 +1,243 @@
+#include <algorithm>
+#include <cmath>
+#include <set>
+#include <sstream>
+
+#include "rig/procedure/procedure.hpp"
+
+namespace rig::procedure {
+namespace {
+
+std::string num(double v) {
+  std::ostringstream out;
+  out.precision(10);
+  out << v;
+  return out.str();
+}
+
+std::string range_text(const AxisTravel& t) {
+  return "[" + (t.min_deg ? num(*t.min_deg) : std::string("-inf")) + ", " +
+         (t.max_deg ? num(*t.max_deg) : std::string("inf")) + "]";
+}
+
+bool within(const AxisTravel& t, double angle) {
+  return (!t.min_deg || angle >= *t.min_deg - 1e-9) && (!t.max_deg || angle <= *t.max_deg + 1e-9);
+}
+
+/// An axis angle is reachable if it, or the same angle one turn either way, is within travel.
+bool reachable(const AxisTravel& t, double angle) {
+  return within(t, angle) || within(t, angle - 360) || within(t, angle + 360);
+}
+
+constexpr std::array<const char*, 3> kAxisNames = {"inner", "middle", "outer"};
+
+class Checker {
+ public:
+  Checker(const RigLimits& limits, std::vector<Diagnostic>& out) : limits_(limits), out_(out) {}
+
+  void check(const Step& step) {
+    step_ = &step;
+    std::visit([this](const auto& action) { this->on(action); }, step.action);
+  }
+
+ private:
+  void error(const std::string& message) {
+    out_.push_back({step_->where.file, step_->where.line, message});
+  }
+  std::string who(const std::string& name) const {
+    return std::string(step_->kind()) + (name.empty() ? "" : " " + name);
+  }
+  std::string known_captures() const {
+    std::vector<std::string> names(captures_.begin(), captures_.end());
+    if (names.empty()) return "none";
+    std::string out;
+    for (const auto& n : captures_order_)
+      out += (out.empty() ? "" : ", ") + n;
+    return out;
+  }
+  bool need_capture(const std::string& what, const std::string& name) {
+    if (name.empty()) return false;  // already reported by the loader
+    if (captures_.count(name)) return true;
+    error(what + ": capture '" + name +
+          "' is not defined before this step (captures so far: " + known_captures() + ")");
+    return false;
+  }
+  void check_travel(const std::string& what, const math::AxisAngles& axes) {
+    const std::array<double, 3> a = {axes.inner_deg, axes.middle_deg, axes.outer_deg};
+    for (int i = 0; i < 3; ++i) {
+      if (i == 1 && limits_.geometry.axes == 2) continue;
+      if (!reachable(limits_.travel[i], a[i]))
+        error(what + " needs the " + kAxisNames[i] + " axis at " + num(a[i]) +
+              " deg, outside its travel " + range_text(limits_.travel[i]));
+    }
+  }
+  void check_rates(const MoveOptions& o) {
+    if (o.speed_dps && (*o.speed_dps <= 0 || *o.speed_dps > limits_.max_speed_dps))
+      error("move: speed_dps " + num(*o.speed_dps) + " is outside (0, " +
+            num(limits_.max_speed_dps) + "], the rig's speed limit");
+    if (o.accel_dps2 && (*o.accel_dps2 <= 0 || *o.accel_dps2 > limits_.max_accel_dps2))
+      error("move: accel_dps2 " + num(*o.accel_dps2) + " is outside (0, " +
+            num(limits_.max_accel_dps2) + "], the rig's acceleration limit");
+  }
+
+  void on(const PowerStep&) {}
+  void on(const WaitInsStep&) {}
+  void on(const MoveStep& s) {
+    check_rates(s.options);
+    if (s.pose) {
+      const auto& p = *s.pose;
+      const std::string text = "pose (roll " + num(p.roll_deg) + ", pitch " + num(p.pitch_deg) +
+                               ", heading " + num(p.heading_deg) + ")";
+      if (p.pitch_deg < -90 || p.pitch_deg > 90) {
+        error("move: pose pitch " + num(p.pitch_deg) + " is outside [-90, 90]");
+        return;
+      }
+      auto axes = math::axes_for_housing_attitude(limits_.geometry, math::dcm_from_euler(p));
+      if (!axes) {
+        error("move: " + text + " is not reachable on this table: " + axes.error().message());
+        return;
+      }
+      check_travel("move: " + text, *axes);
+    } else if (s.axes) {
+      if (limits_.geometry.axes == 2 && std::abs(s.axes->middle_deg) > 1e-9)
+        error("move: axes middle " + num(s.axes->middle_deg) +
+              ": this is a 2-axis table without a middle axis; leave middle out");
+      check_travel("move: axes", *s.axes);
+    }
+  }
+  void on(const SettleStep& s) {
+    if (s.options.spread_deg <= 0)
+      error("settle: spread_deg must be above 0, got " + num(s.options.spread_deg));
+    if (s.options.window >= s.options.timeout)
+      error("settle: window_s " + num(s.options.window.count()) +
+            " must be shorter than timeout_s " + num(s.options.timeout.count()));
+  }
+  void on(const CaptureStep& s) {
+    const auto& name = s.options.name;
+    if (s.options.max_lost_fraction < 0 || s.options.max_lost_fraction > 1)
+      error(who(name) + ": max_lost_fraction " + num(s.options.max_lost_fraction) +
+            " is outside [0, 1]");
+    if (s.max_spread_deg <= 0)
+      error(who(name) + ": max_spread_deg must be above 0, got " + num(s.max_spread_deg));
+    if (name.empty()) return;
+    if (captures_.count(name)) {
+      error(who(name) + ": capture name '" + name +
+            "' is used twice; capture names must be unique (in a repeat, put the variable in "
+            "the name, e.g. name: h${heading})");
+      return;
+    }
+    captures_.insert(name);
+    captures_order_.push_back(name);
+  }
+  void define_result(const std::string& name, std::array<bool, 3> axes, const std::string& what) {
+    if (name.empty()) return;
+    if (results_.count(name)) {
+      error(who(name) + ": result name '" + name +
+            "' is already used by an earlier compute or estimate; give each its own name");
+      return;
+    }
+    results_[name] = {axes, what};
+  }
+  void on(const ComputeStep& s) {
+    if (s.method == Method::rate_table) {
+      need_capture(who(s.name), s.capture);
+    } else {
+      need_capture(who(s.name), s.before);
+      need_capture(who(s.name), s.after);
+      if (!s.before.empty() && s.before == s.after)
+        error(who(s.name) + ": before and after are the same capture '" + s.before +
+              "'; a reversal needs two captures 180 deg apart");
+    }
+    define_result(s.name, observed_axes(s.method), std::string(to_string(s.method)));
+  }
+  void on(const EstimateStep& s) {
+    if (s.captures.size() < 2)
+      error(who(s.name) + ": needs at least 2 captures at different poses, got " +
+            std::to_string(s.captures.size()));
+    std::set<std::string> seen;
+    for (const auto& c : s.captures) {
+      if (!seen.insert(c).second) error(who(s.name) + ": capture '" + c + "' is listed twice");
+      need_capture(who(s.name), c);
+    }
+    define_result(s.name, {true, true, true}, "multi-pose estimate");
+  }
+  bool need_full_result(const std::string& what, const std::string& name) {
+    if (name.empty()) return false;
+    const auto r = results_.find(name);
+    if (r == results_.end()) {
+      std::string known;
+      for (const auto& [k, v] : results_)
+        known += (known.empty() ? "" : ", ") + k;
+      error(what + ": '" + name + "' is not a compute or estimate defined before this step (" +
+            (known.empty() ? "none so far" : "defined so far: " + known) + ")");
+      return false;
+    }
+    const auto& axes = r->second.axes;
+    if (!(axes[0] && axes[1] && axes[2])) {
+      std::vector<std::string> have;
+      for (int i = 0; i < 3; ++i)
+        if (axes[i]) have.push_back(i == 0 ? "roll" : i == 1 ? "pitch" : "yaw");
+      std::string list;
+      for (const auto& h : have)
+        list += (list.empty() ? "" : " and ") + h;
+      error(what + ": '" + name + "' (" + r->second.what + ") gives " + list +
+            " only; it needs all three axes: use a rate-table compute or an estimate");
+      return false;
+    }
+    return true;
+  }
+  void on(const UploadStep& s) {
+    need_full_result("upload", s.from);
+    if (s.limit_deg && (*s.limit_deg <= 0 || *s.limit_deg > limits_.misalignment_limit_deg))
+      error("upload: limit_deg " + num(*s.limit_deg) + " is outside (0, " +
+            num(limits_.misalignment_limit_deg) + "], the rig's misalignment limit");
+  }
+  void on(const PowerCycleStep&) {}
+  void on(const VerifyStep& s) {
+    need_capture(who(s.name), s.capture);
+    if (s.tolerance_deg && (s.tolerance_deg->array() <= 0).any())
+      error(who(s.name) + ": every tolerance_deg must be above 0");
+    if (!s.name.empty() && !verifies_.insert(s.name).second)
+      error(who(s.name) + ": verify name '" + s.name + "' is used twice");
+  }
+  void on(const ReportStep& s) {
+    for (const auto& name : s.compare) {
+      if (!results_.count(name)) {
+        std::string known;
+        for (const auto& [k, v] : results_)
+          known += (known.empty() ? "" : ", ") + k;
+        error("report: compare: '" + name + "' is not a compute or estimate defined before " +
+              "this step (" + (known.empty() ? "none so far" : "defined so far: " + known) + ")");
+      }
+    }
+    if (!s.final_name.empty()) need_full_result("report: final", s.final_name);
+  }
+
+  struct ResultInfo {
+    std::array<bool, 3> axes;
+    std::string what;
+  };
+  const RigLimits& limits_;
+  std::vector<Diagnostic>& out_;
+  const Step* step_ = nullptr;
+  std::set<std::string> captures_;
+  std::vector<std::string> captures_order_;
+  std::map<std::string, ResultInfo> results_;
+  std::set<std::string> verifies_;
+};
+
+}  // namespace
+
+std::vector<Diagnostic> validate(const Procedure& procedure, const RigLimits& limits) {
+  std::vector<Diagnostic> out;
+  Checker checker(limits, out);
+  for (auto phase : {Phase::setup, Phase::main, Phase::teardown})
+    for (const auto& step : procedure.steps(phase))
+      checker.check(step);
+  std::vector<Diagnostic> unique;
+  for (auto& d : out)
+    if (std::find(unique.begin(), unique.end(), d) == unique.end()) unique.push_back(d);
+  return unique;
+}
+
+}  // namespace rig::procedure

@@ -1,0 +1,261 @@
+// The loader and validator: one YAML fixture per kind of mistake, each asserting file:line and
+// the message a person reads.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "rig/procedure/procedure.hpp"
+
+namespace rp = rig::procedure;
+
+namespace {
+
+rp::RigLimits sim_limits() {
+  rp::RigLimits limits;  // 3 axes, zero survey, continuous inner and outer
+  limits.travel[1] = {.min_deg = -95, .max_deg = 95};
+  return limits;
+}
+
+rp::Validation check(const std::string& text, const rp::Overrides& overrides = {},
+                     const rp::RigLimits& limits = sim_limits()) {
+  return rp::validate_text(text, "x.yaml", overrides, limits);
+}
+
+/// Asserts there is a diagnostic on `line` whose message contains `text`.
+::testing::AssertionResult has(const rp::Validation& v, int line, const std::string& text) {
+  for (const auto& d : v.diagnostics)
+    if (d.file == "x.yaml" && d.line == line && d.message.find(text) != std::string::npos)
+      return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure()
+         << "no diagnostic at line " << line << " containing '" << text << "'; got:\n"
+         << v.message();
+}
+
+const char* kGood = R"(name: good
+description: a small valid procedure
+parameters:
+  capture_s: {default: 3, type: number, unit: s, min: 0.5, max: 60}
+  headings: {default: [0, 180], type: list}
+setup:
+  - power: {on: true}
+  - wait_ins: {until: aligned, timeout_s: 30}
+main:
+  - repeat:
+      over: {heading: "${headings}"}
+      steps:
+        - move: {pose: {roll: 0, pitch: 0, heading: "${heading}"}, speed_dps: 30}
+        - capture: {name: "h${heading}", duration_s: "${capture_s}"}
+  - move: {pose: {roll: 180, pitch: 0, heading: 0}}
+  - capture: {name: roll180, duration_s: "${capture_s}"}
+  - compute: {method: rate-table, name: m1, capture: roll180}
+  - compute: {method: level-reversal, name: m2, before: h0, after: h180}
+  - upload: {from: m1}
+  - report: {compare: [m1, m2], final: m1}
+teardown:
+  - power: {on: false}
+)";
+
+}  // namespace
+
+TEST(ProcedureLoad, GoodProcedureExpandsRepeatsAndSubstitutesParameters) {
+  auto v = check(kGood);
+  ASSERT_TRUE(v.ok()) << v.message();
+  const auto& p = *v.procedure;
+  EXPECT_EQ(p.name, "good");
+  ASSERT_EQ(p.setup.size(), 2u);
+  ASSERT_EQ(p.main.size(), 10u);
+  const auto& move = std::get<rp::MoveStep>(p.main[2].action);
+  ASSERT_TRUE(move.pose);
+  EXPECT_DOUBLE_EQ(move.pose->heading_deg, 180);
+  EXPECT_EQ(p.main[2].where.line, 13);  // the line inside the repeat
+  EXPECT_EQ(std::get<rp::CaptureStep>(p.main[3].action).options.name, "h180");
+  EXPECT_DOUBLE_EQ(std::get<rp::CaptureStep>(p.main[3].action).options.duration.count(), 3);
+  EXPECT_EQ(p.main[3].name, "capture h180");
+  EXPECT_EQ(p.parameter_values()["capture_s"], 3.0);
+}
+
+TEST(ProcedureLoad, OverridesAreTypedByTheDeclaredType) {
+  auto v = check(kGood, {{"capture_s", "7.5"}, {"headings", "[0, 90, 180]"}});
+  ASSERT_TRUE(v.ok()) << v.message();
+  EXPECT_EQ(v.procedure->main.size(), 12u);
+  EXPECT_DOUBLE_EQ(std::get<rp::CaptureStep>(v.procedure->main[1].action).options.duration.count(),
+                   7.5);
+  EXPECT_TRUE(v.procedure->parameters[0].overridden);
+}
+
+TEST(ProcedureLoad, UnknownOverrideIsAnError) {
+  auto v = check(kGood, {{"captur_s", "3"}});
+  EXPECT_TRUE(has(v, 4, "--set captur_s=3: the procedure has no parameter 'captur_s'"));
+}
+
+TEST(ProcedureLoad, OverrideOfTheWrongTypeOrOutOfRangeIsAnError) {
+  EXPECT_TRUE(has(check(kGood, {{"capture_s", "long"}}), 4,
+                  "parameter 'capture_s': --set capture_s=long value 'long' is not a number"));
+  EXPECT_TRUE(has(check(kGood, {{"capture_s", "100"}}), 4, "100 is above max 60"));
+  EXPECT_TRUE(has(check(kGood, {{"headings", "5"}}), 5, "is not a list"));
+}
+
+TEST(ProcedureLoad, NotYaml) {
+  auto v = check("name: x\nmain:\n  - power: {on: true\n");
+  ASSERT_FALSE(v.ok());
+  EXPECT_NE(v.diagnostics[0].message.find("not valid YAML"), std::string::npos) << v.message();
+  EXPECT_GT(v.diagnostics[0].line, 0);
+}
+
+TEST(ProcedureLoad, UnknownStep) {
+  auto v = check("name: x\nmain:\n  - power: {on: true}\n  - rotate: {by: 90}\n");
+  EXPECT_TRUE(has(v, 4, "unknown step 'rotate'; steps: power, wait_ins"));
+}
+
+TEST(ProcedureLoad, UnknownKeysAtEveryLevel) {
+  auto v = check(
+      "name: x\nauthor: me\nmain:\n"
+      "  - move: {pose: {roll: 0, pich: 3}}\n"
+      "  - capture: {name: a, duration_s: 2, lenght: 4}\n");
+  EXPECT_TRUE(has(v, 2, "procedure: unknown key 'author'"));
+  EXPECT_TRUE(has(v, 4, "move: pose: unknown key 'pich'; allowed keys: roll, pitch, heading"));
+  EXPECT_TRUE(has(v, 5, "capture: unknown key 'lenght'"));
+}
+
+TEST(ProcedureLoad, WrongTypes) {
+  auto v = check(
+      "name: x\nmain:\n"
+      "  - power: {on: maybe}\n"
+      "  - move: {pose: {roll: fast}}\n"
+      "  - capture: {name: [a, b], duration_s: 2}\n"
+      "  - settle: {spread_deg: 0.01, window_s: -1}\n");
+  EXPECT_TRUE(has(v, 3, "power: on: expected true or false, got 'maybe'"));
+  EXPECT_TRUE(has(v, 4, "move: pose: roll: expected a number, got 'fast'"));
+  EXPECT_TRUE(has(v, 5, "capture: name: expected text, got a list"));
+  EXPECT_TRUE(has(v, 6, "settle: window_s must be above 0 s, got -1"));
+}
+
+TEST(ProcedureLoad, MissingRequiredKeys) {
+  auto v = check(
+      "name: x\nmain:\n"
+      "  - capture: {duration_s: 2}\n"
+      "  - wait_ins: {timeout_s: 3}\n"
+      "  - compute: {method: level-reversal, name: m, before: a}\n");
+  EXPECT_TRUE(has(v, 3, "capture: missing required key 'name'"));
+  EXPECT_TRUE(has(v, 4, "wait_ins: missing required key 'until'"));
+  EXPECT_TRUE(has(v, 5, "compute level-reversal: missing required key 'after'"));
+  EXPECT_TRUE(has(check("description: no name\nmain:\n  - power: {on: true}\n"), 1,
+                  "procedure: missing required key 'name'"));
+  EXPECT_TRUE(has(check("name: x\nsetup:\n  - power: {on: true}\n"), 1,
+                  "procedure: 'main' needs at least one step"));
+}
+
+TEST(ProcedureLoad, UndefinedParameter) {
+  auto v = check("name: x\nmain:\n  - capture: {name: a, duration_s: \"${capture_time}\"}\n");
+  EXPECT_TRUE(has(v, 3, "capture: duration_s: undefined parameter '${capture_time}'"));
+}
+
+TEST(ProcedureLoad, TwoKindsInOneStepAndBadMethod) {
+  auto v = check(
+      "name: x\nmain:\n"
+      "  - power: {on: true}\n    move: {pose: {roll: 0}}\n"
+      "  - compute: {method: rate-tabel, name: m, capture: a}\n");
+  EXPECT_TRUE(has(v, 4, "one step per list item: found both 'power' and 'move'"));
+  EXPECT_TRUE(has(v, 5, "compute: unknown method 'rate-tabel'; methods: rate-table"));
+}
+
+TEST(ProcedureValidate, PoseOutsidePitchRange) {
+  auto v = check("name: x\nmain:\n  - move: {pose: {roll: 0, pitch: 120, heading: 0}}\n");
+  EXPECT_TRUE(has(v, 3, "move: pose pitch 120 is outside [-90, 90]"));
+}
+
+TEST(ProcedureValidate, PoseOutsideAxisTravel) {
+  auto limits = sim_limits();
+  limits.travel[1] = {.min_deg = -45, .max_deg = 45};
+  auto v =
+      check("name: x\nmain:\n  - move: {pose: {roll: 0, pitch: 60, heading: 0}}\n", {}, limits);
+  EXPECT_TRUE(has(v, 3,
+                  "move: pose (roll 0, pitch 60, heading 0) needs the middle axis at 60 deg, "
+                  "outside its travel [-45, 45]"));
+}
+
+TEST(ProcedureValidate, UnreachablePoseOnTwoAxisTable) {
+  auto limits = sim_limits();
+  limits.geometry.axes = 2;
+  auto v = check(
+      "name: x\nmain:\n  - move: {pose: {roll: 0, pitch: 90, heading: 0}}\n"
+      "  - move: {axes: {inner: 0, middle: 10}}\n",
+      {}, limits);
+  EXPECT_TRUE(has(v, 3, "move: pose (roll 0, pitch 90, heading 0) is not reachable on this table"));
+  EXPECT_TRUE(has(v, 4, "this is a 2-axis table without a middle axis"));
+}
+
+TEST(ProcedureValidate, SpeedOverLimit) {
+  auto v = check("name: x\nmain:\n  - move: {axes: {inner: 10}, speed_dps: 200}\n");
+  EXPECT_TRUE(has(v, 3, "move: speed_dps 200 is outside (0, 60], the rig's speed limit"));
+}
+
+TEST(ProcedureValidate, ComputeBeforeItsCapture) {
+  auto v = check(
+      "name: x\nmain:\n"
+      "  - compute: {method: rate-table, name: m1, capture: roll180}\n"
+      "  - capture: {name: roll180, duration_s: 2}\n");
+  EXPECT_TRUE(has(v, 3,
+                  "compute m1: capture 'roll180' is not defined before this step (captures so "
+                  "far: none)"));
+}
+
+TEST(ProcedureValidate, DuplicateCaptureNamesAfterLoopExpansion) {
+  auto v = check(
+      "name: x\nmain:\n  - repeat:\n      over: {heading: [0, 90]}\n      steps:\n"
+      "        - move: {pose: {heading: \"${heading}\"}}\n"
+      "        - capture: {name: level, duration_s: 2}\n");
+  EXPECT_TRUE(has(v, 7, "capture level: capture name 'level' is used twice"));
+}
+
+TEST(ProcedureValidate, UploadFromUnknownOrPartialSource) {
+  auto v = check(
+      "name: x\nmain:\n"
+      "  - capture: {name: a, duration_s: 2}\n"
+      "  - capture: {name: b, duration_s: 2}\n"
+      "  - compute: {method: level-reversal, name: m2, before: a, after: b}\n"
+      "  - upload: {from: m2}\n"
+      "  - upload: {from: m9}\n"
+      "  - report: {compare: [m2, m7], final: m2}\n");
+  EXPECT_TRUE(has(v, 6,
+                  "upload: 'm2' (level-reversal) gives roll and pitch only; it needs all three "
+                  "axes"));
+  EXPECT_TRUE(has(v, 7, "upload: 'm9' is not a compute or estimate defined before this step"));
+  EXPECT_TRUE(has(v, 8, "report: compare: 'm7' is not a compute or estimate"));
+  EXPECT_TRUE(has(v, 8, "report: final: 'm2' (level-reversal) gives roll and pitch only"));
+}
+
+TEST(ProcedureValidate, EstimateAndVerifyReferences) {
+  auto v = check(
+      "name: x\nmain:\n"
+      "  - capture: {name: a, duration_s: 2}\n"
+      "  - estimate: {name: mp, captures: [a]}\n"
+      "  - verify: {name: v1, capture: nowhere, tolerance_deg: {roll: 0.1, pitch: 0.1, yaw: 0}}\n"
+      "  - compute: {method: rate-table, name: mp, capture: a}\n");
+  EXPECT_TRUE(has(v, 4, "estimate mp: needs at least 2 captures at different poses, got 1"));
+  EXPECT_TRUE(has(v, 5, "verify v1: capture 'nowhere' is not defined before this step"));
+  EXPECT_TRUE(has(v, 5, "verify v1: every tolerance_deg must be above 0"));
+  EXPECT_TRUE(has(v, 6, "compute mp: result name 'mp' is already used"));
+}
+
+TEST(ProcedureValidate, AllErrorsAreCollectedNotOnlyTheFirst) {
+  auto v = check(
+      "name: x\nmain:\n"
+      "  - move: {pose: {pitch: 100}}\n"
+      "  - capture: {name: a, duration_s: 2, colour: red}\n"
+      "  - compute: {method: rate-table, name: m, capture: b}\n");
+  EXPECT_EQ(v.diagnostics.size(), 3u) << v.message();
+  EXPECT_TRUE(has(v, 3, "pitch 100 is outside"));
+  EXPECT_TRUE(has(v, 4, "unknown key 'colour'"));
+  EXPECT_TRUE(has(v, 5, "capture 'b' is not defined"));
+  EXPECT_EQ(v.diagnostics[0].to_string(), "x.yaml:3: move: pose pitch 100 is outside [-90, 90]");
+}
+
+TEST(ProcedureLoad, MissingFile) {
+  auto v = rp::validate_file("/nonexistent/p.yaml", {}, sim_limits());
+  ASSERT_FALSE(v.ok());
+  EXPECT_NE(v.message().find("/nonexistent/p.yaml: cannot open"), std::string::npos);
+  auto p = rp::load_procedure("/nonexistent/p.yaml", {});
+  ASSERT_FALSE(p);
+  EXPECT_TRUE(p.error() == rig::Errc::not_found);
+}
