@@ -1,0 +1,379 @@
+#include "drivers/can/socketcand_bus.hpp"
+
+#include <algorithm>
+#include <array>
+#include <boost/asio/connect.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/post.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/write.hpp>
+#include <deque>
+#include <optional>
+
+#include "drivers/can/bus_core.hpp"
+#include "drivers/can/socketcand_codec.hpp"
+
+namespace rig::can {
+
+namespace asio = boost::asio;
+using tcp = asio::ip::tcp;
+using boost::system::error_code;
+using Clock = std::chrono::steady_clock;
+
+struct SocketcandBus::Impl : std::enable_shared_from_this<SocketcandBus::Impl> {
+  enum class State { closed, connecting, wait_hi, wait_open_ok, wait_raw_ok, up, backoff };
+
+  Impl(asio::any_io_executor ex, SocketcandConfig cfg)
+      : executor(ex),
+        config(std::move(cfg)),
+        resolver(ex),
+        socket(ex),
+        step_timer(ex),
+        keepalive_timer(ex),
+        backoff_timer(ex) {}
+
+  asio::any_io_executor executor;
+  SocketcandConfig config;
+  tcp::resolver resolver;
+  tcp::socket socket;
+  asio::steady_timer step_timer, keepalive_timer, backoff_timer;
+  State state = State::closed;
+  std::uint64_t generation = 0;  // bumps on every (re)connect and close; stale handlers return
+  bool ever_up = false;          // false until the first open() completed
+  std::function<void(Result<void>)> open_done;
+  BusCore core;
+  socketcand::Framer framer;
+  std::array<char, 4096> read_buffer{};
+  struct Pending {
+    std::string text;
+    std::optional<Frame> frame;
+  };
+  std::deque<Pending> write_queue;
+  bool writing = false;
+  bool reported_drop = false;
+  bool reported_overflow = false;
+  Clock::time_point last_rx{};
+  int attempts = 0;
+
+  std::string where() const {
+    return "socketcand " + config.host + ":" + std::to_string(config.port) + " bus " + config.bus;
+  }
+
+  void open(std::function<void(Result<void>)> done) {
+    if (state != State::closed) {
+      asio::post(executor, [done = std::move(done), w = where()] {
+        done(Error(Errc::busy, w + ": open() called while already open or opening; close() first"));
+      });
+      return;
+    }
+    open_done = std::move(done);
+    ever_up = false;
+    attempts = 0;
+    connect();
+  }
+
+  void finish_open(Result<void> r) {
+    if (!open_done) return;
+    auto done = std::move(open_done);
+    open_done = nullptr;
+    asio::post(executor, [done = std::move(done), r] { done(r); });
+  }
+
+  void close() {
+    ++generation;
+    const bool was_opening = static_cast<bool>(open_done);
+    state = State::closed;
+    teardown_socket();
+    backoff_timer.cancel();
+    if (was_opening) finish_open(Error(Errc::aborted, where() + ": close() during open()"));
+  }
+
+  void teardown_socket() {
+    resolver.cancel();
+    step_timer.cancel();
+    keepalive_timer.cancel();
+    error_code ignored;
+    socket.shutdown(tcp::socket::shutdown_both, ignored);
+    socket.close(ignored);
+    framer.reset();
+    for (const auto& p : write_queue)
+      if (p.frame) ++core.counters().tx_dropped;
+    write_queue.clear();
+    writing = false;
+  }
+
+  void connect() {
+    const auto gen = ++generation;
+    state = State::connecting;
+    arm_step(config.connect_timeout, "connect timed out after " +
+                                         std::to_string(config.connect_timeout.count()) +
+                                         " ms; is the host reachable?");
+    auto self = shared_from_this();
+    resolver.async_resolve(
+        config.host, std::to_string(config.port),
+        [self, gen](const error_code& ec, tcp::resolver::results_type results) {
+          if (gen != self->generation) return;
+          if (ec) return self->link_failed("cannot resolve host: " + ec.message(), Errc::not_found);
+          asio::async_connect(self->socket, results, [self, gen](const error_code& ec2, auto&&) {
+            if (gen != self->generation) return;
+            if (ec2)
+              return self->link_failed("connect failed: " + ec2.message() +
+                                       "; is the server running?");
+            error_code ignored;
+            self->socket.set_option(tcp::no_delay(true), ignored);
+            self->state = State::wait_hi;
+            self->arm_step(self->config.handshake_timeout,
+                           "no '< hi >' from the server within " +
+                               std::to_string(self->config.handshake_timeout.count()) +
+                               " ms; is it a socketcand server?");
+            self->last_rx = Clock::now();
+            self->read();
+          });
+        });
+  }
+
+  void arm_step(std::chrono::milliseconds t, std::string message) {
+    const auto gen = generation;
+    step_timer.expires_after(t);
+    auto self = shared_from_this();
+    step_timer.async_wait([self, gen, message = std::move(message)](const error_code& ec) {
+      if (ec || gen != self->generation) return;
+      self->link_failed(message, Errc::timeout);
+    });
+  }
+
+  void read() {
+    const auto gen = generation;
+    auto self = shared_from_this();
+    socket.async_read_some(
+        asio::buffer(read_buffer), [self, gen](const error_code& ec, std::size_t n) {
+          if (gen != self->generation) return;
+          if (ec)
+            return self->link_failed(ec == asio::error::eof ? "server closed the connection"
+                                                            : "read failed: " + ec.message());
+          self->last_rx = Clock::now();
+          self->framer.feed(std::string_view(self->read_buffer.data(), n),
+                            [&](Result<std::string_view> element) {
+                              if (gen != self->generation) return;
+                              if (!element)
+                                return self->protocol_problem(element.error().message());
+                              self->on_element(*element);
+                            });
+          if (gen == self->generation) self->read();
+        });
+  }
+
+  void protocol_problem(const std::string& message) {
+    ++core.counters().rx_dropped;
+    if (state == State::up) {
+      core.emit(BusEvent::Kind::protocol_error, where() + ": " + message);
+    } else {
+      link_failed("handshake: " + message, Errc::protocol);
+    }
+  }
+
+  void on_element(std::string_view text) {
+    auto parsed = socketcand::parse(text);
+    if (!parsed) return protocol_problem(parsed.error().message());
+    const auto& m = *parsed;
+    using K = socketcand::Message::Kind;
+    if (m.kind == K::echo) return;  // keepalive reply; last_rx already updated
+    switch (state) {
+      case State::wait_hi:
+        if (m.kind != K::hi) return handshake_unexpected("'< hi >'", text);
+        state = State::wait_open_ok;
+        write_control(socketcand::format_open(config.bus));
+        arm_step(config.handshake_timeout, "no reply to '< open " + config.bus + " >'");
+        return;
+      case State::wait_open_ok:
+        if (m.kind != K::ok) return handshake_unexpected("'< ok >' to '< open >'", text);
+        state = State::wait_raw_ok;
+        write_control(socketcand::format_rawmode());
+        arm_step(config.handshake_timeout, "no reply to '< rawmode >'");
+        return;
+      case State::wait_raw_ok:
+        if (m.kind != K::ok) return handshake_unexpected("'< ok >' to '< rawmode >'", text);
+        return link_established();
+      case State::up:
+        break;
+      default:
+        return;
+    }
+    const auto now = std::chrono::system_clock::now();
+    if (m.kind == K::frame) {
+      core.deliver_rx(m.frame, now);
+    } else if (m.kind == K::error) {
+      if (m.frame.error) {
+        core.deliver_rx(m.frame, now);
+      } else {
+        ++core.counters().error_frames;
+        core.emit(BusEvent::Kind::error_frame,
+                  where() + ": server reports '< error " + m.text + " >'");
+      }
+    } else {
+      ++core.counters().rx_dropped;
+      core.emit(BusEvent::Kind::protocol_error,
+                where() + ": unexpected element '" + std::string(text) + "' in raw mode");
+    }
+  }
+
+  void handshake_unexpected(const std::string& wanted, std::string_view got) {
+    link_failed("handshake: expected " + wanted + ", got '" + std::string(got.substr(0, 120)) + "'",
+                Errc::protocol);
+  }
+
+  void link_established() {
+    step_timer.cancel();
+    state = State::up;
+    reported_drop = false;
+    reported_overflow = false;
+    attempts = 0;
+    if (ever_up) ++core.counters().reconnects;
+    ever_up = true;
+    finish_open(rig::ok());
+    core.emit(BusEvent::Kind::link_up, where() + ": link up (raw mode)");
+    if (config.keepalive_interval.count() > 0) keepalive_tick();
+    flush();
+  }
+
+  void keepalive_tick() {
+    const auto gen = generation;
+    keepalive_timer.expires_after(config.keepalive_interval);
+    auto self = shared_from_this();
+    keepalive_timer.async_wait([self, gen](const error_code& ec) {
+      if (ec || gen != self->generation || self->state != State::up) return;
+      const auto silent = Clock::now() - self->last_rx;
+      if (silent > self->config.keepalive_timeout)
+        return self->link_failed(
+            "no data from the server for " +
+                std::to_string(
+                    std::chrono::duration_cast<std::chrono::milliseconds>(silent).count()) +
+                " ms (keepalive '< echo >' unanswered)",
+            Errc::timeout);
+      self->write_control(socketcand::format_echo());
+      self->keepalive_tick();
+    });
+  }
+
+  void link_failed(const std::string& why, Errc code = Errc::disconnected) {
+    const auto message = where() + ": " + why;
+    const bool was_up = state == State::up;
+    ++generation;
+    teardown_socket();
+    if (!ever_up) {
+      state = State::closed;
+      finish_open(Error(code, message));
+      return;
+    }
+    if (was_up) core.emit(BusEvent::Kind::link_down, message + "; reconnecting");
+    schedule_reconnect();
+  }
+
+  void schedule_reconnect() {
+    state = State::backoff;
+    auto delay = config.reconnect_min * (1LL << std::min(attempts, 16));
+    delay = std::min<std::chrono::milliseconds>(delay, config.reconnect_max);
+    ++attempts;
+    const auto gen = generation;
+    backoff_timer.expires_after(delay);
+    auto self = shared_from_this();
+    backoff_timer.async_wait([self, gen](const error_code& ec) {
+      if (ec || gen != self->generation || self->state != State::backoff) return;
+      self->connect();
+    });
+  }
+
+  void write_control(std::string text) {
+    write_queue.push_front(Pending{std::move(text), std::nullopt});
+    if (writing && write_queue.size() > 1) {
+      // keep the in-flight write at the front
+      std::swap(write_queue[0], write_queue[1]);
+    }
+    flush();
+  }
+
+  void send(const Frame& frame) {
+    if (state != State::up) {
+      ++core.counters().tx_dropped;
+      if (!reported_drop) {
+        reported_drop = true;
+        core.emit(BusEvent::Kind::link_down,
+                  where() + ": frames not sent, the link is down (counted in tx_dropped)");
+      }
+      return;
+    }
+    if (write_queue.size() >= config.max_tx_queue) {
+      ++core.counters().tx_dropped;
+      if (!reported_overflow) {
+        reported_overflow = true;
+        core.emit(BusEvent::Kind::overflow, where() + ": send queue full (" +
+                                                std::to_string(config.max_tx_queue) +
+                                                " frames); the server or the network is too slow");
+      }
+      return;
+    }
+    write_queue.push_back(Pending{socketcand::format_send(frame), frame});
+    flush();
+  }
+
+  void flush() {
+    if (writing || write_queue.empty() || !socket.is_open()) return;
+    writing = true;
+    const auto gen = generation;
+    auto self = shared_from_this();
+    asio::async_write(socket, asio::buffer(write_queue.front().text),
+                      [self, gen](const error_code& ec, std::size_t) {
+                        if (gen != self->generation) return;
+                        self->writing = false;
+                        if (ec) return self->link_failed("write failed: " + ec.message());
+                        auto done = std::move(self->write_queue.front());
+                        self->write_queue.pop_front();
+                        if (done.frame) {
+                          if (self->write_queue.size() < self->config.max_tx_queue / 2)
+                            self->reported_overflow = false;
+                          self->core.deliver_tx(*done.frame, std::chrono::system_clock::now());
+                        }
+                        self->flush();
+                      });
+  }
+};
+
+SocketcandBus::SocketcandBus(asio::any_io_executor executor, SocketcandConfig config)
+    : impl_(std::make_shared<Impl>(std::move(executor), std::move(config))) {}
+
+SocketcandBus::~SocketcandBus() {
+  impl_->close();
+}
+
+std::string SocketcandBus::name() const {
+  return impl_->config.bus;
+}
+void SocketcandBus::open(std::function<void(Result<void>)> done) {
+  impl_->open(std::move(done));
+}
+void SocketcandBus::close() {
+  impl_->close();
+}
+bool SocketcandBus::is_open() const {
+  return impl_->state == Impl::State::up;
+}
+void SocketcandBus::send(const Frame& frame) {
+  impl_->send(frame);
+}
+void SocketcandBus::set_filters(std::vector<Filter> filters) {
+  impl_->core.set_filters(std::move(filters));
+}
+ListenerId SocketcandBus::add_listener(Listener listener) {
+  return impl_->core.add_listener(std::move(listener));
+}
+ListenerId SocketcandBus::add_event_listener(EventListener listener) {
+  return impl_->core.add_event_listener(std::move(listener));
+}
+void SocketcandBus::remove_listener(ListenerId id) {
+  impl_->core.remove_listener(id);
+}
+BusCounters SocketcandBus::counters() const {
+  return impl_->core.counters();
+}
+
+}  // namespace rig::can
