@@ -9,3 +9,8 @@ gtest_discover_tests(test_socketcand_codec DISCOVERY_TIMEOUT 30)
 add_executable(test_socketcand_bus test_socketcand_bus.cpp)
 target_link_libraries(test_socketcand_bus PRIVATE rig::can rig::sim_can GTest::gtest_main)
 gtest_discover_tests(test_socketcand_bus DISCOVERY_TIMEOUT 30)
+
+add_executable(test_python_can test_python_can.cpp)
+target_link_libraries(test_python_can PRIVATE rig::sim_can GTest::gtest_main)
+target_compile_definitions(test_python_can PRIVATE RIG_TESTS_CAN_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+gtest_discover_tests(test_python_can DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60)
