@@ -3,7 +3,8 @@
 add_library(rig_ins STATIC
     ins.cpp
     canopen_codec.cpp
-    sample_assembler.cpp)
+    sample_assembler.cpp
+    canopen_ins.cpp)
 add_library(rig::ins ALIAS rig_ins)
 target_link_libraries(rig_ins PUBLIC rig::can rig::base Eigen3::Eigen fmt::fmt
                               PRIVATE ZLIB::ZLIB)

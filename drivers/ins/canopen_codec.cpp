@@ -107,9 +107,13 @@ double quaternion_from_wire(std::int32_t wire) {
 Eigen::Vector3d euler321_deg(const Eigen::Quaterniond& c_out_n) {
   const Eigen::Matrix3d c = c_out_n.normalized().toRotationMatrix();
   constexpr double r2d = 180.0 / M_PI;
-  double roll = std::atan2(c(2, 1), c(2, 2)) * r2d;
   const double pitch = std::asin(std::clamp(-c(2, 0), -1.0, 1.0)) * r2d;
+  double roll = std::atan2(c(2, 1), c(2, 2)) * r2d;
   double heading = std::atan2(c(1, 0), c(0, 0)) * r2d;
+  if (std::hypot(c(2, 1), c(2, 2)) < 2e-9) {  // pitch +-90: only heading -+ roll is defined
+    roll = 0;
+    heading = std::atan2(-c(0, 1), c(1, 1)) * r2d;
+  }
   if (roll <= -180.0) roll += 360.0;
   if (heading < 0) heading += 360.0;
   if (heading >= 360.0) heading -= 360.0;

@@ -61,7 +61,8 @@ std::int32_t quaternion_to_wire(double component);
 double quaternion_from_wire(std::int32_t wire);
 
 /// Euler 3-2-1 angles of `C_out^N` (METHODS.md §1): roll in (-180, 180], pitch in [-90, 90],
-/// heading in [0, 360), degrees.
+/// heading in [0, 360), degrees. At pitch +-90 (singular) roll is 0 and heading carries the
+/// rotation about the vertical, as rig::math::euler_from_dcm does.
 ///   euler321_deg(Eigen::Quaterniond::Identity()) == (0, 0, 0)
 Eigen::Vector3d euler321_deg(const Eigen::Quaterniond& c_out_n);
 /// The DCM-equivalent quaternion Rz(yaw) * Ry(pitch) * Rx(roll), angles in degrees.

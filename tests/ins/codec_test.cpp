@@ -303,3 +303,17 @@ TEST(Codec, RandomFramesNeverCrash) {
 }
 
 }  // namespace
+
+namespace {
+TEST(Codec, EulerSingularityAtPitch90) {
+  using namespace rig::ins::canopen;
+  for (double pitch : {90.0, -90.0}) {
+    const auto q = quaternion_from_euler321_deg(30, pitch, 100);
+    const auto e = euler321_deg(q);
+    EXPECT_EQ(e[0], 0);
+    EXPECT_NEAR(e[1], pitch, 1e-6);
+    EXPECT_NEAR(e[2], pitch > 0 ? 70 : 130, 1e-6);
+    EXPECT_LT(quaternion_from_euler321_deg(e[0], e[1], e[2]).angularDistance(q), 1e-6);
+  }
+}
+}  // namespace
