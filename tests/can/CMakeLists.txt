@@ -14,3 +14,7 @@ add_executable(test_python_can test_python_can.cpp)
 target_link_libraries(test_python_can PRIVATE rig::sim_can GTest::gtest_main)
 target_compile_definitions(test_python_can PRIVATE RIG_TESTS_CAN_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 gtest_discover_tests(test_python_can DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60)
+
+add_executable(test_socketcan_bus test_socketcan_bus.cpp)
+target_link_libraries(test_socketcan_bus PRIVATE rig::can GTest::gtest_main)
+gtest_discover_tests(test_socketcan_bus DISCOVERY_TIMEOUT 30)
