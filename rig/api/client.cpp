@@ -111,10 +111,8 @@ Result<void> Client::send_line(std::string_view line) {
       ::poll(&p, 1, 1000);
       continue;
     }
-    int e = errno;
-    close();
     return Error(Errc::disconnected,
-                 fmt::format("rigd on {} closed the connection ({})", path_, std::strerror(e)));
+                 fmt::format("rigd on {} closed the connection ({})", path_, std::strerror(errno)));
   }
   return ok();
 }
@@ -160,7 +158,24 @@ Result<json> Client::call(std::string_view method, const json& params,
   last_error_data_ = nullptr;
   std::int64_t id = next_id_++;
   json request{{"jsonrpc", "2.0"}, {"id", id}, {"method", method}, {"params", params}};
-  if (auto sent = send_line(request.dump()); !sent) return sent.error();
+  if (auto sent = send_line(request.dump()); !sent) {
+    // A server that refused us (not allowed, too many clients) said why before closing.
+    for (;;) {
+      auto line = read_line(std::chrono::milliseconds(0));
+      if (!line || !*line) break;
+      json message = json::parse(**line, nullptr, false);
+      if (message.is_object() && message.contains("error") && message.contains("id") &&
+          message["id"].is_null()) {
+        const json& e = message["error"];
+        last_error_data_ = e.value("data", json(nullptr));
+        close();
+        return to_rig_error(
+            {e.value("code", 1000), e.value("message", std::string()), last_error_data_});
+      }
+    }
+    close();
+    return sent.error();
+  }
   auto deadline = Clock::now() + timeout;
   for (;;) {
     if (interrupted())

@@ -16,7 +16,7 @@ namespace rig::api {
 
 struct ClientInfo {
   std::uint64_t id = 0;  ///< 1, 2, 3, ... in connection order; never reused by one server
-  std::string name;      ///< from `hello`; empty until then
+  std::string name{};    ///< from `hello`; empty until then
   pid_t pid = 0;
   uid_t uid = 0;
   gid_t gid = 0;

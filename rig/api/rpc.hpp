@@ -57,8 +57,8 @@ namespace rig::api {
 /// An error as it travels: {code, message, data}. `data` is null when there is none.
 struct RpcError {
   int code = static_cast<int>(Code::rig_error);
-  std::string message;
-  json data;
+  std::string message{};
+  json data{};
 
   /// The JSON-RPC error object: {"code":..,"message":..[,"data":..]}.
   json to_json() const;

@@ -70,16 +70,16 @@ namespace rig::api {
 struct ServerOptions {
   std::string socket_path = "/run/rig/rigd.sock";
   mode_t socket_mode = 0660;
-  std::string socket_group;         ///< chgrp the socket to this group (by name); empty: leave it
-  std::vector<uid_t> allowed_uids;  ///< peers allowed by uid
-  std::vector<gid_t> allowed_gids;  ///< peers allowed by primary or supplementary gid
+  std::string socket_group{};         ///< chgrp the socket to this group (by name); empty: leave it
+  std::vector<uid_t> allowed_uids{};  ///< peers allowed by uid
+  std::vector<gid_t> allowed_gids{};  ///< peers allowed by primary or supplementary gid
   std::size_t max_request_bytes = 1 << 20;  ///< a longer line gets -32600 and the client is closed
   std::size_t max_clients = 32;
   std::size_t max_subscriptions = 16;  ///< streams per client
   std::size_t queue_messages = 1024;   ///< per-client outgoing queue bound (messages)
   std::size_t queue_bytes = 4 << 20;   ///< per-client outgoing queue bound (bytes)
   /// "host:port" for a TCP listener: not yet supported; `start()` refuses a non-empty value.
-  std::string tcp_listen;
+  std::string tcp_listen{};
 };
 
 /// The answer to one request. Copyable (copies share the request); complete it exactly once,
@@ -111,11 +111,11 @@ using SyncHandler = std::function<Result<json>(const json& params, const ClientI
 
 /// A connected client's queue state, for the daemon's status and for tests.
 struct ClientStats {
-  ClientInfo info;
+  ClientInfo info{};
   std::size_t queued_messages = 0;
   std::size_t queued_bytes = 0;
   std::uint64_t dropped = 0;  ///< notifications dropped because the client read too slowly
-  std::vector<std::string> streams;
+  std::vector<std::string> streams{};
 };
 
 class Server {
