@@ -18,3 +18,7 @@ gtest_discover_tests(test_python_can DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60)
 add_executable(test_socketcan_bus test_socketcan_bus.cpp)
 target_link_libraries(test_socketcan_bus PRIVATE rig::can GTest::gtest_main)
 gtest_discover_tests(test_socketcan_bus DISCOVERY_TIMEOUT 30)
+
+add_executable(test_candump_log test_candump_log.cpp)
+target_link_libraries(test_candump_log PRIVATE rig::can rig::sim_can GTest::gtest_main)
+gtest_discover_tests(test_candump_log DISCOVERY_TIMEOUT 30)
