@@ -2,6 +2,9 @@
 add_library(rig_math STATIC
   attitude.cpp
   table_kinematics.cpp
+  capture_stats.cpp
+  methods.cpp
+  compensation.cpp
 )
 add_library(rig::math ALIAS rig_math)
 target_link_libraries(rig_math PUBLIC Eigen3::Eigen rig::base yaml-cpp)

@@ -1,0 +1,266 @@
+#include "rig/math/methods.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <utility>
+
+namespace rig::math {
+namespace {
+
+std::string fmt3(double v) {
+  char text[64];
+  std::snprintf(text, sizeof text, "%.3f", v);
+  return text;
+}
+
+double circular_mean_deg(double a, double b) {
+  return wrap_180(b + angle_difference(a, b) / 2);
+}
+
+double sq(double v) {
+  return v * v;
+}
+
+struct SpecField {
+  const char* key;
+  double SensorSpec::*member;
+  bool positive;  // must be > 0 (else >= 0)
+};
+
+constexpr SpecField kSpecFields[] = {
+    {"accel_bias_ug", &SensorSpec::accel_bias_ug, false},
+    {"gyro_bias_dph", &SensorSpec::gyro_bias_dph, false},
+    {"accel_noise_ug_rthz", &SensorSpec::accel_noise_ug_rthz, false},
+    {"gyro_arw_deg_rthr", &SensorSpec::gyro_arw_deg_rthr, false},
+    {"attitude_noise_deg", &SensorSpec::attitude_noise_deg, false},
+    {"latitude_deg", &SensorSpec::latitude_deg, false},
+    {"sample_rate_hz", &SensorSpec::sample_rate_hz, true},
+    {"capture_s", &SensorSpec::capture_s, true},
+    {"alignment_s", &SensorSpec::alignment_s, true},
+};
+
+std::string known_keys() {
+  std::string out;
+  for (const auto& f : kSpecFields)
+    out += (out.empty() ? "" : ", ") + std::string(f.key);
+  return out;
+}
+
+}  // namespace
+
+rig::Result<SensorSpec> parse_sensor_spec(const std::string& yaml_text, const std::string& source) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::Exception& e) {
+    return rig::Error(rig::Errc::invalid_argument,
+                      source + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  }
+  SensorSpec spec;
+  if (root.IsNull()) return spec;
+  if (!root.IsMap())
+    return rig::Error(
+        rig::Errc::invalid_argument,
+        source + ":" + std::to_string(root.Mark().line + 1) +
+            ": a sensor spec is a mapping of key: value; known keys: " + known_keys());
+  for (const auto& item : root) {
+    const std::string where = source + ":" + std::to_string(item.first.Mark().line + 1) + ": ";
+    const std::string key = item.first.Scalar();
+    const SpecField* field = nullptr;
+    for (const auto& f : kSpecFields)
+      if (key == f.key) field = &f;
+    if (!field)
+      return rig::Error(rig::Errc::invalid_argument,
+                        where + "unknown key '" + key + "'; known keys: " + known_keys());
+    double value = 0;
+    try {
+      if (!item.second.IsScalar()) throw YAML::Exception(item.second.Mark(), "not a scalar");
+      value = item.second.as<double>();
+    } catch (const YAML::Exception&) {
+      return rig::Error(rig::Errc::invalid_argument,
+                        where + key + " must be a number, got '" +
+                            (item.second.IsScalar() ? item.second.Scalar() : "a non-scalar") + "'");
+    }
+    if (!std::isfinite(value))
+      return rig::Error(rig::Errc::invalid_argument, where + key + " must be finite");
+    if (field->positive ? !(value > 0) : (value < 0 && key != "latitude_deg"))
+      return rig::Error(rig::Errc::invalid_argument, where + key + " must be " +
+                                                         (field->positive ? "> 0" : ">= 0") +
+                                                         ", got " + item.second.Scalar());
+    if (key == "latitude_deg" && !(std::abs(value) < 90))
+      return rig::Error(
+          rig::Errc::invalid_argument,
+          where + "latitude_deg must be inside (-90, 90), got " + item.second.Scalar());
+    spec.*(field->member) = value;
+  }
+  return spec;
+}
+
+rig::Result<SensorSpec> load_sensor_spec(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return rig::Error(rig::Errc::io, "cannot read sensor spec '" + path + "'");
+  std::stringstream text;
+  text << in.rdbuf();
+  return parse_sensor_spec(text.str(), path);
+}
+
+double ReadingUncertainty::level_deg() const {
+  return std::hypot(level_bias_deg, level_noise_deg);
+}
+double ReadingUncertainty::heading_deg() const {
+  return std::hypot(heading_bias_deg, heading_noise_deg);
+}
+
+ReadingUncertainty reading_uncertainty(const SensorSpec& s) {
+  const double lat = deg_to_rad(s.latitude_deg);
+  const double horizontal_rate_dph = kEarthRateDegPerHour * std::cos(lat);
+  const double samples = std::max(1.0, s.sample_rate_hz * s.capture_s);
+  const double output_noise = s.attitude_noise_deg / std::sqrt(samples);
+  ReadingUncertainty u;
+  u.level_bias_deg = rad_to_deg(s.accel_bias_ug * 1e-6);
+  const double accel_noise_rad = s.accel_noise_ug_rthz * 1e-6 / std::sqrt(s.alignment_s);
+  u.level_noise_deg = std::hypot(output_noise, rad_to_deg(accel_noise_rad));
+  u.heading_bias_deg = std::hypot(rad_to_deg(s.gyro_bias_dph / horizontal_rate_dph),
+                                  rad_to_deg(s.accel_bias_ug * 1e-6 * std::tan(lat)));
+  // ARW deg/sqrt(h) over the alignment time gives a rate error in deg/h.
+  const double rate_noise_dph = s.gyro_arw_deg_rthr / std::sqrt(s.alignment_s / 3600.0);
+  u.heading_noise_deg = std::hypot(output_noise, rad_to_deg(rate_noise_dph / horizontal_rate_dph));
+  return u;
+}
+
+MethodResult method1_rate_table(const Eigen::Matrix3d& c_box_n, const Eigen::Matrix3d& c_b_n,
+                                const SensorSpec& spec) {
+  const Euler m = euler_from_dcm(c_b_n.transpose() * c_box_n);
+  MethodResult r;
+  r.method = "rate-table";
+  r.misalignment_deg = {m.roll_deg, m.pitch_deg, wrap_180(m.heading_deg)};
+  r.raw_deg = r.misalignment_deg;
+  const ReadingUncertainty u = reading_uncertainty(spec);
+  const Eigen::Vector3d nav_var(sq(u.level_deg()), sq(u.level_deg()), sq(u.heading_deg()));
+  const Eigen::Matrix3d cov = c_box_n.transpose() * nav_var.asDiagonal() * c_box_n;
+  r.uncertainty_deg = {std::sqrt(cov(0, 0)), std::sqrt(cov(1, 1)), std::sqrt(cov(2, 2))};
+  return r;
+}
+
+MethodResult method2_level_reversal(const Euler& a, const Euler& b, const SensorSpec& spec) {
+  const ReadingUncertainty u = reading_uncertainty(spec);
+  MethodResult r;
+  r.method = "level-reversal";
+  const double raw_roll = circular_mean_deg(a.roll_deg, b.roll_deg);
+  const double raw_pitch = (a.pitch_deg + b.pitch_deg) / 2;
+  r.raw_deg = {raw_roll, raw_pitch, std::nullopt};
+  r.misalignment_deg = {-raw_roll, -raw_pitch, std::nullopt};
+  const double sigma = std::sqrt(sq(u.level_bias_deg) + sq(u.level_noise_deg) / 2);
+  r.uncertainty_deg = {sigma, sigma, std::nullopt};
+  const double tilt_sigma = u.level_noise_deg / std::sqrt(2.0);
+  r.extra = {{"plate_tilt_roll_deg", angle_difference(a.roll_deg, b.roll_deg) / 2, tilt_sigma},
+             {"plate_tilt_pitch_deg", (a.pitch_deg - b.pitch_deg) / 2, tilt_sigma}};
+  return r;
+}
+
+MethodResult method3_standing_reversal(const Eigen::Quaterniond& before,
+                                       const Eigen::Quaterniond& after, bool x_up,
+                                       const SensorSpec& spec) {
+  auto elevation = [](const Eigen::Quaterniond& q) {
+    const Eigen::Matrix3d c = q.normalized().toRotationMatrix();
+    return rad_to_deg(std::asin(std::clamp(-c(2, 1), -1.0, 1.0)));
+  };
+  const double ea = elevation(before), eb = elevation(after);
+  const double sign = x_up ? 1.0 : -1.0;
+  const double yaw = sign * (ea + eb) / 2;
+  const ReadingUncertainty u = reading_uncertainty(spec);
+  MethodResult r;
+  r.method = "standing-reversal";
+  r.misalignment_deg = {std::nullopt, std::nullopt, yaw};
+  r.raw_deg = {std::nullopt, std::nullopt, -yaw};
+  r.uncertainty_deg = {std::nullopt, std::nullopt,
+                       std::sqrt(sq(u.level_bias_deg) + sq(u.level_noise_deg) / 2)};
+  r.extra = {{"plate_tilt_deg", sign * (ea - eb) / 2, u.level_noise_deg / std::sqrt(2.0)}};
+  return r;
+}
+
+MethodResult method4_roll_reversal(const Euler& a, const Euler& b, const SensorSpec& spec) {
+  const double carrier_pitch = (a.pitch_deg + b.pitch_deg) / 2;
+  const double p = (a.pitch_deg - b.pitch_deg) / 2;
+  const double h =
+      angle_difference(a.heading_deg, b.heading_deg) / 2 * std::cos(deg_to_rad(carrier_pitch));
+  const double r0 = deg_to_rad(a.roll_deg);
+  const double raw_pitch = p * std::cos(r0) + h * std::sin(r0);
+  const double raw_yaw = -p * std::sin(r0) + h * std::cos(r0);
+  const ReadingUncertainty u = reading_uncertainty(spec);
+  const double x_east = std::sin(deg_to_rad(a.heading_deg)) * std::cos(deg_to_rad(a.pitch_deg));
+  MethodResult r;
+  r.method = "roll-reversal";
+  r.raw_deg = {std::nullopt, raw_pitch, raw_yaw};
+  r.misalignment_deg = {std::nullopt, -raw_pitch, -raw_yaw};
+  const double pitch_sigma = u.level_noise_deg / std::sqrt(2.0);
+  const double yaw_sigma = std::sqrt(sq(u.heading_bias_deg) * std::max(0.0, 1 - sq(x_east)) +
+                                     sq(u.heading_noise_deg) / 2);
+  const double c = std::abs(std::cos(r0)), s = std::abs(std::sin(r0));
+  r.uncertainty_deg = {std::nullopt, std::hypot(c * pitch_sigma, s * yaw_sigma),
+                       std::hypot(s * pitch_sigma, c * yaw_sigma)};
+  r.extra = {{"carrier_pitch_deg", carrier_pitch, u.level_deg() / std::sqrt(2.0)},
+             {"carrier_heading_deg", wrap_360(circular_mean_deg(a.heading_deg, b.heading_deg)),
+              u.heading_deg() / std::sqrt(2.0)}};
+  return r;
+}
+
+ReversalCheck check_reversal(ReversalAxis axis, const Eigen::Matrix3d& before,
+                             const Eigen::Matrix3d& after) {
+  ReversalCheck check;
+  Eigen::Matrix3d relative, ideal;
+  if (axis == ReversalAxis::vertical) {
+    relative = after * before.transpose();
+    ideal = rot_z(kPi);
+  } else {
+    relative = before.transpose() * after;
+    ideal = rot_x(kPi);
+  }
+  check.deviation_deg = rotation_angle_deg(relative, ideal);
+  const Eigen::Vector3d rv = rotation_vector(quaternion_from_dcm(relative));
+  const double angle = rad_to_deg(rv.norm());
+  const Eigen::Vector3d reference =
+      axis == ReversalAxis::vertical ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX();
+  const double axis_off =
+      rv.norm() > 1e-12
+          ? rad_to_deg(std::acos(std::min(1.0, std::abs(rv.normalized().dot(reference)))))
+          : 90.0;
+  const std::string about = axis == ReversalAxis::vertical ? "the vertical" : "the housing x axis";
+  check.description = "readings are " + fmt3(angle) + " deg apart about an axis " + fmt3(axis_off) +
+                      " deg from " + about + " (" + fmt3(check.deviation_deg) +
+                      " deg from a 180 deg turn about " + about + ")";
+  return check;
+}
+
+ReversalVerdict classify_reversal(const ReversalCheck& check, double warn_deg, double refuse_deg) {
+  if (!(check.deviation_deg <= refuse_deg)) return ReversalVerdict::refuse;
+  if (check.deviation_deg > warn_deg) return ReversalVerdict::warn;
+  return ReversalVerdict::ok;
+}
+
+double x_off_vertical_deg(const Eigen::Matrix3d& c) {
+  return rad_to_deg(std::atan2(std::hypot(c(0, 0), c(1, 0)), std::abs(c(2, 0))));
+}
+
+rig::Result<void> check_misalignment_limit(const AxisValues& m, double limit_deg) {
+  const std::pair<const char*, const std::optional<double>*> axes[] = {
+      {"roll", &m.roll}, {"pitch", &m.pitch}, {"yaw", &m.yaw}};
+  for (const auto& [name, value] : axes) {
+    if (!value->has_value()) continue;
+    if (!(std::abs(**value) <= limit_deg)) {
+      char text[200];
+      std::snprintf(text, sizeof text,
+                    "%s misalignment %.3f deg exceeds the limit of %g deg: a mounting fault, not "
+                    "a misalignment to compensate",
+                    name, **value, limit_deg);
+      return rig::Error(rig::Errc::out_of_range, text);
+    }
+  }
+  return rig::ok();
+}
+
+}  // namespace rig::math

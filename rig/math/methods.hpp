@@ -1,0 +1,186 @@
+#pragma once
+// The misalignment methods of METHODS.md §3 and their sensor-limited uncertainty (§4).
+//
+// Every method returns a MethodResult in the CANONICAL sign, m = Euler321(C_box^b) (the small
+// rotation taking the sensor frame onto the housing frame; compensate with
+// C_box^N = C_b^N * C_box^b, see compensation.hpp), plus the method's raw value and a 1-sigma
+// uncertainty per axis. An axis the method cannot observe is absent (std::nullopt).
+//
+// Raw values: method 1 measures m itself (raw == canonical). The reversal methods (2, 3, 4)
+// read the sensor's rotation relative to the housing, Euler321(C_b^box), which is -m to first
+// order: canonical = -raw. The neglected second-order terms are about |m|^2/2 rad (2e-4 deg for
+// 0.1 deg angles, 9e-3 deg at the 1 deg limit) plus products of m with the plate tilt.
+//
+// Uncertainty model (1-sigma; the sensor spec's bias values are taken as 1-sigma per axis):
+//   per reading (one INS self-alignment, then one capture averaged):
+//     level_bias    = accel_bias / g                                   (100 ug -> 0.0057 deg)
+//     level_noise   = sqrt((attitude_noise/sqrt(N))^2 + (accel_noise/sqrt(alignment_s) / g)^2)
+//     heading_bias  = sqrt((gyro_bias/(W_ie cos lat))^2 + (accel_bias tan(lat)/g)^2)
+//                                                                       (0.01 deg/h -> 0.047 deg)
+//     heading_noise = sqrt((attitude_noise/sqrt(N))^2 + (ARW/sqrt(alignment_s) / (W_ie cos lat))^2)
+//     with N = sample_rate_hz * capture_s, W_ie = 15.041 deg/h.
+//   method 1 (one reading): the INS attitude error phi (nav frame; level, level, heading) enters
+//     1:1, rotated into the housing axes: cov(m) = C_N^box diag(l, l, h) C_box^N with
+//     l = level_bias^2 + level_noise^2, h = heading_bias^2 + heading_noise^2. The table's pose
+//     knowledge (survey) is not in the sensor spec and is not included.
+//   method 2 (two readings, turn about the vertical): the accelerometer bias is fixed in the
+//     sensor axes and so is the tilt error it causes, exactly like the misalignment: it does NOT
+//     cancel in (a+b)/2. roll, pitch: sqrt(level_bias^2 + level_noise^2/2). The plate tilt
+//     (a-b)/2 is bias-free: level_noise/sqrt(2).
+//   method 3 (standing, turn about the vertical): the sensor-y accelerometer bias tilts the y
+//     elevation the same way in both readings: yaw: sqrt(level_bias^2 + level_noise^2/2).
+//   method 4 (roll 180 about the housing x axis): the x accelerometer bias gives the same pitch
+//     error in both readings and cancels in (a-b)/2: pitch: level_noise/sqrt(2). The heading
+//     error comes from the east gyro (and east accelerometer) bias; rolling about x flips the
+//     bias components across x, so the part of the heading bias due to them does not cancel,
+//     the part along x does: yaw: sqrt(heading_bias^2 (1 - (x.E)^2) + heading_noise^2/2), with
+//     x.E = sin(heading) cos(pitch) of the first reading.
+//
+// Worked example:
+//
+//   using namespace rig::math;
+//   SensorSpec spec;                                    // defaults below
+//   MethodResult r = method1_rate_table(dcm_from_euler({180, 0, 0}),
+//                                       dcm_from_euler({179.9, 0.05, 359.98}), spec);
+//   // r.misalignment_deg: roll 0.09998, pitch 0.05003, yaw -0.01991 (SciPy agrees, see tests)
+//   MethodResult l = method2_level_reversal({0.12, -0.05, 10}, {0.08, -0.01, 190}, spec);
+//   // l.raw_deg.roll == 0.10, l.misalignment_deg.roll == -0.10, l.misalignment_deg.yaw absent,
+//   // l.extra: plate_tilt_roll_deg = 0.02, plate_tilt_pitch_deg = -0.02
+#include <Eigen/Geometry>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "rig/base/result.hpp"
+#include "rig/math/attitude.hpp"
+
+namespace rig::math {
+
+inline constexpr double kGravity = 9.80665;                ///< m/s^2 (1 g for the bias terms)
+inline constexpr double kEarthRateDegPerHour = 15.041067;  ///< Omega_ie
+
+/// What limits the accuracy: the INS's sensors and the capture. Units in the names.
+struct SensorSpec {
+  double accel_bias_ug = 100;         ///< accelerometer bias, micro-g, 1-sigma per axis
+  double gyro_bias_dph = 0.01;        ///< gyro bias, deg/h, 1-sigma per axis
+  double accel_noise_ug_rthz = 50;    ///< accelerometer white noise, micro-g/sqrt(Hz)
+  double gyro_arw_deg_rthr = 0.002;   ///< gyro angle random walk, deg/sqrt(h)
+  double attitude_noise_deg = 0.002;  ///< per-sample noise of the INS's attitude output
+  double latitude_deg = 35;
+  double sample_rate_hz = 100;  ///< attitude output rate
+  double capture_s = 10;        ///< averaging time of one capture
+  double alignment_s = 300;     ///< the INS's self-alignment time (noise averaging)
+};
+
+/// Loads a sensor spec from a YAML mapping of the keys above (any subset; the rest keep their
+/// defaults). Example file:
+///
+///   # sensor.yaml
+///   accel_bias_ug: 50
+///   gyro_bias_dph: 0.005
+///   latitude_deg: 48.1
+///
+/// Errors (Errc::invalid_argument, message starts with "file:line:"): an unknown key
+/// ("sensor.yaml:3: unknown key 'gyro_bias'; known keys: accel_bias_ug, ..."), a value that is
+/// not a number, negative, or NaN/inf, sample_rate_hz/capture_s/alignment_s not > 0,
+/// |latitude_deg| >= 90. Errc::io if the file cannot be read.
+rig::Result<SensorSpec> load_sensor_spec(const std::string& path);
+/// Same from YAML text; `source` names it in messages.
+rig::Result<SensorSpec> parse_sensor_spec(const std::string& yaml_text,
+                                          const std::string& source = "<sensor spec>");
+
+/// The per-reading terms of the model above, degrees (1-sigma).
+struct ReadingUncertainty {
+  double level_bias_deg = 0, level_noise_deg = 0, heading_bias_deg = 0, heading_noise_deg = 0;
+  double level_deg() const;    ///< root-sum-square of the level terms
+  double heading_deg() const;  ///< root-sum-square of the heading terms
+};
+///   reading_uncertainty(SensorSpec{}).level_bias_deg == 0.00573, .heading_bias_deg ~ 0.0467
+ReadingUncertainty reading_uncertainty(const SensorSpec& spec);
+
+/// Per-axis values, degrees; absent = not observable by that method.
+struct AxisValues {
+  std::optional<double> roll, pitch, yaw;
+};
+
+/// A named by-product of a method (plate tilt, carrier attitude), with its 1-sigma.
+struct ExtraValue {
+  std::string name;  ///< e.g. "plate_tilt_roll_deg"
+  double value_deg = 0;
+  double uncertainty_deg = 0;
+};
+
+struct MethodResult {
+  std::string method;           ///< "rate-table", "level-reversal", "standing-reversal", ...
+  AxisValues misalignment_deg;  ///< canonical m = Euler321(C_box^b)
+  AxisValues raw_deg;           ///< the method's own reading (see above)
+  AxisValues uncertainty_deg;   ///< 1-sigma, present exactly where misalignment_deg is
+  std::vector<ExtraValue> extra;
+};
+
+/// Method 1: the housing at a known pose C_box^N (table kinematics), the INS reporting C_b^N.
+/// m = Euler321((C_b^N)^T C_box^N); all three axes.
+///   method1_rate_table(dcm_from_euler({180, 0, 0}), dcm_from_euler({180, 0, 0})) -> m = 0
+MethodResult method1_rate_table(const Eigen::Matrix3d& c_box_n_pose,
+                                const Eigen::Matrix3d& c_b_n_measured, const SensorSpec& spec = {});
+
+/// Method 2: level, read, turned 180 deg about the vertical, read again (Euler of C_b^N).
+/// raw = ((roll_a + roll_b)/2, (pitch_a + pitch_b)/2) (roll averaged on the circle), canonical
+/// = -raw, yaw absent. extra: plate_tilt_roll_deg, plate_tilt_pitch_deg = (x_a - x_b)/2, the
+/// plate's tilt seen in the housing axes of the first reading.
+MethodResult method2_level_reversal(const Euler& before, const Euler& after,
+                                    const SensorSpec& spec = {});
+
+/// Method 3: standing with x vertical (x_up = true: on its rear face, pitch = +90), read
+/// (quaternion of C_b^N), turned 180 deg about the vertical, read again.
+/// elev = asin(-C_b^N(2,1)) (sensor y above the horizontal); yaw_e = (elev_a + elev_b)/2 with
+/// x up, -(elev_a + elev_b)/2 with x down; raw yaw = -yaw_e; roll and pitch absent.
+/// extra: plate_tilt_deg = (elev_a - elev_b)/2 (x up; negated for x down).
+MethodResult method3_standing_reversal(const Eigen::Quaterniond& before,
+                                       const Eigen::Quaterniond& after, bool x_up = true,
+                                       const SensorSpec& spec = {});
+
+/// Method 4: on a roll axis along the housing x, read, rolled 180 deg, read again (Euler).
+/// P = (pitch_a - pitch_b)/2, H = wrap(heading_a - heading_b)/2 * cos(carrier pitch); with the
+/// first reading at roll ~ 0: raw pitch = P, raw yaw = H (METHODS.md). In general the housing
+/// roll of the first reading, r = roll_a, rotates them: raw pitch = P cos r + H sin r, raw yaw
+/// = -P sin r + H cos r (so starting at roll 180 and rolling to 0 gives the same result as the
+/// other way round). canonical = -raw, roll absent. extra: carrier_pitch_deg = (pitch_a +
+/// pitch_b)/2, carrier_heading_deg (circular mean of the headings).
+MethodResult method4_roll_reversal(const Euler& before, const Euler& after,
+                                   const SensorSpec& spec = {});
+
+/// Which 180-degree turn a reversal pair should show.
+enum class ReversalAxis {
+  vertical,   ///< methods 2 and 3: C_after = Rz(180)_nav * C_before
+  housing_x,  ///< method 4: C_after = C_before * Rx(180)_body
+};
+
+/// How far a pair of readings is from the ideal reversal, degrees: the rotation angle between
+/// the observed relative rotation and the ideal half turn (0 for a perfect pair; a plate tilt t
+/// or a misalignment m adds about 2t or 2m).
+///   check_reversal(ReversalAxis::vertical, dcm_from_euler({0, 0, 10}),
+///                  dcm_from_euler({0, 0, 187})).deviation_deg == 3.0
+struct ReversalCheck {
+  double deviation_deg = 0;
+  std::string description;  ///< e.g. "readings are 177.000 deg apart about the vertical ..."
+};
+ReversalCheck check_reversal(ReversalAxis axis, const Eigen::Matrix3d& c_b_n_before,
+                             const Eigen::Matrix3d& c_b_n_after);
+
+/// Thresholds for the CLI and the procedures: warn beyond warn_deg, refuse beyond refuse_deg.
+enum class ReversalVerdict { ok, warn, refuse };
+ReversalVerdict classify_reversal(const ReversalCheck& check, double warn_deg = 2.0,
+                                  double refuse_deg = 10.0);
+
+/// Angle between the housing x axis implied by a reading and the vertical (degrees, 0 = x
+/// exactly up or down), for checking that a standing-reversal reading really stands:
+///   x_off_vertical_deg(dcm_from_euler({0, 88, 0})) == 2.0
+double x_off_vertical_deg(const Eigen::Matrix3d& c_b_n);
+
+/// The rig's misalignment limit: Errc::out_of_range naming the first axis whose |value| is
+/// above limit_deg ("pitch misalignment 1.300 deg exceeds the limit of 1 deg: a mounting
+/// fault, not a misalignment to compensate").
+rig::Result<void> check_misalignment_limit(const AxisValues& m, double limit_deg = 1.0);
+
+}  // namespace rig::math
