@@ -77,6 +77,7 @@ std::string describe(FaultCode fault);
 std::string describe(RejectCode reject);
 
 struct AxisStatus {
+  Axis axis = Axis::inner;  ///< which axis this entry is (the vector skips absent axes)
   double position_deg = 0;  ///< (-180, 180]
   double rate_dps = 0;
   AxisState state = AxisState::disabled;
