@@ -1,0 +1,52 @@
+# An example lab configuration: a 3-axis table on Modbus TCP, the INS power relay on its own
+# Modbus RTU line, the INS on SocketCAN can0. Copy it, then put in your rig's addresses, its
+# survey and its limits. Every key is described in docs/daemon.md.
+table:
+  profile: tables/generic-3axis.yaml
+  endpoint:
+    name: table
+    tcp: {host: 192.168.10.20, port: 502}
+    unit_id: 1
+    response_timeout_ms: 300
+    attempts: 2
+    word_order: abcd
+  watchdog_ms: 1000
+  heartbeat_ms: 200
+  poll_ms: 100
+  move: {speed_dps: 20, accel_dps2: 10}
+  survey:                                 # from the last table survey (theodolite, level)
+    base_azimuth_deg: 12.4375
+    base_tilt_roll_deg: 0.0021
+    base_tilt_pitch_deg: -0.0013
+relay:
+  endpoint:
+    name: relay
+    rtu: {device: /dev/ttyUSB0, baud: 115200, parity: N, data_bits: 8, stop_bits: 1}
+    unit_id: 2
+    response_timeout_ms: 300
+can:
+  transport: socketcan
+  interface: can0
+ins:
+  node_id: 0x10
+  sdo_timeout_ms: 500
+  heartbeat_period_ms: 100
+  heartbeat_timeout_ms: 350
+limits:
+  inner: {travel_deg: continuous, max_rate_dps: 30, max_accel_dps2: 20}
+  middle: {travel_deg: [-92, 92], max_rate_dps: 20, max_accel_dps2: 10}
+  outer: {travel_deg: continuous, max_rate_dps: 30, max_accel_dps2: 20}
+  misalignment_limit_deg: 1.0
+sensor:
+  accel_bias_ug: 100
+  gyro_bias_dph: 0.01
+  attitude_noise_deg: 0.002
+  latitude_deg: 35
+  sample_rate_hz: 100
+api:
+  socket: /run/rig/rigd.sock
+  mode: "0660"
+  group: rig
+  allowed_groups: [rig]
+sessions:
+  dir: /var/lib/rig/sessions

@@ -1,0 +1,50 @@
+# rigd configuration for the simulator (rig-sim with its defaults: Modbus 127.0.0.1:1502,
+# socketcand 127.0.0.1:29536 bus vcan0, INS node 0x10). Every key is described in docs/daemon.md.
+#   rig-sim --config config/sim.yaml &
+#   rigd --config config/rig-sim.yaml --socket /tmp/rigd.sock --sessions /tmp/rig-sessions
+table:
+  profile: tables/generic-3axis.yaml      # relative to this file
+  endpoint:
+    name: table
+    tcp: {host: 127.0.0.1, port: 1502}
+    unit_id: 1
+    response_timeout_ms: 250
+    attempts: 2
+  watchdog_ms: 1000
+  heartbeat_ms: 200
+  poll_ms: 100
+  move: {speed_dps: 30, accel_dps2: 30}
+  survey: {base_azimuth_deg: 0, base_tilt_roll_deg: 0, base_tilt_pitch_deg: 0}
+relay:
+  endpoint:
+    name: relay
+    tcp: {host: 127.0.0.1, port: 1502}
+    unit_id: 2
+    response_timeout_ms: 250
+    attempts: 2
+can:
+  transport: socketcand
+  host: 127.0.0.1
+  port: 29536
+  bus: vcan0
+ins:
+  node_id: 0x10
+  sdo_timeout_ms: 500
+  heartbeat_period_ms: 100
+  heartbeat_timeout_ms: 350
+limits:
+  inner: {travel_deg: continuous, max_rate_dps: 60, max_accel_dps2: 60}
+  middle: {travel_deg: [-95, 95], max_rate_dps: 60, max_accel_dps2: 60}
+  outer: {travel_deg: continuous, max_rate_dps: 60, max_accel_dps2: 60}
+  misalignment_limit_deg: 1.0
+sensor:
+  accel_bias_ug: 100
+  gyro_bias_dph: 0.01
+  attitude_noise_deg: 0.002
+  latitude_deg: 35
+  sample_rate_hz: 100
+api:
+  socket: /tmp/rigd-sim.sock
+  mode: "0660"
+sessions:
+  dir: ../sessions                        # relative to this file: <repo>/sessions

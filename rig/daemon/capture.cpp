@@ -1,0 +1,143 @@
+#include "rig/daemon/capture.hpp"
+
+#include <fmt/format.h>
+
+namespace rig::daemon {
+
+std::string sample_csv_header() {
+  return "time,counter,status,qw,qx,qy,qz,roll_deg,pitch_deg,heading_deg\n";
+}
+
+std::string sample_csv_line(const ins::AttitudeSample& s) {
+  auto us =
+      std::chrono::duration_cast<std::chrono::microseconds>(s.time.time_since_epoch()).count();
+  return fmt::format("{}.{:06d},{},{},{:.12f},{:.12f},{:.12f},{:.12f},{:.6f},{:.6f},{:.6f}\n",
+                     us / 1000000, static_cast<int>(us % 1000000), static_cast<int>(s.counter),
+                     static_cast<int>(s.status), s.attitude.w(), s.attitude.x(), s.attitude.y(),
+                     s.attitude.z(), s.roll_deg, s.pitch_deg, s.heading_deg);
+}
+
+Capture::Capture(boost::asio::any_io_executor loop, ins::Ins& ins, Session* session,
+                 procedure::CaptureOptions options)
+    : loop_(loop),
+      ins_(ins),
+      session_(session),
+      options_(std::move(options)),
+      end_timer_(loop),
+      stale_timer_(loop) {}
+
+void Capture::start(std::function<void(Result<Outcome>)> done) {
+  done_ = std::move(done);
+  counters_at_start_ = ins_.counters();
+  last_sample_ = std::chrono::steady_clock::now();
+  outcome_.started = std::chrono::system_clock::now();
+  if (session_) {
+    samples_log_ = &session_->log("captures/" + options_.name + ".csv");
+    samples_log_->append(sample_csv_header());
+  }
+  auto self = shared_from_this();
+  end_timer_.expires_after(
+      std::chrono::duration_cast<std::chrono::steady_clock::duration>(options_.duration));
+  end_timer_.async_wait([self](const boost::system::error_code& ec) {
+    if (!ec) self->complete();
+  });
+  check_stale();
+}
+
+void Capture::check_stale() {
+  auto self = shared_from_this();
+  auto period =
+      std::chrono::duration_cast<std::chrono::steady_clock::duration>(options_.stale_after / 4);
+  stale_timer_.expires_after(period);
+  stale_timer_.async_wait([self](const boost::system::error_code& ec) {
+    if (ec || !self->done_) return;
+    auto age = std::chrono::steady_clock::now() - self->last_sample_;
+    if (age > self->options_.stale_after) {
+      self->fail(Error(Errc::timeout,
+                       fmt::format("capture {}: attitude stale, no INS sample for {:.2f} s "
+                                   "(limit {:.2f} s); check the CAN link",
+                                   self->options_.name, std::chrono::duration<double>(age).count(),
+                                   self->options_.stale_after.count())),
+                 true);
+      return;
+    }
+    self->check_stale();
+  });
+}
+
+void Capture::add(const ins::AttitudeSample& sample) {
+  if (!done_) return;
+  last_sample_ = std::chrono::steady_clock::now();
+  if (samples_log_) samples_log_->append(sample_csv_line(sample));
+  if (options_.require_aligned && !sample.aligned()) {
+    fail(Error(Errc::device_fault,
+               fmt::format("capture {}: the INS is not aligned (status 0x{:02x}); wait for "
+                           "alignment before capturing",
+                           options_.name, static_cast<int>(sample.status))),
+         false);
+    return;
+  }
+  if (sample.status & ins::status_bit::sensor_fault) {
+    fail(Error(Errc::device_fault, "capture " + options_.name + ": the INS reports a sensor fault"),
+         false);
+    return;
+  }
+  if (!sample.compensated()) outcome_.compensated = false;
+  (void)acc_.add(sample.attitude);
+}
+
+void Capture::ins_event(const ins::InsEvent& event) {
+  if (!done_) return;
+  if (event.kind == ins::InsEvent::Kind::heartbeat_lost ||
+      event.kind == ins::InsEvent::Kind::boot_up)
+    fail(Error(Errc::disconnected, "capture " + options_.name + ": " + event.message), true);
+}
+
+void Capture::abort(const std::string& reason) {
+  if (done_) fail(Error(Errc::aborted, "capture " + options_.name + " aborted: " + reason), false);
+}
+
+void Capture::fail(Error error, bool trip) {
+  end_timer_.cancel();
+  stale_timer_.cancel();
+  auto done = std::move(done_);
+  done_ = nullptr;
+  if (session_) (void)session_->sync_logs();
+  if (trip && on_trip) on_trip(error.message());
+  if (done) done(std::move(error));
+}
+
+void Capture::complete() {
+  if (!done_) return;
+  outcome_.finished = std::chrono::system_clock::now();
+  auto now = ins_.counters();
+  outcome_.lost = (now.counter_gaps - counters_at_start_.counter_gaps) +
+                  (now.samples_dropped - counters_at_start_.samples_dropped);
+  auto stats = acc_.finish();
+  if (!stats) {
+    fail(Error(Errc::timeout, "capture " + options_.name + ": no INS sample in " +
+                                  fmt::format("{:.1f} s", options_.duration.count())),
+         false);
+    return;
+  }
+  outcome_.stats = *stats;
+  double total = static_cast<double>(stats->count + outcome_.lost);
+  double lost_fraction = total > 0 ? outcome_.lost / total : 0;
+  if (lost_fraction > options_.max_lost_fraction) {
+    fail(Error(Errc::device_fault,
+               fmt::format("capture {}: {} of {} samples lost ({:.1f} %, limit {:.1f} %); check "
+                           "the CAN bus load and wiring",
+                           options_.name, outcome_.lost, static_cast<std::size_t>(total),
+                           100 * lost_fraction, 100 * options_.max_lost_fraction)),
+         false);
+    return;
+  }
+  end_timer_.cancel();
+  stale_timer_.cancel();
+  auto done = std::move(done_);
+  done_ = nullptr;
+  if (session_) (void)session_->sync_logs();
+  done(outcome_);
+}
+
+}  // namespace rig::daemon

@@ -1,0 +1,80 @@
+#pragma once
+// A capture: the INS's attitude samples over a time window, averaged on SO(3) with
+// rig::math's CaptureAccumulator, each sample written to the session.
+//
+// It fails (and says why) when a sample is not aligned (if required), when no sample arrived
+// for `stale_after`, when the INS's heartbeat is lost, or when more than `max_lost_fraction` of
+// the samples were lost (the INS's counter gaps plus dropped incomplete samples, from the
+// driver's counters). A stale stream or a lost heartbeat also asks the supervisor to stop the
+// table (the `on_trip` callback).
+//
+// Threading: lives on the daemon's loop, like the Ins it reads.
+//
+// Worked example (on the loop):
+//
+//   auto cap = std::make_shared<Capture>(io.get_executor(), ins, session, options);
+//   cap->on_trip = [&](const std::string& why) { supervisor.trip(why); };
+//   cap->start([](rig::Result<Capture::Outcome> r) { ... r->stats.mean ... });
+//   // the daemon forwards samples and INS events: cap->add(sample); cap->ins_event(event);
+#include <boost/asio/any_io_executor.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <chrono>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "drivers/ins/ins.hpp"
+#include "rig/base/result.hpp"
+#include "rig/daemon/session.hpp"
+#include "rig/math/capture_stats.hpp"
+#include "rig/procedure/rig_ops.hpp"
+
+namespace rig::daemon {
+
+/// One CSV line of a capture file: "time,counter,status,qw,qx,qy,qz,roll,pitch,heading".
+///   sample_csv_header() == "time,counter,status,qw,qx,qy,qz,roll_deg,pitch_deg,heading_deg\n"
+std::string sample_csv_header();
+std::string sample_csv_line(const ins::AttitudeSample& sample);
+
+class Capture : public std::enable_shared_from_this<Capture> {
+ public:
+  struct Outcome {
+    math::CaptureStats stats;
+    std::size_t lost = 0;
+    bool compensated = true;
+    std::chrono::system_clock::time_point started, finished;
+  };
+
+  Capture(boost::asio::any_io_executor loop, ins::Ins& ins, Session* session,
+          procedure::CaptureOptions options);
+
+  /// Starts the window now; `done` runs once, on the loop.
+  void start(std::function<void(Result<Outcome>)> done);
+  void add(const ins::AttitudeSample& sample);
+  void ins_event(const ins::InsEvent& event);
+  /// Ends the capture early with `Errc::aborted` + reason.
+  void abort(const std::string& reason);
+  bool finished() const { return !done_; }
+
+  std::function<void(const std::string&)> on_trip;
+
+ private:
+  void fail(Error error, bool trip);
+  void complete();
+  void check_stale();
+
+  boost::asio::any_io_executor loop_;
+  ins::Ins& ins_;
+  Session* session_;
+  procedure::CaptureOptions options_;
+  boost::asio::steady_timer end_timer_, stale_timer_;
+  std::function<void(Result<Outcome>)> done_;
+  math::CaptureAccumulator acc_;
+  ins::InsCounters counters_at_start_;
+  std::chrono::steady_clock::time_point last_sample_;
+  Outcome outcome_;
+  AppendLog* samples_log_ = nullptr;
+};
+
+}  // namespace rig::daemon

@@ -1,0 +1,303 @@
+#include "rig/daemon/config.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "drivers/modbus/yaml_fields.hpp"
+
+namespace rig::daemon {
+
+namespace {
+
+using yamlcfg::Section;
+
+template <class T>
+Result<void> read(const Section& s, std::string_view key, T& out) {
+  auto v = s.require<T>(key);
+  if (!v) return v.error();
+  out = *v;
+  return ok();
+}
+
+Result<void> read_ms(const Section& s, std::string_view key, milliseconds& out, int min_ms) {
+  auto v = s.require<int>(key);
+  if (!v) return v.error();
+  if (*v < min_ms)
+    return s.error(s[key], std::string(key) + ": must be at least " + std::to_string(min_ms) +
+                               " ms, got " + std::to_string(*v));
+  out = milliseconds(*v);
+  return ok();
+}
+
+Result<Section> section(const Section& parent, std::string_view key) {
+  if (!parent.has(key)) return parent.error("missing key '" + std::string(key) + "'");
+  Section s = parent.child(key);
+  if (!s.node().IsMap()) return s.error("expected a mapping of keys to values");
+  return s;
+}
+
+#define RIG_TRY(expr)                         \
+  do {                                        \
+    auto rig_try_r = (expr);                  \
+    if (!rig_try_r) return rig_try_r.error(); \
+  } while (0)
+
+std::filesystem::path resolve(const std::filesystem::path& p, const std::filesystem::path& file) {
+  if (p.is_absolute()) return p;
+  return (file.parent_path().empty() ? std::filesystem::path(".") : file.parent_path()) / p;
+}
+
+Result<void> load_table(const Section& root, const std::filesystem::path& file, TableConfig& t) {
+  auto s = section(root, "table");
+  if (!s) return s.error();
+  RIG_TRY(
+      s->only({"profile", "endpoint", "watchdog_ms", "heartbeat_ms", "poll_ms", "move", "survey"}));
+  std::string profile;
+  RIG_TRY(read(*s, "profile", profile));
+  auto candidate = resolve(profile, file);
+  if (!std::filesystem::exists(candidate) && std::filesystem::exists(profile)) candidate = profile;
+  if (!std::filesystem::exists(candidate))
+    return s->error((*s)["profile"], "profile: no table profile at '" + profile + "' (looked in " +
+                                         resolve(profile, file).string() +
+                                         " and the working directory)");
+  t.profile = candidate;
+  if (!s->has("endpoint")) return s->error("missing key 'endpoint'");
+  auto ep = modbus::load_endpoint((*s)["endpoint"], file.string());
+  if (!ep) return ep.error();
+  t.endpoint = *ep;
+  if (!(*s)["endpoint"]["name"]) t.endpoint.name = "table";
+  RIG_TRY(read_ms(*s, "watchdog_ms", t.watchdog, 50));
+  RIG_TRY(read_ms(*s, "heartbeat_ms", t.heartbeat, 10));
+  RIG_TRY(read_ms(*s, "poll_ms", t.poll, 10));
+  if (t.watchdog.count() > 65535)
+    return s->error((*s)["watchdog_ms"], "watchdog_ms: at most 65535 (a u16 register)");
+  if (t.heartbeat * 2 > t.watchdog)
+    return s->error((*s)["heartbeat_ms"], "heartbeat_ms: must be at most half of watchdog_ms (" +
+                                              std::to_string(t.watchdog.count()) +
+                                              ") so one lost heartbeat is survived");
+  auto move = section(*s, "move");
+  if (!move) return move.error();
+  RIG_TRY(move->only({"speed_dps", "accel_dps2"}));
+  RIG_TRY(read(*move, "speed_dps", t.speed_dps));
+  RIG_TRY(read(*move, "accel_dps2", t.accel_dps2));
+  if (t.speed_dps <= 0 || t.accel_dps2 <= 0)
+    return move->error("speed and acceleration must be > 0");
+  auto survey = section(*s, "survey");
+  if (!survey) return survey.error();
+  RIG_TRY(survey->only({"base_azimuth_deg", "base_tilt_roll_deg", "base_tilt_pitch_deg"}));
+  RIG_TRY(read(*survey, "base_azimuth_deg", t.base_azimuth_deg));
+  RIG_TRY(read(*survey, "base_tilt_roll_deg", t.base_tilt_roll_deg));
+  RIG_TRY(read(*survey, "base_tilt_pitch_deg", t.base_tilt_pitch_deg));
+  return ok();
+}
+
+Result<void> load_can(const Section& root, CanConfig& c) {
+  auto s = section(root, "can");
+  if (!s) return s.error();
+  std::string transport;
+  RIG_TRY(read(*s, "transport", transport));
+  if (transport == "socketcand") {
+    c.transport = CanConfig::Transport::socketcand;
+    RIG_TRY(s->only({"transport", "host", "port", "bus"}));
+    RIG_TRY(read(*s, "host", c.host));
+    RIG_TRY(read(*s, "port", c.port));
+    RIG_TRY(read(*s, "bus", c.bus));
+    if (c.port < 1 || c.port > 65535) return s->error((*s)["port"], "port: must be 1..65535");
+  } else if (transport == "socketcan") {
+    c.transport = CanConfig::Transport::socketcan;
+    RIG_TRY(s->only({"transport", "interface"}));
+    RIG_TRY(read(*s, "interface", c.interface));
+  } else {
+    return s->error((*s)["transport"],
+                    "transport: '" + transport + "' is not socketcand or socketcan");
+  }
+  return ok();
+}
+
+Result<void> load_ins(const Section& root, InsConfig& i) {
+  auto s = section(root, "ins");
+  if (!s) return s.error();
+  RIG_TRY(s->only({"node_id", "sdo_timeout_ms", "heartbeat_period_ms", "heartbeat_timeout_ms"}));
+  RIG_TRY(read(*s, "node_id", i.node_id));
+  if (i.node_id < 1 || i.node_id > 127) return s->error((*s)["node_id"], "node_id: must be 1..127");
+  RIG_TRY(read_ms(*s, "sdo_timeout_ms", i.sdo_timeout, 10));
+  RIG_TRY(read_ms(*s, "heartbeat_period_ms", i.heartbeat_period, 10));
+  RIG_TRY(read_ms(*s, "heartbeat_timeout_ms", i.heartbeat_timeout, 10));
+  if (i.heartbeat_timeout <= i.heartbeat_period)
+    return s->error((*s)["heartbeat_timeout_ms"],
+                    "heartbeat_timeout_ms: must be longer than heartbeat_period_ms (" +
+                        std::to_string(i.heartbeat_period.count()) + ")");
+  return ok();
+}
+
+Result<void> load_limits(const Section& root, LimitsConfig& l) {
+  auto s = section(root, "limits");
+  if (!s) return s.error();
+  RIG_TRY(s->only({"inner", "middle", "outer", "misalignment_limit_deg"}));
+  const char* names[3] = {"inner", "middle", "outer"};
+  for (int k = 0; k < 3; ++k) {
+    auto a = section(*s, names[k]);
+    if (!a) return a.error();
+    RIG_TRY(a->only({"travel_deg", "max_rate_dps", "max_accel_dps2"}));
+    auto& axis = l.axes[k];
+    if (!a->has("travel_deg")) return a->error("missing key 'travel_deg'");
+    YAML::Node travel = (*a)["travel_deg"];
+    if (travel.IsScalar() && travel.Scalar() == "continuous") {
+      axis.min_deg.reset();
+      axis.max_deg.reset();
+    } else if (travel.IsSequence() && travel.size() == 2) {
+      auto lo = a->as<double>(travel[0], "travel_deg[0]");
+      auto hi = a->as<double>(travel[1], "travel_deg[1]");
+      if (!lo) return lo.error();
+      if (!hi) return hi.error();
+      if (*lo >= *hi || *lo < -180 || *hi > 180)
+        return a->error(travel, "travel_deg: [min, max] with -180 <= min < max <= 180");
+      axis.min_deg = *lo;
+      axis.max_deg = *hi;
+    } else {
+      return a->error(travel, "travel_deg: expected [min, max] in degrees or 'continuous'");
+    }
+    RIG_TRY(read(*a, "max_rate_dps", axis.max_rate_dps));
+    RIG_TRY(read(*a, "max_accel_dps2", axis.max_accel_dps2));
+    if (axis.max_rate_dps <= 0 || axis.max_accel_dps2 <= 0)
+      return a->error("max_rate_dps and max_accel_dps2 must be > 0");
+  }
+  RIG_TRY(read(*s, "misalignment_limit_deg", l.misalignment_limit_deg));
+  if (l.misalignment_limit_deg <= 0 || l.misalignment_limit_deg > 5)
+    return s->error((*s)["misalignment_limit_deg"],
+                    "misalignment_limit_deg: must be in (0, 5] (the INS accepts +-5 deg)");
+  return ok();
+}
+
+Result<void> load_api(const Section& root, const std::filesystem::path& file, ApiConfig& a) {
+  auto s = section(root, "api");
+  if (!s) return s.error();
+  RIG_TRY(s->only({"socket", "mode", "group", "allowed_users", "allowed_groups"}));
+  std::string socket;
+  RIG_TRY(read(*s, "socket", socket));
+  a.socket = resolve(socket, file);
+  std::string mode;
+  RIG_TRY(read(*s, "mode", mode));
+  try {
+    std::size_t used = 0;
+    a.mode = static_cast<unsigned>(std::stoul(mode, &used, 8));
+    if (used != mode.size() || a.mode > 0777) throw std::invalid_argument(mode);
+  } catch (const std::exception&) {
+    return s->error((*s)["mode"],
+                    "mode: expected an octal file mode such as \"0660\", got '" + mode + "'");
+  }
+  auto group = s->get<std::string>("group", "");
+  if (!group) return group.error();
+  a.group = *group;
+  for (auto [key, out] : {std::pair{"allowed_users", &a.allowed_users},
+                          std::pair{"allowed_groups", &a.allowed_groups}}) {
+    if (!s->has(key)) continue;
+    YAML::Node list = (*s)[key];
+    if (!list.IsSequence()) return s->error(list, std::string(key) + ": expected a list of names");
+    for (const auto& item : list) {
+      auto name = s->as<std::string>(item, key);
+      if (!name) return name.error();
+      out->push_back(*name);
+    }
+  }
+  return ok();
+}
+
+// The math library parses the section from text; its "<source>:N:" positions are lines of that
+// text, which are mapped back to the key's line in this file.
+Result<math::SensorSpec> load_sensor(const Section& s, const std::filesystem::path& file) {
+  std::string text;
+  std::vector<YAML::Node> keys;
+  for (const auto& kv : s.node()) {
+    YAML::Emitter e;
+    e << YAML::BeginMap << YAML::Key << kv.first << YAML::Value << kv.second << YAML::EndMap;
+    text += std::string(e.c_str()) + "\n";
+    keys.push_back(kv.first);
+  }
+  const std::string source = "sensor-section";
+  auto spec = math::parse_sensor_spec(text, source);
+  if (spec) return spec;
+  std::string msg = spec.error().message();
+  std::string where = file.string();
+  if (msg.rfind(source + ":", 0) == 0) {
+    std::size_t end = msg.find(':', source.size() + 1);
+    int line = std::atoi(msg.substr(source.size() + 1, end - source.size() - 1).c_str());
+    if (line >= 1 && line <= static_cast<int>(keys.size()))
+      where = yamlcfg::position(keys[line - 1], file.string());
+    msg = end == std::string::npos ? msg : msg.substr(end + 1);
+    while (!msg.empty() && msg[0] == ' ')
+      msg.erase(0, 1);
+  }
+  return Error(Errc::invalid_argument, where + ": sensor: " + msg);
+}
+
+}  // namespace
+
+math::TableGeometry RigConfig::geometry(int axes) const {
+  math::TableGeometry g;
+  g.axes = axes;
+  g.base_azimuth_deg = table.base_azimuth_deg;
+  g.base_tilt_roll_deg = table.base_tilt_roll_deg;
+  g.base_tilt_pitch_deg = table.base_tilt_pitch_deg;
+  return g;
+}
+
+Result<RigConfig> parse_config(const std::string& text, const std::filesystem::path& file) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    return Error(Errc::invalid_argument, file.string() + ":" + std::to_string(e.mark.line + 1) +
+                                             ": not valid YAML: " + e.msg);
+  }
+  RigConfig cfg;
+  cfg.file = file;
+  cfg.text = text;
+  Section top(root, file.string(), "config");
+  RIG_TRY(top.only({"table", "relay", "can", "ins", "limits", "sensor", "api", "sessions"}));
+  RIG_TRY(load_table(top, file, cfg.table));
+  {
+    auto relay = section(top, "relay");
+    if (!relay) return relay.error();
+    RIG_TRY(relay->only({"endpoint"}));
+    if (!relay->has("endpoint")) return relay->error("missing key 'endpoint'");
+    auto ep = modbus::load_endpoint((*relay)["endpoint"], file.string());
+    if (!ep) return ep.error();
+    cfg.relay.endpoint = *ep;
+    if (!(*relay)["endpoint"]["name"]) cfg.relay.endpoint.name = "relay";
+  }
+  RIG_TRY(load_can(top, cfg.can));
+  RIG_TRY(load_ins(top, cfg.ins));
+  RIG_TRY(load_limits(top, cfg.limits));
+  {
+    auto sensor = section(top, "sensor");
+    if (!sensor) return sensor.error();
+    auto spec = load_sensor(*sensor, file);
+    if (!spec) return spec.error();
+    cfg.sensor = *spec;
+  }
+  RIG_TRY(load_api(top, file, cfg.api));
+  {
+    auto sessions = section(top, "sessions");
+    if (!sessions) return sessions.error();
+    RIG_TRY(sessions->only({"dir"}));
+    std::string dir;
+    RIG_TRY(read(*sessions, "dir", dir));
+    cfg.sessions_dir = resolve(dir, file);
+  }
+  return cfg;
+}
+
+Result<RigConfig> load_config(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in)
+    return Error(Errc::not_found,
+                 "cannot read configuration " + path.string() + ": no such file or not readable");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse_config(ss.str(), path);
+}
+
+}  // namespace rig::daemon

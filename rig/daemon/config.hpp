@@ -1,0 +1,133 @@
+#pragma once
+// The daemon's configuration: which devices, where, how fast, within which limits. Loaded and
+// checked completely before anything connects: unknown keys, missing keys and wrong types are
+// errors that name file:line. config/rig-sim.yaml (the simulator) and
+// config/rig-lab.example.yaml (a lab) are the two shipped examples; docs/daemon.md lists every
+// key.
+//
+//   table:
+//     profile: tables/generic-3axis.yaml   # relative to this file, else to the working dir
+//     endpoint: {name: table, tcp: {host: 127.0.0.1, port: 1502}, unit_id: 1}
+//     watchdog_ms: 1000                    # set on the controller at connect
+//     heartbeat_ms: 200                    # < watchdog_ms
+//     poll_ms: 100                         # status poll period
+//     move: {speed_dps: 20, accel_dps2: 20}
+//     survey: {base_azimuth_deg: 0, base_tilt_roll_deg: 0, base_tilt_pitch_deg: 0}
+//   relay:
+//     endpoint: {name: relay, tcp: {host: 127.0.0.1, port: 1502}, unit_id: 2}
+//   can:
+//     transport: socketcand                # or socketcan (then `interface: can0`)
+//     host: 127.0.0.1
+//     port: 29536
+//     bus: vcan0
+//   ins: {node_id: 0x10, sdo_timeout_ms: 500, heartbeat_period_ms: 100, heartbeat_timeout_ms: 350}
+//   limits:
+//     inner:  {travel_deg: continuous, max_rate_dps: 60, max_accel_dps2: 60}
+//     middle: {travel_deg: [-95, 95],   max_rate_dps: 60, max_accel_dps2: 60}
+//     outer:  {travel_deg: continuous, max_rate_dps: 60, max_accel_dps2: 60}
+//     misalignment_limit_deg: 1.0
+//   sensor: {accel_bias_ug: 100, gyro_bias_dph: 0.01, latitude_deg: 35}   # math::SensorSpec
+//   api: {socket: /run/rig/rigd.sock, mode: "0660", group: rig, allowed_users: [], allowed_groups:
+//   []} sessions: {dir: /var/lib/rig/sessions}
+//
+// Worked example:
+//
+//   auto cfg = rig::daemon::load_config("config/rig-sim.yaml");
+//   if (!cfg) { std::cerr << cfg.error().message() << '\n'; return 2; }
+//   // e.g. "config/rig-sim.yaml:12: table: unknown key 'watchdog' (known: profile, endpoint, ...)"
+//   cfg->table.heartbeat;            // 200 ms
+//   cfg->geometry().base_azimuth_deg;
+#include <array>
+#include <chrono>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "drivers/modbus/modbus_endpoint.hpp"
+#include "rig/base/result.hpp"
+#include "rig/math/methods.hpp"
+#include "rig/math/table_kinematics.hpp"
+
+namespace rig::daemon {
+
+using std::chrono::milliseconds;
+
+struct AxisLimits {
+  std::optional<double> min_deg;  ///< unset: continuous axis
+  std::optional<double> max_deg;
+  double max_rate_dps = 60;
+  double max_accel_dps2 = 60;
+};
+
+struct LimitsConfig {
+  std::array<AxisLimits, 3> axes{};  ///< inner, middle, outer
+  double misalignment_limit_deg = 1.0;
+};
+
+struct TableConfig {
+  std::filesystem::path profile;  ///< resolved path of the table profile
+  modbus::ModbusEndpoint endpoint;
+  milliseconds watchdog{1000};
+  milliseconds heartbeat{200};
+  milliseconds poll{100};
+  double speed_dps = 20;
+  double accel_dps2 = 20;
+  double base_azimuth_deg = 0;
+  double base_tilt_roll_deg = 0;
+  double base_tilt_pitch_deg = 0;
+};
+
+struct RelayConfig {
+  modbus::ModbusEndpoint endpoint;
+};
+
+struct CanConfig {
+  enum class Transport { socketcand, socketcan };
+  Transport transport = Transport::socketcand;
+  std::string host = "127.0.0.1";  ///< socketcand
+  int port = 29536;                ///< socketcand
+  std::string bus = "vcan0";       ///< socketcand: the bus name on the server
+  std::string interface;           ///< socketcan: can0, vcan0
+};
+
+struct InsConfig {
+  int node_id = 0x10;
+  milliseconds sdo_timeout{500};
+  milliseconds heartbeat_period{100};  ///< the INS's 0x1017
+  milliseconds heartbeat_timeout{350};
+};
+
+struct ApiConfig {
+  std::filesystem::path socket = "/run/rig/rigd.sock";
+  unsigned mode = 0660;
+  std::string group;  ///< empty: the daemon's group
+  std::vector<std::string> allowed_users;
+  std::vector<std::string> allowed_groups;
+};
+
+struct RigConfig {
+  std::filesystem::path file;  ///< where it was loaded from
+  std::string text;            ///< the file as read (recorded in every session)
+  TableConfig table;
+  RelayConfig relay;
+  CanConfig can;
+  InsConfig ins;
+  LimitsConfig limits;
+  math::SensorSpec sensor;  ///< the `sensor` section (rig::math::SensorSpec keys)
+  ApiConfig api;
+  std::filesystem::path sessions_dir;
+
+  /// The nominal table geometry: the survey, no error terms (axes from the profile: 3 unless
+  /// the caller sets it).
+  math::TableGeometry geometry(int axes = 3) const;
+};
+
+/// Loads and checks a configuration file (see the form above). Relative paths (profile,
+/// sessions dir, socket) are resolved against the file's directory first, then the working
+/// directory for the profile.
+Result<RigConfig> load_config(const std::filesystem::path& path);
+/// The same from text; `file` names it in messages and anchors relative paths.
+Result<RigConfig> parse_config(const std::string& text, const std::filesystem::path& file);
+
+}  // namespace rig::daemon

@@ -1,0 +1,175 @@
+#pragma once
+// The daemon: owns the devices (table behind the safety supervisor, the INS power relay, the
+// CAN bus and the INS), the sessions, procedure runs and the control API (ICD E; every method of
+// the API list). docs/daemon.md describes how it runs.
+//
+// Threading: one io_context thread (the loop) owns all of this state. The table and the relay
+// each have a ModbusWorker thread; a procedure runs on its own thread and reaches the rig through
+// `DaemonRigOps`, which posts to the loop and waits. Nothing here blocks the loop except short
+// file writes of the session.
+//
+// Worked example (what rigd's main does):
+//
+//   boost::asio::io_context io;
+//   auto cfg = rig::daemon::load_config("config/rig-sim.yaml");
+//   rig::daemon::Daemon daemon(io, *cfg);
+//   if (auto r = daemon.start(); !r) { std::cerr << r.error().message(); return 3; }
+//   // SIGTERM/SIGINT: daemon.shutdown("SIGTERM") aborts a run, stops the table, finishes the
+//   // session (outcome aborted, reason SIGTERM), closes the devices; then io.run() returns.
+//   io.run();
+#include <atomic>
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "drivers/can/can_bus.hpp"
+#include "drivers/ins/ins.hpp"
+#include "drivers/power/power_switch.hpp"
+#include "drivers/table/rate_table.hpp"
+#include "rig/base/result.hpp"
+#include "rig/daemon/capture.hpp"
+#include "rig/daemon/config.hpp"
+#include "rig/daemon/modbus_worker.hpp"
+#include "rig/daemon/session.hpp"
+#include "rig/daemon/supervisor.hpp"
+#include "rig/math/methods.hpp"
+#include "rig/procedure/engine.hpp"
+#include "rig/procedure/rig_ops.hpp"
+
+namespace rig::api {
+class Server;
+}
+
+namespace rig::daemon {
+
+template <class T>
+using Done = std::function<void(Result<T>)>;
+
+class Daemon {
+ public:
+  Daemon(boost::asio::io_context& io, RigConfig config);
+  ~Daemon();
+
+  /// Marks interrupted sessions, creates the devices, starts the API and connects (devices
+  /// that cannot connect yet are retried; the status shows them inactive).
+  Result<void> start();
+  /// Aborts a running procedure with `reason`, stops the table, finishes the session, closes the
+  /// devices and the API. `done` runs on the loop when all is closed.
+  void shutdown(std::string reason, std::function<void()> done);
+
+  // ---- The rig's operations, on the loop (used by the API handlers and DaemonRigOps). ----
+  void set_ins_power(bool on, Done<void> done);
+  void wait_ins(procedure::InsCondition condition, procedure::Seconds timeout, Done<void> done);
+  void move_axes(const math::AxisAngles& axes, const procedure::MoveOptions& options,
+                 Done<void> done);
+  void settle(const procedure::SettleOptions& options, Done<procedure::SettleResult> done);
+  void capture(const procedure::CaptureOptions& options, Done<procedure::CaptureResult> done);
+  void stop_table(std::string reason, Done<void> done);
+  void power_cycle(procedure::Seconds off, procedure::Seconds boot_timeout, Done<void> done);
+  ins::Ins& ins() { return *ins_; }
+
+  const math::TableGeometry& geometry() const { return geometry_; }
+  const RigConfig& config() const { return config_; }
+  procedure::RigLimits rig_limits() const;
+  procedure::RunOptions run_options() const;
+
+  /// The `status` method's answer.
+  nlohmann::json status_json() const;
+
+  /// Starts a procedure run (validated); returns {session, path} or the 1005 error.
+  Result<nlohmann::json> run_procedure(const std::string& path,
+                                       const procedure::Overrides& overrides);
+  void abort_procedure(std::string reason);
+  bool procedure_running() const { return run_ != nullptr; }
+
+  /// Publishes an event to the API `events` stream and the running session.
+  void event(const std::string& kind, const std::string& message);
+
+  // For DaemonRigOps.
+  boost::asio::io_context& io() { return io_; }
+  bool abort_requested() const { return abort_requested_.load(); }
+  void progress(const procedure::Progress& progress);
+
+ private:
+  struct Run;
+  void register_api();
+  void connect_table();
+  void connect_relay();
+  void on_sample(const ins::AttitudeSample& sample);
+  void on_ins_event(const ins::InsEvent& event);
+  void on_run_finished(procedure::RunRecord record);
+  void record_can(const can::Frame& frame, can::TimePoint t, can::Direction d);
+  void set_recording(std::shared_ptr<Session> session);
+
+  boost::asio::io_context& io_;
+  RigConfig config_;
+  math::TableGeometry geometry_;
+  math::SensorSpec sensor_;
+  std::unique_ptr<api::Server> server_;
+
+  std::unique_ptr<can::CanBus> bus_;
+  std::unique_ptr<ins::Ins> ins_;
+  std::unique_ptr<Supervisor> supervisor_;
+  std::unique_ptr<power::PowerSwitch> relay_;
+  std::unique_ptr<ModbusWorker> relay_worker_;
+  bool relay_connected_ = false;
+  DeviceState relay_state_ = DeviceState::configured;
+  std::optional<power::PowerStatus> power_status_;
+  boost::asio::steady_timer retry_timer_, relay_poll_timer_, table_stream_timer_;
+  std::optional<ins::Identity> identity_;
+
+  std::shared_ptr<Capture> capture_;
+  std::function<void(const ins::AttitudeSample&)> settle_listener_;
+  std::uint64_t boot_ups_ = 0;
+
+  std::unique_ptr<Run> run_;
+  std::atomic<bool> abort_requested_{false};
+  std::string abort_reason_;
+  nlohmann::json last_run_ = nullptr;  ///< procedure.status after a run ended
+
+  std::mutex recording_mutex_;  ///< guards recording_ (Modbus observers run on the workers)
+  std::shared_ptr<Session> recording_;
+  bool shutting_down_ = false;
+};
+
+/// `procedure::RigOps` for the engine's thread: every call posts to the daemon's loop and waits
+/// for the answer with a deadline; an abort ends the wait with `Errc::aborted`.
+class DaemonRigOps final : public procedure::RigOps {
+ public:
+  explicit DaemonRigOps(Daemon& daemon) : daemon_(daemon) {}
+
+  const math::TableGeometry& table_geometry() const override { return daemon_.geometry(); }
+  Result<void> set_ins_power(bool on) override;
+  Result<void> wait_ins(procedure::InsCondition condition, procedure::Seconds timeout) override;
+  Result<void> move_pose(const math::Euler& pose, const procedure::MoveOptions& options) override;
+  Result<void> move_axes(const math::AxisAngles& axes,
+                         const procedure::MoveOptions& options) override;
+  Result<procedure::SettleResult> settle(const procedure::SettleOptions& options) override;
+  Result<procedure::CaptureResult> capture(const procedure::CaptureOptions& options) override;
+  Result<void> stop_table() override;
+  Result<ins::Identity> ins_identity() override;
+  Result<ins::ParameterSet> read_pending() override;
+  Result<ins::ParameterSet> read_active() override;
+  Result<std::uint32_t> read_stored_crc() override;
+  Result<void> write_misalignment(const ins::ParameterSet& set) override;
+  Result<void> store_parameters() override;
+  Result<void> power_cycle(procedure::Seconds off_time, procedure::Seconds boot_timeout) override;
+  bool abort_requested() const override { return daemon_.abort_requested(); }
+  void report_progress(const procedure::Progress& progress) override;
+
+ private:
+  /// Runs `start(done)` on the loop and waits up to `deadline` (plus a margin) for `done`.
+  template <class T>
+  Result<T> call(std::function<void(Done<T>)> start, procedure::Seconds deadline,
+                 bool abortable = true);
+  Daemon& daemon_;
+};
+
+}  // namespace rig::daemon

@@ -1,0 +1,379 @@
+#include "rig/daemon/session.hpp"
+
+#include <fcntl.h>
+#include <openssl/evp.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+namespace rig::daemon {
+
+namespace {
+
+Error errno_error(const std::string& what) {
+  return Error(Errc::io, what + ": " + std::strerror(errno));
+}
+
+Result<void> fsync_dir(const fs::path& dir) {
+  int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) return errno_error("opening directory " + dir.string() + " to sync it");
+  int rc = ::fsync(fd);
+  ::close(fd);
+  if (rc != 0) return errno_error("syncing directory " + dir.string());
+  return ok();
+}
+
+Result<void> write_all(int fd, std::string_view data, const fs::path& path) {
+  while (!data.empty()) {
+    ssize_t n = ::write(fd, data.data(), data.size());
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return errno_error("writing " + path.string());
+    }
+    data.remove_prefix(static_cast<std::size_t>(n));
+  }
+  return ok();
+}
+
+std::string compact_time(std::chrono::system_clock::time_point t) {
+  std::time_t tt = std::chrono::system_clock::to_time_t(t);
+  std::tm tm{};
+  gmtime_r(&tt, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y%m%dT%H%M%SZ", &tm);
+  return buf;
+}
+
+std::string sanitize(std::string_view s) {
+  std::string out;
+  for (char c : s)
+    out += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_') ? c : '_';
+  return out.empty() ? "run" : out;
+}
+
+std::vector<fs::path> manifest_files(const fs::path& dir) {
+  std::vector<fs::path> files;
+  std::error_code ec;
+  for (auto it = fs::recursive_directory_iterator(dir, ec); !ec && it != fs::end(it);
+       it.increment(ec)) {
+    if (!it->is_regular_file()) continue;
+    fs::path rel = fs::relative(it->path(), dir);
+    std::string name = rel.string();
+    if (name == "MANIFEST.sha256" || name == "running" || name.find(".tmp.") != std::string::npos)
+      continue;
+    files.push_back(rel);
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+}  // namespace
+
+std::string iso_time(std::chrono::system_clock::time_point t) {
+  auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(t.time_since_epoch()).count();
+  std::time_t tt = static_cast<std::time_t>(ms / 1000);
+  std::tm tm{};
+  gmtime_r(&tt, &tm);
+  char buf[48];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &tm);
+  char out[64];
+  std::snprintf(out, sizeof out, "%s.%03dZ", buf, static_cast<int>(ms % 1000));
+  return out;
+}
+
+Result<void> write_file_atomic(const fs::path& path, std::string_view content) {
+  fs::path dir = path.parent_path().empty() ? fs::path(".") : path.parent_path();
+  fs::path tmp = dir / (path.filename().string() + ".tmp." + std::to_string(::getpid()));
+  int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return errno_error("creating " + tmp.string());
+  auto written = write_all(fd, content, tmp);
+  if (written && ::fsync(fd) != 0) written = errno_error("syncing " + tmp.string());
+  ::close(fd);
+  if (!written) {
+    ::unlink(tmp.c_str());
+    return written;
+  }
+  if (::rename(tmp.c_str(), path.c_str()) != 0) {
+    auto e = errno_error("renaming " + tmp.string() + " to " + path.string());
+    ::unlink(tmp.c_str());
+    return e;
+  }
+  return fsync_dir(dir);
+}
+
+Result<std::string> sha256_file(const fs::path& path) {
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return errno_error("opening " + path.string() + " to hash it");
+  std::unique_ptr<EVP_MD_CTX, decltype(&EVP_MD_CTX_free)> ctx(EVP_MD_CTX_new(), EVP_MD_CTX_free);
+  if (!ctx || EVP_DigestInit_ex(ctx.get(), EVP_sha256(), nullptr) != 1) {
+    ::close(fd);
+    return Error(Errc::failed, "OpenSSL could not start a SHA-256 digest");
+  }
+  char buf[65536];
+  for (;;) {
+    ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      auto e = errno_error("reading " + path.string());
+      ::close(fd);
+      return e;
+    }
+    if (n == 0) break;
+    EVP_DigestUpdate(ctx.get(), buf, static_cast<std::size_t>(n));
+  }
+  ::close(fd);
+  unsigned char md[EVP_MAX_MD_SIZE];
+  unsigned int len = 0;
+  EVP_DigestFinal_ex(ctx.get(), md, &len);
+  static const char* hex = "0123456789abcdef";
+  std::string out;
+  for (unsigned i = 0; i < len; ++i) {
+    out += hex[md[i] >> 4];
+    out += hex[md[i] & 15];
+  }
+  return out;
+}
+
+Result<void> write_manifest(const fs::path& dir) {
+  std::string manifest;
+  for (const auto& rel : manifest_files(dir)) {
+    auto h = sha256_file(dir / rel);
+    if (!h) return h.error().context("writing the manifest of " + dir.string());
+    manifest += *h + "  " + rel.string() + "\n";
+  }
+  return write_file_atomic(dir / "MANIFEST.sha256", manifest);
+}
+
+Result<void> verify_manifest(const fs::path& dir) {
+  std::ifstream in(dir / "MANIFEST.sha256");
+  if (!in)
+    return Error(Errc::not_found,
+                 (dir / "MANIFEST.sha256").string() + " is missing: the session was not finished");
+  std::set<std::string> listed;
+  std::vector<std::string> problems;
+  std::string line;
+  int lineno = 0;
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (line.size() < 67 || line.substr(64, 2) != "  ") {
+      problems.push_back("MANIFEST.sha256:" + std::to_string(lineno) + ": not sha256sum format");
+      continue;
+    }
+    std::string hash = line.substr(0, 64), rel = line.substr(66);
+    listed.insert(rel);
+    auto h = sha256_file(dir / rel);
+    if (!h)
+      problems.push_back(rel + ": missing");
+    else if (*h != hash)
+      problems.push_back(rel + ": hash differs");
+  }
+  for (const auto& rel : manifest_files(dir))
+    if (!listed.count(rel.string())) problems.push_back(rel.string() + ": not in the manifest");
+  if (problems.empty()) return ok();
+  std::string msg = "session " + dir.string() + " does not match its manifest: ";
+  for (std::size_t i = 0; i < problems.size() && i < 5; ++i)
+    msg += (i ? "; " : "") + problems[i];
+  if (problems.size() > 5) msg += "; and " + std::to_string(problems.size() - 5) + " more";
+  return Error(Errc::failed, msg);
+}
+
+Result<std::unique_ptr<AppendLog>> AppendLog::open(const fs::path& path) {
+  int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd < 0) return errno_error("opening " + path.string());
+  return std::unique_ptr<AppendLog>(new AppendLog(fd, path));
+}
+
+AppendLog::~AppendLog() {
+  if (fd_ >= 0) {
+    ::fsync(fd_);
+    ::close(fd_);
+  }
+}
+
+void AppendLog::append(std::string_view text) {
+  std::lock_guard lock(mutex_);
+  if (fd_ < 0 || error_) return;
+  if (auto r = write_all(fd_, text, path_); !r) error_ = r.error();
+}
+
+Result<void> AppendLog::sync() {
+  std::lock_guard lock(mutex_);
+  if (error_) return *error_;
+  if (fd_ >= 0 && ::fsync(fd_) != 0) return errno_error("syncing " + path_.string());
+  return ok();
+}
+
+std::optional<Error> AppendLog::error() const {
+  std::lock_guard lock(mutex_);
+  return error_;
+}
+
+Result<std::unique_ptr<Session>> Session::create(const fs::path& sessions_dir,
+                                                 std::string_view procedure, std::string_view tag,
+                                                 std::chrono::system_clock::time_point started) {
+  std::error_code ec;
+  fs::create_directories(sessions_dir, ec);
+  if (ec)
+    return Error(Errc::io,
+                 "creating the sessions directory " + sessions_dir.string() + ": " + ec.message());
+  std::string base = compact_time(started) + "-" + sanitize(procedure) + "-" + sanitize(tag);
+  std::unique_ptr<Session> s(new Session());
+  for (int n = 1; n < 1000; ++n) {
+    std::string id = n == 1 ? base : base + "-" + std::to_string(n);
+    fs::path p = sessions_dir / id;
+    if (fs::create_directory(p, ec)) {
+      s->path_ = p;
+      s->id_ = id;
+      break;
+    }
+    if (ec) return Error(Errc::io, "creating session " + p.string() + ": " + ec.message());
+  }
+  if (s->path_.empty()) return Error(Errc::io, "no free session name for " + base);
+  s->started_ = started;
+  nlohmann::json marker = {{"pid", ::getpid()}, {"started", iso_time(started)}};
+  if (auto r = write_file_atomic(s->path_ / "running", marker.dump() + "\n"); !r) return r.error();
+  return s;
+}
+
+Result<void> Session::write_file(const fs::path& relative, std::string_view content) const {
+  fs::path p = path_ / relative;
+  std::error_code ec;
+  fs::create_directories(p.parent_path(), ec);
+  if (ec) return Error(Errc::io, "creating " + p.parent_path().string() + ": " + ec.message());
+  return write_file_atomic(p, content);
+}
+
+Result<void> Session::write_json(const fs::path& relative, const nlohmann::json& value) const {
+  return write_file(relative, value.dump(2) + "\n");
+}
+
+AppendLog& Session::log(const fs::path& relative) {
+  std::lock_guard lock(logs_mutex_);
+  auto& slot = logs_[relative];
+  if (!slot) {
+    std::error_code ec;
+    fs::create_directories((path_ / relative).parent_path(), ec);
+    auto opened = AppendLog::open(path_ / relative);
+    if (opened) {
+      slot = std::move(*opened);
+    } else {
+      open_errors_.push_back(opened.error());
+      slot = std::unique_ptr<AppendLog>(new AppendLog(-1, path_ / relative));
+    }
+  }
+  return *slot;
+}
+
+nlohmann::json Session::append_event(nlohmann::json event) {
+  if (!event.contains("time")) event["time"] = iso_time(std::chrono::system_clock::now());
+  log("events.jsonl").append(event.dump() + "\n");
+  return event;
+}
+
+Result<void> Session::sync_logs() {
+  std::lock_guard lock(logs_mutex_);
+  std::optional<Error> first;
+  if (!open_errors_.empty()) first = open_errors_.front();
+  for (auto& [name, log] : logs_)
+    if (auto r = log->sync(); !r && !first) first = r.error();
+  if (first) return *first;
+  return ok();
+}
+
+Result<void> Session::finish() {
+  if (finished_) return ok();
+  auto synced = sync_logs();
+  std::error_code ec;
+  fs::remove(path_ / "running", ec);
+  auto manifest = write_manifest(path_);
+  finished_ = true;
+  if (!synced) return synced;
+  return manifest;
+}
+
+std::vector<SessionInfo> list_sessions(const fs::path& sessions_dir) {
+  std::vector<SessionInfo> out;
+  std::error_code ec;
+  for (auto it = fs::directory_iterator(sessions_dir, ec); !ec && it != fs::end(it);
+       it.increment(ec)) {
+    if (!it->is_directory()) continue;
+    SessionInfo info;
+    info.id = it->path().filename().string();
+    info.path = it->path();
+    const auto& id = info.id;
+    if (id.size() > 17 && id[8] == 'T' && id[15] == 'Z') {
+      info.started = id.substr(0, 4) + "-" + id.substr(4, 2) + "-" + id.substr(6, 2) + "T" +
+                     id.substr(9, 2) + ":" + id.substr(11, 2) + ":" + id.substr(13, 2) + "Z";
+      auto rest = id.substr(17);
+      auto dash = rest.rfind('-');
+      info.procedure = dash == std::string::npos ? rest : rest.substr(0, dash);
+    }
+    if (fs::exists(it->path() / "running")) {
+      info.outcome = "running";
+    } else if (fs::exists(it->path() / "interrupted")) {
+      info.outcome = "interrupted";
+    } else {
+      auto j = nlohmann::json::parse(read_text(it->path() / "result.json"), nullptr, false);
+      if (j.is_object()) {
+        info.outcome = j.value("outcome", "");
+        if (j.contains("procedure") && j["procedure"].is_string())
+          info.procedure = j["procedure"];
+        else if (j.contains("name") && j["name"].is_string())
+          info.procedure = j["name"];
+      }
+      if (info.outcome.empty()) info.outcome = "unknown";
+    }
+    out.push_back(std::move(info));
+  }
+  std::sort(out.begin(), out.end(),
+            [](const SessionInfo& a, const SessionInfo& b) { return a.id < b.id; });
+  return out;
+}
+
+std::vector<fs::path> mark_interrupted_sessions(const fs::path& sessions_dir) {
+  std::vector<fs::path> marked;
+  for (const auto& info : list_sessions(sessions_dir)) {
+    if (info.outcome != "running") continue;
+    auto marker = nlohmann::json::parse(read_text(info.path / "running"), nullptr, false);
+    if (marker.is_object() && marker.contains("pid") && marker["pid"].is_number_integer()) {
+      int pid = marker["pid"];
+      if (pid > 0 && pid != ::getpid() && (::kill(pid, 0) == 0 || errno == EPERM)) continue;
+    }
+    auto now = std::chrono::system_clock::now();
+    std::string reason =
+        "the daemon that ran this session stopped before it finished; it was not resumed";
+    nlohmann::json note = {{"time", iso_time(now)}, {"reason", reason}};
+    if (!write_file_atomic(info.path / "interrupted", note.dump(2) + "\n")) continue;
+    {
+      auto log = AppendLog::open(info.path / "events.jsonl");
+      if (log) {
+        (*log)->append(
+            nlohmann::json(
+                {{"time", iso_time(now)}, {"kind", "session_interrupted"}, {"message", reason}})
+                .dump() +
+            "\n");
+        (void)(*log)->sync();
+      }
+    }
+    std::error_code ec;
+    fs::remove(info.path / "running", ec);
+    (void)write_manifest(info.path);
+    marked.push_back(info.path);
+  }
+  return marked;
+}
+
+}  // namespace rig::daemon

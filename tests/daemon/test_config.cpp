@@ -1,0 +1,142 @@
+// The daemon's configuration: every error names file:line; the shipped configurations load.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <regex>
+
+#include "rig/daemon/config.hpp"
+
+namespace fs = std::filesystem;
+using rig::daemon::load_config;
+using rig::daemon::parse_config;
+
+namespace {
+
+class ConfigTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("rig-config-test-" + std::to_string(::getpid()));
+    fs::create_directories(dir_ / "tables");
+    std::ofstream(dir_ / "tables" / "t.yaml") << "# a profile file only has to exist here\n";
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  // A complete, valid configuration; tests edit one line of it.
+  std::string good() const {
+    return R"(table:
+  profile: tables/t.yaml
+  endpoint: {tcp: {host: 127.0.0.1, port: 1502}, unit_id: 1}
+  watchdog_ms: 1000
+  heartbeat_ms: 200
+  poll_ms: 100
+  move: {speed_dps: 20, accel_dps2: 20}
+  survey: {base_azimuth_deg: 1.5, base_tilt_roll_deg: 0.01, base_tilt_pitch_deg: -0.02}
+relay:
+  endpoint: {tcp: {host: 127.0.0.1, port: 1502}, unit_id: 2}
+can:
+  transport: socketcand
+  host: 127.0.0.1
+  port: 29536
+  bus: vcan0
+ins:
+  node_id: 0x10
+  sdo_timeout_ms: 500
+  heartbeat_period_ms: 100
+  heartbeat_timeout_ms: 350
+limits:
+  inner: {travel_deg: continuous, max_rate_dps: 60, max_accel_dps2: 60}
+  middle: {travel_deg: [-95, 95], max_rate_dps: 50, max_accel_dps2: 40}
+  outer: {travel_deg: continuous, max_rate_dps: 60, max_accel_dps2: 60}
+  misalignment_limit_deg: 1.0
+sensor:
+  accel_bias_ug: 80
+  latitude_deg: 48
+api:
+  socket: rigd.sock
+  mode: "0660"
+sessions:
+  dir: sessions
+)";
+  }
+
+  rig::Result<rig::daemon::RigConfig> parse(const std::string& text) {
+    return parse_config(text, dir_ / "rig.yaml");
+  }
+
+  std::string replace(std::string text, const std::string& from, const std::string& to) {
+    auto at = text.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    return text.replace(at, from.size(), to);
+  }
+
+  void expect_error(const std::string& text, int line, const std::string& words) {
+    auto cfg = parse(text);
+    ASSERT_FALSE(cfg.ok());
+    const std::string& msg = cfg.error().message();
+    std::string where = (dir_ / "rig.yaml").string() + ":" + std::to_string(line) + ":";
+    EXPECT_EQ(msg.rfind(where, 0), 0u) << msg;
+    EXPECT_NE(msg.find(words), std::string::npos) << msg;
+  }
+
+  fs::path dir_;
+};
+
+TEST_F(ConfigTest, GoodConfigLoadsEveryValue) {
+  auto cfg = parse(good());
+  ASSERT_TRUE(cfg.ok()) << cfg.error().message();
+  EXPECT_EQ(cfg->table.profile, dir_ / "tables/t.yaml");
+  EXPECT_EQ(cfg->table.endpoint.unit_id, 1);
+  EXPECT_EQ(cfg->table.endpoint.name, "table");
+  EXPECT_EQ(cfg->relay.endpoint.unit_id, 2);
+  EXPECT_EQ(cfg->table.heartbeat.count(), 200);
+  EXPECT_DOUBLE_EQ(cfg->geometry().base_azimuth_deg, 1.5);
+  EXPECT_DOUBLE_EQ(cfg->geometry().base_tilt_pitch_deg, -0.02);
+  EXPECT_EQ(cfg->ins.node_id, 0x10);
+  EXPECT_FALSE(cfg->limits.axes[0].min_deg.has_value());
+  EXPECT_DOUBLE_EQ(*cfg->limits.axes[1].min_deg, -95);
+  EXPECT_DOUBLE_EQ(cfg->limits.axes[1].max_rate_dps, 50);
+  EXPECT_DOUBLE_EQ(cfg->sensor.accel_bias_ug, 80);
+  EXPECT_DOUBLE_EQ(cfg->sensor.latitude_deg, 48);
+  EXPECT_EQ(cfg->api.socket, dir_ / "rigd.sock");
+  EXPECT_EQ(cfg->api.mode, 0660u);
+  EXPECT_EQ(cfg->sessions_dir, dir_ / "sessions");
+}
+
+TEST_F(ConfigTest, UnknownKeyNamesItsLine) {
+  expect_error(replace(good(), "  poll_ms: 100\n", "  poll_ms: 100\n  pol_ms: 100\n"), 7,
+               "unknown key 'pol_ms'");
+  expect_error(good() + "extra: 1\n", 34, "unknown key 'extra'");
+}
+
+TEST_F(ConfigTest, MissingKeyNamesTheSection) {
+  expect_error(replace(good(), "  heartbeat_ms: 200\n", ""), 2, "missing key 'heartbeat_ms'");
+  expect_error(replace(good(), "  misalignment_limit_deg: 1.0\n", ""), 22,
+               "missing key 'misalignment_limit_deg'");
+}
+
+TEST_F(ConfigTest, WrongTypeNamesTheValue) {
+  expect_error(replace(good(), "watchdog_ms: 1000", "watchdog_ms: soon"), 4, "expected an integer");
+  expect_error(replace(good(), "travel_deg: [-95, 95]", "travel_deg: [-95, x]"), 23,
+               "expected a number");
+  expect_error(replace(good(), "accel_bias_ug: 80", "accel_bias_ug: lots"), 27, "sensor");
+  expect_error(replace(good(), "accel_bias_ug: 80", "accel_bais_ug: 80"), 27, "accel_bais_ug");
+}
+
+TEST_F(ConfigTest, BadValuesAreExplained) {
+  expect_error(replace(good(), "heartbeat_ms: 200", "heartbeat_ms: 800"), 5, "half of watchdog_ms");
+  expect_error(replace(good(), "transport: socketcand", "transport: carrier-pigeon"), 12,
+               "not socketcand or socketcan");
+  expect_error(replace(good(), "mode: \"0660\"", "mode: \"rw\""), 31, "octal");
+  expect_error(replace(good(), "profile: tables/t.yaml", "profile: tables/none.yaml"), 2,
+               "no table profile");
+}
+
+TEST_F(ConfigTest, MissingFileIsNotFound) {
+  auto cfg = load_config(dir_ / "absent.yaml");
+  ASSERT_FALSE(cfg.ok());
+  EXPECT_TRUE(cfg.error() == rig::Errc::not_found);
+}
+
+}  // namespace

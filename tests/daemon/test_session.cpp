@@ -1,0 +1,129 @@
+// Sessions: atomic files, raw logs, the manifest and its verification, interrupted sessions.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "rig/daemon/session.hpp"
+
+namespace fs = std::filesystem;
+using namespace rig::daemon;
+
+namespace {
+
+class SessionTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("rig-session-test-" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path dir_;
+};
+
+std::string read(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+TEST_F(SessionTest, Sha256MatchesKnownVectors) {
+  fs::create_directories(dir_);
+  std::ofstream(dir_ / "empty").close();
+  std::ofstream(dir_ / "abc") << "abc";
+  EXPECT_EQ(*sha256_file(dir_ / "empty"),
+            "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+  EXPECT_EQ(*sha256_file(dir_ / "abc"),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+}
+
+TEST_F(SessionTest, AtomicWriteReplacesWholeFileAndLeavesNoTemp) {
+  fs::create_directories(dir_);
+  ASSERT_TRUE(write_file_atomic(dir_ / "r.json", "old\n").ok());
+  ASSERT_TRUE(write_file_atomic(dir_ / "r.json", "new contents\n").ok());
+  EXPECT_EQ(read(dir_ / "r.json"), "new contents\n");
+  int files = 0;
+  for (auto& e : fs::directory_iterator(dir_))
+    files += e.is_regular_file();
+  EXPECT_EQ(files, 1);
+  // A directory that does not exist: an error, not a half-written file.
+  EXPECT_FALSE(write_file_atomic(dir_ / "nope" / "r.json", "x").ok());
+}
+
+TEST_F(SessionTest, LifecycleWritesLayoutAndAValidManifest) {
+  auto t = std::chrono::system_clock::from_time_t(1765587600);  // 2025-12-13T01:00:00Z
+  auto s = Session::create(dir_, "full-calibration", "12345678", t);
+  ASSERT_TRUE(s.ok()) << s.error().message();
+  auto& session = **s;
+  EXPECT_EQ(session.id(), "20251213T010000Z-full-calibration-12345678");
+  EXPECT_TRUE(fs::exists(session.path() / "running"));
+  auto listed = list_sessions(dir_);
+  ASSERT_EQ(listed.size(), 1u);
+  EXPECT_EQ(listed[0].outcome, "running");
+  EXPECT_EQ(listed[0].procedure, "full-calibration");
+  EXPECT_EQ(listed[0].started, "2025-12-13T01:00:00Z");
+
+  ASSERT_TRUE(session.write_file("procedure.yaml", "name: x\n").ok());
+  session.log("can.log").append("(1.000000) vcan0 190#01\n");
+  session.log("captures/a.csv").append("time,counter\n");
+  session.append_event({{"kind", "procedure_started"}});
+  ASSERT_TRUE(session.write_json("result.json", {{"outcome", "pass"}}).ok());
+  ASSERT_TRUE(session.finish().ok());
+
+  EXPECT_FALSE(fs::exists(session.path() / "running"));
+  EXPECT_TRUE(verify_manifest(session.path()).ok());
+  std::string manifest = read(session.path() / "MANIFEST.sha256");
+  EXPECT_NE(manifest.find("  captures/a.csv\n"), std::string::npos);
+  EXPECT_NE(manifest.find("  events.jsonl\n"), std::string::npos);
+  EXPECT_EQ(list_sessions(dir_)[0].outcome, "pass");
+
+  // A second session in the same second gets its own directory.
+  auto again = Session::create(dir_, "full-calibration", "12345678", t);
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ((*again)->id(), "20251213T010000Z-full-calibration-12345678-2");
+}
+
+TEST_F(SessionTest, ManifestVerificationFindsChangedMissingAndExtraFiles) {
+  auto s = Session::create(dir_, "p", "1", std::chrono::system_clock::now());
+  ASSERT_TRUE(s.ok());
+  fs::path p = (*s)->path();
+  ASSERT_TRUE((*s)->write_file("result.json", "{}\n").ok());
+  ASSERT_TRUE((*s)->write_file("report.md", "# r\n").ok());
+  ASSERT_TRUE((*s)->finish().ok());
+  ASSERT_TRUE(verify_manifest(p).ok());
+
+  std::ofstream(p / "result.json", std::ios::app) << " ";
+  auto changed = verify_manifest(p);
+  ASSERT_FALSE(changed.ok());
+  EXPECT_NE(changed.error().message().find("result.json: hash differs"), std::string::npos);
+
+  ASSERT_TRUE(write_manifest(p).ok());
+  fs::remove(p / "report.md");
+  std::ofstream(p / "stray.txt") << "x";
+  auto r = verify_manifest(p);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message().find("report.md: missing"), std::string::npos);
+  EXPECT_NE(r.error().message().find("stray.txt: not in the manifest"), std::string::npos);
+}
+
+TEST_F(SessionTest, AbandonedRunningSessionIsMarkedInterruptedNotResumed) {
+  auto s = Session::create(dir_, "p", "1", std::chrono::system_clock::now());
+  ASSERT_TRUE(s.ok());
+  fs::path p = (*s)->path();
+  // A live daemon's session (here: our parent's pid) is left alone...
+  ASSERT_TRUE(
+      write_file_atomic(p / "running", "{\"pid\": " + std::to_string(::getppid()) + "}\n").ok());
+  EXPECT_TRUE(mark_interrupted_sessions(dir_).empty());
+  // ...one whose process is gone is marked interrupted, with an event and a manifest.
+  ASSERT_TRUE(write_file_atomic(p / "running", "{\"pid\": 999999999}\n").ok());
+  auto marked = mark_interrupted_sessions(dir_);
+  ASSERT_EQ(marked.size(), 1u);
+  EXPECT_EQ(marked[0], p);
+  EXPECT_FALSE(fs::exists(p / "running"));
+  EXPECT_TRUE(fs::exists(p / "interrupted"));
+  EXPECT_NE(read(p / "events.jsonl").find("session_interrupted"), std::string::npos);
+  EXPECT_TRUE(verify_manifest(p).ok());
+  EXPECT_EQ(list_sessions(dir_)[0].outcome, "interrupted");
+}
+
+}  // namespace
