@@ -1,0 +1,8 @@
+# rigctl: the offline calculator (and, later, the daemon client).
+add_library(rig_cli_offline STATIC offline_commands.cpp)
+target_link_libraries(rig_cli_offline PUBLIC rig::math CLI11::CLI11 nlohmann_json::nlohmann_json
+                                             yaml-cpp)
+
+add_executable(rigctl rigctl_main.cpp)
+target_link_libraries(rigctl PRIVATE rig_cli_offline rig::version CLI11::CLI11
+                                     nlohmann_json::nlohmann_json yaml-cpp)

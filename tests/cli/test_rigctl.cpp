@@ -1,0 +1,315 @@
+// Runs the built rigctl binary and checks its output formats and every bad-input case.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+struct Outcome {
+  int exit_code = -1;
+  std::string out, err;
+};
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+Outcome rigctl(const std::vector<std::string>& args) {
+  static int counter = 0;
+  const std::string base =
+      testing::TempDir() + "rigctl_" + std::to_string(getpid()) + "_" + std::to_string(counter++);
+  const std::string out_path = base + ".out", err_path = base + ".err";
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const int out = open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+    const int err = open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+    dup2(out, 1);
+    dup2(err, 2);
+    std::vector<char*> argv;
+    std::string path = RIGCTL_PATH;
+    argv.push_back(path.data());
+    std::vector<std::string> copy = args;
+    for (auto& a : copy)
+      argv.push_back(a.data());
+    argv.push_back(nullptr);
+    execv(path.c_str(), argv.data());
+    _exit(127);
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  Outcome r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  r.out = slurp(out_path);
+  r.err = slurp(err_path);
+  unlink(out_path.c_str());
+  unlink(err_path.c_str());
+  return r;
+}
+
+int lines(const std::string& s) {
+  int n = 0;
+  for (char c : s)
+    n += c == '\n';
+  return n;
+}
+
+// Exit 2, exactly one line on stderr that names the argument and says what is wrong.
+void expect_bad_input(const std::vector<std::string>& args, const std::string& argument,
+                      const std::string& what) {
+  const Outcome r = rigctl(args);
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_EQ(lines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find(argument), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(what), std::string::npos) << r.err;
+  EXPECT_TRUE(r.out.empty()) << r.out;
+}
+
+std::string write_file(const std::string& name, const std::string& text) {
+  const std::string path = testing::TempDir() + name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+}  // namespace
+
+TEST(Rigctl, Version) {
+  const Outcome r = rigctl({"--version"});
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.out.find("0.1.0"), std::string::npos) << r.out;
+}
+
+TEST(Rigctl, RateTableJsonIsTheSpecifiedObject) {
+  const Outcome r = rigctl(
+      {"compute", "rate-table", "--pose", "180,0,0", "--measured", "179.9,0.05,359.98", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(r.err.empty()) << r.err;
+  EXPECT_EQ(lines(r.out), 1);
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j.size(), 4u);
+  EXPECT_EQ(j.at("method"), "rate-table");
+  // SciPy reference values (see tests/math/test_independent.cpp).
+  EXPECT_NEAR(j.at("misalignment_deg").at("roll").get<double>(), 0.099982578741, 1e-9);
+  EXPECT_NEAR(j.at("misalignment_deg").at("pitch").get<double>(), 0.050034827379, 1e-9);
+  EXPECT_NEAR(j.at("misalignment_deg").at("yaw").get<double>(), -0.019912710724, 1e-9);
+  EXPECT_EQ(j.at("raw_deg").at("roll"), j.at("misalignment_deg").at("roll"));
+  EXPECT_GT(j.at("uncertainty_deg").at("yaw").get<double>(), 0.04);
+}
+
+TEST(Rigctl, HeadingsInAnyRange) {
+  const Outcome a = rigctl(
+      {"compute", "rate-table", "--pose", "180,0,360", "--measured", "179.9,0.05,-0.02", "--json"});
+  const Outcome b = rigctl({"compute", "rate-table", "--pose", "180,0,-720", "--measured",
+                            "179.9,0.05,719.98", "--json"});
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  ASSERT_EQ(b.exit_code, 0) << b.err;
+  const auto ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
+  EXPECT_NEAR(ja["misalignment_deg"]["yaw"].get<double>(), -0.019912710724, 1e-9);
+  EXPECT_NEAR(jb["misalignment_deg"]["yaw"].get<double>(), -0.019912710724, 1e-9);
+}
+
+TEST(Rigctl, HumanOutputIsAnAlignedTable) {
+  const Outcome r = rigctl(
+      {"compute", "level-reversal", "--before", "0.12,-0.05,10", "--after", "0.08,-0.01,190"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("misalignment_deg"), std::string::npos);
+  std::istringstream in(r.out);
+  std::string line, header, roll, pitch, yaw;
+  std::getline(in, line);
+  std::getline(in, header);
+  std::getline(in, roll);
+  std::getline(in, pitch);
+  std::getline(in, yaw);
+  EXPECT_EQ(header.size(), roll.size());
+  EXPECT_EQ(roll.size(), yaw.size());
+  EXPECT_NE(roll.find("-0.100000"), std::string::npos) << roll;
+  EXPECT_NE(pitch.find("0.030000"), std::string::npos) << pitch;
+  EXPECT_NE(yaw.find('-'), std::string::npos) << yaw;  // unobservable
+  EXPECT_NE(r.out.find("plate_tilt_roll_deg"), std::string::npos);
+}
+
+TEST(Rigctl, ReversalJsonHasNullForUnobservableAxes) {
+  const Outcome l = rigctl({"compute", "level-reversal", "--before", "0.12,-0.05,10", "--after",
+                            "0.08,-0.01,190", "--json"});
+  ASSERT_EQ(l.exit_code, 0) << l.err;
+  const auto jl = nlohmann::json::parse(l.out);
+  EXPECT_EQ(jl["method"], "level-reversal");
+  EXPECT_TRUE(jl["misalignment_deg"]["yaw"].is_null());
+  EXPECT_TRUE(jl["uncertainty_deg"]["yaw"].is_null());
+  EXPECT_NEAR(jl["misalignment_deg"]["roll"].get<double>(), -0.10, 1e-12);
+  EXPECT_NEAR(jl["raw_deg"]["roll"].get<double>(), 0.10, 1e-12);
+
+  const Outcome r = rigctl(
+      {"compute", "roll-reversal", "--before", "0,0.1,20", "--after", "180,-0.1,19.8", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto jr = nlohmann::json::parse(r.out);
+  EXPECT_EQ(jr["method"], "roll-reversal");
+  EXPECT_TRUE(jr["misalignment_deg"]["roll"].is_null());
+  EXPECT_NEAR(jr["misalignment_deg"]["pitch"].get<double>(), -0.1, 1e-9);
+  EXPECT_NEAR(jr["misalignment_deg"]["yaw"].get<double>(), -0.1, 1e-9);
+
+  // Standing, x up, sensor y raised by 0.2 deg in both readings: yaw = +0.2.
+  // q = Rz(h) Ry(90) Rx(0.2 deg)... built by hand: Ry(90) = (cos45, 0, sin45, 0).
+  const Outcome s = rigctl({"compute", "standing-reversal", "--before-quat",
+                            "0.7071067811865476,0,0.7071067811865476,0", "--after-quat",
+                            "0,-0.7071067811865476,0,0.7071067811865476", "--json"});
+  ASSERT_EQ(s.exit_code, 0) << s.err;
+  const auto js = nlohmann::json::parse(s.out);
+  EXPECT_EQ(js["method"], "standing-reversal");
+  EXPECT_TRUE(js["misalignment_deg"]["roll"].is_null());
+  EXPECT_TRUE(js["misalignment_deg"]["pitch"].is_null());
+  EXPECT_NEAR(js["misalignment_deg"]["yaw"].get<double>(), 0.0, 1e-9);
+}
+
+TEST(Rigctl, CompensateJson) {
+  const Outcome r = rigctl({"compensate", "--misalignment", "0.1,0.05,-0.02", "--measured",
+                            "179.9,0.05,359.98", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j.size(), 1u);
+  const auto& a = j.at("attitude_deg");
+  EXPECT_NEAR(std::abs(a.at("roll").get<double>()), 180.0, 1e-3);
+  EXPECT_NEAR(a.at("pitch").get<double>(), 0.0, 1e-3);
+  const double h = a.at("heading").get<double>();
+  EXPECT_TRUE(h < 1e-3 || h > 360 - 1e-3) << h;
+  const Outcome table =
+      rigctl({"compensate", "--misalignment", "0.1,0.05,-0.02", "--measured", "179.9,0.05,359.98"});
+  ASSERT_EQ(table.exit_code, 0);
+  EXPECT_NE(table.out.find("heading"), std::string::npos);
+}
+
+TEST(Rigctl, SensorSpecChangesTheUncertainty) {
+  const std::string spec = write_file("rigctl_sensor.yaml", "accel_bias_ug: 1000\n");
+  const Outcome r = rigctl({"compute", "level-reversal", "--before", "0,0,0", "--after", "0,0,180",
+                            "--json", "--sensor", spec});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_GT(nlohmann::json::parse(r.out)["uncertainty_deg"]["roll"].get<double>(), 0.057);
+  const std::string bad = write_file("rigctl_sensor_bad.yaml", "accel_bias_ug: 1\nbogus: 2\n");
+  expect_bad_input(
+      {"compute", "level-reversal", "--before", "0,0,0", "--after", "0,0,180", "--sensor", bad},
+      "--sensor", ":2: unknown key 'bogus'");
+  expect_bad_input({"compute", "level-reversal", "--before", "0,0,0", "--after", "0,0,180",
+                    "--sensor", bad + ".missing"},
+                   "--sensor", "cannot read");
+}
+
+TEST(Rigctl, BadInputWrongCount) {
+  expect_bad_input({"compute", "rate-table", "--pose", "180,0", "--measured", "1,2,3"}, "--pose",
+                   "expected 3");
+  expect_bad_input({"compute", "rate-table", "--pose", "180,0,0", "--measured", "1,2,3,4"},
+                   "--measured", "expected 3");
+  expect_bad_input(
+      {"compute", "standing-reversal", "--before-quat", "1,0,0", "--after-quat", "0,0,0,1"},
+      "--before-quat", "expected 4");
+  expect_bad_input({"compensate", "--misalignment", "0.1,0.1", "--measured", "1,2,3"},
+                   "--misalignment", "expected 3");
+}
+
+TEST(Rigctl, BadInputNotANumber) {
+  expect_bad_input({"compute", "rate-table", "--pose", "180,x,0", "--measured", "1,2,3"}, "--pose",
+                   "'x' is not a number");
+  expect_bad_input({"compute", "level-reversal", "--before", "1,,3", "--after", "1,2,3"},
+                   "--before", "is not a number");
+  expect_bad_input({"compensate", "--misalignment", "0.1,0.1,1e", "--measured", "1,2,3"},
+                   "--misalignment", "not a number");
+}
+
+TEST(Rigctl, BadInputNanAndInf) {
+  expect_bad_input({"compute", "rate-table", "--pose", "180,0,nan", "--measured", "1,2,3"},
+                   "--pose", "not a finite number");
+  expect_bad_input({"compute", "roll-reversal", "--before", "0,0,0", "--after", "inf,0,0"},
+                   "--after", "not a finite number");
+  expect_bad_input({"compensate", "--misalignment", "0.1,-INF,0", "--measured", "1,2,3"},
+                   "--misalignment", "not a finite number");
+}
+
+TEST(Rigctl, BadInputPitchBeyond90) {
+  expect_bad_input({"compute", "rate-table", "--pose", "180,95,0", "--measured", "1,2,3"}, "--pose",
+                   "pitch 95 is outside [-90, 90]");
+  expect_bad_input({"compensate", "--misalignment", "0,0,0", "--measured", "1,-90.5,3"},
+                   "--measured", "outside [-90, 90]");
+}
+
+TEST(Rigctl, BadInputQuaternion) {
+  expect_bad_input(
+      {"compute", "standing-reversal", "--before-quat", "0,0,0,0", "--after-quat", "0,0,0,1"},
+      "--before-quat", "not a unit quaternion");
+  // Not standing: x axis horizontal.
+  expect_bad_input(
+      {"compute", "standing-reversal", "--before-quat", "1,0,0,0", "--after-quat", "0,0,0,1"},
+      "--before-quat", "from the vertical");
+}
+
+TEST(Rigctl, ReversalWarnsBeyond2AndRefusesBeyond10) {
+  // 3 deg off a half turn: result with one warning line.
+  const Outcome w =
+      rigctl({"compute", "level-reversal", "--before", "0,0,10", "--after", "0,0,187", "--json"});
+  EXPECT_EQ(w.exit_code, 0);
+  EXPECT_EQ(lines(w.err), 1) << w.err;
+  EXPECT_NE(w.err.find("warning"), std::string::npos);
+  EXPECT_NE(w.err.find("--after"), std::string::npos);
+  EXPECT_NO_THROW(nlohmann::json::parse(w.out));
+  // Thresholds are options.
+  const Outcome quiet = rigctl(
+      {"compute", "level-reversal", "--before", "0,0,10", "--after", "0,0,187", "--warn-deg", "5"});
+  EXPECT_EQ(quiet.exit_code, 0);
+  EXPECT_TRUE(quiet.err.empty()) << quiet.err;
+  // 15 deg off: refused.
+  expect_bad_input({"compute", "level-reversal", "--before", "0,0,10", "--after", "0,0,175"},
+                   "--after", "refusing beyond 10");
+  expect_bad_input({"compute", "level-reversal", "--before", "0,0,10", "--after", "0,0,187",
+                    "--refuse-deg", "2.5", "--warn-deg", "1"},
+                   "--after", "refusing beyond 2.5");
+  // Rolled instead of turned about the vertical, and the reverse for roll reversal.
+  expect_bad_input({"compute", "level-reversal", "--before", "0,0,0", "--after", "180,0,0"},
+                   "--after", "about the vertical");
+  expect_bad_input({"compute", "roll-reversal", "--before", "0,0,0", "--after", "0,0,180"},
+                   "--after", "about the housing x axis");
+  // Standing pair not turned.
+  expect_bad_input(
+      {"compute", "standing-reversal", "--before-quat", "0.7071067811865476,0,0.7071067811865476,0",
+       "--after-quat", "0.7071067811865476,0,0.7071067811865476,0"},
+      "--after-quat", "refusing");
+  expect_bad_input({"compute", "level-reversal", "--before", "0,0,0", "--after", "0,0,180",
+                    "--refuse-deg", "1", "--warn-deg", "2"},
+                   "--refuse-deg", ">= --warn-deg");
+}
+
+TEST(Rigctl, MisalignmentAboveLimitIsRefused) {
+  expect_bad_input({"compute", "rate-table", "--pose", "180,0,0", "--measured", "178.5,0,0"},
+                   "--limit-deg", "roll misalignment 1.500 deg exceeds the limit of 1 deg");
+  const Outcome allowed = rigctl({"compute", "rate-table", "--pose", "180,0,0", "--measured",
+                                  "178.5,0,0", "--limit-deg", "2"});
+  EXPECT_EQ(allowed.exit_code, 0) << allowed.err;
+  expect_bad_input({"compute", "level-reversal", "--before", "0,1.2,0", "--after", "0,1.2,180"},
+                   "--limit-deg", "pitch misalignment");
+  expect_bad_input({"compensate", "--misalignment", "0,0,3", "--measured", "1,2,3"},
+                   "--misalignment", "yaw misalignment 3.000");
+  expect_bad_input(
+      {"compute", "rate-table", "--pose", "180,0,0", "--measured", "180,0,0", "--limit-deg", "-1"},
+      "--limit-deg", "positive");
+}
+
+TEST(Rigctl, UsageErrorsAreOneLineExit2) {
+  expect_bad_input({"compute", "rate-table", "--pose", "180,0,0"}, "--measured", "required");
+  expect_bad_input({"compute", "bogus"}, "bogus", "");
+  expect_bad_input({"compute"}, "compute", "give a method");
+  expect_bad_input(
+      {"compute", "rate-table", "--pose", "1,2,3", "--measured", "1,2,3", "--limit-deg", "abc"},
+      "--limit-deg", "");
+}
+
+TEST(Rigctl, UnknownCommandsAreNamed) {
+  expect_bad_input({"compute", "bogus"}, "bogus", "not expected");
+  expect_bad_input({"frobnicate"}, "frobnicate", "not expected");
+  expect_bad_input({}, "command", "rigctl --help");
+}
