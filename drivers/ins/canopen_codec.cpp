@@ -95,7 +95,7 @@ std::int32_t to_micro_deg(double deg) {
   return saturate(deg * 1e6);
 }
 double from_micro_deg(std::int32_t micro_deg) {
-  return micro_deg * 1e-6;
+  return micro_deg / 1e6;  // division: the double nearest the decimal value
 }
 std::int32_t quaternion_to_wire(double component) {
   return saturate(component * 1073741824.0);

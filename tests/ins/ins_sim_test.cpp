@@ -1,0 +1,600 @@
+// CanopenIns against the simulated INS node over the in-process VirtualBus. No fixed sleeps: the
+// io_context runs until a condition holds or a deadline passes.
+#include <gtest/gtest.h>
+
+#include <boost/asio/io_context.hpp>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "drivers/ins/canopen_ins.hpp"
+#include "sim/can/virtual_bus.hpp"
+#include "sim/ins/error_model.hpp"
+#include "sim/ins/sim_ins.hpp"
+
+namespace {
+
+using namespace std::chrono_literals;
+using namespace rig::ins;
+namespace canopen = rig::ins::canopen;
+using rig::sim::SimInsConfig;
+using rig::sim::SimulatedIns;
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double d2r = kPi / 180;
+
+// Test inputs: a housing whose true attitude the test sets, and a power line it switches.
+struct TestHousing : rig::sim::HousingMotion {
+  Eigen::Quaterniond attitude = Eigen::Quaterniond::Identity();
+  bool moving = false;
+  Eigen::Quaterniond true_housing_attitude() const override { return attitude; }
+  Eigen::Vector3d true_housing_rate() const override { return Eigen::Vector3d::Zero(); }
+  bool housing_moving() const override { return moving; }
+};
+struct TestPower : rig::sim::InsPowerLine {
+  bool on = true;
+  bool ins_powered() const override { return on; }
+};
+
+// Rotation vector (deg, N axes) of a * b^T: the error taking b onto a.
+Eigen::Vector3d error_deg(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
+  const Eigen::AngleAxisd aa(a * b.conjugate());
+  Eigen::Vector3d v = aa.axis() * aa.angle();
+  if (aa.angle() > kPi) v = -aa.axis() * (2 * kPi - aa.angle());
+  return v / d2r;
+}
+
+class InsSim : public ::testing::Test {
+ protected:
+  boost::asio::io_context io;
+  rig::sim::VirtualBus hub{io.get_executor(), 1};
+  std::unique_ptr<rig::can::CanBus> ins_port = hub.attach("vcan0", "ins");
+  std::unique_ptr<rig::can::CanBus> rig_port = hub.attach("vcan0", "rig");
+  TestHousing housing;
+  TestPower power;
+  SimInsConfig config = fast_config();
+  std::unique_ptr<SimulatedIns> node;
+  std::unique_ptr<CanopenIns> ins;
+  std::vector<InsEvent> events;
+  std::vector<AttitudeSample> samples;
+  std::filesystem::path dir;
+
+  static SimInsConfig fast_config() {
+    SimInsConfig c;
+    c.boot_delay = 50ms;
+    c.align_time = 150ms;
+    c.heartbeat_ms = 20;
+    c.period_ms = 10;
+    c.misalignment_deg = {0.12, -0.05, 0.20};
+    return c;
+  }
+
+  void SetUp() override {
+    dir = std::filesystem::temp_directory_path() /
+          ("rig_ins_test_" + std::to_string(::getpid()) + "_" +
+           ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(dir);
+    std::filesystem::create_directories(dir);
+    bool opened = false;
+    rig_port->open([&](rig::Result<void> r) {
+      ASSERT_TRUE(r);
+      opened = true;
+    });
+    ASSERT_TRUE(run_until([&] { return opened; }, 1s));
+  }
+  void TearDown() override {
+    ins.reset();
+    node.reset();
+    std::filesystem::remove_all(dir);
+  }
+
+  template <class Pred>
+  bool run_until(Pred pred, std::chrono::milliseconds deadline) {
+    const auto end = std::chrono::steady_clock::now() + deadline;
+    while (!pred()) {
+      if (std::chrono::steady_clock::now() > end) return false;
+      if (io.stopped()) io.restart();
+      io.run_one_for(5ms);
+    }
+    return true;
+  }
+
+  template <class T, class Op>
+  rig::Result<T> wait(Op op, std::chrono::milliseconds deadline = 3s) {
+    std::optional<rig::Result<T>> result;
+    op([&](rig::Result<T> r) { result.emplace(std::move(r)); });
+    if (!run_until([&] { return result.has_value(); }, deadline))
+      return rig::Error(rig::Errc::failed, "test: the operation did not complete in time");
+    return std::move(*result);
+  }
+
+  void start_node() {
+    node = std::make_unique<SimulatedIns>(io.get_executor(), *ins_port, housing, power, config);
+    node->start();
+  }
+  void start_driver(CanopenInsConfig c = {}) {
+    c.heartbeat_period = std::chrono::milliseconds(config.heartbeat_ms);
+    ins = std::make_unique<CanopenIns>(io.get_executor(), *rig_port, c);
+    ins->add_event_listener([this](const InsEvent& e) { events.push_back(e); });
+    ins->add_sample_listener([this](const AttitudeSample& s) { samples.push_back(s); });
+    ins->start();
+  }
+  bool saw(InsEvent::Kind kind, std::size_t from = 0) const {
+    for (std::size_t i = from; i < events.size(); ++i)
+      if (events[i].kind == kind) return true;
+    return false;
+  }
+  // Boot (if needed), NMT start, wait for an aligned sample.
+  AttitudeSample bring_up() {
+    EXPECT_TRUE(run_until([&] { return ins->node_state() == NodeState::pre_operational; }, 2s));
+    ins->nmt(NmtCommand::start);
+    EXPECT_TRUE(run_until([&] { return !samples.empty() && samples.back().aligned(); }, 3s));
+    return samples.empty() ? AttitudeSample{} : samples.back();
+  }
+  AttitudeSample next_aligned_sample() {
+    const auto n = samples.size();
+    EXPECT_TRUE(run_until([&] { return samples.size() > n && samples.back().aligned(); }, 2s));
+    return samples.back();
+  }
+  Eigen::Quaterniond true_sensor_attitude() const {
+    return Eigen::Quaterniond(housing.attitude.toRotationMatrix() *
+                              rig::sim::ins_model::c_box_b(config.misalignment_deg).transpose());
+  }
+};
+
+TEST_F(InsSim, BootUpNmtStartAlignedStream) {
+  housing.attitude = canopen::quaternion_from_euler321_deg(10, 5, 30);
+  start_node();
+  start_driver();
+  ASSERT_TRUE(run_until([&] { return saw(InsEvent::Kind::boot_up); }, 2s));
+  EXPECT_EQ(ins->node_state(), NodeState::pre_operational);
+  EXPECT_EQ(ins->counters().boot_ups, 1u);
+  EXPECT_TRUE(samples.empty());  // no stream before NMT start
+  ins->nmt(NmtCommand::start);
+  ASSERT_TRUE(run_until([&] { return ins->node_state() == NodeState::operational; }, 1s));
+  ASSERT_TRUE(run_until([&] { return !samples.empty() && samples.back().aligned(); }, 3s));
+  // it was aligning first
+  EXPECT_TRUE(samples.front().status & status_bit::aligning);
+  EXPECT_FALSE(samples.front().aligned());
+  const auto s = samples.back();
+  EXPECT_FALSE(s.compensated());
+  EXPECT_FALSE(s.status & status_bit::aligning);
+  // no sensor errors configured: the output is the true sensor attitude
+  EXPECT_LT(error_deg(s.attitude, true_sensor_attitude()).norm(), 1e-6);
+  const auto e = canopen::euler321_deg(s.attitude);
+  EXPECT_NEAR(s.heading_deg, e[2], 2e-6);
+  EXPECT_EQ(ins->counters().samples_dropped, 0u);
+  EXPECT_EQ(ins->counters().counter_gaps, 0u);
+  EXPECT_GT(ins->counters().heartbeats, 0u);
+}
+
+TEST_F(InsSim, MotionRestartsAlignment) {
+  start_node();
+  start_driver();
+  housing.moving = true;
+  ASSERT_TRUE(run_until([&] { return ins->node_state() == NodeState::pre_operational; }, 2s));
+  ins->nmt(NmtCommand::start);
+  ASSERT_TRUE(run_until([&] { return samples.size() > 30; }, 3s));  // 300 ms > align time
+  for (const auto& s : samples) {
+    EXPECT_FALSE(s.aligned());
+    EXPECT_TRUE(s.status & status_bit::motion_detected);
+  }
+  housing.moving = false;
+  ASSERT_TRUE(run_until([&] { return samples.back().aligned(); }, 3s));
+}
+
+TEST_F(InsSim, HeartbeatLostWhenPoweredOffAndRestored) {
+  start_node();
+  start_driver();
+  bring_up();
+  const auto n = events.size();
+  power.on = false;
+  ASSERT_TRUE(run_until([&] { return ins->node_state() == NodeState::lost; }, 2s));
+  EXPECT_TRUE(saw(InsEvent::Kind::heartbeat_lost, n));
+  const auto it = std::find_if(events.begin(), events.end(), [](const InsEvent& e) {
+    return e.kind == InsEvent::Kind::heartbeat_lost;
+  });
+  EXPECT_NE(it->message.find("no heartbeat"), std::string::npos) << it->message;
+  power.on = true;
+  ASSERT_TRUE(run_until([&] { return saw(InsEvent::Kind::boot_up, n); }, 2s));
+  EXPECT_TRUE(saw(InsEvent::Kind::heartbeat_restored, n));
+  EXPECT_EQ(ins->node_state(), NodeState::pre_operational);
+  EXPECT_EQ(node->truth().power_on_count, 2u);
+}
+
+TEST_F(InsSim, Identity) {
+  config.identity = {0x11223344, 0x55667788, 0x00020003, 987654};
+  start_node();
+  start_driver();
+  ASSERT_TRUE(run_until([&] { return ins->node_state() == NodeState::pre_operational; }, 2s));
+  auto id = wait<Identity>([&](auto h) { ins->read_identity(h); });
+  ASSERT_TRUE(id) << id.error().message();
+  EXPECT_EQ(id->vendor_id, 0x11223344u);
+  EXPECT_EQ(id->product_code, 0x55667788u);
+  EXPECT_EQ(id->revision, 0x00020003u);
+  EXPECT_EQ(id->serial, 987654u);
+}
+
+TEST_F(InsSim, WriteReadBackStoreRestoreAndCrc) {
+  start_node();
+  start_driver();
+  ASSERT_TRUE(run_until([&] { return ins->node_state() == NodeState::pre_operational; }, 2s));
+  const ParameterSet set{.roll_deg = 0.12, .pitch_deg = -0.05, .yaw_deg = 0.2, .enabled = true};
+  auto w = wait<void>([&](auto h) { ins->write_misalignment(set, h); });
+  ASSERT_TRUE(w) << w.error().message();
+  auto pending = wait<ParameterSet>([&](auto h) { ins->read_pending(h); });
+  ASSERT_TRUE(pending) << pending.error().message();
+  EXPECT_EQ(*pending, set);
+  auto active = wait<ParameterSet>([&](auto h) { ins->read_active(h); });
+  ASSERT_TRUE(active);
+  EXPECT_EQ(*active, ParameterSet{});  // applied only at the next boot
+  auto crc0 = wait<std::uint32_t>([&](auto h) { ins->read_stored_crc(h); });
+  ASSERT_TRUE(crc0);
+  EXPECT_EQ(*crc0, expected_crc({}));
+  ASSERT_TRUE(wait<void>([&](auto h) { ins->store(h); }));
+  auto crc = wait<std::uint32_t>([&](auto h) { ins->read_stored_crc(h); });
+  ASSERT_TRUE(crc);
+  EXPECT_EQ(*crc, expected_crc(set));
+  EXPECT_NE(*crc, expected_crc({}));
+  ASSERT_TRUE(wait<void>([&](auto h) { ins->restore_defaults(h); }));
+  auto crc2 = wait<std::uint32_t>([&](auto h) { ins->read_stored_crc(h); });
+  ASSERT_TRUE(crc2);
+  EXPECT_EQ(*crc2, expected_crc({}));
+  auto still = wait<ParameterSet>([&](auto h) { ins->read_pending(h); });
+  ASSERT_TRUE(still);
+  EXPECT_EQ(*still, set);  // restore affects the stored set, not the pending one
+  ASSERT_TRUE(wait<void>([&](auto h) { ins->write_latitude(48.5, h); }));
+  auto lat = wait<std::uint32_t>([&](auto h) { ins->sdo_upload(0x2200, 1, h); });
+  ASSERT_TRUE(lat);
+  EXPECT_EQ(static_cast<std::int32_t>(*lat), 48'500'000);
+}
+
+TEST_F(InsSim, LocalRangeCheckSendsNothing) {
+  start_node();
+  start_driver();
+  ASSERT_TRUE(run_until([&] { return ins->node_state() == NodeState::pre_operational; }, 2s));
+  const auto tx_before = rig_port->counters().tx_frames;
+  auto w = wait<void>([&](auto h) { ins->write_misalignment({.roll_deg = 5.1}, h); });
+  ASSERT_FALSE(w);
+  EXPECT_EQ(w.error(), rig::Errc::out_of_range);
+  EXPECT_NE(w.error().message().find("roll"), std::string::npos);
+  auto n = wait<void>([&](auto h) { ins->write_misalignment({.yaw_deg = std::nan("")}, h); });
+  EXPECT_FALSE(n);
+  EXPECT_FALSE(wait<void>([&](auto h) { ins->write_latitude(91, h); }));
+  EXPECT_EQ(rig_port->counters().tx_frames, tx_before);
+  // the limit itself is allowed
+  EXPECT_TRUE(wait<void>([&](auto h) { ins->write_misalignment({.pitch_deg = -5.0}, h); }));
+}
+
+TEST_F(InsSim, ObjectDictionaryAborts) {
+  start_node();
+  start_driver();
+  ASSERT_TRUE(run_until([&] { return ins->node_state() == NodeState::pre_operational; }, 2s));
+  struct Case {
+    std::uint16_t index;
+    std::uint8_t sub;
+    std::uint32_t value;
+    std::uint8_t size;
+    const char* words;
+  };
+  const Case writes[] = {
+      {0x2100, 1, 5'000'001, 4, "value range of parameter exceeded (abort 0x06090030)"},
+      {0x2100, 1, static_cast<std::uint32_t>(-5'000'001), 4, "abort 0x06090030"},
+      {0x2100, 4, 2, 1, "abort 0x06090030"},
+      {0x2200, 1, 90'000'001, 4, "abort 0x06090030"},
+      {0x1800, 5, 0, 2, "abort 0x06090030"},
+      {0x1018, 1, 1, 4, "read-only object (abort 0x06010002)"},
+      {0x2100, 5, 1, 4, "abort 0x06010002"},
+      {0x2101, 1, 1, 4, "abort 0x06010002"},
+      {0x1000, 0, 1, 4, "abort 0x06010002"},
+      {0x3000, 0, 1, 4, "does not exist in the object dictionary (abort 0x06020000)"},
+      {0x2100, 6, 1, 4, "sub-index does not exist (abort 0x06090011)"},
+      {0x2100, 1, 1, 2, "length of service parameter does not match (abort 0x06070010)"},
+      {0x2100, 4, 1, 4, "abort 0x06070010"},
+      {0x1010, 1, 0x12345678, 4, "data cannot be stored (abort 0x08000020)"},
+      {0x1011, 1, 0x12345678, 4, "abort 0x08000020"},
+  };
+  for (const auto& c : writes) {
+    auto r = wait<void>([&](auto h) { ins->sdo_download(c.index, c.sub, c.value, c.size, h); });
+    ASSERT_FALSE(r) << canopen::object_name(c.index, c.sub);
+    EXPECT_EQ(r.error(), rig::Errc::rejected);
+    EXPECT_NE(r.error().message().find(c.words), std::string::npos) << r.error().message();
+    EXPECT_NE(r.error().message().find(canopen::object_name(c.index, c.sub)), std::string::npos);
+  }
+  auto no_object = wait<std::uint32_t>([&](auto h) { ins->sdo_upload(0x6000, 0, h); });
+  ASSERT_FALSE(no_object);
+  EXPECT_NE(no_object.error().message().find("0x06020000"), std::string::npos);
+  auto no_sub = wait<std::uint32_t>([&](auto h) { ins->sdo_upload(0x1018, 5, h); });
+  ASSERT_FALSE(no_sub);
+  EXPECT_NE(no_sub.error().message().find("0x06090011"), std::string::npos);
+  // readable entries
+  auto heartbeat = wait<std::uint32_t>([&](auto h) { ins->sdo_upload(0x1017, 0, h); });
+  ASSERT_TRUE(heartbeat);
+  EXPECT_EQ(*heartbeat, config.heartbeat_ms);
+  auto store_reads = wait<std::uint32_t>([&](auto h) { ins->sdo_upload(0x1010, 1, h); });
+  ASSERT_TRUE(store_reads);
+  EXPECT_EQ(*store_reads, 1u);
+  EXPECT_TRUE(wait<std::uint32_t>([&](auto h) { ins->sdo_upload(0x1000, 0, h); }));
+  EXPECT_TRUE(wait<std::uint32_t>([&](auto h) { ins->sdo_upload(0x1001, 0, h); }));
+  // bad command specifier, sent raw
+  std::optional<rig::can::Frame> answer;
+  rig_port->add_listener([&](const rig::can::Frame& f, rig::can::TimePoint, rig::can::Direction d) {
+    if (d == rig::can::Direction::rx && f.id == 0x590) answer = f;
+  });
+  rig_port->send(rig::can::Frame::standard(0x610, {0x21, 0x00, 0x21, 0x01, 0, 0, 0, 0}));
+  ASSERT_TRUE(run_until([&] { return answer.has_value(); }, 1s));
+  auto abort = canopen::decode_sdo_response(0x10, *answer);
+  ASSERT_TRUE(abort);
+  EXPECT_EQ(abort->kind, canopen::SdoResponse::Kind::abort);
+  EXPECT_EQ(abort->value, canopen::abort_code::bad_command_specifier);
+  EXPECT_EQ(abort->index, 0x2100);
+  EXPECT_EQ(ins->counters().sdo_aborts, std::size(writes) + 2);
+}
+
+TEST_F(InsSim, SdoTimeoutWhenTheNodeIsSilentAndQueueDrains) {
+  power.on = false;
+  start_node();
+  start_driver({.sdo_timeout = 80ms});
+  const auto t0 = std::chrono::steady_clock::now();
+  std::optional<rig::Result<std::uint32_t>> a, b;
+  ins->sdo_upload(0x1018, 1, [&](auto r) { a.emplace(r); });
+  ins->sdo_upload(0x1018, 2, [&](auto r) { b.emplace(r); });
+  ASSERT_TRUE(run_until([&] { return a && b; }, 2s));
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, 160ms);  // one at a time
+  ASSERT_FALSE(*a);
+  EXPECT_EQ(a->error(), rig::Errc::timeout);
+  EXPECT_NE(a->error().message().find("SDO protocol timed out (abort 0x05040000)"),
+            std::string::npos)
+      << a->error().message();
+  EXPECT_NE(a->error().message().find("0x1018/01"), std::string::npos);
+  ASSERT_FALSE(*b);
+  EXPECT_NE(b->error().message().find("0x1018/02"), std::string::npos);
+  EXPECT_EQ(ins->counters().sdo_timeouts, 2u);
+}
+
+TEST_F(InsSim, WrongIndexAnswersGiveAClearError) {
+  start_node();
+  start_driver({.sdo_timeout = 100ms});
+  ASSERT_TRUE(run_until([&] { return ins->node_state() == NodeState::pre_operational; }, 2s));
+  node->answer_wrong_index();
+  auto id = wait<Identity>([&](auto h) { ins->read_identity(h); });
+  ASSERT_FALSE(id);
+  EXPECT_EQ(id.error(), rig::Errc::protocol);
+  EXPECT_NE(id.error().message().find("answered for 0x1019/01 instead of 0x1018/01"),
+            std::string::npos)
+      << id.error().message();
+  node->clear_faults();
+  EXPECT_TRUE(wait<Identity>([&](auto h) { ins->read_identity(h); }));
+}
+
+TEST_F(InsSim, StoreFailureFault) {
+  start_node();
+  start_driver();
+  ASSERT_TRUE(run_until([&] { return ins->node_state() == NodeState::pre_operational; }, 2s));
+  ASSERT_TRUE(wait<void>([&](auto h) { ins->write_misalignment({.roll_deg = 0.3}, h); }));
+  node->fail_next_store();
+  auto r = wait<void>([&](auto h) { ins->store(h); });
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error(), rig::Errc::rejected);
+  EXPECT_NE(r.error().message().find("data cannot be stored (abort 0x08000020)"), std::string::npos)
+      << r.error().message();
+  auto crc = wait<std::uint32_t>([&](auto h) { ins->read_stored_crc(h); });
+  EXPECT_EQ(*crc, expected_crc({}));  // nothing stored
+  EXPECT_FALSE(node->faults().fail_next_store);
+  ASSERT_TRUE(wait<void>([&](auto h) { ins->store(h); }));
+  EXPECT_EQ(*wait<std::uint32_t>([&](auto h) { ins->read_stored_crc(h); }),
+            expected_crc({.roll_deg = 0.3}));
+}
+
+TEST_F(InsSim, StoredSetSurvivesANodeRestartThroughItsFile) {
+  config.state_file = (dir / "nv" / "ins.nv").string();
+  start_node();
+  start_driver();
+  ASSERT_TRUE(run_until([&] { return ins->node_state() == NodeState::pre_operational; }, 2s));
+  const ParameterSet set{.roll_deg = -0.2, .pitch_deg = 0.1, .yaw_deg = 1.5, .enabled = true};
+  ASSERT_TRUE(wait<void>([&](auto h) { ins->write_misalignment(set, h); }));
+  ASSERT_TRUE(wait<void>([&](auto h) { ins->store(h); }));
+  ASSERT_TRUE(std::filesystem::exists(config.state_file));
+  EXPECT_FALSE(std::filesystem::exists(config.state_file + ".tmp"));
+  node.reset();  // rig-sim restarts
+  ASSERT_TRUE(run_until([&] { return ins->node_state() == NodeState::lost; }, 2s));
+  const auto n = events.size();
+  start_node();
+  ASSERT_TRUE(run_until([&] { return saw(InsEvent::Kind::boot_up, n); }, 2s));
+  auto active = wait<ParameterSet>([&](auto h) { ins->read_active(h); });
+  ASSERT_TRUE(active) << active.error().message();
+  EXPECT_EQ(*active, set);
+  EXPECT_EQ(*wait<ParameterSet>([&](auto h) { ins->read_pending(h); }), set);
+  EXPECT_EQ(*wait<std::uint32_t>([&](auto h) { ins->read_stored_crc(h); }), expected_crc(set));
+}
+
+TEST_F(InsSim, CompensationActiveAfterRebootWithTheStoredSet) {
+  housing.attitude = canopen::quaternion_from_euler321_deg(-20, 8, 250);
+  start_node();
+  start_driver();
+  const auto before = bring_up();
+  EXPECT_FALSE(before.compensated());
+  EXPECT_GT(error_deg(before.attitude, housing.attitude).norm(), 0.1);  // sees the misalignment
+  const ParameterSet set{.roll_deg = config.misalignment_deg.x(),
+                         .pitch_deg = config.misalignment_deg.y(),
+                         .yaw_deg = config.misalignment_deg.z(),
+                         .enabled = true};
+  ASSERT_TRUE(wait<void>([&](auto h) { ins->write_misalignment(set, h); }));
+  ASSERT_TRUE(wait<void>([&](auto h) { ins->store(h); }));
+  EXPECT_FALSE(next_aligned_sample().compensated());  // not before the next boot
+  const auto n = events.size();
+  samples.clear();
+  ins->nmt(NmtCommand::reset_node);
+  ASSERT_TRUE(run_until([&] { return saw(InsEvent::Kind::boot_up, n); }, 2s));
+  const auto after = bring_up();
+  EXPECT_TRUE(after.compensated());
+  EXPECT_LT(error_deg(after.attitude, housing.attitude).norm(), 2e-6);
+  EXPECT_EQ(*wait<ParameterSet>([&](auto h) { ins->read_active(h); }), set);
+  EXPECT_EQ(node->truth().power_on_count, 1u);  // a reset, not a power cycle
+}
+
+TEST_F(InsSim, CorruptStoredSetIsNotApplied) {
+  start_node();
+  start_driver();
+  ASSERT_TRUE(run_until([&] { return ins->node_state() == NodeState::pre_operational; }, 2s));
+  ASSERT_TRUE(
+      wait<void>([&](auto h) { ins->write_misalignment({.yaw_deg = 0.5, .enabled = true}, h); }));
+  ASSERT_TRUE(wait<void>([&](auto h) { ins->store(h); }));
+  node->corrupt_stored_set();
+  const auto n = events.size();
+  node->reboot();
+  ASSERT_TRUE(run_until([&] { return saw(InsEvent::Kind::emcy, n); }, 2s));
+  const auto emcy = std::find_if(events.begin() + n, events.end(),
+                                 [](const InsEvent& e) { return e.kind == InsEvent::Kind::emcy; });
+  EXPECT_EQ(emcy->emcy_code, 0x5530);
+  EXPECT_NE(emcy->message.find("CRC"), std::string::npos);
+  const auto s = bring_up();
+  EXPECT_TRUE(s.status & status_bit::stored_parameter_error);
+  EXPECT_FALSE(s.compensated());
+  EXPECT_EQ(*wait<ParameterSet>([&](auto h) { ins->read_active(h); }), ParameterSet{});
+  EXPECT_NE(*wait<std::uint32_t>([&](auto h) { ins->read_stored_crc(h); }),
+            expected_crc({.yaw_deg = 0.5, .enabled = true}));
+  EXPECT_FALSE(node->truth().stored_set_valid);
+}
+
+TEST_F(InsSim, StreamFaults) {
+  start_node();
+  start_driver();
+  bring_up();
+  // stop the stream: heartbeats go on, samples do not
+  node->stop_stream();
+  const auto hb = ins->counters().heartbeats;
+  ASSERT_TRUE(run_until([&] { return ins->counters().heartbeats >= hb + 2; }, 1s));
+  const auto count = samples.size();  // at most one sample in flight when the fault was set
+  ASSERT_TRUE(run_until([&] { return ins->counters().heartbeats >= hb + 8; }, 2s));
+  EXPECT_EQ(samples.size(), count);
+  node->stop_stream(false);
+  ASSERT_TRUE(run_until([&] { return samples.size() > count + 3; }, 1s));
+  // freeze: the attitude stays while the housing turns; the counter goes on
+  node->freeze();
+  const auto frozen = next_aligned_sample();
+  housing.attitude = canopen::quaternion_from_euler321_deg(0, 0, 90);
+  const auto later = next_aligned_sample();
+  EXPECT_EQ(later.attitude.coeffs(), frozen.attitude.coeffs());
+  EXPECT_NE(later.counter, frozen.counter);
+  node->freeze(false);
+  const auto live = next_aligned_sample();
+  EXPECT_LT(error_deg(live.attitude, true_sensor_attitude()).norm(), 1e-6);
+  // sensor fault: EMCY 0x5000 and status bit 4
+  const auto n = events.size();
+  node->sensor_fault();
+  ASSERT_TRUE(run_until([&] { return saw(InsEvent::Kind::emcy, n); }, 1s));
+  EXPECT_EQ(events.back().emcy_code, 0x5000);
+  EXPECT_TRUE(next_aligned_sample().status & status_bit::sensor_fault);
+  node->clear_faults();
+  ASSERT_TRUE(run_until([&] { return !(samples.back().status & status_bit::sensor_fault); }, 1s));
+}
+
+// ---- error model through the wire ----
+
+TEST_F(InsSim, LevelErrorIsAccelBiasOverG) {
+  config.accel_bias_ug = {100, -60, 30};
+  config.misalignment_deg = {0.3, -0.2, 0.5};
+  start_node();
+  start_driver();
+  const Eigen::Quaterniond poses[] = {canopen::quaternion_from_euler321_deg(0, 0, 0),
+                                      canopen::quaternion_from_euler321_deg(10, 5, 30),
+                                      canopen::quaternion_from_euler321_deg(180, 0, 120),
+                                      canopen::quaternion_from_euler321_deg(0, 90, 0)};
+  bring_up();
+  for (const auto& pose : poses) {
+    housing.attitude = pose;
+    auto s = next_aligned_sample();
+    s = next_aligned_sample();  // one computed in this pose for sure
+    const Eigen::Matrix3d c_b_n = true_sensor_attitude().toRotationMatrix();
+    const Eigen::Vector3d df = c_b_n * (config.accel_bias_ug * 9.80665e-6);
+    const Eigen::Vector3d phi = error_deg(s.attitude, true_sensor_attitude());
+    const double expect_n = -df.y() / 9.80665 / d2r;
+    const double expect_e = df.x() / 9.80665 / d2r;
+    EXPECT_NEAR(phi.x(), expect_n, 2e-6);
+    EXPECT_NEAR(phi.y(), expect_e, 2e-6);
+  }
+  // 100 micro-g along north (sensor level, pointing north): pitch +0.0057 deg
+  housing.attitude =
+      Eigen::Quaterniond(rig::sim::ins_model::c_box_b(config.misalignment_deg));  // sensor axes = N
+  next_aligned_sample();
+  const auto s = next_aligned_sample();
+  EXPECT_NEAR(s.pitch_deg, 100e-6 * 180 / kPi, 2e-6);
+  EXPECT_NEAR(s.pitch_deg, 0.0057, 1e-4);
+}
+
+TEST_F(InsSim, HeadingErrorIsEastGyroBiasOverHorizontalEarthRate) {
+  config.gyro_bias_dph = {0.02, 0.01, 0.05};  // body y = east when the sensor points north
+  config.latitude_deg = 35;
+  config.misalignment_deg = {0, 0, 0};
+  start_node();
+  start_driver();
+  const auto s = bring_up();
+  // rad = bias / rate (both deg/h), then deg: the reported heading is low
+  const double expected = -0.01 / (15.041067 * std::cos(35 * d2r)) / d2r;
+  EXPECT_NEAR(expected, -0.0465, 5e-4);
+  const double heading_error = canopen::euler321_deg(s.attitude)[2] - 0.0;
+  const double wrapped = heading_error > 180 ? heading_error - 360 : heading_error;
+  EXPECT_NEAR(wrapped, expected, 1e-5);
+  EXPECT_NEAR(node->truth().heading_error_at_alignment_deg, expected, 1e-6);
+  // after alignment the heading tracks rotations: the error stays in N
+  housing.moving = true;
+  housing.attitude = canopen::quaternion_from_euler321_deg(0, 0, 90);
+  next_aligned_sample();
+  housing.moving = false;
+  const auto turned = next_aligned_sample();
+  EXPECT_TRUE(turned.aligned());
+  EXPECT_NEAR(error_deg(turned.attitude, housing.attitude).z(), expected, 1e-5);
+}
+
+TEST_F(InsSim, EastAccelTermAddsToHeading) {
+  config.accel_bias_ug = {0, 100, 0};
+  config.heading_accel_term = true;
+  config.misalignment_deg = {0, 0, 0};
+  start_node();
+  start_driver();
+  const auto s = bring_up();
+  const double expected = 100e-6 * std::tan(35 * d2r) / d2r;  // (df_E / g) tan(lat), deg
+  EXPECT_NEAR(error_deg(s.attitude, housing.attitude).z(), expected, 2e-6);
+}
+
+TEST(SimInsDeterminism, TurnOnBiasesFollowTheSeedAndPowerOnCount) {
+  auto biases = [](std::uint64_t seed, int power_ons) {
+    boost::asio::io_context io;
+    rig::sim::VirtualBus hub(io.get_executor());
+    auto port = hub.attach();
+    TestHousing housing;
+    TestPower power;
+    SimInsConfig c;
+    c.seed = seed;
+    c.accel_bias_ug = {50, 0, 0};
+    c.accel_bias_repeatability_ug = 20;
+    c.gyro_bias_repeatability_dph = 0.01;
+    c.boot_delay = 1000ms;
+    SimulatedIns node(io.get_executor(), *port, housing, power, c);
+    node.start();
+    auto run_until = [&](auto pred) {
+      const auto end = std::chrono::steady_clock::now() + 2s;
+      while (!pred() && std::chrono::steady_clock::now() < end)
+        io.run_one_for(5ms);
+      return pred();
+    };
+    for (int i = 1; i <= power_ons; ++i) {
+      power.on = true;
+      EXPECT_TRUE(run_until([&] { return node.truth().power_on_count == std::uint64_t(i); }));
+      power.on = false;
+      EXPECT_TRUE(run_until([&] { return !node.truth().powered; }));
+    }
+    return std::make_pair(node.truth().accel_bias_ug, node.truth().gyro_bias_dph);
+  };
+  const auto a = biases(7, 1), b = biases(7, 1), c = biases(8, 1), d = biases(7, 2);
+  EXPECT_EQ(a.first, b.first);
+  EXPECT_EQ(a.second, b.second);
+  EXPECT_NE(a.first, c.first);
+  EXPECT_NE(a.first, d.first);
+  EXPECT_EQ(d.first, biases(7, 2).first);
+  EXPECT_NEAR(a.first.x(), 50, 5 * 20);
+  EXPECT_NE(a.first.x(), 50);  // the repeatability was drawn
+}
+
+}  // namespace
