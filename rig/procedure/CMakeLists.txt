@@ -2,8 +2,12 @@
 add_library(rig_procedure STATIC
   loader.cpp
   validator.cpp
+  engine.cpp
+  calculator.cpp
+  calculator_multi.cpp
+  record.cpp
 )
 add_library(rig::procedure ALIAS rig_procedure)
 target_include_directories(rig_procedure PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(rig_procedure PUBLIC rig::base rig::math Eigen3::Eigen yaml-cpp
+target_link_libraries(rig_procedure PUBLIC rig::base rig::math rig::ins Eigen3::Eigen yaml-cpp
                                            nlohmann_json::nlohmann_json)

@@ -1,0 +1,27 @@
+name: method3-standing-reversal
+description: >
+  Method 3 (METHODS.md section 3): the housing standing with its x axis up (middle axis at 90),
+  read, turned 180 deg about the vertical (outer axis 0 -> 180), read again. Yaw from the
+  elevation of the sensor y axis; the table's fixture holds the mounting face.
+parameters:
+  capture_s: {default: 4, type: number, unit: s, min: 0.5, max: 600}
+  speed_dps: {default: 45, type: number, unit: deg/s, min: 1, max: 60}
+  accel_dps2: {default: 45, type: number, unit: deg/s^2, min: 1, max: 60}
+  align_timeout_s: {default: 120, type: number, unit: s}
+  settle_spread_deg: {default: 0.01, type: number, unit: deg}
+  max_spread_deg: {default: 0.05, type: number, unit: deg}
+setup:
+  - power: {on: true}
+  - wait_ins: {until: booted, timeout_s: 30}
+main:
+  - repeat:
+      over: {outer: [0, 180]}
+      steps:
+        - move: {axes: {inner: 0, middle: 90, outer: "${outer}"}, speed_dps: "${speed_dps}", accel_dps2: "${accel_dps2}"}
+        - wait_ins: {until: aligned, timeout_s: "${align_timeout_s}"}
+        - settle: {spread_deg: "${settle_spread_deg}", window_s: 0.5, timeout_s: 30}
+        - capture: {name: "standing${outer}", duration_s: "${capture_s}", max_spread_deg: "${max_spread_deg}"}
+  - compute: {method: standing-reversal, name: m3, before: standing0, after: standing180, x_up: true}
+  - report: {compare: [m3]}
+teardown:
+  - power: {on: false}

@@ -1,0 +1,150 @@
+#include "rig/procedure/calculator.hpp"
+
+#include <cmath>
+
+#include "rig/math/attitude.hpp"
+
+namespace rig::procedure {
+namespace {
+
+void axis_measurements(const math::AxisValues& m, double limit, StepRecord& rec) {
+  if (m.roll)
+    rec.measurements.push_back(Measurement::within("roll_deg", *m.roll, -limit, limit, "deg"));
+  if (m.pitch)
+    rec.measurements.push_back(Measurement::within("pitch_deg", *m.pitch, -limit, limit, "deg"));
+  if (m.yaw)
+    rec.measurements.push_back(Measurement::within("yaw_deg", *m.yaw, -limit, limit, "deg"));
+}
+
+bool full(const math::AxisValues& m) {
+  return m.roll && m.pitch && m.yaw;
+}
+
+}  // namespace
+
+const CaptureResult* Calculator::need(const std::string& name, StepRecord& rec) {
+  if (const auto* c = record_.capture(name)) return c;
+  rec.outcome = StepOutcome::error;
+  rec.message = "capture '" + name + "' is not available: its step did not produce it";
+  return nullptr;
+}
+
+void Calculator::add_result(ResultRecord result, StepRecord& rec) {
+  axis_measurements(result.result.misalignment_deg, options_.misalignment_limit_deg, rec);
+  record_.results.push_back(std::move(result));
+}
+
+void Calculator::compute(const ComputeStep& s, StepRecord& rec) {
+  ResultRecord r;
+  r.name = s.name;
+  r.step_kind = "compute";
+  r.details = nlohmann::json::object();
+  const auto& spec = options_.sensor;
+  auto uncompensated = [&](const CaptureResult& c) {
+    rec.measurements.push_back(
+        Measurement::equals("capture " + c.name + " uncompensated", !c.compensated, true));
+  };
+  if (s.method == Method::rate_table) {
+    const auto* c = need(s.capture, rec);
+    if (!c) return;
+    uncompensated(*c);
+    r.result = math::method1_rate_table(c->pose, c->mean.toRotationMatrix(), spec);
+  } else {
+    const auto* a = need(s.before, rec);
+    const auto* b = need(s.after, rec);
+    if (!a || !b) return;
+    uncompensated(*a);
+    uncompensated(*b);
+    const Eigen::Matrix3d ca = a->mean.toRotationMatrix();
+    const Eigen::Matrix3d cb = b->mean.toRotationMatrix();
+    const auto axis = s.method == Method::roll_reversal ? math::ReversalAxis::housing_x
+                                                        : math::ReversalAxis::vertical;
+    const auto check = math::check_reversal(axis, ca, cb);
+    r.details["reversal_deviation_deg"] = check.deviation_deg;
+    r.details["reversal_check"] = check.description;
+    rec.measurements.push_back(Measurement::at_most("reversal_deviation_deg", check.deviation_deg,
+                                                    options_.reversal_refuse_deg, "deg"));
+    switch (s.method) {
+      case Method::level_reversal:
+        r.result =
+            math::method2_level_reversal(math::euler_from_dcm(ca), math::euler_from_dcm(cb), spec);
+        break;
+      case Method::standing_reversal:
+        rec.measurements.push_back(
+            Measurement::at_most("x_off_vertical_deg", math::x_off_vertical_deg(ca), 5, "deg"));
+        r.result = math::method3_standing_reversal(a->mean, b->mean, s.x_up, spec);
+        break;
+      case Method::roll_reversal:
+        r.result =
+            math::method4_roll_reversal(math::euler_from_dcm(ca), math::euler_from_dcm(cb), spec);
+        break;
+      case Method::rate_table:
+        break;
+    }
+  }
+  for (const auto& e : r.result.extra)
+    r.details[e.name] = {{"value", e.value_deg}, {"uncertainty", e.uncertainty_deg}};
+  add_result(std::move(r), rec);
+}
+
+void Calculator::verify(const VerifyStep& s, StepRecord& rec) {
+  const auto* c = need(s.capture, rec);
+  if (!c) return;
+  VerifyRecord v;
+  v.name = s.name;
+  v.capture = s.capture;
+  v.compensated = c->compensated;
+  const Eigen::Matrix3d c_out_box = c->pose.transpose() * c->mean.toRotationMatrix();
+  const auto e = math::euler_from_dcm(c_out_box);
+  v.residual_deg = {math::wrap_180(e.roll_deg), e.pitch_deg, math::wrap_180(e.heading_deg)};
+  v.tolerance_deg = s.tolerance_deg.value_or(
+      options_.verify_tolerance_deg.value_or(default_verify_tolerance(options_.sensor)));
+  rec.measurements.push_back(Measurement::equals("compensated", v.compensated, true));
+  static constexpr std::array<const char*, 3> names = {"residual_roll_deg", "residual_pitch_deg",
+                                                       "residual_yaw_deg"};
+  for (int i = 0; i < 3; ++i)
+    rec.measurements.push_back(Measurement::within(names[i], v.residual_deg[i], -v.tolerance_deg[i],
+                                                   v.tolerance_deg[i], "deg"));
+  v.pass = true;
+  for (const auto& m : rec.measurements)
+    v.pass = v.pass && m.pass;
+  if (!v.compensated && rec.message.empty())
+    rec.message = "capture '" + s.capture +
+                  "' was not compensated: the INS has no active misalignment set (upload and "
+                  "re-power first)";
+  record_.verifies.push_back(v);
+}
+
+void Calculator::report(const ReportStep& s, StepRecord& rec) {
+  (void)rec;
+  if (!s.final_name.empty()) final_name_ = s.final_name;
+  std::vector<std::string> names = s.compare;
+  if (names.empty())
+    for (const auto& r : record_.results)
+      names.push_back(r.name);
+  compare(names);
+}
+
+void Calculator::finish() {
+  if (!compared_ && record_.results.size() >= 2) {
+    std::vector<std::string> names;
+    for (const auto& r : record_.results)
+      names.push_back(r.name);
+    compare(names);
+  }
+  std::string name = !final_name_.empty() ? final_name_ : last_upload_;
+  if (name.empty())
+    for (const auto& r : record_.results)
+      if (full(r.result.misalignment_deg)) {
+        name = r.name;
+        break;
+      }
+  const auto* r = name.empty() ? nullptr : record_.result(name);
+  if (r && full(r->result.misalignment_deg)) {
+    const auto& m = r->result.misalignment_deg;
+    record_.misalignment_deg = Eigen::Vector3d(*m.roll, *m.pitch, *m.yaw);
+    record_.final_source = name;
+  }
+}
+
+}  // namespace rig::procedure

@@ -1,0 +1,42 @@
+#pragma once
+// The steps that need no hardware (compute, estimate, verify, report) and the final
+// misalignment, shared by the engine and `recompute_results` so a replay redoes exactly what the
+// run did. Internal to rig::procedure.
+//
+//   RunRecord record;  record.captures = {...};
+//   Calculator calc(options, record);
+//   StepRecord step;  step.outcome = StepOutcome::pass;
+//   calc.compute(ComputeStep{.method = Method::rate_table, .name = "m1", .capture = "roll180"},
+//                step);                     // record.results gains "m1", step gains measurements
+//   calc.finish();                          // record.misalignment_deg, record.comparison
+#include <string>
+
+#include "rig/procedure/engine.hpp"
+
+namespace rig::procedure {
+
+class Calculator {
+ public:
+  Calculator(const RunOptions& options, RunRecord& record) : options_(options), record_(record) {}
+
+  void compute(const ComputeStep& step, StepRecord& rec);
+  void estimate(const EstimateStep& step, StepRecord& rec);
+  void verify(const VerifyStep& step, StepRecord& rec);
+  void report(const ReportStep& step, StepRecord& rec);
+  /// An upload names the result the run ends with unless a report says otherwise.
+  void note_upload(const std::string& from) { last_upload_ = from; }
+  /// Fills the final misalignment, and the comparison table if no report step made one.
+  void finish();
+
+ private:
+  const CaptureResult* need(const std::string& name, StepRecord& rec);
+  void add_result(ResultRecord result, StepRecord& rec);
+  void compare(const std::vector<std::string>& names);
+
+  const RunOptions& options_;
+  RunRecord& record_;
+  std::string final_name_, last_upload_;
+  bool compared_ = false;
+};
+
+}  // namespace rig::procedure

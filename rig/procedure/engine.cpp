@@ -1,0 +1,431 @@
+#include "rig/procedure/engine.hpp"
+
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "rig/procedure/calculator.hpp"
+
+namespace rig::procedure {
+
+std::string_view to_string(Outcome outcome) {
+  switch (outcome) {
+    case Outcome::pass:
+      return "pass";
+    case Outcome::fail:
+      return "fail";
+    case Outcome::aborted:
+      return "aborted";
+    case Outcome::error:
+      return "error";
+  }
+  return "?";
+}
+
+std::string_view to_string(StepOutcome outcome) {
+  switch (outcome) {
+    case StepOutcome::pass:
+      return "pass";
+    case StepOutcome::fail:
+      return "fail";
+    case StepOutcome::error:
+      return "error";
+    case StepOutcome::skipped:
+      return "skipped";
+    case StepOutcome::aborted:
+      return "aborted";
+  }
+  return "?";
+}
+
+Measurement Measurement::at_most(std::string name, double value, double high, std::string unit) {
+  Measurement m{std::move(name), value, std::move(unit), std::nullopt, high, nullptr, true};
+  m.pass = std::isfinite(value) && value <= high;
+  return m;
+}
+
+Measurement Measurement::within(std::string name, double value, double low, double high,
+                                std::string unit) {
+  Measurement m{std::move(name), value, std::move(unit), low, high, nullptr, true};
+  m.pass = std::isfinite(value) && value >= low && value <= high;
+  return m;
+}
+
+Measurement Measurement::equals(std::string name, nlohmann::json value, nlohmann::json expected,
+                                std::string unit) {
+  Measurement m{std::move(name), value, std::move(unit), std::nullopt, std::nullopt,
+                expected,        true};
+  m.pass = value == expected;
+  return m;
+}
+
+const CaptureResult* RunRecord::capture(const std::string& name) const {
+  for (const auto& c : captures)
+    if (c.name == name) return &c;
+  return nullptr;
+}
+
+const ResultRecord* RunRecord::result(const std::string& name) const {
+  for (const auto& r : results)
+    if (r.name == name) return &r;
+  return nullptr;
+}
+
+Eigen::Vector3d default_verify_tolerance(const math::SensorSpec& sensor) {
+  const auto reading = math::reading_uncertainty(sensor);
+  const double k = 3 * std::sqrt(2.0);
+  return {k * reading.level_deg(), k * reading.level_deg(), k * reading.heading_deg()};
+}
+
+namespace {
+
+std::string num(double v, int precision = 6) {
+  std::ostringstream out;
+  out.precision(precision);
+  out << v;
+  return out.str();
+}
+
+/// Rounds to the INS's wire resolution (i32 micro-degrees).
+double to_wire(double deg) {
+  return std::round(deg * 1e6) / 1e6;
+}
+bool same_on_wire(const ins::ParameterSet& a, const ins::ParameterSet& b) {
+  return std::llround(a.roll_deg * 1e6) == std::llround(b.roll_deg * 1e6) &&
+         std::llround(a.pitch_deg * 1e6) == std::llround(b.pitch_deg * 1e6) &&
+         std::llround(a.yaw_deg * 1e6) == std::llround(b.yaw_deg * 1e6) && a.enabled == b.enabled;
+}
+std::string set_text(const ins::ParameterSet& s) {
+  return "(roll " + num(s.roll_deg, 9) + ", pitch " + num(s.pitch_deg, 9) + ", yaw " +
+         num(s.yaw_deg, 9) + ", " + (s.enabled ? "enabled" : "disabled") + ")";
+}
+std::string hex(std::uint32_t v) {
+  std::ostringstream out;
+  out << "0x" << std::hex << v;
+  return out.str();
+}
+
+class Runner {
+ public:
+  Runner(const Procedure& procedure, RigOps& ops, const RunOptions& options)
+      : procedure_(procedure), ops_(ops), options_(options), calc_(options, record_) {}
+
+  RunRecord run() {
+    record_.procedure = procedure_.name;
+    record_.file = procedure_.file;
+    record_.parameters = procedure_.parameter_values();
+    record_.started = Clock::now();
+
+    bool stopped = false;
+    std::string stop_why;
+    for (auto phase : {Phase::setup, Phase::main}) {
+      const auto& steps = procedure_.steps(phase);
+      for (std::size_t i = 0; i < steps.size(); ++i) {
+        if (!stopped && ops_.abort_requested()) {
+          aborted_ = true;
+          if (abort_reason_.empty()) abort_reason_ = "aborted by the operator";
+          stopped = true;
+          stop_why = "not run: the run was aborted";
+        }
+        if (stopped) {
+          skip(phase, i, steps[i], stop_why);
+          continue;
+        }
+        const auto& rec = run_step(phase, i, steps[i]);
+        if (rec.outcome == StepOutcome::aborted) {
+          stopped = true;
+          stop_why = "not run: the run was aborted";
+        } else if ((rec.outcome == StepOutcome::fail || rec.outcome == StepOutcome::error) &&
+                   steps[i].stop_on_failure.value_or(procedure_.stop_on_failure)) {
+          stopped = true;
+          stop_why = "not run: step '" + rec.name + "' " +
+                     (rec.outcome == StepOutcome::fail ? "failed" : "errored");
+        }
+      }
+    }
+    const auto& teardown = procedure_.steps(Phase::teardown);
+    for (std::size_t i = 0; i < teardown.size(); ++i)
+      run_step(Phase::teardown, i, teardown[i]);
+
+    auto stopped_table = ops_.stop_table();
+    record_.stop_table_called = true;
+    if (!stopped_table && first_problem_.empty())
+      first_problem_ = "stopping the table at the end: " + stopped_table.error().message();
+    if (!stopped_table && !aborted_) had_error_ = true;
+
+    calc_.finish();
+    record_.finished = Clock::now();
+    if (aborted_) {
+      record_.outcome = Outcome::aborted;
+      record_.reason = abort_reason_;
+    } else if (had_error_) {
+      record_.outcome = Outcome::error;
+      record_.reason = first_problem_;
+    } else if (had_fail_) {
+      record_.outcome = Outcome::fail;
+      record_.reason = first_problem_;
+    } else {
+      record_.outcome = Outcome::pass;
+    }
+    return std::move(record_);
+  }
+
+ private:
+  StepRecord begin(Phase phase, std::size_t index, const Step& step) {
+    StepRecord rec;
+    rec.phase = phase;
+    rec.index = index;
+    rec.name = step.name;
+    rec.kind = std::string(step.kind());
+    rec.where = step.where;
+    rec.started = Clock::now();
+    return rec;
+  }
+  std::string label(const StepRecord& rec) const {
+    return std::string(to_string(rec.phase)) + "/" + std::to_string(rec.index + 1) + " " + rec.name;
+  }
+  void skip(Phase phase, std::size_t index, const Step& step, const std::string& why) {
+    auto rec = begin(phase, index, step);
+    rec.finished = rec.started;
+    rec.outcome = StepOutcome::skipped;
+    rec.message = why;
+    finish(std::move(rec));
+  }
+  const StepRecord& finish(StepRecord rec) {
+    rec.finished = Clock::now();
+    if (rec.outcome == StepOutcome::pass) {
+      for (const auto& m : rec.measurements)
+        if (!m.pass) {
+          rec.outcome = StepOutcome::fail;
+          if (rec.message.empty()) rec.message = describe_failure(m);
+          break;
+        }
+    }
+    switch (rec.outcome) {
+      case StepOutcome::fail:
+        had_fail_ = true;
+        break;
+      case StepOutcome::error:
+        had_error_ = true;
+        break;
+      case StepOutcome::aborted:
+        aborted_ = true;
+        if (abort_reason_.empty()) abort_reason_ = label(rec) + ": " + rec.message;
+        break;
+      default:
+        break;
+    }
+    if ((rec.outcome == StepOutcome::fail || rec.outcome == StepOutcome::error) &&
+        first_problem_.empty())
+      first_problem_ = label(rec) + ": " + rec.message;
+    record_.steps.push_back(std::move(rec));
+    if (options_.on_step) options_.on_step(record_.steps.back());
+    return record_.steps.back();
+  }
+  static std::string describe_failure(const Measurement& m) {
+    std::string value = m.value.is_number() ? num(m.value.get<double>()) : m.value.dump();
+    if (!m.expected.is_null())
+      return m.name + " " + value + " differs from the expected " +
+             (m.expected.is_number() ? num(m.expected.get<double>()) : m.expected.dump());
+    std::string out = m.name + " " + value + (m.unit.empty() ? "" : " " + m.unit);
+    if (m.low && m.high) return out + " is outside [" + num(*m.low) + ", " + num(*m.high) + "]";
+    if (m.high) return out + " is above the limit " + num(*m.high);
+    if (m.low) return out + " is below the limit " + num(*m.low);
+    return out;
+  }
+  /// Fills the step from a failed rig call.
+  void failed_call(StepRecord& rec, const Error& error) {
+    rec.outcome = error == Errc::aborted ? StepOutcome::aborted : StepOutcome::error;
+    rec.message = error.message();
+  }
+  void learn_identity() {
+    if (record_.ins) return;
+    if (auto id = ops_.ins_identity()) record_.ins = *id;
+  }
+
+  const StepRecord& run_step(Phase phase, std::size_t index, const Step& step) {
+    auto rec = begin(phase, index, step);
+    ops_.report_progress({label(rec), 0, "running"});
+    rec.outcome = StepOutcome::pass;
+    std::visit([&](const auto& action) { this->act(action, rec); }, step.action);
+    ops_.report_progress({label(rec), 1, std::string(to_string(rec.outcome))});
+    return finish(std::move(rec));
+  }
+
+  void act(const PowerStep& s, StepRecord& rec) {
+    if (auto r = ops_.set_ins_power(s.on); !r) failed_call(rec, r.error());
+  }
+  void act(const WaitInsStep& s, StepRecord& rec) {
+    const auto t0 = Clock::now();
+    if (auto r = ops_.wait_ins(s.until, s.timeout); !r) return failed_call(rec, r.error());
+    rec.measurements.push_back(
+        Measurement::at_most("wait_s", std::chrono::duration<double>(Clock::now() - t0).count(),
+                             s.timeout.count(), "s"));
+    learn_identity();
+  }
+  void act(const MoveStep& s, StepRecord& rec) {
+    auto r = s.pose ? ops_.move_pose(*s.pose, s.options) : ops_.move_axes(*s.axes, s.options);
+    if (!r) failed_call(rec, r.error());
+  }
+  void act(const SettleStep& s, StepRecord& rec) {
+    auto r = ops_.settle(s.options);
+    if (!r) return failed_call(rec, r.error());
+    rec.measurements.push_back(
+        Measurement::at_most("spread_deg", r->spread_deg, s.options.spread_deg, "deg"));
+    rec.measurements.push_back(
+        Measurement::at_most("took_s", r->took.count(), s.options.timeout.count(), "s"));
+  }
+  void act(const CaptureStep& s, StepRecord& rec) {
+    auto r = ops_.capture(s.options);
+    if (!r) return failed_call(rec, r.error());
+    CaptureResult capture = std::move(*r);
+    if (capture.name.empty()) capture.name = s.options.name;
+    const double total = double(capture.samples + capture.lost);
+    rec.measurements.push_back(Measurement::within("samples", double(capture.samples), 1,
+                                                   std::numeric_limits<double>::infinity(), ""));
+    rec.measurements.push_back(Measurement::at_most(
+        "lost_fraction", total > 0 ? capture.lost / total : 1.0, s.options.max_lost_fraction, ""));
+    rec.measurements.push_back(
+        Measurement::at_most("spread_deg", capture.spread_deg, s.max_spread_deg, "deg"));
+    record_.captures.push_back(std::move(capture));
+  }
+  void act(const ComputeStep& s, StepRecord& rec) { calc_.compute(s, rec); }
+  void act(const EstimateStep& s, StepRecord& rec) { calc_.estimate(s, rec); }
+  void act(const VerifyStep& s, StepRecord& rec) { calc_.verify(s, rec); }
+  void act(const ReportStep& s, StepRecord& rec) { calc_.report(s, rec); }
+  void act(const PowerCycleStep& s, StepRecord& rec) {
+    if (auto r = ops_.power_cycle(s.off, s.boot_timeout); !r) failed_call(rec, r.error());
+  }
+
+  void act(const UploadStep& s, StepRecord& rec) {
+    learn_identity();
+    calc_.note_upload(s.from);
+    UploadRecord up;
+    up.from = s.from;
+    auto done = [&](StepOutcome outcome, std::string message) {
+      if (outcome != StepOutcome::pass) {
+        rec.outcome = outcome;
+        rec.message = message;
+      }
+      up.pass = outcome == StepOutcome::pass && rec.outcome == StepOutcome::pass;
+      up.message = std::move(message);
+      record_.uploads.push_back(up);
+    };
+    // Any failure inside the upload fails the run (the values did not verify), unless aborted.
+    auto call_failed = [&](const Error& e, const std::string& doing) {
+      done(e == Errc::aborted ? StepOutcome::aborted : StepOutcome::fail,
+           doing + ": " + e.message());
+    };
+    const ResultRecord* source = record_.result(s.from);
+    if (!source)
+      return done(StepOutcome::error,
+                  "'" + s.from + "' has no result: its step did not produce one");
+    const auto& m = source->result.misalignment_deg;
+    if (!m.roll || !m.pitch || !m.yaw)
+      return done(StepOutcome::error, "'" + s.from + "' does not give all three axes");
+    up.written = {to_wire(*m.roll), to_wire(*m.pitch), to_wire(*m.yaw), true};
+    up.expected_crc = ins::expected_crc(up.written);
+    const double limit = s.limit_deg.value_or(options_.misalignment_limit_deg);
+    const std::array<std::pair<const char*, double>, 3> axes = {
+        {{"roll_deg", up.written.roll_deg},
+         {"pitch_deg", up.written.pitch_deg},
+         {"yaw_deg", up.written.yaw_deg}}};
+    for (const auto& [name, value] : axes)
+      rec.measurements.push_back(Measurement::within(name, value, -limit, limit, "deg"));
+    if (auto range = math::check_misalignment_limit(m, limit); !range)
+      return done(StepOutcome::fail, "nothing written: " + range.error().message());
+
+    auto pending = ops_.read_pending();
+    if (!pending) return call_failed(pending.error(), "reading the previous pending set");
+    up.previous_pending = *pending;
+    auto active = ops_.read_active();
+    if (!active) return call_failed(active.error(), "reading the previous active set");
+    up.previous_active = *active;
+
+    if (auto w = ops_.write_misalignment(up.written); !w)
+      return call_failed(w.error(), "writing " + set_text(up.written));
+    auto back = ops_.read_pending();
+    if (!back) return call_failed(back.error(), "reading the written set back");
+    up.read_back = *back;
+    const bool back_ok = same_on_wire(*back, up.written);
+    rec.measurements.push_back(Measurement::equals("read_back_equal", back_ok, true));
+    if (!back_ok)
+      return done(StepOutcome::fail, "read back " + set_text(*back) + " differs from written " +
+                                         set_text(up.written) + "; nothing was stored");
+
+    if (auto st = ops_.store_parameters(); !st)
+      return call_failed(st.error(), "storing the parameters");
+    up.stored = true;
+    if (auto pc = ops_.power_cycle(s.off, s.boot_timeout); !pc)
+      return call_failed(pc.error(), "re-powering the INS after the store");
+
+    auto after = ops_.read_active();
+    if (!after) return call_failed(after.error(), "reading the active set after the re-power");
+    up.active = *after;
+    auto crc = ops_.read_stored_crc();
+    if (!crc) return call_failed(crc.error(), "reading the stored CRC after the re-power");
+    up.stored_crc = *crc;
+    const bool active_ok = same_on_wire(*after, up.written);
+    rec.measurements.push_back(Measurement::equals("active_equal", active_ok, true));
+    rec.measurements.push_back(Measurement::equals("stored_crc", *crc, up.expected_crc));
+    if (!active_ok)
+      return done(StepOutcome::fail, "after the re-power the active set " + set_text(*after) +
+                                         " differs from the written " + set_text(up.written));
+    if (*crc != up.expected_crc)
+      return done(StepOutcome::fail, "after the re-power the stored CRC " + hex(*crc) +
+                                         " differs from the expected " + hex(up.expected_crc) +
+                                         " of " + set_text(up.written));
+    done(StepOutcome::pass, "");
+  }
+
+  const Procedure& procedure_;
+  RigOps& ops_;
+  const RunOptions& options_;
+  RunRecord record_;
+  Calculator calc_;
+  bool aborted_ = false, had_error_ = false, had_fail_ = false;
+  std::string abort_reason_, first_problem_;
+};
+
+}  // namespace
+
+RunRecord run_procedure(const Procedure& procedure, RigOps& ops, const RunOptions& options) {
+  return Runner(procedure, ops, options).run();
+}
+
+Result<nlohmann::json> recompute_results(const Procedure& procedure,
+                                         const std::map<std::string, CaptureResult>& captures,
+                                         const RunOptions& options) {
+  RunRecord record;
+  record.procedure = procedure.name;
+  Calculator calc(options, record);
+  for (auto phase : {Phase::setup, Phase::main, Phase::teardown}) {
+    for (const auto& step : procedure.steps(phase)) {
+      if (const auto* c = std::get_if<CaptureStep>(&step.action)) {
+        const auto found = captures.find(c->options.name);
+        if (found == captures.end())
+          return Error(Errc::not_found, "capture '" + c->options.name +
+                                            "' of the procedure is not among the captures given");
+        record.captures.push_back(found->second);
+        record.captures.back().name = c->options.name;
+        continue;
+      }
+      StepRecord rec;
+      rec.name = step.name;
+      rec.outcome = StepOutcome::pass;
+      if (const auto* s = std::get_if<ComputeStep>(&step.action)) calc.compute(*s, rec);
+      if (const auto* s = std::get_if<EstimateStep>(&step.action)) calc.estimate(*s, rec);
+      if (const auto* s = std::get_if<VerifyStep>(&step.action)) calc.verify(*s, rec);
+      if (const auto* s = std::get_if<ReportStep>(&step.action)) calc.report(*s, rec);
+      if (const auto* s = std::get_if<UploadStep>(&step.action)) calc.note_upload(s->from);
+    }
+  }
+  calc.finish();
+  auto full = to_result_json(record);
+  nlohmann::json out;
+  for (const char* key : {"methods", "comparison_deg", "verify", "misalignment_deg", "final"})
+    out[key] = full[key];
+  return out;
+}
+
+}  // namespace rig::procedure

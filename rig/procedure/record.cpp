@@ -1,0 +1,395 @@
+#include <cmath>
+#include <ctime>
+#include <iomanip>
+#include <sstream>
+
+#include "rig/math/attitude.hpp"
+#include "rig/procedure/engine.hpp"
+
+namespace rig::procedure {
+namespace {
+
+using nlohmann::json;
+
+std::string iso_time(Clock::time_point t) {
+  if (t == Clock::time_point{}) return "";
+  const auto ms =
+      std::chrono::duration_cast<std::chrono::milliseconds>(t.time_since_epoch()).count();
+  const std::time_t secs = static_cast<std::time_t>(ms / 1000);
+  std::tm tm{};
+  gmtime_r(&secs, &tm);
+  std::ostringstream out;
+  out << std::put_time(&tm, "%Y-%m-%dT%H:%M:%S") << '.' << std::setw(3) << std::setfill('0')
+      << (ms % 1000) << 'Z';
+  return out.str();
+}
+
+std::optional<Clock::time_point> parse_time(const std::string& text) {
+  if (text.empty()) return Clock::time_point{};
+  std::tm tm{};
+  std::istringstream in(text);
+  in >> std::get_time(&tm, "%Y-%m-%dT%H:%M:%S");
+  if (in.fail()) return std::nullopt;
+  int ms = 0;
+  if (in.peek() == '.') {
+    in.get();
+    in >> ms;
+  }
+  return Clock::from_time_t(timegm(&tm)) + std::chrono::milliseconds(ms);
+}
+
+json opt(const std::optional<double>& v) {
+  return v ? json(*v) : json(nullptr);
+}
+json axes_json(const math::AxisValues& v) {
+  return {{"roll", opt(v.roll)}, {"pitch", opt(v.pitch)}, {"yaw", opt(v.yaw)}};
+}
+json vec_json(const Eigen::Vector3d& v) {
+  return {{"roll", v[0]}, {"pitch", v[1]}, {"yaw", v[2]}};
+}
+json euler_json(const math::Euler& e) {
+  return {{"roll", e.roll_deg}, {"pitch", e.pitch_deg}, {"heading", e.heading_deg}};
+}
+json quat_json(const Eigen::Quaterniond& q) {
+  return json::array({q.w(), q.x(), q.y(), q.z()});
+}
+json set_json(const ins::ParameterSet& s) {
+  return {{"roll", s.roll_deg}, {"pitch", s.pitch_deg}, {"yaw", s.yaw_deg}, {"enabled", s.enabled}};
+}
+json set_json(const std::optional<ins::ParameterSet>& s) {
+  return s ? set_json(*s) : json(nullptr);
+}
+
+json measurement_json(const Measurement& m) {
+  json j = {{"name", m.name}, {"value", m.value}, {"unit", m.unit}, {"pass", m.pass}};
+  j["low"] = m.low ? json(*m.low) : json(nullptr);
+  j["high"] = m.high && std::isfinite(*m.high) ? json(*m.high) : json(nullptr);
+  if (!m.expected.is_null()) j["expected"] = m.expected;
+  return j;
+}
+
+json upload_json(const UploadRecord& u) {
+  return {{"from", u.from},
+          {"written", set_json(u.written)},
+          {"read_back", set_json(u.read_back)},
+          {"active", set_json(u.active)},
+          {"crc", u.stored_crc ? json(*u.stored_crc) : json(nullptr)},
+          {"expected_crc", u.expected_crc},
+          {"previous",
+           {{"pending", set_json(u.previous_pending)}, {"active", set_json(u.previous_active)}}},
+          {"stored", u.stored},
+          {"pass", u.pass},
+          {"message", u.message}};
+}
+
+json verify_json(const std::vector<VerifyRecord>& verifies) {
+  if (verifies.empty()) return nullptr;
+  json checks = json::array();
+  bool pass = true;
+  Eigen::Vector3d worst = Eigen::Vector3d::Zero();
+  for (const auto& v : verifies) {
+    pass = pass && v.pass;
+    for (int i = 0; i < 3; ++i)
+      if (std::abs(v.residual_deg[i]) > std::abs(worst[i])) worst[i] = v.residual_deg[i];
+    checks.push_back({{"name", v.name},
+                      {"capture", v.capture},
+                      {"residual_deg", vec_json(v.residual_deg)},
+                      {"tolerance_deg", vec_json(v.tolerance_deg)},
+                      {"compensated", v.compensated},
+                      {"pass", v.pass}});
+  }
+  return {{"pass", pass},
+          {"residual_deg", vec_json(worst)},
+          {"tolerance_deg", vec_json(verifies.front().tolerance_deg)},
+          {"checks", checks}};
+}
+
+std::string fixed(double v, int digits = 4) {
+  std::ostringstream out;
+  out << std::fixed << std::setprecision(digits) << v;
+  return out.str();
+}
+std::string fixed(const std::optional<double>& v, int digits = 4) {
+  return v ? fixed(*v, digits) : "—";
+}
+std::string value_text(const json& v) {
+  if (v.is_number_float()) return fixed(v.get<double>(), 6);
+  if (v.is_string()) return v.get<std::string>();
+  return v.dump();
+}
+std::string cell(std::string text) {
+  std::string out;
+  for (char c : text) {
+    if (c == '|')
+      out += "\\|";
+    else if (c == '\n')
+      out += ' ';
+    else
+      out += c;
+  }
+  return out;
+}
+
+}  // namespace
+
+json to_json(const CaptureResult& c) {
+  return {
+      {"name", c.name},
+      {"mean_deg", euler_json(math::euler_from_quaternion(c.mean))},
+      {"quaternion", quat_json(c.mean)},
+      {"spread_deg", c.spread_deg},
+      {"std_deg", vec_json(c.std_deg)},
+      {"samples", c.samples},
+      {"lost", c.lost},
+      {"compensated", c.compensated},
+      {"axes_deg",
+       {{"inner", c.axes.inner_deg}, {"middle", c.axes.middle_deg}, {"outer", c.axes.outer_deg}}},
+      {"pose_deg", euler_json(math::euler_from_dcm(c.pose))},
+      {"pose_quaternion", quat_json(math::quaternion_from_dcm(c.pose))},
+      {"started", iso_time(c.started)},
+      {"finished", iso_time(c.finished)}};
+}
+
+Result<CaptureResult> capture_from_json(const json& j) {
+  try {
+    CaptureResult c;
+    c.name = j.at("name").get<std::string>();
+    const auto& q = j.at("quaternion");
+    c.mean = Eigen::Quaterniond(q.at(0).get<double>(), q.at(1).get<double>(), q.at(2).get<double>(),
+                                q.at(3).get<double>());
+    c.spread_deg = j.at("spread_deg").get<double>();
+    const auto& s = j.at("std_deg");
+    c.std_deg = {s.at("roll").get<double>(), s.at("pitch").get<double>(),
+                 s.at("yaw").get<double>()};
+    c.samples = j.at("samples").get<std::size_t>();
+    c.lost = j.at("lost").get<std::size_t>();
+    c.compensated = j.at("compensated").get<bool>();
+    const auto& a = j.at("axes_deg");
+    c.axes = {a.at("inner").get<double>(), a.at("middle").get<double>(),
+              a.at("outer").get<double>()};
+    const auto& p = j.at("pose_quaternion");
+    c.pose = Eigen::Quaterniond(p.at(0).get<double>(), p.at(1).get<double>(), p.at(2).get<double>(),
+                                p.at(3).get<double>())
+                 .normalized()
+                 .toRotationMatrix();
+    auto started = parse_time(j.value("started", ""));
+    auto finished = parse_time(j.value("finished", ""));
+    if (!started || !finished)
+      return Error(Errc::invalid_argument, "capture '" + c.name +
+                                               "': started/finished are not "
+                                               "ISO 8601 times (2026-01-31T12:00:00.000Z)");
+    c.started = *started;
+    c.finished = *finished;
+    return c;
+  } catch (const json::exception& e) {
+    return Error(Errc::invalid_argument, std::string("capture summary is incomplete: ") + e.what());
+  }
+}
+
+json to_result_json(const RunRecord& r) {
+  json j;
+  j["procedure"] = r.procedure;
+  j["file"] = r.file;
+  j["parameters"] = r.parameters;
+  j["outcome"] = std::string(to_string(r.outcome));
+  j["reason"] = r.reason;
+  j["started"] = iso_time(r.started);
+  j["finished"] = iso_time(r.finished);
+  if (r.ins)
+    j["ins"] = {{"vendor_id", r.ins->vendor_id},
+                {"product_code", r.ins->product_code},
+                {"revision", r.ins->revision},
+                {"serial", r.ins->serial}};
+  else
+    j["ins"] = nullptr;
+  j["misalignment_deg"] = r.misalignment_deg ? vec_json(*r.misalignment_deg) : json(nullptr);
+  j["final"] = r.final_source.empty() ? json(nullptr) : json(r.final_source);
+
+  json methods = json::object();
+  for (const auto& res : r.results)
+    methods[res.name] = {{"method", res.result.method},
+                         {"step", res.step_kind},
+                         {"misalignment_deg", axes_json(res.result.misalignment_deg)},
+                         {"raw_deg", axes_json(res.result.raw_deg)},
+                         {"uncertainty_deg", axes_json(res.result.uncertainty_deg)},
+                         {"details", res.details}};
+  j["methods"] = methods;
+
+  json comparison = json::array();
+  for (const auto& c : r.comparison)
+    comparison.push_back({{"a", c.a},
+                          {"b", c.b},
+                          {"difference_deg", axes_json(c.difference_deg)},
+                          {"bound_deg", axes_json(c.bound_deg)},
+                          {"agree", c.agree}});
+  j["comparison_deg"] = comparison;
+
+  j["upload"] = r.uploads.empty() ? json(nullptr) : upload_json(r.uploads.back());
+  json uploads = json::array();
+  for (const auto& u : r.uploads)
+    uploads.push_back(upload_json(u));
+  j["uploads"] = uploads;
+  j["verify"] = verify_json(r.verifies);
+
+  json steps = json::array();
+  for (const auto& s : r.steps) {
+    json ms = json::array();
+    for (const auto& m : s.measurements)
+      ms.push_back(measurement_json(m));
+    steps.push_back({{"phase", std::string(to_string(s.phase))},
+                     {"index", s.index},
+                     {"name", s.name},
+                     {"kind", s.kind},
+                     {"line", s.where.line},
+                     {"started", iso_time(s.started)},
+                     {"finished", iso_time(s.finished)},
+                     {"outcome", std::string(to_string(s.outcome))},
+                     {"message", s.message},
+                     {"measurements", ms}});
+  }
+  j["steps"] = steps;
+  json captures = json::array();
+  for (const auto& c : r.captures)
+    captures.push_back(to_json(c));
+  j["captures"] = captures;
+  j["stop_table_called"] = r.stop_table_called;
+  return j;
+}
+
+std::string to_report_markdown(const RunRecord& r) {
+  std::ostringstream md;
+  std::string outcome(to_string(r.outcome));
+  for (auto& ch : outcome)
+    ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+  md << "# Calibration report: " << r.procedure << "\n\n";
+  md << "| | |\n|---|---|\n";
+  md << "| Procedure | " << cell(r.procedure) << " (`" << cell(r.file) << "`) |\n";
+  if (r.ins)
+    md << "| INS | serial " << r.ins->serial << " (vendor 0x" << std::hex << r.ins->vendor_id
+       << ", product 0x" << r.ins->product_code << ", revision 0x" << r.ins->revision << std::dec
+       << ") |\n";
+  else
+    md << "| INS | identity not read |\n";
+  md << "| Outcome | **" << outcome << "** |\n";
+  if (!r.reason.empty()) md << "| Reason | " << cell(r.reason) << " |\n";
+  md << "| Started | " << iso_time(r.started) << " |\n";
+  md << "| Finished | " << iso_time(r.finished) << " |\n";
+  if (r.misalignment_deg)
+    md << "| Misalignment (canonical, from " << r.final_source << ") | roll "
+       << fixed((*r.misalignment_deg)[0]) << ", pitch " << fixed((*r.misalignment_deg)[1])
+       << ", yaw " << fixed((*r.misalignment_deg)[2]) << " deg |\n";
+  else
+    md << "| Misalignment | not determined |\n";
+  if (!r.parameters.empty()) md << "| Parameters | `" << cell(r.parameters.dump()) << "` |\n";
+  md << "\nThe misalignment is m = Euler321(C_box^b), the rotation taking the sensor frame onto "
+        "the housing frame (degrees); the INS compensates with C_box^N = C_b^N * C_box^b.\n";
+
+  md << "\n## Methods\n\n";
+  if (r.results.empty()) {
+    md << "No method was computed.\n";
+  } else {
+    md << "| name | method | roll | pitch | yaw | 1σ roll | 1σ pitch | 1σ yaw | raw roll | raw "
+          "pitch | raw yaw |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+    for (const auto& res : r.results) {
+      const auto& m = res.result.misalignment_deg;
+      const auto& u = res.result.uncertainty_deg;
+      const auto& w = res.result.raw_deg;
+      md << "| " << res.name << " | " << res.result.method << " | " << fixed(m.roll) << " | "
+         << fixed(m.pitch) << " | " << fixed(m.yaw) << " | " << fixed(u.roll) << " | "
+         << fixed(u.pitch) << " | " << fixed(u.yaw) << " | " << fixed(w.roll) << " | "
+         << fixed(w.pitch) << " | " << fixed(w.yaw) << " |\n";
+    }
+    md << "\n— = not observable by that method.\n";
+  }
+
+  md << "\n## Comparison between methods\n\n";
+  if (r.comparison.empty()) {
+    md << "Fewer than two results: nothing to compare.\n";
+  } else {
+    md << "| a | b | Δroll | Δpitch | Δyaw | bound roll | bound pitch | bound yaw | agree "
+          "|\n|---|---|---:|---:|---:|---:|---:|---:|---|\n";
+    for (const auto& c : r.comparison)
+      md << "| " << c.a << " | " << c.b << " | " << fixed(c.difference_deg.roll) << " | "
+         << fixed(c.difference_deg.pitch) << " | " << fixed(c.difference_deg.yaw) << " | "
+         << fixed(c.bound_deg.roll) << " | " << fixed(c.bound_deg.pitch) << " | "
+         << fixed(c.bound_deg.yaw) << " | " << (c.agree ? "yes" : "**no**") << " |\n";
+  }
+
+  md << "\n## Verification\n\n";
+  if (r.verifies.empty()) {
+    md << "No verification was run.\n";
+  } else {
+    md << "Residual = Euler321((C_box^N)^T C_out^N): the compensated attitude against the table "
+          "pose, in the housing frame.\n\n";
+    md << "| name | capture | roll | pitch | yaw | tolerance | compensated | result "
+          "|\n|---|---|---:|---:|---:|---|---|---|\n";
+    for (const auto& v : r.verifies)
+      md << "| " << v.name << " | " << v.capture << " | " << fixed(v.residual_deg[0]) << " | "
+         << fixed(v.residual_deg[1]) << " | " << fixed(v.residual_deg[2]) << " | ±"
+         << fixed(v.tolerance_deg[0]) << " / ±" << fixed(v.tolerance_deg[1]) << " / ±"
+         << fixed(v.tolerance_deg[2]) << " | " << (v.compensated ? "yes" : "no") << " | "
+         << (v.pass ? "pass" : "**FAIL**") << " |\n";
+  }
+
+  md << "\n## Upload\n\n";
+  if (r.uploads.empty()) md << "Nothing was uploaded.\n";
+  for (const auto& u : r.uploads) {
+    auto set = [](const std::optional<ins::ParameterSet>& s) -> std::string {
+      if (!s) return "—";
+      return "roll " + fixed(s->roll_deg, 6) + ", pitch " + fixed(s->pitch_deg, 6) + ", yaw " +
+             fixed(s->yaw_deg, 6) + (s->enabled ? ", enabled" : ", disabled");
+    };
+    std::ostringstream crc, exp;
+    if (u.stored_crc) crc << "0x" << std::hex << std::setw(8) << std::setfill('0') << *u.stored_crc;
+    exp << "0x" << std::hex << std::setw(8) << std::setfill('0') << u.expected_crc;
+    md << "| | |\n|---|---|\n";
+    md << "| From | " << u.from << " |\n";
+    md << "| Written | " << set(u.written) << " |\n";
+    md << "| Read back (pending) | " << set(u.read_back) << " |\n";
+    md << "| Stored | " << (u.stored ? "yes" : "no") << " |\n";
+    md << "| Active after re-power | " << set(u.active) << " |\n";
+    md << "| Stored CRC / expected | " << (u.stored_crc ? crc.str() : "—") << " / " << exp.str()
+       << " |\n";
+    md << "| Previous pending | " << set(u.previous_pending) << " |\n";
+    md << "| Previous active | " << set(u.previous_active) << " |\n";
+    md << "| Outcome | " << (u.pass ? "pass" : "**FAIL**: " + cell(u.message)) << " |\n\n";
+  }
+
+  md << "\n## Steps\n\n| # | phase | line | step | outcome | measurements | message "
+        "|\n|---:|---|---:|---|---|---|---|\n";
+  std::size_t n = 0;
+  for (const auto& s : r.steps) {
+    std::string ms;
+    for (const auto& m : s.measurements) {
+      if (!ms.empty()) ms += "; ";
+      ms += m.name + " " + value_text(m.value) + (m.unit.empty() ? "" : " " + m.unit);
+      if (!m.expected.is_null())
+        ms += " (expected " + value_text(m.expected) + ")";
+      else if (m.low && m.high && std::isfinite(*m.high))
+        ms += " in [" + fixed(*m.low, 4) + ", " + fixed(*m.high, 4) + "]";
+      else if (m.high)
+        ms += " <= " + fixed(*m.high, 4);
+      else if (m.low)
+        ms += " >= " + fixed(*m.low, 4);
+      ms += m.pass ? " ok" : " FAIL";
+    }
+    md << "| " << ++n << " | " << to_string(s.phase) << " | " << s.where.line << " | "
+       << cell(s.name) << " | " << to_string(s.outcome) << " | " << cell(ms) << " | "
+       << cell(s.message) << " |\n";
+  }
+  if (!r.captures.empty()) {
+    md << "\n## Captures\n\n| name | mean roll | mean pitch | mean heading | spread | samples | "
+          "lost | compensated | pose |\n|---|---:|---:|---:|---:|---:|---:|---|---|\n";
+    for (const auto& c : r.captures) {
+      const auto e = math::euler_from_quaternion(c.mean);
+      const auto p = math::euler_from_dcm(c.pose);
+      md << "| " << c.name << " | " << fixed(e.roll_deg) << " | " << fixed(e.pitch_deg) << " | "
+         << fixed(e.heading_deg) << " | " << fixed(c.spread_deg) << " | " << c.samples << " | "
+         << c.lost << " | " << (c.compensated ? "yes" : "no") << " | " << fixed(p.roll_deg, 2)
+         << ", " << fixed(p.pitch_deg, 2) << ", " << fixed(p.heading_deg, 2) << " |\n";
+    }
+  }
+  return md.str();
+}
+
+}  // namespace rig::procedure

@@ -1,0 +1,312 @@
+// The engine against a rig modelled from the math (fake_rig.hpp): the calibration recovers the
+// configured truth, every upload failure fails the run with its reason, an abort runs teardown
+// and stops the table, verification catches a missing upload.
+#include "rig/procedure/engine.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+#include "fake_rig.hpp"
+
+namespace rp = rig::procedure;
+using rp::testing::FakeRig;
+
+namespace {
+
+const std::string kCalibration = R"(name: engine-test
+parameters:
+  capture_s: {default: 3, type: number, unit: s}
+setup:
+  - power: {on: true}
+  - wait_ins: {until: aligned, timeout_s: 10}
+main:
+  - move: {pose: {roll: 180, pitch: 0, heading: 0}, speed_dps: 30}
+  - settle: {spread_deg: 0.01, window_s: 1, timeout_s: 10}
+  - capture: {name: roll180, duration_s: "${capture_s}"}
+  - compute: {method: rate-table, name: m1, capture: roll180}
+  - move: {pose: {roll: 0, pitch: 0, heading: 0}}
+  - capture: {name: h0, duration_s: "${capture_s}"}
+  - move: {pose: {roll: 0, pitch: 0, heading: 180}}
+  - capture: {name: h180, duration_s: "${capture_s}"}
+  - compute: {method: level-reversal, name: m2, before: h0, after: h180}
+  - move: {axes: {inner: 0, middle: 90, outer: 0}}
+  - capture: {name: s0, duration_s: "${capture_s}"}
+  - move: {axes: {inner: 0, middle: 90, outer: 180}}
+  - capture: {name: s180, duration_s: "${capture_s}"}
+  - compute: {method: standing-reversal, name: m3, before: s0, after: s180, x_up: true}
+  - move: {axes: {inner: 180, middle: 0, outer: 0}}
+  - capture: {name: r180, duration_s: "${capture_s}"}
+  - compute: {method: roll-reversal, name: m4, before: h0, after: r180}
+  - upload: {from: m1}
+  - wait_ins: {until: aligned, timeout_s: 10}
+  - move: {pose: {roll: 0, pitch: 0, heading: 90}}
+  - capture: {name: v_level, duration_s: "${capture_s}"}
+  - verify: {name: level, capture: v_level}
+  - move: {pose: {roll: 180, pitch: 0, heading: 0}}
+  - capture: {name: v_roll180, duration_s: "${capture_s}"}
+  - verify: {name: roll180, capture: v_roll180}
+  - report: {compare: [m1, m2, m3, m4], final: m1}
+teardown:
+  - move: {axes: {inner: 0, middle: 0, outer: 0}}
+  - power: {on: false}
+)";
+
+rp::Procedure load(const std::string& text) {
+  rp::RigLimits limits;
+  auto v = rp::validate_text(text, "engine-test.yaml", {}, limits);
+  EXPECT_TRUE(v.ok()) << v.message();
+  return *v.procedure;
+}
+
+std::string without_upload() {
+  std::string text = kCalibration;
+  const std::string line = "  - upload: {from: m1}\n";
+  text.erase(text.find(line), line.size());
+  return text;
+}
+
+const rp::StepRecord* step_named(const rp::RunRecord& r, const std::string& name) {
+  for (const auto& s : r.steps)
+    if (s.name == name) return &s;
+  return nullptr;
+}
+
+bool teardown_ran(const FakeRig& rig) {
+  return std::find(rig.calls.begin(), rig.calls.end(), "power off") != rig.calls.end();
+}
+
+}  // namespace
+
+TEST(Engine, FullCalibrationRecoversTheTruth) {
+  FakeRig rig;
+  const auto procedure = load(kCalibration);
+  const auto record = rp::run_procedure(procedure, rig, {});
+  ASSERT_EQ(record.outcome, rp::Outcome::pass) << record.reason;
+  EXPECT_TRUE(record.reason.empty());
+  ASSERT_TRUE(record.misalignment_deg);
+  EXPECT_EQ(record.final_source, "m1");
+  EXPECT_NEAR((*record.misalignment_deg)[0], 0.12, 1e-9);
+  EXPECT_NEAR((*record.misalignment_deg)[1], -0.05, 1e-9);
+  EXPECT_NEAR((*record.misalignment_deg)[2], 0.2, 1e-9);
+
+  // The reversal methods agree to second order, in the canonical sign.
+  const auto& m2 = record.result("m2")->result.misalignment_deg;
+  EXPECT_NEAR(*m2.roll, 0.12, 1e-3);
+  EXPECT_NEAR(*m2.pitch, -0.05, 1e-3);
+  EXPECT_FALSE(m2.yaw);
+  EXPECT_NEAR(*record.result("m3")->result.misalignment_deg.yaw, 0.2, 1e-3);
+  EXPECT_NEAR(*record.result("m4")->result.misalignment_deg.pitch, -0.05, 1e-3);
+  EXPECT_NEAR(*record.result("m4")->result.misalignment_deg.yaw, 0.2, 1e-3);
+  ASSERT_EQ(record.comparison.size(), 6u);
+  for (const auto& c : record.comparison)
+    EXPECT_TRUE(c.agree) << c.a << " vs " << c.b;
+
+  ASSERT_EQ(record.uploads.size(), 1u);
+  const auto& up = record.uploads[0];
+  EXPECT_TRUE(up.pass) << up.message;
+  EXPECT_TRUE(up.stored);
+  EXPECT_EQ(up.written, (rig::ins::ParameterSet{0.12, -0.05, 0.2, true}));
+  EXPECT_EQ(*up.stored_crc, up.expected_crc);
+  EXPECT_EQ(up.expected_crc, rig::ins::expected_crc(up.written));
+  EXPECT_EQ(*up.previous_active, rig::ins::ParameterSet{});
+
+  ASSERT_EQ(record.verifies.size(), 2u);
+  for (const auto& v : record.verifies) {
+    EXPECT_TRUE(v.pass);
+    EXPECT_TRUE(v.compensated);
+    EXPECT_LT(v.residual_deg.cwiseAbs().maxCoeff(), 1e-5);
+  }
+  ASSERT_TRUE(record.ins);
+  EXPECT_EQ(record.ins->serial, 987654u);
+  EXPECT_TRUE(record.stop_table_called);
+  EXPECT_EQ(rig.calls.back(), "stop_table");
+  for (const auto& s : record.steps)
+    EXPECT_EQ(s.outcome, rp::StepOutcome::pass) << s.name;
+
+  const auto* capture = step_named(record, "capture roll180");
+  ASSERT_NE(capture, nullptr);
+  ASSERT_EQ(capture->measurements.size(), 3u);
+  EXPECT_EQ(capture->measurements[2].name, "spread_deg");
+  EXPECT_EQ(capture->measurements[2].high, 0.05);
+}
+
+TEST(Engine, ResultJsonAndReportCarryTheRun) {
+  FakeRig rig;
+  const auto record = rp::run_procedure(load(kCalibration), rig, {});
+  const auto j = rp::to_result_json(record);
+  EXPECT_EQ(j["procedure"], "engine-test");
+  EXPECT_EQ(j["outcome"], "pass");
+  EXPECT_EQ(j["ins"]["serial"], 987654);
+  EXPECT_NEAR(j["misalignment_deg"]["yaw"].get<double>(), 0.2, 1e-9);
+  EXPECT_TRUE(j["methods"]["m2"]["misalignment_deg"]["yaw"].is_null());
+  EXPECT_NEAR(j["methods"]["m2"]["raw_deg"]["roll"].get<double>(), -0.12, 1e-3);
+  EXPECT_TRUE(j["methods"]["m1"]["uncertainty_deg"]["roll"].is_number());
+  EXPECT_EQ(j["comparison_deg"].size(), 6u);
+  EXPECT_EQ(j["upload"]["crc"], j["upload"]["expected_crc"]);
+  EXPECT_FALSE(j["upload"]["previous"]["active"].is_null());
+  EXPECT_TRUE(j["verify"]["pass"].get<bool>());
+  EXPECT_EQ(j["verify"]["checks"].size(), 2u);
+  EXPECT_EQ(j["steps"].size(), record.steps.size());
+  EXPECT_EQ(j["captures"].size(), 8u);
+  EXPECT_EQ(j["parameters"]["capture_s"], 3.0);
+  EXPECT_EQ(j["started"].get<std::string>().back(), 'Z');
+
+  const auto md = rp::to_report_markdown(record);
+  for (const char* text : {"# Calibration report: engine-test", "serial 987654", "**PASS**",
+                           "## Methods", "| m2 | level-reversal |", "## Comparison",
+                           "## Verification", "## Upload", "## Steps", "spread_deg"})
+    EXPECT_NE(md.find(text), std::string::npos) << text << "\n" << md;
+}
+
+TEST(Engine, RecomputeFromCapturesGivesTheSameResults) {
+  FakeRig rig;
+  const auto procedure = load(kCalibration);
+  const auto record = rp::run_procedure(procedure, rig, {});
+  std::map<std::string, rp::CaptureResult> captures;
+  for (const auto& c : record.captures) {
+    // Through JSON and back, like a replay reading a session.
+    auto again = rp::capture_from_json(rp::to_json(c));
+    ASSERT_TRUE(again) << again.error().message();
+    captures[c.name] = *again;
+  }
+  auto recomputed = rp::recompute_results(procedure, captures);
+  ASSERT_TRUE(recomputed) << recomputed.error().message();
+  const auto recorded = rp::to_result_json(record);
+  for (const char* key : {"methods", "comparison_deg", "misalignment_deg", "final"})
+    EXPECT_EQ((*recomputed)[key].dump(), recorded[key].dump()) << key;
+  EXPECT_NEAR((*recomputed)["verify"]["residual_deg"]["roll"].get<double>(),
+              recorded["verify"]["residual_deg"]["roll"].get<double>(), 1e-12);
+
+  captures.erase("h180");
+  auto missing = rp::recompute_results(procedure, captures);
+  ASSERT_FALSE(missing);
+  EXPECT_NE(missing.error().message().find("capture 'h180'"), std::string::npos);
+}
+
+TEST(Engine, ActiveSetMismatchAfterRepowerFailsAndNothingPasses) {
+  FakeRig rig;
+  rig.corrupt_active_deg = 1e-3;
+  const auto record = rp::run_procedure(load(kCalibration), rig, {});
+  EXPECT_EQ(record.outcome, rp::Outcome::fail);
+  EXPECT_NE(record.reason.find("main/18 upload m1: after the re-power the active set"),
+            std::string::npos)
+      << record.reason;
+  ASSERT_EQ(record.uploads.size(), 1u);
+  EXPECT_FALSE(record.uploads[0].pass);
+  EXPECT_TRUE(record.verifies.empty());
+  EXPECT_EQ(step_named(record, "verify level")->outcome, rp::StepOutcome::skipped);
+  EXPECT_TRUE(teardown_ran(rig));
+  EXPECT_EQ(rig.calls.back(), "stop_table");
+  const auto j = rp::to_result_json(record);
+  EXPECT_EQ(j["outcome"], "fail");
+  EXPECT_FALSE(j["upload"]["pass"].get<bool>());
+  EXPECT_TRUE(j["verify"].is_null());
+}
+
+TEST(Engine, CrcMismatchFails) {
+  FakeRig rig;
+  rig.corrupt_crc = true;
+  const auto record = rp::run_procedure(load(kCalibration), rig, {});
+  EXPECT_EQ(record.outcome, rp::Outcome::fail);
+  EXPECT_NE(record.reason.find("stored CRC"), std::string::npos) << record.reason;
+  EXPECT_FALSE(record.uploads[0].pass);
+}
+
+TEST(Engine, ReadBackMismatchStoresNothing) {
+  FakeRig rig;
+  rig.corrupt_read_back_deg = 2e-6;
+  const auto record = rp::run_procedure(load(kCalibration), rig, {});
+  EXPECT_EQ(record.outcome, rp::Outcome::fail);
+  EXPECT_NE(record.reason.find("differs from written"), std::string::npos) << record.reason;
+  EXPECT_NE(record.reason.find("nothing was stored"), std::string::npos);
+  EXPECT_EQ(rig.stores, 0);
+  EXPECT_FALSE(record.uploads[0].stored);
+}
+
+TEST(Engine, StoreFailureFails) {
+  FakeRig rig;
+  rig.fail_store = true;
+  const auto record = rp::run_procedure(load(kCalibration), rig, {});
+  EXPECT_EQ(record.outcome, rp::Outcome::fail);
+  EXPECT_NE(record.reason.find("storing the parameters: SDO abort 0x08000020"), std::string::npos)
+      << record.reason;
+  EXPECT_FALSE(record.uploads[0].pass);
+  EXPECT_TRUE(record.verifies.empty());
+  EXPECT_EQ(rig.calls.back(), "stop_table");
+}
+
+TEST(Engine, MisalignmentOverTheLimitIsNotWritten) {
+  FakeRig rig;
+  rig.true_misalignment = {1.5, 0, 0};
+  const auto record = rp::run_procedure(load(kCalibration), rig, {});
+  EXPECT_EQ(record.outcome, rp::Outcome::fail);
+  EXPECT_EQ(rig.writes, 0);
+  // The compute already flags it (its measurement), and stops the run before the upload.
+  EXPECT_NE(record.reason.find("compute m1: roll_deg 1.5 deg is outside [-1, 1]"),
+            std::string::npos)
+      << record.reason;
+}
+
+TEST(Engine, AbortMidRunRunsTeardownAndStopsTheTable) {
+  FakeRig rig;
+  rig.abort_on_capture = "h180";
+  const auto record = rp::run_procedure(load(kCalibration), rig, {});
+  EXPECT_EQ(record.outcome, rp::Outcome::aborted);
+  EXPECT_NE(record.reason.find("aborted by the operator"), std::string::npos) << record.reason;
+  EXPECT_EQ(step_named(record, "capture h180")->outcome, rp::StepOutcome::aborted);
+  EXPECT_EQ(step_named(record, "compute m2")->outcome, rp::StepOutcome::skipped);
+  EXPECT_EQ(step_named(record, "upload m1")->outcome, rp::StepOutcome::skipped);
+  EXPECT_EQ(rig.writes, 0);
+  EXPECT_TRUE(teardown_ran(rig));
+  EXPECT_EQ(rig.stop_table_calls, 1);
+  EXPECT_EQ(rig.calls.back(), "stop_table");
+  EXPECT_EQ(rp::to_result_json(record)["outcome"], "aborted");
+}
+
+TEST(Engine, VerificationFailsWhenTheUploadIsSkipped) {
+  FakeRig rig;
+  const auto record = rp::run_procedure(load(without_upload()), rig, {});
+  EXPECT_EQ(record.outcome, rp::Outcome::fail);
+  ASSERT_EQ(record.verifies.size(), 1u);  // stop_on_failure: the second verify is skipped
+  EXPECT_FALSE(record.verifies[0].pass);
+  EXPECT_FALSE(record.verifies[0].compensated);
+  EXPECT_NEAR(record.verifies[0].residual_deg.norm(), 0.24, 0.01);  // the whole misalignment
+  EXPECT_NE(record.reason.find("verify level: capture 'v_level' was not compensated"),
+            std::string::npos)
+      << record.reason;
+}
+
+TEST(Engine, StopOnFailureFalseKeepsGoing) {
+  FakeRig rig;
+  std::string text = without_upload();
+  text.replace(text.find("name: engine-test\n"), 18, "name: engine-test\nstop_on_failure: false\n");
+  const auto record = rp::run_procedure(load(text), rig, {});
+  EXPECT_EQ(record.outcome, rp::Outcome::fail);
+  EXPECT_EQ(record.verifies.size(), 2u);
+  EXPECT_EQ(step_named(record, "report")->outcome, rp::StepOutcome::pass);
+}
+
+TEST(Engine, MeasurementOutOfLimitsFailsTheStep) {
+  FakeRig rig;
+  std::string text = kCalibration;
+  const std::string from = "  - capture: {name: roll180, duration_s: \"${capture_s}\"}";
+  text.replace(text.find(from), from.size(),
+               "  - capture: {name: roll180, duration_s: 2, max_spread_deg: 0.001}");
+  const auto record = rp::run_procedure(load(text), rig, {});
+  EXPECT_EQ(record.outcome, rp::Outcome::fail);
+  EXPECT_NE(record.reason.find("capture roll180: spread_deg 0.002 deg is above the limit 0.001"),
+            std::string::npos)
+      << record.reason;
+  EXPECT_EQ(step_named(record, "compute m1")->outcome, rp::StepOutcome::skipped);
+}
+
+TEST(Engine, RigErrorIsAnErrorWithItsReason) {
+  FakeRig rig;
+  std::string text = kCalibration;
+  text.replace(text.find("  - power: {on: true}\n"), 22, "");
+  const auto record = rp::run_procedure(load(text), rig, {});
+  EXPECT_EQ(record.outcome, rp::Outcome::error);
+  EXPECT_EQ(record.reason, "setup/1 wait_ins aligned: the INS did not boot: it has no power");
+  EXPECT_EQ(rig.calls.back(), "stop_table");
+}

@@ -1,0 +1,134 @@
+#pragma once
+// A RigOps that models a rig from the math: the table puts the housing at
+// housing_attitude(geometry, axes), the INS's sensor frame is off by a configured true
+// misalignment m (C_b^N = C_box^N * C_box^b^T, C_box^b = dcm(m)), and when the INS's active set
+// is enabled it reports compensate(C_b^N, active). Parameters live in pending / stored / active
+// like the real INS: a store copies pending to NV memory, a power cycle loads NV into active.
+// Knobs inject the failures the engine must handle.
+#include <string>
+#include <vector>
+
+#include "rig/math/compensation.hpp"
+#include "rig/procedure/rig_ops.hpp"
+
+namespace rig::procedure::testing {
+
+class FakeRig : public RigOps {
+ public:
+  math::TableGeometry geometry{};
+  math::Euler true_misalignment{0.12, -0.05, 0.2};
+  math::AxisAngles axes{};
+  bool powered = false;
+  ins::ParameterSet pending{}, stored{}, active{};
+  std::uint32_t stored_crc = ins::expected_crc({});
+
+  // Knobs.
+  double corrupt_read_back_deg = 0;  ///< added to pending roll when read back
+  double corrupt_active_deg = 0;     ///< added to active roll after a power cycle
+  bool corrupt_crc = false;          ///< the stored CRC does not match
+  bool fail_store = false;           ///< store answers an SDO abort
+  std::string abort_on_capture;      ///< this capture returns Errc::aborted
+  bool abort_flag = false;
+
+  // What happened.
+  std::vector<std::string> calls;
+  int stop_table_calls = 0;
+  int writes = 0, stores = 0;
+
+  const math::TableGeometry& table_geometry() const override { return geometry; }
+
+  Result<void> set_ins_power(bool on) override {
+    calls.push_back(on ? "power on" : "power off");
+    if (on && !powered) active = stored;
+    powered = on;
+    return ok();
+  }
+  Result<void> wait_ins(InsCondition, Seconds) override {
+    calls.push_back("wait_ins");
+    if (!powered) return Error(Errc::timeout, "the INS did not boot: it has no power");
+    return ok();
+  }
+  Result<void> move_pose(const math::Euler& pose, const MoveOptions&) override {
+    calls.push_back("move_pose");
+    auto a = math::axes_for_housing_attitude(geometry, math::dcm_from_euler(pose));
+    if (!a) return a.error();
+    axes = *a;
+    return ok();
+  }
+  Result<void> move_axes(const math::AxisAngles& a, const MoveOptions&) override {
+    calls.push_back("move_axes");
+    axes = a;
+    return ok();
+  }
+  Result<SettleResult> settle(const SettleOptions&) override {
+    calls.push_back("settle");
+    return SettleResult{Seconds(0.5), 0.001};
+  }
+  Result<CaptureResult> capture(const CaptureOptions& o) override {
+    calls.push_back("capture " + o.name);
+    if (o.name == abort_on_capture) {
+      abort_flag = true;
+      return Error(Errc::aborted, "aborted by the operator (procedure.abort)");
+    }
+    if (!powered) return Error(Errc::timeout, "no INS samples: the INS has no power");
+    const Eigen::Matrix3d c_box_n = math::housing_attitude(geometry, axes);
+    const Eigen::Matrix3d c_b_n = c_box_n * math::dcm_from_euler(true_misalignment).transpose();
+    Eigen::Matrix3d out = c_b_n;
+    if (active.enabled)
+      out = math::compensate(c_b_n, {active.roll_deg, active.pitch_deg, active.yaw_deg});
+    CaptureResult c;
+    c.name = o.name;
+    c.mean = math::quaternion_from_dcm(out);
+    c.spread_deg = 0.002;
+    c.std_deg = {0.001, 0.001, 0.001};
+    c.samples = static_cast<std::size_t>(o.duration.count() * 100);
+    c.compensated = active.enabled;
+    c.axes = axes;
+    c.pose = c_box_n;
+    c.started = std::chrono::system_clock::now();
+    c.finished = c.started;
+    return c;
+  }
+  Result<void> stop_table() override {
+    calls.push_back("stop_table");
+    ++stop_table_calls;
+    return ok();
+  }
+  Result<ins::Identity> ins_identity() override {
+    if (!powered) return Error(Errc::timeout, "INS has no power");
+    return ins::Identity{0x1234, 0x42, 3, 987654};
+  }
+  Result<ins::ParameterSet> read_pending() override {
+    auto p = pending;
+    p.roll_deg += corrupt_read_back_deg;
+    return p;
+  }
+  Result<ins::ParameterSet> read_active() override { return active; }
+  Result<std::uint32_t> read_stored_crc() override { return stored_crc; }
+  Result<void> write_misalignment(const ins::ParameterSet& set) override {
+    calls.push_back("write");
+    ++writes;
+    pending = set;
+    return ok();
+  }
+  Result<void> store_parameters() override {
+    calls.push_back("store");
+    if (fail_store) return Error(Errc::rejected, "SDO abort 0x08000020: data cannot be stored");
+    ++stores;
+    stored = pending;
+    stored_crc = ins::expected_crc(stored) ^ (corrupt_crc ? 1u : 0u);
+    return ok();
+  }
+  Result<void> power_cycle(Seconds, Seconds) override {
+    calls.push_back("power_cycle");
+    active = stored;
+    active.roll_deg += corrupt_active_deg;
+    pending = stored;
+    powered = true;
+    return ok();
+  }
+  bool abort_requested() const override { return abort_flag; }
+  void report_progress(const Progress&) override {}
+};
+
+}  // namespace rig::procedure::testing

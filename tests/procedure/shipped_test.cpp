@@ -1,0 +1,91 @@
+// Every shipped procedure validates against the simulator's default rig (3 axes, zero survey,
+// generous limits), and runs to a pass on a rig modelled from the math.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "fake_rig.hpp"
+#include "rig/procedure/engine.hpp"
+
+namespace rp = rig::procedure;
+namespace fs = std::filesystem;
+
+namespace {
+
+rp::RigLimits sim_limits() {
+  rp::RigLimits limits;  // rig::math::TableGeometry{}: 3 axes, perfect survey
+  limits.travel[1] = {.min_deg = -100, .max_deg = 100};
+  limits.max_speed_dps = 60;
+  limits.max_accel_dps2 = 60;
+  return limits;
+}
+
+std::string path(const std::string& name) {
+  return std::string(RIG_SOURCE_DIR) + "/procedures/" + name;
+}
+
+}  // namespace
+
+TEST(ShippedProcedures, AllValidate) {
+  std::vector<std::string> names;
+  for (const auto& entry : fs::directory_iterator(std::string(RIG_SOURCE_DIR) + "/procedures"))
+    if (entry.path().extension() == ".yaml") names.push_back(entry.path().filename().string());
+  for (const char* expected : {"method1-rate-table.yaml", "method2-level-reversal.yaml",
+                               "method3-standing-reversal.yaml", "method4-roll-reversal.yaml",
+                               "multi-pose.yaml", "full-calibration.yaml", "verify-only.yaml"})
+    EXPECT_NE(std::find(names.begin(), names.end(), expected), names.end()) << expected;
+  for (const auto& name : names) {
+    auto v = rp::validate_file(path(name), {}, sim_limits());
+    EXPECT_TRUE(v.ok()) << name << ":\n" << v.message();
+  }
+}
+
+TEST(ShippedProcedures, OverridesApply) {
+  auto v = rp::validate_file(path("full-calibration.yaml"), {{"capture_s", "5"}}, sim_limits());
+  ASSERT_TRUE(v.ok()) << v.message();
+  EXPECT_EQ(v.procedure->parameter_values()["capture_s"], 5.0);
+  auto bad = rp::validate_file(path("full-calibration.yaml"), {{"speed_dps", "90"}}, sim_limits());
+  EXPECT_FALSE(bad.ok());
+  EXPECT_NE(bad.message().find("90 is above max 60"), std::string::npos) << bad.message();
+}
+
+class ShippedRun : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(ShippedRun, PassesOnTheModelledRig) {
+  auto v = rp::validate_file(path(GetParam()), {}, sim_limits());
+  ASSERT_TRUE(v.ok()) << v.message();
+  rp::testing::FakeRig rig;
+  rp::RunRecord record = rp::run_procedure(*v.procedure, rig, {});
+  EXPECT_EQ(record.outcome, rp::Outcome::pass) << record.reason;
+  EXPECT_EQ(rig.calls.back(), "stop_table");
+  for (const auto& r : record.results) {
+    const auto& m = r.result.misalignment_deg;
+    if (m.roll) {
+      EXPECT_NEAR(*m.roll, rig.true_misalignment.roll_deg, 1e-3) << r.name;
+    }
+    if (m.pitch) {
+      EXPECT_NEAR(*m.pitch, rig.true_misalignment.pitch_deg, 1e-3) << r.name;
+    }
+    if (m.yaw) {
+      EXPECT_NEAR(*m.yaw, rig.true_misalignment.heading_deg, 1e-3) << r.name;
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Methods, ShippedRun,
+                         ::testing::Values("method1-rate-table.yaml", "method2-level-reversal.yaml",
+                                           "method3-standing-reversal.yaml",
+                                           "method4-roll-reversal.yaml"));
+
+TEST(ShippedRun, VerifyOnlyFailsOnAnUncalibratedInsAndPassesOnACalibratedOne) {
+  auto v = rp::validate_file(path("verify-only.yaml"), {}, sim_limits());
+  ASSERT_TRUE(v.ok()) << v.message();
+  rp::testing::FakeRig uncalibrated;
+  EXPECT_EQ(rp::run_procedure(*v.procedure, uncalibrated, {}).outcome, rp::Outcome::fail);
+  rp::testing::FakeRig calibrated;
+  const auto& m = calibrated.true_misalignment;
+  calibrated.stored = {m.roll_deg, m.pitch_deg, m.heading_deg, true};
+  const auto record = rp::run_procedure(*v.procedure, calibrated, {});
+  EXPECT_EQ(record.outcome, rp::Outcome::pass) << record.reason;
+  EXPECT_EQ(record.verifies.size(), 2u);
+}
