@@ -329,8 +329,10 @@ struct ModbusSimServer::Impl {
     std::fill(m->tab_input_registers, m->tab_input_registers + kInputCount, 0);
     for (int k = 0; k < 3; ++k) {
       const auto& a = s.axes[std::size_t(k)];
-      if (!a.present) continue;
       std::uint16_t* r = m->tab_input_registers + 16 * k;
+      r[6] = a.ack_seq;
+      r[7] = std::uint16_t(a.reject);
+      if (!a.present) continue;
       rig::modbus::encode_float(float(a.position_deg), order, r + 0);
       rig::modbus::encode_float(float(a.rate_dps), order, r + 2);
       r[4] = std::uint16_t(a.state);

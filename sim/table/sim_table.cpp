@@ -346,6 +346,8 @@ SimTableSnapshot SimTable::snapshot() const {
     const auto& a = axes_[k];
     auto& o = s.axes[k];
     o.present = a.present;
+    o.ack_seq = a.ack_seq;  // an absent axis still acknowledges, with reject code 1
+    o.reject = a.reject;
     if (!a.present) continue;
     o.position_deg = wrap180(a.pos);
     o.rate_dps = a.vel;
