@@ -1,0 +1,62 @@
+#include "sim/ins/sim_ins_config.hpp"
+
+#include <gtest/gtest.h>
+
+namespace {
+
+using rig::sim::load_sim_ins_config;
+
+TEST(SimInsConfig, NullGivesDefaults) {
+  auto c = load_sim_ins_config(YAML::Node());
+  ASSERT_TRUE(c);
+  EXPECT_EQ(c->node_id, 0x10);
+  EXPECT_EQ(c->boot_delay, std::chrono::milliseconds(500));
+  EXPECT_EQ(c->period_ms, 10);
+  EXPECT_EQ(c->heartbeat_ms, 100);
+  EXPECT_TRUE(c->state_file.empty());
+}
+
+TEST(SimInsConfig, ShippedExampleLoads) {
+  const auto file = YAML::LoadFile(std::string(RIG_SOURCE_DIR) + "/config/ins/sim_ins.yaml");
+  auto c = load_sim_ins_config(file["ins"]);
+  ASSERT_TRUE(c) << c.error().message();
+  EXPECT_EQ(c->node_id, 0x10);
+  EXPECT_EQ(c->align_time, std::chrono::milliseconds(2000));
+  EXPECT_EQ(c->identity.vendor_id, 0x52Au);
+  EXPECT_EQ(c->identity.serial, 12345u);
+  EXPECT_DOUBLE_EQ(c->misalignment_deg.y(), -0.05);
+  EXPECT_DOUBLE_EQ(c->accel_bias_ug.x(), 40);
+  EXPECT_DOUBLE_EQ(c->gyro_bias_dph.y(), 0.01);
+  EXPECT_DOUBLE_EQ(c->level_noise_deg, 0.0005);
+  EXPECT_DOUBLE_EQ(c->heading_noise_deg, 0.002);
+  EXPECT_DOUBLE_EQ(c->heading_drift_dph, 0.001);
+  EXPECT_EQ(c->seed, 1u);
+}
+
+TEST(SimInsConfig, ErrorsNameTheKeyAndLine) {
+  const std::pair<const char*, const char*> bad[] = {
+      {"node_id: 0\n", "ins.node_id (line 1)"},
+      {"node_id: 200\n", "outside"},
+      {"period_ms: 0\n", "ins.period_ms"},
+      {"boot_delay_s: -1\n", "ins.boot_delay_s"},
+      {"misalignment_deg: [1, 2]\n", "three numbers"},
+      {"misalignment_deg: [1, 2, nope]\n", "not a number"},
+      {"misalignment_deg: [6, 0, 0]\n", "outside"},
+      {"latitude_deg: 91\n", "ins.latitude_deg"},
+      {"seed: -3\n", "ins.seed"},
+      {"heading_accel_term: maybe\n", "true or false"},
+      {"noise: {level: 1}\n", "ins.noise.level"},
+      {"identity: {vendor: 1}\n", "ins.identity.vendor"},
+      {"x: 1\nalign_tme_s: 2\n", "unknown key"},
+      {"- 1\n", "must be a map"},
+  };
+  for (auto [text, words] : bad) {
+    auto c = load_sim_ins_config(YAML::Load(text));
+    ASSERT_FALSE(c) << text;
+    EXPECT_EQ(c.error(), rig::Errc::invalid_argument);
+    EXPECT_NE(c.error().message().find(words), std::string::npos)
+        << text << " -> " << c.error().message();
+  }
+}
+
+}  // namespace
