@@ -1,0 +1,587 @@
+#include "sim/app/sim_app.hpp"
+
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <boost/asio/local/stream_protocol.hpp>
+#include <boost/asio/read_until.hpp>
+#include <boost/asio/streambuf.hpp>
+#include <boost/asio/write.hpp>
+#include <deque>
+#include <list>
+
+#include "drivers/can/socketcan_bus.hpp"
+#include "sim/can/socketcand_server.hpp"
+#include "sim/can/virtual_bus.hpp"
+#include "sim/ins/sim_ins.hpp"
+#include "sim/table/modbus_sim_server.hpp"
+
+namespace rig::sim {
+
+namespace asio = boost::asio;
+using json = nlohmann::json;
+using local = asio::local::stream_protocol;
+using boost::system::error_code;
+
+namespace {
+
+struct BadRequest {
+  std::string message;
+};
+
+const char* state_name(table::AxisState s) {
+  switch (s) {
+    case table::AxisState::disabled:
+      return "disabled";
+    case table::AxisState::holding:
+      return "holding";
+    case table::AxisState::moving:
+      return "moving";
+    case table::AxisState::in_position:
+      return "in_position";
+    case table::AxisState::rate:
+      return "rate";
+    case table::AxisState::fault:
+      return "fault";
+  }
+  return "unknown";
+}
+
+json vec3(const Eigen::Vector3d& v) {
+  return json::array({v.x(), v.y(), v.z()});
+}
+
+int parse_axis(const json& v) {
+  if (v.is_number_integer()) {
+    const int k = v.get<int>();
+    if (k >= 0 && k <= 2) return k;
+  } else if (v.is_string()) {
+    const auto s = v.get<std::string>();
+    if (s == "inner") return 0;
+    if (s == "middle") return 1;
+    if (s == "outer") return 2;
+  }
+  throw BadRequest{"'axis' must be 0, 1, 2 or \"inner\", \"middle\", \"outer\", got " + v.dump()};
+}
+
+template <class T>
+T arg(const json& req, const char* key) {
+  if (!req.contains(key)) throw BadRequest{std::string("missing argument '") + key + "'"};
+  try {
+    return req.at(key).get<T>();
+  } catch (const json::exception&) {
+    throw BadRequest{std::string("argument '") + key +
+                     "' has the wrong type: " + req.at(key).dump()};
+  }
+}
+
+template <class T>
+T arg_or(const json& req, const char* key, T fallback) {
+  return req.contains(key) ? arg<T>(req, key) : fallback;
+}
+
+FaultScope scope_of(const json& req) {
+  FaultScope s;
+  if (req.contains("port")) s.port = arg<std::string>(req, "port");
+  s.id_min = arg_or<std::uint32_t>(req, "id_min", 0);
+  s.id_max = arg_or<std::uint32_t>(req, "id_max", 0x1FFFFFFF);
+  if (s.id_min > s.id_max) throw BadRequest{"id_min is above id_max"};
+  return s;
+}
+
+double probability(const json& req) {
+  const double p = arg<double>(req, "probability");
+  if (!(p >= 0 && p <= 1)) throw BadRequest{"'probability' must be in [0, 1]"};
+  return p;
+}
+
+}  // namespace
+
+// ---- the control socket: JSON lines, one reply line per request line ----
+class ControlSession : public std::enable_shared_from_this<ControlSession> {
+ public:
+  ControlSession(local::socket socket, SimApp& app) : socket_(std::move(socket)), app_(app) {}
+  void start() { read(); }
+  void stop() {
+    stopped_ = true;
+    error_code ignored;
+    socket_.close(ignored);
+  }
+  bool stopped() const { return stopped_; }
+
+ private:
+  void read() {
+    auto self = shared_from_this();
+    asio::async_read_until(socket_, buffer_, '\n', [self](const error_code& ec, std::size_t n) {
+      if (self->stopped_) return;
+      if (ec == asio::error::not_found) {
+        self->reply({{"id", nullptr},
+                     {"ok", false},
+                     {"error", "request line longer than 65536 bytes; closing"}});
+        self->close_after_write_ = true;
+        return;
+      }
+      if (ec) return self->stop();
+      std::string line(asio::buffers_begin(self->buffer_.data()),
+                       asio::buffers_begin(self->buffer_.data()) + static_cast<long>(n));
+      self->buffer_.consume(n);
+      while (!line.empty() && (line.back() == '\n' || line.back() == '\r'))
+        line.pop_back();
+      if (!line.empty()) {
+        json request = json::parse(line, nullptr, false);
+        if (request.is_discarded() || !request.is_object())
+          self->reply({{"id", nullptr},
+                       {"ok", false},
+                       {"error",
+                        "not a JSON object; send one object per line, e.g. "
+                        "{\"id\":1,\"cmd\":\"state\"}"}});
+        else
+          self->reply(self->app_.handle(request));
+      }
+      self->read();
+    });
+  }
+  void reply(const json& j) {
+    queue_.push_back(j.dump() + "\n");
+    if (queue_.size() == 1) write();
+  }
+  void write() {
+    auto self = shared_from_this();
+    asio::async_write(socket_, asio::buffer(queue_.front()),
+                      [self](const error_code& ec, std::size_t) {
+                        if (self->stopped_) return;
+                        if (ec) return self->stop();
+                        self->queue_.pop_front();
+                        if (!self->queue_.empty()) return self->write();
+                        if (self->close_after_write_) self->stop();
+                      });
+  }
+
+  local::socket socket_;
+  SimApp& app_;
+  asio::streambuf buffer_{65536};
+  std::deque<std::string> queue_;
+  bool stopped_ = false;
+  bool close_after_write_ = false;
+};
+
+struct SimApp::Impl {
+  Impl(asio::io_context& io_, SimApp& app_, SimAppConfig cfg, SimAppOptions opts)
+      : io(io_),
+        app(app_),
+        config(std::move(cfg)),
+        options(std::move(opts)),
+        table(config.table),
+        relay(config.relay),
+        acceptor(io_) {}
+
+  asio::io_context& io;
+  SimApp& app;
+  SimAppConfig config;
+  SimAppOptions options;
+  SimTable table;
+  SimRelay relay;
+  std::unique_ptr<ModbusSimServer> modbus;
+  std::unique_ptr<VirtualBus> hub;
+  std::unique_ptr<SocketcandServer> socketcand;
+  std::unique_ptr<can::CanBus> ins_port;
+  std::unique_ptr<SimulatedIns> ins;
+  local::acceptor acceptor;
+  std::list<std::weak_ptr<ControlSession>> sessions;
+  std::filesystem::path control_path;
+  bool started = false;
+  bool stopped = false;
+
+  VirtualBus& need_hub() {
+    if (!hub)
+      throw BadRequest{
+          "CAN faults need can.transport socketcand (the INS is on a kernel "
+          "interface; use tc/netem there)"};
+    return *hub;
+  }
+
+  void accept() {
+    acceptor.async_accept([this](const error_code& ec, local::socket socket) {
+      if (ec || stopped) return;
+      sessions.remove_if([](const auto& w) {
+        auto s = w.lock();
+        return !s || s->stopped();
+      });
+      auto s = std::make_shared<ControlSession>(std::move(socket), app);
+      sessions.push_back(s);
+      s->start();
+      accept();
+    });
+  }
+
+  json can_stats() {
+    json j;
+    if (!hub) return {{"transport", "socketcan"}, {"interface", config.can.interface}};
+    const auto c = hub->counters();
+    j = {{"frames", c.frames},   {"deliveries", c.deliveries}, {"dropped", c.dropped},
+         {"delayed", c.delayed}, {"corrupted", c.corrupted},   {"ports", hub->port_labels()}};
+    const auto f = hub->faults();
+    j["faults"] = {{"drop_probability", f.drop_probability},
+                   {"drop_remaining", f.drop_remaining},
+                   {"delay_ms", f.delay.count()},
+                   {"corrupt_probability", f.corrupt_probability}};
+    if (socketcand) {
+      const auto s = socketcand->stats();
+      j["server"] = {{"connections", s.connections},
+                     {"clients", s.clients},
+                     {"frames_to_clients", s.frames_to_clients},
+                     {"frames_from_clients", s.frames_from_clients},
+                     {"dropped_frames", s.dropped_frames},
+                     {"protocol_errors", s.protocol_errors}};
+    }
+    return j;
+  }
+
+  json truth() {
+    const auto t = ins->truth();
+    const auto& g = table.geometry();
+    return {{"ins",
+             {{"misalignment_deg", vec3(t.misalignment_deg)},
+              {"accel_bias_ug", vec3(t.accel_bias_ug)},
+              {"gyro_bias_dph", vec3(t.gyro_bias_dph)},
+              {"power_on_count", t.power_on_count},
+              {"powered", t.powered},
+              {"booted", t.booted},
+              {"aligned", t.aligned},
+              {"nmt_state", t.nmt_state},
+              {"attitude_error_deg", vec3(t.attitude_error_deg)},
+              {"heading_error_at_alignment_deg", t.heading_error_at_alignment_deg},
+              {"stored_set_valid", t.stored_set_valid}}},
+            {"table",
+             {{"axes", g.axes},
+              {"base_azimuth_deg", g.base_azimuth_deg},
+              {"base_tilt_roll_deg", g.base_tilt_roll_deg},
+              {"base_tilt_pitch_deg", g.base_tilt_pitch_deg},
+              {"encoder_offset_deg",
+               {{"inner", g.encoder_offset_deg.inner_deg},
+                {"middle", g.encoder_offset_deg.middle_deg},
+                {"outer", g.encoder_offset_deg.outer_deg}}},
+              {"inner_middle_nonorthogonality_deg", g.inner_middle_nonorthogonality_deg},
+              {"middle_outer_nonorthogonality_deg", g.middle_outer_nonorthogonality_deg},
+              {"fixture_error_deg",
+               {{"roll", g.fixture_error.roll_deg},
+                {"pitch", g.fixture_error.pitch_deg},
+                {"heading", g.fixture_error.heading_deg}}}}},
+            {"seed", config.seed}};
+  }
+
+  json state() {
+    const auto s = table.snapshot();
+    json axes = json::array();
+    const char* names[] = {"inner", "middle", "outer"};
+    for (int k = 0; k < 3; ++k) {
+      const auto& a = s.axes[k];
+      if (!a.present) continue;
+      axes.push_back({{"axis", names[k]},
+                      {"position_deg", a.position_deg},
+                      {"rate_dps", a.rate_dps},
+                      {"state", state_name(a.state)},
+                      {"state_code", static_cast<int>(a.state)},
+                      {"fault", static_cast<int>(a.fault)},
+                      {"ack_seq", a.ack_seq},
+                      {"reject", static_cast<int>(a.reject)}});
+    }
+    json stop_ago = nullptr;
+    if (s.stop_began)
+      stop_ago =
+          std::chrono::duration<double>(SteadyClock::instance().now() - *s.stop_began).count();
+    const auto f = ins->faults();
+    return {{"table",
+             {{"axes", axes},
+              {"moving", table.housing_moving()},
+              {"all_stopped", s.all_stopped},
+              {"stop_reason", s.stop_reason},
+              {"stop_ago_s", stop_ago},
+              {"interlock_closed", s.interlock_closed},
+              {"estop_ok", s.estop_ok},
+              {"drives_enabled", s.drives_enabled},
+              {"remote", s.remote},
+              {"fault", s.fault},
+              {"watchdog_ms", s.watchdog_ms}}},
+            {"relay",
+             {{"coil", relay.coil()},
+              {"power_good", relay.power_good()},
+              {"load_current_ma", relay.load_current_ma()}}},
+            {"ins_faults",
+             {{"stream_stopped", f.stream_stopped},
+              {"fail_next_store", f.fail_next_store},
+              {"frozen", f.frozen},
+              {"wrong_sdo_index", f.wrong_sdo_index},
+              {"sensor_fault", f.sensor_fault}}},
+            {"modbus",
+             {{"requests", modbus->requests_received()}, {"clients", modbus->clients_connected()}}},
+            {"can", can_stats()}};
+  }
+
+  json dispatch(const std::string& cmd, const json& req) {
+    const json done = json::object();
+    // CAN hub
+    if (cmd == "can.drop") {
+      auto& h = need_hub();
+      const auto scope = scope_of(req);
+      if (req.contains("next"))
+        h.drop_next(arg<std::uint64_t>(req, "next"), scope);
+      else if (req.contains("probability"))
+        h.drop_probability(probability(req), scope);
+      else
+        throw BadRequest{"can.drop needs 'probability' (0..1) or 'next' (a frame count)"};
+      return done;
+    }
+    if (cmd == "can.delay") {
+      const auto ms = arg<int>(req, "ms");
+      if (ms < 0 || ms > 60000) throw BadRequest{"'ms' must be 0..60000"};
+      need_hub().delay(std::chrono::milliseconds(ms), scope_of(req));
+      return done;
+    }
+    if (cmd == "can.corrupt") {
+      need_hub().corrupt(probability(req), scope_of(req));
+      return done;
+    }
+    if (cmd == "can.clear") {
+      auto& h = need_hub();
+      const auto what = arg_or<std::string>(req, "fault", "all");
+      if (what == "all")
+        h.clear_faults();
+      else if (what == "drop")
+        h.clear_drop();
+      else if (what == "delay")
+        h.clear_delay();
+      else if (what == "corrupt")
+        h.clear_corrupt();
+      else
+        throw BadRequest{"'fault' must be drop, delay, corrupt or all"};
+      return done;
+    }
+    if (cmd == "can.stats") return can_stats();
+    // INS
+    const bool on = arg_or<bool>(req, "on", true);
+    if (cmd == "ins.stop_stream") return ins->stop_stream(on), done;
+    if (cmd == "ins.reboot") return ins->reboot(), done;
+    if (cmd == "ins.fail_next_store") return ins->fail_next_store(on), done;
+    if (cmd == "ins.freeze") return ins->freeze(on), done;
+    if (cmd == "ins.wrong_sdo_index") return ins->answer_wrong_index(on), done;
+    if (cmd == "ins.sensor_fault") return ins->sensor_fault(on), done;
+    if (cmd == "ins.corrupt_stored_set") return ins->corrupt_stored_set(), done;
+    if (cmd == "ins.clear") return ins->clear_faults(), done;
+    // Modbus link
+    if (cmd.rfind("modbus.", 0) == 0) {
+      if (req.contains("unit")) modbus->set_fault_unit(arg<int>(req, "unit"));
+      if (cmd == "modbus.delay") {
+        const auto ms = arg<int>(req, "ms");
+        if (ms < 0 || ms > 60000) throw BadRequest{"'ms' must be 0..60000"};
+        return modbus->set_reply_delay(std::chrono::milliseconds(ms)), done;
+      }
+      if (cmd == "modbus.timeout") return modbus->set_no_reply(on), done;
+      if (cmd == "modbus.exception") {
+        if (!req.contains("code") || req["code"].is_null())
+          return modbus->set_exception_reply(std::nullopt), done;
+        const auto code = arg<int>(req, "code");
+        if (code < 1 || code > 255) throw BadRequest{"'code' must be a Modbus exception 1..255"};
+        return modbus->set_exception_reply(static_cast<std::uint8_t>(code)), done;
+      }
+      if (cmd == "modbus.garbage") return modbus->set_garbage_reply(on), done;
+      if (cmd == "modbus.drop_connection") return modbus->set_drop_connection(on), done;
+      if (cmd == "modbus.clear")
+        return modbus->clear_link_faults(), modbus->set_fault_unit(0), done;
+    }
+    // Table and relay
+    if (cmd == "table.fault") {
+      const int axis = parse_axis(req.contains("axis") ? req["axis"] : json());
+      const auto code = arg<int>(req, "code");
+      if (code < 1 || code > 7) throw BadRequest{"'code' must be an ICD A fault code 1..7"};
+      if (!table.snapshot().axes[axis].present)
+        throw BadRequest{"this table has no middle axis (2-axis table)"};
+      table.latch_fault(axis, static_cast<table::FaultCode>(code));
+      return done;
+    }
+    if (cmd == "table.interlock") return table.set_interlock_closed(arg<bool>(req, "closed")), done;
+    if (cmd == "table.estop") return table.set_estop_pressed(arg<bool>(req, "pressed")), done;
+    if (cmd == "table.remote") return table.set_remote(arg<bool>(req, "remote")), done;
+    if (cmd == "relay.supply_fault") return relay.set_supply_fault(on), done;
+    // Everything
+    if (cmd == "clear") {
+      if (hub) hub->clear_faults();
+      ins->clear_faults();
+      modbus->clear_link_faults();
+      modbus->set_fault_unit(0);
+      relay.set_supply_fault(false);
+      table.set_interlock_closed(true);
+      table.set_estop_pressed(false);
+      table.set_remote(true);
+      return done;
+    }
+    if (cmd == "truth") return truth();
+    if (cmd == "state") return state();
+    if (cmd == "help")
+      return {{"commands",
+               {"can.drop",
+                "can.delay",
+                "can.corrupt",
+                "can.clear",
+                "can.stats",
+                "ins.stop_stream",
+                "ins.reboot",
+                "ins.fail_next_store",
+                "ins.freeze",
+                "ins.wrong_sdo_index",
+                "ins.sensor_fault",
+                "ins.corrupt_stored_set",
+                "ins.clear",
+                "modbus.delay",
+                "modbus.timeout",
+                "modbus.exception",
+                "modbus.garbage",
+                "modbus.drop_connection",
+                "modbus.clear",
+                "table.fault",
+                "table.interlock",
+                "table.estop",
+                "table.remote",
+                "relay.supply_fault",
+                "clear",
+                "truth",
+                "state",
+                "help"}}};
+    throw BadRequest{"unknown command '" + cmd + "'; {\"cmd\":\"help\"} lists them"};
+  }
+};
+
+SimApp::SimApp(asio::io_context& io, SimAppConfig config, SimAppOptions options) {
+  if (options.modbus_port) config.modbus.port = *options.modbus_port;
+  if (options.can_port) config.can.port = *options.can_port;
+  if (options.seed) {
+    config.seed = *options.seed;
+    config.ins.seed = *options.seed;
+  }
+  if (options.state_dir.empty())
+    options.state_dir =
+        std::filesystem::temp_directory_path() / ("rig-sim-" + std::to_string(getuid()));
+  if (config.ins.state_file.empty())
+    config.ins.state_file = (options.state_dir / "ins-nv-memory").string();
+  impl_ = std::make_unique<Impl>(io, *this, std::move(config), std::move(options));
+  impl_->control_path = impl_->options.control.empty() ? impl_->options.state_dir / "control.sock"
+                                                       : impl_->options.control;
+}
+
+SimApp::~SimApp() {
+  stop();
+}
+
+Result<void> SimApp::start() {
+  auto& im = *impl_;
+  if (im.started) return Error(Errc::busy, "rig-sim: already started");
+  std::error_code fs_ec;
+  std::filesystem::create_directories(im.options.state_dir, fs_ec);
+  if (fs_ec)
+    return Error(Errc::io, "cannot create the state directory '" + im.options.state_dir.string() +
+                               "': " + fs_ec.message());
+  // Modbus (its own thread).
+  SimServerConfig mc;
+  mc.link = rig::modbus::TcpLink{im.config.modbus.host, im.config.modbus.port};
+  mc.table_unit = im.config.modbus.table_unit;
+  mc.relay_unit = im.config.modbus.relay_unit;
+  im.modbus = std::make_unique<ModbusSimServer>(mc, im.table, &im.relay);
+  if (auto r = im.modbus->start(); !r) return r.error().context("modbus server");
+
+  // CAN.
+  if (im.config.can.transport == SimCanSection::Transport::socketcand) {
+    im.hub = std::make_unique<VirtualBus>(im.io.get_executor(), im.config.seed);
+    SocketcandServerConfig sc;
+    sc.host = im.config.can.host;
+    sc.port = static_cast<std::uint16_t>(im.config.can.port);
+    sc.bus = im.config.can.bus;
+    im.socketcand = std::make_unique<SocketcandServer>(im.io.get_executor(), *im.hub, sc);
+    if (auto r = im.socketcand->start(); !r) return r.error().context("CAN (socketcand) server");
+    im.ins_port = im.hub->attach(im.config.can.bus, "ins");
+  } else {
+    im.ins_port = std::make_unique<can::SocketCanBus>(
+        im.io.get_executor(), can::SocketCanConfig{.interface = im.config.can.interface});
+  }
+  im.ins = std::make_unique<SimulatedIns>(im.io.get_executor(), *im.ins_port, im.table, im.relay,
+                                          im.config.ins);
+  im.ins->start();
+
+  // Control socket.
+  const auto path = im.control_path.string();
+  if (path.size() >= sizeof(sockaddr_un{}.sun_path))
+    return Error(Errc::invalid_argument,
+                 "control socket path '" + path + "' is too long for a Unix socket; use --control");
+  struct stat st {};
+  if (::lstat(path.c_str(), &st) == 0 && S_ISSOCK(st.st_mode)) ::unlink(path.c_str());
+  error_code ec;
+  im.acceptor.open(local(), ec);
+  if (!ec) im.acceptor.bind(local::endpoint(path), ec);
+  if (!ec) im.acceptor.listen(asio::socket_base::max_listen_connections, ec);
+  if (ec)
+    return Error(Errc::io, "control socket: cannot listen on '" + path + "': " + ec.message());
+  ::chmod(path.c_str(), 0660);
+  im.accept();
+  im.started = true;
+  return rig::ok();
+}
+
+void SimApp::stop() {
+  auto& im = *impl_;
+  if (im.stopped) return;
+  im.stopped = true;
+  error_code ignored;
+  im.acceptor.close(ignored);
+  for (auto& w : im.sessions)
+    if (auto s = w.lock()) s->stop();
+  im.sessions.clear();
+  if (im.started) ::unlink(im.control_path.c_str());
+  if (im.ins) im.ins->stop();
+  if (im.ins_port) im.ins_port->close();
+  if (im.socketcand) im.socketcand->stop();
+  if (im.hub) im.hub->clear_faults();
+  if (im.modbus) im.modbus->stop();
+}
+
+std::string SimApp::ready_line() const {
+  const auto& im = *impl_;
+  std::string can = im.config.can.transport == SimCanSection::Transport::socketcand
+                        ? im.config.can.host + ":" + std::to_string(can_port())
+                        : "socketcan:" + im.config.can.interface;
+  return "rig-sim ready modbus=" + im.config.modbus.host + ":" + std::to_string(modbus_port()) +
+         " can=" + can + " bus=" +
+         (im.config.can.transport == SimCanSection::Transport::socketcand
+              ? im.config.can.bus
+              : im.config.can.interface) +
+         " control=" + im.control_path.string();
+}
+
+int SimApp::modbus_port() const {
+  return impl_->modbus ? impl_->modbus->port() : 0;
+}
+int SimApp::can_port() const {
+  return impl_->socketcand ? impl_->socketcand->port() : 0;
+}
+const std::filesystem::path& SimApp::control_path() const {
+  return impl_->control_path;
+}
+
+json SimApp::handle(const json& request) {
+  json reply = {{"id", request.contains("id") ? request["id"] : json(nullptr)}};
+  try {
+    if (!request.contains("cmd") || !request["cmd"].is_string())
+      throw BadRequest{"missing \"cmd\" (a string); {\"cmd\":\"help\"} lists the commands"};
+    if (!impl_->started || impl_->stopped) throw BadRequest{"rig-sim is not running"};
+    reply["result"] = impl_->dispatch(request["cmd"].get<std::string>(), request);
+    reply["ok"] = true;
+  } catch (const BadRequest& e) {
+    reply["ok"] = false;
+    reply["error"] = e.message;
+  } catch (const std::exception& e) {
+    reply["ok"] = false;
+    reply["error"] = std::string("internal error: ") + e.what();
+  }
+  return reply;
+}
+
+}  // namespace rig::sim
