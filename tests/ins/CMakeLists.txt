@@ -8,6 +8,10 @@ if(TARGET rig::sim_ins AND TARGET rig::sim_can)
   target_link_libraries(ins_sim_test PRIVATE rig::ins rig::sim_ins rig::sim_can GTest::gtest_main)
   gtest_discover_tests(ins_sim_test DISCOVERY_TIMEOUT 60)
 
+  add_executable(canopen_ins_test canopen_ins_test.cpp)
+  target_link_libraries(canopen_ins_test PRIVATE rig::ins rig::sim_can GTest::gtest_main)
+  gtest_discover_tests(canopen_ins_test DISCOVERY_TIMEOUT 60)
+
   add_executable(sim_ins_config_test sim_ins_config_test.cpp)
   target_link_libraries(sim_ins_config_test PRIVATE rig::sim_ins GTest::gtest_main)
   target_compile_definitions(sim_ins_config_test PRIVATE RIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -490,6 +490,44 @@ TEST_F(InsSim, StreamFaults) {
   ASSERT_TRUE(run_until([&] { return !(samples.back().status & status_bit::sensor_fault); }, 1s));
 }
 
+TEST_F(InsSim, NmtStopPreOperationalAndResetCommunication) {
+  start_node();
+  start_driver({.sdo_timeout = 80ms});
+  bring_up();
+  ins->nmt(NmtCommand::stop);
+  ASSERT_TRUE(run_until([&] { return ins->node_state() == NodeState::stopped; }, 1s));
+  const auto count = samples.size();
+  auto r = wait<std::uint32_t>([&](auto h) { ins->sdo_upload(0x1017, 0, h); });
+  ASSERT_FALSE(r);  // SDO is not served while stopped
+  EXPECT_EQ(r.error(), rig::Errc::timeout);
+  EXPECT_LE(samples.size(), count + 1);
+  ins->nmt(NmtCommand::pre_operational);
+  ASSERT_TRUE(run_until([&] { return ins->node_state() == NodeState::pre_operational; }, 1s));
+  ASSERT_TRUE(wait<void>([&](auto h) { ins->sdo_download(0x1017, 0, 30, 2, h); }));
+  ASSERT_TRUE(wait<void>([&](auto h) { ins->sdo_download(0x1800, 5, 20, 2, h); }));
+  EXPECT_EQ(*wait<std::uint32_t>([&](auto h) { ins->sdo_upload(0x1017, 0, h); }), 30u);
+  const auto n = events.size();
+  ins->nmt(NmtCommand::reset_communication);
+  ASSERT_TRUE(run_until([&] { return saw(InsEvent::Kind::boot_up, n); }, 1s));
+  EXPECT_EQ(*wait<std::uint32_t>([&](auto h) { ins->sdo_upload(0x1017, 0, h); }),
+            config.heartbeat_ms);
+  EXPECT_EQ(*wait<std::uint32_t>([&](auto h) { ins->sdo_upload(0x1800, 5, h); }), config.period_ms);
+  EXPECT_TRUE(node->truth().aligned);  // communication reset only: still aligned
+}
+
+TEST_F(InsSim, LostFrameOnTheBusDropsOneSampleAndTheStreamGoesOn) {
+  start_node();
+  start_driver();
+  bring_up();
+  hub.drop_next(1, {.port = "ins", .id_min = 0x290, .id_max = 0x290});
+  ASSERT_TRUE(run_until([&] { return ins->counters().samples_dropped == 1; }, 1s));
+  const auto n = samples.size();
+  ASSERT_TRUE(run_until([&] { return samples.size() > n + 3; }, 1s));
+  EXPECT_EQ(ins->counters().samples_dropped, 1u);
+  EXPECT_EQ(ins->counters().counter_gaps, 1u);  // the dropped sample's counter is missing
+  EXPECT_TRUE(saw(InsEvent::Kind::sample_dropped));
+}
+
 // ---- error model through the wire ----
 
 TEST_F(InsSim, LevelErrorIsAccelBiasOverG) {

@@ -1,0 +1,190 @@
+// CanopenIns against a scripted peer on the virtual bus: answers the ICD does not allow must give
+// clear errors, never a hang.
+#include "drivers/ins/canopen_ins.hpp"
+
+#include <gtest/gtest.h>
+
+#include <boost/asio/io_context.hpp>
+#include <deque>
+
+#include "sim/can/virtual_bus.hpp"
+
+namespace {
+
+using namespace std::chrono_literals;
+using namespace rig::ins;
+namespace canopen = rig::ins::canopen;
+using rig::can::Frame;
+
+class ScriptedPeer : public ::testing::Test {
+ protected:
+  boost::asio::io_context io;
+  rig::sim::VirtualBus hub{io.get_executor(), 3};
+  std::unique_ptr<rig::can::CanBus> peer = hub.attach("vcan0", "peer");
+  std::unique_ptr<rig::can::CanBus> rig_port = hub.attach("vcan0", "rig");
+  std::unique_ptr<CanopenIns> ins;
+  // For each SDO request the peer receives: the frames it answers with.
+  std::deque<std::vector<Frame>> script;
+  std::vector<Frame> requests;
+  std::vector<InsEvent> events;
+
+  void SetUp() override {
+    int opened = 0;
+    peer->open([&](rig::Result<void> r) { opened += r.ok(); });
+    rig_port->open([&](rig::Result<void> r) { opened += r.ok(); });
+    ASSERT_TRUE(run_until([&] { return opened == 2; }, 1s));
+    peer->add_listener([this](const Frame& f, rig::can::TimePoint, rig::can::Direction d) {
+      if (d != rig::can::Direction::rx || f.id != 0x610) return;
+      requests.push_back(f);
+      if (script.empty()) return;
+      for (const auto& answer : script.front())
+        peer->send(answer);
+      script.pop_front();
+    });
+    ins = std::make_unique<CanopenIns>(io.get_executor(), *rig_port,
+                                       CanopenInsConfig{.sdo_timeout = 100ms});
+    ins->add_event_listener([this](const InsEvent& e) { events.push_back(e); });
+  }
+
+  template <class Pred>
+  bool run_until(Pred pred, std::chrono::milliseconds deadline) {
+    const auto end = std::chrono::steady_clock::now() + deadline;
+    while (!pred()) {
+      if (std::chrono::steady_clock::now() > end) return false;
+      if (io.stopped()) io.restart();
+      io.run_one_for(5ms);
+    }
+    return true;
+  }
+  template <class T, class Op>
+  std::pair<rig::Result<T>, std::chrono::steady_clock::duration> wait(Op op) {
+    std::optional<rig::Result<T>> result;
+    const auto t0 = std::chrono::steady_clock::now();
+    op([&](rig::Result<T> r) { result.emplace(std::move(r)); });
+    if (!run_until([&] { return result.has_value(); }, 3s))
+      return {rig::Error(rig::Errc::failed, "test: did not complete"), 3s};
+    return {std::move(*result), std::chrono::steady_clock::now() - t0};
+  }
+};
+
+TEST_F(ScriptedPeer, NotStartedIsDisconnected) {
+  auto [r, took] = wait<std::uint32_t>([&](auto h) { ins->sdo_upload(0x1018, 1, h); });
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error(), rig::Errc::disconnected);
+  EXPECT_NE(r.error().message().find("start()"), std::string::npos);
+}
+
+TEST_F(ScriptedPeer, MalformedAnswerFailsAtOnce) {
+  ins->start();
+  Frame short_answer = canopen::encode_sdo_upload_response(0x10, 0x1018, 1, 5, 4);
+  short_answer.len = 7;
+  script.push_back({short_answer});
+  auto [r, took] = wait<std::uint32_t>([&](auto h) { ins->sdo_upload(0x1018, 1, h); });
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error(), rig::Errc::protocol);
+  EXPECT_NE(r.error().message().find("malformed"), std::string::npos) << r.error().message();
+  EXPECT_LT(took, 100ms);
+}
+
+TEST_F(ScriptedPeer, WrongSizeAndWrongKindAreProtocolErrors) {
+  ins->start();
+  // read_pending: sub 4 is a u8; the peer answers it with 4 bytes
+  for (std::uint8_t sub = 1; sub <= 3; ++sub)
+    script.push_back({canopen::encode_sdo_upload_response(0x10, 0x2100, sub, 1000, 4)});
+  script.push_back({canopen::encode_sdo_upload_response(0x10, 0x2100, 4, 1, 4)});
+  auto [set, t1] = wait<ParameterSet>([&](auto h) { ins->read_pending(h); });
+  ASSERT_FALSE(set);
+  EXPECT_EQ(set.error(), rig::Errc::protocol);
+  EXPECT_NE(set.error().message().find("sent 4 byte(s), ICD B has 1"), std::string::npos)
+      << set.error().message();
+  EXPECT_NE(set.error().message().find("pending parameter set"), std::string::npos);
+  // a write answered like a read
+  script.push_back({canopen::encode_sdo_upload_response(0x10, 0x1010, 1, 1, 4)});
+  auto [stored, t2] = wait<void>([&](auto h) { ins->store(h); });
+  ASSERT_FALSE(stored);
+  EXPECT_EQ(stored.error(), rig::Errc::protocol);
+  EXPECT_NE(stored.error().message().find("\"save\""), std::string::npos);
+}
+
+TEST_F(ScriptedPeer, StaleWrongObjectAnswerIsSkipped) {
+  ins->start();
+  script.push_back({canopen::encode_sdo_upload_response(0x10, 0x1018, 4, 99, 4),
+                    canopen::encode_sdo_upload_response(0x10, 0x1018, 1, 0x1234, 4)});
+  auto [r, took] = wait<std::uint32_t>([&](auto h) { ins->sdo_upload(0x1018, 1, h); });
+  ASSERT_TRUE(r) << r.error().message();
+  EXPECT_EQ(*r, 0x1234u);
+}
+
+TEST_F(ScriptedPeer, AbortForWrongObjectThenSilenceIsAProtocolError) {
+  ins->start();
+  script.push_back(
+      {canopen::encode_sdo_abort(0x10, 0x1017, 0, 0x06090030, canopen::SdoChannel::response)});
+  auto [r, took] = wait<void>([&](auto h) { ins->sdo_download(0x1800, 5, 20, 2, h); });
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error(), rig::Errc::protocol);
+  EXPECT_NE(r.error().message().find("answered for 0x1017/00 instead of 0x1800/05"),
+            std::string::npos)
+      << r.error().message();
+  EXPECT_GE(took, 100ms);
+  EXPECT_LT(took, 1s);
+}
+
+TEST_F(ScriptedPeer, TimeoutSendsAnAbortToThePeer) {
+  ins->start();
+  auto [r, took] = wait<std::uint32_t>([&](auto h) { ins->sdo_upload(0x2200, 1, h); });
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error(), rig::Errc::timeout);
+  ASSERT_TRUE(run_until([&] { return requests.size() == 2; }, 1s));
+  auto abort = canopen::decode_sdo_request(0x10, requests[1]);
+  ASSERT_TRUE(abort);
+  EXPECT_EQ(abort->kind, canopen::SdoRequest::Kind::abort);
+  EXPECT_EQ(abort->value, canopen::abort_code::timeout);
+  EXPECT_EQ(abort->index, 0x2200);
+}
+
+TEST_F(ScriptedPeer, StopAbortsRunningAndQueuedTransfers) {
+  ins->start();
+  std::vector<rig::Result<std::uint32_t>> results;
+  ins->sdo_upload(0x1018, 1, [&](auto r) { results.push_back(r); });
+  ins->sdo_upload(0x1018, 2, [&](auto r) { results.push_back(r); });
+  ins->stop();
+  EXPECT_TRUE(results.empty());  // posted, not called from inside stop()
+  ASSERT_TRUE(run_until([&] { return results.size() == 2; }, 1s));
+  for (const auto& r : results) {
+    ASSERT_FALSE(r);
+    EXPECT_EQ(r.error(), rig::Errc::aborted);
+  }
+}
+
+TEST_F(ScriptedPeer, HeartbeatStatesAndEmcyWords) {
+  ins->start();
+  peer->send(canopen::encode_heartbeat(0x10, canopen::NmtState::stopped));
+  ASSERT_TRUE(run_until([&] { return ins->node_state() == NodeState::stopped; }, 1s));
+  peer->send(canopen::encode_heartbeat(0x11, canopen::NmtState::operational));  // another node
+  peer->send(canopen::encode_emcy(0x10, 0x1234, 0x01));
+  ASSERT_TRUE(run_until([&] { return ins->counters().emcy == 1; }, 1s));
+  EXPECT_EQ(ins->node_state(), NodeState::stopped);
+  EXPECT_NE(events.back().message.find("EMCY 0x1234"), std::string::npos) << events.back().message;
+  // never heard again: lost after 3 x 100 ms
+  ASSERT_TRUE(run_until([&] { return ins->node_state() == NodeState::lost; }, 2s));
+}
+
+TEST_F(ScriptedPeer, DroppedFramesRaiseAnEventAndCount) {
+  ins->start();
+  auto frames =
+      canopen::encode_sample(0x10, canopen::make_wire_sample(Eigen::Quaterniond::Identity(), 1, 0));
+  for (int i : {0, 2, 3})
+    peer->send(frames[i]);
+  for (const auto& f : canopen::encode_sample(
+           0x10, canopen::make_wire_sample(Eigen::Quaterniond::Identity(), 1, 3)))
+    peer->send(f);
+  ASSERT_TRUE(run_until([&] { return ins->counters().samples == 1; }, 1s));
+  EXPECT_EQ(ins->counters().samples_dropped, 1u);
+  EXPECT_EQ(ins->latest_sample()->counter, 3);
+  const bool event = std::any_of(events.begin(), events.end(), [](const InsEvent& e) {
+    return e.kind == InsEvent::Kind::sample_dropped;
+  });
+  EXPECT_TRUE(event);
+}
+
+}  // namespace
