@@ -19,6 +19,9 @@ parameters:
 setup:
   - power: {on: true}
   - wait_ins: {until: booted, timeout_s: 30}
+  # Measure the raw sensor: store the neutral set and re-power (the previous set is kept in the
+  # record, upload.previous, for ins.restore).
+  - upload: {disable: true, off_s: 1, boot_timeout_s: 30}
 main:
   - move: {pose: {roll: 0, pitch: 0, heading: 0}, speed_dps: "${speed_dps}", accel_dps2: "${accel_dps2}"}
   - wait_ins: {until: aligned, timeout_s: "${align_timeout_s}"}

@@ -13,6 +13,9 @@ parameters:
 setup:
   - power: {on: true}
   - wait_ins: {until: booted, timeout_s: 30}
+  # Measure the raw sensor: store the neutral set and re-power (the previous set is kept in the
+  # record, upload.previous, for ins.restore).
+  - upload: {disable: true, off_s: 1, boot_timeout_s: 30}
 main:
   - repeat:
       over: {outer: [0, 180]}

@@ -299,9 +299,9 @@ class Runner {
 
   void act(const UploadStep& s, StepRecord& rec) {
     learn_identity();
-    calc_.note_upload(s.from);
+    if (!s.disable) calc_.note_upload(s.from);
     UploadRecord up;
-    up.from = s.from;
+    up.from = s.disable ? "(disable)" : s.from;
     auto done = [&](StepOutcome outcome, std::string message) {
       if (outcome != StepOutcome::pass) {
         rec.outcome = outcome;
@@ -316,14 +316,17 @@ class Runner {
       done(e == Errc::aborted ? StepOutcome::aborted : StepOutcome::fail,
            doing + ": " + e.message());
     };
-    const ResultRecord* source = record_.result(s.from);
-    if (!source)
-      return done(StepOutcome::error,
-                  "'" + s.from + "' has no result: its step did not produce one");
-    const auto& m = source->result.misalignment_deg;
-    if (!m.roll || !m.pitch || !m.yaw)
-      return done(StepOutcome::error, "'" + s.from + "' does not give all three axes");
-    up.written = {to_wire(*m.roll), to_wire(*m.pitch), to_wire(*m.yaw), true};
+    math::AxisValues m{0.0, 0.0, 0.0};
+    if (!s.disable) {
+      const ResultRecord* source = record_.result(s.from);
+      if (!source)
+        return done(StepOutcome::error,
+                    "'" + s.from + "' has no result: its step did not produce one");
+      m = source->result.misalignment_deg;
+      if (!m.roll || !m.pitch || !m.yaw)
+        return done(StepOutcome::error, "'" + s.from + "' does not give all three axes");
+    }
+    up.written = {to_wire(*m.roll), to_wire(*m.pitch), to_wire(*m.yaw), !s.disable};
     up.expected_crc = ins::expected_crc(up.written);
     const double limit = s.limit_deg.value_or(options_.misalignment_limit_deg);
     const std::array<std::pair<const char*, double>, 3> axes = {
@@ -417,7 +420,8 @@ Result<nlohmann::json> recompute_results(const Procedure& procedure,
       if (const auto* s = std::get_if<EstimateStep>(&step.action)) calc.estimate(*s, rec);
       if (const auto* s = std::get_if<VerifyStep>(&step.action)) calc.verify(*s, rec);
       if (const auto* s = std::get_if<ReportStep>(&step.action)) calc.report(*s, rec);
-      if (const auto* s = std::get_if<UploadStep>(&step.action)) calc.note_upload(s->from);
+      if (const auto* s = std::get_if<UploadStep>(&step.action))
+        if (!s->disable) calc.note_upload(s->from);
     }
   }
   calc.finish();

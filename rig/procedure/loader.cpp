@@ -694,13 +694,20 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     return s;
   }
   if (kind == "upload") {
-    check_keys(body, w, {"from", "off_s", "boot_timeout_s", "limit_deg"});
+    check_keys(body, w, {"from", "disable", "off_s", "boot_timeout_s", "limit_deg"});
     UploadStep s;
-    if (auto f = need_string(body, "from", w)) s.from = *f;
+    if (auto d = optional(body, "disable"); d.IsDefined())
+      if (auto v = as_bool(d, w + ": disable")) s.disable = *v;
+    if (s.disable) {
+      if (optional(body, "from").IsDefined())
+        error(body["from"], w + ": give either 'from: <result>' or 'disable: true', not both");
+    } else if (auto f = need_string(body, "from", w)) {
+      s.from = *f;
+    }
     if (auto t = opt_seconds(body, "off_s", w)) s.off = *t;
     if (auto t = opt_seconds(body, "boot_timeout_s", w)) s.boot_timeout = *t;
     s.limit_deg = opt_number(body, "limit_deg", w);
-    label = "upload " + s.from;
+    label = s.disable ? "upload disable" : "upload " + s.from;
     return s;
   }
   if (kind == "power_cycle") {

@@ -121,8 +121,11 @@ struct EstimateStep {
   std::string name;
   std::vector<std::string> captures;
 };
+/// Writes a result (`from`), or with `disable` the neutral set {0, 0, 0, disabled} so that the
+/// following captures see the raw sensor (a calibration measures from uncompensated output).
 struct UploadStep {
   std::string from;                 ///< a compute (rate-table) or estimate name
+  bool disable = false;             ///< write {0, 0, 0, enabled = false} instead of `from`
   Seconds off{2};                   ///< power-off time of the re-power
   Seconds boot_timeout{30};         ///< until the INS booted again
   std::optional<double> limit_deg;  ///< per-axis limit; default RigLimits/RunOptions

@@ -187,7 +187,7 @@ class Checker {
     return true;
   }
   void on(const UploadStep& s) {
-    need_full_result("upload", s.from);
+    if (!s.disable) need_full_result("upload", s.from);
     if (s.limit_deg && (*s.limit_deg <= 0 || *s.limit_deg > limits_.misalignment_limit_deg))
       error("upload: limit_deg " + num(*s.limit_deg) + " is outside (0, " +
             num(limits_.misalignment_limit_deg) + "], the rig's misalignment limit");

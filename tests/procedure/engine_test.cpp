@@ -310,3 +310,31 @@ TEST(Engine, RigErrorIsAnErrorWithItsReason) {
   EXPECT_EQ(record.reason, "setup/1 wait_ins aligned: the INS did not boot: it has no power");
   EXPECT_EQ(rig.calls.back(), "stop_table");
 }
+
+TEST(Engine, CompensatedCapturesAreRefusedByComputeAndDisableMakesThemRaw) {
+  const rig::ins::ParameterSet old_set{0.3, 0.1, -0.2, true};
+  FakeRig compensated;
+  compensated.stored = old_set;
+  auto record = rp::run_procedure(load(kCalibration), compensated, {});
+  EXPECT_EQ(record.outcome, rp::Outcome::fail);
+  EXPECT_NE(record.reason.find("compute m1: capture roll180 uncompensated false differs from the "
+                               "expected true"),
+            std::string::npos)
+      << record.reason;
+
+  std::string text = kCalibration;
+  const std::string after = "  - wait_ins: {until: aligned, timeout_s: 10}\nmain:\n";
+  text.replace(
+      text.find(after), after.size(),
+      "  - wait_ins: {until: aligned, timeout_s: 10}\n  - upload: {disable: true}\nmain:\n");
+  FakeRig rig;
+  rig.stored = old_set;
+  record = rp::run_procedure(load(text), rig, {});
+  ASSERT_EQ(record.outcome, rp::Outcome::pass) << record.reason;
+  ASSERT_EQ(record.uploads.size(), 2u);
+  EXPECT_EQ(record.uploads[0].from, "(disable)");
+  EXPECT_EQ(record.uploads[0].written, rig::ins::ParameterSet{});
+  EXPECT_EQ(*record.uploads[0].previous_active, old_set);
+  EXPECT_NEAR((*record.misalignment_deg)[2], 0.2, 1e-9);
+  EXPECT_EQ(rp::to_result_json(record)["upload"]["from"], "m1");
+}
