@@ -304,13 +304,13 @@ struct ModbusSimServer::Impl {
       }
     }
     if (!tcp) modbus_set_slave(ctx, unit);
+    apply_writes(req + hl, n - hl - (tcp ? 0 : 2), is_table);
     modbus_mapping_t* map = is_table ? table_map : relay_map;
     if (is_table)
       fill_table();
     else
       fill_relay();
     if (modbus_reply(ctx, req, n, map) < 0) return !tcp;
-    apply_writes(req + hl, is_table);
     return true;
   }
 
@@ -337,8 +337,6 @@ struct ModbusSimServer::Impl {
       rig::modbus::encode_float(float(a.rate_dps), order, r + 2);
       r[4] = std::uint16_t(a.state);
       r[5] = std::uint16_t(a.fault);
-      r[6] = a.ack_seq;
-      r[7] = std::uint16_t(a.reject);
     }
     m->tab_input_registers[48] = s.heartbeat_echo;
     m->tab_input_registers[49] = 0x0100;
@@ -354,48 +352,71 @@ struct ModbusSimServer::Impl {
     relay_map->tab_input_registers[0] = relay->load_current_ma();
   }
 
-  void apply_writes(const std::uint8_t* pdu, bool is_table) {
+  // Applies a write request to the simulation before it is answered, so that a client that
+  // has its reply sees the effect. Requests modbus_reply will refuse (bad address, bad value,
+  // short data) have no effect.
+  void apply_writes(const std::uint8_t* pdu, int len, bool is_table) {
+    if (len < 5) return;
     const int fc = pdu[0];
-    int addr = be16(pdu + 1), count = 0;
-    bool coils = false;
+    int addr = be16(pdu + 1);
+    std::vector<bool> bits;
+    std::vector<std::uint16_t> regs;
     switch (fc) {
-      case MODBUS_FC_WRITE_SINGLE_COIL:
-        coils = true, count = 1;
+      case MODBUS_FC_WRITE_SINGLE_COIL: {
+        const int v = be16(pdu + 3);
+        if (v != 0xFF00 && v != 0) return;
+        bits.push_back(v == 0xFF00);
         break;
-      case MODBUS_FC_WRITE_MULTIPLE_COILS:
-        coils = true, count = be16(pdu + 3);
+      }
+      case MODBUS_FC_WRITE_MULTIPLE_COILS: {
+        const int count = be16(pdu + 3);
+        if (len < 6 || pdu[5] * 8 < count || len < 6 + pdu[5]) return;
+        for (int i = 0; i < count; ++i)
+          bits.push_back((pdu[6 + i / 8] >> (i % 8)) & 1);
         break;
+      }
       case MODBUS_FC_WRITE_SINGLE_REGISTER:
-      case MODBUS_FC_MASK_WRITE_REGISTER:
-        count = 1;
+        regs.push_back(std::uint16_t(be16(pdu + 3)));
         break;
       case MODBUS_FC_WRITE_MULTIPLE_REGISTERS:
-        count = be16(pdu + 3);
+      case MODBUS_FC_WRITE_AND_READ_REGISTERS: {
+        const int at = fc == MODBUS_FC_WRITE_MULTIPLE_REGISTERS ? 3 : 7;
+        if (fc == MODBUS_FC_WRITE_AND_READ_REGISTERS) {
+          if (len < 10) return;
+          addr = be16(pdu + 5);
+        }
+        const int count = be16(pdu + at);
+        const int bytes = pdu[at + 2];
+        if (bytes != 2 * count || len < at + 3 + bytes) return;
+        for (int i = 0; i < count; ++i)
+          regs.push_back(std::uint16_t(be16(pdu + at + 3 + 2 * i)));
         break;
-      case MODBUS_FC_WRITE_AND_READ_REGISTERS:
-        addr = be16(pdu + 5), count = be16(pdu + 7);
-        break;
+      }
       default:
         return;
     }
+    const int count = int(bits.empty() ? regs.size() : bits.size());
     if (!is_table) {
-      if (coils && addr == 0) relay->write_coil(relay_map->tab_bits[0] != 0);
+      if (!bits.empty() && addr == 0 && count == 1) relay->write_coil(bits[0]);
       return;
     }
-    if (coils) {
-      for (int c = addr; c < addr + count && c < 3; ++c) {
-        const bool on = table_map->tab_bits[c] != 0;
+    if (!bits.empty()) {
+      if (addr + count > 3) return;
+      for (int i = 0; i < count; ++i) {
+        const int c = addr + i;
+        const bool on = bits[std::size_t(i)];
         if (c == 0) table.write_drives_enable(on);
         if (c == 1 && on) table.write_stop();
         if (c == 2 && on) table.write_fault_reset();
       }
       return;
     }
+    if (addr < kHoldingStart || addr + count > kHoldingStart + kHoldingCount) return;
     const auto order = table.config().word_order;
     std::array<std::uint16_t, 3> old_seq{};
     for (int k = 0; k < 3; ++k)
       old_seq[std::size_t(k)] = holding[std::size_t(16 * k + 7)];
-    std::copy(table_map->tab_registers, table_map->tab_registers + kHoldingCount, holding.begin());
+    std::copy(regs.begin(), regs.end(), holding.begin() + (addr - kHoldingStart));
     auto written = [&](int reg) { return reg >= addr && reg < addr + count; };
     if (written(200)) table.write_heartbeat(holding[100]);
     if (written(201)) table.write_watchdog_ms(holding[101]);

@@ -6,6 +6,8 @@
 //   16k, globals 48-51), holding registers 100..201 (command blocks at 100 + 16k; 200 heartbeat,
 //   201 watchdog_ms). Reads reflect the physics at the moment of the request; a command block is
 //   latched when a write changes its seq register (+7), with the block's current contents.
+//   Writes (FC05/06/15/16/23) take effect before the reply is sent, so a client holding the
+//   reply sees them; FC22 (mask write) is answered but has no effect on the simulation.
 //   Floats use the SimTable's configured word order.
 //   unit `relay_unit` (2): coil 0, discrete input 0, input register 0.
 //

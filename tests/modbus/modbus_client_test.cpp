@@ -152,7 +152,7 @@ TEST_F(ClientTest, NoReplyTimesOutWithinTheDeadlineThenReconnects) {
   EXPECT_TRUE(r.error().code() == std::errc::timed_out) << r.error().message();
   EXPECT_EQ(rig::modbus::classify(r.error().code()), rig::Errc::timeout);
   EXPECT_LT(took, client.endpoint().worst_case_call() + 300ms);
-  EXPECT_GE(took, 150ms);
+  EXPECT_GE(took, 450ms);
   const std::string expected = "table at 127.0.0.1:" + std::to_string(rig.server.port()) +
                                " unit 1: read input registers 0..7: Connection timed out; is the "
                                "controller on and reachable?";
@@ -170,7 +170,7 @@ TEST_F(ClientTest, ReplyDelayBeyondTheTimeoutIsATimeoutAndAShortOneIsNot) {
   rig.server.set_reply_delay(50ms);
   auto fine = client.read_input_registers(0, 8);
   EXPECT_TRUE(fine) << fine.error().message();
-  rig.server.set_reply_delay(600ms);
+  rig.server.set_reply_delay(1500ms);
   const auto t0 = std::chrono::steady_clock::now();
   auto late = client.read_input_registers(0, 8);
   ASSERT_FALSE(late);

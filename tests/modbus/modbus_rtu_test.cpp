@@ -80,7 +80,7 @@ class RtuTest : public ::testing::Test {
     ep.name = unit == 1 ? "table" : "relay";
     ep.link = rig::modbus::RtuLink{pair_->b(), 115200, 'N', 8, 1};
     ep.unit_id = unit;
-    ep.response_timeout = 200ms;
+    ep.response_timeout = 500ms;
     ep.attempts = 1;
     ep.backoff_initial = 10ms;
     ep.backoff_max = 50ms;

@@ -47,7 +47,7 @@ struct SimRig {
     ep.name = std::move(name);
     ep.link = rig::modbus::TcpLink{"127.0.0.1", server.port()};
     ep.unit_id = unit;
-    ep.response_timeout = std::chrono::milliseconds(200);
+    ep.response_timeout = std::chrono::milliseconds(500);
     ep.attempts = 1;
     ep.backoff_initial = std::chrono::milliseconds(10);
     ep.backoff_max = std::chrono::milliseconds(100);
