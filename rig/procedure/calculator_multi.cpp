@@ -1,14 +1,57 @@
+#include <algorithm>
 #include <cmath>
 
+#include "rig/math/multipose.hpp"
 #include "rig/procedure/calculator.hpp"
 
 namespace rig::procedure {
 
 void Calculator::estimate(const EstimateStep& s, StepRecord& rec) {
-  for (const auto& name : s.captures)
-    if (!need(name, rec)) return;
-  rec.outcome = StepOutcome::error;
-  rec.message = "the multi-pose estimator is not in this build yet";
+  const auto reading = math::reading_uncertainty(options_.sensor);
+  std::vector<math::PoseObservation> poses;
+  for (const auto& name : s.captures) {
+    const auto* c = need(name, rec);
+    if (!c) return;
+    rec.measurements.push_back(
+        Measurement::equals("capture " + c->name + " uncompensated", !c->compensated, true));
+    math::PoseObservation pose;
+    pose.c_box_n = c->pose;
+    pose.c_b_n_measured = c->mean.toRotationMatrix();
+    pose.heading_sigma_deg = std::max(reading.heading_deg(), 1e-4);
+    poses.push_back(pose);
+  }
+  math::MultiPoseOptions mp;
+  mp.level_sigma_deg = std::max(reading.level_noise_deg, 1e-4);
+  auto estimated = math::estimate_multipose(poses, mp);
+  if (!estimated) {
+    rec.outcome = StepOutcome::error;
+    rec.message = "multi-pose estimate: " + estimated.error().message();
+    return;
+  }
+  ResultRecord r;
+  r.name = s.name;
+  r.step_kind = "estimate";
+  r.result = estimated->method;
+  auto opt = [](const std::optional<double>& v) {
+    return v ? nlohmann::json(*v) : nlohmann::json();
+  };
+  nlohmann::json bias = nlohmann::json::array(), bias_sigma = nlohmann::json::array();
+  for (int i = 0; i < 3; ++i) {
+    bias.push_back(opt(estimated->accel_bias_ug[i]));
+    bias_sigma.push_back(opt(estimated->accel_bias_sigma_ug[i]));
+  }
+  r.details = {
+      {"captures", s.captures},
+      {"accel_bias_ug", bias},
+      {"accel_bias_sigma_ug", bias_sigma},
+      {"base_tilt_deg", {opt(estimated->base_tilt_deg[0]), opt(estimated->base_tilt_deg[1])}},
+      {"base_tilt_sigma_deg",
+       {opt(estimated->base_tilt_sigma_deg[0]), opt(estimated->base_tilt_sigma_deg[1])}},
+      {"unobservable", estimated->unobservable},
+      {"rms_residual_deg", estimated->rms_residual_deg},
+      {"sigma0", estimated->sigma0},
+      {"iterations", estimated->iterations}};
+  add_result(std::move(r), rec);
 }
 
 void Calculator::compare(const std::vector<std::string>& names) {

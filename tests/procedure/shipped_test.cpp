@@ -75,7 +75,31 @@ TEST_P(ShippedRun, PassesOnTheModelledRig) {
 INSTANTIATE_TEST_SUITE_P(Methods, ShippedRun,
                          ::testing::Values("method1-rate-table.yaml", "method2-level-reversal.yaml",
                                            "method3-standing-reversal.yaml",
-                                           "method4-roll-reversal.yaml"));
+                                           "method4-roll-reversal.yaml", "multi-pose.yaml",
+                                           "full-calibration.yaml"));
+
+TEST(ShippedRun, FullCalibrationUploadsMethod1AndVerifies) {
+  auto v = rp::validate_file(path("full-calibration.yaml"), {}, sim_limits());
+  ASSERT_TRUE(v.ok()) << v.message();
+  rp::testing::FakeRig rig;
+  rig.true_misalignment = {-0.3, 0.25, -0.4};
+  const auto record = rp::run_procedure(*v.procedure, rig, {});
+  ASSERT_EQ(record.outcome, rp::Outcome::pass) << record.reason;
+  EXPECT_EQ(record.final_source, "m1");
+  EXPECT_NEAR((*record.misalignment_deg)[0], -0.3, 1e-9);
+  EXPECT_NEAR((*record.misalignment_deg)[1], 0.25, 1e-9);
+  EXPECT_NEAR((*record.misalignment_deg)[2], -0.4, 1e-9);
+  const auto* mp = record.result("multipose");
+  ASSERT_NE(mp, nullptr);
+  EXPECT_NEAR(*mp->result.misalignment_deg.yaw, -0.4, 1e-4);
+  EXPECT_EQ(record.comparison.size(), 10u);
+  for (const auto& c : record.comparison)
+    EXPECT_TRUE(c.agree) << c.a << " vs " << c.b;
+  ASSERT_EQ(record.verifies.size(), 2u);
+  for (const auto& check : record.verifies)
+    EXPECT_TRUE(check.pass) << check.name;
+  EXPECT_EQ(rig.stored, (rig::ins::ParameterSet{-0.3, 0.25, -0.4, true}));
+}
 
 TEST(ShippedRun, VerifyOnlyFailsOnAnUncalibratedInsAndPassesOnACalibratedOne) {
   auto v = rp::validate_file(path("verify-only.yaml"), {}, sim_limits());
