@@ -5,6 +5,8 @@ add_library(rig_math STATIC
   capture_stats.cpp
   methods.cpp
   compensation.cpp
+  multipose.cpp
 )
 add_library(rig::math ALIAS rig_math)
 target_link_libraries(rig_math PUBLIC Eigen3::Eigen rig::base yaml-cpp)
+target_link_libraries(rig_math PRIVATE nlohmann_json::nlohmann_json)
