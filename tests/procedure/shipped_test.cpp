@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 
 #include "fake_rig.hpp"
 #include "rig/procedure/engine.hpp"
@@ -112,4 +114,21 @@ TEST(ShippedRun, VerifyOnlyFailsOnAnUncalibratedInsAndPassesOnACalibratedOne) {
   const auto record = rp::run_procedure(*v.procedure, calibrated, {});
   EXPECT_EQ(record.outcome, rp::Outcome::pass) << record.reason;
   EXPECT_EQ(record.verifies.size(), 2u);
+}
+
+TEST(Docs, TheCompleteExampleValidatesAndRuns) {
+  std::ifstream in(std::string(RIG_SOURCE_DIR) + "/docs/procedures.md");
+  ASSERT_TRUE(in);
+  std::stringstream text;
+  text << in.rdbuf();
+  const std::string doc = text.str();
+  const auto start = doc.find("```yaml\n");
+  ASSERT_NE(start, std::string::npos);
+  const auto end = doc.find("```", start + 8);
+  const std::string yaml = doc.substr(start + 8, end - start - 8);
+  auto v = rp::validate_text(yaml, "docs/procedures.md", {}, sim_limits());
+  ASSERT_TRUE(v.ok()) << v.message();
+  rp::testing::FakeRig rig;
+  const auto record = rp::run_procedure(*v.procedure, rig, {});
+  EXPECT_EQ(record.outcome, rp::Outcome::pass) << record.reason;
 }
