@@ -1,5 +1,8 @@
 #include "sim/app/sim_app.hpp"
 
+#include <linux/can.h>
+#include <net/if.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
 #include <unistd.h>
@@ -500,6 +503,18 @@ Result<void> SimApp::start() {
     if (auto r = im.socketcand->start(); !r) return r.error().context("CAN (socketcand) server");
     im.ins_port = im.hub->attach(im.config.can.bus, "ins");
   } else {
+    // Fail here, before the ready line, if the kernel interface cannot be used.
+    const int probe = ::socket(PF_CAN, SOCK_RAW, CAN_RAW);
+    if (probe < 0)
+      return Error(Errc::io,
+                   "can.transport socketcan: this kernel has no SocketCAN (socket(PF_CAN) "
+                   "failed); use can.transport socketcand");
+    ::close(probe);
+    if (if_nametoindex(im.config.can.interface.c_str()) == 0)
+      return Error(Errc::not_found, "can.transport socketcan: no interface '" +
+                                        im.config.can.interface +
+                                        "'; create it (ip link add vcan0 type vcan) or fix "
+                                        "can.interface");
     im.ins_port = std::make_unique<can::SocketCanBus>(
         im.io.get_executor(), can::SocketCanConfig{.interface = im.config.can.interface});
   }

@@ -284,3 +284,23 @@ TEST(RigSim, BadConfigIsAClearErrorAndExit2) {
   EXPECT_NE(child.output().find("sim.yaml:2"), std::string::npos) << child.output();
   EXPECT_NE(child.output().find("socketcand or socketcan"), std::string::npos) << child.output();
 }
+
+TEST(RigSim, SocketcanTransportWithoutKernelCanIsAClearError) {
+  const int probe = ::socket(PF_CAN, SOCK_RAW, 1 /* CAN_RAW */);
+  if (probe >= 0) {
+    ::close(probe);
+    GTEST_SKIP() << "this kernel has SocketCAN; the no-CAN error path cannot be shown here";
+  }
+  const auto dir = fresh_dir("socketcan");
+  {
+    std::ofstream out(dir / "sim.yaml");
+    out << "can:\n  transport: socketcan\n  interface: vcan0\n";
+  }
+  rig::test::Child child({RIG_SIM_BINARY, "--config", (dir / "sim.yaml").string(), "--modbus-port",
+                          "0", "--state-dir", dir.string()});
+  const auto status = child.wait_exit(10s);
+  ASSERT_TRUE(status.has_value());
+  EXPECT_EQ(*status, 1);
+  EXPECT_NE(child.output().find("no SocketCAN"), std::string::npos) << child.output();
+  EXPECT_FALSE(child.line_starting("rig-sim ready"));
+}
