@@ -72,6 +72,7 @@ Result<CandumpEntry> parse_candump_line(std::string_view line, std::size_t n) {
     if (c < '0' || c > '9') return fail("timestamp '" + std::string(stamp) + "' is not decimal");
     auto& v = i < dot ? secs : usecs;
     v = v * 10 + static_cast<std::uint64_t>(c - '0');
+    if (secs > 9'000'000'000ULL) return fail("timestamp beyond the year 2255");
   }
   if (secs > 9'000'000'000ULL) return fail("timestamp beyond the year 2255");
   e.time = TimePoint(std::chrono::duration_cast<TimePoint::duration>(
