@@ -52,6 +52,8 @@ namespace rig::daemon {
 template <class T>
 using Done = std::function<void(Result<T>)>;
 
+class DaemonRigOps;
+
 class Daemon {
  public:
   Daemon(boost::asio::io_context& io, RigConfig config);
@@ -74,6 +76,8 @@ class Daemon {
   void stop_table(std::string reason, Done<void> done);
   void power_cycle(procedure::Seconds off, procedure::Seconds boot_timeout, Done<void> done);
   ins::Ins& ins() { return *ins_; }
+  /// Reads the INS identity and keeps it (the session name uses its serial).
+  void read_identity(Done<ins::Identity> done);
 
   const math::TableGeometry& geometry() const { return geometry_; }
   const RigConfig& config() const { return config_; }
@@ -83,10 +87,12 @@ class Daemon {
   /// The `status` method's answer.
   nlohmann::json status_json() const;
 
-  /// Starts a procedure run (validated); returns {session, path} or the 1005 error.
-  Result<nlohmann::json> run_procedure(const std::string& path,
-                                       const procedure::Overrides& overrides);
+  /// Starts a run of a validated procedure on its own thread: creates the session, records
+  /// from now on, returns {session, path}. Errc::busy while another run is going.
+  Result<nlohmann::json> start_run(procedure::Procedure procedure, procedure::Overrides overrides);
   void abort_procedure(std::string reason);
+  /// The `procedure.status` method's answer.
+  nlohmann::json procedure_status() const;
   bool procedure_running() const { return run_ != nullptr; }
 
   /// Publishes an event to the API `events` stream and the running session.
@@ -95,10 +101,21 @@ class Daemon {
   // For DaemonRigOps.
   boost::asio::io_context& io() { return io_; }
   bool abort_requested() const { return abort_requested_.load(); }
+  /// Why the run was aborted (set before `abort_requested()` turns true, not changed after).
+  std::string abort_reason() const { return abort_reason_.empty() ? "aborted" : abort_reason_; }
   void progress(const procedure::Progress& progress);
 
  private:
-  struct Run;
+  struct Run {
+    procedure::Procedure procedure;
+    procedure::Overrides overrides;
+    std::shared_ptr<Session> session;
+    std::unique_ptr<DaemonRigOps> ops;
+    std::thread thread;
+    std::string step;
+    double fraction = 0;
+    std::vector<std::function<void()>> on_finished;
+  };
   void register_api();
   void connect_table();
   void connect_relay();

@@ -1,0 +1,799 @@
+#include "rig/daemon/daemon.hpp"
+
+#include <fmt/format.h>
+#include <grp.h>
+#include <pwd.h>
+#include <spdlog/spdlog.h>
+
+#include <boost/asio/post.hpp>
+#include <deque>
+
+#include "rig/api/server.hpp"
+#include "rig/base/version.hpp"
+#include "rig/daemon/devices.hpp"
+#include "rig/math/attitude.hpp"
+#include "rig/math/capture_stats.hpp"
+
+namespace rig::daemon {
+
+using json = nlohmann::json;
+using procedure::Seconds;
+
+namespace {
+
+Result<uid_t> lookup_uid(const std::string& name) {
+  if (auto* pw = ::getpwnam(name.c_str())) return pw->pw_uid;
+  return Error(Errc::not_found, "no user named '" + name + "'");
+}
+
+Result<gid_t> lookup_gid(const std::string& name) {
+  if (auto* gr = ::getgrnam(name.c_str())) return gr->gr_gid;
+  return Error(Errc::not_found, "no group named '" + name + "'");
+}
+
+std::chrono::milliseconds to_ms(Seconds s) {
+  return std::chrono::milliseconds(static_cast<long long>(s.count() * 1000.0));
+}
+
+json euler_json(const math::Euler& e) {
+  return {{"roll", e.roll_deg}, {"pitch", e.pitch_deg}, {"heading", e.heading_deg}};
+}
+
+const char* state_name(table::AxisState s) {
+  switch (s) {
+    case table::AxisState::disabled:
+      return "disabled";
+    case table::AxisState::holding:
+      return "holding";
+    case table::AxisState::moving:
+      return "moving";
+    case table::AxisState::in_position:
+      return "in_position";
+    case table::AxisState::rate:
+      return "rate";
+    case table::AxisState::fault:
+      return "fault";
+  }
+  return "?";
+}
+
+}  // namespace
+
+Daemon::Daemon(boost::asio::io_context& io, RigConfig config)
+    : io_(io),
+      config_(std::move(config)),
+      retry_timer_(io),
+      relay_poll_timer_(io),
+      table_stream_timer_(io) {
+  geometry_ = config_.geometry();
+  sensor_ = config_.sensor;
+}
+
+Daemon::~Daemon() {
+  if (run_ && run_->thread.joinable()) {
+    abort_requested_ = true;
+    run_->thread.join();
+  }
+}
+
+procedure::RigLimits Daemon::rig_limits() const {
+  procedure::RigLimits l;
+  l.geometry = geometry_;
+  l.max_speed_dps = 1e9;
+  l.max_accel_dps2 = 1e9;
+  for (int k = 0; k < 3; ++k) {
+    const auto& a = config_.limits.axes[k];
+    l.travel[k].min_deg = a.min_deg;
+    l.travel[k].max_deg = a.max_deg;
+    if (k == 1 && geometry_.axes == 2) continue;
+    l.max_speed_dps = std::min(l.max_speed_dps, a.max_rate_dps);
+    l.max_accel_dps2 = std::min(l.max_accel_dps2, a.max_accel_dps2);
+  }
+  l.misalignment_limit_deg = config_.limits.misalignment_limit_deg;
+  return l;
+}
+
+procedure::RunOptions Daemon::run_options() const {
+  procedure::RunOptions o;
+  o.sensor = sensor_;
+  o.misalignment_limit_deg = config_.limits.misalignment_limit_deg;
+  return o;
+}
+
+void Daemon::event(const std::string& kind, const std::string& message) {
+  json e = {
+      {"time", iso_time(std::chrono::system_clock::now())}, {"kind", kind}, {"message", message}};
+  spdlog::info("{}: {}", kind, message);
+  if (server_) server_->publish("events", e);
+  std::shared_ptr<Session> s;
+  {
+    std::lock_guard lock(recording_mutex_);
+    s = recording_;
+  }
+  if (s) s->append_event(e);
+}
+
+void Daemon::progress(const procedure::Progress& p) {
+  if (!run_) return;
+  run_->step = p.step;
+  run_->fraction = p.fraction;
+  if (server_)
+    server_->publish("progress", {{"session", run_->session->id()},
+                                  {"step", p.step},
+                                  {"fraction", p.fraction},
+                                  {"message", p.message}});
+}
+
+void Daemon::set_recording(std::shared_ptr<Session> session) {
+  std::lock_guard lock(recording_mutex_);
+  recording_ = std::move(session);
+}
+
+void Daemon::record_can(const can::Frame& frame, can::TimePoint t, can::Direction) {
+  std::lock_guard lock(recording_mutex_);
+  if (recording_) recording_->log("can.log").append(candump_line(frame, t, bus_->name()));
+}
+
+Result<void> Daemon::start() {
+  for (const auto& p : mark_interrupted_sessions(config_.sessions_dir))
+    spdlog::warn("session {} was left running by a daemon that stopped; marked interrupted",
+                 p.string());
+
+  auto sink = [this](const std::string& device, const modbus::Transaction& t) {
+    std::lock_guard lock(recording_mutex_);
+    if (recording_) recording_->log("modbus.log").append(modbus_log_line(device, t));
+  };
+  auto table = make_table(config_.table, sink);
+  if (!table) return table.error().context("loading the table profile");
+  geometry_.axes = (*table)->axis_count();
+  Supervisor::Options so;
+  so.watchdog = config_.table.watchdog;
+  so.heartbeat = config_.table.heartbeat;
+  so.poll = config_.table.poll;
+  so.limits = config_.limits;
+  supervisor_ = std::make_unique<Supervisor>(io_.get_executor(), std::move(*table), so);
+  supervisor_->add_event_listener([this](const SupervisorEvent& e) {
+    if (e.kind == SupervisorEvent::Kind::status) {
+      if (server_ && supervisor_->status()) {
+        json axes = json::array();
+        for (const auto& a : supervisor_->status()->axes)
+          axes.push_back({{"position_deg", a.position_deg},
+                          {"rate_dps", a.rate_dps},
+                          {"state", state_name(a.state)}});
+        server_->publish("table", {{"axes", axes},
+                                   {"drives_enabled", supervisor_->status()->drives_enabled},
+                                   {"interlock_closed", supervisor_->status()->interlock_closed}});
+      }
+      return;
+    }
+    const char* kind = "supervisor";
+    if (e.kind == SupervisorEvent::Kind::stop) kind = "supervisor_stop";
+    if (e.kind == SupervisorEvent::Kind::fault) kind = "table_fault";
+    if (e.kind == SupervisorEvent::Kind::link_lost) kind = "table_link_lost";
+    if (e.kind == SupervisorEvent::Kind::refused) kind = "supervisor_refused";
+    event(kind, e.message);
+  });
+
+  relay_ = make_relay(config_.relay, sink);
+  relay_worker_ = std::make_unique<ModbusWorker>(io_.get_executor(), "relay");
+
+  auto bus = make_bus(io_.get_executor(), config_.can);
+  if (!bus) return bus.error();
+  bus_ = std::move(*bus);
+  ins_ = make_ins(io_.get_executor(), *bus_, config_.ins);
+  bus_->add_listener(
+      [this](const can::Frame& f, can::TimePoint t, can::Direction d) { record_can(f, t, d); });
+  bus_->add_event_listener([this](const can::BusEvent& e) {
+    if (e.kind == can::BusEvent::Kind::link_down || e.kind == can::BusEvent::Kind::link_up)
+      event("can", e.message);
+  });
+  ins_->add_sample_listener([this](const ins::AttitudeSample& s) { on_sample(s); });
+  ins_->add_event_listener([this](const ins::InsEvent& e) { on_ins_event(e); });
+
+  api::ServerOptions ao;
+  ao.socket_path = config_.api.socket.string();
+  ao.socket_mode = static_cast<mode_t>(config_.api.mode);
+  ao.socket_group = config_.api.group;
+  for (const auto& user : config_.api.allowed_users) {
+    auto uid = lookup_uid(user);
+    if (!uid) return uid.error().context("api.allowed_users");
+    ao.allowed_uids.push_back(*uid);
+  }
+  for (const auto& group : config_.api.allowed_groups) {
+    auto gid = lookup_gid(group);
+    if (!gid) return gid.error().context("api.allowed_groups");
+    ao.allowed_gids.push_back(*gid);
+  }
+  server_ = std::make_unique<api::Server>(io_.get_executor(), ao);
+  register_api();
+  if (auto r = server_->start(); !r) return r;
+
+  bus_->open([this](Result<void> r) {
+    if (!r) {
+      event("can", "CAN bus not open yet: " + r.error().message());
+      return;
+    }
+    event("can", "CAN bus " + bus_->name() + " open");
+  });
+  ins_->start();
+  connect_table();
+  connect_relay();
+  return ok();
+}
+
+void Daemon::connect_table() {
+  if (shutting_down_) return;
+  supervisor_->start([this](Result<void> r) {
+    if (r || shutting_down_) return;
+    event("table", r.error().message() + "; retrying in 2 s");
+    retry_timer_.expires_after(std::chrono::seconds(2));
+    retry_timer_.async_wait([this](const boost::system::error_code& ec) {
+      if (!ec) connect_table();
+    });
+  });
+}
+
+void Daemon::connect_relay() {
+  if (shutting_down_) return;
+  auto* relay = relay_.get();
+  relay_worker_->run(
+      [relay]() -> Result<power::PowerStatus> {
+        if (auto r = relay->connect(); !r) return r.error();
+        return relay->read_status();
+      },
+      [this](Result<power::PowerStatus> r) {
+        if (shutting_down_) return;
+        if (r) {
+          relay_connected_ = true;
+          relay_state_ = DeviceState::active;
+          power_status_ = *r;
+          event("relay", "INS power relay connected");
+        } else {
+          relay_connected_ = false;
+          relay_state_ = DeviceState::inactive;
+        }
+        // Poll the relay every second; reconnect through the same path after a failure.
+        relay_poll_timer_.expires_after(std::chrono::seconds(1));
+        relay_poll_timer_.async_wait([this](const boost::system::error_code& ec) {
+          if (!ec) connect_relay();
+        });
+      });
+}
+
+void Daemon::on_sample(const ins::AttitudeSample& s) {
+  if (capture_) capture_->add(s);
+  if (settle_listener_) settle_listener_(s);
+  if (server_)
+    server_->publish("attitude", {{"time", iso_time(s.time)},
+                                  {"roll", s.roll_deg},
+                                  {"pitch", s.pitch_deg},
+                                  {"heading", s.heading_deg},
+                                  {"status", s.status},
+                                  {"counter", s.counter},
+                                  {"aligned", s.aligned()},
+                                  {"compensated", s.compensated()}});
+}
+
+void Daemon::on_ins_event(const ins::InsEvent& e) {
+  if (e.kind == ins::InsEvent::Kind::boot_up) ++boot_ups_;
+  if (e.kind != ins::InsEvent::Kind::sample_dropped) event("ins", e.message);
+  if (capture_) capture_->ins_event(e);
+}
+
+void Daemon::set_ins_power(bool on, Done<void> done) {
+  auto* relay = relay_.get();
+  relay_worker_->run(
+      [relay, on]() -> Result<power::PowerStatus> {
+        if (auto r = relay->set_power(on); !r) return r.error();
+        return relay->read_status();
+      },
+      [this, on, done = std::move(done)](Result<power::PowerStatus> r) {
+        if (!r) {
+          done(
+              r.error().context(on ? "switching the INS power on" : "switching the INS power off"));
+          return;
+        }
+        power_status_ = *r;
+        relay_connected_ = true;
+        relay_state_ = DeviceState::active;
+        event("power", on ? "INS power on" : "INS power off");
+        done(ok());
+      });
+}
+
+void Daemon::wait_ins(procedure::InsCondition condition, Seconds timeout, Done<void> done) {
+  struct Wait {
+    boost::asio::steady_timer timer;
+    std::chrono::steady_clock::time_point deadline, last_nmt{};
+    Done<void> done;
+    explicit Wait(boost::asio::io_context& io) : timer(io) {}
+  };
+  auto w = std::make_shared<Wait>(io_);
+  w->deadline = std::chrono::steady_clock::now() + to_ms(timeout);
+  w->done = std::move(done);
+  auto check = std::make_shared<std::function<void()>>();
+  *check = [this, w, condition, timeout, check]() {
+    using procedure::InsCondition;
+    auto state = ins_->node_state();
+    auto now = std::chrono::steady_clock::now();
+    bool met = false;
+    if (condition == InsCondition::booted)
+      met = state == ins::NodeState::pre_operational || state == ins::NodeState::operational;
+    else {
+      if (state == ins::NodeState::pre_operational && now - w->last_nmt > std::chrono::seconds(1)) {
+        ins_->nmt(ins::NmtCommand::start);
+        w->last_nmt = now;
+      }
+      if (condition == InsCondition::operational)
+        met = state == ins::NodeState::operational;
+      else {
+        auto s = ins_->latest_sample();
+        met = state == ins::NodeState::operational && s && s->aligned() &&
+              std::chrono::system_clock::now() - s->time < std::chrono::milliseconds(500);
+      }
+    }
+    if (met) {
+      (*check) = nullptr;
+      w->done(ok());
+      return;
+    }
+    if (abort_requested_) {
+      (*check) = nullptr;
+      w->done(Error(Errc::aborted, abort_reason_.empty() ? "aborted" : abort_reason_));
+      return;
+    }
+    if (now >= w->deadline) {
+      const char* what = condition == InsCondition::booted        ? "booted"
+                         : condition == InsCondition::operational ? "operational"
+                                                                  : "aligned";
+      std::string detail = "node state " + ins::describe(state);
+      if (auto s = ins_->latest_sample())
+        detail += fmt::format(", last status 0x{:02x}", static_cast<int>(s->status));
+      (*check) = nullptr;
+      w->done(Error(Errc::timeout, fmt::format("the INS was not {} within {:.0f} s ({}); is it "
+                                               "powered and on the bus?",
+                                               what, timeout.count(), detail)));
+      return;
+    }
+    w->timer.expires_after(std::chrono::milliseconds(50));
+    w->timer.async_wait([check](const boost::system::error_code& ec) {
+      if (!ec && *check) (*check)();
+    });
+  };
+  (*check)();
+}
+
+void Daemon::move_axes(const math::AxisAngles& axes, const procedure::MoveOptions& options,
+                       Done<void> done) {
+  if (!supervisor_->connected()) {
+    done(Error(Errc::unsafe, "the table is not connected: " + supervisor_->last_stop_reason()));
+    return;
+  }
+  table::MoveProfile profile{options.speed_dps.value_or(config_.table.speed_dps),
+                             options.accel_dps2.value_or(config_.table.accel_dps2)};
+  auto timeout = to_ms(options.timeout);
+  auto go = [this, axes, profile, timeout, done](Result<void> enabled) {
+    if (!enabled) {
+      done(enabled.error().context("enabling the drives"));
+      return;
+    }
+    if (abort_requested_) {
+      done(Error(Errc::aborted, abort_reason_));
+      return;
+    }
+    supervisor_->move_axes(axes, profile, timeout, done);
+  };
+  if (supervisor_->status() && supervisor_->status()->drives_enabled)
+    go(ok());
+  else
+    supervisor_->enable_drives(true, go);
+}
+
+void Daemon::settle(const procedure::SettleOptions& options, Done<procedure::SettleResult> done) {
+  struct Settle {
+    std::deque<std::pair<std::chrono::steady_clock::time_point, Eigen::Quaterniond>> window;
+    std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();
+    double last_spread = 0;
+    boost::asio::steady_timer timer;
+    Done<procedure::SettleResult> done;
+    explicit Settle(boost::asio::io_context& io) : timer(io) {}
+  };
+  if (settle_listener_) {
+    done(Error(Errc::busy, "another settle is in progress"));
+    return;
+  }
+  auto st = std::make_shared<Settle>(io_);
+  st->done = std::move(done);
+  auto window = std::chrono::duration_cast<std::chrono::steady_clock::duration>(options.window);
+  double spread = options.spread_deg;
+  auto finish = [this, st](Result<procedure::SettleResult> r) {
+    settle_listener_ = nullptr;
+    st->timer.cancel();
+    auto d = std::move(st->done);
+    if (d) d(std::move(r));
+  };
+  settle_listener_ = [st, window, spread, finish](const ins::AttitudeSample& s) {
+    auto now = std::chrono::steady_clock::now();
+    st->window.emplace_back(now, s.attitude);
+    while (!st->window.empty() && now - st->window.front().first > window)
+      st->window.pop_front();
+    if (now - st->started < window || st->window.size() < 2) return;
+    std::vector<Eigen::Quaterniond> qs;
+    for (auto& [t, q] : st->window)
+      qs.push_back(q);
+    auto stats = math::summarize(qs);
+    if (!stats) return;
+    st->last_spread = stats->max_deviation_deg;
+    if (stats->max_deviation_deg <= spread && s.aligned())
+      finish(procedure::SettleResult{Seconds(now - st->started), stats->max_deviation_deg});
+  };
+  auto deadline = std::chrono::steady_clock::now() + to_ms(options.timeout);
+  auto tick = std::make_shared<std::function<void()>>();
+  *tick = [this, st, deadline, spread, finish, tick, options]() {
+    if (!st->done) {
+      *tick = nullptr;
+      return;
+    }
+    if (abort_requested_) {
+      *tick = nullptr;
+      finish(Error(Errc::aborted, abort_reason_));
+      return;
+    }
+    if (std::chrono::steady_clock::now() >= deadline) {
+      *tick = nullptr;
+      finish(Error(
+          Errc::timeout,
+          fmt::format("the INS did not settle within {:.0f} s: spread {:.4f} deg over "
+                      "the last {:.1f} s, limit {:.4f} deg",
+                      options.timeout.count(), st->last_spread, options.window.count(), spread)));
+      return;
+    }
+    st->timer.expires_after(std::chrono::milliseconds(100));
+    st->timer.async_wait([tick](const boost::system::error_code& ec) {
+      if (!ec && *tick) (*tick)();
+    });
+  };
+  (*tick)();
+}
+
+void Daemon::capture(const procedure::CaptureOptions& options,
+                     Done<procedure::CaptureResult> done) {
+  if (capture_) {
+    done(Error(Errc::busy, "a capture is already running"));
+    return;
+  }
+  if (!supervisor_->status()) {
+    done(Error(Errc::unsafe, "no table status: the table is not connected"));
+    return;
+  }
+  auto status_at_start = *supervisor_->status();
+  std::shared_ptr<Session> session;
+  {
+    std::lock_guard lock(recording_mutex_);
+    session = recording_;
+  }
+  auto cap = std::make_shared<Capture>(io_.get_executor(), *ins_, session.get(), options);
+  cap->on_trip = [this](const std::string& why) { supervisor_->trip(why); };
+  capture_ = cap;
+  event("capture", "capture " + options.name + " started");
+  auto axes_of = [this](const table::TableStatus& s) {
+    math::AxisAngles a;
+    a.inner_deg = s.axes.at(0).position_deg;
+    if (s.axes.size() == 3) {
+      a.middle_deg = s.axes[1].position_deg;
+      a.outer_deg = s.axes[2].position_deg;
+    } else {
+      a.outer_deg = s.axes.at(1).position_deg;
+    }
+    (void)this;
+    return a;
+  };
+  cap->start([this, options, session, status_at_start, axes_of,
+              done = std::move(done)](Result<Capture::Outcome> r) {
+    capture_.reset();
+    if (!r) {
+      event("capture", r.error().message());
+      done(r.error());
+      return;
+    }
+    procedure::CaptureResult c;
+    c.name = options.name;
+    c.mean = r->stats.mean;
+    c.spread_deg = r->stats.max_deviation_deg;
+    c.std_deg = r->stats.std_deg;
+    c.samples = r->stats.count;
+    c.lost = r->lost;
+    c.compensated = r->compensated;
+    c.axes = axes_of(status_at_start);
+    c.pose = math::housing_attitude(geometry_, c.axes);
+    c.started = r->started;
+    c.finished = r->finished;
+    if (supervisor_->status()) {
+      auto end = axes_of(*supervisor_->status());
+      double moved = std::max({std::abs(math::angle_difference(end.inner_deg, c.axes.inner_deg)),
+                               std::abs(math::angle_difference(end.middle_deg, c.axes.middle_deg)),
+                               std::abs(math::angle_difference(end.outer_deg, c.axes.outer_deg))});
+      if (moved > 0.01) {
+        done(Error(Errc::device_fault,
+                   fmt::format("capture {}: the table moved {:.3f} deg during the capture",
+                               options.name, moved)));
+        return;
+      }
+    }
+    if (session) {
+      json j = procedure::to_json(c);
+      j["window"] = {{"started", iso_time(c.started)}, {"finished", iso_time(c.finished)}};
+      if (auto w = session->write_json("captures/" + options.name + ".json", j); !w) {
+        done(w.error().context("writing the capture to the session"));
+        return;
+      }
+    }
+    event("capture", fmt::format("capture {} done: {} samples, spread {:.4f} deg", c.name,
+                                 c.samples, c.spread_deg));
+    done(std::move(c));
+  });
+}
+
+void Daemon::read_identity(Done<ins::Identity> done) {
+  ins_->read_identity([this, done = std::move(done)](Result<ins::Identity> id) {
+    if (id) identity_ = *id;
+    done(std::move(id));
+  });
+}
+
+void Daemon::stop_table(std::string reason, Done<void> done) {
+  if (!supervisor_) {
+    done(ok());
+    return;
+  }
+  supervisor_->stop(std::move(reason), std::move(done));
+}
+
+void Daemon::power_cycle(Seconds off, Seconds boot_timeout, Done<void> done) {
+  set_ins_power(false, [this, off, boot_timeout, done](Result<void> r) {
+    if (!r) {
+      done(r);
+      return;
+    }
+    auto timer = std::make_shared<boost::asio::steady_timer>(io_, to_ms(off));
+    timer->async_wait([this, timer, boot_timeout, done](const boost::system::error_code&) {
+      if (abort_requested_) {
+        done(Error(Errc::aborted, abort_reason_));
+        return;
+      }
+      auto boots_before = boot_ups_;
+      set_ins_power(true, [this, boots_before, boot_timeout, done](Result<void> r) {
+        if (!r) {
+          done(r);
+          return;
+        }
+        auto deadline = std::chrono::steady_clock::now() + to_ms(boot_timeout);
+        auto poll = std::make_shared<boost::asio::steady_timer>(io_);
+        auto check = std::make_shared<std::function<void()>>();
+        *check = [this, poll, check, boots_before, deadline, boot_timeout, done]() {
+          if (boot_ups_ > boots_before) {
+            *check = nullptr;
+            done(ok());
+          } else if (abort_requested_) {
+            *check = nullptr;
+            done(Error(Errc::aborted, abort_reason_));
+          } else if (std::chrono::steady_clock::now() > deadline) {
+            *check = nullptr;
+            done(Error(Errc::timeout,
+                       fmt::format("no boot-up from the INS within {:.0f} s after power on",
+                                   boot_timeout.count())));
+          } else {
+            poll->expires_after(std::chrono::milliseconds(20));
+            poll->async_wait([check](const boost::system::error_code& ec) {
+              if (!ec && *check) (*check)();
+            });
+          }
+        };
+        (*check)();
+      });
+    });
+  });
+}
+
+json Daemon::status_json() const {
+  json table = {{"connected", supervisor_ && supervisor_->connected()},
+                {"state", supervisor_ ? to_string(supervisor_->state()) : "configured"}};
+  if (supervisor_ && supervisor_->status()) {
+    const auto& s = *supervisor_->status();
+    json axes = json::array();
+    for (const auto& a : s.axes)
+      axes.push_back({{"position_deg", a.position_deg},
+                      {"rate_dps", a.rate_dps},
+                      {"state", state_name(a.state)},
+                      {"fault", table::describe(a.fault)}});
+    table["axes"] = axes;
+    table["interlock_closed"] = s.interlock_closed;
+    table["estop_ok"] = s.estop_ok;
+    table["drives_enabled"] = s.drives_enabled;
+    table["remote"] = s.remote;
+    table["fault"] = s.fault;
+  }
+  json ins = {{"node_state", ins_ ? ins::describe(ins_->node_state()) : "unknown"}};
+  if (ins_) {
+    auto s = ins_->latest_sample();
+    ins["aligned"] = s && s->aligned();
+    ins["compensated"] = s && s->compensated();
+    ins["last_sample_age_s"] =
+        s ? json(std::chrono::duration<double>(std::chrono::system_clock::now() - s->time).count())
+          : json(nullptr);
+    ins["attitude_deg"] =
+        s ? json{{"roll", s->roll_deg}, {"pitch", s->pitch_deg}, {"heading", s->heading_deg}}
+          : json(nullptr);
+    auto c = ins_->counters();
+    ins["counters"] = {{"samples", c.samples},           {"samples_dropped", c.samples_dropped},
+                       {"counter_gaps", c.counter_gaps}, {"heartbeats", c.heartbeats},
+                       {"boot_ups", c.boot_ups},         {"emcy", c.emcy},
+                       {"sdo_timeouts", c.sdo_timeouts}, {"sdo_aborts", c.sdo_aborts}};
+    ins["can"] = {{"bus", bus_->name()}, {"open", bus_->is_open()}};
+  }
+  json power = {{"connected", relay_connected_}, {"state", to_string(relay_state_)}};
+  if (power_status_) {
+    power["on"] = power_status_->on;
+    power["power_good"] = power_status_->power_good;
+    power["load_current_ma"] = power_status_->load_current_ma;
+  }
+  json supervisor = {{"motion_allowed", supervisor_ && supervisor_->motion_allowed()},
+                     {"refusal", supervisor_ ? supervisor_->motion_refusal() : "not started"},
+                     {"last_stop_reason", supervisor_ && !supervisor_->last_stop_reason().empty()
+                                              ? json(supervisor_->last_stop_reason())
+                                              : json(nullptr)}};
+  json proc = nullptr;
+  if (run_)
+    proc = {{"running", true},
+            {"name", run_->procedure.name},
+            {"session", run_->session->path().string()},
+            {"step", run_->step},
+            {"progress", run_->fraction}};
+  json owner = nullptr;
+  if (server_ && server_->ownership().owner()) owner = server_->ownership().to_json();
+  return {{"version", std::string(rig::version())},
+          {"table", table},
+          {"ins", ins},
+          {"power", power},
+          {"supervisor", supervisor},
+          {"procedure", proc},
+          {"owner", owner}};
+}
+
+Result<json> Daemon::start_run(procedure::Procedure procedure, procedure::Overrides overrides) {
+  if (run_) return Error(Errc::busy, "procedure " + run_->procedure.name + " is running");
+  if (shutting_down_) return Error(Errc::busy, "the daemon is shutting down");
+  std::string tag;
+  if (identity_ && identity_->serial != 0)
+    tag = std::to_string(identity_->serial);
+  else
+    tag = fmt::format("{:03d}", list_sessions(config_.sessions_dir).size() + 1);
+  auto created =
+      Session::create(config_.sessions_dir, procedure.name, tag, std::chrono::system_clock::now());
+  if (!created) return created.error();
+  std::shared_ptr<Session> session = std::move(*created);
+  json set = json::object();
+  for (const auto& [k, v] : overrides)
+    set[k] = v;
+  for (auto r : {session->write_file("procedure.yaml", procedure.source_text),
+                 session->write_file("config.yaml", config_.text),
+                 session->write_file("version.txt", std::string(rig::version()) + "\n"),
+                 session->write_json("parameters.json", {{"overrides", set},
+                                                         {"values", procedure.parameter_values()},
+                                                         {"procedure_file", procedure.file},
+                                                         {"config_file", config_.file.string()}})})
+    if (!r) return r.error().context("writing session " + session->path().string());
+
+  abort_requested_ = false;
+  abort_reason_.clear();
+  run_ = std::make_unique<Run>();
+  run_->procedure = std::move(procedure);
+  run_->overrides = std::move(overrides);
+  run_->session = session;
+  run_->ops = std::make_unique<DaemonRigOps>(*this);
+  set_recording(session);
+  event("procedure_started", run_->procedure.name + " in session " + session->id());
+
+  auto options = run_options();
+  options.on_step = [this](const procedure::StepRecord& step) {
+    std::string text = fmt::format("{} {}: {}{}", procedure::to_string(step.phase), step.name,
+                                   procedure::to_string(step.outcome),
+                                   step.message.empty() ? "" : " (" + step.message + ")");
+    boost::asio::post(io_, [this, text] { event("step", text); });
+  };
+  Run* run = run_.get();
+  run_->thread = std::thread([this, run, options] {
+    auto record = procedure::run_procedure(run->procedure, *run->ops, options);
+    boost::asio::post(
+        io_, [this, record = std::move(record)]() mutable { on_run_finished(std::move(record)); });
+  });
+  return json{{"session", session->id()}, {"path", session->path().string()}};
+}
+
+void Daemon::on_run_finished(procedure::RunRecord record) {
+  if (!run_) return;
+  if (run_->thread.joinable()) run_->thread.join();
+  if (record.outcome == procedure::Outcome::aborted && !abort_reason_.empty())
+    record.reason = abort_reason_;
+  auto session = run_->session;
+  json result = procedure::to_result_json(record);
+  result["session"] = session->id();
+  auto w1 = session->write_json("result.json", result);
+  auto w2 = session->write_file("report.md", procedure::to_report_markdown(record));
+  std::string outcome(procedure::to_string(record.outcome));
+  event("procedure_finished", run_->procedure.name + ": " + outcome +
+                                  (record.reason.empty() ? "" : " (" + record.reason + ")"));
+  set_recording(nullptr);
+  auto finished = session->finish();
+  if (!w1 || !w2 || !finished) {
+    std::string why = !w1   ? w1.error().message()
+                      : !w2 ? w2.error().message()
+                            : finished.error().message();
+    spdlog::error("session {} is incomplete: {}", session->path().string(), why);
+    event("session_error", why);
+  }
+  last_run_ = {{"running", false},         {"name", run_->procedure.name},
+               {"session", session->id()}, {"path", session->path().string()},
+               {"step", run_->step},       {"outcome", outcome},
+               {"reason", record.reason}};
+  auto callbacks = std::move(run_->on_finished);
+  run_.reset();
+  for (auto& c : callbacks)
+    c();
+}
+
+void Daemon::abort_procedure(std::string reason) {
+  if (!run_) return;
+  if (!abort_requested_) {
+    abort_reason_ = reason;
+    abort_requested_ = true;
+  }
+  event("abort", "procedure " + run_->procedure.name + " aborted: " + reason);
+  if (capture_) capture_->abort(reason);
+  if (supervisor_) supervisor_->stop(reason, [](Result<void>) {});
+}
+
+json Daemon::procedure_status() const {
+  if (run_)
+    return {{"running", true},
+            {"name", run_->procedure.name},
+            {"session", run_->session->id()},
+            {"path", run_->session->path().string()},
+            {"step", run_->step},
+            {"progress", run_->fraction}};
+  if (!last_run_.is_null()) return last_run_;
+  return {{"running", false}};
+}
+
+void Daemon::shutdown(std::string reason, std::function<void()> done) {
+  if (shutting_down_) return;
+  shutting_down_ = true;
+  event("shutdown", "daemon stopping: " + reason);
+  auto close_all = [this, reason, done]() {
+    retry_timer_.cancel();
+    relay_poll_timer_.cancel();
+    auto rest = [this, done]() {
+      if (ins_) ins_->stop();
+      if (bus_) bus_->close();
+      if (relay_worker_) {
+        auto* relay = relay_.get();
+        relay_worker_->post([relay] { relay->disconnect(); });
+        relay_worker_->drain_and_shutdown();
+      }
+      if (server_) server_->stop();
+      done();
+    };
+    if (supervisor_)
+      supervisor_->shutdown(reason, rest);
+    else
+      rest();
+  };
+  if (run_) {
+    run_->on_finished.push_back(close_all);
+    abort_procedure(reason);
+  } else {
+    close_all();
+  }
+}
+
+}  // namespace rig::daemon

@@ -1,0 +1,126 @@
+#include <fmt/format.h>
+
+#include <boost/asio/post.hpp>
+#include <future>
+
+#include "rig/daemon/daemon.hpp"
+#include "rig/math/attitude.hpp"
+
+namespace rig::daemon {
+
+using procedure::Seconds;
+
+template <class T>
+Result<T> DaemonRigOps::call(std::function<void(Done<T>)> start, Seconds deadline, bool abortable) {
+  auto promise = std::make_shared<std::promise<Result<T>>>();
+  auto once = std::make_shared<std::atomic<bool>>(false);
+  auto future = promise->get_future();
+  boost::asio::post(daemon_.io(), [start = std::move(start), promise, once] {
+    start([promise, once](Result<T> r) {
+      if (!once->exchange(true)) promise->set_value(std::move(r));
+    });
+  });
+  using clock = std::chrono::steady_clock;
+  auto limit = clock::now() + std::chrono::duration_cast<clock::duration>(deadline) +
+               std::chrono::seconds(5);
+  std::optional<clock::time_point> aborted_at;
+  for (;;) {
+    if (future.wait_for(std::chrono::milliseconds(20)) == std::future_status::ready)
+      return future.get();
+    auto now = clock::now();
+    if (abortable && daemon_.abort_requested()) {
+      // Give the loop a moment to end the operation with its own reason (the supervisor's).
+      if (!aborted_at) aborted_at = now;
+      if (now - *aborted_at > std::chrono::seconds(2))
+        return Error(Errc::aborted, daemon_.abort_reason());
+    }
+    if (now > limit)
+      return Error(Errc::timeout, fmt::format("the daemon did not answer within {:.0f} s",
+                                              std::chrono::duration<double>(deadline).count() + 5));
+  }
+}
+
+Result<void> DaemonRigOps::set_ins_power(bool on) {
+  return call<void>([this, on](Done<void> d) { daemon_.set_ins_power(on, std::move(d)); },
+                    Seconds(10), false);
+}
+
+Result<void> DaemonRigOps::wait_ins(procedure::InsCondition condition, Seconds timeout) {
+  return call<void>(
+      [this, condition, timeout](Done<void> d) { daemon_.wait_ins(condition, timeout, d); },
+      timeout);
+}
+
+Result<void> DaemonRigOps::move_pose(const math::Euler& pose,
+                                     const procedure::MoveOptions& options) {
+  auto axes = math::axes_for_housing_attitude(daemon_.geometry(), math::dcm_from_euler(pose));
+  if (!axes) return Error(Errc::unsafe, axes.error().message());
+  return move_axes(*axes, options);
+}
+
+Result<void> DaemonRigOps::move_axes(const math::AxisAngles& axes,
+                                     const procedure::MoveOptions& options) {
+  if (daemon_.abort_requested()) return Error(Errc::aborted, daemon_.abort_reason());
+  return call<void>([this, axes, options](Done<void> d) { daemon_.move_axes(axes, options, d); },
+                    options.timeout);
+}
+
+Result<procedure::SettleResult> DaemonRigOps::settle(const procedure::SettleOptions& options) {
+  return call<procedure::SettleResult>(
+      [this, options](Done<procedure::SettleResult> d) { daemon_.settle(options, d); },
+      options.timeout);
+}
+
+Result<procedure::CaptureResult> DaemonRigOps::capture(const procedure::CaptureOptions& options) {
+  if (daemon_.abort_requested()) return Error(Errc::aborted, daemon_.abort_reason());
+  return call<procedure::CaptureResult>(
+      [this, options](Done<procedure::CaptureResult> d) { daemon_.capture(options, d); },
+      options.duration + options.stale_after);
+}
+
+Result<void> DaemonRigOps::stop_table() {
+  std::string reason = daemon_.abort_requested() ? daemon_.abort_reason() : "end of procedure";
+  return call<void>([this, reason](Done<void> d) { daemon_.stop_table(reason, d); }, Seconds(10),
+                    false);
+}
+
+Result<ins::Identity> DaemonRigOps::ins_identity() {
+  return call<ins::Identity>([this](Done<ins::Identity> d) { daemon_.read_identity(d); },
+                             Seconds(5));
+}
+
+Result<ins::ParameterSet> DaemonRigOps::read_pending() {
+  return call<ins::ParameterSet>(
+      [this](Done<ins::ParameterSet> d) { daemon_.ins().read_pending(d); }, Seconds(5));
+}
+
+Result<ins::ParameterSet> DaemonRigOps::read_active() {
+  return call<ins::ParameterSet>(
+      [this](Done<ins::ParameterSet> d) { daemon_.ins().read_active(d); }, Seconds(5));
+}
+
+Result<std::uint32_t> DaemonRigOps::read_stored_crc() {
+  return call<std::uint32_t>([this](Done<std::uint32_t> d) { daemon_.ins().read_stored_crc(d); },
+                             Seconds(5));
+}
+
+Result<void> DaemonRigOps::write_misalignment(const ins::ParameterSet& set) {
+  return call<void>([this, set](Done<void> d) { daemon_.ins().write_misalignment(set, d); },
+                    Seconds(10));
+}
+
+Result<void> DaemonRigOps::store_parameters() {
+  return call<void>([this](Done<void> d) { daemon_.ins().store(d); }, Seconds(10));
+}
+
+Result<void> DaemonRigOps::power_cycle(Seconds off_time, Seconds boot_timeout) {
+  return call<void>([this, off_time, boot_timeout](
+                        Done<void> d) { daemon_.power_cycle(off_time, boot_timeout, d); },
+                    off_time + boot_timeout + Seconds(10));
+}
+
+void DaemonRigOps::report_progress(const procedure::Progress& progress) {
+  boost::asio::post(daemon_.io(), [this, progress] { daemon_.progress(progress); });
+}
+
+}  // namespace rig::daemon
