@@ -140,6 +140,8 @@ class Session : public std::enable_shared_from_this<Session> {
 
   void enqueue(std::string text) {
     if (stopped_) return;
+    // A client that sends and never reads cannot make the server buffer without bound.
+    if (queue_.size() >= config_.max_queue + 64) return stop();
     queue_.push_back(std::move(text));
     if (!writing_) write_next();
   }

@@ -18,7 +18,8 @@
 // is whitespace between elements for the grammar, and it keeps python-can 4.1's receive buffer
 // (which drops one character after the last complete element) from eating the next '<'.
 // Per client at most `max_queue` elements wait for the socket; more frames are dropped and
-// counted (`stats().dropped_frames`).
+// counted (`stats().dropped_frames`); a client that lets replies pile up beyond that (it sends
+// but never reads) is disconnected.
 //
 // Worked example:
 //

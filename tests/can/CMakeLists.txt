@@ -22,3 +22,7 @@ gtest_discover_tests(test_socketcan_bus DISCOVERY_TIMEOUT 30)
 add_executable(test_candump_log test_candump_log.cpp)
 target_link_libraries(test_candump_log PRIVATE rig::can rig::sim_can GTest::gtest_main)
 gtest_discover_tests(test_candump_log DISCOVERY_TIMEOUT 30)
+
+add_executable(test_socketcand_server test_socketcand_server.cpp)
+target_link_libraries(test_socketcand_server PRIVATE rig::sim_can GTest::gtest_main)
+gtest_discover_tests(test_socketcand_server DISCOVERY_TIMEOUT 30)
