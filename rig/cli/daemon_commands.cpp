@@ -399,6 +399,15 @@ int run_procedure(const Options& o, const std::string& file, const std::vector<s
     bool running = field(*st, "running") == true;
     std::string st_session = text(field(*st, "session"));
     if (running || (st_session != "-" && st_session != session)) continue;
+    for (;;) {  // what came before the outcome is printed before it
+      auto late = c->next_notification(0ms);
+      if (!late || !*late) break;
+      if (o.json)
+        std::cout << json{{"method", (*late)->method}, {"params", (*late)->params}}.dump()
+                  << std::endl;
+      else
+        std::cout << "  " << notification_line(**late) << std::endl;
+    }
     std::string outcome = text(field(*st, "outcome"));
     json final{{"session", session}, {"path", session_path}, {"outcome", outcome}};
     if (!field(*st, "reason").is_null()) final["reason"] = field(*st, "reason");
@@ -517,8 +526,9 @@ int validate(const Options& o, const std::string& file, const std::vector<std::s
 
 /// Adds --socket, --json and --timeout to a subcommand.
 void common(CLI::App* sub, const std::shared_ptr<Options>& o) {
-  sub->add_option("--socket", o->socket, "rigd's control socket (env RIGD_SOCKET)")
-      ->envname("RIGD_SOCKET");
+  sub->add_option("--socket", o->socket,
+                  "rigd's control socket (default: $RIGD_SOCKET, else "
+                  "/run/rig/rigd.sock)");
   sub->add_flag("--json", o->json, "print the result as JSON (one object) for scripts");
   sub->add_option("--timeout", o->timeout_s, "seconds to wait for the answer")
       ->check(CLI::PositiveNumber);
@@ -805,9 +815,9 @@ void add_daemon_commands(CLI::App& app, CommandStatus& status) {
       });
     });
     sub->footer("Examples:\n  rigctl sessions\n  rigctl sessions show ID");
-    on_run(sub, [sub, o, print_list] {
-      if (!sub->get_subcommands().empty()) return static_cast<int>(kOk);
-      return call_and_print(*o, "sessions.list", json::object(), 30, print_list);
+    sub->callback([sub, o, print_list] {  // `rigctl sessions` alone lists them
+      if (sub->get_subcommands().empty())
+        o->status->exit_code = call_and_print(*o, "sessions.list", json::object(), 30, print_list);
     });
   }
 
@@ -816,8 +826,8 @@ void add_daemon_commands(CLI::App& app, CommandStatus& status) {
     auto* sub = app.add_subcommand("watch", "Print the daemon's streams live until Ctrl-C");
     common(sub, o);
     auto streams = std::make_shared<std::string>("attitude,table,events,progress");
-    sub->add_option("--streams", *streams, "comma-separated: attitude, table, events, progress",
-                    true);
+    sub->add_option("--streams", *streams, "comma-separated: attitude, table, events, progress")
+        ->capture_default_str();
     sub->footer(
         "With --json: one JSON object per line ({method, params}).\n"
         "Examples:\n  rigctl watch\n  rigctl watch --streams attitude\n"

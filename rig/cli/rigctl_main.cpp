@@ -7,6 +7,7 @@
 
 #include "rig/base/version.hpp"
 #include "rig/cli/command_status.hpp"
+#include "rig/cli/daemon_commands.hpp"
 #include "rig/cli/offline_commands.hpp"
 
 int main(int argc, char** argv) {
@@ -15,6 +16,7 @@ int main(int argc, char** argv) {
     app.set_version_flag("--version", std::string(rig::version()));
     rig::cli::CommandStatus status;
     rig::cli::add_offline_commands(app, status);
+    rig::cli::add_daemon_commands(app, status);
     try {
       app.parse(argc, argv);
     } catch (const CLI::Success& e) {

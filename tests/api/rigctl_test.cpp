@@ -1,0 +1,419 @@
+// rigctl's daemon commands against a small control-API server in this process.
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <boost/asio/post.hpp>
+#include <cstring>
+#include <fstream>
+#include <mutex>
+
+#include "api_test_support.hpp"
+
+#ifndef RIGCTL_PATH
+#error "RIGCTL_PATH must name the rigctl binary"
+#endif
+
+namespace rig::api::test {
+namespace {
+
+/// rigctl as a child process with its stdout and stderr captured; every wait has a deadline.
+class Rigctl {
+ public:
+  explicit Rigctl(std::vector<std::string> args, std::vector<std::string> env = {}) {
+    int out[2], err[2];
+    EXPECT_EQ(::pipe2(out, O_CLOEXEC), 0);
+    EXPECT_EQ(::pipe2(err, O_CLOEXEC), 0);
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      ::dup2(out[1], 1);
+      ::dup2(err[1], 2);
+      ::unsetenv("RIGD_SOCKET");
+      for (auto& e : env)
+        ::putenv(e.data());
+      std::vector<char*> argv{const_cast<char*>(RIGCTL_PATH)};
+      for (auto& a : args)
+        argv.push_back(a.data());
+      argv.push_back(nullptr);
+      ::execv(RIGCTL_PATH, argv.data());
+      ::_exit(127);
+    }
+    ::close(out[1]);
+    ::close(err[1]);
+    out_fd_ = out[0];
+    err_fd_ = err[0];
+  }
+  ~Rigctl() {
+    if (pid_ > 0 && !exited_) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+    }
+    if (out_fd_ >= 0) ::close(out_fd_);
+    if (err_fd_ >= 0) ::close(err_fd_);
+  }
+
+  /// Reads output until `done()` holds or both pipes closed; false on the deadline.
+  bool read_until(const std::function<bool()>& done, std::chrono::milliseconds deadline = 20s) {
+    auto end = std::chrono::steady_clock::now() + deadline;
+    while (!done()) {
+      if (out_fd_ < 0 && err_fd_ < 0) return done();
+      auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          end - std::chrono::steady_clock::now());
+      if (left.count() <= 0) return false;
+      pollfd p[2] = {{out_fd_, POLLIN, 0}, {err_fd_, POLLIN, 0}};
+      if (::poll(p, 2, static_cast<int>(left.count())) <= 0) continue;
+      drain(p[0], out_fd_, out);
+      drain(p[1], err_fd_, err);
+    }
+    return true;
+  }
+
+  /// Waits for the exit (reading all output); returns the exit code, -1 on the deadline.
+  int wait(std::chrono::milliseconds deadline = 20s) {
+    if (!read_until([] { return false; }, deadline) && (out_fd_ >= 0 || err_fd_ >= 0)) return -1;
+    int status = 0;
+    ::waitpid(pid_, &status, 0);
+    exited_ = true;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  }
+
+  void signal(int sig) { ::kill(pid_, sig); }
+
+  std::string out, err;
+
+ private:
+  static void drain(const pollfd& p, int& fd, std::string& into) {
+    if (fd < 0 || !(p.revents & (POLLIN | POLLHUP | POLLERR))) return;
+    char buf[4096];
+    ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n > 0) {
+      into.append(buf, static_cast<std::size_t>(n));
+    } else {
+      ::close(fd);
+      fd = -1;
+    }
+  }
+
+  pid_t pid_ = -1;
+  int out_fd_ = -1, err_fd_ = -1;
+  bool exited_ = false;
+};
+
+struct Result3 {
+  int code;
+  std::string out, err;
+};
+
+Result3 rigctl(std::vector<std::string> args, std::vector<std::string> env = {}) {
+  Rigctl r(std::move(args), std::move(env));
+  int code = r.wait();
+  return {code, r.out, r.err};
+}
+
+json status_answer() {
+  return json{
+      {"version", "9.9.9-test"},
+      {"table",
+       {{"connected", true},
+        {"axes",
+         {{{"position_deg", 90.0}, {"rate_dps", 0.0}, {"state", "in_position"}, {"fault", 0}},
+          {{"position_deg", 0.0}, {"rate_dps", 0.0}, {"state", "holding"}, {"fault", 0}},
+          {{"position_deg", -45.5}, {"rate_dps", 0.0}, {"state", "holding"}, {"fault", 0}}}},
+        {"interlock_closed", true},
+        {"estop_ok", true},
+        {"drives_enabled", true},
+        {"remote", true},
+        {"fault", nullptr}}},
+      {"ins",
+       {{"node_state", "operational"},
+        {"aligned", true},
+        {"compensated", false},
+        {"last_sample_age_s", 0.01},
+        {"attitude_deg", {{"roll", 0.125}, {"pitch", -0.25}, {"heading", 123.5}}}}},
+      {"power", {{"on", true}, {"power_good", true}, {"load_current_ma", 420}}},
+      {"supervisor", {{"motion_allowed", true}, {"last_stop_reason", nullptr}}},
+      {"procedure", nullptr},
+      {"owner", nullptr}};
+}
+
+/// The methods rigctl needs, with a procedure run that reports progress and then finishes with
+/// the outcome given as --set outcome=...
+class FakeRig {
+ public:
+  FakeRig()
+      : ts_({}, [this](Server& s) {
+          s.add_stream("progress");
+          s.add_stream("events");
+          s.add_stream("attitude");
+          s.register_call("status", [&s](const json&, const ClientInfo&) -> Result<json> {
+            auto st = status_answer();
+            st["owner"] = s.ownership().to_json();
+            return st;
+          });
+          s.register_motion_call("capture", [](const json& p, const ClientInfo&) -> Result<json> {
+            auto d = require_number(p, "duration_s", {.min = 0.1, .max = 3600});
+            if (!d) return d.error();
+            return json{{"name", p.value("name", "capture-1")},
+                        {"mean_deg", {{"roll", 0.5}, {"pitch", -0.25}, {"heading", 10.0}}},
+                        {"quaternion", {1, 0, 0, 0}},
+                        {"spread_deg", 0.002},
+                        {"std_deg", {{"roll", 0.001}, {"pitch", 0.001}, {"yaw", 0.003}}},
+                        {"samples", static_cast<int>(*d * 100)},
+                        {"lost", 0}};
+          });
+          s.register_motion_call(
+              "table.move", [](const json& p, const ClientInfo&) -> Result<json> {
+                if (!p.contains("pose") && !p.contains("axes"))
+                  return bad_params("give 'pose' or 'axes'");
+                return json{{"axes", {{"inner", 180.0}, {"middle", 0.0}, {"outer", 0.0}}}};
+              });
+          s.register_motion_method("procedure.run", [this, &s](const json& p, const ClientInfo&,
+                                                               Reply reply) {
+            auto path = require_string(p, "path");
+            if (!path) return reply.fail(path.error());
+            if (path->find("invalid") != std::string::npos)
+              return reply.fail(RpcError{
+                  1005,
+                  "procedure invalid: 1 problem",
+                  {{"errors",
+                    {{{"file", *path}, {"line", 3}, {"message", "unknown step 'fly'"}}}}}});
+            std::string outcome = p.contains("set") ? p["set"].value("outcome", "pass") : "pass";
+            {
+              std::lock_guard lock(mutex_);
+              ran_path_ = *path;
+              status_ = {
+                  {"running", true}, {"name", "fake"}, {"session", "S1"}, {"step", "main/1"}};
+            }
+            reply.result({{"session", "S1"}, {"path", "/var/lib/rig/sessions/S1"}});
+            boost::asio::post(ts_.loop().io(), [this, &s, outcome] {
+              s.publish("progress", {{"session", "S1"},
+                                     {"step", "main/1 capture level"},
+                                     {"fraction", 0.5},
+                                     {"message", "capturing"}});
+              s.publish("events", {{"time", "12:00:00"},
+                                   {"kind", "procedure_finished"},
+                                   {"message", "fake finished: " + outcome}});
+              std::lock_guard lock(mutex_);
+              status_ = {{"running", false}, {"name", "fake"},     {"session", "S1"},
+                         {"step", nullptr},  {"outcome", outcome}, {"reason", "as asked"}};
+            });
+          });
+          s.register_call("procedure.status",
+                          [this](const json&, const ClientInfo&) -> Result<json> {
+                            std::lock_guard lock(mutex_);
+                            return status_;
+                          });
+          s.register_call("sessions.list", [](const json&, const ClientInfo&) -> Result<json> {
+            return json{{"sessions",
+                         {{{"id", "S1"},
+                           {"path", "/var/lib/rig/sessions/S1"},
+                           {"procedure", "fake"},
+                           {"outcome", "pass"},
+                           {"started", "2026-12-13T01:00:00Z"}}}}};
+          });
+          s.register_call("sessions.show", [](const json& p, const ClientInfo&) -> Result<json> {
+            if (p.value("id", "") != "S1")
+              return Error(Errc::not_found, "no session '" + p.value("id", "") + "'");
+            return json{{"procedure", "fake"}, {"outcome", "pass"}};
+          });
+        }) {}
+
+  std::string socket() const { return ts_.path(); }
+  TestServer& server() { return ts_; }
+  std::string ran_path() {
+    std::lock_guard lock(mutex_);
+    return ran_path_;
+  }
+
+ private:
+  std::mutex mutex_;
+  json status_ = {{"running", false}, {"session", nullptr}};
+  std::string ran_path_;
+  TestServer ts_;
+};
+
+TEST(Rigctl, StatusHumanAndJson) {
+  FakeRig rig;
+  auto human = rigctl({"status", "--socket", rig.socket()});
+  EXPECT_EQ(human.code, 0) << human.err;
+  EXPECT_NE(human.out.find("rigd 9.9.9-test"), std::string::npos) << human.out;
+  EXPECT_NE(human.out.find("inner       90.000 deg"), std::string::npos) << human.out;
+  EXPECT_NE(human.out.find("attitude roll 0.125  pitch -0.250  heading 123.500 deg"),
+            std::string::npos)
+      << human.out;
+  EXPECT_NE(human.out.find("motion     free"), std::string::npos) << human.out;
+
+  auto js = rigctl({"--socket", rig.socket(), "status", "--json"});
+  EXPECT_EQ(js.code, 0) << js.err;
+  auto parsed = json::parse(js.out, nullptr, false);
+  ASSERT_FALSE(parsed.is_discarded()) << js.out;
+  EXPECT_EQ(parsed, status_answer());
+}
+
+TEST(Rigctl, SocketFromTheEnvironment) {
+  FakeRig rig;
+  auto r = rigctl({"status", "--json"}, {"RIGD_SOCKET=" + rig.socket()});
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(json::parse(r.out, nullptr, false)["version"], "9.9.9-test");
+}
+
+TEST(Rigctl, NoDaemonIsExitThreeWithOneClearLine) {
+  std::string dir = make_temp_dir();
+  std::string path = dir + "/rigd.sock";
+  auto r = rigctl({"status", "--socket", path});
+  EXPECT_EQ(r.code, 3);
+  EXPECT_EQ(r.err, "rigctl: rigd is not running on " + path +
+                       " (connect: No such file or directory); start it with `rigd --config "
+                       "...` or pass --socket\n");
+  EXPECT_EQ(r.out, "");
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Rigctl, CaptureHumanJsonAndBadInput) {
+  FakeRig rig;
+  auto human = rigctl({"capture", "--duration", "2", "--name", "level", "--socket", rig.socket()});
+  EXPECT_EQ(human.code, 0) << human.err;
+  EXPECT_NE(human.out.find("capture level: mean roll 0.500  pitch -0.250  heading 10.000 deg"),
+            std::string::npos)
+      << human.out;
+  EXPECT_NE(human.out.find("200 samples, 0 lost"), std::string::npos) << human.out;
+
+  auto js = rigctl({"capture", "--duration", "2", "--json", "--socket", rig.socket()});
+  EXPECT_EQ(js.code, 0);
+  EXPECT_EQ(json::parse(js.out, nullptr, false)["samples"], 200);
+
+  // The daemon refuses the value: -32602 is bad input, exit 2, its message kept.
+  auto big = rigctl({"capture", "--duration", "5000", "--socket", rig.socket()});
+  EXPECT_EQ(big.code, 2);
+  EXPECT_EQ(big.err, "rigctl: parameter 'duration_s' must be <= 3600, got 5000\n");
+  auto big_json = rigctl({"capture", "--duration", "5000", "--json", "--socket", rig.socket()});
+  EXPECT_EQ(json::parse(big_json.out, nullptr, false)["error"]["code"], -32602);
+
+  // rigctl refuses it before asking: usage errors are exit 2 too.
+  EXPECT_EQ(rigctl({"capture", "--socket", rig.socket()}).code, 2);
+  EXPECT_EQ(rigctl({"capture", "--duration", "-1", "--socket", rig.socket()}).code, 2);
+  auto pose = rigctl({"move", "--pose", "1,2", "--socket", rig.socket()});
+  EXPECT_EQ(pose.code, 2);
+  EXPECT_EQ(pose.err, "rigctl: --pose '1,2' has 2 values; give 3\n");
+}
+
+TEST(Rigctl, MoveIsRefusedWhileAnotherClientOwnsMotion) {
+  FakeRig rig;
+  auto moved = rigctl({"move", "--pose", "180,0,0", "--socket", rig.socket()});
+  EXPECT_EQ(moved.code, 0) << moved.err;
+  EXPECT_EQ(moved.out, "in position: inner 180.000  middle 0.000  outer 0.000  deg\n");
+
+  auto owner = rig.server().connect();
+  ASSERT_TRUE(owner.call("hello", {{"name", "operator-gui"}}));
+  ASSERT_TRUE(owner.call("capture", {{"duration_s", 1}}));
+  auto busy = rigctl({"move", "--axes", "0,90,0", "--socket", rig.socket()});
+  EXPECT_EQ(busy.code, 3);
+  EXPECT_NE(busy.err.find("rigctl: busy, owned by client "), std::string::npos) << busy.err;
+  EXPECT_NE(busy.err.find("(operator-gui, pid " + std::to_string(::getpid())), std::string::npos)
+      << busy.err;
+  auto status = rigctl({"status", "--socket", rig.socket()});
+  EXPECT_NE(status.out.find("motion     owned by client"), std::string::npos) << status.out;
+}
+
+TEST(Rigctl, RunShowsProgressAndExitsByOutcome) {
+  FakeRig rig;
+  std::string dir = make_temp_dir();
+  std::string file = dir + "/cal.yaml";
+  std::ofstream(file) << "name: fake\n";
+
+  auto pass = rigctl({"run", file, "--set", "outcome=pass", "--socket", rig.socket()});
+  EXPECT_EQ(pass.code, 0) << pass.err;
+  EXPECT_EQ(rig.ran_path(), file);  // sent as an absolute path
+  EXPECT_NE(pass.out.find("session S1\n  /var/lib/rig/sessions/S1\n"), std::string::npos)
+      << pass.out;
+  EXPECT_NE(pass.out.find("progress main/1 capture level  50% capturing"), std::string::npos)
+      << pass.out;
+  EXPECT_NE(pass.out.find("event    procedure_finished: fake finished: pass"), std::string::npos)
+      << pass.out;
+  EXPECT_NE(pass.out.find("outcome: pass (as asked)\nsession: /var/lib/rig/sessions/S1\n"),
+            std::string::npos)
+      << pass.out;
+
+  auto fail = rigctl({"run", file, "--set", "outcome=fail", "--socket", rig.socket()});
+  EXPECT_EQ(fail.code, 1) << fail.err;
+  EXPECT_NE(fail.out.find("outcome: fail"), std::string::npos) << fail.out;
+
+  auto js = rigctl({"run", file, "--set", "outcome=aborted", "--json", "--socket", rig.socket()});
+  EXPECT_EQ(js.code, 1);
+  auto last_line = js.out.substr(js.out.rfind('\n', js.out.size() - 2) + 1);
+  auto final = json::parse(last_line, nullptr, false);
+  EXPECT_EQ(final["outcome"], "aborted") << js.out;
+  EXPECT_EQ(final["session"], "S1");
+
+  auto no_wait = rigctl({"run", file, "--no-wait", "--socket", rig.socket()});
+  EXPECT_EQ(no_wait.code, 0);
+  EXPECT_EQ(no_wait.out, "started session S1\n  /var/lib/rig/sessions/S1\n");
+
+  auto bad_set = rigctl({"run", file, "--set", "novalue", "--socket", rig.socket()});
+  EXPECT_EQ(bad_set.code, 2);
+
+  auto invalid = rigctl({"run", dir + "/invalid.yaml", "--socket", rig.socket()});
+  EXPECT_EQ(invalid.code, 2);
+  EXPECT_NE(invalid.err.find(dir + "/invalid.yaml:3: unknown step 'fly'"), std::string::npos)
+      << invalid.err;
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Rigctl, SessionsListAndShow) {
+  FakeRig rig;
+  auto list = rigctl({"sessions", "--socket", rig.socket()});
+  EXPECT_EQ(list.code, 0) << list.err;
+  EXPECT_NE(list.out.find("S1"), std::string::npos);
+  EXPECT_NE(list.out.find("/var/lib/rig/sessions/S1"), std::string::npos);
+  auto list2 = rigctl({"sessions", "list", "--json", "--socket", rig.socket()});
+  EXPECT_EQ(json::parse(list2.out, nullptr, false)["sessions"][0]["id"], "S1");
+  auto missing = rigctl({"sessions", "show", "S9", "--socket", rig.socket()});
+  EXPECT_EQ(missing.code, 2);
+  EXPECT_EQ(missing.err, "rigctl: no session 'S9'\n");
+}
+
+TEST(Rigctl, WatchPrintsNotificationsUntilInterrupted) {
+  FakeRig rig;
+  Rigctl watch({"watch", "--streams", "events", "--socket", rig.socket()});
+  auto subscribed = [&] {
+    auto clients = rig.server().loop().on_loop([&] { return rig.server().server().clients(); });
+    for (const auto& c : clients)
+      if (!c.streams.empty()) return true;
+    return false;
+  };
+  ASSERT_TRUE(eventually(subscribed, 20s));
+  rig.server().loop().on_loop([&] {
+    rig.server().server().publish("events", {{"kind", "supervisor_stop"}, {"message", "interlock open"}});
+  });
+  ASSERT_TRUE(watch.read_until([&] {
+    return watch.out.find("event    supervisor_stop: interlock open") != std::string::npos;
+  })) << watch.out
+      << watch.err;
+  watch.signal(SIGINT);
+  EXPECT_EQ(watch.wait(), 0) << watch.err;
+}
+
+TEST(Rigctl, ValidateOfflineWithoutADaemon) {
+  std::string dir = make_temp_dir();
+  std::ofstream(dir + "/good.yaml") << "name: small\nmain:\n  - power: {on: true}\n"
+                                       "  - move: {pose: {roll: 180, pitch: 0, heading: 0}}\n";
+  std::ofstream(dir + "/bad.yaml") << "name: small\nmain:\n  - power: {on: true}\n"
+                                      "  - move: {pose: {roll: 0, pitch: 120, heading: 0}}\n";
+  std::vector<std::string> nowhere{"--socket", dir + "/no-daemon.sock"};
+  auto good = rigctl({"validate", dir + "/good.yaml", "--socket", dir + "/none.sock"});
+  EXPECT_EQ(good.code, 0) << good.err;
+  EXPECT_NE(good.out.find("valid (small, 2 steps"), std::string::npos) << good.out;
+  auto bad = rigctl({"validate", dir + "/bad.yaml"});
+  EXPECT_EQ(bad.code, 2) << bad.out;
+  EXPECT_NE(bad.err.find(dir + "/bad.yaml:4:"), std::string::npos) << bad.err;
+  auto js = rigctl({"validate", dir + "/bad.yaml", "--json"});
+  auto parsed = json::parse(js.out, nullptr, false);
+  EXPECT_EQ(parsed["valid"], false) << js.out;
+  EXPECT_EQ(parsed["errors"][0]["line"], 4) << js.out;
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace rig::api::test
