@@ -338,6 +338,11 @@ int run_procedure(const Options& o, const std::string& file, const std::vector<s
     auto sub = c->call("subscribe", {{"streams", {"progress", "events"}}}, 5s);
     if (!sub) return report(o, sub.error(), c->last_error_data());
   }
+  // From here Ctrl-C means "abort the run", also when it comes while the run is starting.
+  std::optional<SigintGuard> guard;
+  g_interrupted = false;
+  g_interrupts = 0;
+  if (!no_wait) guard.emplace();
   auto started = c->call("procedure.run", {{"path", absolute(file)}, {"set", to_json(*overrides)}},
                          timeout_or(o, 60));
   if (!started) return report(o, started.error(), c->last_error_data());
@@ -352,9 +357,6 @@ int run_procedure(const Options& o, const std::string& file, const std::vector<s
   }
   if (!o.json) std::cout << fmt::format("session {}\n  {}\n", session, session_path) << std::flush;
 
-  SigintGuard guard;
-  g_interrupted = false;
-  g_interrupts = 0;
   c->set_interrupt(&g_interrupted);
   bool abort_sent = false;
   auto next_poll = std::chrono::steady_clock::now();

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <boost/asio/post.hpp>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <mutex>
@@ -187,6 +188,7 @@ class FakeRig {
                   {"running", true}, {"name", "fake"}, {"session", "S1"}, {"step", "main/1"}};
             }
             reply.result({{"session", "S1"}, {"path", "/var/lib/rig/sessions/S1"}});
+            if (outcome == "hang") return;  // runs until procedure.abort
             boost::asio::post(ts_.loop().io(), [this, &s, outcome] {
               s.publish("progress", {{"session", "S1"},
                                      {"step", "main/1 capture level"},
@@ -199,6 +201,48 @@ class FakeRig {
               status_ = {{"running", false}, {"name", "fake"},     {"session", "S1"},
                          {"step", nullptr},  {"outcome", outcome}, {"reason", "as asked"}};
             });
+          });
+          s.register_call(
+              "procedure.abort", [this, &s](const json&, const ClientInfo&) -> Result<json> {
+                s.publish("events", {{"kind", "procedure_aborted"}, {"message", "operator abort"}});
+                std::lock_guard lock(mutex_);
+                status_ = {{"running", false},
+                           {"session", "S1"},
+                           {"outcome", "aborted"},
+                           {"reason", "operator abort"}};
+                return json::object();
+              });
+          s.register_motion_call("table.enable",
+                                 [](const json& p, const ClientInfo&) -> Result<json> {
+                                   auto on = require_bool(p, "on");
+                                   if (!on) return on.error();
+                                   return json::object();
+                                 });
+          s.register_motion_call("ins.power", [](const json& p, const ClientInfo&) -> Result<json> {
+            auto on = require_bool(p, "on");
+            if (!on) return on.error();
+            return json::object();
+          });
+          s.register_motion_call(
+              "table.rate", [](const json& p, const ClientInfo&) -> Result<json> {
+                auto rate = require_number(p, "rate_dps");
+                if (!rate) return rate.error();
+                if (std::abs(*rate) > 60)
+                  return Error(Errc::unsafe, "rate " + std::to_string(static_cast<int>(*rate)) +
+                                                 " deg/s is beyond the axis limit 60 deg/s");
+                return json::object();
+              });
+          s.register_call("table.stop", [](const json&, const ClientInfo&) -> Result<json> {
+            return json::object();
+          });
+          s.register_call("ins.parameters", [](const json&, const ClientInfo&) -> Result<json> {
+            return json{
+                {"identity",
+                 {{"vendor_id", 42}, {"product_code", 7}, {"revision", 1}, {"serial", 1234}}},
+                {"pending", {{"roll", 0.01}, {"pitch", -0.02}, {"yaw", 0.03}, {"enabled", true}}},
+                {"active", {{"roll", 0.01}, {"pitch", -0.02}, {"yaw", 0.03}, {"enabled", true}}},
+                {"stored_crc", 4660},
+                {"expected_crc", 4660}};
           });
           s.register_call("procedure.status",
                           [this](const json&, const ClientInfo&) -> Result<json> {
@@ -361,6 +405,51 @@ TEST(Rigctl, RunShowsProgressAndExitsByOutcome) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(Rigctl, CtrlCDuringRunAbortsAndWaitsForTheOutcome) {
+  FakeRig rig;
+  Rigctl run({"run", "/tmp/hang.yaml", "--set", "outcome=hang", "--socket", rig.socket()});
+  ASSERT_TRUE(run.read_until([&] { return run.out.find("session S1") != std::string::npos; }))
+      << run.out << run.err;
+  run.signal(SIGINT);
+  EXPECT_EQ(run.wait(), 1) << run.err;
+  EXPECT_NE(run.err.find("aborting the procedure"), std::string::npos) << run.err;
+  EXPECT_NE(run.out.find("event    procedure_aborted: operator abort"), std::string::npos)
+      << run.out;
+  EXPECT_NE(run.out.find("outcome: aborted (operator abort)"), std::string::npos) << run.out;
+}
+
+TEST(Rigctl, ManualCommandsAndTheirExitCodes) {
+  FakeRig rig;
+  auto sock = rig.socket();
+  auto enable = rigctl({"enable", "on", "--socket", sock});
+  EXPECT_EQ(enable.code, 0) << enable.err;
+  EXPECT_EQ(enable.out, "table drives on\n");
+  auto power = rigctl({"power", "off", "--socket", sock});
+  EXPECT_EQ(power.code, 0) << power.err;
+  EXPECT_EQ(power.out, "INS power off\n");
+  EXPECT_EQ(rigctl({"power", "maybe", "--socket", sock}).code, 2);
+  auto stop = rigctl({"stop", "--socket", sock});
+  EXPECT_EQ(stop.code, 0);
+  EXPECT_EQ(stop.out, "stopped\n");
+  auto rate = rigctl({"rate", "inner", "10", "--socket", sock});
+  EXPECT_EQ(rate.code, 0) << rate.err;
+  EXPECT_EQ(rate.out, "inner axis at 10 deg/s\n");
+  auto unsafe = rigctl({"rate", "inner", "500", "--socket", sock});
+  EXPECT_EQ(unsafe.code, 3);
+  EXPECT_EQ(unsafe.err, "rigctl: rate 500 deg/s is beyond the axis limit 60 deg/s\n");
+  EXPECT_EQ(rigctl({"rate", "upper", "10", "--socket", sock}).code, 2);
+  auto missing = rigctl({"hold", "--socket", sock});  // the fake has no table.hold
+  EXPECT_EQ(missing.code, 3);
+  EXPECT_NE(missing.err.find("no method 'table.hold'"), std::string::npos) << missing.err;
+  auto params = rigctl({"ins", "parameters", "--socket", sock});
+  EXPECT_EQ(params.code, 0) << params.err;
+  EXPECT_NE(params.out.find("pending   roll 0.0100  pitch -0.0200  yaw 0.0300 deg, enabled"),
+            std::string::npos)
+      << params.out;
+  EXPECT_NE(params.out.find("crc       stored 4660 expected 4660 (match)"), std::string::npos)
+      << params.out;
+}
+
 TEST(Rigctl, SessionsListAndShow) {
   FakeRig rig;
   auto list = rigctl({"sessions", "--socket", rig.socket()});
@@ -385,7 +474,8 @@ TEST(Rigctl, WatchPrintsNotificationsUntilInterrupted) {
   };
   ASSERT_TRUE(eventually(subscribed, 20s));
   rig.server().loop().on_loop([&] {
-    rig.server().server().publish("events", {{"kind", "supervisor_stop"}, {"message", "interlock open"}});
+    rig.server().server().publish("events",
+                                  {{"kind", "supervisor_stop"}, {"message", "interlock open"}});
   });
   ASSERT_TRUE(watch.read_until([&] {
     return watch.out.find("event    supervisor_stop: interlock open") != std::string::npos;
