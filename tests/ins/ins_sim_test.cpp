@@ -596,6 +596,45 @@ TEST_F(InsSim, EastAccelTermAddsToHeading) {
   EXPECT_NEAR(error_deg(s.attitude, housing.attitude).z(), expected, 2e-6);
 }
 
+TEST_F(InsSim, HeadingDriftsAfterAlignment) {
+  config.heading_drift_dph = 360;  // 0.1 deg/s, to see it within a test
+  config.misalignment_deg = {0, 0, 0};
+  start_node();
+  start_driver();
+  const auto first = bring_up();
+  const auto t0 = std::chrono::steady_clock::now();
+  const double e0 = error_deg(first.attitude, housing.attitude).z();
+  ASSERT_TRUE(run_until([&] { return std::chrono::steady_clock::now() - t0 > 400ms; }, 2s));
+  const auto last = next_aligned_sample();
+  const double seconds = std::chrono::duration<double>(last.time - first.time).count();
+  const double rate = (error_deg(last.attitude, housing.attitude).z() - e0) / seconds;
+  EXPECT_NEAR(rate, 0.1, 0.02);
+}
+
+TEST_F(InsSim, OutputNoiseHasTheConfiguredSigma) {
+  config.level_noise_deg = 0.01;
+  config.heading_noise_deg = 0.03;
+  config.period_ms = 5;
+  config.misalignment_deg = {0, 0, 0};
+  start_node();
+  start_driver();
+  bring_up();
+  const auto n0 = samples.size();
+  ASSERT_TRUE(run_until([&] { return samples.size() >= n0 + 150; }, 5s));
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero(), sq = Eigen::Vector3d::Zero();
+  const double count = static_cast<double>(samples.size() - n0);
+  for (std::size_t i = n0; i < samples.size(); ++i) {
+    const Eigen::Vector3d e = error_deg(samples[i].attitude, housing.attitude);
+    sum += e;
+    sq += e.cwiseProduct(e);
+  }
+  const Eigen::Vector3d mean = sum / count;
+  const Eigen::Vector3d sigma = (sq / count - mean.cwiseProduct(mean)).cwiseSqrt();
+  EXPECT_NEAR(sigma.x(), 0.01, 0.003);
+  EXPECT_NEAR(sigma.y(), 0.01, 0.003);
+  EXPECT_NEAR(sigma.z(), 0.03, 0.009);
+}
+
 TEST(SimInsDeterminism, TurnOnBiasesFollowTheSeedAndPowerOnCount) {
   auto biases = [](std::uint64_t seed, int power_ons) {
     boost::asio::io_context io;
