@@ -35,10 +35,6 @@ std::chrono::milliseconds to_ms(Seconds s) {
   return std::chrono::milliseconds(static_cast<long long>(s.count() * 1000.0));
 }
 
-json euler_json(const math::Euler& e) {
-  return {{"roll", e.roll_deg}, {"pitch", e.pitch_deg}, {"heading", e.heading_deg}};
-}
-
 const char* state_name(table::AxisState s) {
   switch (s) {
     case table::AxisState::disabled:
@@ -244,11 +240,12 @@ void Daemon::connect_relay() {
       [this](Result<power::PowerStatus> r) {
         if (shutting_down_) return;
         if (r) {
+          if (!relay_connected_) event("relay", "INS power relay connected");
           relay_connected_ = true;
           relay_state_ = DeviceState::active;
           power_status_ = *r;
-          event("relay", "INS power relay connected");
         } else {
+          if (relay_connected_) event("relay", "INS power relay lost: " + r.error().message());
           relay_connected_ = false;
           relay_state_ = DeviceState::inactive;
         }
@@ -261,8 +258,9 @@ void Daemon::connect_relay() {
 }
 
 void Daemon::on_sample(const ins::AttitudeSample& s) {
-  if (capture_) capture_->add(s);
-  if (settle_listener_) settle_listener_(s);
+  // Copies: a capture or settle that ends here clears the member it is called through.
+  if (auto c = capture_) c->add(s);
+  if (auto l = settle_listener_) l(s);
   if (server_)
     server_->publish("attitude", {{"time", iso_time(s.time)},
                                   {"roll", s.roll_deg},
@@ -277,7 +275,7 @@ void Daemon::on_sample(const ins::AttitudeSample& s) {
 void Daemon::on_ins_event(const ins::InsEvent& e) {
   if (e.kind == ins::InsEvent::Kind::boot_up) ++boot_ups_;
   if (e.kind != ins::InsEvent::Kind::sample_dropped) event("ins", e.message);
-  if (capture_) capture_->ins_event(e);
+  if (auto c = capture_) c->ins_event(e);
 }
 
 void Daemon::set_ins_power(bool on, Done<void> done) {
@@ -312,7 +310,7 @@ void Daemon::wait_ins(procedure::InsCondition condition, Seconds timeout, Done<v
   w->deadline = std::chrono::steady_clock::now() + to_ms(timeout);
   w->done = std::move(done);
   auto check = std::make_shared<std::function<void()>>();
-  *check = [this, w, condition, timeout, check]() {
+  *check = [this, w, condition, timeout, weak = std::weak_ptr(check)]() {
     using procedure::InsCondition;
     auto state = ins_->node_state();
     auto now = std::chrono::steady_clock::now();
@@ -333,12 +331,10 @@ void Daemon::wait_ins(procedure::InsCondition condition, Seconds timeout, Done<v
       }
     }
     if (met) {
-      (*check) = nullptr;
       w->done(ok());
       return;
     }
     if (abort_requested_) {
-      (*check) = nullptr;
       w->done(Error(Errc::aborted, abort_reason_.empty() ? "aborted" : abort_reason_));
       return;
     }
@@ -349,15 +345,14 @@ void Daemon::wait_ins(procedure::InsCondition condition, Seconds timeout, Done<v
       std::string detail = "node state " + ins::describe(state);
       if (auto s = ins_->latest_sample())
         detail += fmt::format(", last status 0x{:02x}", static_cast<int>(s->status));
-      (*check) = nullptr;
       w->done(Error(Errc::timeout, fmt::format("the INS was not {} within {:.0f} s ({}); is it "
                                                "powered and on the bus?",
                                                what, timeout.count(), detail)));
       return;
     }
     w->timer.expires_after(std::chrono::milliseconds(50));
-    w->timer.async_wait([check](const boost::system::error_code& ec) {
-      if (!ec && *check) (*check)();
+    w->timer.async_wait([self = weak.lock()](const boost::system::error_code& ec) {
+      if (!ec && self) (*self)();
     });
   };
   (*check)();
@@ -429,18 +424,15 @@ void Daemon::settle(const procedure::SettleOptions& options, Done<procedure::Set
   };
   auto deadline = std::chrono::steady_clock::now() + to_ms(options.timeout);
   auto tick = std::make_shared<std::function<void()>>();
-  *tick = [this, st, deadline, spread, finish, tick, options]() {
+  *tick = [this, st, deadline, spread, finish, weak = std::weak_ptr(tick), options]() {
     if (!st->done) {
-      *tick = nullptr;
       return;
     }
     if (abort_requested_) {
-      *tick = nullptr;
       finish(Error(Errc::aborted, abort_reason_));
       return;
     }
     if (std::chrono::steady_clock::now() >= deadline) {
-      *tick = nullptr;
       finish(Error(
           Errc::timeout,
           fmt::format("the INS did not settle within {:.0f} s: spread {:.4f} deg over "
@@ -449,8 +441,8 @@ void Daemon::settle(const procedure::SettleOptions& options, Done<procedure::Set
       return;
     }
     st->timer.expires_after(std::chrono::milliseconds(100));
-    st->timer.async_wait([tick](const boost::system::error_code& ec) {
-      if (!ec && *tick) (*tick)();
+    st->timer.async_wait([self = weak.lock()](const boost::system::error_code& ec) {
+      if (!ec && self) (*self)();
     });
   };
   (*tick)();
@@ -570,22 +562,20 @@ void Daemon::power_cycle(Seconds off, Seconds boot_timeout, Done<void> done) {
         auto deadline = std::chrono::steady_clock::now() + to_ms(boot_timeout);
         auto poll = std::make_shared<boost::asio::steady_timer>(io_);
         auto check = std::make_shared<std::function<void()>>();
-        *check = [this, poll, check, boots_before, deadline, boot_timeout, done]() {
+        *check = [this, poll, weak = std::weak_ptr(check), boots_before, deadline, boot_timeout,
+                  done]() {
           if (boot_ups_ > boots_before) {
-            *check = nullptr;
             done(ok());
           } else if (abort_requested_) {
-            *check = nullptr;
             done(Error(Errc::aborted, abort_reason_));
           } else if (std::chrono::steady_clock::now() > deadline) {
-            *check = nullptr;
             done(Error(Errc::timeout,
                        fmt::format("no boot-up from the INS within {:.0f} s after power on",
                                    boot_timeout.count())));
           } else {
             poll->expires_after(std::chrono::milliseconds(20));
-            poll->async_wait([check](const boost::system::error_code& ec) {
-              if (!ec && *check) (*check)();
+            poll->async_wait([self = weak.lock()](const boost::system::error_code& ec) {
+              if (!ec && self) (*self)();
             });
           }
         };
