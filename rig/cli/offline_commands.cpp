@@ -12,6 +12,7 @@
 
 #include "rig/math/compensation.hpp"
 #include "rig/math/methods.hpp"
+#include "rig/math/multipose.hpp"
 
 namespace rig::cli {
 namespace {
@@ -305,6 +306,51 @@ void add_standing_reversal(CLI::App* compute, CommandStatus& status) {
   });
 }
 
+void add_multi_pose(CLI::App* compute, CommandStatus& status) {
+  struct Opts {
+    CommonOptions common;
+    std::string input;
+    double level_sigma_deg = 0;
+    double heading_sigma_deg = 0;
+  };
+  auto o = std::make_shared<Opts>();
+  auto* sub = compute->add_subcommand(
+      "multi-pose", "least squares over static poses: misalignment, accelerometer bias, base tilt");
+  sub->add_option("--input", o->input, "poses and readings, JSON or CSV (docs/compute.md)")
+      ->required();
+  sub->add_option("--level-sigma-deg", o->level_sigma_deg,
+                  "1-sigma of each level reading (default: the file's, else the sensor spec's)");
+  sub->add_option("--heading-sigma-deg", o->heading_sigma_deg,
+                  "use every pose's heading with this 1-sigma");
+  add_common(sub, o->common);
+  sub->callback([o, &status] {
+    auto spec = prepare(o->common, status);
+    if (!spec) return;
+    for (const auto& [name, v] : {std::pair{"--level-sigma-deg", o->level_sigma_deg},
+                                  std::pair{"--heading-sigma-deg", o->heading_sigma_deg}})
+      if (!std::isfinite(v) || v < 0)
+        return status.usage_error(std::string(name) + ": must be a positive number of degrees");
+    auto input = rm::load_multipose_input(o->input);
+    if (!input) return status.usage_error("--input: " + input.error().message());
+    rm::MultiPoseOptions options;
+    options.level_sigma_deg =
+        input->level_sigma_deg.value_or(rm::reading_uncertainty(*spec).level_noise_deg);
+    if (o->level_sigma_deg > 0) options.level_sigma_deg = o->level_sigma_deg;
+    if (o->heading_sigma_deg > 0)
+      for (auto& p : input->poses)
+        if (!p.down_b) p.heading_sigma_deg = o->heading_sigma_deg;
+    auto result = rm::estimate_multipose(input->poses, options);
+    if (!result) return status.usage_error("--input: " + result.error().message());
+    if (!o->common.json && !result->unobservable.empty()) {
+      std::string names;
+      for (const auto& n : result->unobservable)
+        names += (names.empty() ? "" : ", ") + n;
+      std::cerr << "rigctl: note: not observable from these poses: " << names << '\n';
+    }
+    report(result->method, o->common, status);
+  });
+}
+
 void add_compensate(CLI::App& app, CommandStatus& status) {
   struct Opts {
     bool json = false;
@@ -365,6 +411,7 @@ void add_offline_commands(CLI::App& app, CommandStatus& status) {
   add_euler_reversal(compute, status, true);
   add_euler_reversal(compute, status, false);
   add_standing_reversal(compute, status);
+  add_multi_pose(compute, status);
   add_compensate(app, status);
 }
 

@@ -6,6 +6,7 @@ add_library(rig_math STATIC
   methods.cpp
   compensation.cpp
   multipose.cpp
+  comparison.cpp
 )
 add_library(rig::math ALIAS rig_math)
 target_link_libraries(rig_math PUBLIC Eigen3::Eigen rig::base yaml-cpp)

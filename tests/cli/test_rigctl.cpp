@@ -313,3 +313,66 @@ TEST(Rigctl, UnknownCommandsAreNamed) {
   expect_bad_input({"frobnicate"}, "frobnicate", "not expected");
   expect_bad_input({}, "command", "rigctl --help");
 }
+
+// Readings computed independently with SciPy (tests/math/fixtures/independent_fixtures.py,
+// section 5): six gravity poses, true misalignment (0.1, -0.2, 0.15) deg, no bias, no tilt.
+const char* const kSixPoseCsv =
+    "# six gravity poses\n"
+    "pose_roll_deg,pose_pitch_deg,pose_heading_deg,measured_qw,measured_qx,measured_qy,measured_"
+    "qz\n"
+    "0,0,30,-0.966262344634965,0.001296561977737,-0.001458299303731,-0.257552467723993\n"
+    "180,0,100,0.000773717245532,-0.641781919543882,-0.766884711046419,-0.001791388133639\n"
+    "0,90,200,0.122269984811299,0.697308555492509,0.124523508401276,-0.695201211957109\n"
+    "0,-90,250,0.405020190960466,-0.578039426659623,-0.405123555868332,-0.581123025375832\n"
+    "90,0,310,0.641544922382147,0.641206751595692,-0.296616322615126,-0.298818960964771\n"
+    "-90,0,10,-0.703986010046133,0.705057133322770,0.061376686266510,-0.059422544483941\n";
+
+TEST(Rigctl, MultiPoseCsvRecoversTheScipyTruth) {
+  const std::string path = write_file("rigctl_six.csv", kSixPoseCsv);
+  const Outcome r = rigctl({"compute", "multi-pose", "--input", path, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["method"], "multi-pose");
+  EXPECT_NEAR(j["misalignment_deg"]["roll"].get<double>(), 0.1, 1e-6);
+  EXPECT_NEAR(j["misalignment_deg"]["pitch"].get<double>(), -0.2, 1e-6);
+  EXPECT_NEAR(j["misalignment_deg"]["yaw"].get<double>(), 0.15, 1e-6);
+  EXPECT_GT(j["uncertainty_deg"]["yaw"].get<double>(), 0);
+  const Outcome table = rigctl({"compute", "multi-pose", "--input", path});
+  ASSERT_EQ(table.exit_code, 0) << table.err;
+  EXPECT_NE(table.out.find("accel_bias_x_ug"), std::string::npos);
+}
+
+TEST(Rigctl, MultiPoseJsonWithUnobservableYaw) {
+  const std::string path = write_file("rigctl_level.json", R"({"level_sigma_deg": 0.001,
+    "poses": [{"pose_deg": [0, 0, 0], "measured_deg": [0.1, -0.05, 0]},
+              {"pose_deg": [180, 0, 0], "measured_deg": [-179.9, 0.05, 0]},
+              {"pose_deg": [0, 0, 90], "measured_deg": [0.1, -0.05, 90]},
+              {"pose_deg": [180, 0, 270], "measured_deg": [-179.9, 0.05, 270]}]})");
+  const Outcome r = rigctl({"compute", "multi-pose", "--input", path, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_TRUE(j["misalignment_deg"]["yaw"].is_null());
+  EXPECT_TRUE(j["uncertainty_deg"]["yaw"].is_null());
+  EXPECT_FALSE(j["misalignment_deg"]["roll"].is_null());
+  // With headings (sigma from the command line) yaw is observable.
+  const Outcome h =
+      rigctl({"compute", "multi-pose", "--input", path, "--json", "--heading-sigma-deg", "0.05"});
+  ASSERT_EQ(h.exit_code, 0) << h.err;
+  EXPECT_FALSE(nlohmann::json::parse(h.out)["misalignment_deg"]["yaw"].is_null());
+}
+
+TEST(Rigctl, MultiPoseBadInput) {
+  const std::string bad_row = write_file(
+      "rigctl_bad.csv",
+      "pose_roll_deg,pose_pitch_deg,pose_heading_deg,measured_roll_deg,measured_pitch_deg,"
+      "measured_heading_deg\n0,0,0,1,2\n");
+  expect_bad_input({"compute", "multi-pose", "--input", bad_row}, "--input", "rigctl_bad.csv:2:");
+  const std::string bad_json =
+      write_file("rigctl_bad.json", R"({"poses": [{"pose_deg": [0, 0]}]})");
+  expect_bad_input({"compute", "multi-pose", "--input", bad_json}, "--input", "poses[0].pose_deg");
+  expect_bad_input({"compute", "multi-pose", "--input", bad_json + ".missing"}, "--input",
+                   "cannot read");
+  const std::string one = write_file(
+      "rigctl_one.json", R"({"poses": [{"pose_deg": [0, 0, 0], "measured_deg": [0, 0, 0]}]})");
+  expect_bad_input({"compute", "multi-pose", "--input", one}, "--input", "at least 2 poses");
+}

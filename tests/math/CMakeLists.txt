@@ -5,6 +5,7 @@ add_executable(test_math
   test_methods.cpp
   test_independent.cpp
   test_multipose.cpp
+  test_comparison.cpp
 )
 target_link_libraries(test_math PRIVATE rig::math GTest::gtest_main)
 gtest_discover_tests(test_math DISCOVERY_TIMEOUT 60)
