@@ -62,7 +62,8 @@ set(RIG_COMPONENTS
     drivers/power
     sim
     rig
-    tests)
+    tests
+    bench)
 foreach(component IN LISTS RIG_COMPONENTS)
   if(EXISTS ${CMAKE_SOURCE_DIR}/${component}/CMakeLists.txt)
     add_subdirectory(${component})

@@ -1,0 +1,204 @@
+// rig-bench-blaster: a socketcand client that plays the INS at a chosen rate. It joins the
+// simulator's virtual bus (ICD C handshake), then sends attitude samples (the four frames of ICD B)
+// at `--rate` frames per second for `--duration` seconds, plus a heartbeat every 100 ms, and prints
+// one JSON line with what it sent. Each sample's roll carries its index in micro-degrees (sample i
+// has roll = i * 1e-6 deg, the quaternion matching), so a receiver can tell a lost sample from a
+// late one and match each sample to its send time (`--times FILE`: "index t_ns" per line, the
+// steady-clock time at which the write holding the sample's last frame returned).
+//
+//   rig-bench-blaster --port 40322 --rate 100000 --duration 2
+//   {"samples":50000,"frames":200000,"t_first_ns":..., "t_last_ns":..., "achieved_fps":99987.1}
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "drivers/can/socketcand_codec.hpp"
+#include "drivers/ins/canopen_codec.hpp"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+namespace canopen = rig::ins::canopen;
+namespace socketcand = rig::can::socketcand;
+
+std::int64_t ns(Clock::time_point t) {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
+}
+
+bool write_all(int fd, const std::string& text) {
+  std::size_t done = 0;
+  while (done < text.size()) {
+    const ssize_t n = ::send(fd, text.data() + done, text.size() - done, MSG_NOSIGNAL);
+    if (n <= 0) return false;
+    done += std::size_t(n);
+  }
+  return true;
+}
+
+// Reads one "< ... >" element (the handshake replies carry no newline), within 2 s.
+std::string read_element(int fd) {
+  std::string element;
+  const auto deadline = Clock::now() + std::chrono::seconds(2);
+  timeval tv{0, 200000};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  while (Clock::now() < deadline && element.size() < 256) {
+    char c = 0;
+    const ssize_t n = ::recv(fd, &c, 1, 0);
+    if (n == 0) break;
+    if (n < 0) continue;
+    if (element.empty() && c != '<') continue;
+    element.push_back(c);
+    if (c == '>') return element;
+  }
+  return element;
+}
+
+std::string sample_text(std::uint8_t node, std::uint64_t index) {
+  const double roll_deg = double(index) * 1e-6;
+  auto wire = canopen::make_wire_sample(canopen::quaternion_from_euler321_deg(roll_deg, 0, 0),
+                                        rig::ins::status_bit::aligned, std::uint8_t(index & 0xFF));
+  wire.roll = std::int32_t(index);
+  std::string text;
+  for (const auto& f : canopen::encode_sample(node, wire))
+    text += socketcand::format_send(f);
+  return text;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App cli{"rig-bench-blaster: send INS attitude samples to a socketcand server at a rate"};
+  std::string host = "127.0.0.1", bus = "vcan0", times_path;
+  int port = 29536;
+  double rate_fps = 400, duration_s = 1;
+  int node = 0x10;
+  cli.add_option("--host", host);
+  cli.add_option("--port", port)->required();
+  cli.add_option("--bus", bus);
+  cli.add_option("--rate", rate_fps, "frames per second (4 per sample)")
+      ->check(CLI::Range(4.0, 1e7));
+  cli.add_option("--duration", duration_s, "seconds of sending")->check(CLI::Range(0.01, 120.0));
+  cli.add_option("--node", node, "CANopen node id")->check(CLI::Range(1, 127));
+  cli.add_option("--times", times_path, "write 'index t_ns' per sample to this file");
+  CLI11_PARSE(cli, argc, argv);
+
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(std::uint16_t(port));
+  if (::inet_pton(AF_INET, host.c_str(), &addr.sin_addr) != 1 ||
+      ::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
+    std::fprintf(stderr, "rig-bench-blaster: cannot connect to %s:%d: %s\n", host.c_str(), port,
+                 std::strerror(errno));
+    return 1;
+  }
+  const int one = 1;
+  ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+  auto expect = [&](const std::string& sent_before, const char* want) {
+    if (!sent_before.empty() && !write_all(fd, sent_before)) return false;
+    const std::string got = read_element(fd);
+    if (got.find(want) == std::string::npos) {
+      std::fprintf(stderr, "rig-bench-blaster: handshake: expected '%s', got '%s'\n", want,
+                   got.c_str());
+      return false;
+    }
+    return true;
+  };
+  if (!expect("", "hi") || !expect(socketcand::format_open(bus), "ok") ||
+      !expect(socketcand::format_rawmode(), "ok"))
+    return 1;
+  timeval no_timeout{0, 0};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &no_timeout, sizeof no_timeout);
+
+  // Whatever the bus sends us (other clients' frames, echo replies) is read and discarded so the
+  // server never queues for this client.
+  std::atomic<bool> done{false};
+  std::thread drain([&] {
+    std::vector<char> sink(1 << 16);
+    while (!done.load()) {
+      const ssize_t n = ::recv(fd, sink.data(), sink.size(), 0);
+      if (n <= 0) break;
+    }
+  });
+  // The server forwards nothing for rawmode_grace after its "< ok >"; sending starts after it.
+  std::this_thread::sleep_for(std::chrono::milliseconds(150));
+
+  const std::uint8_t node_id = std::uint8_t(node);
+  const double sample_rate = rate_fps / 4.0;
+  const auto total = std::uint64_t(std::llround(sample_rate * duration_s));
+  const std::string heartbeat =
+      socketcand::format_send(canopen::encode_heartbeat(node_id, canopen::NmtState::operational));
+  std::vector<std::int64_t> sent_at;
+  if (!times_path.empty()) sent_at.reserve(total);
+
+  const std::uint64_t max_batch = 256;
+  std::string batch;
+  std::uint64_t sent = 0;
+  const auto t0 = Clock::now();
+  auto next_heartbeat = t0;
+  std::int64_t t_first = 0, t_last = 0;
+  bool ok = true;
+  while (sent < total && ok) {
+    const auto now = Clock::now();
+    const double elapsed = std::chrono::duration<double>(now - t0).count();
+    auto due = std::uint64_t(elapsed * sample_rate) + 1;
+    if (due > total) due = total;
+    if (due <= sent) {
+      const auto next_due = t0 + std::chrono::duration_cast<Clock::duration>(
+                                     std::chrono::duration<double>(double(sent) / sample_rate));
+      std::this_thread::sleep_until(std::min(next_due, now + std::chrono::milliseconds(1)));
+      continue;
+    }
+    batch.clear();
+    if (now >= next_heartbeat) {
+      batch += heartbeat;
+      next_heartbeat += std::chrono::milliseconds(100);
+    }
+    const std::uint64_t first = sent;
+    const std::uint64_t last = std::min(due, sent + max_batch);
+    for (std::uint64_t i = first; i < last; ++i)
+      batch += sample_text(node_id, i);
+    ok = write_all(fd, batch);
+    const std::int64_t t = ns(Clock::now());
+    if (first == 0) t_first = t;
+    t_last = t;
+    if (!times_path.empty())
+      for (std::uint64_t i = first; i < last; ++i)
+        sent_at.push_back(t);
+    sent = last;
+  }
+  const double span = double(t_last - t_first) * 1e-9;
+  done = true;
+  ::shutdown(fd, SHUT_RDWR);
+  drain.join();
+  ::close(fd);
+
+  if (!times_path.empty()) {
+    std::FILE* out = std::fopen(times_path.c_str(), "w");
+    if (!out) {
+      std::fprintf(stderr, "rig-bench-blaster: cannot write %s\n", times_path.c_str());
+      return 1;
+    }
+    for (std::size_t i = 0; i < sent_at.size(); ++i)
+      std::fprintf(out, "%zu %lld\n", i, static_cast<long long>(sent_at[i]));
+    std::fclose(out);
+  }
+  std::printf(
+      "{\"ok\":%s,\"samples\":%llu,\"frames\":%llu,\"t_first_ns\":%lld,\"t_last_ns\":%lld,"
+      "\"achieved_fps\":%.1f}\n",
+      ok ? "true" : "false", static_cast<unsigned long long>(sent),
+      static_cast<unsigned long long>(sent * 4), static_cast<long long>(t_first),
+      static_cast<long long>(t_last), span > 0 ? double(sent * 4) / span : 0.0);
+  return ok ? 0 : 1;
+}
