@@ -225,11 +225,16 @@ void Daemon::register_api() {
     auto result = json::parse(read_file(path / "result.json"), nullptr, false);
     if (!result.is_object())
       return reply.fail(Error(Errc::not_found, "session " + *id + " has no result.json"));
+    // The set the INS had before the run's first upload: upload.previous.pending.
     const json* previous = nullptr;
+    auto pick = [&](const json& u) {
+      if (!previous && u.is_object() && u.contains("previous") && u["previous"].is_object() &&
+          u["previous"].contains("pending") && u["previous"]["pending"].is_object())
+        previous = &u["previous"]["pending"];
+    };
     if (result.contains("uploads") && result["uploads"].is_array())
-      for (const auto& u : result["uploads"])
-        if (u.contains("previous_pending") && u["previous_pending"].is_object())
-          previous = &u["previous_pending"];
+      for (const auto& u : result["uploads"]) pick(u);
+    if (result.contains("upload")) pick(result["upload"]);
     if (!previous)
       return reply.fail(Error(Errc::not_found, "session " + *id +
                                                    " recorded no previous parameter set (no "
