@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cmath>
 #include <csignal>
 #include <cstdlib>
 #include <ctime>
@@ -123,7 +124,9 @@ const json& field(const json& j, const char* key) {
 
 std::string num(const json& v, int decimals = 3) {
   if (!v.is_number()) return v.is_null() ? "-" : v.dump();
-  return fmt::format("{:.{}f}", v.get<double>(), decimals);
+  double x = v.get<double>();
+  if (std::abs(x) < 0.5 * std::pow(10.0, -decimals)) x = 0;  // no "-0.000"
+  return fmt::format("{:.{}f}", x, decimals);
 }
 
 std::string text(const json& v) {
@@ -159,15 +162,23 @@ std::string axes_line(const json& axes) {
   return out.empty() ? axes.dump() : out;
 }
 
+bool no_fault(const json& f) {
+  if (f.is_null() || f == false || f == 0) return true;
+  return f.is_string() &&
+         (f.get<std::string>().empty() || f.get<std::string>().rfind("no fault", 0) == 0);
+}
+
 void print_status(const json& s) {
   std::cout << "rigd " << text(field(s, "version")) << '\n';
   const json& t = field(s, "table");
-  std::cout << fmt::format("table      {}, {}, drives {}, interlock {}, e-stop {}, fault {}\n",
-                           yes_no(field(t, "connected"), "connected", "not connected"),
-                           yes_no(field(t, "remote"), "remote", "local"),
-                           yes_no(field(t, "drives_enabled"), "enabled", "disabled"),
-                           yes_no(field(t, "interlock_closed"), "closed", "OPEN"),
-                           yes_no(field(t, "estop_ok"), "ok", "PRESSED"), text(field(t, "fault")));
+  std::cout << fmt::format(
+      "table      {}, {}, drives {}, interlock {}, e-stop {}, {}\n",
+      yes_no(field(t, "connected"), "connected", "not connected"),
+      yes_no(field(t, "remote"), "remote", "local"),
+      yes_no(field(t, "drives_enabled"), "enabled", "disabled"),
+      yes_no(field(t, "interlock_closed"), "closed", "OPEN"),
+      yes_no(field(t, "estop_ok"), "ok", "PRESSED"),
+      no_fault(field(t, "fault")) ? "no fault" : "FAULT " + text(field(t, "fault")));
   const json& axes = field(t, "axes");
   const char* names[] = {"inner", "middle", "outer"};
   if (axes.is_array())
@@ -177,26 +188,29 @@ void print_status(const json& s) {
           "  {:<7} {:>10} deg {:>9} dps  {}{}\n",
           i < 3 ? names[axes.size() == 2 && i == 1 ? 2 : i] : "axis", num(field(a, "position_deg")),
           num(field(a, "rate_dps")), text(field(a, "state")),
-          field(a, "fault").is_null() || field(a, "fault") == false || field(a, "fault") == 0
-              ? ""
-              : "  fault " + text(field(a, "fault")));
+          no_fault(field(a, "fault")) ? "" : "  FAULT " + text(field(a, "fault")));
     }
   const json& ins = field(s, "ins");
-  std::cout << fmt::format("ins        {}, {}, {}, last sample {} s ago\n",
+  std::cout << fmt::format("ins        {}, {}, {}, last sample {}\n",
                            text(field(ins, "node_state")),
                            yes_no(field(ins, "aligned"), "aligned", "not aligned"),
                            yes_no(field(ins, "compensated"), "compensated", "not compensated"),
-                           num(field(ins, "last_sample_age_s"), 2));
-  if (!field(ins, "attitude_deg").is_null())
+                           field(ins, "last_sample_age_s").is_number()
+                               ? num(field(ins, "last_sample_age_s"), 2) + " s ago"
+                               : "never");
+  if (field(ins, "attitude_deg").is_object())
     std::cout << "  attitude " << rpy(field(ins, "attitude_deg")) << '\n';
   const json& p = field(s, "power");
   std::cout << fmt::format(
       "power      {}, power good {}, load {} mA\n", yes_no(field(p, "on"), "on", "off"),
       yes_no(field(p, "power_good"), "yes", "no"), num(field(p, "load_current_ma"), 0));
   const json& sup = field(s, "supervisor");
-  std::cout << fmt::format("supervisor motion {}; last stop: {}\n",
-                           yes_no(field(sup, "motion_allowed"), "allowed", "NOT allowed"),
-                           text(field(sup, "last_stop_reason")));
+  std::string refusal =
+      field(sup, "refusal").is_string() ? " (" + text(field(sup, "refusal")) + ")" : "";
+  std::cout << fmt::format(
+      "supervisor motion {}{}; last stop: {}\n",
+      yes_no(field(sup, "motion_allowed"), "allowed", "NOT allowed"), refusal,
+      field(sup, "last_stop_reason").is_null() ? "none" : text(field(sup, "last_stop_reason")));
   const json& proc = field(s, "procedure");
   if (proc.is_object() && field(proc, "running") != false)
     std::cout << fmt::format(

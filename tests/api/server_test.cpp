@@ -1,3 +1,4 @@
+#include <poll.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
@@ -336,6 +337,45 @@ TEST(Server, SlowSubscriberDoesNotStallTheServerAndLosesOldestNotifications) {
     ++received;
   }
   EXPECT_EQ(received + told, 20000u);
+}
+
+TEST(Server, AClientThatDoesNotReadItsAnswersIsNoLongerReadButOthersAreServed) {
+  ServerOptions opt;
+  opt.queue_bytes = 64 * 1024;
+  TestServer ts(opt, register_basics);
+  int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_NONBLOCK, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::strcpy(addr.sun_path, ts.path().c_str());
+  ASSERT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  std::string request = R"({"jsonrpc":"2.0","id":1,"method":"status"})"
+                        "\n";
+  std::string flood;
+  for (int i = 0; i < 200; ++i)
+    flood += request;
+  // Write until the kernel refuses more: the server has stopped reading this client.
+  std::size_t written = 0;
+  auto end = std::chrono::steady_clock::now() + 10s;
+  bool blocked = false;
+  while (std::chrono::steady_clock::now() < end && !blocked) {
+    ssize_t n = ::send(fd, flood.data(), flood.size(), MSG_NOSIGNAL);
+    if (n > 0) {
+      written += static_cast<std::size_t>(n);
+      continue;
+    }
+    if (errno != EAGAIN) break;
+    // EAGAIN: is the server still draining our requests? Give it a moment to catch up.
+    pollfd p{fd, POLLOUT, 0};
+    blocked = ::poll(&p, 1, 200) == 0;
+  }
+  EXPECT_TRUE(blocked) << "wrote " << written << " bytes without the server pushing back";
+  auto other = ts.connect();
+  auto answer = other.call("status", json::object(), 2s);
+  EXPECT_TRUE(answer) << answer.error().message();
+  auto stats = ts.loop().on_loop([&] { return ts.server().clients(); });
+  for (const auto& c : stats)
+    EXPECT_LT(c.queued_bytes, opt.queue_bytes + 256 * 1024) << c.info.describe();
+  ::close(fd);
 }
 
 // --- limits --------------------------------------------------------------------------------
