@@ -121,7 +121,7 @@ void ModbusRateTable::disconnect() {
 }
 
 Result<TableStatus> ModbusRateTable::read_status() {
-  const auto [first, count] = profile_.input_span();
+  const int first = profile_.input_span().first, count = profile_.input_span().second;
   auto regs = client_.read_input_registers(first, count);
   if (!regs) return regs.error();
   const auto& d = profile_.discretes;
