@@ -538,6 +538,10 @@ void Daemon::stop_table(std::string reason, Done<void> done) {
     done(ok());
     return;
   }
+  // The end-of-run stop keeps the reason of a safety stop made during the run.
+  if (run_ && supervisor_->stop_count() > run_->stops_at_start &&
+      !supervisor_->last_stop_reason().empty())
+    reason = supervisor_->last_stop_reason();
   supervisor_->stop(std::move(reason), std::move(done));
 }
 
@@ -680,6 +684,7 @@ Result<json> Daemon::start_run(procedure::Procedure procedure, procedure::Overri
   run_->procedure = std::move(procedure);
   run_->overrides = std::move(overrides);
   run_->session = session;
+  run_->stops_at_start = supervisor_->stop_count();
   run_->ops = std::make_unique<DaemonRigOps>(*this);
   set_recording(session);
   event("procedure_started", run_->procedure.name + " in session " + session->id());

@@ -114,6 +114,7 @@ class Daemon {
     std::thread thread;
     std::string step;
     double fraction = 0;
+    std::uint64_t stops_at_start = 0;  ///< supervisor stop count when the run began
     std::vector<std::function<void()>> on_finished;
   };
   void register_api();

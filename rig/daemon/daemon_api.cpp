@@ -233,7 +233,8 @@ void Daemon::register_api() {
         previous = &u["previous"]["pending"];
     };
     if (result.contains("uploads") && result["uploads"].is_array())
-      for (const auto& u : result["uploads"]) pick(u);
+      for (const auto& u : result["uploads"])
+        pick(u);
     if (result.contains("upload")) pick(result["upload"]);
     if (!previous)
       return reply.fail(Error(Errc::not_found, "session " + *id +

@@ -470,6 +470,7 @@ void Supervisor::hold(std::optional<Axis> axis, std::function<void(Result<void>)
 
 void Supervisor::command_stop(std::string reason, std::function<void(Result<void>)> done) {
   last_stop_reason_ = reason;
+  ++stop_count_;
   emit(SupervisorEvent::Kind::stop, "controlled stop: " + reason);
   auto* t = table_.get();
   std::weak_ptr<bool> alive = alive_;

@@ -110,6 +110,8 @@ class Supervisor {
   const std::optional<table::TableStatus>& status() const { return status_; }
   std::chrono::steady_clock::time_point status_time() const { return status_time_; }
   const std::string& last_stop_reason() const { return last_stop_reason_; }
+  /// How many stops were commanded so far (a run compares it to see a safety stop happened).
+  std::uint64_t stop_count() const { return stop_count_; }
   /// Motion would be accepted now (from the last polled status), and if not, why.
   bool motion_allowed() const;
   std::string motion_refusal() const;
@@ -138,6 +140,7 @@ class Supervisor {
   std::optional<table::TableStatus> status_;
   std::chrono::steady_clock::time_point status_time_{};
   std::string last_stop_reason_;
+  std::uint64_t stop_count_ = 0;
   std::string last_fault_text_;
   std::vector<std::shared_ptr<MoveWait>> waiters_;
   std::vector<std::function<void(const SupervisorEvent&)>> listeners_;

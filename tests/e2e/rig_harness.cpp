@@ -1,0 +1,230 @@
+#include "rig_harness.hpp"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstring>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <thread>
+
+extern char** environ;
+
+namespace rig::e2e {
+
+using namespace std::chrono;
+
+bool ChildProcess::spawn(const std::vector<std::string>& argv, const fs::path& log) {
+  int pipefd[2];
+  if (::pipe(pipefd) != 0) return false;
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_adddup2(&actions, pipefd[1], 1);
+  posix_spawn_file_actions_addclose(&actions, pipefd[0]);
+  posix_spawn_file_actions_addopen(&actions, 2, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  std::vector<char*> args;
+  for (const auto& a : argv)
+    args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  int rc = posix_spawn(&pid, args[0], &actions, nullptr, args.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  ::close(pipefd[1]);
+  if (rc != 0) {
+    ::close(pipefd[0]);
+    pid = -1;
+    return false;
+  }
+  stdout_fd = pipefd[0];
+  return true;
+}
+
+std::optional<std::string> ChildProcess::read_line(const std::string& prefix,
+                                                   milliseconds timeout) {
+  auto deadline = steady_clock::now() + timeout;
+  std::string line;
+  while (steady_clock::now() < deadline) {
+    pollfd p{stdout_fd, POLLIN, 0};
+    int left =
+        static_cast<int>(duration_cast<milliseconds>(deadline - steady_clock::now()).count());
+    if (::poll(&p, 1, std::max(left, 1)) <= 0) continue;
+    char c;
+    if (::read(stdout_fd, &c, 1) != 1) return std::nullopt;
+    if (c != '\n') {
+      line += c;
+      continue;
+    }
+    if (line.rfind(prefix, 0) == 0) return line;
+    line.clear();
+  }
+  return std::nullopt;
+}
+
+bool ChildProcess::running() {
+  if (pid <= 0) return false;
+  int status = 0;
+  return ::waitpid(pid, &status, WNOHANG) == 0;
+}
+
+int ChildProcess::stop(int signal, milliseconds timeout) {
+  if (pid <= 0) return -1;
+  ::kill(pid, signal);
+  auto deadline = steady_clock::now() + timeout;
+  int status = 0;
+  while (::waitpid(pid, &status, WNOHANG) == 0) {
+    if (steady_clock::now() > deadline) {
+      ::kill(pid, SIGKILL);
+      ::waitpid(pid, &status, 0);
+      break;
+    }
+    std::this_thread::sleep_for(milliseconds(10));  // polling the child's exit, bounded above
+  }
+  pid = -1;
+  if (stdout_fd >= 0) ::close(stdout_fd);
+  stdout_fd = -1;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+RigHarness::RigHarness() {
+  char tmpl[] = "/tmp/rig-e2e.XXXXXX";
+  if (!::mkdtemp(tmpl)) {
+    failure_ = "mkdtemp failed";
+    return;
+  }
+  dir_ = tmpl;
+  if (!sim_.spawn({RIG_SIM_BIN, "--config", RIG_SOURCE_DIR "/config/sim.yaml", "--modbus-port", "0",
+                   "--can-port", "0", "--state-dir", (dir_ / "sim").string()},
+                  dir_ / "rig-sim.log")) {
+    failure_ = "cannot start rig-sim";
+    return;
+  }
+  auto ready = sim_.read_line("rig-sim ready", seconds(30));
+  if (!ready) {
+    failure_ = "rig-sim did not print its ready line";
+    return;
+  }
+  std::smatch m;
+  std::regex re("modbus=[^ ]*:([0-9]+) can=[^ ]*:([0-9]+) .*control=([^ ]+)");
+  if (!std::regex_search(*ready, m, re)) {
+    failure_ = "cannot parse: " + *ready;
+    return;
+  }
+  control_ = m[3].str();
+  std::ifstream in(RIG_SOURCE_DIR "/config/rig-sim.yaml");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  std::string cfg = ss.str();
+  cfg = std::regex_replace(cfg, std::regex("port: 1502"), "port: " + m[1].str());
+  cfg = std::regex_replace(cfg, std::regex("port: 29536"), "port: " + m[2].str());
+  cfg = std::regex_replace(cfg, std::regex("profile: tables/"),
+                           std::string("profile: ") + RIG_SOURCE_DIR + "/config/tables/");
+  std::ofstream(dir_ / "rig.yaml") << cfg;
+  fs::path socket = dir_ / "rigd.sock";
+  if (!rigd_.spawn({RIGD_BIN, "--config", (dir_ / "rig.yaml").string(), "--socket", socket.string(),
+                    "--sessions", sessions().string()},
+                   dir_ / "rigd.log")) {
+    failure_ = "cannot start rigd";
+    return;
+  }
+  auto deadline = steady_clock::now() + seconds(30);
+  while (steady_clock::now() < deadline) {
+    auto c = api::Client::connect(socket.string(), seconds(1));
+    if (c) {
+      client_ = std::move(*c);
+      break;
+    }
+    if (!rigd_.running()) break;
+    std::this_thread::sleep_for(milliseconds(20));  // the socket appears once rigd started
+  }
+  if (!client_.connected()) {
+    failure_ = "rigd did not open its socket; see " + (dir_ / "rigd.log").string();
+    return;
+  }
+  (void)client_.call("hello", {{"name", "e2e"}});
+  // Ready when the table is connected.
+  while (steady_clock::now() < deadline) {
+    auto s = client_.call("status");
+    if (s && (*s)["table"]["connected"] == true) return;
+    std::this_thread::sleep_for(milliseconds(50));
+  }
+  failure_ = "rigd never connected the table";
+}
+
+RigHarness::~RigHarness() {
+  client_.close();
+  rigd_.stop(SIGTERM, seconds(20));
+  sim_.stop(SIGTERM, seconds(10));
+  if (!dir_.empty() && !::getenv("RIG_E2E_KEEP")) fs::remove_all(dir_);
+}
+
+int RigHarness::stop_rigd(int signal) {
+  return rigd_.stop(signal, seconds(30));
+}
+
+json RigHarness::sim(const json& request) {
+  int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::strncpy(addr.sun_path, control_.c_str(), sizeof addr.sun_path - 1);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
+    ::close(fd);
+    return {{"error", "cannot connect to the simulator's control socket"}};
+  }
+  std::string line = request.dump() + "\n";
+  (void)!::write(fd, line.data(), line.size());
+  std::string reply;
+  char c;
+  pollfd p{fd, POLLIN, 0};
+  while (::poll(&p, 1, 5000) > 0 && ::read(fd, &c, 1) == 1 && c != '\n')
+    reply += c;
+  ::close(fd);
+  auto j = json::parse(reply, nullptr, false);
+  if (!j.is_object()) return {{"error", "no reply"}};
+  if (j.value("ok", false)) return j["result"];
+  return {{"error", j.value("error", "failed")}};
+}
+
+std::string RigHarness::write_procedure(const std::string& name, const std::string& text) {
+  std::ofstream(dir_ / name) << text;
+  return (dir_ / name).string();
+}
+
+std::optional<json> RigHarness::wait_procedure_end(std::chrono::seconds timeout) {
+  auto deadline = steady_clock::now() + timeout;
+  while (steady_clock::now() < deadline) {
+    auto s = client_.call("procedure.status");
+    if (s && (*s).value("running", true) == false) return *s;
+    (void)client_.next_notification(milliseconds(200));
+  }
+  return std::nullopt;
+}
+
+bool RigHarness::wait_progress(const std::string& step, std::chrono::seconds timeout) {
+  auto deadline = steady_clock::now() + timeout;
+  while (steady_clock::now() < deadline) {
+    auto n = client_.next_notification(milliseconds(200));
+    if (!n) return false;
+    if (*n && (*n)->method == "progress" &&
+        (*n)->params.value("step", "").find(step) != std::string::npos)
+      return true;
+  }
+  return false;
+}
+
+bool RigHarness::wait_table_stopped(std::chrono::seconds timeout) {
+  auto deadline = steady_clock::now() + timeout;
+  while (steady_clock::now() < deadline) {
+    auto s = sim({{"cmd", "state"}});
+    if (s.contains("table") && s["table"].value("all_stopped", false)) return true;
+    std::this_thread::sleep_for(milliseconds(50));
+  }
+  return false;
+}
+
+}  // namespace rig::e2e

@@ -1,0 +1,72 @@
+#pragma once
+// End-to-end harness: rig-sim and rigd as child processes on ephemeral ports, in a temporary
+// directory, with a control-API client and the simulator's control socket. Every wait has a
+// deadline; nothing sleeps a fixed time.
+//
+//   RigHarness rig;                         // starts rig-sim, writes rig.yaml, starts rigd
+//   ASSERT_TRUE(rig.ok()) << rig.failure();
+//   auto run = rig.api().call("procedure.run", {{"path", rig.write_procedure("p.yaml", text)}});
+//   auto end = rig.wait_procedure_end(std::chrono::seconds(120));   // procedure.status at the end
+//   rig.sim({{"cmd", "table.interlock"}, {"closed", false}});
+#include <sys/types.h>
+
+#include <chrono>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+
+#include "rig/api/client.hpp"
+
+namespace rig::e2e {
+
+using json = nlohmann::json;
+namespace fs = std::filesystem;
+
+struct ChildProcess {
+  pid_t pid = -1;
+  int stdout_fd = -1;
+  /// Starts `argv` with stdout on a pipe and stderr to `log`.
+  bool spawn(const std::vector<std::string>& argv, const fs::path& log);
+  /// The first stdout line starting with `prefix`, within `timeout`.
+  std::optional<std::string> read_line(const std::string& prefix,
+                                       std::chrono::milliseconds timeout);
+  /// Sends `signal` and waits for the exit (SIGKILL after `timeout`); returns the exit status.
+  int stop(int signal, std::chrono::milliseconds timeout);
+  bool running();
+};
+
+class RigHarness {
+ public:
+  RigHarness();
+  ~RigHarness();
+
+  bool ok() const { return failure_.empty(); }
+  const std::string& failure() const { return failure_; }
+  api::Client& api() { return client_; }
+  const fs::path& dir() const { return dir_; }
+  fs::path sessions() const { return dir_ / "sessions"; }
+
+  /// One request on the simulator's control socket; returns its "result" (throws nothing:
+  /// a failed request gives {"error": ...}).
+  json sim(const json& request);
+  /// Writes a procedure file into the temp dir and returns its path.
+  std::string write_procedure(const std::string& name, const std::string& text);
+  /// Polls procedure.status until it is not running; nullopt on timeout.
+  std::optional<json> wait_procedure_end(std::chrono::seconds timeout);
+  /// Waits for a "progress" notification whose step contains `step` (subscribe first).
+  bool wait_progress(const std::string& step, std::chrono::seconds timeout);
+  /// Until the simulated table reports every axis stopped.
+  bool wait_table_stopped(std::chrono::seconds timeout);
+  /// rigd's exit status after `signal`.
+  int stop_rigd(int signal);
+
+ private:
+  fs::path dir_;
+  ChildProcess sim_, rigd_;
+  fs::path control_;
+  api::Client client_;
+  std::string failure_;
+};
+
+}  // namespace rig::e2e

@@ -1,0 +1,230 @@
+// End to end: rig-sim and rigd as child processes. The full calibration recovers the truth and
+// verifies after the re-power; without the upload the verification fails; every fault ends with
+// the table stopped, a clear reason, a complete session and nothing half-uploaded.
+#include <gtest/gtest.h>
+#include <signal.h>
+
+#include <fstream>
+
+#include "rig/api/rpc.hpp"
+#include "rig/daemon/config.hpp"
+#include "rig/daemon/session.hpp"
+#include "rig/procedure/engine.hpp"
+#include "rig_harness.hpp"
+
+namespace {
+
+using namespace std::chrono;
+using rig::e2e::json;
+using rig::e2e::RigHarness;
+namespace fs = std::filesystem;
+
+json read_json(const fs::path& p) {
+  std::ifstream in(p);
+  return json::parse(in, nullptr, false);
+}
+
+// Setup that every test procedure shares: the INS on, booted, measuring the raw sensor.
+const std::string kSetup = R"(setup:
+  - power: {on: true}
+  - wait_ins: {until: booted, timeout_s: 30}
+teardown:
+  - power: {on: false}
+)";
+
+// Two poses with a capture each; faults are injected at the step named in each test.
+const std::string kMoves = "name: e2e-moves\n" + kSetup + R"(main:
+  - move: {pose: {roll: 0, pitch: 0, heading: 0}, speed_dps: 30, accel_dps2: 30}
+  - wait_ins: {until: aligned, timeout_s: 120}
+  - capture: {name: c0, duration_s: 8}
+  - move: {pose: {roll: 180, pitch: 0, heading: 0}, speed_dps: 5, accel_dps2: 5}
+  - wait_ins: {until: aligned, timeout_s: 120}
+  - capture: {name: c1, duration_s: 2}
+)";
+
+// The checks every faulted run must pass.
+void expect_clean_end(RigHarness& rig, const json& end, const std::string& outcome,
+                      const std::string& reason_words) {
+  EXPECT_EQ(end.value("outcome", ""), outcome) << end.dump();
+  EXPECT_NE(end.value("reason", "").find(reason_words), std::string::npos) << end.dump();
+  EXPECT_TRUE(rig.wait_table_stopped(seconds(20))) << "the table was left moving";
+  fs::path session = end.value("path", "");
+  ASSERT_FALSE(session.empty());
+  auto manifest = rig::daemon::verify_manifest(session);
+  EXPECT_TRUE(manifest.ok()) << manifest.error().message();
+  EXPECT_FALSE(fs::exists(session / "running"));
+  auto result = read_json(session / "result.json");
+  ASSERT_TRUE(result.is_object());
+  EXPECT_EQ(result.value("outcome", ""), outcome);
+  EXPECT_TRUE(fs::exists(session / "report.md"));
+  EXPECT_TRUE(fs::exists(session / "can.log"));
+  EXPECT_TRUE(fs::exists(session / "modbus.log"));
+}
+
+json start(RigHarness& rig, const std::string& text) {
+  auto sub = rig.api().call("subscribe", {{"streams", {"progress"}}});
+  EXPECT_TRUE(sub.ok());
+  auto run = rig.api().call("procedure.run", {{"path", rig.write_procedure("p.yaml", text)}});
+  EXPECT_TRUE(run.ok()) << (run.ok() ? "" : run.error().message());
+  return run.ok() ? *run : json();
+}
+
+TEST(EndToEnd, FullCalibrationRecoversTheTruthAndVerifiesAfterRepower) {
+  RigHarness rig;
+  ASSERT_TRUE(rig.ok()) << rig.failure();
+  auto run = rig.api().call("procedure.run",
+                            {{"path", RIG_SOURCE_DIR "/procedures/full-calibration.yaml"}});
+  ASSERT_TRUE(run.ok()) << run.error().message();
+  auto end = rig.wait_procedure_end(seconds(240));
+  ASSERT_TRUE(end.has_value());
+  expect_clean_end(rig, *end, "pass", "");
+  auto result = read_json(fs::path((*end)["path"].get<std::string>()) / "result.json");
+  auto truth = rig.sim({{"cmd", "truth"}});
+  auto cfg = rig::daemon::load_config(RIG_SOURCE_DIR "/config/rig-sim.yaml");
+  ASSERT_TRUE(cfg.ok());
+  Eigen::Vector3d bound = rig::procedure::default_verify_tolerance(cfg->sensor);
+  const char* axes[3] = {"roll", "pitch", "yaw"};
+  for (int k = 0; k < 3; ++k) {
+    double measured = result["misalignment_deg"][axes[k]];
+    double truth_k = truth["ins"]["misalignment_deg"][k];
+    EXPECT_NEAR(measured, truth_k, bound[k]) << axes[k];
+  }
+  EXPECT_TRUE(result["verify"]["pass"].get<bool>());
+  EXPECT_TRUE(result["upload"]["stored"].get<bool>());
+  // The INS now runs with what was measured, and the stored CRC matches it.
+  auto params = rig.api().call("ins.parameters", json::object(), seconds(10));
+  ASSERT_TRUE(params.ok()) << params.error().message();
+  EXPECT_EQ((*params)["stored_crc"], (*params)["active_crc"]) << params->dump();
+}
+
+TEST(EndToEnd, VerificationFailsWhenTheUploadIsSkipped) {
+  RigHarness rig;
+  ASSERT_TRUE(rig.ok()) << rig.failure();
+  start(rig, "name: e2e-no-upload\n" + kSetup + R"(main:
+  - move: {pose: {roll: 180, pitch: 0, heading: 0}, speed_dps: 60, accel_dps2: 60}
+  - wait_ins: {until: aligned, timeout_s: 120}
+  - settle: {spread_deg: 0.01, window_s: 0.5, timeout_s: 30}
+  - capture: {name: roll180, duration_s: 2}
+  - compute: {method: rate-table, name: m1, capture: roll180}
+  - capture: {name: verify_roll180, duration_s: 2}
+  - verify: {name: roll180, capture: verify_roll180, tolerance_deg: {roll: 0.03, pitch: 0.03, yaw: 0.2}}
+)");
+  auto end = rig.wait_procedure_end(seconds(180));
+  ASSERT_TRUE(end.has_value());
+  EXPECT_NE((*end).value("outcome", ""), "pass") << end->dump();
+  auto result = read_json(fs::path((*end)["path"].get<std::string>()) / "result.json");
+  EXPECT_FALSE(result["verify"].value("pass", true)) << result["verify"].dump();
+  EXPECT_TRUE(rig::daemon::verify_manifest((*end)["path"].get<std::string>()).ok());
+}
+
+TEST(EndToEnd, TableFaultMidMoveStopsTheRun) {
+  RigHarness rig;
+  ASSERT_TRUE(rig.ok()) << rig.failure();
+  start(rig, kMoves);
+  ASSERT_TRUE(rig.wait_progress("move pose roll 180", seconds(120)));
+  ASSERT_FALSE(rig.sim({{"cmd", "table.fault"}, {"axis", "inner"}, {"code", 4}}).contains("error"));
+  auto end = rig.wait_procedure_end(seconds(60));
+  ASSERT_TRUE(end.has_value());
+  expect_clean_end(rig, *end, "error", "fault");
+  auto status = rig.api().call("status");
+  ASSERT_TRUE(status.ok());
+  EXPECT_NE((*status)["supervisor"]["last_stop_reason"].dump().find("fault"), std::string::npos)
+      << (*status)["supervisor"].dump();
+}
+
+TEST(EndToEnd, InterlockOpenedMidMoveStopsTheRun) {
+  RigHarness rig;
+  ASSERT_TRUE(rig.ok()) << rig.failure();
+  start(rig, kMoves);
+  ASSERT_TRUE(rig.wait_progress("move pose roll 180", seconds(120)));
+  ASSERT_FALSE(rig.sim({{"cmd", "table.interlock"}, {"closed", false}}).contains("error"));
+  auto end = rig.wait_procedure_end(seconds(60));
+  ASSERT_TRUE(end.has_value());
+  expect_clean_end(rig, *end, "error", "interlock");
+  // Motion stays refused, with the reason, until the door is closed.
+  auto moved = rig.api().call("table.move", {{"axes", {{"inner", 0}, {"middle", 0}, {"outer", 0}}}},
+                              seconds(20));
+  ASSERT_FALSE(moved.ok());
+  EXPECT_EQ(rig::api::rpc_code(moved.error()), 1002);
+}
+
+TEST(EndToEnd, CanLostDuringACaptureStopsTheRun) {
+  RigHarness rig;
+  ASSERT_TRUE(rig.ok()) << rig.failure();
+  start(rig, kMoves);
+  ASSERT_TRUE(rig.wait_progress("capture c0", seconds(120)));
+  ASSERT_FALSE(rig.sim({{"cmd", "can.drop"}, {"probability", 1.0}}).contains("error"));
+  auto end = rig.wait_procedure_end(seconds(60));
+  ASSERT_TRUE(end.has_value());
+  expect_clean_end(rig, *end, "error", "c0");
+  auto status = rig.api().call("status");
+  ASSERT_TRUE(status.ok());
+  EXPECT_FALSE((*status)["supervisor"]["last_stop_reason"].is_null());
+}
+
+TEST(EndToEnd, StoreFailureLeavesTheInsAsItWas) {
+  RigHarness rig;
+  ASSERT_TRUE(rig.ok()) << rig.failure();
+  ASSERT_FALSE(rig.sim({{"cmd", "ins.fail_next_store"}}).contains("error"));
+  start(rig, "name: e2e-store\n" + kSetup + R"(main:
+  - move: {pose: {roll: 180, pitch: 0, heading: 0}, speed_dps: 60, accel_dps2: 60}
+  - wait_ins: {until: aligned, timeout_s: 120}
+  - capture: {name: roll180, duration_s: 2}
+  - compute: {method: rate-table, name: m1, capture: roll180}
+  - upload: {from: m1, off_s: 1, boot_timeout_s: 30}
+)");
+  auto end = rig.wait_procedure_end(seconds(180));
+  ASSERT_TRUE(end.has_value());
+  expect_clean_end(rig, *end, "fail", "stor");
+  auto result = read_json(fs::path((*end)["path"].get<std::string>()) / "result.json");
+  EXPECT_FALSE(result["upload"].value("stored", true)) << result["upload"].dump();
+  auto truth = rig.sim({{"cmd", "truth"}});
+  EXPECT_TRUE(truth["ins"]["stored_set_valid"].get<bool>());
+  // Power the INS again: what it applies is still the neutral set it booted with.
+  auto boots = [&] {
+    return (*rig.api().call("status"))["ins"]["counters"]["boot_ups"].get<int>();
+  };
+  int boots_before = boots();
+  ASSERT_TRUE(rig.api().call("ins.power", {{"on", true}}).ok());
+  auto deadline = steady_clock::now() + seconds(30);
+  while (steady_clock::now() < deadline) {
+    if (boots() > boots_before) break;
+    (void)rig.api().next_notification(milliseconds(100));
+  }
+  auto params = rig.api().call("ins.parameters", json::object(), seconds(10));
+  ASSERT_TRUE(params.ok()) << params.error().message();
+  EXPECT_FALSE((*params)["active"]["enabled"].get<bool>()) << params->dump();
+}
+
+TEST(EndToEnd, SigtermMidProcedureAbortsAndCompletesTheSession) {
+  RigHarness rig;
+  ASSERT_TRUE(rig.ok()) << rig.failure();
+  auto run = start(rig, kMoves);
+  ASSERT_TRUE(rig.wait_progress("capture c0", seconds(120)));
+  EXPECT_EQ(rig.stop_rigd(SIGTERM), 0);
+  fs::path session = run.value("path", "");
+  EXPECT_TRUE(rig.wait_table_stopped(seconds(20)));
+  auto manifest = rig::daemon::verify_manifest(session);
+  EXPECT_TRUE(manifest.ok()) << manifest.error().message();
+  auto result = read_json(session / "result.json");
+  EXPECT_EQ(result.value("outcome", ""), "aborted");
+  EXPECT_EQ(result.value("reason", ""), "SIGTERM");
+}
+
+TEST(EndToEnd, ValidationErrorsReachTheClientWithFileAndLine) {
+  RigHarness rig;
+  ASSERT_TRUE(rig.ok()) << rig.failure();
+  auto path = rig.write_procedure("bad.yaml",
+                                  "name: bad\nmain:\n  - power: {on: true}\n"
+                                  "  - wobble: {hard: true}\n");
+  auto run = rig.api().call("procedure.run", {{"path", path}});
+  ASSERT_FALSE(run.ok());
+  EXPECT_EQ(rig::api::rpc_code(run.error()), 1005);
+  const auto& errors = rig.api().last_error_data()["errors"];
+  ASSERT_TRUE(errors.is_array() && !errors.empty()) << rig.api().last_error_data().dump();
+  EXPECT_EQ(errors[0]["file"], path);
+  EXPECT_EQ(errors[0]["line"], 4);
+  EXPECT_NE(run.error().message().find("bad.yaml:4:"), std::string::npos) << run.error().message();
+}
+
+}  // namespace
