@@ -1,0 +1,733 @@
+#!/usr/bin/python3
+"""Runs every benchmark of docs/performance.md and prints one table (or, with --json, one JSON
+object). scripts/bench builds the programs and calls this; see docs/performance.md.
+
+Every process it starts is bounded (a timeout on each wait, kill at the end), everything is on
+loopback, and figures are printed, never asserted: PASS/MISS is a comparison with the targets.
+"""
+import argparse
+import datetime
+import json
+import os
+import platform
+import shutil
+import signal
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+PY = "/usr/bin/python3"
+CLK_TCK = os.sysconf("SC_CLK_TCK")
+
+TARGETS = {
+    "ingest_fps": 100000,
+    "latency_p99_ms": 2.0,
+    "polls_per_s": 200,
+    "ack_p99_ms": 5.0,
+    "procedure_overhead_pct": 2.0,
+    "idle_cpu_pct": 2.0,
+    "ratio": 10.0,
+}
+
+
+def log(*a):
+    print(*a, file=sys.stderr, flush=True)
+
+
+def percentile(values, p):
+    if not values:
+        return None
+    v = sorted(values)
+    return v[min(len(v) - 1, int(p * (len(v) - 1) + 0.5))]
+
+
+def cpu_ticks(pid):
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return int(fields[11]) + int(fields[12])  # utime + stime (fields 14, 15)
+
+
+def rss_kb(pid):
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    return None
+
+
+def last_json(text):
+    for line in reversed(text.splitlines()):
+        line = line.strip()
+        if line.startswith("{"):
+            try:
+                return json.loads(line)
+            except ValueError:
+                pass
+    return None
+
+
+def collect(proc):
+    """Reads proc's stdout on a thread into proc.lines (so waits never block on a pipe)."""
+    proc.lines = []
+
+    def run():
+        for line in proc.stdout:
+            proc.lines.append(line)
+
+    proc.reader = threading.Thread(target=run, daemon=True)
+    proc.reader.start()
+    return proc
+
+
+def wait_line(proc, needle, timeout):
+    """Waits until proc printed a line containing needle (or timeout); returns that line."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        for line in list(proc.lines):
+            if needle in line:
+                return line
+        if proc.poll() is not None and not proc.reader.is_alive():
+            break
+        time.sleep(0.02)
+    return None
+
+
+def stop(proc, timeout=5):
+    if proc is None or proc.poll() is not None:
+        return
+    proc.send_signal(signal.SIGTERM)
+    try:
+        proc.wait(timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait(5)
+
+
+class Bench:
+    def __init__(self, args):
+        self.args = args
+        self.bin = os.path.join(args.build, "bin")
+        self.tmp = tempfile.mkdtemp(prefix="rig-bench-")
+        self.procs = []
+
+    def path(self, name):
+        return os.path.join(self.tmp, name)
+
+    def spawn(self, argv, stderr_name):
+        err = open(self.path(stderr_name), "w")
+        p = collect(subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=err, text=True))
+        self.procs.append(p)
+        return p
+
+    def cleanup(self):
+        for p in self.procs:
+            stop(p)
+        if not self.args.keep:
+            shutil.rmtree(self.tmp, ignore_errors=True)
+
+    # ---- the simulator and rigd ---------------------------------------------------------------
+    def start_sim(self, tag):
+        p = self.spawn([os.path.join(self.bin, "rig-sim"), "--config",
+                        os.path.join(ROOT, "config/sim.yaml"), "--modbus-port", "0",
+                        "--can-port", "0", "--state-dir", self.path(f"sim-{tag}")],
+                       f"sim-{tag}.err")
+        line = wait_line(p, "rig-sim ready", 20)
+        if not line:
+            raise RuntimeError(f"rig-sim did not start: see {self.path(f'sim-{tag}.err')}")
+        fields = dict(f.split("=", 1) for f in line.split()[2:])
+        return {"proc": p, "modbus": int(fields["modbus"].rsplit(":", 1)[1]),
+                "can": int(fields["can"].rsplit(":", 1)[1]), "control": fields["control"]}
+
+    def start_rigd(self, sim, tag):
+        with open(os.path.join(ROOT, "config/rig-sim.yaml")) as f:
+            text = f.read()
+        text = text.replace("profile: tables/", "profile: " + os.path.join(ROOT, "config/tables/"))
+        text = text.replace("port: 1502", f"port: {sim['modbus']}")
+        text = text.replace("port: 29536", f"port: {sim['can']}")
+        text = text.replace("dir: ../sessions", "dir: " + self.path(f"sessions-{tag}"))
+        cfg = self.path(f"rigd-{tag}.yaml")
+        with open(cfg, "w") as f:
+            f.write(text)
+        sock = self.path(f"rigd-{tag}.sock")
+        p = self.spawn([os.path.join(self.bin, "rigd"), "--config", cfg, "--socket", sock,
+                        "--log-level", "warn"], f"rigd-{tag}.err")
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline:
+            if os.path.exists(sock):
+                try:
+                    c = Rpc(sock)
+                    st = c.call("status")
+                    c.close()
+                    if st.get("table", {}).get("connected"):
+                        return {"proc": p, "socket": sock, "sessions": self.path(f"sessions-{tag}")}
+                except OSError:
+                    pass
+            if p.poll() is not None:
+                break
+            time.sleep(0.1)
+        raise RuntimeError(f"rigd did not come up: see {self.path(f'rigd-{tag}.err')}")
+
+    # ---- CAN: blaster and receivers -----------------------------------------------------------
+    def blaster(self, port, rate, duration, times=None):
+        argv = [os.path.join(self.bin, "rig-bench-blaster"), "--port", str(port), "--rate",
+                str(rate), "--duration", str(duration)]
+        if times:
+            argv += ["--times", times]
+        return collect(subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                                        text=True))
+
+    def receiver(self, kind, port, expect, max_s, times=None, idle_ms=700):
+        if kind == "cpp":
+            argv = [os.path.join(self.bin, "rig-bench-receiver"), "--port", str(port), "--log",
+                    self.path("cpp-can.log"), "--expect", str(expect), "--idle-ms", str(idle_ms),
+                    "--max-s", str(max_s)]
+            if times:
+                argv += ["--times", times]
+        else:
+            argv = [PY, os.path.join(HERE, "python/receiver.py"), "--port", str(port), "--log",
+                    self.path("py-can.log"), "--expect", str(expect), "--idle-ms", str(idle_ms),
+                    "--max-s", str(max_s)]
+        p = self.spawn(argv, f"rx-{kind}.err")
+        if not wait_line(p, "ready", 15):
+            stop(p)
+            raise RuntimeError(f"{kind} receiver did not join the bus")
+        time.sleep(0.2)
+        return p
+
+    def finish(self, proc, timeout):
+        try:
+            proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            stop(proc)
+        proc.reader.join(5)
+        return last_json("".join(proc.lines))
+
+    def ingest_trial(self, kind, port, rate, duration):
+        n = int(round(rate / 4 * duration))
+        rx = self.receiver(kind, port, n, duration + 20)
+        bl = self.blaster(port, rate, duration)
+        sent = self.finish(bl, duration + 20)
+        got = self.finish(rx, 25)
+        if not sent or not got:
+            return {"rate": rate, "pass": False, "why": "a process failed"}
+        lag_s = (got["t_last_ns"] - sent["t_last_ns"]) / 1e9 if got["samples"] else None
+        lost = sent["samples"] - got["samples"]
+        ok = (lost == 0 and got["index_gaps"] == 0 and got["counter_gaps"] == 0
+              and got["dropped"] == 0 and got["recorded_frames"] >= 4 * got["samples"]
+              and lag_s is not None and lag_s < 0.25
+              and sent["achieved_fps"] >= 0.95 * rate)
+        return {"rate": rate, "achieved_fps": sent["achieved_fps"], "sent": sent["samples"],
+                "received": got["samples"], "lost": lost, "index_gaps": got["index_gaps"],
+                "lag_s": lag_s, "pass": ok}
+
+    def sweep(self, kind, port, rates, duration):
+        best, trials = None, []
+        for rate in rates:
+            t = self.ingest_trial(kind, port, rate, duration)
+            if not t["pass"]:  # one retry: the machine is shared
+                t2 = self.ingest_trial(kind, port, rate, duration)
+                t2["retry"] = True
+                t = t2 if t2["pass"] else t
+            trials.append(t)
+            log(f"  ingest {kind} {rate} fps: {'ok' if t['pass'] else 'LOSS'} "
+                f"(achieved {t.get('achieved_fps', 0):.0f}, lost {t.get('lost')}, "
+                f"lag {t.get('lag_s')})")
+            if not t["pass"]:
+                break
+            best = t
+        return {"max_zero_loss_fps": best["achieved_fps"] if best else 0, "trials": trials}
+
+    # ---- rigd ingest: counters through the API while a session records ------------------------
+    def rigd_ingest_trial(self, rigd, port, rate, duration):
+        c = Rpc(rigd["socket"])
+        before = c.call("status")["ins"]["counters"]
+        bl = self.blaster(port, rate, duration + 1.0)
+        time.sleep(0.3)
+        run = c.call("procedure.run", {"path": os.path.join(HERE, "procedures/record.yaml"),
+                                       "set": {"duration_s": duration}})
+        sent = self.finish(bl, duration + 20)
+        deadline = time.monotonic() + duration + 20
+        status = {}
+        while time.monotonic() < deadline:
+            status = c.call("procedure.status")
+            if not status.get("running"):
+                break
+            time.sleep(0.1)
+        time.sleep(0.3)
+        after = c.call("status")["ins"]["counters"]
+        c.close()
+        got = after.get("samples", 0) - before.get("samples", 0)
+        gaps = after.get("counter_gaps", 0) - before.get("counter_gaps", 0)
+        dropped = after.get("samples_dropped", 0) - before.get("samples_dropped", 0)
+        recorded = None
+        session_dir = os.path.join(rigd["sessions"], run.get("session", ""))
+        can_log = os.path.join(session_dir, "can.log")
+        if os.path.exists(can_log):
+            with open(can_log, "rb") as f:
+                recorded = sum(1 for _ in f)
+        lost = (sent["samples"] - got) if sent else None
+        ok = bool(sent) and lost == 0 and gaps == 0 and dropped == 0 and \
+            status.get("outcome") == "pass" and recorded is not None and \
+            sent["achieved_fps"] >= 0.95 * rate
+        return {"rate": rate, "achieved_fps": sent["achieved_fps"] if sent else 0,
+                "sent": sent["samples"] if sent else 0, "received": got, "lost": lost,
+                "counter_gaps": gaps, "dropped": dropped, "recorded_lines": recorded,
+                "outcome": status.get("outcome"), "reason": status.get("reason"), "pass": ok}
+
+    def rigd_sweep(self, rigd, port, rates, duration):
+        best, trials = None, []
+        for rate in rates:
+            t = self.rigd_ingest_trial(rigd, port, rate, duration)
+            if not t["pass"]:
+                t2 = self.rigd_ingest_trial(rigd, port, rate, duration)
+                t2["retry"] = True
+                t = t2 if t2["pass"] else t
+            trials.append(t)
+            log(f"  ingest rigd {rate} fps: {'ok' if t['pass'] else 'LOSS'} "
+                f"(achieved {t['achieved_fps']:.0f}, lost {t['lost']}, gaps {t['counter_gaps']}, "
+                f"dropped {t['dropped']}, recorded {t['recorded_lines']}, outcome {t['outcome']})")
+            if not t["pass"]:
+                break
+            best = t
+        return {"max_zero_loss_fps": best["achieved_fps"] if best else 0, "trials": trials}
+
+    # ---- streaming at 100 Hz: latency, CPU -----------------------------------------------------
+    def stream_cpp(self, port, seconds, window):
+        times_tx, times_rx = self.path("tx-times"), self.path("rx-times")
+        n = int(100 * seconds)
+        rx = self.receiver("cpp", port, n, seconds + 20, times=times_rx)
+        bl = self.blaster(port, 400, seconds, times=times_tx)
+        cpu = self.cpu_window(rx.pid, window)
+        self.finish(bl, seconds + 20)
+        got = self.finish(rx, 25)
+        lat = match_latency(times_tx, times_rx)
+        return {"cpu_pct": cpu, "latency": lat, "samples": got["samples"] if got else 0}
+
+    def stream_py(self, port, seconds, window):
+        n = int(100 * seconds)
+        rx = self.receiver("py", port, n, seconds + 20)
+        bl = self.blaster(port, 400, seconds)
+        cpu = self.cpu_window(rx.pid, window)
+        self.finish(bl, seconds + 20)
+        got = self.finish(rx, 25)
+        return {"cpu_pct": cpu, "samples": got["samples"] if got else 0}
+
+    def stream_rigd(self, rigd, port, seconds, window):
+        times_tx = self.path("rigd-tx-times")
+        sub = Rpc(rigd["socket"])
+        sub.call("subscribe", {"streams": ["attitude"]})
+        bl = self.blaster(port, 400, seconds, times=times_tx)
+        cpu_start = time.monotonic()
+        t0 = cpu_ticks(rigd["proc"].pid)
+        received = {}
+        deadline = time.monotonic() + seconds + 5
+        cpu = None
+        while time.monotonic() < deadline:
+            for now, note in sub.notifications(0.05):
+                if note.get("method") == "attitude":
+                    received[int(round(note["params"]["roll"] * 1e6))] = now
+            if cpu is None and time.monotonic() - cpu_start >= window + 1:
+                cpu = 100.0 * (cpu_ticks(rigd["proc"].pid) - t0) / CLK_TCK / (
+                    time.monotonic() - cpu_start)
+            if bl.poll() is not None and len(received) >= 100 * seconds:
+                break
+        self.finish(bl, 5)
+        sub.close()
+        sent = read_times(times_tx)
+        lat = [(received[i] - t) / 1e6 for i, t in sent.items() if i in received]
+        return {"cpu_pct": cpu, "latency": summarize_latency(lat, len(sent)),
+                "samples": len(received)}
+
+    def cpu_window(self, pid, window):
+        time.sleep(1.0)  # past start-up
+        t0, c0 = time.monotonic(), cpu_ticks(pid)
+        time.sleep(window)
+        return 100.0 * (cpu_ticks(pid) - c0) / CLK_TCK / (time.monotonic() - t0)
+
+    # ---- memory over capture length ------------------------------------------------------------
+    def memory_cpp(self, port, rate, seconds, points):
+        rx = self.receiver("cpp", port, 0, seconds + 10, idle_ms=1500)
+        bl = self.blaster(port, rate, seconds)
+        samples = []
+        t0 = time.monotonic()
+        for k in range(1, points + 1):
+            target = t0 + seconds * k / points - 0.1
+            time.sleep(max(0.0, target - time.monotonic()))
+            samples.append({"capture_samples": int(rate / 4 * (time.monotonic() - t0)),
+                            "rss_kb": rss_kb(rx.pid)})
+        self.finish(bl, 20)
+        self.finish(rx, 20)
+        return flatness(samples)
+
+    def memory_rigd(self, rigd, port, rate, seconds, points):
+        c = Rpc(rigd["socket"])
+        bl = self.blaster(port, rate, seconds + 1)
+        time.sleep(0.3)
+        run = c.call("procedure.run", {"path": os.path.join(HERE, "procedures/record.yaml"),
+                                       "set": {"duration_s": seconds}})
+        samples = []
+        t0 = time.monotonic()
+        for k in range(1, points + 1):
+            target = t0 + seconds * k / points - 0.2
+            time.sleep(max(0.0, target - time.monotonic()))
+            samples.append({"capture_samples": int(rate / 4 * (time.monotonic() - t0)),
+                            "rss_kb": rss_kb(rigd["proc"].pid)})
+        self.finish(bl, 20)
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and c.call("procedure.status").get("running"):
+            time.sleep(0.1)
+        c.close()
+        out = flatness(samples)
+        out["session"] = run.get("session")
+        return out
+
+    # ---- table -----------------------------------------------------------------------------------
+    def table(self, sim):
+        cpp = subprocess.run([os.path.join(self.bin, "rig-bench-table"), "--port",
+                              str(sim["modbus"]), "--profile",
+                              os.path.join(ROOT, "config/tables/generic-3axis.yaml")],
+                             capture_output=True, text=True, timeout=60)
+        py = subprocess.run([PY, os.path.join(HERE, "python/table_poll.py"), "--port",
+                             str(sim["modbus"])], capture_output=True, text=True, timeout=60)
+        return {"cpp": last_json(cpp.stdout), "py": last_json(py.stdout)}
+
+    # ---- procedure overhead ----------------------------------------------------------------------
+    def procedure(self, rigd):
+        c = Rpc(rigd["socket"])
+        run = c.call("procedure.run",
+                     {"path": os.path.join(ROOT, "procedures/full-calibration.yaml")})
+        deadline = time.monotonic() + 600
+        status = {}
+        while time.monotonic() < deadline:
+            status = c.call("procedure.status")
+            if not status.get("running"):
+                break
+            time.sleep(0.5)
+        c.close()
+        result_path = os.path.join(rigd["sessions"], run["session"], "result.json")
+        if not os.path.exists(result_path):
+            return {"outcome": status.get("outcome"), "reason": status.get("reason")}
+        with open(result_path) as f:
+            result = json.load(f)
+        return procedure_overhead(result)
+
+    # ---- microbenchmarks ---------------------------------------------------------------------
+    def micro(self):
+        out = subprocess.run([os.path.join(self.bin, "rig-micro-bench"),
+                              "--benchmark_format=json", "--benchmark_min_time=0.3"],
+                             capture_output=True, text=True, timeout=300)
+        data = json.loads(out.stdout)
+        scale = {"ns": 1.0, "us": 1e3, "ms": 1e6, "s": 1e9}
+        return {b["name"]: b["real_time"] * scale[b.get("time_unit", "ns")]
+                for b in data["benchmarks"] if not b.get("error_occurred")}
+
+
+class Rpc:
+    """A tiny JSON-RPC 2.0 client of rigd's control socket (ICD E): one object per line."""
+
+    def __init__(self, path):
+        self.sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        self.sock.settimeout(10)
+        self.sock.connect(path)
+        self.buf = b""
+        self.next_id = 1
+        self.pending = []
+
+    def _line(self, timeout):
+        self.sock.settimeout(timeout)
+        while b"\n" not in self.buf:
+            try:
+                chunk = self.sock.recv(65536)
+            except socket.timeout:
+                return None
+            if not chunk:
+                raise OSError("rigd closed the connection")
+            self.buf += chunk
+        line, self.buf = self.buf.split(b"\n", 1)
+        return json.loads(line)
+
+    def call(self, method, params=None, timeout=30):
+        rid = self.next_id
+        self.next_id += 1
+        self.sock.sendall((json.dumps({"jsonrpc": "2.0", "id": rid, "method": method,
+                                       "params": params or {}}) + "\n").encode())
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            msg = self._line(max(0.01, deadline - time.monotonic()))
+            if msg is None:
+                continue
+            if msg.get("id") == rid:
+                if "error" in msg:
+                    raise RuntimeError(f"rigd {method}: {msg['error'].get('message')}")
+                return msg["result"]
+            self.pending.append(msg)
+        raise RuntimeError(f"rigd {method}: no reply within {timeout} s")
+
+    def notifications(self, timeout):
+        """(receive time in monotonic ns, message) of each notification until `timeout` passes
+        without one (the time is taken as each line is parsed)."""
+        out = [(time.monotonic_ns(), m) for m in self.pending]
+        self.pending = []
+        deadline = time.monotonic() + timeout
+        while True:
+            msg = self._line(max(0.001, deadline - time.monotonic()) if not out else 0.001)
+            if msg is None:
+                return out
+            out.append((time.monotonic_ns(), msg))
+            if len(out) > 10000:
+                return out
+
+    def close(self):
+        self.sock.close()
+
+
+def read_times(path):
+    out = {}
+    if os.path.exists(path):
+        with open(path) as f:
+            for line in f:
+                i, t = line.split()
+                out[int(i)] = int(t)
+    return out
+
+
+def summarize_latency(lat_ms, sent):
+    if not lat_ms:
+        return {"p50_ms": None, "p99_ms": None, "max_ms": None, "matched": 0, "sent": sent}
+    return {"p50_ms": percentile(lat_ms, 0.5), "p99_ms": percentile(lat_ms, 0.99),
+            "max_ms": max(lat_ms), "matched": len(lat_ms), "sent": sent}
+
+
+def match_latency(tx_path, rx_path):
+    tx, rx = read_times(tx_path), read_times(rx_path)
+    lat = [(rx[i] - t) / 1e6 for i, t in tx.items() if i in rx]
+    return summarize_latency(lat, len(tx))
+
+
+def flatness(samples):
+    rss = [s["rss_kb"] for s in samples if s["rss_kb"]]
+    # Flat: after the first point (start-up, buffers reaching their working size) RSS grows by
+    # less than 1 MiB and 5 % over the rest of the capture.
+    growth = max(rss[1:]) - rss[1] if len(rss) > 2 else None
+    flat = growth is not None and growth < max(1024, 0.05 * rss[1])
+    return {"points": samples, "growth_kb": growth, "flat": flat}
+
+
+PHYSICAL_KINDS = ("power", "wait_ins", "move", "settle", "capture")
+
+
+def parse_iso(text):
+    return datetime.datetime.fromisoformat(text.replace("Z", "+00:00")).timestamp()
+
+
+def procedure_overhead(result):
+    wall = parse_iso(result["finished"]) - parse_iso(result["started"])
+    physical, by_kind = 0.0, {}
+    for s in result["steps"]:
+        if not s.get("started") or not s.get("finished"):
+            continue
+        d = parse_iso(s["finished"]) - parse_iso(s["started"])
+        if s["kind"] in PHYSICAL_KINDS:
+            physical += d
+            by_kind[s["kind"]] = by_kind.get(s["kind"], 0.0) + d
+        else:
+            by_kind[s["kind"]] = by_kind.get(s["kind"], 0.0) + d
+    # An upload re-powers the INS: its off time and the INS's boot are physical waits too.
+    repower = 0.0
+    for u in result.get("uploads", []):
+        repower += float(u.get("off_s", 1.0)) + 0.5 if isinstance(u, dict) else 0.0
+    physical += repower
+    return {"outcome": result["outcome"], "wall_s": wall, "physical_s": physical,
+            "repower_s": repower, "by_kind_s": by_kind,
+            "overhead_pct": 100.0 * (wall - physical) / physical if physical else None}
+
+
+def machine():
+    model = "unknown"
+    with open("/proc/cpuinfo") as f:
+        for line in f:
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    return {"nproc": os.cpu_count(), "cpu": model, "kernel": platform.release(),
+            "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
+            "loadavg": os.getloadavg()}
+
+
+def fmt(v, spec="{:.1f}"):
+    return "n/a" if v is None else spec.format(v)
+
+
+def verdict(ok):
+    return "n/a" if ok is None else ("PASS" if ok else "MISS")
+
+
+def build_table(r):
+    rows = []
+    T = TARGETS
+    ing = r.get("ingest", {})
+    rig_ing = ing.get("rigd", {}).get("max_zero_loss_fps")
+    lib_ing = ing.get("lib", {}).get("max_zero_loss_fps")
+    py_ing = ing.get("py", {}).get("max_zero_loss_fps")
+    rows.append(("socketcand ingest, rigd (frames/s, zero loss)", fmt(rig_ing, "{:.0f}"),
+                 f">= {T['ingest_fps']}", verdict(None if rig_ing is None
+                                                 else rig_ing >= T["ingest_fps"])))
+    rows.append(("socketcand ingest, rig libraries (frames/s, zero loss)", fmt(lib_ing, "{:.0f}"),
+                 f">= {T['ingest_fps']}", verdict(None if lib_ing is None
+                                                 else lib_ing >= T["ingest_fps"])))
+    rows.append(("socketcand ingest, python-can (frames/s, zero loss)", fmt(py_ing, "{:.0f}"),
+                 "baseline", ""))
+    best = rig_ing if rig_ing is not None else lib_ing
+    ratio = best / py_ing if best and py_ing else None
+    rows.append(("  ingest ratio rig / python", fmt(ratio, "{:.2f}x"), f">= {T['ratio']:.0f}x",
+                 verdict(None if ratio is None else ratio >= T["ratio"])))
+    st = r.get("stream", {})
+    for key, label in (("rigd", "rigd -> API subscriber"), ("lib", "rig libraries")):
+        lat = st.get(key, {}).get("latency")
+        if lat:
+            rows.append((f"attitude latency p50 / p99, {label} (ms)",
+                         f"{fmt(lat['p50_ms'], '{:.3f}')} / {fmt(lat['p99_ms'], '{:.3f}')}",
+                         f"p99 < {T['latency_p99_ms']}",
+                         verdict(None if lat["p99_ms"] is None
+                                 else lat["p99_ms"] < T["latency_p99_ms"])))
+    tb = r.get("table", {})
+    c, p = tb.get("cpp") or {}, tb.get("py") or {}
+    rows.append(("table status polls/s, ModbusRateTable", fmt(c.get("polls_per_s"), "{:.0f}"),
+                 f">= {T['polls_per_s']}", verdict(None if not c else
+                                                  c["polls_per_s"] >= T["polls_per_s"])))
+    rows.append(("table status polls/s, pymodbus", fmt(p.get("polls_per_s"), "{:.0f}"),
+                 "baseline", ""))
+    pr = c["polls_per_s"] / p["polls_per_s"] if c and p and p.get("polls_per_s") else None
+    rows.append(("  poll ratio rig / python", fmt(pr, "{:.2f}x"), "(reported)", ""))
+    rows.append(("command-to-ack p50 / p99, ModbusRateTable (ms)",
+                 f"{fmt(c.get('ack_p50_ms'), '{:.3f}')} / {fmt(c.get('ack_p99_ms'), '{:.3f}')}",
+                 f"p99 < {T['ack_p99_ms']}", verdict(None if not c else
+                                                    c["ack_p99_ms"] < T["ack_p99_ms"])))
+    rows.append(("command-to-ack p50 / p99, pymodbus (ms)",
+                 f"{fmt(p.get('ack_p50_ms'), '{:.3f}')} / {fmt(p.get('ack_p99_ms'), '{:.3f}')}",
+                 "baseline", ""))
+    proc = r.get("procedure")
+    if proc and proc.get("overhead_pct") is not None:
+        rows.append(("procedure overhead, full calibration (% of physical waits)",
+                     f"{proc['overhead_pct']:.2f} ({proc['wall_s']:.1f} s / "
+                     f"{proc['physical_s']:.1f} s)", f"<= {T['procedure_overhead_pct']}",
+                     verdict(proc["overhead_pct"] <= T["procedure_overhead_pct"])))
+    else:
+        why = (proc or {}).get("reason") or "not measured yet"
+        rows.append(("procedure overhead, full calibration", why, "<= 2 %", "n/a"))
+    for key, label in (("rigd", "rigd"), ("lib", "rig libraries"), ("py", "python-can")):
+        cpu = st.get(key, {}).get("cpu_pct")
+        if cpu is not None or key in st:
+            rows.append((f"idle streaming 100 Hz CPU, {label} (% of a core)", fmt(cpu, "{:.2f}"),
+                         "baseline" if key == "py" else f"<= {T['idle_cpu_pct']}",
+                         "" if key == "py" else verdict(None if cpu is None
+                                                        else cpu <= T["idle_cpu_pct"])))
+    rig_cpu = st.get("rigd", {}).get("cpu_pct", st.get("lib", {}).get("cpu_pct"))
+    py_cpu = st.get("py", {}).get("cpu_pct")
+    cr = py_cpu / rig_cpu if rig_cpu and py_cpu else None
+    rows.append(("  CPU ratio python / rig", fmt(cr, "{:.1f}x"), f">= {T['ratio']:.0f}x",
+                 verdict(None if cr is None else cr >= T["ratio"])))
+    for key, label in (("rigd", "rigd"), ("lib", "rig libraries")):
+        m = r.get("memory", {}).get(key)
+        if m:
+            pts = ", ".join(f"{p['capture_samples'] // 1000}k:{p['rss_kb'] / 1024:.1f}"
+                            for p in m["points"] if p["rss_kb"])
+            rows.append((f"RSS over capture length, {label} (samples:MiB)", pts, "flat",
+                         verdict(m["flat"])))
+    for name, t in (r.get("micro") or {}).items():
+        rows.append((f"micro {name}", f"{t / 1e3:.3f} us" if t >= 1e3 else f"{t:.0f} ns", "", ""))
+    return rows
+
+
+def print_table(rows, r):
+    w0 = max(len(x[0]) for x in rows)
+    w1 = max(len(x[1]) for x in rows)
+    w2 = max(len(x[2]) for x in rows)
+    m = r["machine"]
+    print(f"rig benchmarks  {m['date']}  nproc {m['nproc']}  {m['cpu']}  "
+          f"load {m['loadavg'][0]:.1f}  ({r['elapsed_s']:.0f} s)")
+    print(f"{'figure':<{w0}}  {'measured':<{w1}}  {'target':<{w2}}  result")
+    print("-" * (w0 + w1 + w2 + 12))
+    for a, b, c, d in rows:
+        print(f"{a:<{w0}}  {b:<{w1}}  {c:<{w2}}  {d}")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--build", default=os.path.join(ROOT, "build-bench"))
+    ap.add_argument("--json", action="store_true", help="print one JSON object")
+    ap.add_argument("--quick", action="store_true", help="shorter runs (rougher figures)")
+    ap.add_argument("--no-rigd", action="store_true", help="library harness only")
+    ap.add_argument("--no-procedure", action="store_true", help="skip the full calibration")
+    ap.add_argument("--keep", action="store_true", help="keep the temporary directory")
+    args = ap.parse_args()
+
+    b = Bench(args)
+    started = time.monotonic()
+    r = {"machine": machine(), "targets": TARGETS}
+    quick = args.quick
+    dur = 1.0 if quick else 2.0
+    stream_s, window = (5, 3) if quick else (10, 7)
+    lib_rates = [10000, 25000, 50000, 75000, 100000, 150000, 200000, 300000]
+    py_rates = [2000, 5000, 10000, 20000, 40000, 60000, 80000, 100000, 150000, 200000, 300000]
+    have_rigd = not args.no_rigd and os.path.exists(os.path.join(b.bin, "rigd"))
+    try:
+        sim = b.start_sim("can")
+        r["ingest"], r["stream"], r["memory"] = {}, {}, {}
+        log("ingest: rig libraries")
+        r["ingest"]["lib"] = b.sweep("cpp", sim["can"], lib_rates, dur)
+        log("ingest: python-can")
+        r["ingest"]["py"] = b.sweep("py", sim["can"], py_rates, dur)
+        log("streaming 100 Hz: latency and CPU")
+        r["stream"]["lib"] = b.stream_cpp(sim["can"], stream_s, window)
+        r["stream"]["py"] = b.stream_py(sim["can"], stream_s, window)
+        mem_rate = max(4000, min(40000, r["ingest"]["lib"]["max_zero_loss_fps"] or 4000))
+        log(f"memory over capture length at {mem_rate:.0f} frames/s")
+        r["memory"]["lib"] = b.memory_cpp(sim["can"], mem_rate, 4 if quick else 10, 5)
+        log("table control")
+        r["table"] = b.table(sim)
+        stop(sim["proc"])
+        if have_rigd:
+            sim = b.start_sim("rigd")
+            rigd = b.start_rigd(sim, "rigd")
+            log("ingest: rigd")
+            r["ingest"]["rigd"] = b.rigd_sweep(rigd, sim["can"], lib_rates, dur)
+            log("streaming 100 Hz through rigd")
+            r["stream"]["rigd"] = b.stream_rigd(rigd, sim["can"], stream_s, window)
+            rig_rate = max(4000, min(40000, r["ingest"]["rigd"]["max_zero_loss_fps"] or 4000))
+            log(f"rigd memory over capture length at {rig_rate:.0f} frames/s")
+            r["memory"]["rigd"] = b.memory_rigd(rigd, sim["can"], rig_rate,
+                                                4 if quick else 10, 5)
+            stop(rigd["proc"])
+            stop(sim["proc"])
+            if not args.no_procedure:
+                log("full calibration through rigd (about 90 s on rig-sim)")
+                sim = b.start_sim("proc")
+                rigd = b.start_rigd(sim, "proc")
+                r["procedure"] = b.procedure(rigd)
+                stop(rigd["proc"])
+                stop(sim["proc"])
+        else:
+            r["procedure"] = {"reason": "not measured yet (no rigd built)"}
+        log("microbenchmarks")
+        r["micro"] = b.micro()
+    finally:
+        b.cleanup()
+    r["elapsed_s"] = time.monotonic() - started
+    rows = build_table(r)
+    r["table_rows"] = [list(x) for x in rows]
+    if args.json:
+        print(json.dumps(r))
+    else:
+        print_table(rows, r)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
