@@ -232,7 +232,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     const auto& after = assembler.counters();
     FUZZ_CHECK(after.complete == delivered);
-    FUZZ_CHECK(after.dropped >= before.dropped && after.dropped <= before.dropped + 1);
+    // At most two samples per frame: the incomplete one a frame 0 interrupts, and the new one
+    // when that frame 0 does not decode.
+    FUZZ_CHECK(after.dropped >= before.dropped && after.dropped <= before.dropped + 2);
+    if (after.dropped == before.dropped + 2) FUZZ_CHECK(co::pdo_index(node, f) == 0, show(f));
     FUZZ_CHECK(after.malformed_frames <= fed && after.dropped <= fed);
     if (after.dropped > before.dropped) FUZZ_CHECK(!assembler.last_drop_reason().empty());
     if (flags == 0xFF) assembler.reset();

@@ -54,7 +54,9 @@ void check_steps(const rp::Procedure& p, int lines) {
       FUZZ_CHECK(step.where.line >= 0 && step.where.line <= lines + 1, step.name);
     }
   }
-  (void)p.parameter_values().dump();
+  // Parameter strings are the file's bytes (not always UTF-8): dumped the way the session and
+  // the API must dump them.
+  (void)p.parameter_values().dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 
 rp::RigLimits limits_for(std::string_view text) {
