@@ -377,6 +377,11 @@ void Supervisor::enable_drives(bool on, std::function<void(Result<void>)> done) 
 void Supervisor::move_axes(const math::AxisAngles& target, table::MoveProfile profile,
                            std::chrono::milliseconds wait_timeout,
                            std::function<void(Result<void>)> done) {
+  if (!connected_) {
+    done(unsafe("the table is not connected (" + last_stop_reason_ +
+                "): no motion until the link is back"));
+    return;
+  }
   std::vector<std::pair<Axis, double>> commands = {{Axis::inner, target.inner_deg}};
   if (axis_count_ == 3) commands.push_back({Axis::middle, target.middle_deg});
   commands.push_back({Axis::outer, target.outer_deg});
@@ -432,6 +437,11 @@ void Supervisor::move_axes(const math::AxisAngles& target, table::MoveProfile pr
 
 void Supervisor::set_rate(Axis axis, double rate_dps, double accel_dps2,
                           std::function<void(Result<void>)> done) {
+  if (!connected_) {
+    done(unsafe("the table is not connected (" + last_stop_reason_ +
+                "): no motion until the link is back"));
+    return;
+  }
   auto* t = table_.get();
   auto limits = options_.limits;
   std::weak_ptr<bool> alive = alive_;

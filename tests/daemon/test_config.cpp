@@ -140,3 +140,28 @@ TEST_F(ConfigTest, MissingFileIsNotFound) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(ShippedConfig, SimulatorConfigLoadsWithTheSimulatorDefaults) {
+  auto cfg = load_config(RIG_SOURCE_DIR "/config/rig-sim.yaml");
+  ASSERT_TRUE(cfg.ok()) << cfg.error().message();
+  EXPECT_TRUE(std::filesystem::exists(cfg->table.profile));
+  EXPECT_EQ(std::get<rig::modbus::TcpLink>(cfg->table.endpoint.link).port, 1502);
+  EXPECT_EQ(cfg->relay.endpoint.unit_id, 2);
+  EXPECT_EQ(cfg->can.port, 29536);
+  EXPECT_EQ(cfg->can.bus, "vcan0");
+  EXPECT_EQ(cfg->ins.node_id, 0x10);
+}
+
+TEST(ShippedConfig, LabExampleLoads) {
+  auto cfg = load_config(RIG_SOURCE_DIR "/config/rig-lab.example.yaml");
+  ASSERT_TRUE(cfg.ok()) << cfg.error().message();
+  EXPECT_EQ(cfg->can.transport, rig::daemon::CanConfig::Transport::socketcan);
+  EXPECT_EQ(cfg->can.interface, "can0");
+  EXPECT_TRUE(std::holds_alternative<rig::modbus::RtuLink>(cfg->relay.endpoint.link));
+  EXPECT_NE(cfg->table.base_azimuth_deg, 0);
+  EXPECT_DOUBLE_EQ(*cfg->limits.axes[1].max_deg, 92);
+}
+
+}  // namespace

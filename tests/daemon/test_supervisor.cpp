@@ -1,0 +1,176 @@
+// The safety supervisor against the real simulated table over Modbus (ModbusRateTable ->
+// ModbusSimServer -> SimTable): limits, interlock, e-stop, remote and faults refuse motion with
+// the reason; faults during a move stop it; the watchdog is armed and fed.
+#include <gtest/gtest.h>
+
+#include <boost/asio/executor_work_guard.hpp>
+#include <boost/asio/io_context.hpp>
+#include <future>
+
+#include "drivers/table/modbus_rate_table.hpp"
+#include "drivers/table/table_profile.hpp"
+#include "rig/daemon/supervisor.hpp"
+#include "sim/table/modbus_sim_server.hpp"
+#include "sim/table/sim_table.hpp"
+
+namespace {
+
+using namespace std::chrono;
+using rig::Errc;
+using rig::daemon::LimitsConfig;
+using rig::daemon::Supervisor;
+using rig::table::Axis;
+
+class SupervisorTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    server_ = std::make_unique<rig::sim::ModbusSimServer>(
+        rig::sim::SimServerConfig{.link = rig::modbus::TcpLink{"127.0.0.1", 0}}, table_, nullptr);
+    ASSERT_TRUE(server_->start().ok());
+    auto profile =
+        rig::table::TableProfile::load(RIG_SOURCE_DIR "/config/tables/generic-3axis.yaml");
+    ASSERT_TRUE(profile.ok()) << profile.error().message();
+    rig::modbus::ModbusEndpoint ep;
+    ep.name = "table";
+    ep.link = rig::modbus::TcpLink{"127.0.0.1", server_->port()};
+    limits_.axes[1].min_deg = -95;
+    limits_.axes[1].max_deg = 95;
+    limits_.axes[0].max_rate_dps = 40;
+    Supervisor::Options o;
+    o.watchdog = milliseconds(500);
+    o.heartbeat = milliseconds(100);
+    o.poll = milliseconds(50);
+    o.limits = limits_;
+    sup_ = std::make_unique<Supervisor>(
+        io_.get_executor(), std::make_unique<rig::table::ModbusRateTable>(*profile, ep), o);
+    ASSERT_TRUE(wait([&](auto done) { sup_->start(done); }).ok());
+  }
+  void TearDown() override {
+    sup_.reset();
+    server_->stop();
+  }
+
+  // Runs the loop until `start(done)` completed, within 30 s.
+  template <class F>
+  rig::Result<void> wait(F start, seconds timeout = seconds(30)) {
+    std::optional<rig::Result<void>> out;
+    start([&](rig::Result<void> r) { out = std::move(r); });
+    auto deadline = steady_clock::now() + timeout;
+    while (!out && steady_clock::now() < deadline)
+      io_.run_for(milliseconds(10));
+    if (!out) return rig::Error(Errc::timeout, "no answer");
+    return *out;
+  }
+  // Runs the loop until `cond()` or 10 s.
+  template <class C>
+  bool until(C cond) {
+    auto deadline = steady_clock::now() + seconds(10);
+    while (!cond() && steady_clock::now() < deadline)
+      io_.run_for(milliseconds(10));
+    return cond();
+  }
+  rig::Result<void> move(rig::math::AxisAngles a, double speed = 20, milliseconds w = seconds(30)) {
+    return wait([&](auto done) { sup_->move_axes(a, {speed, 20}, w, done); });
+  }
+  std::string refusal(const rig::Result<void>& r) {
+    EXPECT_FALSE(r.ok());
+    if (r.ok()) return "";
+    EXPECT_TRUE(r.error() == Errc::unsafe) << r.error().message();
+    return r.error().message();
+  }
+
+  boost::asio::io_context io_;
+  // Keeps run_for() waiting while a job is on the table's worker thread.
+  boost::asio::executor_work_guard<boost::asio::io_context::executor_type> guard_ =
+      boost::asio::make_work_guard(io_);
+  rig::sim::SimTable table_{rig::sim::SimTableConfig{}};
+  std::unique_ptr<rig::sim::ModbusSimServer> server_;
+  LimitsConfig limits_;
+  std::unique_ptr<Supervisor> sup_;
+};
+
+TEST_F(SupervisorTest, ArmsTheWatchdogAndKeepsItFed) {
+  EXPECT_EQ(table_.snapshot().watchdog_ms, 500);
+  ASSERT_TRUE(wait([&](auto d) { sup_->enable_drives(true, d); }).ok());
+  // Well past the watchdog period: no watchdog fault, because the heartbeat keeps coming.
+  auto end = steady_clock::now() + milliseconds(1500);
+  while (steady_clock::now() < end)
+    io_.run_for(milliseconds(10));
+  EXPECT_FALSE(table_.snapshot().fault);
+  EXPECT_TRUE(sup_->motion_allowed()) << sup_->motion_refusal();
+}
+
+TEST_F(SupervisorTest, RefusesWithoutDrivesAndOutsideTheSoftLimits) {
+  EXPECT_NE(refusal(move({0, 10, 0})).find("drives disabled"), std::string::npos);
+  ASSERT_TRUE(wait([&](auto d) { sup_->enable_drives(true, d); }).ok());
+  EXPECT_NE(refusal(move({0, 120, 0})).find("middle axis target 120.000 deg is outside its travel"),
+            std::string::npos);
+  EXPECT_NE(refusal(move({10, 0, 0}, 50)).find("over its limit 40"), std::string::npos);
+  EXPECT_NE(refusal(wait([&](auto d) {
+              sup_->set_rate(Axis::middle, 5, 5, d);
+            })).find("rate mode is only allowed on a continuous axis"),
+            std::string::npos);
+  // Nothing moved: every axis was checked before any command was sent.
+  for (const auto& a : table_.snapshot().axes)
+    EXPECT_NEAR(a.position_deg, 0, 1e-9);
+  ASSERT_TRUE(move({5, 5, 5}).ok());
+  EXPECT_NEAR(table_.snapshot().axes[1].position_deg, 5, 0.01);
+}
+
+TEST_F(SupervisorTest, RefusesWithInterlockOpenEstopOrLocal) {
+  ASSERT_TRUE(wait([&](auto d) { sup_->enable_drives(true, d); }).ok());
+  table_.set_interlock_closed(false);
+  EXPECT_NE(refusal(move({10, 0, 0})).find("interlock open"), std::string::npos);
+  table_.set_interlock_closed(true);
+  table_.set_remote(false);
+  EXPECT_NE(refusal(move({10, 0, 0})).find("local mode"), std::string::npos);
+  table_.set_remote(true);
+  table_.set_estop_pressed(true);
+  EXPECT_NE(refusal(move({10, 0, 0})).find("emergency stop"), std::string::npos);
+}
+
+TEST_F(SupervisorTest, FaultDuringAMoveStopsItAndRecordsWhy) {
+  ASSERT_TRUE(wait([&](auto d) { sup_->enable_drives(true, d); }).ok());
+  std::optional<rig::Result<void>> moved;
+  sup_->move_axes({0, 0, 170}, {10, 10}, seconds(60), [&](rig::Result<void> r) { moved = r; });
+  ASSERT_TRUE(
+      until([&] { return table_.snapshot().axes[2].state == rig::table::AxisState::moving; }));
+  table_.latch_fault(2, rig::table::FaultCode::drive_fault);
+  ASSERT_TRUE(until([&] { return moved.has_value(); }));
+  ASSERT_FALSE(moved->ok());
+  EXPECT_TRUE(moved->error() == Errc::unsafe);
+  EXPECT_NE(moved->error().message().find("drive fault"), std::string::npos)
+      << moved->error().message();
+  EXPECT_NE(sup_->last_stop_reason().find("drive fault"), std::string::npos);
+  EXPECT_TRUE(until([&] { return table_.snapshot().all_stopped; }));
+  // Latched: the next move is refused until the fault is reset; then allowed again.
+  EXPECT_NE(refusal(move({0, 0, 0})).find("fault latched"), std::string::npos);
+  ASSERT_TRUE(wait([&](auto d) { sup_->fault_reset(d); }).ok());
+  ASSERT_TRUE(wait([&](auto d) { sup_->enable_drives(true, d); }).ok());
+  EXPECT_TRUE(move({0, 0, 0}).ok());
+}
+
+TEST_F(SupervisorTest, TripStopsAMoveWithTheReason) {
+  ASSERT_TRUE(wait([&](auto d) { sup_->enable_drives(true, d); }).ok());
+  std::optional<rig::Result<void>> moved;
+  sup_->move_axes({90, 0, 0}, {10, 10}, seconds(60), [&](rig::Result<void> r) { moved = r; });
+  ASSERT_TRUE(
+      until([&] { return table_.snapshot().axes[0].state == rig::table::AxisState::moving; }));
+  sup_->trip("INS heartbeat lost during capture x");
+  ASSERT_TRUE(until([&] { return moved.has_value(); }));
+  EXPECT_NE(moved->error().message().find("INS heartbeat lost"), std::string::npos);
+  EXPECT_TRUE(until([&] { return table_.snapshot().all_stopped; }));
+  EXPECT_EQ(sup_->last_stop_reason(), "INS heartbeat lost during capture x");
+}
+
+TEST_F(SupervisorTest, LostModbusLinkIsAStopReason) {
+  server_->set_no_reply(true);
+  ASSERT_TRUE(until([&] { return !sup_->connected(); }));
+  EXPECT_NE(sup_->last_stop_reason().find("lost the Modbus link"), std::string::npos);
+  EXPECT_NE(refusal(move({1, 0, 0})).find("not connected"), std::string::npos);
+  // The poll goes on: once the controller answers again the link is back.
+  server_->set_no_reply(false);
+  EXPECT_TRUE(until([&] { return sup_->connected(); }));
+}
+
+}  // namespace
