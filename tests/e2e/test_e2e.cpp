@@ -9,6 +9,7 @@
 #include "rig/api/rpc.hpp"
 #include "rig/daemon/config.hpp"
 #include "rig/daemon/session.hpp"
+#include "rig/math/table_kinematics.hpp"
 #include "rig/procedure/engine.hpp"
 #include "rig_harness.hpp"
 
@@ -82,19 +83,37 @@ TEST(EndToEnd, FullCalibrationRecoversTheTruthAndVerifiesAfterRepower) {
   auto truth = rig.sim({{"cmd", "truth"}});
   auto cfg = rig::daemon::load_config(RIG_SOURCE_DIR "/config/rig-sim.yaml");
   ASSERT_TRUE(cfg.ok());
+  // The bound: the sensor-limited verification bound, plus the error of the table's pose that the
+  // rig cannot know (the simulator's survey, encoder, axis and fixture errors at the roll = 180
+  // pose that method 1 uses).
+  const json& t = truth["table"];
+  rig::math::TableGeometry true_table;
+  true_table.base_azimuth_deg = t["base_azimuth_deg"];
+  true_table.base_tilt_roll_deg = t["base_tilt_roll_deg"];
+  true_table.base_tilt_pitch_deg = t["base_tilt_pitch_deg"];
+  true_table.encoder_offset_deg = {t["encoder_offset_deg"]["inner"],
+                                   t["encoder_offset_deg"]["middle"],
+                                   t["encoder_offset_deg"]["outer"]};
+  true_table.inner_middle_nonorthogonality_deg = t["inner_middle_nonorthogonality_deg"];
+  true_table.middle_outer_nonorthogonality_deg = t["middle_outer_nonorthogonality_deg"];
+  true_table.fixture_error = {t["fixture_error_deg"]["roll"], t["fixture_error_deg"]["pitch"],
+                              t["fixture_error_deg"]["heading"]};
+  double pose_error =
+      rig::math::rotation_angle_deg(rig::math::housing_attitude(true_table, {180, 0, 0}),
+                                    rig::math::housing_attitude(cfg->geometry(), {180, 0, 0}));
   Eigen::Vector3d bound = rig::procedure::default_verify_tolerance(cfg->sensor);
   const char* axes[3] = {"roll", "pitch", "yaw"};
   for (int k = 0; k < 3; ++k) {
     double measured = result["misalignment_deg"][axes[k]];
     double truth_k = truth["ins"]["misalignment_deg"][k];
-    EXPECT_NEAR(measured, truth_k, bound[k]) << axes[k];
+    EXPECT_NEAR(measured, truth_k, bound[k] + pose_error) << axes[k];
   }
   EXPECT_TRUE(result["verify"]["pass"].get<bool>());
-  EXPECT_TRUE(result["upload"]["stored"].get<bool>());
-  // The INS now runs with what was measured, and the stored CRC matches it.
-  auto params = rig.api().call("ins.parameters", json::object(), seconds(10));
-  ASSERT_TRUE(params.ok()) << params.error().message();
-  EXPECT_EQ((*params)["stored_crc"], (*params)["active_crc"]) << params->dump();
+  // Uploaded whole: stored, active after the re-power, CRC as expected.
+  const json& upload = result["upload"];
+  EXPECT_TRUE(upload["stored"].get<bool>()) << upload.dump();
+  EXPECT_EQ(upload["crc"], upload["expected_crc"]);
+  EXPECT_EQ(upload["active"], upload["written"]);
 }
 
 TEST(EndToEnd, VerificationFailsWhenTheUploadIsSkipped) {
