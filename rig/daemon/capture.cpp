@@ -83,7 +83,10 @@ void Capture::add(const ins::AttitudeSample& sample) {
     return;
   }
   if (!sample.compensated()) outcome_.compensated = false;
-  (void)acc_.add(sample.attitude);
+  if (acc_.add(sample.attitude)) {
+    if (acc_.count() == 1) outcome_.first_sample = sample.time;
+    outcome_.last_sample = sample.time;
+  }
 }
 
 void Capture::ins_event(const ins::InsEvent& event) {

@@ -44,6 +44,8 @@ class Capture : public std::enable_shared_from_this<Capture> {
     std::size_t lost = 0;
     bool compensated = true;
     std::chrono::system_clock::time_point started, finished;
+    /// Times of the first and last sample averaged (what `rigctl replay` selects from can.log).
+    std::chrono::system_clock::time_point first_sample, last_sample;
   };
 
   Capture(boost::asio::any_io_executor loop, ins::Ins& ins, Session* session,

@@ -514,7 +514,13 @@ void Daemon::capture(const procedure::CaptureOptions& options,
     }
     if (session) {
       json j = procedure::to_json(c);
-      j["window"] = {{"started", iso_time(c.started)}, {"finished", iso_time(c.finished)}};
+      auto us = [](std::chrono::system_clock::time_point t) {
+        return std::chrono::duration_cast<std::chrono::microseconds>(t.time_since_epoch()).count();
+      };
+      j["window"] = {{"started", iso_time(c.started)},
+                     {"finished", iso_time(c.finished)},
+                     {"first_sample_us", us(r->first_sample)},
+                     {"last_sample_us", us(r->last_sample)}};
       if (auto w = session->write_json("captures/" + options.name + ".json", j); !w) {
         done(w.error().context("writing the capture to the session"));
         return;
