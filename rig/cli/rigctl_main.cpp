@@ -9,6 +9,7 @@
 #include "rig/cli/command_status.hpp"
 #include "rig/cli/daemon_commands.hpp"
 #include "rig/cli/offline_commands.hpp"
+#include "rig/cli/replay_command.hpp"
 
 int main(int argc, char** argv) {
   try {
@@ -17,6 +18,7 @@ int main(int argc, char** argv) {
     rig::cli::CommandStatus status;
     rig::cli::add_offline_commands(app, status);
     rig::cli::add_daemon_commands(app, status);
+    rig::cli::add_replay_command(app, status);
     try {
       app.parse(argc, argv);
     } catch (const CLI::Success& e) {

@@ -1,0 +1,172 @@
+#include "rig/cli/replay_command.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "drivers/can/candump_log.hpp"
+#include "drivers/ins/sample_assembler.hpp"
+#include "rig/math/capture_stats.hpp"
+#include "rig/math/methods.hpp"
+#include "rig/procedure/engine.hpp"
+
+namespace rig::cli {
+
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+constexpr double kTolerance = 1e-9;
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// Every leaf where `a` and `b` differ (numbers beyond kTolerance), as "path: a vs b".
+void diff(const json& a, const json& b, const std::string& path, std::vector<std::string>& out) {
+  if (a.is_number() && b.is_number()) {
+    double x = a.get<double>(), y = b.get<double>();
+    if (!(std::abs(x - y) <= kTolerance))
+      out.push_back(path + ": recorded " + a.dump() + ", recomputed " + b.dump());
+    return;
+  }
+  if (a.is_object() && b.is_object()) {
+    for (auto it = a.begin(); it != a.end(); ++it)
+      diff(it.value(), b.contains(it.key()) ? b[it.key()] : json(), path + "." + it.key(), out);
+    for (auto it = b.begin(); it != b.end(); ++it)
+      if (!a.contains(it.key())) out.push_back(path + "." + it.key() + ": only recomputed");
+    return;
+  }
+  if (a.is_array() && b.is_array() && a.size() == b.size()) {
+    for (std::size_t i = 0; i < a.size(); ++i)
+      diff(a[i], b[i], path + "[" + std::to_string(i) + "]", out);
+    return;
+  }
+  if (a != b) out.push_back(path + ": recorded " + a.dump() + ", recomputed " + b.dump());
+}
+
+struct Sample {
+  long long time_us;
+  Eigen::Quaterniond attitude;
+};
+
+int replay(const fs::path& session) {
+  auto fail = [](const std::string& m) {
+    std::cerr << "rigctl replay: " << m << '\n';
+    return 2;
+  };
+  auto result = json::parse(read_text(session / "result.json"), nullptr, false);
+  if (!result.is_object())
+    return fail((session / "result.json").string() + " is missing or not JSON");
+  auto parameters = json::parse(read_text(session / "parameters.json"), nullptr, false);
+  procedure::Overrides overrides;
+  if (parameters.is_object() && parameters["overrides"].is_object())
+    for (auto it = parameters["overrides"].begin(); it != parameters["overrides"].end(); ++it)
+      overrides[it.key()] = it->is_string() ? it->get<std::string>() : it->dump();
+  auto loaded = procedure::parse_procedure(read_text(session / "procedure.yaml"),
+                                           (session / "procedure.yaml").string(), overrides);
+  if (!loaded.ok()) return fail(procedure::to_string(loaded.diagnostics));
+
+  int node_id = 0x10;
+  procedure::RunOptions options;
+  try {
+    YAML::Node config = YAML::LoadFile((session / "config.yaml").string());
+    if (config["ins"] && config["ins"]["node_id"]) node_id = config["ins"]["node_id"].as<int>();
+    if (config["sensor"]) {
+      YAML::Emitter e;
+      e << config["sensor"];
+      auto spec = math::parse_sensor_spec(e.c_str(), (session / "config.yaml").string());
+      if (!spec) return fail(spec.error().message());
+      options.sensor = *spec;
+    }
+    if (config["limits"] && config["limits"]["misalignment_limit_deg"])
+      options.misalignment_limit_deg = config["limits"]["misalignment_limit_deg"].as<double>();
+  } catch (const YAML::Exception& e) {
+    return fail((session / "config.yaml").string() + ": " + e.what());
+  }
+
+  // The attitude stream, decoded as the driver decodes it.
+  ins::SampleAssembler assembler(static_cast<std::uint8_t>(node_id));
+  std::vector<Sample> samples;
+  can::CandumpReader reader(session / "can.log");
+  std::size_t frames = 0;
+  while (auto entry = reader.next()) {
+    if (!*entry) return fail(entry->error().message());
+    ++frames;
+    const auto& e = **entry;
+    if (e.frame.id == 0x700u + static_cast<unsigned>(node_id) && e.frame.len == 1 &&
+        e.frame.data[0] == 0)
+      assembler.reset();  // boot-up: the INS restarted its stream
+    if (auto s = assembler.feed(e.frame, e.time))
+      samples.push_back(
+          {std::chrono::duration_cast<std::chrono::microseconds>(s->time.time_since_epoch())
+               .count(),
+           s->attitude});
+  }
+
+  std::map<std::string, procedure::CaptureResult> captures;
+  std::vector<std::string> differences;
+  for (const auto& recorded : result["captures"]) {
+    auto c = procedure::capture_from_json(recorded);
+    if (!c) return fail(c.error().message());
+    auto window =
+        json::parse(read_text(session / "captures" / (c->name + ".json")), nullptr, false);
+    if (!window.is_object() || !window["window"].contains("first_sample_us"))
+      return fail("captures/" + c->name + ".json has no sample window");
+    long long first = window["window"]["first_sample_us"],
+              last = window["window"]["last_sample_us"];
+    math::CaptureAccumulator acc;
+    for (const auto& s : samples)
+      if (s.time_us >= first && s.time_us <= last) (void)acc.add(s.attitude);
+    auto stats = acc.finish();
+    if (!stats) return fail("capture " + c->name + ": no samples in can.log for its window");
+    if (stats->count != c->samples)
+      differences.push_back("capture " + c->name + ": recorded " + std::to_string(c->samples) +
+                            " samples, can.log has " + std::to_string(stats->count));
+    c->mean = stats->mean;
+    c->spread_deg = stats->max_deviation_deg;
+    c->std_deg = stats->std_deg;
+    c->samples = stats->count;
+    diff(recorded["quaternion"], procedure::to_json(*c)["quaternion"],
+         "captures." + c->name + ".quaternion", differences);
+    captures[c->name] = *c;
+  }
+
+  auto again = procedure::recompute_results(loaded.procedure, captures, options);
+  if (!again) return fail(again.error().message());
+  for (const char* key : {"methods", "comparison_deg", "verify", "misalignment_deg", "final"})
+    if (result.contains(key) || again->contains(key))
+      diff(result.contains(key) ? result[key] : json(),
+           again->contains(key) ? (*again)[key] : json(), key, differences);
+
+  std::cout << "replay: " << captures.size() << " captures from can.log (" << frames
+            << " frames), recomputed methods, comparison, verify\n";
+  if (differences.empty()) {
+    std::cout << "identical to result.json within 1e-9\n";
+    return 0;
+  }
+  std::cout << differences.size() << " difference(s) from result.json:\n";
+  for (const auto& d : differences)
+    std::cout << "  " << d << '\n';
+  return 1;
+}
+
+}  // namespace
+
+void add_replay_command(CLI::App& app, CommandStatus& status) {
+  auto* cmd = app.add_subcommand(
+      "replay", "Recompute a session's calibration from its can.log and compare with its result");
+  auto session = std::make_shared<std::string>();
+  cmd->add_option("SESSION", *session, "session directory")->required();
+  cmd->callback([session, &status] { status.exit_code = replay(*session); });
+}
+
+}  // namespace rig::cli
