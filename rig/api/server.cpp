@@ -31,6 +31,32 @@ using stream = asio::local::stream_protocol;
 
 namespace {
 
+// nlohmann::json copies and compares recursively: a line of a few kilobytes nested thousands of
+// levels deep would overflow the stack. Requests of this API are a few levels deep.
+constexpr int kMaxNesting = 64;
+
+bool nesting_exceeds(std::string_view line, int limit) {
+  int depth = 0;
+  bool in_string = false, escaped = false;
+  for (char c : line) {
+    if (in_string) {
+      if (escaped)
+        escaped = false;
+      else if (c == '\\')
+        escaped = true;
+      else if (c == '"')
+        in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '{' || c == '[') {
+      if (++depth > limit) return true;
+    } else if (c == '}' || c == ']') {
+      --depth;
+    }
+  }
+  return false;
+}
+
 std::string errno_text(int e) {
   return std::strerror(e);
 }
@@ -240,6 +266,15 @@ class Session : public std::enable_shared_from_this<Session> {
   void handle_line(std::string_view line) {
     auto server = server_.lock();
     if (!server) return;
+    if (nesting_exceeds(line, kMaxNesting)) {
+      send_json(
+          error_response(nullptr, rpc(Code::invalid_request,
+                                      fmt::format("request nested deeper than {} levels: send flat "
+                                                  "parameters (objects and arrays of a few levels)",
+                                                  kMaxNesting))),
+          false);
+      return;
+    }
     json request;
     try {
       request = json::parse(line);

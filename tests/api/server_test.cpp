@@ -384,7 +384,7 @@ TEST(Server, OversizedRequestGetsAnErrorAndTheConnectionCloses) {
   TestServer ts({.max_request_bytes = 1024}, register_basics);
   auto c = ts.connect();
   auto fine = c.call("capture", {{"duration_s", 1}, {"name", std::string(800, 'n')}});
-  EXPECT_FALSE(fine.ok() && false);
+  EXPECT_TRUE(fine.ok()) << fine.error().message();
   ASSERT_TRUE(c.send_line(std::string(5000, ' ') + "x"));
   auto a = parse_line(c);
   ASSERT_TRUE(a.contains("error")) << a.dump();
@@ -393,6 +393,22 @@ TEST(Server, OversizedRequestGetsAnErrorAndTheConnectionCloses) {
   auto after = c.read_line(5s);
   ASSERT_FALSE(after);
   EXPECT_TRUE(after.error() == Errc::disconnected);
+}
+
+TEST(Server, DeeplyNestedRequestIsRefusedAndTheServerLivesOn) {
+  TestServer ts({}, register_basics);
+  auto c = ts.connect();
+  // A few tens of kilobytes, far under the line limit, nested far deeper than any request.
+  const int depth = 20000;
+  std::string line = R"({"jsonrpc":"2.0","id":1,"method":"status","params":{"a":)";
+  line += std::string(depth, '[') + std::string(depth, ']') + "}}";
+  ASSERT_TRUE(c.send_line(line));
+  auto a = parse_line(c);
+  ASSERT_TRUE(a.contains("error")) << a.dump();
+  EXPECT_EQ(error_code(a), -32600);
+  EXPECT_NE(error_message(a).find("nested deeper than 64 levels"), std::string::npos);
+  auto status = c.call("status");
+  EXPECT_TRUE(status.ok()) << status.error().message();
 }
 
 TEST(Server, MaxClientsRefusesTheNextOneWithAReason) {
