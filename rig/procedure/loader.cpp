@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <functional>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -776,10 +778,50 @@ void Parser::parse(const YAML::Node& root, const Overrides& overrides, Procedure
 
 }  // namespace
 
+namespace {
+
+/// Offset of the first byte that is not part of a well-formed UTF-8 sequence, if any.
+std::optional<std::size_t> first_invalid_utf8(std::string_view text) {
+  std::size_t i = 0;
+  while (i < text.size()) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    std::size_t n = c < 0x80           ? 1
+                    : (c >> 5) == 0x6  ? 2
+                    : (c >> 4) == 0xE  ? 3
+                    : (c >> 3) == 0x1E ? 4
+                                       : 0;
+    if (n == 0 || (n == 2 && c < 0xC2) || i + n > text.size()) return i;
+    for (std::size_t k = 1; k < n; ++k)
+      if ((static_cast<unsigned char>(text[i + k]) & 0xC0) != 0x80) return i;
+    i += n;
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
 Loaded parse_procedure(std::string_view text, const std::string& file, const Overrides& overrides) {
   Loaded loaded;
   loaded.procedure.file = file;
   loaded.procedure.source_text = std::string(text);
+  // The run record is JSON, which carries UTF-8 only: refuse other text here, with its line.
+  if (auto bad = first_invalid_utf8(text)) {
+    const auto line = 1 + std::count(text.begin(), text.begin() + *bad, '\n');
+    char byte[8];
+    std::snprintf(byte, sizeof byte, "0x%02X", static_cast<unsigned char>(text[*bad]));
+    loaded.diagnostics.push_back(
+        {file, static_cast<int>(line),
+         std::string("not UTF-8 text (byte ") + byte + "); save the procedure as UTF-8"});
+    return loaded;
+  }
+  for (const auto& [name, value] : overrides)
+    if (first_invalid_utf8(name) || first_invalid_utf8(value)) {
+      loaded.diagnostics.push_back({file, 0,
+                                    "--set " +
+                                        std::string(name.size() > 40 ? name.substr(0, 40) : name) +
+                                        ": not UTF-8 text; give names and values as UTF-8"});
+      return loaded;
+    }
   try {
     const YAML::Node root = YAML::Load(std::string(text));
     Parser parser(file, loaded.diagnostics);

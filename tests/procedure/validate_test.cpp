@@ -259,3 +259,13 @@ TEST(ProcedureLoad, MissingFile) {
   ASSERT_FALSE(p);
   EXPECT_TRUE(p.error() == rig::Errc::not_found);
 }
+
+TEST(ProcedureLoad, TextThatIsNotUtf8IsRefusedWithItsLine) {
+  std::string text = "name: x\ndescription: a\nmain:\n  - power: {on: true}\n# caf\xE9\n";
+  auto v = check(text);
+  EXPECT_FALSE(v.ok());
+  EXPECT_TRUE(has(v, 5, "not UTF-8 text (byte 0xE9)"));
+  auto o = check(kGood, {{"capture_s", "3\xFF"}});
+  EXPECT_FALSE(o.ok());
+  EXPECT_NE(o.message().find("not UTF-8"), std::string::npos) << o.message();
+}
