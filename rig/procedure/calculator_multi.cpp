@@ -1,6 +1,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "rig/math/comparison.hpp"
 #include "rig/math/multipose.hpp"
 #include "rig/procedure/calculator.hpp"
 
@@ -57,13 +58,13 @@ void Calculator::estimate(const EstimateStep& s, StepRecord& rec) {
 void Calculator::compare(const std::vector<std::string>& names) {
   compared_ = true;
   record_.comparison.clear();
-  auto diff = [&](const std::optional<double>& a, const std::optional<double>& b,
-                  const std::optional<double>& ua, const std::optional<double>& ub,
-                  std::optional<double>& d, std::optional<double>& bound) {
-    if (!a || !b) return true;
-    d = *a - *b;
-    bound = std::max(options_.comparison_floor_deg,
-                     options_.comparison_sigma * std::hypot(ua.value_or(0), ub.value_or(0)));
+  // math::compare gives k * rss(u_a, u_b); the floor keeps a noise-free rig from reporting
+  // disagreement over differences at the INS's output resolution.
+  auto axis = [&](const std::optional<math::AxisComparison>& in, std::optional<double>& d,
+                  std::optional<double>& bound) {
+    if (!in) return true;
+    d = in->difference_deg;
+    bound = std::max(options_.comparison_floor_deg, in->combined_uncertainty_deg);
     return std::abs(*d) <= *bound;
   };
   for (std::size_t i = 0; i < names.size(); ++i)
@@ -71,17 +72,13 @@ void Calculator::compare(const std::vector<std::string>& names) {
       const auto* a = record_.result(names[i]);
       const auto* b = record_.result(names[j]);
       if (!a || !b) continue;
+      const auto m = math::compare(a->result, b->result, options_.comparison_sigma);
       ComparisonRecord c;
       c.a = a->name;
       c.b = b->name;
-      const auto &ma = a->result.misalignment_deg, &mb = b->result.misalignment_deg;
-      const auto &ua = a->result.uncertainty_deg, &ub = b->result.uncertainty_deg;
-      c.agree = diff(ma.roll, mb.roll, ua.roll, ub.roll, c.difference_deg.roll, c.bound_deg.roll);
-      c.agree =
-          diff(ma.pitch, mb.pitch, ua.pitch, ub.pitch, c.difference_deg.pitch, c.bound_deg.pitch) &&
-          c.agree;
-      c.agree =
-          diff(ma.yaw, mb.yaw, ua.yaw, ub.yaw, c.difference_deg.yaw, c.bound_deg.yaw) && c.agree;
+      c.agree = axis(m.roll, c.difference_deg.roll, c.bound_deg.roll);
+      c.agree = axis(m.pitch, c.difference_deg.pitch, c.bound_deg.pitch) && c.agree;
+      c.agree = axis(m.yaw, c.difference_deg.yaw, c.bound_deg.yaw) && c.agree;
       record_.comparison.push_back(c);
     }
 }
