@@ -3,8 +3,11 @@
 // the table stopped, a clear reason, a complete session and nothing half-uploaded.
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/wait.h>
 
+#include <cstdlib>
 #include <fstream>
+#include <sstream>
 
 #include "rig/api/rpc.hpp"
 #include "rig/daemon/config.hpp"
@@ -114,6 +117,28 @@ TEST(EndToEnd, FullCalibrationRecoversTheTruthAndVerifiesAfterRepower) {
   EXPECT_TRUE(upload["stored"].get<bool>()) << upload.dump();
   EXPECT_EQ(upload["crc"], upload["expected_crc"]);
   EXPECT_EQ(upload["active"], upload["written"]);
+
+  // Reproducible from the session alone: rigctl replay recomputes the same result from can.log,
+  // and notices when the raw data is not what was measured.
+  std::string session = (*end)["path"];
+  EXPECT_EQ(std::system((std::string(RIGCTL_BIN) + " replay " + session + " >/dev/null").c_str()),
+            0);
+  fs::path copy = rig.dir() / "tampered";
+  fs::copy(session, copy, fs::copy_options::recursive);
+  {
+    std::ifstream in(copy / "can.log");
+    std::string text((std::istreambuf_iterator<char>(in)), {}), out, line;
+    std::istringstream lines(text);
+    while (std::getline(lines, line)) {
+      auto at = line.find(" 390#");  // qw, qx of node 0x10: change a byte of qw
+      if (at != std::string::npos) line[at + 7] = line[at + 7] == '0' ? '1' : '0';
+      out += line + "\n";
+    }
+    std::ofstream(copy / "can.log") << out;
+  }
+  int tampered =
+      std::system((std::string(RIGCTL_BIN) + " replay " + copy.string() + " >/dev/null").c_str());
+  EXPECT_EQ(WEXITSTATUS(tampered), 1);
 }
 
 TEST(EndToEnd, VerificationFailsWhenTheUploadIsSkipped) {
