@@ -291,14 +291,9 @@ void Supervisor::on_status(Result<TableStatus> r) {
   if (!problem.empty() && problem != last_fault_text_) {
     last_fault_text_ = problem;
     emit(SupervisorEvent::Kind::fault, problem);
-    bool moving = !waiters_.empty();
-    for (const auto& a : status_->axes)
-      moving = moving || a.state == AxisState::moving || a.state == AxisState::rate;
-    if (moving) {
-      last_stop_reason_ = problem;
-      fail_waiters(unsafe(problem));
-      command_stop(problem, [](Result<void>) {});
-    }
+    // Any new fault: controlled stop (harmless when idle) and the reason recorded.
+    fail_waiters(unsafe(problem));
+    command_stop(problem, [](Result<void>) {});
   } else if (problem.empty()) {
     last_fault_text_.clear();
   }
