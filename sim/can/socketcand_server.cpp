@@ -2,6 +2,7 @@
 
 #include <array>
 #include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/post.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <boost/asio/write.hpp>
 #include <deque>
@@ -130,20 +131,37 @@ class Session : public std::enable_shared_from_this<Session> {
   }
 
   void forward(const rig::can::Frame& f, rig::can::TimePoint t) {
-    if (!forwarding_ || queue_.size() >= config_.max_queue) {
+    if (!forwarding_ || queued_ >= config_.max_queue) {
       ++stats_.dropped_frames;
       return;
     }
     ++stats_.frames_to_clients;
-    enqueue(sc::format_frame(f, t) + " ");
+    // Frames queued while a write is in flight (or within one handler) leave in one write.
+    if (queue_.empty() || queue_.back().alone || (in_flight_ && queue_.size() == 1))
+      queue_.push_back(Batch{});
+    auto& batch = queue_.back();
+    batch.text += sc::format_frame(f, t);
+    batch.text += ' ';
+    ++batch.elements;
+    ++queued_;
+    schedule_write();
   }
 
+  // Handshake replies, errors and echoes: each its own write (see the header).
   void enqueue(std::string text) {
     if (stopped_) return;
     // A client that sends and never reads cannot make the server buffer without bound.
-    if (queue_.size() >= config_.max_queue + 64) return stop();
-    queue_.push_back(std::move(text));
-    if (!writing_) write_next();
+    if (queued_ >= config_.max_queue + 64) return stop();
+    queue_.push_back(Batch{std::move(text), 1, true});
+    ++queued_;
+    schedule_write();
+  }
+
+  // The write starts after the current handler, so frames delivered together share it.
+  void schedule_write() {
+    if (writing_) return;
+    writing_ = true;
+    asio::post(socket_.get_executor(), [self = shared_from_this()] { self->write_next(); });
   }
 
   void write_next() {
@@ -152,11 +170,14 @@ class Session : public std::enable_shared_from_this<Session> {
       return;
     }
     writing_ = true;
+    in_flight_ = true;
     auto self = shared_from_this();
-    asio::async_write(socket_, asio::buffer(queue_.front()),
+    asio::async_write(socket_, asio::buffer(queue_.front().text),
                       [self](const error_code& ec, std::size_t) {
                         if (self->stopped_) return;
                         if (ec) return self->stop();
+                        self->in_flight_ = false;
+                        self->queued_ -= self->queue_.front().elements;
                         self->queue_.pop_front();
                         self->write_next();
                       });
@@ -171,8 +192,16 @@ class Session : public std::enable_shared_from_this<Session> {
   std::unique_ptr<rig::can::CanBus> port_;
   sc::Framer framer_;
   std::array<char, 4096> buffer_{};
-  std::deque<std::string> queue_;
-  bool writing_ = false;
+  // One entry per write: a reply on its own, or the frames queued since the last write.
+  struct Batch {
+    std::string text;
+    std::size_t elements = 0;
+    bool alone = false;
+  };
+  std::deque<Batch> queue_;
+  std::size_t queued_ = 0;  // elements in queue_, the one being written included
+  bool writing_ = false;    // a write is scheduled or in flight
+  bool in_flight_ = false;  // queue_.front() is being written
   bool raw_ = false;
   bool forwarding_ = false;
   bool stopped_ = false;

@@ -12,6 +12,7 @@
 #include <future>
 #include <thread>
 
+#include "drivers/can/socketcand_codec.hpp"
 #include "sim/can/socketcand_server.hpp"
 
 using namespace std::chrono_literals;
@@ -184,4 +185,107 @@ TEST(SocketcandServerBind, PortInUseIsAClearError) {
   auto r = b.start();
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.error().message().find("cannot bind"), std::string::npos) << r.error().message();
+}
+
+namespace {
+
+// Reads `count` frame elements (or until 5 s pass) and returns them parsed, in arrival order.
+std::vector<rig::can::Frame> read_frames(RawClient& c, std::size_t count) {
+  std::vector<rig::can::Frame> frames;
+  rig::can::socketcand::Framer framer;
+  const auto deadline = std::chrono::steady_clock::now() + 5s;
+  while (frames.size() < count && std::chrono::steady_clock::now() < deadline) {
+    const auto s = c.recv_once();
+    if (s == "<closed>") break;
+    if (s == "<timeout>") continue;
+    framer.feed(s, [&](rig::Result<std::string_view> element) {
+      ASSERT_TRUE(element.ok()) << element.error().message();
+      auto m = rig::can::socketcand::parse(*element);
+      ASSERT_TRUE(m.ok()) << m.error().message();
+      ASSERT_EQ(m->kind, rig::can::socketcand::Message::Kind::frame) << *element;
+      frames.push_back(m->frame);
+    });
+  }
+  return frames;
+}
+
+rig::can::Frame numbered(std::uint32_t i) {
+  return rig::can::Frame::standard(
+      0x100 + (i % 0x100), {static_cast<std::uint8_t>(i >> 8), static_cast<std::uint8_t>(i), 0x5A,
+                            0xA5, 0x01, 0x23, 0x45, 0x67});
+}
+
+void join_raw(RawClient& c) {
+  ASSERT_TRUE(c.ok());
+  ASSERT_EQ(c.recv_once(), "< hi >");
+  c.send("< open vcan0 >");
+  ASSERT_EQ(c.recv_once(), "< ok >");
+  c.send("< rawmode >");
+  ASSERT_EQ(c.recv_once(), "< ok >");
+}
+
+}  // namespace
+
+TEST_F(ServerThread, FramesQueuedTogetherArriveIntactAndInOrder) {
+  RawClient c(server.port());
+  join_raw(c);
+  constexpr std::uint32_t n = 3000;  // queued in one handler: they leave in gathered writes
+  on_loop([&] {
+    for (std::uint32_t i = 0; i < n; ++i)
+      node->send(numbered(i));
+    return 0;
+  });
+  const auto frames = read_frames(c, n);
+  ASSERT_EQ(frames.size(), n);
+  for (std::uint32_t i = 0; i < n; ++i)
+    ASSERT_EQ(frames[i], numbered(i)) << "frame " << i;
+  const auto stats = on_loop([&] { return server.stats(); });
+  EXPECT_EQ(stats.frames_to_clients, n);
+  EXPECT_EQ(stats.dropped_frames, 0u);
+  // A reply queued behind the frames is still its own element, after them.
+  c.send("< echo >");
+  EXPECT_EQ(c.recv_until(">"), "< echo >");
+}
+
+TEST(SocketcandServerQueue, FramesBeyondTheQueueBoundAreDroppedAndCounted) {
+  boost::asio::io_context io;
+  rig::sim::VirtualBus hub(io.get_executor());
+  rig::sim::SocketcandServer server(io.get_executor(), hub,
+                                    {.port = 0, .rawmode_grace = 0ms, .max_queue = 100});
+  ASSERT_TRUE(server.start().ok());
+  auto node = hub.attach("vcan0", "node");
+  node->open([](rig::Result<void>) {});
+  auto work = boost::asio::make_work_guard(io);
+  std::thread thread([&] { io.run(); });
+  auto on_loop = [&](auto f) {
+    std::promise<decltype(f())> p;
+    boost::asio::post(io, [&] { p.set_value(f()); });
+    return p.get_future().get();
+  };
+  {
+    RawClient c(server.port());
+    join_raw(c);
+    on_loop([&] {
+      for (std::uint32_t i = 0; i < 500; ++i)
+        node->send(numbered(i));
+      return 0;
+    });
+    const auto frames = read_frames(c, 100);
+    ASSERT_EQ(frames.size(), 100u);
+    for (std::uint32_t i = 0; i < 100; ++i)
+      ASSERT_EQ(frames[i], numbered(i)) << "frame " << i;
+    const auto deadline = std::chrono::steady_clock::now() + 3s;
+    while (on_loop([&] { return server.stats().dropped_frames; }) < 400 &&
+           std::chrono::steady_clock::now() < deadline)
+      std::this_thread::yield();
+    const auto stats = on_loop([&] { return server.stats(); });
+    EXPECT_EQ(stats.frames_to_clients, 100u);
+    EXPECT_EQ(stats.dropped_frames, 400u);
+  }
+  boost::asio::post(io, [&] {
+    server.stop();
+    node->close();
+    work.reset();
+  });
+  thread.join();
 }
