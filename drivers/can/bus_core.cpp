@@ -14,7 +14,9 @@ bool passes_filters(const Frame& frame, const std::vector<Filter>& filters) {
 
 ListenerId BusCore::add_listener(Listener listener) {
   const ListenerId id = next_id_++;
-  listeners_.emplace_back(id, std::make_shared<Listener>(std::move(listener)));
+  auto next = std::make_shared<Listeners>(*listeners_);
+  next->emplace_back(id, std::make_shared<Listener>(std::move(listener)));
+  listeners_ = std::move(next);
   return id;
 }
 
@@ -25,13 +27,15 @@ ListenerId BusCore::add_event_listener(EventListener listener) {
 }
 
 void BusCore::remove_listener(ListenerId id) {
-  std::erase_if(listeners_, [id](const auto& p) { return p.first == id; });
+  auto next = std::make_shared<Listeners>(*listeners_);
+  std::erase_if(*next, [id](const auto& p) { return p.first == id; });
+  listeners_ = std::move(next);
   std::erase_if(event_listeners_, [id](const auto& p) { return p.first == id; });
 }
 
 void BusCore::call_listeners(const Frame& frame, TimePoint t, Direction d) {
   const auto snapshot = listeners_;
-  for (const auto& [id, fn] : snapshot)
+  for (const auto& [id, fn] : *snapshot)
     (*fn)(frame, t, d);
 }
 

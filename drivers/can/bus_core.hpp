@@ -54,7 +54,10 @@ class BusCore {
  private:
   void call_listeners(const Frame& frame, TimePoint t, Direction d);
 
-  std::vector<std::pair<ListenerId, std::shared_ptr<Listener>>> listeners_;
+  // Copy on write: a frame holds the list it started with (no copy per frame), and a listener
+  // that adds or removes listeners replaces the list for the next frame.
+  using Listeners = std::vector<std::pair<ListenerId, std::shared_ptr<Listener>>>;
+  std::shared_ptr<const Listeners> listeners_ = std::make_shared<Listeners>();
   std::vector<std::pair<ListenerId, std::shared_ptr<EventListener>>> event_listeners_;
   std::vector<Filter> filters_;
   BusCounters counters_;

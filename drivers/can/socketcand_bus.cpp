@@ -43,12 +43,14 @@ struct SocketcandBus::Impl : std::enable_shared_from_this<SocketcandBus::Impl> {
   std::function<void(Result<void>)> open_done;
   BusCore core;
   socketcand::Framer framer;
-  std::array<char, 4096> read_buffer{};
+  std::array<char, 65536> read_buffer{};  // ~1,400 frame elements per read
   struct Pending {
     std::string text;
     std::optional<Frame> frame;
   };
   std::deque<Pending> write_queue;
+  std::string out;  // the write in flight: the first `in_flight` texts of write_queue
+  std::size_t in_flight = 0;
   bool writing = false;
   bool reported_drop = false;
   bool reported_overflow = false;
@@ -99,6 +101,7 @@ struct SocketcandBus::Impl : std::enable_shared_from_this<SocketcandBus::Impl> {
     for (const auto& p : write_queue)
       if (p.frame) ++core.counters().tx_dropped;
     write_queue.clear();
+    in_flight = 0;
     writing = false;
   }
 
@@ -284,11 +287,9 @@ struct SocketcandBus::Impl : std::enable_shared_from_this<SocketcandBus::Impl> {
   }
 
   void write_control(std::string text) {
-    write_queue.push_front(Pending{std::move(text), std::nullopt});
-    if (writing && write_queue.size() > 1) {
-      // keep the in-flight write at the front
-      std::swap(write_queue[0], write_queue[1]);
-    }
+    // Ahead of the queued frames, behind the write in flight.
+    write_queue.insert(write_queue.begin() + static_cast<std::ptrdiff_t>(in_flight),
+                       Pending{std::move(text), std::nullopt});
     flush();
   }
 
@@ -316,25 +317,36 @@ struct SocketcandBus::Impl : std::enable_shared_from_this<SocketcandBus::Impl> {
     flush();
   }
 
+  // Everything queued leaves in one write; what is queued meanwhile goes in the next one.
   void flush() {
     if (writing || write_queue.empty() || !socket.is_open()) return;
     writing = true;
+    out.clear();
+    for (const auto& p : write_queue)
+      out += p.text;
+    in_flight = write_queue.size();
     const auto gen = generation;
     auto self = shared_from_this();
-    asio::async_write(socket, asio::buffer(write_queue.front().text),
-                      [self, gen](const error_code& ec, std::size_t) {
-                        if (gen != self->generation) return;
-                        self->writing = false;
-                        if (ec) return self->link_failed("write failed: " + ec.message());
-                        auto done = std::move(self->write_queue.front());
-                        self->write_queue.pop_front();
-                        if (done.frame) {
-                          if (self->write_queue.size() < self->config.max_tx_queue / 2)
-                            self->reported_overflow = false;
-                          self->core.deliver_tx(*done.frame, std::chrono::system_clock::now());
-                        }
-                        self->flush();
-                      });
+    asio::async_write(socket, asio::buffer(out), [self, gen](const error_code& ec, std::size_t) {
+      if (gen != self->generation) return;
+      if (ec) {
+        self->writing = false;
+        return self->link_failed("write failed: " + ec.message());
+      }
+      std::vector<Frame> sent;
+      for (; self->in_flight > 0; --self->in_flight) {
+        if (auto& f = self->write_queue.front().frame) sent.push_back(*f);
+        self->write_queue.pop_front();
+      }
+      self->writing = false;
+      if (self->write_queue.size() < self->config.max_tx_queue / 2) self->reported_overflow = false;
+      const auto now = std::chrono::system_clock::now();
+      for (const auto& f : sent) {
+        if (gen != self->generation) return;
+        self->core.deliver_tx(f, now);
+      }
+      self->flush();
+    });
   }
 };
 

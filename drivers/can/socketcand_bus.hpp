@@ -20,9 +20,10 @@
 //     `reconnects`. Frames sent while the link is down are counted in `tx_dropped` (one
 //     `link_down` event per outage reports it, not one per frame).
 //   close(): cancels everything; a pending open() gets Errc::aborted. Idempotent.
-// Sending: `send()` queues `< send ... >`; writes go out one at a time; at most `max_tx_queue`
-// frames wait, further frames are dropped (`tx_dropped`, an `overflow` event once per burst).
-// A frame is reported to the listeners as tx once its write completed.
+// Sending: `send()` queues `< send ... >`; everything queued goes out in one write, what is
+// queued while it is in flight in the next one; at most `max_tx_queue` frames wait, further
+// frames are dropped (`tx_dropped`, an `overflow` event once per burst). A frame is reported to
+// the listeners as tx once its write completed.
 //
 // Worked example:
 //

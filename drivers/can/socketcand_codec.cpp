@@ -27,8 +27,10 @@ Error protocol_error(std::string what, std::string_view element) {
   return Error(Errc::protocol, "socketcand: " + what + " in '" + shown + "'");
 }
 
-std::vector<std::string_view> split(std::string_view s) {
-  std::vector<std::string_view> out;
+// Tokens of the element being parsed; the vector is reused so that parsing allocates nothing.
+const std::vector<std::string_view>& split(std::string_view s) {
+  thread_local std::vector<std::string_view> out;
+  out.clear();
   std::size_t i = 0;
   while (i < s.size()) {
     while (i < s.size() && is_space(s[i]))
@@ -173,7 +175,7 @@ void Framer::feed(std::string_view bytes, const Sink& sink) {
 Result<Message> parse(std::string_view element) {
   if (element.size() < 2 || element.front() != '<' || element.back() != '>')
     return protocol_error("element must start with '<' and end with '>'", element);
-  const auto tokens = split(element.substr(1, element.size() - 2));
+  const auto& tokens = split(element.substr(1, element.size() - 2));
   if (tokens.empty()) return protocol_error("empty element", element);
   const auto word = tokens[0];
   Message m;
