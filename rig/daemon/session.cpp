@@ -198,19 +198,42 @@ Result<std::unique_ptr<AppendLog>> AppendLog::open(const fs::path& path) {
 
 AppendLog::~AppendLog() {
   if (fd_ >= 0) {
+    write_buffer();
     ::fsync(fd_);
     ::close(fd_);
   }
 }
 
+void AppendLog::write_buffer() {
+  if (buffer_.empty() || fd_ < 0 || error_) return;
+  if (auto r = write_all(fd_, buffer_, path_); !r) error_ = r.error();
+  buffer_.clear();
+}
+
 void AppendLog::append(std::string_view text) {
+  constexpr std::size_t kFlushBytes = 64 * 1024;
+  constexpr auto kFlushAge = std::chrono::seconds(1);
   std::lock_guard lock(mutex_);
   if (fd_ < 0 || error_) return;
-  if (auto r = write_all(fd_, text, path_); !r) error_ = r.error();
+  const auto now = std::chrono::steady_clock::now();
+  if (buffer_.empty()) {
+    buffer_.reserve(kFlushBytes + 256);
+    oldest_ = now;
+  }
+  buffer_.append(text);
+  if (buffer_.size() >= kFlushBytes || now - oldest_ >= kFlushAge) write_buffer();
+}
+
+Result<void> AppendLog::flush() {
+  std::lock_guard lock(mutex_);
+  write_buffer();
+  if (error_) return *error_;
+  return ok();
 }
 
 Result<void> AppendLog::sync() {
   std::lock_guard lock(mutex_);
+  write_buffer();
   if (error_) return *error_;
   if (fd_ >= 0 && ::fsync(fd_) != 0) return errno_error("syncing " + path_.string());
   return ok();
@@ -279,7 +302,9 @@ AppendLog& Session::log(const fs::path& relative) {
 
 nlohmann::json Session::append_event(nlohmann::json event) {
   if (!event.contains("time")) event["time"] = iso_time(std::chrono::system_clock::now());
-  log("events.jsonl").append(event.dump() + "\n");
+  auto& events = log("events.jsonl");
+  events.append(event.dump() + "\n");
+  (void)events.flush();  // rare, and what tells the story after a crash: never held back
   return event;
 }
 

@@ -12,7 +12,9 @@
 // Files other than the raw logs are written atomically: a temporary file in the same directory,
 // fsync, rename, fsync of the directory. A reader therefore sees the old file or the new one,
 // never half of one. Raw logs are only appended and are fsynced at the end of each capture and
-// at the end of the run. Raw data is never rewritten.
+// at the end of the run. Raw data is never rewritten. Raw logs are buffered in memory (a write(2)
+// per CAN frame cost a quarter of the daemon's CPU at 40k frames/s): a clean end loses nothing,
+// a crash loses at most the last second of each log (events.jsonl is written at once).
 //
 // Worked example:
 //
@@ -62,6 +64,11 @@ Result<void> write_manifest(const fs::path& dir);
 Result<void> verify_manifest(const fs::path& dir);
 
 /// A raw log in a session: appended line by line from any thread, fsynced on `sync()`.
+/// Appends are buffered: the text reaches the file once 64 KiB are pending or the oldest pending
+/// text is a second old (both checked on append), on `flush()`, `sync()` and destruction.
+///   auto log = AppendLog::open(dir / "can.log");
+///   (*log)->append("(1700000000.000100) vcan0 190#0102\n");   // in memory
+///   (*log)->flush();                                            // in the file (not fsynced)
 class AppendLog {
  public:
   static Result<std::unique_ptr<AppendLog>> open(const fs::path& path);
@@ -71,6 +78,8 @@ class AppendLog {
 
   /// Appends `text` as is (callers end lines with '\n'). Errors are remembered: see `error()`.
   void append(std::string_view text);
+  /// Writes what is buffered to the file (no fsync).
+  Result<void> flush();
   /// Flushes and fsyncs the file.
   Result<void> sync();
   /// The first write error, if any happened (a full disk must not pass silently).
@@ -79,9 +88,12 @@ class AppendLog {
  private:
   friend class Session;
   explicit AppendLog(int fd, fs::path path) : fd_(fd), path_(std::move(path)) {}
+  void write_buffer();  // with mutex_ held
   mutable std::mutex mutex_;
   int fd_ = -1;
   fs::path path_;
+  std::string buffer_;
+  std::chrono::steady_clock::time_point oldest_{};  // when buffer_ got its first text
   std::optional<Error> error_;
 };
 

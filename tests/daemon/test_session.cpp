@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <thread>
 
 #include "rig/daemon/session.hpp"
 
@@ -127,3 +128,60 @@ TEST_F(SessionTest, AbandonedRunningSessionIsMarkedInterruptedNotResumed) {
 }
 
 }  // namespace
+
+TEST_F(SessionTest, RawLogsAreBufferedAndNothingIsLostAtACleanEnd) {
+  auto s = Session::create(dir_, "p", "1", std::chrono::system_clock::now());
+  ASSERT_TRUE(s.ok());
+  auto& session = **s;
+  const fs::path can_log = session.path() / "can.log";
+  std::string expected;
+  for (int i = 0; i < 10; ++i) {
+    const std::string line = "(1.0000" + std::to_string(i) + "0) vcan0 190#01\n";
+    session.log("can.log").append(line);
+    expected += line;
+  }
+  EXPECT_LT(fs::file_size(can_log), expected.size()) << "held in memory, not one write per line";
+  ASSERT_TRUE(session.log("can.log").flush().ok());
+  EXPECT_EQ(read(can_log), expected);
+
+  // 64 KiB pending go to the file without being asked; the rest at the end of the run.
+  const std::string line(99, 'x');
+  for (int i = 0; i < 1000; ++i) {
+    session.log("captures/a.csv").append(line + "\n");
+  }
+  EXPECT_GE(fs::file_size(session.path() / "captures/a.csv"), 64u * 1024);
+  session.append_event({{"kind", "capture_started"}});
+  EXPECT_NE(read(session.path() / "events.jsonl").find("capture_started"), std::string::npos)
+      << "events are written at once";
+  ASSERT_TRUE(session.finish().ok());
+  EXPECT_EQ(fs::file_size(session.path() / "captures/a.csv"), 100u * 1000);
+  EXPECT_EQ(read(can_log), expected);
+  EXPECT_TRUE(verify_manifest(session.path()).ok());
+}
+
+TEST_F(SessionTest, AppendLogWritesItsBufferWhenDestroyed) {
+  const fs::path p = dir_ / "raw.log";
+  fs::create_directories(dir_);
+  {
+    auto log = AppendLog::open(p);
+    ASSERT_TRUE(log.ok());
+    (*log)->append("a\n");
+    (*log)->append("b\n");
+  }
+  EXPECT_EQ(read(p), "a\nb\n");
+}
+
+TEST_F(SessionTest, AppendLogWritesTextThatIsASecondOldOnTheNextAppend) {
+  const fs::path p = dir_ / "slow.log";
+  fs::create_directories(dir_);
+  auto log = AppendLog::open(p);
+  ASSERT_TRUE(log.ok());
+  (*log)->append("first\n");
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (fs::file_size(p) == 0 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));  // a 100 Hz writer
+    (*log)->append("next\n");
+  }
+  ASSERT_GT(fs::file_size(p), 0u) << "a slow writer's lines reach the file within about 1 s";
+  EXPECT_EQ(read(p).rfind("first\n", 0), 0u);
+}
