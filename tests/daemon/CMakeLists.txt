@@ -13,3 +13,7 @@ if(TARGET rig::sim_table)
   target_compile_definitions(test_daemon_supervisor PRIVATE RIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(test_daemon_supervisor DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 endif()
+
+add_executable(test_daemon_capture test_capture.cpp)
+target_link_libraries(test_daemon_capture PRIVATE rig::daemon GTest::gtest_main)
+gtest_discover_tests(test_daemon_capture DISCOVERY_TIMEOUT 30)

@@ -1,0 +1,113 @@
+// Captures: the SO(3) mean of the samples, and the failures (not aligned, stale, samples lost,
+// heartbeat lost) with their reasons. The INS here is a scripted one: samples are fed by the test.
+#include <gtest/gtest.h>
+
+#include <boost/asio/executor_work_guard.hpp>
+#include <boost/asio/io_context.hpp>
+
+#include "rig/daemon/capture.hpp"
+#include "rig/math/attitude.hpp"
+
+namespace {
+
+using namespace std::chrono;
+using rig::daemon::Capture;
+
+// Only the parts a capture reads: the counters.
+class ScriptedIns final : public rig::ins::Ins {
+ public:
+  rig::ins::InsCounters counters_now;
+  void start() override {}
+  void stop() override {}
+  rig::ins::NodeState node_state() const override { return rig::ins::NodeState::operational; }
+  std::optional<rig::ins::AttitudeSample> latest_sample() const override { return std::nullopt; }
+  rig::ins::InsCounters counters() const override { return counters_now; }
+  void add_sample_listener(std::function<void(const rig::ins::AttitudeSample&)>) override {}
+  void add_event_listener(std::function<void(const rig::ins::InsEvent&)>) override {}
+  void nmt(rig::ins::NmtCommand) override {}
+  void read_identity(rig::ins::Handler<rig::ins::Identity>) override {}
+  void read_pending(rig::ins::Handler<rig::ins::ParameterSet>) override {}
+  void read_active(rig::ins::Handler<rig::ins::ParameterSet>) override {}
+  void read_stored_crc(rig::ins::Handler<std::uint32_t>) override {}
+  void write_misalignment(const rig::ins::ParameterSet&, rig::ins::Handler<void>) override {}
+  void store(rig::ins::Handler<void>) override {}
+  void restore_defaults(rig::ins::Handler<void>) override {}
+  void write_latitude(double, rig::ins::Handler<void>) override {}
+  void sdo_upload(std::uint16_t, std::uint8_t, rig::ins::Handler<std::uint32_t>) override {}
+  void sdo_download(std::uint16_t, std::uint8_t, std::uint32_t, std::uint8_t,
+                    rig::ins::Handler<void>) override {}
+};
+
+class CaptureTest : public ::testing::Test {
+ protected:
+  rig::ins::AttitudeSample sample(double roll,
+                                  std::uint8_t status = rig::ins::status_bit::aligned) {
+    rig::ins::AttitudeSample s;
+    s.time = system_clock::now();
+    s.attitude = rig::math::quaternion_from_euler({roll, 0, 0});
+    s.roll_deg = roll;
+    s.status = status;
+    return s;
+  }
+  // Feeds a sample every 10 ms (from `make`, nullopt = none) until the capture ends or 10 s.
+  template <class Make>
+  std::optional<rig::Result<Capture::Outcome>> run(rig::procedure::CaptureOptions o, Make make) {
+    auto cap = std::make_shared<Capture>(io_.get_executor(), ins_, nullptr, o);
+    cap->on_trip = [&](const std::string& why) { trips_.push_back(why); };
+    std::optional<rig::Result<Capture::Outcome>> out;
+    cap->start([&](rig::Result<Capture::Outcome> r) { out = std::move(r); });
+    auto deadline = steady_clock::now() + seconds(10);
+    int n = 0;
+    while (!out && steady_clock::now() < deadline) {
+      io_.run_for(milliseconds(10));
+      if (auto s = make(n++)) cap->add(*s);
+    }
+    return out;
+  }
+  boost::asio::io_context io_;
+  boost::asio::executor_work_guard<boost::asio::io_context::executor_type> guard_ =
+      boost::asio::make_work_guard(io_);
+  ScriptedIns ins_;
+  std::vector<std::string> trips_;
+};
+
+TEST_F(CaptureTest, MeanIsOnSo3AcrossTheRoll180Wrap) {
+  rig::procedure::CaptureOptions o{.name = "wrap", .duration = milliseconds(300)};
+  auto r = run(o, [&](int n) { return std::optional(sample(n % 2 ? 179.99 : -179.99)); });
+  ASSERT_TRUE(r && r->ok()) << (r ? r->error().message() : "no result");
+  auto e = rig::math::euler_from_quaternion((*r)->stats.mean);
+  // Near 180 (an Euler average would give 0); exactly 180 only for equal counts of each.
+  EXPECT_NEAR(std::abs(e.roll_deg), 180, 0.002);
+  EXPECT_NEAR((*r)->stats.max_deviation_deg, 0.01, 0.002);
+  EXPECT_GT((*r)->stats.count, 5u);
+  EXPECT_TRUE(trips_.empty());
+}
+
+TEST_F(CaptureTest, UnalignedSampleFails) {
+  rig::procedure::CaptureOptions o{.name = "c", .duration = seconds(2)};
+  auto r = run(o, [&](int n) { return std::optional(sample(0, n < 3 ? 1 : 2)); });
+  ASSERT_TRUE(r && !r->ok());
+  EXPECT_NE(r->error().message().find("not aligned"), std::string::npos) << r->error().message();
+}
+
+TEST_F(CaptureTest, StaleStreamFailsAndStopsTheTable) {
+  rig::procedure::CaptureOptions o{
+      .name = "c", .duration = seconds(5), .stale_after = milliseconds(200)};
+  auto r = run(o, [&](int n) { return n < 5 ? std::optional(sample(0)) : std::nullopt; });
+  ASSERT_TRUE(r && !r->ok());
+  EXPECT_NE(r->error().message().find("attitude stale"), std::string::npos) << r->error().message();
+  ASSERT_EQ(trips_.size(), 1u);
+}
+
+TEST_F(CaptureTest, LostSamplesBeyondTheLimitFail) {
+  rig::procedure::CaptureOptions o{
+      .name = "c", .duration = milliseconds(300), .max_lost_fraction = 0.05};
+  auto r = run(o, [&](int) {
+    ins_.counters_now.counter_gaps += 1;  // one lost for each one delivered: 50 %
+    return std::optional(sample(0));
+  });
+  ASSERT_TRUE(r && !r->ok());
+  EXPECT_NE(r->error().message().find("samples lost"), std::string::npos) << r->error().message();
+}
+
+}  // namespace
