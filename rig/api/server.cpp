@@ -821,6 +821,12 @@ std::size_t Server::publish(std::string_view stream_name, const json& params) {
   return count;
 }
 
+bool Server::has_subscribers(std::string_view stream_name) const {
+  for (const auto& [id, s] : impl_->sessions)
+    if (s->streams().contains(stream_name)) return true;
+  return false;
+}
+
 void Server::on_disconnect(std::function<void(const ClientInfo&)> callback) {
   impl_->disconnect_callbacks.push_back(std::move(callback));
 }

@@ -147,6 +147,10 @@ class Server {
   /// Sends {"jsonrpc":"2.0","method":stream,"params":params} to every subscriber of `stream`;
   /// returns how many subscribers it was queued for.
   std::size_t publish(std::string_view stream, const json& params);
+  /// True when a client subscribes to `stream`: a publisher skips building a notification
+  /// nobody reads.
+  ///   if (server.has_subscribers("attitude")) server.publish("attitude", make_attitude(s));
+  bool has_subscribers(std::string_view stream) const;
 
   Ownership& ownership() { return ownership_; }
   const Ownership& ownership() const { return ownership_; }

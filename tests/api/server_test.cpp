@@ -294,6 +294,28 @@ TEST(Server, SubscribersGetPublishedNotifications) {
   EXPECT_EQ(ts.loop().on_loop([&] { return ts.server().publish("attitude", {{"roll", 2}}); }), 0u);
 }
 
+TEST(Server, HasSubscribersFollowsSubscribeUnsubscribeAndDisconnect) {
+  TestServer ts({}, register_basics);
+  auto has = [&](const char* stream) {
+    return ts.loop().on_loop([&] { return ts.server().has_subscribers(stream); });
+  };
+  EXPECT_FALSE(has("attitude"));
+  {
+    auto c = ts.connect();
+    ASSERT_TRUE(c.call("subscribe", {{"streams", {"attitude"}}}));
+    EXPECT_TRUE(has("attitude"));
+    EXPECT_FALSE(has("events"));
+    ASSERT_TRUE(c.call("unsubscribe"));
+    EXPECT_FALSE(has("attitude"));
+    ASSERT_TRUE(c.call("subscribe", {{"streams", {"attitude"}}}));
+    EXPECT_TRUE(has("attitude"));
+  }
+  const auto deadline = std::chrono::steady_clock::now() + 5s;
+  while (has("attitude") && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::yield();
+  EXPECT_FALSE(has("attitude")) << "a client that left no longer counts";
+}
+
 TEST(Server, SlowSubscriberDoesNotStallTheServerAndLosesOldestNotifications) {
   ServerOptions opt;
   opt.queue_messages = 64;
