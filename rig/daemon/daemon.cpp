@@ -261,7 +261,7 @@ void Daemon::on_sample(const ins::AttitudeSample& s) {
   // Copies: a capture or settle that ends here clears the member it is called through.
   if (auto c = capture_) c->add(s);
   if (auto l = settle_listener_) l(s);
-  if (server_)
+  if (server_ && server_->has_subscribers("attitude"))
     server_->publish("attitude", {{"time", iso_time(s.time)},
                                   {"roll", s.roll_deg},
                                   {"pitch", s.pitch_deg},
