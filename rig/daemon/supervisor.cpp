@@ -287,6 +287,8 @@ void Supervisor::on_status(Result<TableStatus> r) {
     safety = "emergency stop pressed";
   else if (!status_->interlock_closed)
     safety = "interlock opened";
+  else if (!status_->remote)
+    safety = "remote switched off: the controller is in local mode";
   std::string problem = !faults.empty() ? "table fault: " + faults : safety;
   if (!problem.empty() && problem != last_fault_text_) {
     last_fault_text_ = problem;
