@@ -125,12 +125,20 @@ RigHarness::RigHarness() {
   cfg = std::regex_replace(cfg, std::regex("profile: tables/"),
                            std::string("profile: ") + RIG_SOURCE_DIR + "/config/tables/");
   std::ofstream(dir_ / "rig.yaml") << cfg;
+  start_rigd();
+}
+
+bool RigHarness::start_rigd() {
+  failure_.clear();
+  client_.close();
   fs::path socket = dir_ / "rigd.sock";
+  std::string log = "rigd" + (rigd_starts_ ? "." + std::to_string(rigd_starts_) : "") + ".log";
+  ++rigd_starts_;
   if (!rigd_.spawn({RIGD_BIN, "--config", (dir_ / "rig.yaml").string(), "--socket", socket.string(),
                     "--sessions", sessions().string()},
-                   dir_ / "rigd.log")) {
+                   dir_ / log)) {
     failure_ = "cannot start rigd";
-    return;
+    return false;
   }
   auto deadline = steady_clock::now() + seconds(30);
   while (steady_clock::now() < deadline) {
@@ -143,17 +151,18 @@ RigHarness::RigHarness() {
     std::this_thread::sleep_for(milliseconds(20));  // the socket appears once rigd started
   }
   if (!client_.connected()) {
-    failure_ = "rigd did not open its socket; see " + (dir_ / "rigd.log").string();
-    return;
+    failure_ = "rigd did not open its socket; see " + (dir_ / log).string();
+    return false;
   }
   (void)client_.call("hello", {{"name", "e2e"}});
   // Ready when the table is connected.
   while (steady_clock::now() < deadline) {
     auto s = client_.call("status");
-    if (s && (*s)["table"]["connected"] == true) return;
+    if (s && (*s)["table"]["connected"] == true) return true;
     std::this_thread::sleep_for(milliseconds(50));
   }
   failure_ = "rigd never connected the table";
+  return false;
 }
 
 RigHarness::~RigHarness() {

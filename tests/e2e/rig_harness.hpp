@@ -60,6 +60,12 @@ class RigHarness {
   bool wait_table_stopped(std::chrono::seconds timeout);
   /// rigd's exit status after `signal`.
   int stop_rigd(int signal);
+  /// Starts rigd again (same configuration, socket and sessions) after `stop_rigd`, reconnects
+  /// the client and waits for the table; false (see `failure()`) if it does not come up.
+  ///   rig.stop_rigd(SIGKILL);  ASSERT_TRUE(rig.start_rigd()) << rig.failure();
+  bool start_rigd();
+  /// rigd's process id (-1 when stopped).
+  pid_t rigd_pid() const { return rigd_.pid; }
 
  private:
   fs::path dir_;
@@ -67,6 +73,7 @@ class RigHarness {
   fs::path control_;
   api::Client client_;
   std::string failure_;
+  int rigd_starts_ = 0;
 };
 
 }  // namespace rig::e2e
