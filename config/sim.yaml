@@ -29,14 +29,14 @@ table:                        # sim/table/sim_table.hpp
     inner:  {unlimited: true, max_rate_dps: 300, max_accel_dps2: 200}
     middle: {unlimited: false, min_deg: -95, max_deg: 95, max_rate_dps: 100, max_accel_dps2: 100}
     outer:  {unlimited: true, max_rate_dps: 300, max_accel_dps2: 200}
-  geometry:                   # the truth the rig does not know (not defaults: a plausible rig)
-    base_azimuth_deg: 0.02
-    base_tilt_roll_deg: 0.005
-    base_tilt_pitch_deg: -0.003
-    encoder_offset_deg: {inner: 0.01, middle: -0.004, outer: 0}
-    inner_middle_nonorthogonality_deg: 0.002
-    middle_outer_nonorthogonality_deg: -0.001
-    fixture_error_deg: {roll: 0.01, pitch: -0.02, heading: 0.05}
+  geometry:                   # the truth the rig does not know: a surveyed precision table
+    base_azimuth_deg: 0.003
+    base_tilt_roll_deg: 0.002
+    base_tilt_pitch_deg: -0.001
+    encoder_offset_deg: {inner: 0.001, middle: -0.0005, outer: 0}
+    inner_middle_nonorthogonality_deg: 0.0005
+    middle_outer_nonorthogonality_deg: -0.0003
+    fixture_error_deg: {roll: 0.001, pitch: -0.001, heading: 0.002}
 
 relay:                        # sim/table/sim_relay.hpp
   power_good_delay_ms: 100
@@ -52,11 +52,11 @@ ins:                          # sim/ins/sim_ins_config.hpp
   period_ms: 10
   heartbeat_ms: 100
   misalignment_deg: [0.12, -0.05, 0.20]     # the TRUE misalignment the rig has to find
-  accel_bias_ug: [0, 0, 0]
-  accel_bias_repeatability_ug: 0
-  gyro_bias_dph: [0, 0, 0]
-  gyro_bias_repeatability_dph: 0
-  noise: {level_deg: 0, heading_deg: 0}
-  heading_drift_dph: 0
+  accel_bias_ug: [40, -25, 30]              # a navigation-grade INS, inside the rig's sensor spec
+  accel_bias_repeatability_ug: 10           # drawn anew at every power-on (seeded)
+  gyro_bias_dph: [0.002, 0.003, -0.002]
+  gyro_bias_repeatability_dph: 0.001
+  noise: {level_deg: 0.001, heading_deg: 0.002}
+  heading_drift_dph: 0.005
   latitude_deg: 35
   # state_file: ""            # default: STATE_DIR/ins-nv-memory (--state-dir)

@@ -1,7 +1,7 @@
 # rig-sim end to end (needs the rig-sim target, which needs sim/table and sim/ins).
 if(TARGET rig-sim)
   add_executable(test_rig_sim test_rig_sim.cpp)
-  target_link_libraries(test_rig_sim PRIVATE rig::can rig::modbus nlohmann_json::nlohmann_json
+  target_link_libraries(test_rig_sim PRIVATE rig::can rig::modbus nlohmann_json::nlohmann_json yaml-cpp
                                              GTest::gtest_main)
   target_compile_definitions(test_rig_sim PRIVATE RIG_SIM_BINARY="$<TARGET_FILE:rig-sim>"
                                                   RIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -6,6 +6,7 @@
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <unistd.h>
+#include <yaml-cpp/yaml.h>
 
 #include <boost/asio/io_context.hpp>
 #include <filesystem>
@@ -162,12 +163,17 @@ TEST(RigSim, EndToEndOverItsRealInterfaces) {
   ASSERT_TRUE(rig::test::run_until(io, [&] { return seen[0x190] > 10 && seen[0x290] > 10; }))
       << "no attitude stream after NMT start";
 
+  // The configuration is the truth: rig-sim reports what config/sim.yaml says.
+  const YAML::Node config = YAML::LoadFile(RIG_SOURCE_DIR "/config/sim.yaml");
   auto truth = control.ok({{"cmd", "truth"}});
-  EXPECT_NEAR(truth["ins"]["misalignment_deg"][0].get<double>(), 0.12, 1e-12);
-  EXPECT_NEAR(truth["ins"]["misalignment_deg"][2].get<double>(), 0.20, 1e-12);
+  EXPECT_NEAR(truth["ins"]["misalignment_deg"][0].get<double>(),
+              config["ins"]["misalignment_deg"][0].as<double>(), 1e-12);
+  EXPECT_NEAR(truth["ins"]["misalignment_deg"][2].get<double>(),
+              config["ins"]["misalignment_deg"][2].as<double>(), 1e-12);
   EXPECT_EQ(truth["ins"]["power_on_count"], 1);
   EXPECT_EQ(truth["ins"]["powered"], true);
-  EXPECT_NEAR(truth["table"]["base_azimuth_deg"].get<double>(), 0.02, 1e-12);
+  EXPECT_NEAR(truth["table"]["base_azimuth_deg"].get<double>(),
+              config["table"]["geometry"]["base_azimuth_deg"].as<double>(), 1e-12);
   EXPECT_EQ(truth["seed"], 7);
 
   // CAN fault from the hub: drop every 0x190 frame; 0x290 keeps coming.
