@@ -43,6 +43,7 @@ sensor:
   attitude_noise_deg: 0.002
   latitude_deg: 35
   sample_rate_hz: 100
+  table_pose_sigma_deg: 0.003             # the table's pose knowledge (survey, axes, fixture)
 api:
   socket: /run/rig/rigd.sock
   mode: "0660"

@@ -41,6 +41,7 @@ constexpr SpecField kSpecFields[] = {
     {"sample_rate_hz", &SensorSpec::sample_rate_hz, true},
     {"capture_s", &SensorSpec::capture_s, true},
     {"alignment_s", &SensorSpec::alignment_s, true},
+    {"table_pose_sigma_deg", &SensorSpec::table_pose_sigma_deg, false},
 };
 
 std::string known_keys() {
@@ -141,7 +142,8 @@ MethodResult method1_rate_table(const Eigen::Matrix3d& c_box_n, const Eigen::Mat
   r.raw_deg = r.misalignment_deg;
   const ReadingUncertainty u = reading_uncertainty(spec);
   const Eigen::Vector3d nav_var(sq(u.level_deg()), sq(u.level_deg()), sq(u.heading_deg()));
-  const Eigen::Matrix3d cov = c_box_n.transpose() * nav_var.asDiagonal() * c_box_n;
+  const Eigen::Matrix3d cov = c_box_n.transpose() * nav_var.asDiagonal() * c_box_n +
+                              sq(spec.table_pose_sigma_deg) * Eigen::Matrix3d::Identity();
   r.uncertainty_deg = {std::sqrt(cov(0, 0)), std::sqrt(cov(1, 1)), std::sqrt(cov(2, 2))};
   return r;
 }

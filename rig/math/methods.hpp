@@ -21,8 +21,9 @@
 //     with N = sample_rate_hz * capture_s, W_ie = 15.041 deg/h.
 //   method 1 (one reading): the INS attitude error phi (nav frame; level, level, heading) enters
 //     1:1, rotated into the housing axes: cov(m) = C_N^box diag(l, l, h) C_box^N with
-//     l = level_bias^2 + level_noise^2, h = heading_bias^2 + heading_noise^2. The table's pose
-//     knowledge (survey) is not in the sensor spec and is not included.
+//     l = level_bias^2 + level_noise^2, h = heading_bias^2 + heading_noise^2, plus the table's
+//     pose knowledge (survey, axis errors, fixture) table_pose_sigma^2 on every axis: it enters
+//     1:1 and is the rig's, not the INS's (0 unless configured).
 //   method 2 (two readings, turn about the vertical): the accelerometer bias is fixed in the
 //     sensor axes and so is the tilt error it causes, exactly like the misalignment: it does NOT
 //     cancel in (a+b)/2. roll, pitch: sqrt(level_bias^2 + level_noise^2/2). The plate tilt
@@ -70,6 +71,10 @@ struct SensorSpec {
   double sample_rate_hz = 100;  ///< attitude output rate
   double capture_s = 10;        ///< averaging time of one capture
   double alignment_s = 300;     ///< the INS's self-alignment time (noise averaging)
+  /// 1-sigma of the table's knowledge of the housing pose (base survey, axis non-orthogonality,
+  /// encoder zero, fixture), per axis. Not a sensor property, but it bounds every method that
+  /// trusts the table's pose (method 1, the multi-pose estimate). 0 = a perfect table.
+  double table_pose_sigma_deg = 0;
 };
 
 /// Loads a sensor spec from a YAML mapping of the keys above (any subset; the rest keep their

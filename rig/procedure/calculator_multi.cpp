@@ -18,11 +18,14 @@ void Calculator::estimate(const EstimateStep& s, StepRecord& rec) {
     math::PoseObservation pose;
     pose.c_box_n = c->pose;
     pose.c_b_n_measured = c->mean.toRotationMatrix();
-    pose.heading_sigma_deg = std::max(reading.heading_deg(), 1e-4);
+    pose.heading_sigma_deg =
+        std::max(std::hypot(reading.heading_deg(), options_.sensor.table_pose_sigma_deg), 1e-4);
     poses.push_back(pose);
   }
   math::MultiPoseOptions mp;
-  mp.level_sigma_deg = std::max(reading.level_noise_deg, 1e-4);
+  // The bias is estimated; what is left per pose is the noise and the table's pose knowledge.
+  mp.level_sigma_deg =
+      std::max(std::hypot(reading.level_noise_deg, options_.sensor.table_pose_sigma_deg), 1e-4);
   auto estimated = math::estimate_multipose(poses, mp);
   if (!estimated) {
     rec.outcome = StepOutcome::error;

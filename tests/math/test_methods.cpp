@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 #include <random>
 
@@ -79,6 +80,21 @@ TEST(Method1RateTable, UncertaintyFollowsThePose) {
       rm::method1_rate_table(rm::dcm_from_euler({0, 90, 0}), rm::dcm_from_euler({0, 90, 0}), spec);
   EXPECT_NEAR(*standing.uncertainty_deg.yaw, u.level_deg(), 1e-12);
   EXPECT_NEAR(*standing.uncertainty_deg.roll, u.heading_deg(), 1e-12);
+}
+
+TEST(Method1RateTable, TablePoseKnowledgeAddsOnEveryAxis) {
+  rm::SensorSpec spec;
+  const auto pose = rm::dcm_from_euler({180, 0, 0});
+  const auto sensor_only = rm::method1_rate_table(pose, pose, spec);
+  spec.table_pose_sigma_deg = 0.003;
+  const auto with_table = rm::method1_rate_table(pose, pose, spec);
+  EXPECT_NEAR(*with_table.uncertainty_deg.roll,
+              std::hypot(*sensor_only.uncertainty_deg.roll, 0.003), 1e-12);
+  EXPECT_NEAR(*with_table.uncertainty_deg.yaw, std::hypot(*sensor_only.uncertainty_deg.yaw, 0.003),
+              1e-12);
+  auto parsed = rm::parse_sensor_spec("table_pose_sigma_deg: 0.002\n");
+  ASSERT_TRUE(parsed) << parsed.error().message();
+  EXPECT_DOUBLE_EQ(parsed->table_pose_sigma_deg, 0.002);
 }
 
 TEST(Method2LevelReversal, RecoversRollPitchWithinSecondOrderBound) {
