@@ -426,7 +426,8 @@ int run_procedure(const Options& o, const std::string& file, const std::vector<s
     }
     std::string outcome = text(field(*st, "outcome"));
     json final{{"session", session}, {"path", session_path}, {"outcome", outcome}};
-    if (!field(*st, "reason").is_null()) final["reason"] = field(*st, "reason");
+    if (const auto& reason = field(*st, "reason"); !reason.is_null() && reason != "")
+      final["reason"] = reason;
     if (o.json) {
       std::cout << final.dump() << std::endl;
     } else {
