@@ -91,6 +91,9 @@ int main(int argc, char** argv) {
   cli.add_option("--duration", duration_s, "seconds of sending")->check(CLI::Range(0.01, 120.0));
   cli.add_option("--node", node, "CANopen node id")->check(CLI::Range(1, 127));
   cli.add_option("--times", times_path, "write 'index t_ns' per sample to this file");
+  std::uint64_t first_index = 0;
+  cli.add_option("--first-index", first_index,
+                 "index (and counter) of the first sample, to continue an earlier run's stream");
   CLI11_PARSE(cli, argc, argv);
 
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
@@ -168,7 +171,7 @@ int main(int argc, char** argv) {
     const std::uint64_t first = sent;
     const std::uint64_t last = std::min(due, sent + max_batch);
     for (std::uint64_t i = first; i < last; ++i)
-      batch += sample_text(node_id, i);
+      batch += sample_text(node_id, first_index + i);
     ok = write_all(fd, batch);
     const std::int64_t t = ns(Clock::now());
     if (first == 0) t_first = t;

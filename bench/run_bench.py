@@ -114,6 +114,7 @@ class Bench:
         self.bin = os.path.join(args.build, "bin")
         self.tmp = tempfile.mkdtemp(prefix="rig-bench-")
         self.procs = []
+        self.rigd_next_index = 0
 
     def path(self, name):
         return os.path.join(self.tmp, name)
@@ -173,9 +174,9 @@ class Bench:
         raise RuntimeError(f"rigd did not come up: see {self.path(f'rigd-{tag}.err')}")
 
     # ---- CAN: blaster and receivers -----------------------------------------------------------
-    def blaster(self, port, rate, duration, times=None):
+    def blaster(self, port, rate, duration, times=None, first_index=0):
         argv = [os.path.join(self.bin, "rig-bench-blaster"), "--port", str(port), "--rate",
-                str(rate), "--duration", str(duration)]
+                str(rate), "--duration", str(duration), "--first-index", str(first_index)]
         if times:
             argv += ["--times", times]
         return collect(subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
@@ -246,11 +247,15 @@ class Bench:
     def rigd_ingest_trial(self, rigd, port, rate, duration):
         c = Rpc(rigd["socket"])
         before = c.call("status")["ins"]["counters"]
-        bl = self.blaster(port, rate, duration + 1.0)
+        # rigd tracks the INS's sample counter across trials: each trial's blaster continues
+        # the previous one's stream, so that only real losses count as counter gaps.
+        bl = self.blaster(port, rate, duration + 1.0, first_index=self.rigd_next_index)
         time.sleep(0.3)
         run = c.call("procedure.run", {"path": os.path.join(HERE, "procedures/record.yaml"),
                                        "set": {"duration_s": duration}})
         sent = self.finish(bl, duration + 20)
+        if sent:
+            self.rigd_next_index += sent["samples"]
         deadline = time.monotonic() + duration + 20
         status = {}
         while time.monotonic() < deadline:
