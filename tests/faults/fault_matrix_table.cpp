@@ -55,8 +55,9 @@ int main(int argc, char** argv) {
     std::cout << "\n";
   }
   std::cout << "\n"
-            << passed << " passed, " << failed << " failed, " << skipped << " not meaningful, "
-            << missing << " not run\n";
+            << passed << " passed, " << failed << " failed, " << bugs
+            << " known bugs (DISABLED_KnownBugs), " << skipped << " not meaningful, " << missing
+            << " not run\n";
   if (!notes.empty()) std::cout << "\nFailed cells (the run's reason):\n" << notes;
   return failed ? 1 : 0;
 }
