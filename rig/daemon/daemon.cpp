@@ -162,6 +162,11 @@ Result<void> Daemon::start() {
       }
       return;
     }
+    if (run_ && !safety_stopped_ &&
+        (e.kind == SupervisorEvent::Kind::fault || e.kind == SupervisorEvent::Kind::link_lost)) {
+      safety_stop_reason_ = e.message;
+      safety_stopped_ = true;
+    }
     const char* kind = "supervisor";
     if (e.kind == SupervisorEvent::Kind::stop) kind = "supervisor_stop";
     if (e.kind == SupervisorEvent::Kind::fault) kind = "table_fault";
@@ -686,6 +691,8 @@ Result<json> Daemon::start_run(procedure::Procedure procedure, procedure::Overri
 
   abort_requested_ = false;
   abort_reason_.clear();
+  safety_stopped_ = false;
+  safety_stop_reason_.clear();
   run_ = std::make_unique<Run>();
   run_->procedure = std::move(procedure);
   run_->overrides = std::move(overrides);

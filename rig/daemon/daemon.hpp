@@ -103,6 +103,11 @@ class Daemon {
   bool abort_requested() const { return abort_requested_.load(); }
   /// Why the run was aborted (set before `abort_requested()` turns true, not changed after).
   std::string abort_reason() const { return abort_reason_.empty() ? "aborted" : abort_reason_; }
+  /// True once the supervisor stopped the table for a fault or a lost link during the run
+  /// (interlock, e-stop, remote off, axis fault, Modbus link): the run's motion and measurement
+  /// steps then fail with `safety_stop_reason()`, parked or not. Set before it turns true.
+  bool safety_stopped() const { return safety_stopped_.load(); }
+  std::string safety_stop_reason() const { return safety_stop_reason_; }
   void progress(const procedure::Progress& progress);
 
  private:
@@ -150,6 +155,8 @@ class Daemon {
   std::unique_ptr<Run> run_;
   std::atomic<bool> abort_requested_{false};
   std::string abort_reason_;
+  std::atomic<bool> safety_stopped_{false};
+  std::string safety_stop_reason_;
   nlohmann::json last_run_ = nullptr;  ///< procedure.status after a run ended
 
   std::mutex recording_mutex_;  ///< guards recording_ (Modbus observers run on the workers)
@@ -186,7 +193,11 @@ class DaemonRigOps final : public procedure::RigOps {
   /// Runs `start(done)` on the loop and waits up to `deadline` (plus a margin) for `done`.
   template <class T>
   Result<T> call(std::function<void(Done<T>)> start, procedure::Seconds deadline,
-                 bool abortable = true);
+                 bool abortable = true, bool safety_gated = false);
+  /// The same for a step that needs the table safe (move, settle, capture, wait for the INS):
+  /// refused, or ended while waiting, once the supervisor made a safety stop during the run.
+  template <class T>
+  Result<T> safety_gated_call(std::function<void(Done<T>)> start, procedure::Seconds deadline);
   Daemon& daemon_;
 };
 

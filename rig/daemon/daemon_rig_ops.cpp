@@ -11,7 +11,8 @@ namespace rig::daemon {
 using procedure::Seconds;
 
 template <class T>
-Result<T> DaemonRigOps::call(std::function<void(Done<T>)> start, Seconds deadline, bool abortable) {
+Result<T> DaemonRigOps::call(std::function<void(Done<T>)> start, Seconds deadline, bool abortable,
+                             bool safety_gated) {
   auto promise = std::make_shared<std::promise<Result<T>>>();
   auto once = std::make_shared<std::atomic<bool>>(false);
   auto future = promise->get_future();
@@ -28,6 +29,8 @@ Result<T> DaemonRigOps::call(std::function<void(Done<T>)> start, Seconds deadlin
     if (future.wait_for(std::chrono::milliseconds(20)) == std::future_status::ready)
       return future.get();
     auto now = clock::now();
+    if (safety_gated && daemon_.safety_stopped())
+      return Error(Errc::unsafe, daemon_.safety_stop_reason());
     if (abortable && daemon_.abort_requested()) {
       // Give the loop a moment to end the operation with its own reason (the supervisor's).
       if (!aborted_at) aborted_at = now;
@@ -40,13 +43,24 @@ Result<T> DaemonRigOps::call(std::function<void(Done<T>)> start, Seconds deadlin
   }
 }
 
+template <class T>
+Result<T> DaemonRigOps::safety_gated_call(std::function<void(Done<T>)> start, Seconds deadline) {
+  if (daemon_.safety_stopped()) return Error(Errc::unsafe, daemon_.safety_stop_reason());
+  // A step waiting (settle, capture) when the supervisor stops the table ends at once with the
+  // supervisor's reason, not later with a pass on data taken from a table that is not safe.
+  auto result = call<T>(std::move(start), deadline, true, true);
+  if (result.ok() && daemon_.safety_stopped())
+    return Error(Errc::unsafe, daemon_.safety_stop_reason());
+  return result;
+}
+
 Result<void> DaemonRigOps::set_ins_power(bool on) {
   return call<void>([this, on](Done<void> d) { daemon_.set_ins_power(on, std::move(d)); },
                     Seconds(10), false);
 }
 
 Result<void> DaemonRigOps::wait_ins(procedure::InsCondition condition, Seconds timeout) {
-  return call<void>(
+  return safety_gated_call<void>(
       [this, condition, timeout](Done<void> d) { daemon_.wait_ins(condition, timeout, d); },
       timeout);
 }
@@ -61,19 +75,20 @@ Result<void> DaemonRigOps::move_pose(const math::Euler& pose,
 Result<void> DaemonRigOps::move_axes(const math::AxisAngles& axes,
                                      const procedure::MoveOptions& options) {
   if (daemon_.abort_requested()) return Error(Errc::aborted, daemon_.abort_reason());
-  return call<void>([this, axes, options](Done<void> d) { daemon_.move_axes(axes, options, d); },
-                    options.timeout);
+  return safety_gated_call<void>(
+      [this, axes, options](Done<void> d) { daemon_.move_axes(axes, options, d); },
+      options.timeout);
 }
 
 Result<procedure::SettleResult> DaemonRigOps::settle(const procedure::SettleOptions& options) {
-  return call<procedure::SettleResult>(
+  return safety_gated_call<procedure::SettleResult>(
       [this, options](Done<procedure::SettleResult> d) { daemon_.settle(options, d); },
       options.timeout);
 }
 
 Result<procedure::CaptureResult> DaemonRigOps::capture(const procedure::CaptureOptions& options) {
   if (daemon_.abort_requested()) return Error(Errc::aborted, daemon_.abort_reason());
-  return call<procedure::CaptureResult>(
+  return safety_gated_call<procedure::CaptureResult>(
       [this, options](Done<procedure::CaptureResult> d) { daemon_.capture(options, d); },
       options.duration + options.stale_after);
 }

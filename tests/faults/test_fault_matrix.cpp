@@ -304,11 +304,6 @@ struct Cell {
 // Cells that fail because of a bug not fixed here (docs/faults.md has the evidence); they are
 // instantiated as DISABLED_KnownBugs/... so that ctest and gtest skip them, and run with
 // --gtest_also_run_disabled_tests.
-// - A table fault, an opened interlock, a pressed e-stop or the remote switch turned off while
-//   the table is parked (settling, capturing, verifying): the supervisor stops the table within
-//   2 ms and records the stop, but the run goes on and ends `pass` (the procedure is not ended
-//   by a safety stop unless a move is waiting). The fix belongs in rig::daemon::Daemon (end the
-//   run on a supervisor fault), which changes the e2e outcomes; not done here.
 // - CAN lost, CAN corrupted, the stream stopped or an INS reboot during `settle`: the settle step
 //   does not notice stale data or a lost heartbeat; it waits its whole timeout (15 s) and fails
 //   with "the INS did not settle ... spread 0.0000 deg", a reason that hides the fault, and the
@@ -317,9 +312,6 @@ struct Cell {
 //   capture accepts it (spread 0), the verification passes on frozen data (verifying: outcome
 //   `pass`), or the run fails 30 s later waiting for alignment after the re-power.
 bool known_bug(const Cell& c) {
-  const bool parked =
-      c.phase == Phase::settling || c.phase == Phase::capturing || c.phase == Phase::verifying;
-  if (is_table_panel(c.fault) && parked) return true;
   if (c.phase == Phase::settling &&
       (c.fault == Fault::can_dropped || c.fault == Fault::can_corrupted ||
        c.fault == Fault::can_stream_stopped || c.fault == Fault::ins_reboot))
