@@ -70,6 +70,26 @@ enum class RejectCode : std::uint16_t {
   interlock_open = 7
 };
 
+/// The state's name for machines (status JSON, logs): "disabled", "holding", "moving",
+/// "in_position", "rate", "fault".
+constexpr const char* name(AxisState state) {
+  switch (state) {
+    case AxisState::disabled:
+      return "disabled";
+    case AxisState::holding:
+      return "holding";
+    case AxisState::moving:
+      return "moving";
+    case AxisState::in_position:
+      return "in_position";
+    case AxisState::rate:
+      return "rate";
+    case AxisState::fault:
+      return "fault";
+  }
+  return "unknown";
+}
+
 /// Words for a person: "watchdog expired (fault 5)", "drives disabled (reject code 4): enable
 /// the drives first".
 std::string describe(AxisState state);

@@ -35,24 +35,6 @@ std::chrono::milliseconds to_ms(Seconds s) {
   return std::chrono::milliseconds(static_cast<long long>(s.count() * 1000.0));
 }
 
-const char* state_name(table::AxisState s) {
-  switch (s) {
-    case table::AxisState::disabled:
-      return "disabled";
-    case table::AxisState::holding:
-      return "holding";
-    case table::AxisState::moving:
-      return "moving";
-    case table::AxisState::in_position:
-      return "in_position";
-    case table::AxisState::rate:
-      return "rate";
-    case table::AxisState::fault:
-      return "fault";
-  }
-  return "?";
-}
-
 }  // namespace
 
 Daemon::Daemon(boost::asio::io_context& io, RigConfig config)
@@ -155,7 +137,7 @@ Result<void> Daemon::start() {
         for (const auto& a : supervisor_->status()->axes)
           axes.push_back({{"position_deg", a.position_deg},
                           {"rate_dps", a.rate_dps},
-                          {"state", state_name(a.state)}});
+                          {"state", table::name(a.state)}});
         server_->publish("table", {{"axes", axes},
                                    {"drives_enabled", supervisor_->status()->drives_enabled},
                                    {"interlock_closed", supervisor_->status()->interlock_closed}});
@@ -609,7 +591,7 @@ json Daemon::status_json() const {
     for (const auto& a : s.axes)
       axes.push_back({{"position_deg", a.position_deg},
                       {"rate_dps", a.rate_dps},
-                      {"state", state_name(a.state)},
+                      {"state", table::name(a.state)},
                       {"fault", table::describe(a.fault)}});
     table["axes"] = axes;
     table["interlock_closed"] = s.interlock_closed;

@@ -33,24 +33,6 @@ struct BadRequest {
   std::string message;
 };
 
-const char* state_name(table::AxisState s) {
-  switch (s) {
-    case table::AxisState::disabled:
-      return "disabled";
-    case table::AxisState::holding:
-      return "holding";
-    case table::AxisState::moving:
-      return "moving";
-    case table::AxisState::in_position:
-      return "in_position";
-    case table::AxisState::rate:
-      return "rate";
-    case table::AxisState::fault:
-      return "fault";
-  }
-  return "unknown";
-}
-
 json vec3(const Eigen::Vector3d& v) {
   return json::array({v.x(), v.y(), v.z()});
 }
@@ -284,7 +266,7 @@ struct SimApp::Impl {
       axes.push_back({{"axis", names[k]},
                       {"position_deg", a.position_deg},
                       {"rate_dps", a.rate_dps},
-                      {"state", state_name(a.state)},
+                      {"state", table::name(a.state)},
                       {"state_code", static_cast<int>(a.state)},
                       {"fault", static_cast<int>(a.fault)},
                       {"ack_seq", a.ack_seq},
