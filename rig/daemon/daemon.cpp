@@ -375,6 +375,7 @@ void Daemon::settle(const procedure::SettleOptions& options, Done<procedure::Set
   struct Settle {
     std::deque<std::pair<std::chrono::steady_clock::time_point, Eigen::Quaterniond>> window;
     std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();
+    std::chrono::steady_clock::time_point last_sample = started;
     double last_spread = 0;
     boost::asio::steady_timer timer;
     Done<procedure::SettleResult> done;
@@ -396,6 +397,7 @@ void Daemon::settle(const procedure::SettleOptions& options, Done<procedure::Set
   };
   settle_listener_ = [st, window, spread, finish](const ins::AttitudeSample& s) {
     auto now = std::chrono::steady_clock::now();
+    st->last_sample = now;
     st->window.emplace_back(now, s.attitude);
     while (!st->window.empty() && now - st->window.front().first > window)
       st->window.pop_front();
@@ -419,6 +421,21 @@ void Daemon::settle(const procedure::SettleOptions& options, Done<procedure::Set
       finish(Error(Errc::aborted, abort_reason_));
       return;
     }
+    // Like a capture: stale data or a lost INS ends the settle at once and stops the table,
+    // rather than waiting out the timeout with a reason that hides the cause.
+    const auto age = std::chrono::steady_clock::now() - st->last_sample;
+    const bool lost = ins_->node_state() == ins::NodeState::lost;
+    if (lost || age > options.stale_after) {
+      std::string why =
+          lost ? "settle: the INS was lost (no heartbeat); check its power and the CAN link"
+               : fmt::format(
+                     "settle: attitude stale, no INS sample for {:.2f} s (limit {:.2f} s); "
+                     "check the CAN link",
+                     std::chrono::duration<double>(age).count(), options.stale_after.count());
+      supervisor_->trip(why);
+      finish(Error(lost ? Errc::disconnected : Errc::timeout, why));
+      return;
+    }
     if (std::chrono::steady_clock::now() >= deadline) {
       finish(Error(
           Errc::timeout,
@@ -427,7 +444,7 @@ void Daemon::settle(const procedure::SettleOptions& options, Done<procedure::Set
                       options.timeout.count(), st->last_spread, options.window.count(), spread)));
       return;
     }
-    st->timer.expires_after(std::chrono::milliseconds(100));
+    st->timer.expires_after(std::chrono::milliseconds(20));  // stale data is caught within 20 ms
     st->timer.async_wait([self = weak.lock()](const boost::system::error_code& ec) {
       if (!ec && self) (*self)();
     });

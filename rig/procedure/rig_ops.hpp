@@ -45,6 +45,7 @@ struct SettleOptions {
   double spread_deg = 0.005;  ///< max angular deviation from the window's mean
   Seconds window{2};          ///< the INS must stay within spread for this long
   Seconds timeout{60};
+  Seconds stale_after{0.5};  ///< no sample for this long (or a lost INS) fails the settle
 };
 
 struct SettleResult {
@@ -53,23 +54,23 @@ struct SettleResult {
 };
 
 struct CaptureOptions {
-  std::string name;            ///< unique within the run; names the capture file in the session
+  std::string name;  ///< unique within the run; names the capture file in the session
   Seconds duration{10};
   double max_lost_fraction = 0.01;  ///< samples lost (counter gaps, dropped) beyond this fails
-  Seconds stale_after{0.5};    ///< no sample for this long fails the capture
+  Seconds stale_after{0.5};         ///< no sample for this long fails the capture
   bool require_aligned = true;
 };
 
 struct CaptureResult {
   std::string name;
-  Eigen::Quaterniond mean;        ///< SO(3) mean of C_out^N
-  double spread_deg = 0;          ///< max angular deviation from the mean
+  Eigen::Quaterniond mean;           ///< SO(3) mean of C_out^N
+  double spread_deg = 0;             ///< max angular deviation from the mean
   Eigen::Vector3d std_deg{0, 0, 0};  ///< per-axis std deviation
   std::size_t samples = 0;
   std::size_t lost = 0;
-  bool compensated = false;       ///< every sample had compensation active
-  math::AxisAngles axes;          ///< table axes (reported) during the capture
-  Eigen::Matrix3d pose;           ///< housing pose C_box^N from the nominal kinematics
+  bool compensated = false;  ///< every sample had compensation active
+  math::AxisAngles axes;     ///< table axes (reported) during the capture
+  Eigen::Matrix3d pose;      ///< housing pose C_box^N from the nominal kinematics
   std::chrono::system_clock::time_point started, finished;
 };
 

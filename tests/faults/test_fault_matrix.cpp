@@ -304,18 +304,10 @@ struct Cell {
 // Cells that fail because of a bug not fixed here (docs/faults.md has the evidence); they are
 // instantiated as DISABLED_KnownBugs/... so that ctest and gtest skip them, and run with
 // --gtest_also_run_disabled_tests.
-// - CAN lost, CAN corrupted, the stream stopped or an INS reboot during `settle`: the settle step
-//   does not notice stale data or a lost heartbeat; it waits its whole timeout (15 s) and fails
-//   with "the INS did not settle ... spread 0.0000 deg", a reason that hides the fault, and the
-//   table is stopped only at the run's end (~14.7 s after detection).
 // - A frozen attitude (the counter counts, the values do not change) is not detected at all: the
 //   capture accepts it (spread 0), the verification passes on frozen data (verifying: outcome
 //   `pass`), or the run fails 30 s later waiting for alignment after the re-power.
 bool known_bug(const Cell& c) {
-  if (c.phase == Phase::settling &&
-      (c.fault == Fault::can_dropped || c.fault == Fault::can_corrupted ||
-       c.fault == Fault::can_stream_stopped || c.fault == Fault::ins_reboot))
-    return true;
   return c.fault == Fault::frozen_attitude && skip_reason(c.fault, c.phase).empty();
 }
 
