@@ -5,6 +5,7 @@
 #include <boost/asio/post.hpp>
 #include <cmath>
 
+#include "drivers/table/table_profile.hpp"
 #include "rig/math/attitude.hpp"
 
 namespace rig::daemon {
@@ -30,7 +31,7 @@ std::string fault_text(const TableStatus& s) {
     const auto& a = s.axes[k];
     if (a.state == AxisState::fault || a.fault != table::FaultCode::none) {
       int index = s.axes.size() == 2 && k == 1 ? 2 : static_cast<int>(k);
-      out += (out.empty() ? "" : "; ") + std::string(axis_name(static_cast<Axis>(index))) +
+      out += (out.empty() ? "" : "; ") + std::string(table::to_string(static_cast<Axis>(index))) +
              " axis: " + table::describe(a.fault);
     }
   }
@@ -39,18 +40,6 @@ std::string fault_text(const TableStatus& s) {
 }
 
 }  // namespace
-
-const char* axis_name(Axis axis) {
-  switch (axis) {
-    case Axis::inner:
-      return "inner";
-    case Axis::middle:
-      return "middle";
-    case Axis::outer:
-      return "outer";
-  }
-  return "?";
-}
 
 const char* to_string(DeviceState state) {
   switch (state) {
@@ -86,10 +75,10 @@ Result<void> check_dynamics(const LimitsConfig& limits, Axis axis, double rate, 
   const auto& l = limits.axes[static_cast<int>(axis)];
   if (!std::isfinite(rate) || std::abs(rate) > l.max_rate_dps)
     return unsafe(fmt::format("{} axis {} {:.3f} deg/s is over its limit {:g} deg/s",
-                              axis_name(axis), what, rate, l.max_rate_dps));
+                              table::to_string(axis), what, rate, l.max_rate_dps));
   if (!std::isfinite(accel) || accel <= 0 || accel > l.max_accel_dps2)
     return unsafe(fmt::format("{} axis acceleration {:.3f} deg/s^2 is outside (0, {:g}] deg/s^2",
-                              axis_name(axis), accel, l.max_accel_dps2));
+                              table::to_string(axis), accel, l.max_accel_dps2));
   return ok();
 }
 
@@ -107,14 +96,14 @@ Result<void> check_move(const TableStatus& s, const LimitsConfig& limits, Axis a
   if (auto r = check_motion_allowed(s); !r) return r;
   if (auto r = check_axis_exists(s, axis); !r) return r;
   if (!std::isfinite(target_deg))
-    return unsafe(fmt::format("{} axis target is not a number", axis_name(axis)));
+    return unsafe(fmt::format("{} axis target is not a number", table::to_string(axis)));
   const auto& l = limits.axes[static_cast<int>(axis)];
   double target = math::wrap_180(target_deg);
   if (l.min_deg && l.max_deg && (target < *l.min_deg - 1e-9 || target > *l.max_deg + 1e-9))
-    return unsafe(fmt::format("{} axis target {:.3f} deg is outside its travel {}", axis_name(axis),
-                              target_deg, fmt_travel(l)));
+    return unsafe(fmt::format("{} axis target {:.3f} deg is outside its travel {}",
+                              table::to_string(axis), target_deg, fmt_travel(l)));
   if (profile.speed_dps <= 0)
-    return unsafe(fmt::format("{} axis move speed must be > 0", axis_name(axis)));
+    return unsafe(fmt::format("{} axis move speed must be > 0", table::to_string(axis)));
   return check_dynamics(limits, axis, profile.speed_dps, profile.accel_dps2, "move speed");
 }
 
@@ -127,7 +116,7 @@ Result<void> check_rate(const TableStatus& s, const LimitsConfig& limits, Axis a
     return unsafe(
         fmt::format("{} axis has limited travel {}: rate mode is only allowed on a "
                     "continuous axis",
-                    axis_name(axis), fmt_travel(l)));
+                    table::to_string(axis), fmt_travel(l)));
   return check_dynamics(limits, axis, rate_dps, accel_dps2, "rate");
 }
 
@@ -394,8 +383,8 @@ void Supervisor::move_axes(const math::AxisAngles& target, table::MoveProfile pr
         for (auto [axis, deg] : commands)
           if (auto r = t->move_to(axis, math::wrap_180(deg), profile); !r) {
             (void)t->stop();
-            return r.error().context(std::string("moving the ") + axis_name(axis) +
-                                     " axis (table stopped)");
+            return r.error().context(std::string("moving the ") +
+                                     std::string(table::to_string(axis)) + " axis (table stopped)");
           }
         return ok();
       },
