@@ -17,6 +17,23 @@ std::string sample_csv_line(const ins::AttitudeSample& s) {
                      s.attitude.z(), s.roll_deg, s.pitch_deg, s.heading_deg);
 }
 
+std::optional<std::string> FrozenWatch::add(const ins::AttitudeSample& s) {
+  if (after_.count() <= 0) return std::nullopt;
+  if (!first_ || s.roll_deg != first_->roll_deg || s.pitch_deg != first_->pitch_deg ||
+      s.heading_deg != first_->heading_deg) {
+    first_ = s;
+    repeats_ = 0;
+    return std::nullopt;
+  }
+  ++repeats_;
+  const procedure::Seconds held = s.time - first_->time;
+  if (held < after_) return std::nullopt;
+  return fmt::format(
+      "attitude frozen: roll, pitch and heading unchanged over {} samples ({:.2f} s, limit "
+      "{:.2f} s) while the INS kept sending; its navigation output is stuck, power-cycle the INS",
+      repeats_ + 1, held.count(), after_.count());
+}
+
 Capture::Capture(boost::asio::any_io_executor loop, ins::Ins& ins, Session* session,
                  procedure::CaptureOptions options)
     : loop_(loop),
@@ -24,7 +41,8 @@ Capture::Capture(boost::asio::any_io_executor loop, ins::Ins& ins, Session* sess
       session_(session),
       options_(std::move(options)),
       end_timer_(loop),
-      stale_timer_(loop) {}
+      stale_timer_(loop),
+      frozen_(options_.frozen_after) {}
 
 void Capture::start(std::function<void(Result<Outcome>)> done) {
   done_ = std::move(done);
@@ -80,6 +98,10 @@ void Capture::add(const ins::AttitudeSample& sample) {
   if (sample.status & ins::status_bit::sensor_fault) {
     fail(Error(Errc::device_fault, "capture " + options_.name + ": the INS reports a sensor fault"),
          false);
+    return;
+  }
+  if (auto frozen = frozen_.add(sample)) {
+    fail(Error(Errc::device_fault, "capture " + options_.name + ": " + *frozen), true);
     return;
   }
   if (!sample.compensated()) outcome_.compensated = false;

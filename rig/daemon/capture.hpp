@@ -5,8 +5,8 @@
 // It fails (and says why) when a sample is not aligned (if required), when no sample arrived
 // for `stale_after`, when the INS's heartbeat is lost, or when more than `max_lost_fraction` of
 // the samples were lost (the INS's counter gaps plus dropped incomplete samples, from the
-// driver's counters). A stale stream or a lost heartbeat also asks the supervisor to stop the
-// table (the `on_trip` callback).
+// driver's counters), or when the attitude is frozen (FrozenWatch). A stale or frozen stream or
+// a lost heartbeat also asks the supervisor to stop the table (the `on_trip` callback).
 //
 // Threading: lives on the daemon's loop, like the Ins it reads.
 //
@@ -36,6 +36,26 @@ namespace rig::daemon {
 ///   sample_csv_header() == "time,counter,status,qw,qx,qy,qz,roll_deg,pitch_deg,heading_deg\n"
 std::string sample_csv_header();
 std::string sample_csv_line(const ins::AttitudeSample& sample);
+
+/// Sees a frozen attitude: samples keep arriving (the INS's counter counts) but roll, pitch and
+/// heading repeat exactly. At the INS's 1e-6 deg resolution a live INS's noise changes them on
+/// every sample, so identical values for `after` mean its navigation output is stuck. An `after`
+/// of zero turns the check off (for an INS whose output is quantised coarsely).
+///
+///   FrozenWatch watch(std::chrono::milliseconds(500));
+///   if (auto why = watch.add(sample)) fail(*why);
+///   // "attitude frozen: roll, pitch and heading unchanged over 51 samples (0.50 s) while ..."
+class FrozenWatch {
+ public:
+  explicit FrozenWatch(procedure::Seconds after) : after_(after) {}
+  /// The reason once the values have not changed for `after`; nullopt while they do.
+  std::optional<std::string> add(const ins::AttitudeSample& sample);
+
+ private:
+  procedure::Seconds after_;
+  std::optional<ins::AttitudeSample> first_;  ///< first sample of the current run of equal values
+  std::size_t repeats_ = 0;
+};
 
 class Capture : public std::enable_shared_from_this<Capture> {
  public:
@@ -73,6 +93,7 @@ class Capture : public std::enable_shared_from_this<Capture> {
   boost::asio::steady_timer end_timer_, stale_timer_;
   std::function<void(Result<Outcome>)> done_;
   math::CaptureAccumulator acc_;
+  FrozenWatch frozen_;
   ins::InsCounters counters_at_start_;
   std::chrono::steady_clock::time_point last_sample_;
   Outcome outcome_;

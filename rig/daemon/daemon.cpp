@@ -377,15 +377,17 @@ void Daemon::settle(const procedure::SettleOptions& options, Done<procedure::Set
     std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();
     std::chrono::steady_clock::time_point last_sample = started;
     double last_spread = 0;
+    FrozenWatch frozen;
     boost::asio::steady_timer timer;
     Done<procedure::SettleResult> done;
-    explicit Settle(boost::asio::io_context& io) : timer(io) {}
+    Settle(boost::asio::io_context& io, procedure::Seconds frozen_after)
+        : frozen(frozen_after), timer(io) {}
   };
   if (settle_listener_) {
     done(Error(Errc::busy, "another settle is in progress"));
     return;
   }
-  auto st = std::make_shared<Settle>(io_);
+  auto st = std::make_shared<Settle>(io_, options.frozen_after);
   st->done = std::move(done);
   auto window = std::chrono::duration_cast<std::chrono::steady_clock::duration>(options.window);
   double spread = options.spread_deg;
@@ -395,9 +397,15 @@ void Daemon::settle(const procedure::SettleOptions& options, Done<procedure::Set
     auto d = std::move(st->done);
     if (d) d(std::move(r));
   };
-  settle_listener_ = [st, window, spread, finish](const ins::AttitudeSample& s) {
+  settle_listener_ = [this, st, window, spread, finish](const ins::AttitudeSample& s) {
     auto now = std::chrono::steady_clock::now();
     st->last_sample = now;
+    if (auto frozen = st->frozen.add(s)) {
+      std::string why = "settle: " + *frozen;
+      supervisor_->trip(why);
+      finish(Error(Errc::device_fault, why));
+      return;
+    }
     st->window.emplace_back(now, s.attitude);
     while (!st->window.empty() && now - st->window.front().first > window)
       st->window.pop_front();

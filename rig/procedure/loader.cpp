@@ -302,6 +302,18 @@ class Parser {
     return Seconds(*v);
   }
 
+  // Like opt_seconds, and 0 turns the check it sets off.
+  std::optional<Seconds> opt_seconds_or_off(const YAML::Node& map, const std::string& key,
+                                            const std::string& what) {
+    auto v = opt_number(map, key, what);
+    if (!v) return std::nullopt;
+    if (*v < 0) {
+      error(map[key], what + ": " + key + " must be 0 s (off) or more, got " + format_number(*v));
+      return std::nullopt;
+    }
+    return Seconds(*v);
+  }
+
   void parse_parameters(const YAML::Node& node, const Overrides& overrides, Procedure& out);
   std::vector<Step> parse_steps(const YAML::Node& node, const std::string& where);
   void parse_step(const YAML::Node& node, const std::string& where, std::vector<Step>& out);
@@ -629,17 +641,19 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     return s;
   }
   if (kind == "settle") {
-    check_keys(body, w, {"spread_deg", "window_s", "timeout_s"});
+    check_keys(body, w, {"spread_deg", "window_s", "timeout_s", "stale_after_s", "frozen_after_s"});
     SettleStep s;
     if (auto v = opt_number(body, "spread_deg", w)) s.options.spread_deg = *v;
     if (auto t = opt_seconds(body, "window_s", w)) s.options.window = *t;
     if (auto t = opt_seconds(body, "timeout_s", w)) s.options.timeout = *t;
+    if (auto t = opt_seconds(body, "stale_after_s", w)) s.options.stale_after = *t;
+    if (auto t = opt_seconds_or_off(body, "frozen_after_s", w)) s.options.frozen_after = *t;
     return s;
   }
   if (kind == "capture") {
     check_keys(body, w,
                {"name", "duration_s", "max_lost_fraction", "max_spread_deg", "stale_after_s",
-                "require_aligned"});
+                "frozen_after_s", "require_aligned"});
     CaptureStep s;
     if (auto n = need_string(body, "name", w)) s.options.name = *n;
     if (auto n = need(body, "duration_s", w); n.IsDefined())
@@ -647,6 +661,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     if (auto v = opt_number(body, "max_lost_fraction", w)) s.options.max_lost_fraction = *v;
     if (auto v = opt_number(body, "max_spread_deg", w)) s.max_spread_deg = *v;
     if (auto t = opt_seconds(body, "stale_after_s", w)) s.options.stale_after = *t;
+    if (auto t = opt_seconds_or_off(body, "frozen_after_s", w)) s.options.frozen_after = *t;
     if (auto b = optional(body, "require_aligned"); b.IsDefined())
       if (auto v = as_bool(b, w + ": require_aligned")) s.options.require_aligned = *v;
     label = "capture " + s.options.name;

@@ -45,7 +45,8 @@ struct SettleOptions {
   double spread_deg = 0.005;  ///< max angular deviation from the window's mean
   Seconds window{2};          ///< the INS must stay within spread for this long
   Seconds timeout{60};
-  Seconds stale_after{0.5};  ///< no sample for this long (or a lost INS) fails the settle
+  Seconds stale_after{0.5};   ///< no sample for this long (or a lost INS) fails the settle
+  Seconds frozen_after{0.5};  ///< identical attitude values for this long fail it (0 = off)
 };
 
 struct SettleResult {
@@ -58,6 +59,7 @@ struct CaptureOptions {
   Seconds duration{10};
   double max_lost_fraction = 0.01;  ///< samples lost (counter gaps, dropped) beyond this fails
   Seconds stale_after{0.5};         ///< no sample for this long fails the capture
+  Seconds frozen_after{0.5};        ///< identical attitude values for this long fail it (0 = off)
   bool require_aligned = true;
 };
 

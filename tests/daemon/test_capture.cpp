@@ -110,4 +110,37 @@ TEST_F(CaptureTest, LostSamplesBeyondTheLimitFail) {
   EXPECT_NE(r->error().message().find("samples lost"), std::string::npos) << r->error().message();
 }
 
+TEST_F(CaptureTest, FrozenAttitudeFailsAndStopsTheTable) {
+  rig::procedure::CaptureOptions o{
+      .name = "c", .duration = seconds(5), .frozen_after = milliseconds(200)};
+  auto r = run(o, [&](int n) {
+    auto s = sample(n < 5 ? 0.001 * n : 0.004);  // alive, then the same values
+    s.counter = static_cast<std::uint8_t>(n);    // while the counter goes on counting
+    return std::optional(s);
+  });
+  ASSERT_TRUE(r && !r->ok());
+  EXPECT_NE(r->error().message().find("attitude frozen"), std::string::npos)
+      << r->error().message();
+  ASSERT_EQ(trips_.size(), 1u);
+}
+
+TEST(FrozenWatch, CountsOnlyExactRepeatsAndCanBeTurnedOff) {
+  rig::ins::AttitudeSample s;
+  s.time = system_clock::now();
+  rig::daemon::FrozenWatch watch(milliseconds(100)), off(rig::procedure::Seconds(0));
+  for (int n = 0; n < 20; ++n) {
+    s.time += milliseconds(10);
+    s.heading_deg = n % 2 ? 10.0 : 10.000001;  // one count of the INS's resolution
+    EXPECT_FALSE(watch.add(s)) << n;
+  }
+  std::optional<std::string> why;
+  for (int n = 0; n < 20 && !why; ++n) {
+    s.time += milliseconds(10);
+    why = watch.add(s);
+    EXPECT_FALSE(off.add(s));
+  }
+  ASSERT_TRUE(why);
+  EXPECT_NE(why->find("unchanged over 11 samples"), std::string::npos) << *why;
+}
+
 }  // namespace

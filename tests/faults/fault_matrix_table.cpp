@@ -12,7 +12,7 @@ int main(int argc, char** argv) {
   namespace fs = std::filesystem;
   using namespace rig::faults;
   const fs::path dir = argv[1];
-  int failed = 0, missing = 0, passed = 0, skipped = 0, bugs = 0;
+  int failed = 0, missing = 0, passed = 0, skipped = 0;
   std::cout << "| fault \\ phase |";
   for (Phase p : kPhases)
     std::cout << " " << name(p) << " |";
@@ -29,15 +29,14 @@ int main(int argc, char** argv) {
       std::string text;
       if (!j.is_object()) {
         ++missing;
-        text = "not run (disabled?)";
+        text = "not run";
       } else if (j.value("status", "") == "skipped") {
         ++skipped;
         text = "n/a";
       } else {
         const bool pass = j.value("status", "") == "pass";
-        const bool bug = j.value("status", "") == "known_bug";
-        pass ? ++passed : bug ? ++bugs : ++failed;
-        text = pass ? "ok" : bug ? "BUG" : "FAIL";
+        pass ? ++passed : ++failed;
+        text = pass ? "ok" : "FAIL";
         text += " " + j.value("outcome", std::string("?"));
         if (j.contains("stop_commanded_ms"))
           text += ", stop " +
@@ -46,18 +45,15 @@ int main(int argc, char** argv) {
           text += ", wd " + std::to_string(static_cast<int>(j["watchdog_stop_ms"].get<double>())) +
                   " ms";
         if (j.contains("ins_set")) text += ", INS " + j.value("ins_set", "");
-        if (!pass)
-          notes += std::string(bug ? "- (known bug) " : "- ") + name(f) + " x " + name(p) + ": " +
-                   j.value("reason", "") + "\n";
+        if (!pass) notes += "- " + name(f) + " x " + name(p) + ": " + j.value("reason", "") + "\n";
       }
       std::cout << " " << text << " |";
     }
     std::cout << "\n";
   }
   std::cout << "\n"
-            << passed << " passed, " << failed << " failed, " << bugs
-            << " known bugs (DISABLED_KnownBugs), " << skipped << " not meaningful, " << missing
-            << " not run\n";
+            << passed << " passed, " << failed << " failed, " << skipped << " not meaningful, "
+            << missing << " not run\n";
   if (!notes.empty()) std::cout << "\nFailed cells (the run's reason):\n" << notes;
-  return failed ? 1 : 0;
+  return failed || missing ? 1 : 0;
 }

@@ -194,6 +194,21 @@ class StopWatcher {
  public:
   explicit StopWatcher(RigHarness& rig) : rig_(rig), thread_([this] { loop(); }) {}
   ~StopWatcher() { finish(); }
+  /// Waits until a stop for one of `reasons` began after `since`, or `deadline`.
+  bool wait_for_stop(const std::vector<std::string>& reasons, system_clock::time_point since,
+                     system_clock::time_point deadline) {
+    while (system_clock::now() < deadline) {
+      {
+        std::lock_guard lock(mutex_);
+        for (const auto& s : stops_)
+          if (s.began > since &&
+              std::find(reasons.begin(), reasons.end(), s.reason) != reasons.end())
+            return true;
+      }
+      std::this_thread::sleep_for(milliseconds(10));  // the watcher's poll period
+    }
+    return false;
+  }
   std::vector<TableStop> finish() {
     done_ = true;
     if (thread_.joinable()) thread_.join();
@@ -301,24 +316,6 @@ struct Cell {
   Phase phase;
 };
 
-// Cells that fail because of a bug not fixed here (docs/faults.md has the evidence); they are
-// instantiated as DISABLED_KnownBugs/... so that ctest and gtest skip them, and run with
-// --gtest_also_run_disabled_tests.
-// - A frozen attitude (the counter counts, the values do not change) is not detected at all: the
-//   capture accepts it (spread 0), the verification passes on frozen data (verifying: outcome
-//   `pass`), or the run fails 30 s later waiting for alignment after the re-power.
-// - A Modbus exception while the table is parked (settling, capturing, verifying): since a
-//   safety stop ends the run at once, the run is over (and the fault cleared) before the
-//   watchdog period, and the simulator records no stop of the parked, holding table, so the
-//   cell's "stop seen through the simulator" has nothing to measure. The table does not move;
-//   the cell should assert that instead of a stop. Not done yet.
-bool known_bug(const Cell& c) {
-  const bool parked =
-      c.phase == Phase::settling || c.phase == Phase::capturing || c.phase == Phase::verifying;
-  if (c.fault == Fault::modbus_exception && parked) return true;
-  return c.fault == Fault::frozen_attitude && skip_reason(c.fault, c.phase).empty();
-}
-
 void PrintTo(const Cell& c, std::ostream* os) {
   *os << rig::faults::name(c.fault) << " x " << rig::faults::name(c.phase);
 }
@@ -345,7 +342,11 @@ TEST_P(FaultMatrix, Cell) {
       rig.api().call("procedure.run", {{"path", rig.write_procedure("faults.yaml", kProcedure)}});
   ASSERT_TRUE(run.ok()) << run.error().message();
   std::string why;
-  ASSERT_TRUE(reach(rig, phase, why)) << why;
+  // "Fail the next store" is armed before the upload starts: the write, read-back and store of
+  // the upload take a few SDO round trips, too short to hit after the step is seen to begin.
+  const bool armed_early = fault == Fault::store_failure;
+  ASSERT_TRUE(reach(rig, armed_early ? Phase::capturing : phase, why)) << why;
+  cell["armed_before_phase"] = armed_early;
 
   auto injected_at = system_clock::now();
   std::optional<StopWatcher> watcher;
@@ -359,6 +360,12 @@ TEST_P(FaultMatrix, Cell) {
   auto end = rig.wait_procedure_end(seconds(120));
   ASSERT_TRUE(end.has_value()) << "the run did not end";
   EXPECT_TRUE(rig.wait_table_stopped(seconds(20))) << "the table was left moving";
+  // With the table's link gone only its watchdog can stop it, and the run may end (a safety stop
+  // ends it at once) before the watchdog period: the fault stays on until that stop was seen.
+  const bool table_link = is_modbus(fault) && phase != Phase::power_cycling;
+  if (table_link)
+    (void)watcher->wait_for_stop({"watchdog expired", "stop coil"}, injected_at - milliseconds(5),
+                                 injected_at + milliseconds(2500));
   auto stops = watcher->finish();
   watcher.reset();
 
@@ -407,7 +414,6 @@ TEST_P(FaultMatrix, Cell) {
     stop_list.push_back({{"reason", s.reason}, {"at_ms", ms_between(*detected, s.began)}});
   cell["table_stops"] = stop_list;
 
-  const bool table_link = is_modbus(fault) && phase != Phase::power_cycling;
   if (table_link) {
     // The link is gone: rigd commands the stop at once, but only the watchdog can deliver it.
     ASSERT_TRUE(link_lost.has_value()) << "no table_link_lost event";
@@ -481,18 +487,15 @@ TEST_P(FaultMatrix, Cell) {
     EXPECT_TRUE(result["upload"].value("stored", false)) << result["upload"].dump();
   }
 
-  if (!::testing::Test::HasFailure())
-    cell["status"] = "pass";
-  else if (known_bug({fault, phase}))
-    cell["status"] = "known_bug";
+  if (!::testing::Test::HasFailure()) cell["status"] = "pass";
   rig::faults::write_cell(results, cell);
 }
 
-std::vector<Cell> cells(bool bugs) {
+std::vector<Cell> cells() {
   std::vector<Cell> out;
   for (Fault f : rig::faults::kFaults)
     for (Phase p : rig::faults::kPhases)
-      if (known_bug({f, p}) == bugs) out.push_back({f, p});
+      out.push_back({f, p});
   return out;
 }
 
@@ -500,8 +503,6 @@ std::string cell_name(const ::testing::TestParamInfo<Cell>& info) {
   return rig::faults::name(info.param.fault) + "_" + rig::faults::name(info.param.phase);
 }
 
-INSTANTIATE_TEST_SUITE_P(Faults, FaultMatrix, ::testing::ValuesIn(cells(false)), cell_name);
-INSTANTIATE_TEST_SUITE_P(DISABLED_KnownBugs, FaultMatrix, ::testing::ValuesIn(cells(true)),
-                         cell_name);
+INSTANTIATE_TEST_SUITE_P(Faults, FaultMatrix, ::testing::ValuesIn(cells()), cell_name);
 
 }  // namespace

@@ -130,6 +130,15 @@ TEST(ProcedureLoad, WrongTypes) {
   EXPECT_TRUE(has(v, 6, "settle: window_s must be above 0 s, got -1"));
 }
 
+TEST(ProcedureLoad, FrozenCheckCanBeTurnedOffButNotNegative) {
+  auto v = check(
+      "name: x\nmain:\n"
+      "  - settle: {frozen_after_s: 0, stale_after_s: 1}\n"
+      "  - capture: {name: a, duration_s: 2, frozen_after_s: -1}\n");
+  EXPECT_TRUE(has(v, 4, "capture: frozen_after_s must be 0 s (off) or more, got -1"));
+  EXPECT_EQ(v.diagnostics.size(), 1u) << v.message();
+}
+
 TEST(ProcedureLoad, MissingRequiredKeys) {
   auto v = check(
       "name: x\nmain:\n"
