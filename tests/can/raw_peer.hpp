@@ -1,7 +1,8 @@
 #pragma once
 // Test helper: a scripted raw TCP server on an ephemeral loopback port, to play a socketcand
 // server that misbehaves (stalls, sends garbage, never answers echo) or sends what our own
-// server never sends (spaced data, error lines).
+// server never sends (spaced data, error lines); tests/modbus uses it to play a hostile Modbus
+// TCP server (running the io_context on a thread of its own).
 #include <array>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/write.hpp>
@@ -28,11 +29,20 @@ class RawPeer {
   const std::string& received() const { return received_; }
   bool connected() const { return socket_ && socket_->is_open(); }
 
-  void send(const std::string& text) {
-    if (!connected()) return;
+  /// Sends `text` on the current connection; `done` (optional) is called when it is written or
+  /// failed, with the bytes written (to chain trickled or endless writes).
+  using OnSent = std::function<void(const boost::system::error_code&, std::size_t)>;
+  void send(const std::string& text, OnSent done = {}) {
+    if (!connected()) {
+      if (done) done(boost::asio::error::not_connected, 0);
+      return;
+    }
     auto keep = std::make_shared<std::string>(text);
-    boost::asio::async_write(*socket_, boost::asio::buffer(*keep),
-                             [keep](const boost::system::error_code&, std::size_t) {});
+    boost::asio::async_write(
+        *socket_, boost::asio::buffer(*keep),
+        [keep, done = std::move(done)](const boost::system::error_code& ec, std::size_t n) {
+          if (done) done(ec, n);
+        });
   }
   /// Sends `text` only once: remembers what was answered (for scripted handshakes).
   bool once(const std::string& key) {
