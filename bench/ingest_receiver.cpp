@@ -3,7 +3,8 @@
 // CandumpWriter recording every frame, and a CaptureAccumulator taking every sample (a capture).
 // It prints "ready" once the bus is open (frames sent after that reach it), and when it is done
 // (`--expect` samples seen, `--idle-ms` of silence after the first sample, `--max-s`, or
-// SIGTERM/SIGINT) one JSON line with what it received, decoded and recorded.
+// SIGTERM/SIGINT) one JSON line with what it received, decoded and recorded, and the CPU time
+// (user + system, every thread) it used from "ready" to the end.
 //
 // Samples come from rig-bench-blaster, whose roll carries the sample index in micro-degrees:
 // `index_gaps` counts samples that never arrived, `--times FILE` writes "index t_ns" per sample
@@ -12,6 +13,8 @@
 //   rig-bench-receiver --port 40322 --log /tmp/can.log --expect 50000
 //   ready
 //   {"samples":50000,"index_gaps":0,"counter_gaps":0,"dropped":0,"rx_frames":200020,...}
+#include <sys/resource.h>
+
 #include <CLI/CLI.hpp>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/signal_set.hpp>
@@ -35,6 +38,13 @@ using Clock = std::chrono::steady_clock;
 
 std::int64_t ns(Clock::time_point t) {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
+}
+
+double cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         double(u.ru_utime.tv_usec + u.ru_stime.tv_usec) / 1e6;
 }
 
 long rss_kb() {
@@ -91,6 +101,18 @@ int main(int argc, char** argv) {
   std::vector<std::pair<std::int64_t, std::int64_t>> published;
   if (!times_path.empty()) published.reserve(expect ? expect : 100000);
   auto last_sample_at = Clock::now();
+  const auto started = Clock::now();
+  bool finished = false;
+  boost::asio::steady_timer check(io);
+  boost::asio::signal_set signals(io, SIGINT, SIGTERM);
+  auto finish = [&] {
+    if (finished) return;
+    finished = true;
+    check.cancel();
+    signals.cancel();
+    ins.stop();
+    bus.close();
+  };
 
   ins.add_sample_listener([&](const rig::ins::AttitudeSample& s) {
     const auto now = Clock::now();
@@ -106,36 +128,25 @@ int main(int argc, char** argv) {
     last_sample_at = now;
     (void)capture.add(s.attitude);
     if (!times_path.empty()) published.emplace_back(index, ns(now));
+    if (expect && samples >= expect) finish();
   });
-
-  const auto started = Clock::now();
-  bool finished = false;
-  boost::asio::steady_timer check(io);
-  boost::asio::signal_set signals(io, SIGINT, SIGTERM);
-  auto finish = [&] {
-    if (finished) return;
-    finished = true;
-    check.cancel();
-    signals.cancel();
-    ins.stop();
-    bus.close();
-  };
   signals.async_wait([&](const boost::system::error_code& ec, int) {
     if (!ec) finish();
   });
+  // The same 50 ms as the Python baseline's recv timeout: the harness's own wake-ups are alike.
   std::function<void()> arm = [&] {
-    check.expires_after(std::chrono::milliseconds(20));
+    check.expires_after(std::chrono::milliseconds(50));
     check.async_wait([&](const boost::system::error_code& ec) {
       if (ec) return;
       const auto now = Clock::now();
-      if ((expect && samples >= expect) ||
-          (samples > 0 && now - last_sample_at > std::chrono::milliseconds(idle_ms)) ||
+      if ((samples > 0 && now - last_sample_at > std::chrono::milliseconds(idle_ms)) ||
           now - started > std::chrono::duration<double>(max_s))
         return finish();
       arm();
     });
   };
   bool open_failed = false;
+  double cpu_at_ready = 0;
   bus.open([&](rig::Result<void> r) {
     if (!r) {
       std::cerr << "rig-bench-receiver: " << r.error().message() << '\n';
@@ -143,11 +154,13 @@ int main(int argc, char** argv) {
       return finish();
     }
     ins.start();
+    cpu_at_ready = cpu_seconds();
     std::cout << "ready" << std::endl;
     arm();
   });
   io.run();
   if (open_failed) return 1;
+  const double cpu_s = cpu_seconds() - cpu_at_ready;
 
   const auto counters = bus.counters();
   const auto ins_counters = ins.counters();
@@ -168,7 +181,7 @@ int main(int argc, char** argv) {
       "{\"samples\":%llu,\"index_gaps\":%llu,\"out_of_order\":%llu,\"counter_gaps\":%llu,"
       "\"dropped\":%llu,\"rx_frames\":%llu,\"tx_frames\":%llu,\"rx_dropped\":%llu,"
       "\"recorded_frames\":%llu,\"log_ok\":%s,\"capture_samples\":%zu,\"t_first_ns\":%lld,"
-      "\"t_last_ns\":%lld,\"rss_kb\":%ld}\n",
+      "\"t_last_ns\":%lld,\"rss_kb\":%ld,\"cpu_s\":%.6f}\n",
       static_cast<unsigned long long>(samples), static_cast<unsigned long long>(index_gaps),
       static_cast<unsigned long long>(out_of_order),
       static_cast<unsigned long long>(ins_counters.counter_gaps),
@@ -178,6 +191,6 @@ int main(int argc, char** argv) {
       static_cast<unsigned long long>(counters.rx_dropped),
       static_cast<unsigned long long>(recorded), closed ? "true" : "false",
       stats ? stats->count : std::size_t(0), static_cast<long long>(t_first),
-      static_cast<long long>(t_last), rss_kb());
+      static_cast<long long>(t_last), rss_kb(), cpu_s);
   return 0;
 }

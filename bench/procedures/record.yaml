@@ -6,4 +6,7 @@ description: >
 parameters:
   duration_s: {default: 2, type: number, unit: s, min: 0.1, max: 600}
 main:
-  - capture: {name: ingest, duration_s: "${duration_s}"}
+  # The blaster's roll is its sample index in micro-degrees: a 2 s capture at 200,000 frames/s
+  # spans 0.1 deg of roll, beyond the default spread limit, which would fail the run for a
+  # reason that is not a lost frame.
+  - capture: {name: ingest, duration_s: "${duration_s}", max_spread_deg: 90}

@@ -6,7 +6,8 @@ python-can's socketcand interface joins the bus, every frame is recorded in a ca
 the sample counter is checked, and each sample is added to a capture (the 4x4 sum of q q^T of the
 eigenvector mean). Prints "ready" once joined, then, when done (--expect samples, --idle-ms of
 silence after the first sample, --max-s, or SIGTERM), one JSON line with the same keys as
-rig-bench-receiver. Samples come from rig-bench-blaster (roll = sample index in micro-degrees).
+rig-bench-receiver (cpu_s: user + system time from "ready" to the end, every thread). Samples
+come from rig-bench-blaster (roll = sample index in micro-degrees).
 
 Usage: receiver.py --port PORT [--host H] [--log FILE] [--expect N] [--idle-ms MS] [--max-s S]
 Runs under /usr/bin/python3 (Debian's python3-can 4.1).
@@ -14,6 +15,7 @@ Runs under /usr/bin/python3 (Debian's python3-can 4.1).
 import argparse
 import json
 import logging
+import resource
 import signal
 import struct
 import time
@@ -29,6 +31,11 @@ def rss_kb():
             if line.startswith("VmRSS:"):
                 return int(line.split()[1])
     return -1
+
+
+def cpu_seconds():
+    u = resource.getrusage(resource.RUSAGE_SELF)
+    return u.ru_utime + u.ru_stime
 
 
 def main():
@@ -51,6 +58,7 @@ def main():
 
     bus = can.Bus(interface="socketcand", channel=args.bus, host=args.host, port=args.port)
     log = can.CanutilsLogWriter(args.log, channel=args.bus)
+    cpu_at_ready = cpu_seconds()
     print("ready", flush=True)
 
     ids = (0x180 + NODE, 0x280 + NODE, 0x380 + NODE, 0x480 + NODE)
@@ -137,6 +145,7 @@ def main():
             t_last = now_ns
             samples += 1
             last_sample = time.monotonic()
+    cpu_s = cpu_seconds() - cpu_at_ready
     log.stop()
     bus.shutdown()
     print(json.dumps({
@@ -144,6 +153,7 @@ def main():
         "counter_gaps": counter_gaps, "dropped": dropped, "rx_frames": rx_frames,
         "recorded_frames": rx_frames, "log_ok": True, "capture_samples": samples,
         "t_first_ns": t_first, "t_last_ns": t_last, "rss_kb": rss_kb(),
+        "cpu_s": cpu_s,
     }), flush=True)
     return 0
 
