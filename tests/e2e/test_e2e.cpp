@@ -240,6 +240,52 @@ TEST(EndToEnd, StoreFailureLeavesTheInsAsItWas) {
   EXPECT_FALSE((*params)["active"]["enabled"].get<bool>()) << params->dump();
 }
 
+TEST(EndToEnd, InsRestorePutsBackTheSetARunReplaced) {
+  RigHarness rig;
+  ASSERT_TRUE(rig.ok()) << rig.failure();
+  start(rig, "name: e2e-restore\n" + kSetup + R"(main:
+  - move: {pose: {roll: 180, pitch: 0, heading: 0}, speed_dps: 60, accel_dps2: 60}
+  - wait_ins: {until: aligned, timeout_s: 120}
+  - capture: {name: roll180, duration_s: 2}
+  - compute: {method: rate-table, name: m1, capture: roll180}
+  - upload: {from: m1, off_s: 1, boot_timeout_s: 30}
+)");
+  auto end = rig.wait_procedure_end(seconds(180));
+  ASSERT_TRUE(end.has_value());
+  ASSERT_EQ(end->value("outcome", ""), "pass") << end->dump();
+  auto session = (*end)["session"].get<std::string>();
+  auto result = read_json(fs::path((*end)["path"].get<std::string>()) / "result.json");
+  ASSERT_TRUE(result["upload"].value("stored", false)) << result["upload"].dump();
+  ASSERT_TRUE(result["upload"]["written"].value("enabled", false));
+
+  auto missing = rig.api().call("ins.restore", {{"session", "no-such-session"}}, seconds(10));
+  ASSERT_FALSE(missing.ok());
+  EXPECT_NE(missing.error().message().find("no result.json"), std::string::npos)
+      << missing.error().message();
+
+  // The run replaced the neutral set the simulated INS was built with: restore puts it back,
+  // stored and active after a re-power, with its CRC.
+  auto boots = [&] {
+    return (*rig.api().call("status"))["ins"]["counters"]["boot_ups"].get<int>();
+  };
+  int boots_before = boots();
+  ASSERT_TRUE(rig.api().call("ins.power", {{"on", true}}, seconds(10)).ok());
+  auto deadline = steady_clock::now() + seconds(30);
+  while (steady_clock::now() < deadline && boots() <= boots_before)
+    (void)rig.api().next_notification(milliseconds(100));
+  auto restored = rig.api().call("ins.restore", {{"session", session}}, seconds(60));
+  ASSERT_TRUE(restored.ok()) << restored.error().message();
+  EXPECT_FALSE((*restored)["restored"].value("enabled", true)) << restored->dump();
+  auto params = rig.api().call("ins.parameters", json::object(), seconds(10));
+  ASSERT_TRUE(params.ok()) << params.error().message();
+  for (const char* axis : {"roll", "pitch", "yaw"})
+    EXPECT_EQ((*params)["active"].value(axis, 1.0), 0.0) << params->dump();
+  EXPECT_FALSE((*params)["active"].value("enabled", true)) << params->dump();
+  EXPECT_EQ((*params)["active_crc"], (*params)["stored_crc"]) << params->dump();
+  auto truth = rig.sim({{"cmd", "truth"}});
+  EXPECT_TRUE(truth["ins"].value("stored_set_valid", false)) << truth.dump();
+}
+
 TEST(EndToEnd, SigtermMidProcedureAbortsAndCompletesTheSession) {
   RigHarness rig;
   ASSERT_TRUE(rig.ok()) << rig.failure();
