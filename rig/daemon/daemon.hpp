@@ -156,6 +156,7 @@ class Daemon {
   std::atomic<bool> abort_requested_{false};
   std::string abort_reason_;
   std::atomic<bool> safety_stopped_{false};
+  std::atomic<bool> restoring_{false};  ///< an ins.restore is writing, storing, re-powering
   std::string safety_stop_reason_;
   nlohmann::json last_run_ = nullptr;  ///< procedure.status after a run ended
 

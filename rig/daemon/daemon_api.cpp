@@ -245,28 +245,34 @@ void Daemon::register_api() {
     set.pitch_deg = previous->value("pitch", previous->value("pitch_deg", 0.0));
     set.yaw_deg = previous->value("yaw", previous->value("yaw_deg", 0.0));
     set.enabled = previous->value("enabled", false);
+    if (restoring_.exchange(true))
+      return reply.fail(Error(Errc::busy, "another ins.restore is in progress"));
     // All-or-nothing, like the upload: write, read back, store, re-power, read active and CRC.
     std::thread([this, set, reply]() mutable {
-      DaemonRigOps ops(*this);
-      auto fail = [&](const Error& e) { reply.fail(e.context("restoring the INS parameters")); };
-      if (auto r = ops.write_misalignment(set); !r) return fail(r.error());
-      auto back = ops.read_pending();
-      if (!back) return fail(back.error());
-      if (!(*back == set))
-        return fail(Error(Errc::failed, "read-back differs from what was written; not stored"));
-      if (auto r = ops.store_parameters(); !r) return fail(r.error());
-      if (auto r = ops.power_cycle(procedure::Seconds(2), procedure::Seconds(30)); !r)
-        return fail(r.error());
-      auto active = ops.read_active();
-      if (!active) return fail(active.error());
-      auto crc = ops.read_stored_crc();
-      if (!crc) return fail(crc.error());
-      if (!(*active == set) || *crc != ins::expected_crc(set))
-        return fail(
-            Error(Errc::failed, fmt::format("after the re-power the active set or its CRC differs "
-                                            "(CRC 0x{:08x}, expected 0x{:08x})",
-                                            *crc, ins::expected_crc(set))));
-      reply.result({{"restored", set_json(set)}, {"stored_crc", *crc}});
+      auto restored = [this, &set]() -> Result<json> {
+        DaemonRigOps ops(*this);
+        if (auto r = ops.write_misalignment(set); !r) return r.error();
+        auto back = ops.read_pending();
+        if (!back) return back.error();
+        if (!(*back == set))
+          return Error(Errc::failed, "read-back differs from what was written; not stored");
+        if (auto r = ops.store_parameters(); !r) return r.error();
+        if (auto r = ops.power_cycle(procedure::Seconds(2), procedure::Seconds(30)); !r)
+          return r.error();
+        auto active = ops.read_active();
+        if (!active) return active.error();
+        auto crc = ops.read_stored_crc();
+        if (!crc) return crc.error();
+        if (!(*active == set) || *crc != ins::expected_crc(set))
+          return Error(Errc::failed,
+                       fmt::format("after the re-power the active set or its CRC differs "
+                                   "(CRC 0x{:08x}, expected 0x{:08x})",
+                                   *crc, ins::expected_crc(set)));
+        return json{{"restored", set_json(set)}, {"stored_crc", *crc}};
+      }();
+      restoring_ = false;  // before the reply: a script may run a procedure right after it
+      if (!restored) return reply.fail(restored.error().context("restoring the INS parameters"));
+      reply.result(*restored);
     }).detach();
   });
 
@@ -302,6 +308,10 @@ void Daemon::register_api() {
         if (run_)
           return reply.fail(Error(api::Code::procedure_running,
                                   "procedure " + run_->procedure.name + " is already running"));
+        if (restoring_)
+          return reply.fail(Error(Errc::busy,
+                                  "the INS parameters are being restored (ins.restore); run the "
+                                  "procedure when that has finished"));
         auto v = procedure::validate_file(*path, *overrides, rig_limits());
         if (!v.ok()) return reply.fail(invalid(v.diagnostics));
         reply.finish(start_run(std::move(*v.procedure), *overrides));
