@@ -1,8 +1,9 @@
 #include "drivers/can/socketcand_codec.hpp"
 
+#include <algorithm>
 #include <cctype>
 #include <cstdio>
-#include <vector>
+#include <cstring>
 
 namespace rig::can::socketcand {
 
@@ -27,21 +28,26 @@ Error protocol_error(std::string what, std::string_view element) {
   return Error(Errc::protocol, "socketcand: " + what + " in '" + shown + "'");
 }
 
-// Tokens of the element being parsed; the vector is reused so that parsing allocates nothing.
-const std::vector<std::string_view>& split(std::string_view s) {
-  thread_local std::vector<std::string_view> out;
-  out.clear();
-  std::size_t i = 0;
-  while (i < s.size()) {
-    while (i < s.size() && is_space(s[i]))
+// The whitespace-separated tokens of a string, one at a time, without allocating.
+struct Tokens {
+  std::string_view rest;
+  bool next(std::string_view& token) {
+    std::size_t i = 0;
+    while (i < rest.size() && is_space(rest[i]))
       ++i;
     const std::size_t start = i;
-    while (i < s.size() && !is_space(s[i]))
+    while (i < rest.size() && !is_space(rest[i]))
       ++i;
-    if (i > start) out.push_back(s.substr(start, i - start));
+    token = rest.substr(start, i - start);
+    rest.remove_prefix(i);
+    return !token.empty();
   }
-  return out;
-}
+  bool done() const {
+    for (char c : rest)
+      if (!is_space(c)) return false;
+    return true;
+  }
+};
 
 struct IdResult {
   bool ok = false;
@@ -81,11 +87,10 @@ IdResult parse_id(std::string_view t) {
 }
 
 // Parses DATA tokens into frame; returns an empty string on success, else the reason.
-std::string parse_data(const std::vector<std::string_view>& tokens, std::size_t first,
-                       Frame& frame) {
+std::string parse_data(Tokens tokens, Frame& frame) {
   frame.len = 0;
-  for (std::size_t k = first; k < tokens.size(); ++k) {
-    const auto t = tokens[k];
+  std::string_view t;
+  while (tokens.next(t)) {
     if (t.size() > 2 && t.size() % 2 != 0)
       return "data token '" + std::string(t) + "' has an odd number of hex digits";
     const std::size_t step = t.size() <= 2 ? t.size() : 2;
@@ -134,54 +139,103 @@ void Framer::reset() {
   current_.clear();
 }
 
+// The element being cut is `current_` (bytes carried over from earlier chunks) followed by
+// bytes[begin, i). An element that starts and ends inside one chunk reaches the sink as a view
+// into `bytes`; only a partial element at the chunk's end is copied into `current_`.
 void Framer::feed(std::string_view bytes, const Sink& sink) {
-  for (char c : bytes) {
+  const char* const data = bytes.data();
+  const std::size_t n = bytes.size();
+  // A byte at element offset `limit` or beyond (other than '<' or '>') makes the element oversize.
+  const std::size_t limit = max_element_ > 2 ? max_element_ - 1 : 1;
+  std::size_t i = 0, begin = 0;
+  auto element_so_far = [&](std::size_t end) {
+    if (current_.empty()) return std::string_view(data + begin, end - begin);
+    current_.append(data + begin, end - begin);
+    begin = end;
+    return std::string_view(current_);
+  };
+  while (i < n) {
     switch (state_) {
-      case State::outside:
-        if (c == '<') {
-          current_.assign(1, c);
-          state_ = State::inside;
-        } else if (!is_space(c)) {
-          ++garbage_bytes_;
+      case State::outside: {
+        while (i < n && data[i] != '<') {
+          if (!is_space(data[i])) ++garbage_bytes_;
+          ++i;
         }
+        if (i == n) return;
+        current_.clear();
+        begin = i++;
+        state_ = State::inside;
         break;
-      case State::inside:
-        if (c == '<') {
-          sink(protocol_error("unterminated element (a new '<' before '>')", current_));
-          current_.assign(1, c);
-        } else if (c == '>') {
-          current_.push_back(c);
-          state_ = State::outside;
-          sink(std::string_view(current_));
+      }
+      case State::inside: {
+        const std::size_t offset = current_.size() + (i - begin);  // element offset of data[i]
+        const std::size_t stop = offset >= limit ? i + 1 : std::min(n, i + (limit - offset) + 1);
+        const void* gt = std::memchr(data + i, '>', stop - i);
+        const std::size_t scan_end =
+            gt ? static_cast<std::size_t>(static_cast<const char*>(gt) - data) : stop;
+        const void* lt = std::memchr(data + i, '<', scan_end - i);
+        if (lt) {
+          const auto at = static_cast<std::size_t>(static_cast<const char*>(lt) - data);
+          sink(protocol_error("unterminated element (a new '<' before '>')", element_so_far(at)));
           current_.clear();
-        } else if (current_.size() + 1 >= max_element_) {
+          if (state_ != State::inside) current_.assign(1, '<');
+          begin = at;
+          i = at + 1;
+        } else if (gt) {
+          const auto element = element_so_far(scan_end + 1);
+          i = scan_end + 1;
+          state_ = State::outside;
+          sink(element);
+          current_.clear();
+        } else if (stop == n && current_.size() + (n - begin) <= limit) {
+          // The element continues in the next chunk.
+          if (current_.empty())
+            current_.assign(data + begin, n - begin);
+          else
+            current_.append(data + begin, n - begin);
+          return;
+        } else {
+          // data[stop - 1] is a byte at element offset `limit`: the element is too long.
           ++oversize_elements_;
           sink(protocol_error("element longer than " + std::to_string(max_element_) +
                                   " bytes, skipped up to its '>'",
-                              current_));
+                              element_so_far(stop - 1)));
           current_.clear();
           state_ = State::skipping;
-        } else {
-          current_.push_back(c);
+          i = stop;
         }
         break;
-      case State::skipping:
-        if (c == '>') state_ = State::outside;
+      }
+      case State::skipping: {
+        const void* gt = std::memchr(data + i, '>', n - i);
+        if (!gt) return;
+        i = static_cast<std::size_t>(static_cast<const char*>(gt) - data) + 1;
+        state_ = State::outside;
         break;
+      }
     }
+  }
+  if (state_ == State::inside && begin < n) {
+    if (current_.empty())
+      current_.assign(data + begin, n - begin);
+    else
+      current_.append(data + begin, n - begin);
   }
 }
 
 Result<Message> parse(std::string_view element) {
   if (element.size() < 2 || element.front() != '<' || element.back() != '>')
     return protocol_error("element must start with '<' and end with '>'", element);
-  const auto& tokens = split(element.substr(1, element.size() - 2));
-  if (tokens.empty()) return protocol_error("empty element", element);
-  const auto word = tokens[0];
+  Tokens tokens{element.substr(1, element.size() - 2)};
+  std::string_view word;
+  if (!tokens.next(word)) return protocol_error("empty element", element);
   Message m;
   auto no_args = [&](Message::Kind kind) -> Result<Message> {
-    if (tokens.size() != 1)
-      return protocol_error("'" + std::string(word) + "' takes no arguments", element);
+    if (!tokens.done()) {
+      std::string why(1, '\'');
+      why.append(word).append("' takes no arguments");
+      return protocol_error(std::move(why), element);
+    }
     m.kind = kind;
     return m;
   };
@@ -190,8 +244,9 @@ Result<Message> parse(std::string_view element) {
   if (word == "echo") return no_args(Message::Kind::echo);
   if (word == "rawmode") return no_args(Message::Kind::rawmode);
   if (word == "open") {
-    if (tokens.size() != 2) return protocol_error("'open' takes one bus name", element);
-    const auto bus = tokens[1];
+    std::string_view bus;
+    if (!tokens.next(bus) || !tokens.done())
+      return protocol_error("'open' takes one bus name", element);
     if (bus.size() > 32) return protocol_error("bus name longer than 32 characters", element);
     for (char c : bus)
       if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == '-'))
@@ -202,13 +257,14 @@ Result<Message> parse(std::string_view element) {
   }
   if (word == "frame" || word == "error") {
     const bool is_error = word == "error";
-    if (tokens.size() >= 3) {
-      const auto id = parse_id(tokens[1]);
+    std::string_view id_token, time_token;
+    if (tokens.next(id_token) && tokens.next(time_token)) {
+      const auto id = parse_id(id_token);
       TimePoint t{};
-      const bool time_ok = parse_time(tokens[2], t);
+      const bool time_ok = parse_time(time_token, t);
       Frame f;
       std::string why;
-      if (id.ok && time_ok) why = parse_data(tokens, 3, f);
+      if (id.ok && time_ok) why = parse_data(tokens, f);
       if (id.ok && time_ok && why.empty()) {
         f.id = id.id;
         f.extended = id.extended;
@@ -222,7 +278,7 @@ Result<Message> parse(std::string_view element) {
       if (!is_error) {
         if (!id.ok) return protocol_error(id.why, element);
         if (!time_ok)
-          return protocol_error("timestamp '" + std::string(tokens[2]) + "' is not SECS.USECS",
+          return protocol_error("timestamp '" + std::string(time_token) + "' is not SECS.USECS",
                                 element);
         return protocol_error(why, element);
       }
@@ -241,15 +297,16 @@ Result<Message> parse(std::string_view element) {
     return m;
   }
   if (word == "send") {
-    if (tokens.size() < 3) return protocol_error("'send' needs ID LEN [DATA]", element);
-    const auto id = parse_id(tokens[1]);
+    std::string_view id_token, len_token;
+    if (!tokens.next(id_token) || !tokens.next(len_token))
+      return protocol_error("'send' needs ID LEN [DATA]", element);
+    const auto id = parse_id(id_token);
     if (!id.ok) return protocol_error(id.why, element);
-    const auto len_token = tokens[2];
     const int len = len_token.size() == 1 ? hex_value(len_token[0]) : -1;
     if (len < 0 || len > 8)
       return protocol_error("LEN '" + std::string(len_token) + "' is not one of 0..8", element);
     Frame f;
-    if (auto why = parse_data(tokens, 3, f); !why.empty()) return protocol_error(why, element);
+    if (auto why = parse_data(tokens, f); !why.empty()) return protocol_error(why, element);
     if (f.len != len)
       return protocol_error(
           "LEN " + std::to_string(len) + " but " + std::to_string(f.len) + " data bytes", element);

@@ -76,7 +76,9 @@ struct Message {
 ///   framer.feed("ame 123 1.5 11 >", emit);  // emit("< frame 123 1.5 11 >")
 class Framer {
  public:
-  /// Called for each complete element (its text from '<' to '>' inclusive) or error.
+  /// Called for each complete element (its text from '<' to '>' inclusive) or error. The view
+  /// is valid only during the call: an element that begins and ends inside one chunk is a view
+  /// into that chunk (no copy); only a partial element at a chunk's end is copied and held.
   using Sink = std::function<void(Result<std::string_view>)>;
 
   explicit Framer(std::size_t max_element = 256) : max_element_(max_element) {}

@@ -102,6 +102,177 @@ TEST(SocketcandFramer, RandomBytesNeverCrashOrGrow) {
   EXPECT_GT(n, 0u);
 }
 
+// The framer's contract, one byte at a time: the model the chunked framer must agree with.
+struct ReferenceFramer {
+  explicit ReferenceFramer(std::size_t limit) : max(limit) {}
+  std::size_t max;
+  enum class State { outside, inside, skipping } state = State::outside;
+  std::string current;
+  std::uint64_t garbage = 0, oversize = 0;
+  // The element as an error message shows it: 80 bytes, control bytes as '?'.
+  std::string shown() const {
+    std::string s = current.substr(0, 80);
+    for (auto& c : s)
+      if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) > 0x7E) c = '?';
+    return s;
+  }
+  void feed(std::string_view bytes, std::vector<std::string>& out) {
+    for (char c : bytes) {
+      const bool space = c == ' ' || c == '\t' || c == '\r' || c == '\n';
+      if (state == State::outside) {
+        if (c == '<') {
+          current = "<";
+          state = State::inside;
+        } else if (!space) {
+          ++garbage;
+        }
+      } else if (state == State::inside) {
+        if (c == '<') {
+          out.push_back("error: unterminated " + shown());
+          current = "<";
+        } else if (c == '>') {
+          out.push_back(current + ">");
+          current.clear();
+          state = State::outside;
+        } else if (current.size() + 1 >= max) {
+          ++oversize;
+          out.push_back("error: longer than " + std::to_string(max) + " " + shown());
+          current.clear();
+          state = State::skipping;
+        } else {
+          current.push_back(c);
+        }
+      } else if (c == '>') {
+        state = State::outside;
+      }
+    }
+  }
+};
+
+// What Framer emits, in the reference's notation (an error as its kind and the element's start).
+struct Normalize {
+  std::vector<std::string>& out;
+  void operator()(rig::Result<std::string_view> r) const {
+    if (r) {
+      out.emplace_back(*r);
+      return;
+    }
+    const auto& m = r.error().message();
+    const auto quote = m.find(" in '");
+    std::string shown = m.substr(quote + 5, m.size() - quote - 6);
+    if (shown.size() > 80) shown.resize(80);  // drop the "..." marker
+    if (m.find("unterminated") != std::string::npos)
+      out.push_back("error: unterminated " + shown);
+    else
+      out.push_back(m.substr(m.find("longer than"), m.find(" bytes") - m.find("longer than")) +
+                    " " + shown);
+    out.back().insert(0, out.back().rfind("error: ", 0) == 0 ? "" : "error: ");
+  }
+};
+
+TEST(SocketcandFramer, AgreesWithTheBytewiseModelUnderAnyChunking) {
+  std::mt19937 rng(11);
+  const std::string alphabet = "<<>> frame 123 1.5 AB\n\txyz";
+  for (int round = 0; round < 3000; ++round) {
+    const std::size_t max = std::vector<std::size_t>{1, 2, 3, 8, 16, 40, 256}[rng() % 7];
+    std::string stream;
+    const int length = static_cast<int>(rng() % 400);
+    for (int j = 0; j < length; ++j)
+      stream.push_back(alphabet[rng() % alphabet.size()]);
+    ReferenceFramer model{max};
+    std::vector<std::string> expected, got;
+    Framer f(max);
+    const Normalize sink{got};
+    std::size_t at = 0;
+    while (at < stream.size()) {
+      const std::size_t n = std::min<std::size_t>(stream.size() - at, rng() % 60);
+      model.feed(std::string_view(stream).substr(at, n), expected);
+      f.feed(std::string_view(stream).substr(at, n), sink);
+      ASSERT_EQ(f.pending(), model.current.size()) << stream;
+      at += n;
+    }
+    ASSERT_EQ(got, expected) << "max " << max << " stream '" << stream << "'";
+    ASSERT_EQ(f.garbage_bytes(), model.garbage);
+    ASSERT_EQ(f.oversize_elements(), model.oversize);
+  }
+}
+
+TEST(SocketcandFramer, AnElementSplitAtEveryPositionIsTheSame) {
+  const std::string stream = "x < hi >\n< frame 123 1700000000.000250 40E20100 >< frame 1 <ok>";
+  Collect whole;
+  Framer one;
+  one.feed(stream, whole.sink());
+  ASSERT_EQ(whole.elements.size(), 3u);
+  ASSERT_EQ(whole.errors.size(), 1u);
+  for (std::size_t cut = 0; cut <= stream.size(); ++cut) {
+    Collect c;
+    Framer f;
+    f.feed(std::string_view(stream).substr(0, cut), c.sink());
+    f.feed(std::string_view(stream).substr(cut), c.sink());
+    EXPECT_EQ(c.elements, whole.elements) << "cut at " << cut;
+    EXPECT_EQ(c.errors, whole.errors) << "cut at " << cut;
+    EXPECT_EQ(f.garbage_bytes(), 1u);
+    EXPECT_EQ(f.pending(), 0u);
+  }
+}
+
+TEST(SocketcandFramer, ElementOfExactlyMaxBytesPassesOneMoreIsSkipped) {
+  for (std::size_t cut = 0; cut <= 17; ++cut) {
+    const std::string fits = "< " + std::string(13, 'A') + " >";  // 17 bytes
+    ASSERT_EQ(fits.size(), 17u);
+    Collect c;
+    Framer f(17);
+    f.feed(std::string_view(fits).substr(0, cut), c.sink());
+    EXPECT_LE(f.pending(), 16u);
+    f.feed(std::string_view(fits).substr(cut), c.sink());
+    EXPECT_EQ(c.elements, (std::vector<std::string>{fits})) << "cut at " << cut;
+    EXPECT_TRUE(c.errors.empty());
+
+    const std::string too_long = "< " + std::string(14, 'A') + " >< ok >";  // 18 bytes, then ok
+    Collect d;
+    Framer g(17);
+    g.feed(std::string_view(too_long).substr(0, cut), d.sink());
+    EXPECT_LE(g.pending(), 16u);
+    g.feed(std::string_view(too_long).substr(cut), d.sink());
+    EXPECT_EQ(d.elements, (std::vector<std::string>{"< ok >"})) << "cut at " << cut;
+    ASSERT_EQ(d.errors.size(), 1u);
+    EXPECT_NE(d.errors[0].find("longer than 17 bytes"), std::string::npos);
+    EXPECT_NE(d.errors[0].find("'< AAAAAAAAAAAAAA'"), std::string::npos) << d.errors[0];
+    EXPECT_EQ(g.oversize_elements(), 1u);
+  }
+}
+
+TEST(SocketcandFramer, CompleteElementIsAViewIntoTheChunkPartialOneIsCopied) {
+  const std::string chunk = "< hi >< fr";
+  Framer f;
+  std::vector<const char*> at;
+  f.feed(chunk, [&](rig::Result<std::string_view> r) {
+    ASSERT_TRUE(r.ok());
+    at.push_back(r->data());
+  });
+  ASSERT_EQ(at.size(), 1u);
+  EXPECT_EQ(at[0], chunk.data());
+  EXPECT_EQ(f.pending(), 4u);
+  std::string rest = "ame 123 1.5 11 >";
+  std::string element;
+  f.feed(rest, [&](rig::Result<std::string_view> r) { element = std::string(*r); });
+  rest.assign(rest.size(), '#');  // the framer holds its own copy of the partial element
+  EXPECT_EQ(element, "< frame 123 1.5 11 >");
+  EXPECT_EQ(f.pending(), 0u);
+}
+
+TEST(SocketcandFramer, ResetForgetsThePartialElement) {
+  Collect c;
+  Framer f;
+  f.feed("< fra", c.sink());
+  EXPECT_EQ(f.pending(), 5u);
+  f.reset();
+  EXPECT_EQ(f.pending(), 0u);
+  f.feed("me 1 >< ok >", c.sink());
+  EXPECT_EQ(c.elements, (std::vector<std::string>{"< ok >"}));
+  EXPECT_EQ(f.garbage_bytes(), 4u);  // 'm', 'e', '1' and '>' outside any element
+}
+
 TEST(SocketcandParse, Handshake) {
   EXPECT_EQ(must_parse("< hi >").kind, Message::Kind::hi);
   EXPECT_EQ(must_parse("< ok >").kind, Message::Kind::ok);
