@@ -3,6 +3,7 @@
 //   SocketcandParseFrame   one "< frame ... >" element -> a Frame (the client's per-frame parse)
 //   SocketcandFramerParse  the same through the byte-stream framer, as the bus reads it
 //   CandumpWrite           one frame into the candump log writer (buffered; file /dev/null)
+//   CandumpFormatLine      one frame -> its candump line (format_candump_line)
 //   So3Mean10k             eigen mean + spread of 10,000 quaternions (summarize, two passes)
 //   So3Accumulate10k       the streaming CaptureAccumulator over the same 10,000
 //   MultiPose24            the multi-pose least-squares estimate from 24 poses
@@ -100,6 +101,19 @@ void CandumpWrite(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 BENCHMARK(CandumpWrite);
+
+void CandumpFormatLine(benchmark::State& state) {
+  const auto frame =
+      rig::can::Frame::standard(0x190, {0x40, 0xE2, 0x01, 0x00, 0xC0, 0xD4, 0x01, 0x00});
+  auto t = std::chrono::system_clock::now();
+  for (auto _ : state) {
+    t += std::chrono::microseconds(10);
+    auto line = rig::can::format_candump_line(frame, t, "vcan0");
+    benchmark::DoNotOptimize(line);
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(CandumpFormatLine);
 
 std::vector<Eigen::Quaterniond> capture_10k() {
   std::mt19937 rng(7);

@@ -20,34 +20,72 @@ int hex_value(char c) {
 
 }  // namespace
 
-std::string format_candump_line(const Frame& frame, TimePoint time, std::string_view interface) {
+namespace {
+
+constexpr char hex_digits[] = "0123456789ABCDEF";
+
+char* put_hex(char* p, std::uint32_t v, int digits) {
+  for (int k = digits - 1; k >= 0; --k, v >>= 4)
+    p[k] = hex_digits[v & 0xF];
+  return p + digits;
+}
+
+// Appends the line to `out`, formatted by hand (this runs once per logged frame).
+void append_candump_line(std::string& out, const Frame& frame, TimePoint time,
+                         std::string_view interface) {
   const auto us =
       std::chrono::duration_cast<std::chrono::microseconds>(time.time_since_epoch()).count();
-  const long long secs = us < 0 ? 0 : us / 1'000'000, frac = us < 0 ? 0 : us % 1'000'000;
-  char head[48];
-  std::snprintf(head, sizeof head, "(%lld.%06lld) ", secs, frac);
-  std::string out = head;
+  std::uint64_t secs = us < 0 ? 0 : static_cast<std::uint64_t>(us / 1'000'000);
+  std::uint32_t frac = us < 0 ? 0 : static_cast<std::uint32_t>(us % 1'000'000);
+  char head[32];
+  char* p = head;
+  *p++ = '(';
+  char digits[20];
+  int n = 0;
+  do {
+    digits[n++] = static_cast<char>('0' + secs % 10);
+    secs /= 10;
+  } while (secs != 0);
+  while (n > 0)
+    *p++ = digits[--n];
+  *p++ = '.';
+  for (int k = 5; k >= 0; --k, frac /= 10)
+    p[k] = static_cast<char>('0' + frac % 10);
+  p += 6;
+  *p++ = ')';
+  *p++ = ' ';
+  out.append(head, static_cast<std::size_t>(p - head));
   out.append(interface);
-  char id[16];
+
+  char body[32];
+  p = body;
+  *p++ = ' ';
   if (frame.error)
-    std::snprintf(id, sizeof id, " %08X#",
-                  static_cast<unsigned>((frame.id & 0x1FFFFFFF) | err_flag));
+    p = put_hex(p, (frame.id & 0x1FFFFFFF) | err_flag, 8);
   else if (frame.extended)
-    std::snprintf(id, sizeof id, " %08X#", static_cast<unsigned>(frame.id & 0x1FFFFFFF));
+    p = put_hex(p, frame.id & 0x1FFFFFFF, 8);
   else
-    std::snprintf(id, sizeof id, " %03X#", static_cast<unsigned>(frame.id & 0x7FF));
-  out += id;
+    p = put_hex(p, frame.id & 0x7FF, 3);
+  *p++ = '#';
   const unsigned len = frame.len > 8 ? 8 : frame.len;
   if (frame.remote && !frame.error) {
-    out += 'R';
-    if (len > 0) out += static_cast<char>('0' + len);
-    return out;
+    *p++ = 'R';
+    if (len > 0) *p++ = static_cast<char>('0' + len);
+  } else {
+    for (unsigned i = 0; i < len; ++i) {
+      *p++ = hex_digits[frame.data[i] >> 4];
+      *p++ = hex_digits[frame.data[i] & 0xF];
+    }
   }
-  static const char digits[] = "0123456789ABCDEF";
-  for (unsigned i = 0; i < len; ++i) {
-    out += digits[frame.data[i] >> 4];
-    out += digits[frame.data[i] & 0xF];
-  }
+  out.append(body, static_cast<std::size_t>(p - body));
+}
+
+}  // namespace
+
+std::string format_candump_line(const Frame& frame, TimePoint time, std::string_view interface) {
+  std::string out;
+  out.reserve(48 + interface.size());
+  append_candump_line(out, frame, time, interface);
   return out;
 }
 
@@ -172,7 +210,7 @@ CandumpWriter::~CandumpWriter() {
 Result<void> CandumpWriter::write(const Frame& frame, TimePoint time, std::string_view iface) {
   if (failed_) return *failed_;
   if (!file_) return Error(Errc::io, "CAN log '" + path_.string() + "' is closed");
-  buffer_ += format_candump_line(frame, time, iface.empty() ? "can0" : iface);
+  append_candump_line(buffer_, frame, time, iface.empty() ? "can0" : iface);
   buffer_ += '\n';
   ++frames_;
   if (buffer_.size() >= buffer_limit || std::chrono::steady_clock::now() - last_flush_ >= interval_)

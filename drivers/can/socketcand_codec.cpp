@@ -1,6 +1,7 @@
 #include "drivers/can/socketcand_codec.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <cstdio>
 #include <cstring>
@@ -9,15 +10,28 @@ namespace rig::can::socketcand {
 
 namespace {
 
+// Per byte: its hex digit value, or -1; and whether it is whitespace.
+struct CharTable {
+  std::array<signed char, 256> hex{};
+  std::array<bool, 256> space{};
+  constexpr CharTable() {
+    for (int c = 0; c < 256; ++c) {
+      hex[c] = c >= '0' && c <= '9'   ? static_cast<signed char>(c - '0')
+               : c >= 'a' && c <= 'f' ? static_cast<signed char>(c - 'a' + 10)
+               : c >= 'A' && c <= 'F' ? static_cast<signed char>(c - 'A' + 10)
+                                      : -1;
+      space[c] = c == ' ' || c == '\t' || c == '\r' || c == '\n';
+    }
+  }
+};
+constexpr CharTable char_table;
+
 bool is_space(char c) {
-  return c == ' ' || c == '\t' || c == '\r' || c == '\n';
+  return char_table.space[static_cast<unsigned char>(c)];
 }
 
 int hex_value(char c) {
-  if (c >= '0' && c <= '9') return c - '0';
-  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
-  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
-  return -1;
+  return char_table.hex[static_cast<unsigned char>(c)];
 }
 
 Error protocol_error(std::string what, std::string_view element) {

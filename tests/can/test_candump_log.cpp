@@ -2,6 +2,7 @@
 #include <unistd.h>
 
 #include <boost/asio/io_context.hpp>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <random>
@@ -55,6 +56,54 @@ TEST(CandumpLine, FormatsEveryKind) {
   e.error = true;
   EXPECT_EQ(format_candump_line(e, t, "can0"),
             "(1700000000.000250) can0 20000004#0004000000000000");
+}
+
+// The line as printf writes it: the model the hand-written formatter must match byte for byte.
+std::string printf_line(const Frame& f, TimePoint t, const std::string& iface) {
+  const long long us =
+      std::chrono::duration_cast<std::chrono::microseconds>(t.time_since_epoch()).count();
+  char buf[128];
+  int n = std::snprintf(buf, sizeof buf, "(%lld.%06lld) %s ", us < 0 ? 0 : us / 1'000'000,
+                        us < 0 ? 0 : us % 1'000'000, iface.c_str());
+  const unsigned id = f.error      ? ((f.id & 0x1FFFFFFF) | 0x20000000)
+                      : f.extended ? (f.id & 0x1FFFFFFF)
+                                   : (f.id & 0x7FF);
+  n += std::snprintf(buf + n, sizeof buf - std::size_t(n),
+                     f.error || f.extended ? "%08X#" : "%03X#", id);
+  const unsigned len = f.len > 8 ? 8 : f.len;
+  if (f.remote && !f.error)
+    return std::string(buf, std::size_t(n)) + "R" + (len ? std::to_string(len) : "");
+  for (unsigned i = 0; i < len; ++i)
+    n += std::snprintf(buf + n, sizeof buf - std::size_t(n), "%02X", f.data[i]);
+  return std::string(buf, std::size_t(n));
+}
+
+TEST(CandumpLine, FormatMatchesPrintfForAnyFrameAndTime) {
+  std::mt19937_64 rng(5);
+  const long long times_us[] = {0,
+                                1,
+                                999999,
+                                1000000,
+                                -1,
+                                -1700000000000250LL,
+                                1700000000000250LL,
+                                9'000'000'000'999'999LL,
+                                9'223'372'036'854'775LL};
+  for (int i = 0; i < 20000; ++i) {
+    Frame f;
+    f.extended = rng() % 2;
+    f.remote = rng() % 4 == 0;
+    f.error = rng() % 5 == 0;
+    f.id = rng() % 2 ? std::uint32_t(rng()) : std::uint32_t(rng() % 0x800);
+    f.len = rng() % 8 == 0 ? std::uint8_t(rng()) : std::uint8_t(rng() % 9);
+    for (auto& b : f.data)
+      b = std::uint8_t(rng());
+    TimePoint t = i < 9 ? at_us(times_us[i]) : at_us(static_cast<long long>(rng() >> 12));
+    t += std::chrono::nanoseconds(rng() % 1000);
+    const std::string iface = rng() % 2 ? "vcan0" : std::string(1 + rng() % 15, 'c');
+    ASSERT_EQ(format_candump_line(f, t, iface), printf_line(f, t, iface))
+        << "id " << f.id << " len " << int(f.len);
+  }
 }
 
 TEST(CandumpLine, ParsesEveryKind) {
