@@ -55,6 +55,7 @@ struct SocketcandBus::Impl : std::enable_shared_from_this<SocketcandBus::Impl> {
   bool reported_drop = false;
   bool reported_overflow = false;
   Clock::time_point last_rx{};
+  TimePoint chunk_time{};  // when the bytes being framed arrived: the time of their frames
   int attempts = 0;
 
   std::string where() const {
@@ -155,6 +156,7 @@ struct SocketcandBus::Impl : std::enable_shared_from_this<SocketcandBus::Impl> {
             return self->link_failed(ec == asio::error::eof ? "server closed the connection"
                                                             : "read failed: " + ec.message());
           self->last_rx = Clock::now();
+          self->chunk_time = std::chrono::system_clock::now();
           self->framer.feed(std::string_view(self->read_buffer.data(), n),
                             [&](Result<std::string_view> element) {
                               if (gen != self->generation) return;
@@ -202,7 +204,7 @@ struct SocketcandBus::Impl : std::enable_shared_from_this<SocketcandBus::Impl> {
       default:
         return;
     }
-    const auto now = std::chrono::system_clock::now();
+    const auto now = chunk_time;  // the frames of one read arrived together
     if (m.kind == K::frame) {
       core.deliver_rx(m.frame, now);
     } else if (m.kind == K::error) {
