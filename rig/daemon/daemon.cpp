@@ -148,6 +148,9 @@ Result<void> Daemon::start() {
         (e.kind == SupervisorEvent::Kind::fault || e.kind == SupervisorEvent::Kind::link_lost)) {
       safety_stop_reason_ = e.message;
       safety_stopped_ = true;
+      // The run's step returns at once with this reason; the measurement it waited for ends
+      // here too, so that nothing more is written to the session after the run has finished.
+      if (capture_) capture_->abort(e.message);
     }
     const char* kind = "supervisor";
     if (e.kind == SupervisorEvent::Kind::stop) kind = "supervisor_stop";
@@ -427,6 +430,10 @@ void Daemon::settle(const procedure::SettleOptions& options, Done<procedure::Set
     }
     if (abort_requested_) {
       finish(Error(Errc::aborted, abort_reason_));
+      return;
+    }
+    if (safety_stopped_) {
+      finish(Error(Errc::unsafe, safety_stop_reason_));
       return;
     }
     // Like a capture: stale data or a lost INS ends the settle at once and stops the table,

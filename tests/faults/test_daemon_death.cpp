@@ -74,7 +74,9 @@ TEST(DaemonDeath, KillMidMoveWatchdogStopsTableAndRestartMarksInterrupted) {
   // The next rigd: the session is interrupted, with its manifest; the table is not moved.
   auto positions = [&] {
     std::vector<double> p;
-    for (const auto& a : rig.sim({{"cmd", "state"}})["table"]["axes"])
+    // Held in a local: a range-for over an element of the temporary would not keep it alive.
+    const json now = rig.sim({{"cmd", "state"}});
+    for (const auto& a : now["table"]["axes"])
       p.push_back(a.value("position_deg", 0.0));
     return p;
   };
