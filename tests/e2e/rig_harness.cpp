@@ -236,4 +236,19 @@ bool RigHarness::wait_table_stopped(std::chrono::seconds timeout) {
   return false;
 }
 
+bool RigHarness::power_ins_and_wait_boot(std::chrono::seconds timeout) {
+  auto boots = [&] {
+    auto s = api().call("status");
+    return s ? (*s)["ins"]["counters"].value("boot_ups", 0) : -1;
+  };
+  const int before = boots();
+  if (!api().call("ins.power", {{"on", true}}, seconds(10)).ok()) return false;
+  auto deadline = steady_clock::now() + timeout;
+  while (steady_clock::now() < deadline) {
+    if (boots() > before) return true;
+    (void)api().next_notification(milliseconds(100));
+  }
+  return false;
+}
+
 }  // namespace rig::e2e

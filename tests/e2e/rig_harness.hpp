@@ -58,6 +58,10 @@ class RigHarness {
   bool wait_progress(const std::string& step, std::chrono::seconds timeout);
   /// Until the simulated table reports every axis stopped.
   bool wait_table_stopped(std::chrono::seconds timeout);
+  /// Switches the INS on through rigd and waits until rigd counted a new boot-up; false on a
+  /// refused call or no boot-up within `timeout`.
+  ///   ASSERT_TRUE(rig.power_ins_and_wait_boot(seconds(30)));
+  bool power_ins_and_wait_boot(std::chrono::seconds timeout);
   /// rigd's exit status after `signal`.
   int stop_rigd(int signal);
   /// Starts rigd again (same configuration, socket and sessions) after `stop_rigd`, reconnects

@@ -225,16 +225,7 @@ TEST(EndToEnd, StoreFailureLeavesTheInsAsItWas) {
   auto truth = rig.sim({{"cmd", "truth"}});
   EXPECT_TRUE(truth["ins"]["stored_set_valid"].get<bool>());
   // Power the INS again: what it applies is still the neutral set it booted with.
-  auto boots = [&] {
-    return (*rig.api().call("status"))["ins"]["counters"]["boot_ups"].get<int>();
-  };
-  int boots_before = boots();
-  ASSERT_TRUE(rig.api().call("ins.power", {{"on", true}}).ok());
-  auto deadline = steady_clock::now() + seconds(30);
-  while (steady_clock::now() < deadline) {
-    if (boots() > boots_before) break;
-    (void)rig.api().next_notification(milliseconds(100));
-  }
+  ASSERT_TRUE(rig.power_ins_and_wait_boot(seconds(30)));
   auto params = rig.api().call("ins.parameters", json::object(), seconds(10));
   ASSERT_TRUE(params.ok()) << params.error().message();
   EXPECT_FALSE((*params)["active"]["enabled"].get<bool>()) << params->dump();
@@ -265,14 +256,7 @@ TEST(EndToEnd, InsRestorePutsBackTheSetARunReplaced) {
 
   // The run replaced the neutral set the simulated INS was built with: restore puts it back,
   // stored and active after a re-power, with its CRC.
-  auto boots = [&] {
-    return (*rig.api().call("status"))["ins"]["counters"]["boot_ups"].get<int>();
-  };
-  int boots_before = boots();
-  ASSERT_TRUE(rig.api().call("ins.power", {{"on", true}}, seconds(10)).ok());
-  auto deadline = steady_clock::now() + seconds(30);
-  while (steady_clock::now() < deadline && boots() <= boots_before)
-    (void)rig.api().next_notification(milliseconds(100));
+  ASSERT_TRUE(rig.power_ins_and_wait_boot(seconds(30)));
   auto restored = rig.api().call("ins.restore", {{"session", session}}, seconds(60));
   ASSERT_TRUE(restored.ok()) << restored.error().message();
   EXPECT_FALSE((*restored)["restored"].value("enabled", true)) << restored->dump();
