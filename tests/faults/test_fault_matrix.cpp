@@ -217,8 +217,11 @@ class StopWatcher {
   }
 
  private:
+  // Polls until told to finish, then once more: a stop that began after the last poll but before
+  // `finish()` (the run can end and the table halt within one poll period) is still recorded.
   void loop() {
-    while (!done_) {
+    for (;;) {
+      const bool last = done_;
       auto before = system_clock::now();
       auto s = rig_.sim({{"cmd", "state"}});
       auto after = system_clock::now();
@@ -232,6 +235,7 @@ class StopWatcher {
             std::abs(ms_between(stops_.back().began, at)) > 5)
           stops_.push_back({reason, at});
       }
+      if (last) return;
       std::this_thread::sleep_for(milliseconds(10));  // poll period of the watcher
     }
   }
