@@ -66,7 +66,9 @@ InsCounters CanopenIns::counters() const {
 }
 
 void CanopenIns::add_sample_listener(std::function<void(const AttitudeSample&)> listener) {
-  sample_listeners_.push_back(std::move(listener));
+  auto next = std::make_shared<SampleListeners>(*sample_listeners_);
+  next->push_back(std::move(listener));
+  sample_listeners_ = std::move(next);
 }
 void CanopenIns::add_event_listener(std::function<void(const InsEvent&)> listener) {
   event_listeners_.push_back(std::move(listener));
@@ -186,7 +188,7 @@ void CanopenIns::on_stream(const can::Frame& frame, can::TimePoint time) {
   ++counters_.samples;
   latest_ = *sample;
   const auto listeners = sample_listeners_;
-  for (const auto& l : listeners)
+  for (const auto& l : *listeners)
     l(*sample);
 }
 

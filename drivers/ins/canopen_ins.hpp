@@ -194,7 +194,10 @@ class CanopenIns final : public Ins {
   std::optional<Transfer> active_;
   std::deque<Transfer> queue_;
 
-  std::vector<std::function<void(const AttitudeSample&)>> sample_listeners_;
+  // Copy on write, as BusCore's frame listeners: a sample holds the list it started with (no
+  // copy per sample); a listener that adds one replaces the list for the next sample.
+  using SampleListeners = std::vector<std::function<void(const AttitudeSample&)>>;
+  std::shared_ptr<const SampleListeners> sample_listeners_ = std::make_shared<SampleListeners>();
   std::vector<std::function<void(const InsEvent&)>> event_listeners_;
 };
 

@@ -187,4 +187,21 @@ TEST_F(ScriptedPeer, DroppedFramesRaiseAnEventAndCount) {
   EXPECT_TRUE(event);
 }
 
+TEST_F(ScriptedPeer, ListenerAddedFromASampleListenerHearsTheNextSample) {
+  ins->start();
+  std::vector<int> first, second;
+  ins->add_sample_listener([&](const AttitudeSample& s) {
+    first.push_back(s.counter);
+    if (first.size() == 1)
+      ins->add_sample_listener([&](const AttitudeSample& t) { second.push_back(t.counter); });
+  });
+  for (std::uint8_t counter : {1, 2, 3})
+    for (const auto& f : canopen::encode_sample(
+             0x10, canopen::make_wire_sample(Eigen::Quaterniond::Identity(), 1, counter)))
+      peer->send(f);
+  ASSERT_TRUE(run_until([&] { return ins->counters().samples == 3; }, 1s));
+  EXPECT_EQ(first, (std::vector<int>{1, 2, 3}));
+  EXPECT_EQ(second, (std::vector<int>{2, 3}));  // not the sample that was being delivered
+}
+
 }  // namespace
