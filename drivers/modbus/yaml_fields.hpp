@@ -50,7 +50,10 @@ class Section {
   Result<void> only(std::initializer_list<std::string_view> known) const {
     if (!node_.IsMap()) return error("expected a mapping of keys to values");
     for (const auto& kv : node_) {
-      const std::string key = kv.first.as<std::string>();
+      if (!kv.first.IsScalar())
+        return error(kv.first, "a key must be a plain name, not " + scalar_text(kv.first) +
+                                   " (a stray ':' after a {...} or [...]?)");
+      const std::string key = kv.first.Scalar();
       bool found = false;
       for (auto k : known)
         found = found || k == key;

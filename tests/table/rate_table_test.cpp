@@ -92,6 +92,14 @@ TEST(TableProfiles, ErrorsNameFileAndLine) {
   std::string order = good;
   order.replace(order.find("word_order: abcd"), 16, "word_order: abdc");
   EXPECT_FALSE(TableProfile::parse(order, "p.yaml"));
+  // A stray ':' after a flow mapping makes the mapping a key (found by fuzz_table).
+  std::string stray = good;
+  const auto axis_entry = stray.find("max_accel_dps2: 200}") + 20;
+  stray.insert(axis_entry, ":");
+  auto keyed = TableProfile::parse(stray, "p.yaml");
+  ASSERT_FALSE(keyed);
+  EXPECT_TRUE(contains(keyed.error(), "a key must be a plain name, not a mapping"))
+      << keyed.error().message();
   auto none = TableProfile::load("/nonexistent/table.yaml");
   ASSERT_FALSE(none);
   EXPECT_TRUE(none.error() == rig::Errc::not_found);
