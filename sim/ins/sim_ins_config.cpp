@@ -18,6 +18,13 @@ Error bad(const YAML::Node& n, const std::string& key, const std::string& why) {
   return Error(Errc::invalid_argument, where(n, key) + ": " + why);
 }
 
+// A mapping's key as text; a mapping or list used as a key (a stray ':') is an error.
+Result<std::string> key_text(const YAML::Node& key, const std::string& section) {
+  if (!key.IsScalar())
+    return bad(key, section, "a key must be a plain name (a stray ':' after a {...} or [...]?)");
+  return key.Scalar();
+}
+
 Result<double> number(const YAML::Node& n, const std::string& key, double lo, double hi) {
   double v = 0;
   try {
@@ -83,7 +90,9 @@ Result<SimInsConfig> load_sim_ins_config(const YAML::Node& section) {
                                               "seed",
                                               "state_file"};
   for (const auto& kv : section) {
-    const std::string key = kv.first.as<std::string>();
+    auto text = key_text(kv.first, "");
+    if (!text) return text.error();
+    const std::string& key = *text;
     if (!known.count(key))
       return bad(kv.first, key,
                  "unknown key (known: node_id, boot_delay_s, align_time_s, "
@@ -128,7 +137,9 @@ Result<SimInsConfig> load_sim_ins_config(const YAML::Node& section) {
     if (!n.IsMap())
       return bad(n, "identity", "give a map {vendor_id, product_code, revision, serial}");
     for (const auto& kv : n) {
-      const std::string key = kv.first.as<std::string>();
+      auto text = key_text(kv.first, "identity");
+      if (!text) return text.error();
+      const std::string& key = *text;
       std::uint32_t* field = key == "vendor_id"      ? &c.identity.vendor_id
                              : key == "product_code" ? &c.identity.product_code
                              : key == "revision"     ? &c.identity.revision
@@ -164,7 +175,9 @@ Result<SimInsConfig> load_sim_ins_config(const YAML::Node& section) {
   if (auto n = section["noise"]) {
     if (!n.IsMap()) return bad(n, "noise", "give a map {level_deg, heading_deg}");
     for (const auto& kv : n) {
-      const std::string key = kv.first.as<std::string>();
+      auto text = key_text(kv.first, "noise");
+      if (!text) return text.error();
+      const std::string& key = *text;
       double* field = key == "level_deg"     ? &c.level_noise_deg
                       : key == "heading_deg" ? &c.heading_noise_deg
                                              : nullptr;

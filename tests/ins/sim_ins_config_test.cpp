@@ -49,6 +49,9 @@ TEST(SimInsConfig, ErrorsNameTheKeyAndLine) {
       {"identity: {vendor: 1}\n", "ins.identity.vendor"},
       {"x: 1\nalign_tme_s: 2\n", "unknown key"},
       {"- 1\n", "must be a map"},
+      {"{seed: 1}: 2\n", "a key must be a plain name"},
+      {"noise: {[level_deg]: 1}\n", "ins.noise"},
+      {"identity: {{serial: 1}: 2}\n", "ins.identity"},
   };
   for (auto [text, words] : bad) {
     auto c = load_sim_ins_config(YAML::Load(text));
