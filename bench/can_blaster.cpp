@@ -8,6 +8,16 @@
 //
 //   rig-bench-blaster --port 40322 --rate 100000 --duration 2
 //   {"samples":50000,"frames":200000,"t_first_ns":..., "t_last_ns":..., "achieved_fps":99987.1}
+//
+// With `--serve`, it is a socketcand server instead, feeding one receiver as fast as the receiver
+// reads (the capacity benchmark): it formats `--frames` frames of samples (and a heartbeat every
+// 256 samples) before anyone connects, prints "listening port=N", accepts one client, answers its
+// handshake (hi, open, rawmode), writes the whole stream (TCP flow control paces it to the
+// receiver; nothing is lost) and waits for the client to close.
+//
+//   rig-bench-blaster --serve --port 0 --frames 2000000
+//   listening port=40411
+//   {"ok":true,"samples":500000,"frames":2000000,"write_s":0.61,...}
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
@@ -19,6 +29,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <string>
 #include <thread>
 #include <vector>
@@ -64,15 +75,90 @@ std::string read_element(int fd) {
   return element;
 }
 
-std::string sample_text(std::uint8_t node, std::uint64_t index) {
+// Sample `index` as the four frames of ICD B, roll = index micro-degrees.
+auto sample_frames(std::uint8_t node, std::uint64_t index) {
   const double roll_deg = double(index) * 1e-6;
   auto wire = canopen::make_wire_sample(canopen::quaternion_from_euler321_deg(roll_deg, 0, 0),
                                         rig::ins::status_bit::aligned, std::uint8_t(index & 0xFF));
   wire.roll = std::int32_t(index);
+  return canopen::encode_sample(node, wire);
+}
+
+// As a client sends it onto the bus (`< send ... >`).
+std::string sample_text(std::uint8_t node, std::uint64_t index) {
   std::string text;
-  for (const auto& f : canopen::encode_sample(node, wire))
+  for (const auto& f : sample_frames(node, index))
     text += socketcand::format_send(f);
   return text;
+}
+
+// The capacity feed of `--serve` (see the header); returns the exit status.
+int serve_feed(int port, std::uint64_t frames, std::uint8_t node, std::uint64_t first_index) {
+  const std::uint64_t samples = frames / 4;
+  const auto stamp = std::chrono::system_clock::now();
+  const std::string heartbeat =
+      socketcand::format_frame(canopen::encode_heartbeat(node, canopen::NmtState::operational),
+                               stamp) +
+      ' ';
+  std::string stream;
+  stream.reserve(std::size_t(samples) * 4 * 48 + std::size_t(samples / 256 + 1) * 32);
+  for (std::uint64_t i = 0; i < samples; ++i) {
+    if (i % 256 == 0) stream += heartbeat;
+    for (const auto& f : sample_frames(node, first_index + i)) {
+      stream += socketcand::format_frame(f, stamp);
+      stream += ' ';  // as rig-sim's server writes them
+    }
+  }
+
+  const int listener = ::socket(AF_INET, SOCK_STREAM, 0);
+  const int one = 1;
+  ::setsockopt(listener, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(std::uint16_t(port));
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t len = sizeof addr;
+  if (::bind(listener, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0 ||
+      ::listen(listener, 1) != 0 ||
+      ::getsockname(listener, reinterpret_cast<sockaddr*>(&addr), &len) != 0) {
+    std::fprintf(stderr, "rig-bench-blaster: cannot listen on port %d: %s\n", port,
+                 std::strerror(errno));
+    return 1;
+  }
+  std::printf("listening port=%d\n", ntohs(addr.sin_port));
+  std::fflush(stdout);
+  const int fd = ::accept(listener, nullptr, nullptr);
+  ::close(listener);
+  if (fd < 0) return 1;
+  auto answer = [&](const char* want) {
+    const std::string got = read_element(fd);
+    if (got.find(want) != std::string::npos) return write_all(fd, socketcand::format_ok());
+    std::fprintf(stderr, "rig-bench-blaster: handshake: expected '%s', got '%s'\n", want,
+                 got.c_str());
+    return false;
+  };
+  if (!write_all(fd, socketcand::format_hi()) || !answer("open") || !answer("rawmode")) return 1;
+  // python-can 4.1 reads the last "< ok >" with one recv() and wants nothing after it: the first
+  // frames leave after the same grace as rig-sim's server (rawmode_grace_ms).
+  std::this_thread::sleep_for(std::chrono::milliseconds(150));
+
+  const auto t0 = Clock::now();
+  const bool ok = write_all(fd, stream);
+  const auto t1 = Clock::now();
+  // Until the client has read everything and closes (at most 60 s).
+  timeval tv{60, 0};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  std::vector<char> sink(1 << 16);
+  while (::recv(fd, sink.data(), sink.size(), 0) > 0) {
+  }
+  ::close(fd);
+  std::printf(
+      "{\"ok\":%s,\"samples\":%llu,\"frames\":%llu,\"bytes\":%zu,\"t_first_ns\":%lld,"
+      "\"t_last_ns\":%lld,\"write_s\":%.6f}\n",
+      ok ? "true" : "false", static_cast<unsigned long long>(samples),
+      static_cast<unsigned long long>(samples * 4), stream.size(), static_cast<long long>(ns(t0)),
+      static_cast<long long>(ns(t1)), std::chrono::duration<double>(t1 - t0).count());
+  return ok ? 0 : 1;
 }
 
 }  // namespace
@@ -94,7 +180,14 @@ int main(int argc, char** argv) {
   std::uint64_t first_index = 0;
   cli.add_option("--first-index", first_index,
                  "index (and counter) of the first sample, to continue an earlier run's stream");
+  bool serve = false;
+  std::uint64_t feed_frames = 2'000'000;
+  cli.add_flag("--serve", serve,
+               "be a socketcand server feeding one receiver as fast as it reads (--port 0: any)");
+  cli.add_option("--frames", feed_frames, "with --serve: attitude frames to feed (4 per sample)")
+      ->check(CLI::Range(std::uint64_t(4), std::uint64_t(100'000'000)));
   CLI11_PARSE(cli, argc, argv);
+  if (serve) return serve_feed(port, feed_frames, std::uint8_t(node), first_index);
 
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
   sockaddr_in addr{};

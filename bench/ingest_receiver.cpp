@@ -104,6 +104,7 @@ int main(int argc, char** argv) {
   const auto started = Clock::now();
   bool finished = false;
   boost::asio::steady_timer check(io);
+  std::function<void()> arm;  // the end check, below
   boost::asio::signal_set signals(io, SIGINT, SIGTERM);
   auto finish = [&] {
     if (finished) return;
@@ -126,6 +127,7 @@ int main(int argc, char** argv) {
     t_last = ns(now);
     ++samples;
     last_sample_at = now;
+    if (samples == 1 && !finished) arm();  // from the time limit to the silence deadline
     (void)capture.add(s.attitude);
     if (!times_path.empty()) published.emplace_back(index, ns(now));
     if (expect && samples >= expect) finish();
@@ -133,15 +135,18 @@ int main(int argc, char** argv) {
   signals.async_wait([&](const boost::system::error_code& ec, int) {
     if (!ec) finish();
   });
-  // The same 50 ms as the Python baseline's recv timeout: the harness's own wake-ups are alike.
-  std::function<void()> arm = [&] {
-    check.expires_after(std::chrono::milliseconds(50));
+  // The end check wakes at the next moment it could end the run (silence after the last sample,
+  // or the time limit), not periodically: rigd has no such timer, and the Python baseline's recv
+  // timeout only fires when the bus is silent.
+  const auto idle = std::chrono::milliseconds(idle_ms);
+  const auto limit =
+      started + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(max_s));
+  arm = [&] {
+    check.expires_at(samples > 0 ? std::min(last_sample_at + idle, limit) : limit);
     check.async_wait([&](const boost::system::error_code& ec) {
       if (ec) return;
       const auto now = Clock::now();
-      if ((samples > 0 && now - last_sample_at > std::chrono::milliseconds(idle_ms)) ||
-          now - started > std::chrono::duration<double>(max_s))
-        return finish();
+      if ((samples > 0 && now - last_sample_at >= idle) || now >= limit) return finish();
       arm();
     });
   };

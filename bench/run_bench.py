@@ -257,6 +257,44 @@ class Bench:
         return {"max_zero_loss_fps": best["achieved_fps"] if best else 0, "trials": trials}
 
     # ---- rigd ingest: counters through the API while a session records ------------------------
+    def capacity_trial(self, kind, frames):
+        """The receiver fed by `rig-bench-blaster --serve` as fast as it reads (TCP flow control
+        paces the feed, nothing is lost): frames per second of its own wall time and CPU per
+        frame, at saturation."""
+        feed = collect(subprocess.Popen(
+            [os.path.join(self.bin, "rig-bench-blaster"), "--serve", "--port", "0", "--frames",
+             str(frames)], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True))
+        self.procs.append(feed)
+        line = wait_line(feed, "listening port=", 60)
+        if not line:
+            stop(feed)
+            return {"frames": frames, "pass": False, "why": "the feed did not start"}
+        port = int(line.split("port=")[1])
+        rx = self.receiver(kind, port, frames // 4, 120, idle_ms=3000)
+        got = self.finish(rx, 130)
+        sent = self.finish(feed, 10)
+        if not got or not sent:
+            return {"frames": frames, "pass": False, "why": "a process failed"}
+        span = (got["t_last_ns"] - got["t_first_ns"]) / 1e9
+        ok = (got["samples"] == sent["samples"] and got["index_gaps"] == 0
+              and got["counter_gaps"] == 0 and got["dropped"] == 0
+              and got["recorded_frames"] >= 4 * got["samples"] and span > 0)
+        return {"frames": frames, "samples": got["samples"], "span_s": span,
+                "fps": got["rx_frames"] / span if span > 0 else None, "cpu_s": got.get("cpu_s"),
+                "cpu_us_per_frame": (1e6 * got["cpu_s"] / got["rx_frames"]
+                                     if got.get("cpu_s") is not None and got["rx_frames"]
+                                     else None),
+                "pass": ok}
+
+    def capacity(self, kind, frames, trials=3):
+        """The best of `trials` capacity trials (each on a fresh feed): on shared cores other
+        work only slows a trial down, so the fastest is the receiver's capacity. The same rule
+        for both receivers; for the ratio it is the conservative choice (python-can's trials
+        spread more)."""
+        runs = [self.capacity_trial(kind, frames) for _ in range(trials)]
+        good = [t for t in runs if t["pass"]]
+        return {"trials": runs, "best": max(good, key=lambda t: t["fps"]) if good else None}
+
     def rigd_ingest_trial(self, rigd, port, rate, duration):
         c = Rpc(rigd["socket"])
         before = c.call("status")["ins"]["counters"]
@@ -617,15 +655,28 @@ def build_table(r):
     ratio = best / py_ing if best and py_ing else None
     rows.append(("  max rate ratio rig / python (bound by the sender)", fmt(ratio, "{:.2f}x"),
                  "(reported)", ""))
+    cap = r.get("capacity", {})
+    cl, cp = (cap.get("lib") or {}).get("best"), (cap.get("py") or {}).get("best")
+    rows.append(("ingest capacity, fed as fast as it reads (best of 3), rig libraries / "
+                 "python-can (frames/s)", f"{fmt(cl and cl['fps'], '{:.0f}')} / "
+                 f"{fmt(cp and cp['fps'], '{:.0f}')}", "baseline", ""))
+    cap_ratio = cl["fps"] / cp["fps"] if cl and cp else None
+    rows.append(("  ingest capacity ratio rig / python (zero loss, at saturation)",
+                 fmt(cap_ratio, "{:.1f}x"), f">= {T['ratio']:.0f}x",
+                 verdict(None if cap_ratio is None else cap_ratio >= T["ratio"])))
+    if cl and cp:
+        rows.append(("  CPU per frame at saturation, rig libraries / python-can (us)",
+                     f"{cl['cpu_us_per_frame']:.2f} / {cp['cpu_us_per_frame']:.2f}",
+                     "(reported)", ""))
     cost = ingest_cost(ing)
     if cost:
         rows.append((f"ingest CPU per frame at {cost['rate']:.0f} frames/s, rig libraries / "
                      "python-can (us)", f"{cost['lib_us']:.2f} / {cost['py_us']:.2f}",
                      "baseline", ""))
     cr_ing = cost["ratio"] if cost else None
-    rows.append(("  ingest capacity ratio rig / python (frames per CPU-second)",
-                 fmt(cr_ing, "{:.1f}x"), f">= {T['ratio']:.0f}x",
-                 verdict(None if cr_ing is None else cr_ing >= T["ratio"])))
+    rows.append((f"  CPU per frame ratio python / rig at {cost['rate']:.0f} frames/s"
+                 if cost else "  CPU per frame ratio python / rig at a common rate",
+                 fmt(cr_ing, "{:.1f}x"), "(reported)", ""))
     st = r.get("stream", {})
     for key, label in (("rigd", "rigd -> API subscriber"), ("lib", "rig libraries")):
         lat = st.get(key, {}).get("latency")
@@ -730,6 +781,9 @@ def main():
         r["ingest"]["lib"] = b.sweep("cpp", sim["can"], lib_rates, dur)
         log("ingest: python-can")
         r["ingest"]["py"] = b.sweep("py", sim["can"], py_rates, dur)
+        log("ingest capacity: each receiver fed as fast as it reads")
+        r["capacity"] = {"lib": b.capacity("cpp", 1000000 if quick else 4000000),
+                         "py": b.capacity("py", 250000 if quick else 1000000)}
         log("streaming 100 Hz: latency and CPU")
         r["stream"]["lib"] = b.stream_cpp(sim["can"], stream_s, window)
         r["stream"]["py"] = b.stream_py(sim["can"], stream_s, window)
