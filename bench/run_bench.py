@@ -256,7 +256,7 @@ class Bench:
             best = t
         return {"max_zero_loss_fps": best["achieved_fps"] if best else 0, "trials": trials}
 
-    # ---- rigd ingest: counters through the API while a session records ------------------------
+    # ---- ingest capacity: each receiver fed as fast as it reads -------------------------------
     def capacity_trial(self, kind, frames):
         """The receiver fed by `rig-bench-blaster --serve` as fast as it reads (TCP flow control
         paces the feed, nothing is lost): frames per second of its own wall time and CPU per
@@ -294,6 +294,8 @@ class Bench:
         runs = [self.capacity_trial(kind, frames) for _ in range(trials)]
         good = [t for t in runs if t["pass"]]
         return {"trials": runs, "best": max(good, key=lambda t: t["fps"]) if good else None}
+
+    # ---- rigd ingest: counters through the API while a session records ------------------------
 
     def rigd_ingest_trial(self, rigd, port, rate, duration):
         c = Rpc(rigd["socket"])
@@ -624,9 +626,9 @@ def verdict(ok):
 
 
 def ingest_cost(ing):
-    """CPU per frame of the rig libraries and python-can at the highest rate both received
-    without loss, and their ratio: the receivers' capacity (frames per CPU-second), which the
-    highest zero-loss rate does not show once the sender is the limit."""
+    """CPU per frame of the rig libraries and python-can at the highest sweep rate both received
+    without loss, and their ratio (reported; below saturation it is mostly the cost of waking
+    up, so the 10x target is held against `capacity` instead)."""
     lib = {t["rate"]: t for t in ing.get("lib", {}).get("trials", []) if t.get("pass")}
     py = {t["rate"]: t for t in ing.get("py", {}).get("trials", []) if t.get("pass")}
     for rate in sorted(set(lib) & set(py), reverse=True):
