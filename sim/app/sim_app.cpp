@@ -296,6 +296,7 @@ struct SimApp::Impl {
             {"ins_faults",
              {{"stream_stopped", f.stream_stopped},
               {"fail_next_store", f.fail_next_store},
+              {"reboot_at_next_upload", f.reboot_at_next_upload},
               {"frozen", f.frozen},
               {"wrong_sdo_index", f.wrong_sdo_index},
               {"sensor_fault", f.sensor_fault}}},
@@ -349,6 +350,7 @@ struct SimApp::Impl {
     if (cmd == "ins.stop_stream") return ins->stop_stream(on), done;
     if (cmd == "ins.reboot") return ins->reboot(), done;
     if (cmd == "ins.fail_next_store") return ins->fail_next_store(on), done;
+    if (cmd == "ins.reboot_at_next_upload") return ins->reboot_at_next_upload(on), done;
     if (cmd == "ins.freeze") return ins->freeze(on), done;
     if (cmd == "ins.wrong_sdo_index") return ins->answer_wrong_index(on), done;
     if (cmd == "ins.sensor_fault") return ins->sensor_fault(on), done;
@@ -413,6 +415,7 @@ struct SimApp::Impl {
                 "ins.stop_stream",
                 "ins.reboot",
                 "ins.fail_next_store",
+                "ins.reboot_at_next_upload",
                 "ins.freeze",
                 "ins.wrong_sdo_index",
                 "ins.sensor_fault",

@@ -31,6 +31,7 @@
 //   {"cmd":"ins.fail_next_store"}         {"cmd":"ins.freeze","on":true}
 //   {"cmd":"ins.wrong_sdo_index"}         {"cmd":"ins.sensor_fault"}
 //   {"cmd":"ins.corrupt_stored_set"}      {"cmd":"ins.clear"}
+//   {"cmd":"ins.reboot_at_next_upload"}   (the next 0x2100 write reboots the node, unanswered)
 // Modbus link (all units, or "unit": N for one):
 //   {"cmd":"modbus.delay","ms":300}       {"cmd":"modbus.timeout","on":true}   (no reply)
 //   {"cmd":"modbus.exception","code":6}   ("code": null clears)

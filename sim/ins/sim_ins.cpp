@@ -387,6 +387,11 @@ void SimulatedIns::on_sdo(const can::Frame& frame) {
     send(encode_sdo_upload_response(node, answer_index, req->sub, v.value, v.size));
     return;
   }
+  if (req->index == 0x2100 && reboot_at_next_upload_.exchange(false)) {
+    begin_reboot();
+    update_truth();
+    return;
+  }
   const std::uint32_t code = od_write(req->index, req->sub, req->value, req->size);
   if (code)
     send(encode_sdo_abort(node, answer_index, req->sub, code, SdoChannel::response));
@@ -615,6 +620,10 @@ void SimulatedIns::sensor_fault(bool on) {
   sensor_fault_ = on;
 }
 
+void SimulatedIns::reboot_at_next_upload(bool on) {
+  reboot_at_next_upload_ = on;
+}
+
 void SimulatedIns::reboot() {
   asio::dispatch(executor_, [this, alive = std::weak_ptr<int>(alive_)] {
     if (alive.expired()) return;
@@ -636,14 +645,15 @@ void SimulatedIns::corrupt_stored_set() {
 void SimulatedIns::clear_faults() {
   stream_stopped_ = false;
   fail_next_store_ = false;
+  reboot_at_next_upload_ = false;
   frozen_ = false;
   wrong_index_ = false;
   sensor_fault_ = false;
 }
 
 SimInsFaults SimulatedIns::faults() const {
-  return {stream_stopped_.load(), fail_next_store_.load(), frozen_.load(), wrong_index_.load(),
-          sensor_fault_.load()};
+  return {stream_stopped_.load(), fail_next_store_.load(), reboot_at_next_upload_.load(),
+          frozen_.load(),         wrong_index_.load(),     sensor_fault_.load()};
 }
 
 }  // namespace rig::sim

@@ -52,6 +52,7 @@
 //   ins.start();                       // opens the port, watches the relay
 //   ...                                // relay on -> boot-up after 0.5 s -> rig sends NMT start
 //   ins.fail_next_store();             // the rig's next 0x1010 write gets abort 0x08000020
+//   ins.reboot_at_next_upload();       // ... or: its next 0x2100 write reboots the node instead
 //   auto t = ins.truth();              // t.misalignment_deg, t.accel_bias_ug, t.power_on_count
 #include <atomic>
 #include <boost/asio/any_io_executor.hpp>
@@ -91,6 +92,7 @@ struct SimInsTruth {
 struct SimInsFaults {
   bool stream_stopped = false;
   bool fail_next_store = false;
+  bool reboot_at_next_upload = false;
   bool frozen = false;
   bool wrong_sdo_index = false;
   bool sensor_fault = false;
@@ -121,6 +123,9 @@ class SimulatedIns {
   void reboot();
   /// The next store (0x1010) gets abort 0x08000020 and stores nothing.
   void fail_next_store(bool on = true);
+  /// Reboot, without answering, at the rig's next write to the misalignment set (0x2100): an INS
+  /// that crashes as it is uploaded. The set written so far is lost with the reboot.
+  void reboot_at_next_upload(bool on = true);
   /// Keep sending the last sample's attitude and status (the counter still counts).
   void freeze(bool on = true);
   /// Answer every SDO request for index + 1 instead of its own (a hostile or broken peer).
@@ -219,8 +224,8 @@ class SimulatedIns {
   Eigen::Vector3d last_phi_ = Eigen::Vector3d::Zero();
 
   // faults (any thread)
-  std::atomic<bool> stream_stopped_{false}, fail_next_store_{false}, frozen_{false},
-      wrong_index_{false}, sensor_fault_{false};
+  std::atomic<bool> stream_stopped_{false}, fail_next_store_{false}, reboot_at_next_upload_{false},
+      frozen_{false}, wrong_index_{false}, sensor_fault_{false};
 
   mutable std::mutex truth_mutex_;
   SimInsTruth truth_;

@@ -114,6 +114,7 @@ std::vector<json> injection(Fault f, Phase p) {
     case Fault::can_stream_stopped:
       return {{{"cmd", "ins.stop_stream"}, {"on", true}}};
     case Fault::ins_reboot:
+      if (p == Phase::uploading) return {{{"cmd", "ins.reboot_at_next_upload"}, {"on", true}}};
       return {{{"cmd", "ins.reboot"}}};
     case Fault::store_failure:
       return {{{"cmd", "ins.fail_next_store"}, {"on", true}}};
@@ -346,9 +347,11 @@ TEST_P(FaultMatrix, Cell) {
       rig.api().call("procedure.run", {{"path", rig.write_procedure("faults.yaml", kProcedure)}});
   ASSERT_TRUE(run.ok()) << run.error().message();
   std::string why;
-  // "Fail the next store" is armed before the upload starts: the write, read-back and store of
-  // the upload take a few SDO round trips, too short to hit after the step is seen to begin.
-  const bool armed_early = fault == Fault::store_failure;
+  // The upload's faults are armed before it starts, to fire at its first write (reboot) or its
+  // store: the write, read-back and store take a few SDO round trips, too short to hit after the
+  // step is seen to begin (a reboot injected then lands in the power-off that follows).
+  const bool armed_early =
+      fault == Fault::store_failure || (fault == Fault::ins_reboot && phase == Phase::uploading);
   ASSERT_TRUE(reach(rig, armed_early ? Phase::capturing : phase, why)) << why;
   cell["armed_before_phase"] = armed_early;
 

@@ -386,6 +386,24 @@ TEST_F(InsSim, StoreFailureFault) {
             expected_crc({.roll_deg = 0.3}));
 }
 
+TEST_F(InsSim, RebootAtNextUploadLeavesTheWriteUnansweredAndTheOldSet) {
+  start_node();
+  start_driver({.sdo_timeout = 100ms});
+  ASSERT_TRUE(run_until([&] { return ins->node_state() == NodeState::pre_operational; }, 2s));
+  const auto before = wait<ParameterSet>([&](auto h) { ins->read_pending(h); });
+  ASSERT_TRUE(before);
+  node->reboot_at_next_upload();
+  EXPECT_TRUE(node->faults().reboot_at_next_upload);
+  EXPECT_TRUE(wait<std::uint32_t>([&](auto h) { ins->read_stored_crc(h); }));  // reads go on
+  auto r = wait<void>([&](auto h) { ins->write_misalignment({.roll_deg = 0.3}, h); });
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error(), rig::Errc::timeout) << r.error().message();
+  EXPECT_FALSE(node->faults().reboot_at_next_upload);  // one shot
+  ASSERT_TRUE(run_until([&] { return ins->counters().boot_ups == 2; }, 2s));
+  EXPECT_EQ(*wait<ParameterSet>([&](auto h) { ins->read_pending(h); }), *before);
+  ASSERT_TRUE(wait<void>([&](auto h) { ins->write_misalignment({.roll_deg = 0.3}, h); }));
+}
+
 TEST_F(InsSim, StoredSetSurvivesANodeRestartThroughItsFile) {
   config.state_file = (dir / "nv" / "ins.nv").string();
   start_node();
