@@ -459,16 +459,8 @@ TEST_P(FaultMatrix, Cell) {
   ASSERT_FALSE(rig.sim({{"cmd", "clear"}}).contains("error"));
   auto truth = rig.sim({{"cmd", "truth"}});
   EXPECT_TRUE(truth["ins"].value("stored_set_valid", false)) << truth.dump();
-  auto boots = [&] {
-    auto s = rig.api().call("status");
-    return s ? (*s)["ins"]["counters"].value("boot_ups", 0) : -1;
-  };
-  int boots_before = boots();
   ASSERT_TRUE(rig.api().call("ins.power", {{"on", false}}, seconds(10)).ok());
-  ASSERT_TRUE(rig.api().call("ins.power", {{"on", true}}, seconds(10)).ok());
-  auto deadline = steady_clock::now() + seconds(20);
-  while (steady_clock::now() < deadline && boots() <= boots_before)
-    (void)rig.api().next_notification(milliseconds(100));
+  ASSERT_TRUE(rig.power_ins_and_wait_boot(seconds(20))) << "the INS did not boot after power on";
   auto params = rig.api().call("ins.parameters", json::object(), seconds(10));
   ASSERT_TRUE(params.ok()) << params.error().message();
   const json& active = (*params)["active"];
