@@ -25,21 +25,10 @@ rig::modbus::ModbusEndpoint with_order(rig::modbus::ModbusEndpoint ep,
 }  // namespace
 
 std::string describe(AxisState state) {
-  switch (state) {
-    case AxisState::disabled:
-      return "disabled";
-    case AxisState::holding:
-      return "holding";
-    case AxisState::moving:
-      return "moving";
-    case AxisState::in_position:
-      return "in position";
-    case AxisState::rate:
-      return "rate";
-    case AxisState::fault:
-      return "fault";
-  }
-  return "unknown state " + std::to_string(int(state));
+  std::string words = name(state);
+  if (words == "unknown") return "unknown state " + std::to_string(int(state));
+  std::replace(words.begin(), words.end(), '_', ' ');
+  return words;
 }
 
 std::string describe(FaultCode fault) {
