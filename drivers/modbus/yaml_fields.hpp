@@ -9,9 +9,12 @@
 //   if (auto r = s.only({"drives_enable", "stop", "fault_reset"}); !r) return r.error();
 //   auto stop = s.get<int>("stop", 1);       // 1 if absent; error "file:12: coils.stop: expected
 //   if (!stop) return stop.error();          //   an integer, got 'x'" on a wrong type
+//   auto reset = s.within<int>(s["fault_reset"], "fault_reset", 0, 65535);  // present here; an
+//   if (!reset) return reset.error();        //   error "... 70000 is outside [0, 65535]"
 #include <yaml-cpp/yaml.h>
 
 #include <initializer_list>
+#include <sstream>
 #include <string>
 #include <string_view>
 
@@ -45,6 +48,11 @@ class Section {
     return Error(Errc::invalid_argument, position(at, file_) + ": " + section_ + ": " + what);
   }
   Error error(const std::string& what) const { return error(node_, what); }
+  /// An error about the value of `key`: "file:line: section.key: what".
+  Error error(const YAML::Node& at, std::string_view key, const std::string& what) const {
+    return Error(Errc::invalid_argument,
+                 position(at, file_) + ": " + section_ + "." + std::string(key) + ": " + what);
+  }
 
   /// The node must be a mapping whose keys are all in `known`.
   Result<void> only(std::initializer_list<std::string_view> known) const {
@@ -81,16 +89,28 @@ class Section {
     return as<T>(node_[std::string(key)], key);
   }
 
+  /// `value` (the value at `key`, or an element of it) as T.
   template <class T>
   Result<T> as(const YAML::Node& value, std::string_view key) const {
     try {
       if (!value.IsScalar()) throw YAML::Exception(value.Mark(), "not a scalar");
       return value.as<T>();
     } catch (const YAML::Exception&) {
-      return Error(Errc::invalid_argument, position(value, file_) + ": " + section_ + "." +
-                                               std::string(key) + ": expected " + type_name<T>() +
-                                               ", got '" + scalar_text(value) + "'");
+      return error(
+          value, key,
+          std::string("expected ") + type_name<T>() + ", got '" + scalar_text(value) + "'");
     }
+  }
+
+  /// `value` as a number in [lo, hi] (NaN is outside): "file:3: ins.node_id: 200 is outside
+  /// [1, 127]".
+  template <class T>
+  Result<T> within(const YAML::Node& value, std::string_view key, T lo, T hi) const {
+    auto v = as<T>(value, key);
+    if (!v || (*v >= lo && *v <= hi)) return v;
+    std::ostringstream text;
+    text << +*v << " is outside [" << +lo << ", " << +hi << "]";
+    return error(value, key, text.str());
   }
 
  private:

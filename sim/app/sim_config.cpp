@@ -66,8 +66,8 @@ Result<SimAppConfig> parse_sim_app_config(const YAML::Node& root, std::string_vi
   auto relay = load_sim_relay_config(root["relay"], file);
   if (!relay) return relay.error();
   c.relay = *relay;
-  auto ins = load_sim_ins_config(root["ins"]);
-  if (!ins) return ins.error().context(std::string(file));
+  auto ins = load_sim_ins_config(root["ins"], file);
+  if (!ins) return ins.error();
   c.ins = *ins;
   c.ins_seed_set = root["ins"] && root["ins"].IsMap() && root["ins"]["seed"];
   if (!c.ins_seed_set) c.ins.seed = c.seed;

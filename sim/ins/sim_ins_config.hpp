@@ -1,7 +1,9 @@
 #pragma once
 // Configuration of the simulated INS node, and its loader for the `ins:` section of
 // config/sim.yaml. Every key is optional; the defaults are the values below. Unknown keys, wrong
-// types and out-of-range values are errors naming the key and its line.
+// types and out-of-range values are errors naming file:line and the key
+// ("config/sim.yaml:41: ins.node_id: 200 is outside [1, 127]"), as every strict YAML section of
+// the rig (drivers/modbus/yaml_fields.hpp).
 //
 //   ins:
 //     node_id: 0x10                 # CANopen node id, 1..127
@@ -14,8 +16,9 @@
 //                serial: 12345}
 //     misalignment_deg: [0.12, -0.05, 0.20]   # TRUE canonical misalignment Euler321(C_box^b)
 //     accel_bias_ug: [0, 0, 0]      # fixed accelerometer bias, body axes, micro-g
-//     accel_bias_repeatability_ug: 0    # 1-sigma turn-on repeatability per axis, drawn per
-//     power-on gyro_bias_dph: [0, 0, 0]      # fixed gyro bias, body axes, deg/h
+//     accel_bias_repeatability_ug: 0    # 1-sigma turn-on repeatability per axis, drawn at
+//                                       # each power-on
+//     gyro_bias_dph: [0, 0, 0]      # fixed gyro bias, body axes, deg/h
 //     gyro_bias_repeatability_dph: 0
 //     noise: {level_deg: 0, heading_deg: 0}   # white noise (1 sigma) on the output, per sample
 //     heading_drift_dph: 0          # heading error growth after alignment, deg/h
@@ -27,7 +30,7 @@
 // Worked example:
 //
 //   auto yaml = YAML::LoadFile("config/sim.yaml");
-//   auto config = rig::sim::load_sim_ins_config(yaml["ins"]);   // a null node gives the defaults
+//   auto config = rig::sim::load_sim_ins_config(yaml["ins"], "config/sim.yaml");  // null: defaults
 //   if (!config) { std::cerr << config.error().message() << '\n'; return 2; }
 //   // config->misalignment_deg == (0.12, -0.05, 0.20)
 #include <yaml-cpp/yaml.h>
@@ -36,6 +39,7 @@
 #include <chrono>
 #include <cstdint>
 #include <string>
+#include <string_view>
 
 #include "drivers/ins/ins.hpp"
 #include "rig/base/result.hpp"
@@ -64,7 +68,7 @@ struct SimInsConfig {
   std::string state_file;
 };
 
-/// Reads the `ins:` section (a map, or null/undefined for all defaults).
-Result<SimInsConfig> load_sim_ins_config(const YAML::Node& section);
+/// Reads the `ins:` section (a map, or null/undefined for all defaults) of `file` (for errors).
+Result<SimInsConfig> load_sim_ins_config(const YAML::Node& section, std::string_view file);
 
 }  // namespace rig::sim

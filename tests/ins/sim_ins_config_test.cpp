@@ -7,7 +7,7 @@ namespace {
 using rig::sim::load_sim_ins_config;
 
 TEST(SimInsConfig, NullGivesDefaults) {
-  auto c = load_sim_ins_config(YAML::Node());
+  auto c = load_sim_ins_config(YAML::Node(), "sim.yaml");
   ASSERT_TRUE(c);
   EXPECT_EQ(c->node_id, 0x10);
   EXPECT_EQ(c->boot_delay, std::chrono::milliseconds(500));
@@ -18,7 +18,7 @@ TEST(SimInsConfig, NullGivesDefaults) {
 
 TEST(SimInsConfig, ShippedExampleLoads) {
   const auto file = YAML::LoadFile(std::string(RIG_SOURCE_DIR) + "/config/ins/sim_ins.yaml");
-  auto c = load_sim_ins_config(file["ins"]);
+  auto c = load_sim_ins_config(file["ins"], "config/ins/sim_ins.yaml");
   ASSERT_TRUE(c) << c.error().message();
   EXPECT_EQ(c->node_id, 0x10);
   EXPECT_EQ(c->align_time, std::chrono::milliseconds(2000));
@@ -35,26 +35,31 @@ TEST(SimInsConfig, ShippedExampleLoads) {
 
 TEST(SimInsConfig, ErrorsNameTheKeyAndLine) {
   const std::pair<const char*, const char*> bad[] = {
-      {"node_id: 0\n", "ins.node_id (line 1)"},
+      {"node_id: 0\n", "sim.yaml:1: ins.node_id: 0 is outside [1, 127]"},
       {"node_id: 200\n", "outside"},
       {"period_ms: 0\n", "ins.period_ms"},
       {"boot_delay_s: -1\n", "ins.boot_delay_s"},
       {"misalignment_deg: [1, 2]\n", "three numbers"},
-      {"misalignment_deg: [1, 2, nope]\n", "not a number"},
+      {"misalignment_deg: [1, 2, nope]\n",
+       "ins.misalignment_deg[2]: expected a number, got 'nope'"},
       {"misalignment_deg: [6, 0, 0]\n", "outside"},
+      {"accel_bias_ug: [0, .nan, 0]\n", "ins.accel_bias_ug[1]: nan is outside"},
       {"latitude_deg: 91\n", "ins.latitude_deg"},
       {"seed: -3\n", "ins.seed"},
       {"heading_accel_term: maybe\n", "true or false"},
-      {"noise: {level: 1}\n", "ins.noise.level"},
-      {"identity: {vendor: 1}\n", "ins.identity.vendor"},
-      {"x: 1\nalign_tme_s: 2\n", "unknown key"},
-      {"- 1\n", "must be a map"},
+      {"noise: {level: 1}\n", "ins.noise: unknown key 'level'"},
+      {"noise: {level_deg: 11}\n", "ins.noise.level_deg: 11 is outside [0, 10]"},
+      {"identity: {vendor: 1}\n", "ins.identity: unknown key 'vendor'"},
+      {"identity: {serial: 0x100000000}\n", "ins.identity.serial"},
+      {"state_file: [a]\n", "ins.state_file: expected a string"},
+      {"x: 1\nalign_tme_s: 2\n", "sim.yaml:1: ins: unknown key 'x'"},
+      {"- 1\n", "expected a mapping"},
       {"{seed: 1}: 2\n", "a key must be a plain name"},
       {"noise: {[level_deg]: 1}\n", "ins.noise"},
       {"identity: {{serial: 1}: 2}\n", "ins.identity"},
   };
   for (auto [text, words] : bad) {
-    auto c = load_sim_ins_config(YAML::Load(text));
+    auto c = load_sim_ins_config(YAML::Load(text), "sim.yaml");
     ASSERT_FALSE(c) << text;
     EXPECT_EQ(c.error(), rig::Errc::invalid_argument);
     EXPECT_NE(c.error().message().find(words), std::string::npos)
