@@ -614,7 +614,10 @@ void add_daemon_commands(CLI::App& app, CommandStatus& status) {
         ->check(CLI::PositiveNumber);
     sub->add_flag("--no-wait", *no_wait, "return when the move started, not when in position");
     sub->footer(
+        "--timeout S: the table must be in position within S seconds (default 120), else rigd\n"
+        "stops it and the move fails.\n"
         "Examples:\n  rigctl move --pose 180,0,0\n  rigctl move --axes 0,90,0 --speed 10"
+        "\n  rigctl move --axes 0,0,350 --speed 1 --timeout 400"
         "\n  rigctl move --pose 0,0,90 --no-wait && rigctl watch --streams table");
     on_run(sub, [=] {
       json params;
@@ -636,7 +639,14 @@ void add_daemon_commands(CLI::App& app, CommandStatus& status) {
       if (*speed > 0) params["speed_dps"] = *speed;
       if (*accel > 0) params["accel_dps2"] = *accel;
       params["wait"] = !*no_wait;
-      return call_and_print(*o, "table.move", params, *no_wait ? 10 : 600, [&](const json& r) {
+      Options call = *o;
+      if (o->timeout_s > 0 && !*no_wait) {
+        // The move's own limit: rigd stops the table and answers the error, which is awaited a
+        // little longer than the limit so that it arrives (and the table is not left moving).
+        params["timeout_s"] = o->timeout_s;
+        call.timeout_s = o->timeout_s + 10;
+      }
+      return call_and_print(call, "table.move", params, *no_wait ? 10 : 600, [&](const json& r) {
         if (*no_wait)
           std::cout << "moving\n";
         else

@@ -109,11 +109,13 @@ void Daemon::register_api() {
   });
 
   manual("table.move", [this](const json& p, const ClientInfo&, Reply reply) {
-    RIG_PARAM(bad, api::reject_unknown(p, {"pose", "axes", "speed_dps", "accel_dps2", "wait"},
-                                       "table.move"));
+    RIG_PARAM(bad, api::reject_unknown(
+                       p, {"pose", "axes", "speed_dps", "accel_dps2", "wait", "timeout_s"},
+                       "table.move"));
     RIG_PARAM(speed, api::optional_number(p, "speed_dps", {.min = 0.001}));
     RIG_PARAM(accel, api::optional_number(p, "accel_dps2", {.min = 0.001}));
     RIG_PARAM(wait, api::optional_bool(p, "wait"));
+    RIG_PARAM(timeout, api::optional_number(p, "timeout_s", {.min = 0.1, .max = 86400}));
     math::AxisAngles target;
     if (p.contains("pose") == p.contains("axes"))
       return reply.fail(
@@ -138,7 +140,8 @@ void Daemon::register_api() {
     procedure::MoveOptions o;
     o.speed_dps = *speed;
     o.accel_dps2 = *accel;
-    o.timeout = wait->value_or(true) ? procedure::Seconds(120) : procedure::Seconds(0);
+    o.timeout =
+        wait->value_or(true) ? procedure::Seconds(timeout->value_or(120)) : procedure::Seconds(0);
     move_axes(target, o, [reply, target](Result<void> r) mutable {
       if (!r) return reply.fail(r.error());
       reply.result({{"axes", axes_json(target)}});

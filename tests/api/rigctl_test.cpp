@@ -165,9 +165,13 @@ class FakeRig {
                         {"lost", 0}};
           });
           s.register_motion_call(
-              "table.move", [](const json& p, const ClientInfo&) -> Result<json> {
+              "table.move", [this](const json& p, const ClientInfo&) -> Result<json> {
                 if (!p.contains("pose") && !p.contains("axes"))
                   return bad_params("give 'pose' or 'axes'");
+                {
+                  std::lock_guard lock(mutex_);
+                  last_move_ = p;
+                }
                 return json{{"axes", {{"inner", 180.0}, {"middle", 0.0}, {"outer", 0.0}}}};
               });
           s.register_motion_method("procedure.run", [this, &s](const json& p, const ClientInfo&,
@@ -270,11 +274,16 @@ class FakeRig {
     std::lock_guard lock(mutex_);
     return ran_path_;
   }
+  json last_move() {
+    std::lock_guard lock(mutex_);
+    return last_move_;
+  }
 
  private:
   std::mutex mutex_;
   json status_ = {{"running", false}, {"session", nullptr}};
   std::string ran_path_;
+  json last_move_;
   TestServer ts_;
 };
 
@@ -359,6 +368,24 @@ TEST(Rigctl, MoveIsRefusedWhileAnotherClientOwnsMotion) {
       << busy.err;
   auto status = rigctl({"status", "--socket", rig.socket()});
   EXPECT_NE(status.out.find("motion     owned by client"), std::string::npos) << status.out;
+}
+
+TEST(Rigctl, MoveTimeoutIsTheMovesOwnLimit) {
+  FakeRig rig;
+  auto moved = rigctl({"move", "--axes", "0,90,0", "--timeout", "30", "--socket", rig.socket()});
+  EXPECT_EQ(moved.code, 0) << moved.err;
+  EXPECT_EQ(rig.last_move().value("timeout_s", 0.0), 30.0) << rig.last_move().dump();
+  EXPECT_EQ(rig.last_move().value("wait", false), true);
+
+  EXPECT_EQ(rigctl({"move", "--axes", "0,90,0", "--socket", rig.socket()}).code, 0);
+  EXPECT_FALSE(rig.last_move().contains("timeout_s")) << "rigd's default (120 s) applies";
+  // Not waiting, there is no move to limit: --timeout is only the answer's.
+  EXPECT_EQ(
+      rigctl({"move", "--pose", "0,0,90", "--no-wait", "--timeout", "5", "--socket", rig.socket()})
+          .code,
+      0);
+  EXPECT_FALSE(rig.last_move().contains("timeout_s"));
+  EXPECT_EQ(rig.last_move().value("wait", true), false);
 }
 
 TEST(Rigctl, RunShowsProgressAndExitsByOutcome) {

@@ -192,6 +192,29 @@ TEST(EndToEnd, InterlockOpenedMidMoveStopsTheRun) {
   EXPECT_EQ(rig::api::rpc_code(moved.error()), 1002);
 }
 
+TEST(EndToEnd, ManualMoveThatMissesItsTimeoutStopsTheTable) {
+  RigHarness rig;
+  ASSERT_TRUE(rig.ok()) << rig.failure();
+  const auto began = steady_clock::now();
+  // 90 deg at 5 deg/s takes 19 s; the move is given 1 s.
+  auto moved = rig.api().call("table.move",
+                              {{"axes", {{"inner", 90}, {"middle", 0}, {"outer", 0}}},
+                               {"speed_dps", 5},
+                               {"accel_dps2", 5},
+                               {"timeout_s", 1}},
+                              seconds(30));
+  ASSERT_FALSE(moved.ok());
+  EXPECT_EQ(rig::api::rpc_code(moved.error()), 1003) << moved.error().message();
+  EXPECT_NE(moved.error().message().find("did not reach its position within 1.0 s (table stopped)"),
+            std::string::npos)
+      << moved.error().message();
+  EXPECT_LT(steady_clock::now() - began, seconds(10));
+  EXPECT_TRUE(rig.wait_table_stopped(seconds(5))) << "the table was left moving";
+  auto state = rig.sim({{"cmd", "state"}});
+  EXPECT_LT(std::abs(state["table"]["axes"][0].value("position_deg", 99.0)), 20.0) << state.dump();
+  EXPECT_EQ(state["table"].value("stop_reason", ""), "stop coil") << state.dump();
+}
+
 TEST(EndToEnd, CanLostDuringACaptureStopsTheRun) {
   RigHarness rig;
   ASSERT_TRUE(rig.ok()) << rig.failure();
