@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "drivers/can/candump_log.hpp"
+#include "drivers/ins/canopen_codec.hpp"
 #include "drivers/ins/sample_assembler.hpp"
 #include "rig/math/capture_stats.hpp"
 #include "rig/math/methods.hpp"
@@ -58,6 +59,16 @@ struct Sample {
   Eigen::Quaterniond attitude;
 };
 
+// Samples the assembler found lost (dropped, or missing by the counter) at one frame's time.
+struct Loss {
+  long long time_us;
+  std::uint64_t samples;
+};
+
+long long micros(std::chrono::system_clock::time_point t) {
+  return std::chrono::duration_cast<std::chrono::microseconds>(t.time_since_epoch()).count();
+}
+
 int replay(const fs::path& session) {
   auto fail = [](const std::string& m) {
     std::cerr << "rigctl replay: " << m << '\n';
@@ -96,20 +107,23 @@ int replay(const fs::path& session) {
   // The attitude stream, decoded as the driver decodes it.
   ins::SampleAssembler assembler(static_cast<std::uint8_t>(node_id));
   std::vector<Sample> samples;
+  std::vector<Loss> losses;
   can::CandumpReader reader(session / "can.log");
   std::size_t frames = 0;
+  auto lost_so_far = [&] {
+    return assembler.counters().dropped + assembler.counters().counter_gaps;
+  };
   while (auto entry = reader.next()) {
     if (!*entry) return fail(entry->error().message());
     ++frames;
     const auto& e = **entry;
-    if (e.frame.id == 0x700u + static_cast<unsigned>(node_id) && e.frame.len == 1 &&
-        e.frame.data[0] == 0)
-      assembler.reset();  // boot-up: the INS restarted its stream
-    if (auto s = assembler.feed(e.frame, e.time))
-      samples.push_back(
-          {std::chrono::duration_cast<std::chrono::microseconds>(s->time.time_since_epoch())
-               .count(),
-           s->attitude});
+    if (e.frame.id == ins::canopen::heartbeat_base + static_cast<unsigned>(node_id))
+      if (auto hb = ins::canopen::decode_heartbeat(e.frame); hb && hb->boot_up())
+        assembler.reset();  // the INS restarted its stream
+    const auto before = lost_so_far();
+    if (auto s = assembler.feed(e.frame, e.time)) samples.push_back({micros(s->time), s->attitude});
+    if (const auto after = lost_so_far(); after > before)
+      losses.push_back({micros(e.time), after - before});
   }
 
   std::map<std::string, procedure::CaptureResult> captures;
@@ -131,6 +145,15 @@ int replay(const fs::path& session) {
     if (stats->count != c->samples)
       differences.push_back("capture " + c->name + ": recorded " + std::to_string(c->samples) +
                             " samples, can.log has " + std::to_string(stats->count));
+    // Losses the INS driver counted between the capture's start and end (times to the
+    // millisecond, so the end is taken 1 ms late).
+    std::uint64_t lost = 0;
+    for (const auto& l : losses)
+      if (l.time_us >= micros(c->started) && l.time_us < micros(c->finished) + 1000)
+        lost += l.samples;
+    if (lost != c->lost)
+      differences.push_back("capture " + c->name + ": recorded " + std::to_string(c->lost) +
+                            " lost samples, can.log shows " + std::to_string(lost));
     c->mean = stats->mean;
     c->spread_deg = stats->max_deviation_deg;
     c->std_deg = stats->std_deg;
@@ -148,7 +171,8 @@ int replay(const fs::path& session) {
            again->contains(key) ? (*again)[key] : json(), key, differences);
 
   std::cout << "replay: " << captures.size() << " captures from can.log (" << frames
-            << " frames), recomputed methods, comparison, verify\n";
+            << " frames; samples and lost samples per capture), recomputed methods, comparison, "
+               "verify\n";
   if (differences.empty()) {
     std::cout << "identical to result.json within 1e-9\n";
     return 0;

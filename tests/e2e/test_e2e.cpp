@@ -141,6 +141,68 @@ TEST(EndToEnd, FullCalibrationRecoversTheTruthAndVerifiesAfterRepower) {
   EXPECT_EQ(WEXITSTATUS(tampered), 1);
 }
 
+// rigctl replay's output and exit code.
+std::pair<int, std::string> replay(const fs::path& session) {
+  const fs::path out = session.parent_path() / (session.filename().string() + ".replay.txt");
+  int rc = std::system(
+      (std::string(RIGCTL_BIN) + " replay " + session.string() + " >" + out.string()).c_str());
+  std::ifstream in(out);
+  return {WEXITSTATUS(rc), std::string((std::istreambuf_iterator<char>(in)), {})};
+}
+
+TEST(EndToEnd, ReplayRecountsTheSamplesLostInACapture) {
+  RigHarness rig;
+  ASSERT_TRUE(rig.ok()) << rig.failure();
+  start(rig, "name: e2e-lost\n" + kSetup + R"(main:
+  - wait_ins: {until: aligned, timeout_s: 120}
+  - capture: {name: c0, duration_s: 3, max_lost_fraction: 0.1}
+)");
+  ASSERT_TRUE(rig.wait_progress("capture c0", seconds(120)));
+  // Frame 1 (0x290) of three samples never reaches rigd, nor its can.log.
+  ASSERT_FALSE(rig.sim({{"cmd", "can.drop"}, {"next", 3}, {"id_min", 0x290}, {"id_max", 0x290}})
+                   .contains("error"));
+  auto end = rig.wait_procedure_end(seconds(60));
+  ASSERT_TRUE(end.has_value());
+  ASSERT_EQ(end->value("outcome", ""), "pass") << end->dump();
+  const fs::path session = end->value("path", "");
+  auto result = read_json(session / "result.json");
+  const json& recorded = result["captures"][0];
+  ASSERT_GE(recorded.value("lost", 0), 3) << recorded.dump();
+
+  auto [rc, out] = replay(session);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("identical"), std::string::npos) << out;
+
+  // One more sample lost in the middle of the capture: replay tells.
+  auto capture = rig::procedure::capture_from_json(recorded);
+  ASSERT_TRUE(capture.ok()) << capture.error().message();
+  const auto middle = capture->started + (capture->finished - capture->started) / 2;
+  const double middle_s = duration<double>(middle.time_since_epoch()).count();
+  fs::path copy = rig.dir() / "one-more-lost";
+  fs::copy(session, copy, fs::copy_options::recursive);
+  {
+    std::ifstream in(copy / "can.log");
+    std::string line, text;
+    bool removed = false;
+    while (std::getline(in, line)) {
+      if (!removed && line.find(" 190#") != std::string::npos &&
+          std::stod(line.substr(1)) >= middle_s) {
+        removed = true;
+        continue;
+      }
+      text += line + "\n";
+    }
+    ASSERT_TRUE(removed);
+    std::ofstream(copy / "can.log") << text;
+  }
+  auto [rc2, out2] = replay(copy);
+  EXPECT_EQ(rc2, 1) << out2;
+  EXPECT_NE(out2.find("capture c0: recorded " + std::to_string(recorded.value("lost", 0)) +
+                      " lost samples, can.log shows"),
+            std::string::npos)
+      << out2;
+}
+
 TEST(EndToEnd, VerificationFailsWhenTheUploadIsSkipped) {
   RigHarness rig;
   ASSERT_TRUE(rig.ok()) << rig.failure();
