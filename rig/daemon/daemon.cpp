@@ -52,6 +52,7 @@ Daemon::~Daemon() {
     abort_requested_ = true;
     run_->thread.join();
   }
+  if (restore_thread_.joinable()) restore_thread_.join();
 }
 
 procedure::RigLimits Daemon::rig_limits() const {
@@ -813,6 +814,20 @@ void Daemon::shutdown(std::string reason, std::function<void()> done) {
   if (run_) {
     run_->on_finished.push_back(close_all);
     abort_procedure(reason);
+  } else if (restoring_) {
+    // An ins.restore is writing the INS's memory or re-powering it: let it end whole (it is
+    // bounded by its calls' deadlines) rather than leave the INS half restored or unpowered.
+    event("shutdown", "waiting for the ins.restore in progress to finish");
+    auto timer = std::make_shared<boost::asio::steady_timer>(io_);
+    auto wait = std::make_shared<std::function<void()>>();
+    *wait = [this, timer, weak = std::weak_ptr(wait), close_all] {
+      if (!restoring_) return close_all();
+      timer->expires_after(std::chrono::milliseconds(50));
+      timer->async_wait([self = weak.lock()](const boost::system::error_code& ec) {
+        if (!ec && self) (*self)();
+      });
+    };
+    (*wait)();
   } else {
     close_all();
   }

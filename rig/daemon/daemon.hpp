@@ -157,6 +157,7 @@ class Daemon {
   std::string abort_reason_;
   std::atomic<bool> safety_stopped_{false};
   std::atomic<bool> restoring_{false};  ///< an ins.restore is writing, storing, re-powering
+  std::thread restore_thread_;          ///< the last ins.restore's (joined before the next)
   std::string safety_stop_reason_;
   nlohmann::json last_run_ = nullptr;  ///< procedure.status after a run ended
 

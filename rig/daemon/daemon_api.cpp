@@ -250,8 +250,10 @@ void Daemon::register_api() {
     set.enabled = previous->value("enabled", false);
     if (restoring_.exchange(true))
       return reply.fail(Error(Errc::busy, "another ins.restore is in progress"));
+    if (restore_thread_.joinable()) restore_thread_.join();  // the previous one, finished
     // All-or-nothing, like the upload: write, read back, store, re-power, read active and CRC.
-    std::thread([this, set, reply]() mutable {
+    // On its own thread (the calls wait on the loop); a shutdown waits for it to finish.
+    restore_thread_ = std::thread([this, set, reply]() mutable {
       auto restored = [this, &set]() -> Result<json> {
         DaemonRigOps ops(*this);
         if (auto r = ops.write_misalignment(set); !r) return r.error();
@@ -276,7 +278,7 @@ void Daemon::register_api() {
       restoring_ = false;  // before the reply: a script may run a procedure right after it
       if (!restored) return reply.fail(restored.error().context("restoring the INS parameters"));
       reply.result(*restored);
-    }).detach();
+    });
   });
 
   manual("capture", [this](const json& p, const ClientInfo&, Reply reply) {

@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include "rig/api/rpc.hpp"
 #include "rig/daemon/config.hpp"
@@ -353,6 +354,24 @@ TEST(EndToEnd, InsRestorePutsBackTheSetARunReplaced) {
   EXPECT_EQ((*params)["active_crc"], (*params)["stored_crc"]) << params->dump();
   auto truth = rig.sim({{"cmd", "truth"}});
   EXPECT_TRUE(truth["ins"].value("stored_set_valid", false)) << truth.dump();
+
+  // SIGTERM while a restore re-powers the INS: rigd lets it finish whole, answers, then exits.
+  std::optional<rig::Result<json>> again;
+  std::thread restoring([&] {
+    again = rig.api().call("ins.restore", {{"session", session}}, seconds(60));
+  });
+  auto deadline = steady_clock::now() + seconds(20);
+  bool off = false;
+  while (!off && steady_clock::now() < deadline) {
+    off = !rig.sim({{"cmd", "state"}})["relay"].value("coil", true);
+    std::this_thread::sleep_for(milliseconds(5));
+  }
+  EXPECT_TRUE(off) << "the restore never switched the INS off";
+  EXPECT_EQ(rig.stop_rigd(SIGTERM), 0);
+  restoring.join();
+  ASSERT_TRUE(again.has_value());
+  EXPECT_TRUE(again->ok()) << again->error().message();
+  EXPECT_TRUE(rig.sim({{"cmd", "truth"}})["ins"].value("stored_set_valid", false));
 }
 
 TEST(EndToEnd, SigtermMidProcedureAbortsAndCompletesTheSession) {
