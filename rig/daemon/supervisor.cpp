@@ -342,11 +342,13 @@ std::string Supervisor::motion_refusal() const {
 void Supervisor::enable_drives(bool on, std::function<void(Result<void>)> done) {
   auto* t = table_.get();
   std::weak_ptr<bool> alive = alive_;
+  auto seen = std::make_shared<std::optional<TableStatus>>();
   worker_->run(
-      [t, on]() -> Result<void> {
+      [t, on, seen]() -> Result<void> {
         if (on) {
           auto s = t->read_status();
           if (!s) return s.error();
+          *seen = *s;
           if (!s->estop_ok) return unsafe("emergency stop is pressed: release it first");
           if (!s->interlock_closed) return unsafe("interlock open: close the enclosure door");
           if (!s->remote)
@@ -354,8 +356,9 @@ void Supervisor::enable_drives(bool on, std::function<void(Result<void>)> done) 
         }
         return t->enable_drives(on);
       },
-      [alive, done = std::move(done)](Result<void> r) {
+      [this, alive, seen, done = std::move(done)](Result<void> r) {
         if (alive.expired()) return;
+        if (*seen) on_status(std::move(**seen));
         done(std::move(r));
       });
 }
@@ -374,10 +377,12 @@ void Supervisor::move_axes(const math::AxisAngles& target, table::MoveProfile pr
   auto* t = table_.get();
   auto limits = options_.limits;
   std::weak_ptr<bool> alive = alive_;
+  auto seen = std::make_shared<std::optional<TableStatus>>();
   worker_->run(
-      [t, commands, profile, limits]() -> Result<void> {
+      [t, commands, profile, limits, seen]() -> Result<void> {
         auto s = t->read_status();
         if (!s) return s.error().context("reading the table status before the move");
+        *seen = *s;
         for (auto [axis, deg] : commands)
           if (auto r = check_move(*s, limits, axis, deg, profile); !r) return r;
         for (auto [axis, deg] : commands)
@@ -388,8 +393,11 @@ void Supervisor::move_axes(const math::AxisAngles& target, table::MoveProfile pr
           }
         return ok();
       },
-      [this, alive, commands, wait_timeout, done = std::move(done)](Result<void> r) mutable {
+      [this, alive, seen, commands, wait_timeout, done = std::move(done)](Result<void> r) mutable {
         if (alive.expired()) return;
+        // The status the command read is news for the supervisor too: a fault it found is acted
+        // on now (controlled stop, reason recorded), not at the next poll.
+        if (*seen) on_status(std::move(**seen));
         if (!r) {
           if (r.error() == Errc::unsafe) emit(SupervisorEvent::Kind::refused, r.error().message());
           done(std::move(r));
@@ -431,15 +439,18 @@ void Supervisor::set_rate(Axis axis, double rate_dps, double accel_dps2,
   auto* t = table_.get();
   auto limits = options_.limits;
   std::weak_ptr<bool> alive = alive_;
+  auto seen = std::make_shared<std::optional<TableStatus>>();
   worker_->run(
-      [t, axis, rate_dps, accel_dps2, limits]() -> Result<void> {
+      [t, axis, rate_dps, accel_dps2, limits, seen]() -> Result<void> {
         auto s = t->read_status();
         if (!s) return s.error();
+        *seen = *s;
         if (auto r = check_rate(*s, limits, axis, rate_dps, accel_dps2); !r) return r;
         return t->set_rate(axis, rate_dps, accel_dps2);
       },
-      [this, alive, done = std::move(done)](Result<void> r) {
+      [this, alive, seen, done = std::move(done)](Result<void> r) {
         if (alive.expired()) return;
+        if (*seen) on_status(std::move(**seen));
         if (!r && r.error() == Errc::unsafe)
           emit(SupervisorEvent::Kind::refused, r.error().message());
         done(std::move(r));

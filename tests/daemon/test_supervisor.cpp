@@ -39,7 +39,7 @@ class SupervisorTest : public ::testing::Test {
     Supervisor::Options o;
     o.watchdog = milliseconds(500);
     o.heartbeat = milliseconds(100);
-    o.poll = milliseconds(50);
+    o.poll = poll_;
     o.limits = limits_;
     sup_ = std::make_unique<Supervisor>(
         io_.get_executor(), std::make_unique<rig::table::ModbusRateTable>(*profile, ep), o);
@@ -86,7 +86,17 @@ class SupervisorTest : public ::testing::Test {
   rig::sim::SimTable table_{rig::sim::SimTableConfig{}};
   std::unique_ptr<rig::sim::ModbusSimServer> server_;
   LimitsConfig limits_;
+  milliseconds poll_{50};
   std::unique_ptr<Supervisor> sup_;
+};
+
+// The status poll is too slow to matter here: only the commands' own status reads see the table.
+class SupervisorSlowPollTest : public SupervisorTest {
+ protected:
+  void SetUp() override {
+    poll_ = seconds(60);
+    SupervisorTest::SetUp();
+  }
 };
 
 TEST_F(SupervisorTest, ArmsTheWatchdogAndKeepsItFed) {
@@ -148,6 +158,19 @@ TEST_F(SupervisorTest, FaultDuringAMoveStopsItAndRecordsWhy) {
   ASSERT_TRUE(wait([&](auto d) { sup_->fault_reset(d); }).ok());
   ASSERT_TRUE(wait([&](auto d) { sup_->enable_drives(true, d); }).ok());
   EXPECT_TRUE(move({0, 0, 0}).ok());
+}
+
+TEST_F(SupervisorSlowPollTest, AFaultARefusedMoveFoundIsActedOnAtOnce) {
+  ASSERT_TRUE(wait([&](auto d) { sup_->enable_drives(true, d); }).ok());
+  const auto stops = sup_->stop_count();
+  table_.latch_fault(0, rig::table::FaultCode::drive_fault);
+  EXPECT_NE(refusal(move({10, 0, 0})).find("fault latched"), std::string::npos);
+  // Before any poll: the supervisor knows, stopped the table and recorded why.
+  EXPECT_NE(sup_->motion_refusal().find("fault latched"), std::string::npos)
+      << sup_->motion_refusal();
+  EXPECT_GT(sup_->stop_count(), stops);
+  EXPECT_NE(sup_->last_stop_reason().find("inner axis: drive fault"), std::string::npos)
+      << sup_->last_stop_reason();
 }
 
 TEST_F(SupervisorTest, TripStopsAMoveWithTheReason) {
