@@ -145,12 +145,15 @@ int replay(const fs::path& session) {
     if (stats->count != c->samples)
       differences.push_back("capture " + c->name + ": recorded " + std::to_string(c->samples) +
                             " samples, can.log has " + std::to_string(stats->count));
-    // Losses the INS driver counted between the capture's start and end (times to the
-    // millisecond, so the end is taken 1 ms late).
+    // Losses the INS driver counted between the capture's start and end: frames read after the
+    // start's counter snapshot carry a later time, frames read before its end an earlier one.
+    // (Sessions without the microsecond bounds: result.json's millisecond times, end + 1 ms.)
+    const auto& w = window["window"];
+    const long long from = w.value("started_us", micros(c->started));
+    const long long to = w.value("finished_us", micros(c->finished) + 999);
     std::uint64_t lost = 0;
     for (const auto& l : losses)
-      if (l.time_us >= micros(c->started) && l.time_us < micros(c->finished) + 1000)
-        lost += l.samples;
+      if (l.time_us >= from && l.time_us <= to) lost += l.samples;
     if (lost != c->lost)
       differences.push_back("capture " + c->name + ": recorded " + std::to_string(c->lost) +
                             " lost samples, can.log shows " + std::to_string(lost));

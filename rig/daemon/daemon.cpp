@@ -540,7 +540,9 @@ void Daemon::capture(const procedure::CaptureOptions& options,
       j["window"] = {{"started", iso_time(c.started)},
                      {"finished", iso_time(c.finished)},
                      {"first_sample_us", us(r->first_sample)},
-                     {"last_sample_us", us(r->last_sample)}};
+                     {"last_sample_us", us(r->last_sample)},
+                     {"started_us", us(c.started)},
+                     {"finished_us", us(c.finished)}};
       if (auto w = session->write_json("captures/" + options.name + ".json", j); !w) {
         done(w.error().context("writing the capture to the session"));
         return;
