@@ -122,6 +122,10 @@ void Capture::abort(const std::string& reason) {
   if (done_) fail(Error(Errc::aborted, "capture " + options_.name + " aborted: " + reason), false);
 }
 
+void Capture::safety_stop(const std::string& reason) {
+  if (done_) fail(Error(Errc::unsafe, reason), false);
+}
+
 void Capture::fail(Error error, bool trip) {
   end_timer_.cancel();
   stale_timer_.cancel();

@@ -75,8 +75,11 @@ class Capture : public std::enable_shared_from_this<Capture> {
   void start(std::function<void(Result<Outcome>)> done);
   void add(const ins::AttitudeSample& sample);
   void ins_event(const ins::InsEvent& event);
-  /// Ends the capture early with `Errc::aborted` + reason.
+  /// Ends the capture early with `Errc::aborted` + reason (the operator's abort, SIGTERM).
   void abort(const std::string& reason);
+  /// Ends the capture early with `Errc::unsafe` and the supervisor's reason (as its refusals
+  /// read): the supervisor stopped the table.
+  void safety_stop(const std::string& reason);
   bool finished() const { return !done_; }
 
   std::function<void(const std::string&)> on_trip;

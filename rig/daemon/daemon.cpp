@@ -151,7 +151,7 @@ Result<void> Daemon::start() {
       safety_stopped_ = true;
       // The run's step returns at once with this reason; the measurement it waited for ends
       // here too, so that nothing more is written to the session after the run has finished.
-      if (capture_) capture_->abort(e.message);
+      if (capture_) capture_->safety_stop(e.message);
     }
     const char* kind = "supervisor";
     if (e.kind == SupervisorEvent::Kind::stop) kind = "supervisor_stop";

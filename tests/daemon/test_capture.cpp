@@ -11,6 +11,7 @@
 namespace {
 
 using namespace std::chrono;
+using rig::Errc;
 using rig::daemon::Capture;
 
 // Only the parts a capture reads: the counters.
@@ -122,6 +123,28 @@ TEST_F(CaptureTest, FrozenAttitudeFailsAndStopsTheTable) {
   EXPECT_NE(r->error().message().find("attitude frozen"), std::string::npos)
       << r->error().message();
   ASSERT_EQ(trips_.size(), 1u);
+}
+
+// A safety stop ends the capture as the supervisor's error (the run ends "error"), an abort as
+// the operator's (the run ends "aborted"); neither trips the supervisor again.
+TEST_F(CaptureTest, SafetyStopIsUnsafeAndAbortIsAborted) {
+  for (bool safety : {true, false}) {
+    rig::procedure::CaptureOptions o{.name = "c", .duration = seconds(5)};
+    auto cap = std::make_shared<Capture>(io_.get_executor(), ins_, nullptr, o);
+    cap->on_trip = [&](const std::string& why) { trips_.push_back(why); };
+    std::optional<rig::Result<Capture::Outcome>> out;
+    cap->start([&](rig::Result<Capture::Outcome> r) { out = std::move(r); });
+    cap->add(sample(0));
+    if (safety)
+      cap->safety_stop("interlock open: close the enclosure door");
+    else
+      cap->abort("procedure.abort by client 2");
+    ASSERT_TRUE(out && !out->ok());
+    EXPECT_EQ(out->error(), safety ? Errc::unsafe : Errc::aborted) << out->error().message();
+    EXPECT_EQ(out->error().message(), safety ? "interlock open: close the enclosure door"
+                                             : "capture c aborted: procedure.abort by client 2");
+  }
+  EXPECT_TRUE(trips_.empty());
 }
 
 TEST(FrozenWatch, CountsOnlyExactRepeatsAndCanBeTurnedOff) {
