@@ -1,7 +1,7 @@
 // The fault matrix: every fault rig-sim can inject, at every phase of a run where it can happen,
 // against rigd and rig-sim as child processes. Each cell checks that the table was commanded to a
 // controlled stop within 100 ms of the detection rigd recorded (measured by the simulator), that
-// the run ended aborted/error (fail for an upload) with a reason naming the fault, that the
+// the run ended error (fail for an upload) with a reason naming the fault, that the
 // session is complete, and that the INS holds the old parameter set or the new one, never a mix.
 // Each cell writes its measurements to RIG_FAULTS_RESULTS/<fault>-<phase>.json (fault-matrix-table
 // prints them).
@@ -382,8 +382,9 @@ TEST_P(FaultMatrix, Cell) {
   cell["outcome"] = outcome;
   cell["reason"] = reason;
   const bool upload = phase == Phase::uploading || phase == Phase::power_cycling;
-  EXPECT_TRUE(outcome == "aborted" || outcome == "error" || (upload && outcome == "fail"))
-      << end->dump();
+  // "error", never "aborted": that outcome is the operator's (procedure.abort, SIGTERM), and no
+  // cell aborts; a fault made to look like an abort would hide what happened.
+  EXPECT_TRUE(outcome == "error" || (upload && outcome == "fail")) << end->dump();
   bool named = false;
   for (const auto& w : reason_words(fault, phase))
     named = named || lower(reason).find(w) != std::string::npos;
