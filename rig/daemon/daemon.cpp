@@ -50,6 +50,7 @@ Daemon::Daemon(boost::asio::io_context& io, RigConfig config)
 Daemon::~Daemon() {
   if (run_ && run_->thread.joinable()) {
     abort_requested_ = true;
+    wake_run();
     run_->thread.join();
   }
   if (restore_thread_.joinable()) restore_thread_.join();
@@ -149,6 +150,7 @@ Result<void> Daemon::start() {
         (e.kind == SupervisorEvent::Kind::fault || e.kind == SupervisorEvent::Kind::link_lost)) {
       safety_stop_reason_ = e.message;
       safety_stopped_ = true;
+      wake_run();
       // The run's step returns at once with this reason; the measurement it waited for ends
       // here too, so that nothing more is written to the session after the run has finished.
       if (capture_) capture_->safety_stop(e.message);
@@ -767,11 +769,17 @@ void Daemon::on_run_finished(procedure::RunRecord record) {
     c();
 }
 
+void Daemon::wake_run() {
+  { const std::lock_guard lock(run_wait_->mutex); }  // a waiter is checking or asleep, not between
+  run_wait_->woken.notify_all();
+}
+
 void Daemon::abort_procedure(std::string reason) {
   if (!run_) return;
   if (!abort_requested_) {
     abort_reason_ = reason;
     abort_requested_ = true;
+    wake_run();
   }
   event("abort", "procedure " + run_->procedure.name + " aborted: " + reason);
   if (capture_) capture_->abort(reason);

@@ -20,6 +20,7 @@
 #include <atomic>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/steady_timer.hpp>
+#include <condition_variable>
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -108,6 +109,14 @@ class Daemon {
   /// steps then fail with `safety_stop_reason()`, parked or not. Set before it turns true.
   bool safety_stopped() const { return safety_stopped_.load(); }
   std::string safety_stop_reason() const { return safety_stop_reason_; }
+  /// What the run's thread sleeps on while it waits for an operation (DaemonRigOps::call): it
+  /// is woken by the answer, an abort or a safety stop, not by polling. Shared, because an
+  /// answer may still come while the daemon's devices are being destroyed.
+  struct RunWait {
+    std::mutex mutex;
+    std::condition_variable woken;
+  };
+  std::shared_ptr<RunWait> run_wait() const { return run_wait_; }
   void progress(const procedure::Progress& progress);
 
  private:
@@ -156,6 +165,8 @@ class Daemon {
   std::atomic<bool> abort_requested_{false};
   std::string abort_reason_;
   std::atomic<bool> safety_stopped_{false};
+  std::shared_ptr<RunWait> run_wait_ = std::make_shared<RunWait>();
+  void wake_run();                      ///< after abort_requested_ or safety_stopped_ turned true
   std::atomic<bool> restoring_{false};  ///< an ins.restore is writing, storing, re-powering
   std::thread restore_thread_;          ///< the last ins.restore's (joined before the next)
   std::string safety_stop_reason_;

@@ -1,7 +1,8 @@
 #include <fmt/format.h>
 
 #include <boost/asio/post.hpp>
-#include <future>
+#include <mutex>
+#include <optional>
 
 #include "rig/daemon/daemon.hpp"
 #include "rig/math/attitude.hpp"
@@ -13,33 +14,43 @@ using procedure::Seconds;
 template <class T>
 Result<T> DaemonRigOps::call(std::function<void(Done<T>)> start, Seconds deadline, bool abortable,
                              bool safety_gated) {
-  auto promise = std::make_shared<std::promise<Result<T>>>();
-  auto once = std::make_shared<std::atomic<bool>>(false);
-  auto future = promise->get_future();
-  boost::asio::post(daemon_.io(), [start = std::move(start), promise, once] {
-    start([promise, once](Result<T> r) {
-      if (!once->exchange(true)) promise->set_value(std::move(r));
+  // The answer is handed over under the daemon's run-wait mutex, which an abort or a safety
+  // stop also takes before waking this thread: it sleeps until one of them, never polls.
+  auto answer = std::make_shared<std::optional<Result<T>>>();
+  auto wait = daemon_.run_wait();
+  boost::asio::post(daemon_.io(), [start = std::move(start), answer, wait] {
+    start([answer, wait](Result<T> r) {
+      {
+        const std::lock_guard lock(wait->mutex);
+        if (*answer) return;  // answered once already
+        answer->emplace(std::move(r));
+      }
+      wait->woken.notify_all();
     });
   });
   using clock = std::chrono::steady_clock;
   auto limit = clock::now() + std::chrono::duration_cast<clock::duration>(deadline) +
                std::chrono::seconds(5);
   std::optional<clock::time_point> aborted_at;
+  std::unique_lock lock(wait->mutex);
   for (;;) {
-    if (future.wait_for(std::chrono::milliseconds(20)) == std::future_status::ready)
-      return future.get();
+    if (*answer) return std::move(**answer);
     auto now = clock::now();
     if (safety_gated && daemon_.safety_stopped())
       return Error(Errc::unsafe, daemon_.safety_stop_reason());
+    auto wake_at = limit;
     if (abortable && daemon_.abort_requested()) {
       // Give the loop a moment to end the operation with its own reason (the supervisor's).
       if (!aborted_at) aborted_at = now;
       if (now - *aborted_at > std::chrono::seconds(2))
         return Error(Errc::aborted, daemon_.abort_reason());
+      wake_at =
+          std::min(wake_at, *aborted_at + std::chrono::seconds(2) + std::chrono::milliseconds(1));
     }
     if (now > limit)
       return Error(Errc::timeout, fmt::format("the daemon did not answer within {:.0f} s",
                                               std::chrono::duration<double>(deadline).count() + 5));
+    wait->woken.wait_until(lock, wake_at);
   }
 }
 
