@@ -253,7 +253,9 @@ int main(int argc, char** argv) {
     if (due <= sent) {
       const auto next_due = t0 + std::chrono::duration_cast<Clock::duration>(
                                      std::chrono::duration<double>(double(sent) / sample_rate));
-      std::this_thread::sleep_until(std::min(next_due, now + std::chrono::milliseconds(1)));
+      // Until the next sample is due, like an INS (at 100 Hz the sender wakes 100 times a
+      // second, not 1000: its wake-ups share the two cores with the receivers measured).
+      std::this_thread::sleep_until(next_due);
       continue;
     }
     batch.clear();
@@ -286,8 +288,9 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "rig-bench-blaster: cannot write %s\n", times_path.c_str());
       return 1;
     }
-    for (std::size_t i = 0; i < sent_at.size(); ++i)
-      std::fprintf(out, "%zu %lld\n", i, static_cast<long long>(sent_at[i]));
+    for (std::size_t i = 0; i < sent_at.size(); ++i)  // the index the sample's roll carries
+      std::fprintf(out, "%llu %lld\n", static_cast<unsigned long long>(first_index + i),
+                   static_cast<long long>(sent_at[i]));
     std::fclose(out);
   }
   std::printf(

@@ -375,31 +375,69 @@ class Bench:
         got = self.finish(rx, 25)
         return {"cpu_pct": cpu, "samples": got["samples"] if got else 0}
 
+    def stream_floor(self, port, seconds, window):
+        """The wake-up floor: rig-bench-floor only recv()s the same 100 Hz stream; its CPU is
+        what being woken once per sample costs on this machine, for any receiver."""
+        rx = self.spawn([os.path.join(self.bin, "rig-bench-floor"), "--port", str(port)],
+                        "rx-floor.err")
+        if not wait_line(rx, "ready", 15):
+            stop(rx)
+            raise RuntimeError("the floor receiver did not join the bus")
+        time.sleep(0.2)
+        bl = self.blaster(port, 400, seconds)
+        cpu = self.cpu_window(rx.pid, window)
+        sent = self.finish(bl, seconds + 20) or {}
+        time.sleep(0.2)  # the last frames through rig-sim
+        stop(rx)
+        rx.reader.join(5)
+        got = last_json("".join(rx.lines)) or {}
+        span = (sent["t_last_ns"] - sent["t_first_ns"]) / 1e9 if sent.get("t_last_ns") else None
+        return {"cpu_pct": cpu, "reads": got.get("reads"), "bytes": got.get("bytes"),
+                "reads_per_s": got["reads"] / span if got.get("reads") and span else None}
+
+    def stream_rounds(self, port, seconds, window, rounds):
+        """The three 100 Hz receivers in turn, `rounds` times, each combined by `median_round`."""
+        runs = {"lib": [], "py": [], "floor": []}
+        for _ in range(rounds):
+            runs["lib"].append(self.stream_cpp(port, seconds, window))
+            runs["py"].append(self.stream_py(port, seconds, window))
+            runs["floor"].append(self.stream_floor(port, seconds, window))
+        return {key: median_round(rs) for key, rs in runs.items()}
+
     def stream_rigd(self, rigd, port, seconds, window):
-        times_tx = self.path("rigd-tx-times")
-        sub = Rpc(rigd["socket"])
-        sub.call("subscribe", {"streams": ["attitude"]})
-        bl = self.blaster(port, 400, seconds, times=times_tx)
-        cpu_start = time.monotonic()
-        t0 = cpu_ns(rigd["proc"].pid)
-        received = {}
-        deadline = time.monotonic() + seconds + 5
-        cpu = None
+        """rigd streaming 100 Hz and recording it (a session of bench/procedures/record.yaml:
+        can.log and the capture CSV) with one subscriber of the attitude stream
+        (rig-bench-subscriber, C++: the figure is rigd's, not an interpreter's scheduling):
+        latency from the blaster's write to the subscriber parsing the notification, and rigd's
+        CPU meanwhile (the window lies inside the capture)."""
+        times_tx, times_rx = self.path("rigd-tx-times"), self.path("rigd-rx-times")
+        n = int(100 * seconds)
+        sub = self.spawn([os.path.join(self.bin, "rig-bench-subscriber"), "--socket",
+                          rigd["socket"], "--times", times_rx, "--expect", str(n), "--max-s",
+                          str(seconds + 20)], "subscriber.err")
+        if not wait_line(sub, "ready", 15):
+            stop(sub)
+            raise RuntimeError("rig-bench-subscriber did not subscribe to rigd")
+        bl = self.blaster(port, 400, seconds, times=times_tx, first_index=self.rigd_next_index)
+        c = Rpc(rigd["socket"])
+        c.call("procedure.run", {"path": os.path.join(HERE, "procedures/record.yaml"),
+                                 "set": {"duration_s": window + 1.5}})
+        cpu = self.cpu_window(rigd["proc"].pid, window)
+        sent = self.finish(bl, seconds + 20)
+        if sent:
+            self.rigd_next_index += sent["samples"]
+        status = {}
+        deadline = time.monotonic() + 20
         while time.monotonic() < deadline:
-            for now, note in sub.notifications(0.05):
-                if note.get("method") == "attitude":
-                    received[int(round(note["params"]["roll"] * 1e6))] = now
-            if cpu is None and time.monotonic() - cpu_start >= window + 1:
-                cpu = 100.0 * (cpu_ns(rigd["proc"].pid) - t0) / 1e9 / (
-                    time.monotonic() - cpu_start)
-            if bl.poll() is not None and len(received) >= 100 * seconds:
+            status = c.call("procedure.status")
+            if not status.get("running"):
                 break
-        self.finish(bl, 5)
-        sub.close()
-        sent = read_times(times_tx)
-        lat = [(received[i] - t) / 1e6 for i, t in sent.items() if i in received]
-        return {"cpu_pct": cpu, "latency": summarize_latency(lat, len(sent)),
-                "samples": len(received)}
+            time.sleep(0.1)
+        c.close()
+        got = self.finish(sub, 25) or {}
+        return {"cpu_pct": cpu, "latency": match_latency(times_tx, times_rx),
+                "samples": got.get("notifications", 0), "dropped": got.get("dropped"),
+                "recording": status.get("outcome")}
 
     def cpu_window(self, pid, window):
         time.sleep(1.0)  # past start-up
@@ -561,6 +599,25 @@ def summarize_latency(lat_ms, sent):
             "max_ms": max(lat_ms), "matched": len(lat_ms), "sent": sent}
 
 
+def median_round(rounds):
+    """One figure from repeated 100 Hz rounds: the median CPU and the latency of the round with
+    the median p99. On this kind of machine a 7 s window moves by a third between runs, and for
+    seconds at a time the same wake-ups cost several times the CPU (the host, not the process:
+    the context switches per second stay the same); the median keeps one such stretch from
+    deciding the figure. Every round is kept (cpu_rounds, p99_rounds)."""
+    out = dict(rounds[0])
+    cpus = sorted(x["cpu_pct"] for x in rounds if x.get("cpu_pct") is not None)
+    out["cpu_rounds"] = [x.get("cpu_pct") for x in rounds]
+    out["cpu_pct"] = cpus[len(cpus) // 2] if cpus else None
+    lats = sorted((x["latency"] for x in rounds
+                   if x.get("latency") and x["latency"].get("p99_ms") is not None),
+                  key=lambda lat: lat["p99_ms"])
+    if lats:
+        out["latency"] = lats[len(lats) // 2]
+        out["p99_rounds"] = [(x.get("latency") or {}).get("p99_ms") for x in rounds]
+    return out
+
+
 def match_latency(tx_path, rx_path):
     tx, rx = read_times(tx_path), read_times(rx_path)
     lat = [(rx[i] - t) / 1e6 for i, t in tx.items() if i in rx]
@@ -680,10 +737,12 @@ def build_table(r):
                  if cost else "  CPU per frame ratio python / rig at a common rate",
                  fmt(cr_ing, "{:.1f}x"), "(reported)", ""))
     st = r.get("stream", {})
+    rounds = len(st.get("lib", {}).get("cpu_rounds") or [])
+    median = f", median of {rounds}" if rounds > 1 else ""
     for key, label in (("rigd", "rigd -> API subscriber"), ("lib", "rig libraries")):
         lat = st.get(key, {}).get("latency")
         if lat:
-            rows.append((f"attitude latency p50 / p99, {label} (ms)",
+            rows.append((f"attitude latency p50 / p99, {label}{median} (ms)",
                          f"{fmt(lat['p50_ms'], '{:.3f}')} / {fmt(lat['p99_ms'], '{:.3f}')}",
                          f"p99 < {T['latency_p99_ms']}",
                          verdict(None if lat["p99_ms"] is None
@@ -713,13 +772,22 @@ def build_table(r):
     else:
         why = (proc or {}).get("reason") or "not measured yet"
         rows.append(("procedure overhead, full calibration", why, "<= 2 %", "n/a"))
-    for key, label in (("rigd", "rigd"), ("lib", "rig libraries"), ("py", "python-can")):
+    for key, label in (("rigd", "rigd recording a session" + median), ("lib", "rig libraries" + median),
+                       ("py", "python-can" + median)):
         cpu = st.get(key, {}).get("cpu_pct")
         if cpu is not None or key in st:
             rows.append((f"idle streaming 100 Hz CPU, {label} (% of a core)", fmt(cpu, "{:.2f}"),
                          "baseline" if key == "py" else f"<= {T['idle_cpu_pct']}",
                          "" if key == "py" else verdict(None if cpu is None
                                                         else cpu <= T["idle_cpu_pct"])))
+    fl = st.get("floor")
+    floor_cpu = fl.get("cpu_pct") if fl else None
+    if fl:
+        wakes = fl.get("reads_per_s")
+        each = (f", {wakes:.0f} wake-ups/s, {1e4 * floor_cpu / wakes:.0f} us each"
+                if wakes and floor_cpu is not None else "")
+        rows.append((f"  wake-up floor: a receiver that only recv()s{median} (% of a core)",
+                     fmt(floor_cpu, "{:.2f}") + each, "(reported)", ""))
     # The same work: the rig libraries and the Python script both stream, decode, record and
     # capture; rigd also polls the table and the relay and feeds the watchdog.
     lib_cpu = st.get("lib", {}).get("cpu_pct")
@@ -728,6 +796,10 @@ def build_table(r):
     cr = py_cpu / lib_cpu if lib_cpu and py_cpu else None
     rows.append(("  CPU ratio python / rig libraries (same work)", fmt(cr, "{:.1f}x"),
                  f">= {T['ratio']:.0f}x", verdict(None if cr is None else cr >= T["ratio"])))
+    best = py_cpu / floor_cpu if floor_cpu and py_cpu else None
+    if best is not None:
+        rows.append(("  CPU ratio python / floor (the most any receiver could reach here)",
+                     fmt(best, "{:.1f}x"), "(reported)", ""))
     crd = py_cpu / rigd_cpu if rigd_cpu and py_cpu else None
     if crd is not None:
         rows.append(("  CPU ratio python / rigd (rigd also polls table and relay)",
@@ -786,9 +858,9 @@ def main():
         log("ingest capacity: each receiver fed as fast as it reads")
         r["capacity"] = {"lib": b.capacity("cpp", 1000000 if quick else 4000000),
                          "py": b.capacity("py", 250000 if quick else 1000000)}
-        log("streaming 100 Hz: latency and CPU")
-        r["stream"]["lib"] = b.stream_cpp(sim["can"], stream_s, window)
-        r["stream"]["py"] = b.stream_py(sim["can"], stream_s, window)
+        rounds = 1 if quick else 3
+        log(f"streaming 100 Hz: latency and CPU ({rounds} rounds of rig, python, floor)")
+        r["stream"].update(b.stream_rounds(sim["can"], stream_s, window, rounds))
         mem_rate = max(4000, min(40000, r["ingest"]["lib"]["max_zero_loss_fps"] or 4000))
         log(f"memory over capture length at {mem_rate:.0f} frames/s")
         r["memory"]["lib"] = b.memory_cpp(sim["can"], mem_rate, 4 if quick else 10, 5)
@@ -800,8 +872,9 @@ def main():
             rigd = b.start_rigd(sim, "rigd")
             log("ingest: rigd")
             r["ingest"]["rigd"] = b.rigd_sweep(rigd, sim["can"], lib_rates, dur)
-            log("streaming 100 Hz through rigd")
-            r["stream"]["rigd"] = b.stream_rigd(rigd, sim["can"], stream_s, window)
+            log(f"streaming 100 Hz through rigd ({rounds} rounds)")
+            r["stream"]["rigd"] = median_round([b.stream_rigd(rigd, sim["can"], stream_s, window)
+                                                for _ in range(rounds)])
             rig_rate = max(4000, min(40000, r["ingest"]["rigd"]["max_zero_loss_fps"] or 4000))
             log(f"rigd memory over capture length at {rig_rate:.0f} frames/s")
             r["memory"]["rigd"] = b.memory_rigd(rigd, sim["can"], rig_rate,
