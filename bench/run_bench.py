@@ -810,7 +810,7 @@ def build_table(r):
                      fmt(best, "{:.1f}x"), "(reported)", ""))
     crd = py_cpu / rigd_cpu if rigd_cpu and py_cpu else None
     if crd is not None:
-        rows.append(("  CPU ratio python / rigd (rigd also polls table and relay)",
+        rows.append(("  CPU ratio python / rigd (rigd also polls, records, serves a subscriber)",
                      fmt(crd, "{:.1f}x"), "(reported)", ""))
     for key, label in (("rigd", "rigd"), ("lib", "rig libraries")):
         m = r.get("memory", {}).get(key)
