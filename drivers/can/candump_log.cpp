@@ -30,7 +30,9 @@ char* put_hex(char* p, std::uint32_t v, int digits) {
   return p + digits;
 }
 
-// Appends the line to `out`, formatted by hand (this runs once per logged frame).
+}  // namespace
+
+// Formatted by hand: this runs once per logged frame.
 void append_candump_line(std::string& out, const Frame& frame, TimePoint time,
                          std::string_view interface) {
   const auto us =
@@ -79,8 +81,6 @@ void append_candump_line(std::string& out, const Frame& frame, TimePoint time,
   }
   out.append(body, static_cast<std::size_t>(p - body));
 }
-
-}  // namespace
 
 std::string format_candump_line(const Frame& frame, TimePoint time, std::string_view interface) {
   std::string out;

@@ -66,6 +66,14 @@ struct CandumpEntry {
 
 /// "(1700000000.000250) vcan0 190#0102" (no newline).
 std::string format_candump_line(const Frame& frame, TimePoint time, std::string_view interface);
+/// The same line appended to `out` (no newline), for a writer that formats every frame into a
+/// buffer it reuses:
+///
+///   line.clear();
+///   rig::can::append_candump_line(line, frame, t, "vcan0");
+///   line += '\n';
+void append_candump_line(std::string& out, const Frame& frame, TimePoint time,
+                         std::string_view interface);
 /// Parses one line (without its newline); `line_number` only goes into the error message.
 Result<CandumpEntry> parse_candump_line(std::string_view line, std::size_t line_number = 0);
 

@@ -8,6 +8,7 @@
 #include <boost/asio/post.hpp>
 #include <deque>
 
+#include "drivers/can/candump_log.hpp"
 #include "rig/api/server.hpp"
 #include "rig/base/version.hpp"
 #include "rig/daemon/devices.hpp"
@@ -107,11 +108,17 @@ void Daemon::progress(const procedure::Progress& p) {
 void Daemon::set_recording(std::shared_ptr<Session> session) {
   std::lock_guard lock(recording_mutex_);
   recording_ = std::move(session);
+  can_log_ = recording_ ? &recording_->log("can.log") : nullptr;
+  can_interface_ = bus_ ? bus_->name() : std::string();
 }
 
 void Daemon::record_can(const can::Frame& frame, can::TimePoint t, can::Direction) {
   std::lock_guard lock(recording_mutex_);
-  if (recording_) recording_->log("can.log").append(candump_line(frame, t, bus_->name()));
+  if (!can_log_) return;
+  can_line_.clear();
+  can::append_candump_line(can_line_, frame, t, can_interface_);
+  can_line_ += '\n';
+  can_log_->append(can_line_);
 }
 
 Result<void> Daemon::start() {

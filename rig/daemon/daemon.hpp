@@ -174,6 +174,9 @@ class Daemon {
 
   std::mutex recording_mutex_;  ///< guards recording_ (Modbus observers run on the workers)
   std::shared_ptr<Session> recording_;
+  AppendLog* can_log_ = nullptr;  ///< recording_'s can.log (every frame goes there)
+  std::string can_interface_;     ///< the bus's name, as can.log lines carry it
+  std::string can_line_;          ///< reused for each can.log line
   bool shutting_down_ = false;
 };
 

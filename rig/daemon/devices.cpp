@@ -2,7 +2,6 @@
 
 #include <fmt/format.h>
 
-#include "drivers/can/candump_log.hpp"
 #include "drivers/can/socketcan_bus.hpp"
 #include "drivers/can/socketcand_bus.hpp"
 #include "drivers/ins/canopen_ins.hpp"
@@ -15,8 +14,10 @@ namespace rig::daemon {
 
 std::string modbus_log_line(const std::string& device, const modbus::Transaction& t) {
   std::string values;
-  for (std::size_t i = 0; i < t.values.size(); ++i)
-    values += (i ? "," : "") + std::to_string(t.values[i]);
+  for (std::size_t i = 0; i < t.values.size(); ++i) {
+    if (i) values += ',';
+    values += std::to_string(t.values[i]);
+  }
   std::string outcome = t.ok ? "ok" : "error: " + t.error_text;
   return fmt::format("{} {} unit={} fc={} addr={} count={} values=[{}] {} {}us\n",
                      iso_time(t.started), device, t.unit_id, t.function, t.address, t.count, values,
@@ -67,10 +68,6 @@ std::unique_ptr<ins::Ins> make_ins(boost::asio::any_io_executor executor, can::C
   c.heartbeat_timeout_factor =
       static_cast<double>(config.heartbeat_timeout.count()) / config.heartbeat_period.count();
   return std::make_unique<ins::CanopenIns>(executor, bus, c);
-}
-
-std::string candump_line(const can::Frame& frame, can::TimePoint time, const std::string& iface) {
-  return can::format_candump_line(frame, time, iface) + "\n";
 }
 
 }  // namespace rig::daemon

@@ -33,7 +33,5 @@ Result<std::unique_ptr<can::CanBus>> make_bus(boost::asio::any_io_executor execu
                                               const CanConfig& config);
 std::unique_ptr<ins::Ins> make_ins(boost::asio::any_io_executor executor, can::CanBus& bus,
                                    const InsConfig& config);
-/// One can.log line (candump -L format) through the CAN driver's log writer.
-std::string candump_line(const can::Frame& frame, can::TimePoint time, const std::string& iface);
 
 }  // namespace rig::daemon

@@ -58,6 +58,13 @@ TEST(CandumpLine, FormatsEveryKind) {
             "(1700000000.000250) can0 20000004#0004000000000000");
 }
 
+TEST(CandumpLine, AppendsAfterWhatTheBufferHolds) {
+  const auto t = at_us(1700000000000250LL);
+  std::string line = "(1699999999.999999) vcan0 080#\n";
+  append_candump_line(line, Frame::standard(0x190, {0xAB}), t, "vcan0");
+  EXPECT_EQ(line, "(1699999999.999999) vcan0 080#\n(1700000000.000250) vcan0 190#AB");
+}
+
 // The line as printf writes it: the model the hand-written formatter must match byte for byte.
 std::string printf_line(const Frame& f, TimePoint t, const std::string& iface) {
   const long long us =
