@@ -404,20 +404,22 @@ class Bench:
             runs["floor"].append(self.stream_floor(port, seconds, window))
         return {key: best_round(rs) for key, rs in runs.items()}
 
-    def stream_rigd(self, rigd, port, seconds, window):
+    def stream_rigd(self, rigd, port, seconds, window, subscriber):
         """rigd streaming 100 Hz and recording it (a session of bench/procedures/record.yaml:
-        can.log and the capture CSV) with one subscriber of the attitude stream
-        (rig-bench-subscriber, C++: the figure is rigd's, not an interpreter's scheduling):
-        latency from the blaster's write to the subscriber parsing the notification, and rigd's
-        CPU meanwhile (the window lies inside the capture)."""
+        can.log and the capture CSV), rigd's CPU meanwhile (the window lies inside the
+        capture). With `subscriber`, one client of the attitude stream (rig-bench-subscriber,
+        C++: the figure is rigd's, not an interpreter's scheduling) and the latency from the
+        blaster's write to the subscriber parsing the notification."""
         times_tx, times_rx = self.path("rigd-tx-times"), self.path("rigd-rx-times")
         n = int(100 * seconds)
-        sub = self.spawn([os.path.join(self.bin, "rig-bench-subscriber"), "--socket",
-                          rigd["socket"], "--times", times_rx, "--expect", str(n), "--max-s",
-                          str(seconds + 20)], "subscriber.err")
-        if not wait_line(sub, "ready", 15):
-            stop(sub)
-            raise RuntimeError("rig-bench-subscriber did not subscribe to rigd")
+        sub = None
+        if subscriber:
+            sub = self.spawn([os.path.join(self.bin, "rig-bench-subscriber"), "--socket",
+                              rigd["socket"], "--times", times_rx, "--expect", str(n),
+                              "--max-s", str(seconds + 20)], "subscriber.err")
+            if not wait_line(sub, "ready", 15):
+                stop(sub)
+                raise RuntimeError("rig-bench-subscriber did not subscribe to rigd")
         bl = self.blaster(port, 400, seconds, times=times_tx, first_index=self.rigd_next_index)
         c = Rpc(rigd["socket"])
         c.call("procedure.run", {"path": os.path.join(HERE, "procedures/record.yaml"),
@@ -434,10 +436,22 @@ class Bench:
                 break
             time.sleep(0.1)
         c.close()
-        got = self.finish(sub, 25) or {}
-        return {"cpu_pct": cpu, "latency": match_latency(times_tx, times_rx),
-                "samples": got.get("notifications", 0), "dropped": got.get("dropped"),
-                "recording": status.get("outcome")}
+        out = {"cpu_pct": cpu, "recording": status.get("outcome"), "subscriber": subscriber}
+        if sub:
+            got = self.finish(sub, 25) or {}
+            out.update({"latency": match_latency(times_tx, times_rx),
+                        "samples": got.get("notifications", 0), "dropped": got.get("dropped")})
+        return out
+
+    def stream_rigd_rounds(self, rigd, port, seconds, window, rounds):
+        """rigd's 100 Hz rounds, alternating without and with a subscriber so that the host's
+        bursts fall on both alike: 'rigd' is streaming and recording (the issue's figure),
+        'rigd_sub' the same with one client of the attitude stream (the latency figure)."""
+        runs = {"rigd": [], "rigd_sub": []}
+        for _ in range(rounds):
+            runs["rigd"].append(self.stream_rigd(rigd, port, seconds, window, False))
+            runs["rigd_sub"].append(self.stream_rigd(rigd, port, seconds, window, True))
+        return {key: best_round(rs) for key, rs in runs.items()}
 
     def cpu_window(self, pid, window):
         time.sleep(1.0)  # past start-up
@@ -745,7 +759,7 @@ def build_table(r):
         v = [x for x in values or [] if x is not None]
         return f" (rounds {spec.format(min(v))}-{spec.format(max(v))})" if len(v) > 1 else ""
 
-    for key, label in (("rigd", "rigd -> API subscriber"), ("lib", "rig libraries")):
+    for key, label in (("rigd_sub", "rigd -> API subscriber"), ("lib", "rig libraries")):
         lat = st.get(key, {}).get("latency")
         if lat:
             rows.append((f"attitude latency p50 / p99, {label}{best_of} (ms)",
@@ -779,15 +793,19 @@ def build_table(r):
     else:
         why = (proc or {}).get("reason") or "not measured yet"
         rows.append(("procedure overhead, full calibration", why, "<= 2 %", "n/a"))
-    for key, label in (("rigd", "rigd recording a session, one subscriber"),
-                       ("lib", "rig libraries"), ("py", "python-can")):
+    for key, label in (("rigd", "idle streaming 100 Hz CPU, rigd recording a session"),
+                       ("rigd_sub", "  the same with one attitude subscriber"),
+                       ("lib", "idle streaming 100 Hz CPU, rig libraries"),
+                       ("py", "idle streaming 100 Hz CPU, python-can")):
         cpu = st.get(key, {}).get("cpu_pct")
         if cpu is not None or key in st:
-            rows.append((f"idle streaming 100 Hz CPU, {label}{best_of} (% of a core)",
+            target = {"py": "baseline", "rigd_sub": "(reported)"}.get(
+                key, f"<= {T['idle_cpu_pct']}")
+            rows.append((f"{label}{best_of} (% of a core)",
                          fmt(cpu, "{:.2f}") + spread(st[key].get("cpu_rounds"), "{:.2f}"),
-                         "baseline" if key == "py" else f"<= {T['idle_cpu_pct']}",
-                         "" if key == "py" else verdict(None if cpu is None
-                                                        else cpu <= T["idle_cpu_pct"])))
+                         target,
+                         "" if key in ("py", "rigd_sub") else
+                         verdict(None if cpu is None else cpu <= T["idle_cpu_pct"])))
     fl = st.get("floor")
     floor_cpu = fl.get("cpu_pct") if fl else None
     if fl:
@@ -810,7 +828,7 @@ def build_table(r):
                      fmt(best, "{:.1f}x"), "(reported)", ""))
     crd = py_cpu / rigd_cpu if rigd_cpu and py_cpu else None
     if crd is not None:
-        rows.append(("  CPU ratio python / rigd (rigd also polls, records, serves a subscriber)",
+        rows.append(("  CPU ratio python / rigd (rigd also polls the table and relay)",
                      fmt(crd, "{:.1f}x"), "(reported)", ""))
     for key, label in (("rigd", "rigd"), ("lib", "rig libraries")):
         m = r.get("memory", {}).get(key)
@@ -880,9 +898,9 @@ def main():
             rigd = b.start_rigd(sim, "rigd")
             log("ingest: rigd")
             r["ingest"]["rigd"] = b.rigd_sweep(rigd, sim["can"], lib_rates, dur)
-            log(f"streaming 100 Hz through rigd ({rounds} rounds)")
-            r["stream"]["rigd"] = best_round([b.stream_rigd(rigd, sim["can"], stream_s, window)
-                                                for _ in range(rounds)])
+            log(f"streaming 100 Hz through rigd ({rounds} rounds without, {rounds} with a "
+                "subscriber)")
+            r["stream"].update(b.stream_rigd_rounds(rigd, sim["can"], stream_s, window, rounds))
             rig_rate = max(4000, min(40000, r["ingest"]["rigd"]["max_zero_loss_fps"] or 4000))
             log(f"rigd memory over capture length at {rig_rate:.0f} frames/s")
             r["memory"]["rigd"] = b.memory_rigd(rigd, sim["can"], rig_rate,
