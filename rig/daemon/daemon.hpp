@@ -172,7 +172,7 @@ class Daemon {
   std::string safety_stop_reason_;
   nlohmann::json last_run_ = nullptr;  ///< procedure.status after a run ended
 
-  std::mutex recording_mutex_;  ///< guards recording_ (Modbus observers run on the workers)
+  std::mutex recording_mutex_;  ///< guards recording_ and can_* (Modbus observers run on workers)
   std::shared_ptr<Session> recording_;
   AppendLog* can_log_ = nullptr;  ///< recording_'s can.log (every frame goes there)
   std::string can_interface_;     ///< the bus's name, as can.log lines carry it
