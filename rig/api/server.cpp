@@ -812,10 +812,12 @@ std::size_t Server::publish(std::string_view stream_name, const json& params) {
   std::size_t count = 0;
   for (auto& [id, s] : impl_->sessions) {
     if (!s->streams().contains(stream_name)) continue;
-    // The envelope around params, without copying them into a new document.
+    // The envelope around params, without copying them into a new document; both parts
+    // replace invalid UTF-8 as the whole document's dump did.
     if (text.empty())
-      text = R"({"jsonrpc":"2.0","method":)" + json(stream_name).dump() + R"(,"params":)" +
-             params.dump(-1, ' ', false, json::error_handler_t::replace) + "}";
+      text = R"({"jsonrpc":"2.0","method":)" +
+             json(stream_name).dump(-1, ' ', false, json::error_handler_t::replace) +
+             R"(,"params":)" + params.dump(-1, ' ', false, json::error_handler_t::replace) + "}";
     s->send(text, true);
     ++count;
   }
