@@ -9,6 +9,12 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo)
 endif()
 
+# ccache, when installed, makes rebuilds and parallel worktrees cheap; nothing depends on it.
+find_program(RIG_CCACHE ccache)
+if(RIG_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${RIG_CCACHE})
+endif()
+
 option(RIG_WERROR "Treat warnings as errors (CI turns this on)" OFF)
 set(RIG_SANITIZE "" CACHE STRING "Sanitizers to build with: address,undefined or thread (empty: none)")
 option(RIG_BUILD_BENCHMARKS "Build the Google Benchmark microbenchmarks" ON)

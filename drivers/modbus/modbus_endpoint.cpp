@@ -1,6 +1,6 @@
 #include "drivers/modbus/modbus_endpoint.hpp"
 
-#include "drivers/modbus/yaml_fields.hpp"
+#include "rig/base/yaml_input.hpp"
 
 namespace rig::modbus {
 

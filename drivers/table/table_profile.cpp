@@ -9,7 +9,7 @@
 #include <set>
 #include <sstream>
 
-#include "drivers/modbus/yaml_fields.hpp"
+#include "rig/base/yaml_input.hpp"
 
 namespace rig::table {
 

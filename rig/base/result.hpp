@@ -70,21 +70,36 @@ inline const std::error_category& rig_category() noexcept {
     const char* name() const noexcept override { return "rig"; }
     std::string message(int value) const override {
       switch (static_cast<Errc>(value)) {
-        case Errc::ok: return "ok";
-        case Errc::invalid_argument: return "invalid argument";
-        case Errc::out_of_range: return "out of range";
-        case Errc::timeout: return "timed out";
-        case Errc::disconnected: return "disconnected";
-        case Errc::protocol: return "protocol error";
-        case Errc::rejected: return "rejected by the device";
-        case Errc::device_fault: return "device fault";
-        case Errc::unsafe: return "refused by the safety supervisor";
-        case Errc::aborted: return "aborted";
-        case Errc::busy: return "busy";
-        case Errc::not_found: return "not found";
-        case Errc::unobservable: return "not observable";
-        case Errc::io: return "input/output error";
-        case Errc::failed: return "failed";
+        case Errc::ok:
+          return "ok";
+        case Errc::invalid_argument:
+          return "invalid argument";
+        case Errc::out_of_range:
+          return "out of range";
+        case Errc::timeout:
+          return "timed out";
+        case Errc::disconnected:
+          return "disconnected";
+        case Errc::protocol:
+          return "protocol error";
+        case Errc::rejected:
+          return "rejected by the device";
+        case Errc::device_fault:
+          return "device fault";
+        case Errc::unsafe:
+          return "refused by the safety supervisor";
+        case Errc::aborted:
+          return "aborted";
+        case Errc::busy:
+          return "busy";
+        case Errc::not_found:
+          return "not found";
+        case Errc::unobservable:
+          return "not observable";
+        case Errc::io:
+          return "input/output error";
+        case Errc::failed:
+          return "failed";
       }
       return "unknown rig error";
     }
@@ -122,9 +137,10 @@ class [[nodiscard]] Result {
   Result(T&& value) : state_(std::move(value)) {}
   Result(Error error) : state_(std::move(error)) {}
   template <class U>
-    requires(std::is_constructible_v<T, U&&> && !std::is_same_v<std::decay_t<U>, Result> &&
-             !std::is_same_v<std::decay_t<U>, Error> && !std::is_same_v<std::decay_t<U>, T>)
-  Result(U&& value) : state_(std::in_place_index<0>, std::forward<U>(value)) {}
+  requires(std::is_constructible_v<T, U&&> && !std::is_same_v<std::decay_t<U>, Result> &&
+           !std::is_same_v<std::decay_t<U>, Error> && !std::is_same_v<std::decay_t<U>, T>)
+      Result(U&& value)
+      : state_(std::in_place_index<0>, std::forward<U>(value)) {}
 
   bool ok() const noexcept { return state_.index() == 0; }
   explicit operator bool() const noexcept { return ok(); }
@@ -180,6 +196,8 @@ class [[nodiscard]] Result<void> {
 };
 
 /// Success of a `Result<void>`: `return rig::ok();`
-inline Result<void> ok() { return {}; }
+inline Result<void> ok() {
+  return {};
+}
 
 }  // namespace rig

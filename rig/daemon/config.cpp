@@ -5,7 +5,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "drivers/modbus/yaml_fields.hpp"
+#include "rig/base/yaml_input.hpp"
 
 namespace rig::daemon {
 

@@ -2,7 +2,7 @@
 
 #include <fstream>
 
-#include "drivers/modbus/yaml_fields.hpp"
+#include "rig/base/yaml_input.hpp"
 
 namespace rig::sim {
 

@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "drivers/modbus/yaml_fields.hpp"
+#include "rig/base/yaml_input.hpp"
 
 namespace rig::sim {
 namespace {

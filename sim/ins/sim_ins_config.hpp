@@ -3,7 +3,7 @@
 // config/sim.yaml. Every key is optional; the defaults are the values below. Unknown keys, wrong
 // types and out-of-range values are errors naming file:line and the key
 // ("config/sim.yaml:41: ins.node_id: 200 is outside [1, 127]"), as every strict YAML section of
-// the rig (drivers/modbus/yaml_fields.hpp).
+// the rig (rig/base/yaml_input.hpp).
 //
 //   ins:
 //     node_id: 0x10                 # CANopen node id, 1..127

@@ -1,6 +1,6 @@
 #include "sim/table/sim_relay.hpp"
 
-#include "drivers/modbus/yaml_fields.hpp"
+#include "rig/base/yaml_input.hpp"
 
 namespace rig::sim {
 

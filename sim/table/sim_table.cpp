@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "drivers/modbus/yaml_fields.hpp"
+#include "rig/base/yaml_input.hpp"
 
 namespace rig::sim {
 

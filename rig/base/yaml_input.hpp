@@ -1,9 +1,17 @@
 #pragma once
-// Small helpers for strict YAML configuration sections: every error names file:line (from
-// yaml-cpp's marks), unknown keys are errors, values are type-checked. Used by the Modbus
-// endpoint loader, the table profiles and the simulator's configuration.
+// The one entry point for YAML from outside (configurations, table profiles, procedures, the
+// simulator's configuration): parsing that never throws, and strict sections whose every error
+// names file:line (from yaml-cpp's marks), where unknown keys are errors and values are
+// type-checked.
 //
-// Worked example:
+// Worked example, parsing:
+//
+//   auto root = rig::yamlcfg::load_file("config/rig-sim.yaml");
+//   if (!root) return root.error();   // "config/rig-sim.yaml:7:3: not valid YAML: end of map not
+//                                     //  found" (invalid_argument), or not_found / io
+//   auto doc = rig::yamlcfg::parse(text, "procedures/x.yaml");   // the same from text
+//
+// Worked example, a section:
 //
 //   rig::yamlcfg::Section s(node, "config/tables/generic-3axis.yaml", "coils");
 //   if (auto r = s.only({"drives_enable", "stop", "fault_reset"}); !r) return r.error();
@@ -13,6 +21,7 @@
 //   if (!reset) return reset.error();        //   error "... 70000 is outside [0, 65535]"
 #include <yaml-cpp/yaml.h>
 
+#include <filesystem>
 #include <initializer_list>
 #include <sstream>
 #include <string>
@@ -21,6 +30,18 @@
 #include "rig/base/result.hpp"
 
 namespace rig::yamlcfg {
+
+/// The document in `text`; `file` names it in messages. Never throws: a syntax error, a
+/// nesting too deep for the parser or any other exception of yaml-cpp is an Errc::invalid_argument
+/// "file:line:column: not valid YAML: <what yaml-cpp says>".
+///   parse("a: [1, 2", "x.yaml")   // Error "x.yaml:1:9: not valid YAML: end of sequence flow
+///                                 //  not found"
+Result<YAML::Node> parse(std::string_view text, std::string_view file);
+
+/// Reads and parses a file. Errc::not_found when it does not exist, Errc::io when it cannot be
+/// read or is over `max_bytes`. `text`, when given, receives what was read (kept in sessions).
+Result<YAML::Node> load_file(const std::filesystem::path& path, std::string* text = nullptr,
+                             std::size_t max_bytes = 16 * 1024 * 1024);
 
 /// "file:line" of a node (1-based line), or just "file" when the node has no position.
 inline std::string position(const YAML::Node& node, std::string_view file) {
