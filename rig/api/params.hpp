@@ -23,17 +23,20 @@
 #include <string_view>
 
 #include "rig/api/rpc.hpp"
+#include "rig/base/json_input.hpp"
 
 namespace rig::api {
 
 /// Inclusive bounds for a number parameter.
-struct NumberRange {
-  double min = -std::numeric_limits<double>::infinity();
-  double max = std::numeric_limits<double>::infinity();
-};
+using NumberRange = json_input::Range;
 
 /// A short description of a JSON value for messages: `string "ten"`, `number 3`, `null`, ...
-std::string describe(const json& value);
+using json_input::describe;
+
+/// The params of a request as `json_input::Fields` that name keys "parameter 'pose.roll'" and
+/// fail with -32602: the one way handlers read their parameters.
+///   auto pose = api::fields(params).object("pose");
+json_input::Fields fields(const json& params);
 
 Result<double> require_number(const json& params, std::string_view name, NumberRange range = {});
 Result<std::optional<double>> optional_number(const json& params, std::string_view name,
