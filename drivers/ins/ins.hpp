@@ -50,13 +50,13 @@ inline constexpr std::uint8_t stored_parameter_error = 1u << 5;
 
 /// One attitude sample, assembled from its four frames (never half-filled).
 struct AttitudeSample {
-  TimePoint time;                 ///< when its last frame arrived
-  Eigen::Quaterniond attitude;    ///< C_out^N (out = housing if compensation active, else sensor)
-  double roll_deg = 0;            ///< as sent (1e-6 deg resolution)
+  TimePoint time;               ///< when its last frame arrived
+  Eigen::Quaterniond attitude;  ///< C_out^N (out = housing if compensation active, else sensor)
+  double roll_deg = 0;          ///< as sent (1e-6 deg resolution)
   double pitch_deg = 0;
   double heading_deg = 0;
   std::uint8_t status = 0;
-  std::uint8_t counter = 0;       ///< the INS's sample counter (wraps at 256)
+  std::uint8_t counter = 0;  ///< the INS's sample counter (wraps at 256)
 
   bool aligned() const { return status & status_bit::aligned; }
   bool compensated() const { return status & status_bit::compensation_active; }
@@ -74,10 +74,18 @@ enum class NmtCommand : std::uint8_t {
 };
 
 struct InsEvent {
-  enum class Kind { boot_up, state_changed, heartbeat_lost, heartbeat_restored, emcy, sample_dropped };
+  enum class Kind {
+    boot_up,
+    state_changed,
+    heartbeat_lost,
+    heartbeat_restored,
+    emcy,
+    sample_dropped
+  };
   Kind kind;
-  std::string message;             ///< for a person
-  std::uint16_t emcy_code = 0;     ///< for `emcy`: 0x5530 stored parameters failed CRC, 0x5000 sensor fault
+  std::string message;  ///< for a person
+  std::uint16_t emcy_code =
+      0;  ///< for `emcy`: 0x5530 stored parameters failed CRC, 0x5000 sensor fault
 };
 
 struct Identity {
@@ -88,13 +96,21 @@ struct Identity {
 };
 
 /// A misalignment parameter set (0x2100 pending / 0x2101 active), canonical sign (METHODS.md).
-/// Angles are carried on the wire as i32 micro-degrees; these doubles are exact multiples of 1e-6.
+/// Angles are carried on the wire as i32 micro-degrees, so two sets are equal when they are
+/// equal at that resolution: what the INS can hold is all that can be compared.
+///   ParameterSet a{0.1234564, 0, 0, true}, b{0.1234561, 0, 0, true};
+///   a == b;                       // true: both are 123456 micro-degrees on the wire
+///   a.on_wire().roll_deg;         // 0.123456
 struct ParameterSet {
   double roll_deg = 0;
   double pitch_deg = 0;
   double yaw_deg = 0;
   bool enabled = false;
-  bool operator==(const ParameterSet&) const = default;
+  /// The set as the INS holds it: each angle rounded to the wire's 1e-6 deg.
+  ParameterSet on_wire() const;
+  /// "(roll 0.123456, pitch -0.05, yaw 0.2, enabled)"
+  std::string text() const;
+  bool operator==(const ParameterSet& other) const;
 };
 
 struct InsCounters {
@@ -150,7 +166,8 @@ class Ins {
 
 /// CRC-32 (zlib's crc32) of a parameter set as ICD B defines it: sub 1-3 as i32 little-endian
 /// (micro-degrees, rounded), then sub 4 as one byte. The rig checks the INS's 0x2100/5 with it.
-///   expected_crc({.roll_deg = 0, .pitch_deg = 0, .yaw_deg = 0, .enabled = false}) == crc32 of 13 zero bytes
+///   expected_crc({.roll_deg = 0, .pitch_deg = 0, .yaw_deg = 0, .enabled = false}) == crc32 of 13
+///   zero bytes
 std::uint32_t expected_crc(const ParameterSet& set);
 
 }  // namespace rig::ins

@@ -32,12 +32,10 @@
 #include <string>
 #include <vector>
 
+#include "drivers/table/axes.hpp"
 #include "rig/base/result.hpp"
 
 namespace rig::table {
-
-/// ICD A axis index: 0 inner (roll), 1 middle (pitch/tilt), 2 outer (heading).
-enum class Axis : int { inner = 0, middle = 1, outer = 2 };
 
 enum class AxisState : std::uint16_t {
   disabled = 0,
@@ -107,7 +105,7 @@ struct AxisStatus {
 };
 
 struct TableStatus {
-  std::vector<AxisStatus> axes;  ///< index = Axis; 2 entries (inner, outer) on a 2-axis table
+  std::vector<AxisStatus> axes;  ///< one per axis the table has: (inner, outer) on a 2-axis table
   bool interlock_closed = false;
   bool estop_ok = false;
   bool drives_enabled = false;
@@ -116,6 +114,19 @@ struct TableStatus {
   std::uint16_t heartbeat_echo = 0;
   std::uint16_t profile_version = 0;
   std::uint32_t controller_time_ms = 0;
+
+  /// The entry of `axis`, or nullptr when the table does not have it (the middle axis of a
+  /// 2-axis table): the one way from an Axis to its status.
+  const AxisStatus* find(Axis axis) const {
+    for (const auto& a : axes)
+      if (a.axis == axis) return &a;
+    return nullptr;
+  }
+  /// The axes' positions (an axis the table lacks reads 0).
+  math::AxisAngles positions() const {
+    auto at = [this](Axis a) { return find(a) ? find(a)->position_deg : 0.0; };
+    return {at(Axis::inner), at(Axis::middle), at(Axis::outer)};
+  }
 };
 
 struct MoveProfile {

@@ -13,18 +13,6 @@
 
 namespace rig::table {
 
-std::string_view to_string(Axis axis) {
-  switch (axis) {
-    case Axis::inner:
-      return "inner";
-    case Axis::middle:
-      return "middle";
-    case Axis::outer:
-      return "outer";
-  }
-  return "?";
-}
-
 namespace {
 
 struct Field {
@@ -81,13 +69,9 @@ Result<TableProfile> TableProfile::load(const std::string& path) {
 }
 
 Result<TableProfile> TableProfile::parse(const std::string& yaml_text, std::string_view file) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::Exception& e) {
-    return Error(Errc::invalid_argument, std::string(file) + ":" + std::to_string(e.mark.line + 1) +
-                                             ": not valid YAML: " + e.msg);
-  }
+  auto parsed = yamlcfg::parse(yaml_text, file);
+  if (!parsed) return parsed.error();
+  const YAML::Node root = *parsed;
   TableProfile p;
   p.file = std::string(file);
   yamlcfg::Section s(root, file, "table profile");

@@ -24,8 +24,6 @@
 
 namespace rig::table {
 
-std::string_view to_string(Axis axis);  ///< "inner", "middle", "outer"
-
 struct AxisProfile {
   Axis axis = Axis::inner;
   int block = 0;  ///< k on the wire: input block at input.base + stride*k, command likewise

@@ -7,6 +7,8 @@
 #include <sstream>
 #include <system_error>
 
+#include "rig/base/text_file.hpp"
+
 namespace rig::json_input {
 
 namespace {
@@ -137,20 +139,9 @@ Result<json> parse(std::string_view text, std::string_view what, Limits limits) 
 }
 
 Result<json> read_file(const std::filesystem::path& path, Limits limits) {
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec))
-    return Error(Errc::not_found, path.string() + ": no such file");
-  const auto size = std::filesystem::file_size(path, ec);
-  if (ec) return Error(Errc::io, path.string() + ": cannot read it: " + ec.message());
-  if (size > limits.max_bytes)
-    return Error(Errc::io, fmt::format("{}: {} bytes, more than the {} a JSON file may have",
-                                       path.string(), size, limits.max_bytes));
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Error(Errc::io, path.string() + ": cannot open it for reading");
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) return Error(Errc::io, path.string() + ": read error");
-  return parse(text.str(), path.string(), limits);
+  auto text = read_text_file(path, limits.max_bytes);
+  if (!text) return text.error();
+  return parse(*text, path.string(), limits);
 }
 
 std::string dump(const json& value, int indent) {

@@ -36,7 +36,15 @@ namespace rig::yamlcfg {
 /// "file:line:column: not valid YAML: <what yaml-cpp says>".
 ///   parse("a: [1, 2", "x.yaml")   // Error "x.yaml:1:9: not valid YAML: end of sequence flow
 ///                                 //  not found"
-Result<YAML::Node> parse(std::string_view text, std::string_view file);
+/// For callers that report positions as numbers (the procedure loader's diagnostics), `where`
+/// receives the 1-based line (0 when unknown) and the words after "not valid YAML: ".
+struct ParseFailure {
+  int line = 0;
+  int column = 0;
+  std::string what;
+};
+Result<YAML::Node> parse(std::string_view text, std::string_view file,
+                         ParseFailure* where = nullptr);
 
 /// Reads and parses a file. Errc::not_found when it does not exist, Errc::io when it cannot be
 /// read or is over `max_bytes`. `text`, when given, receives what was read (kept in sessions).

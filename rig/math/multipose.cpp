@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "rig/base/json_input.hpp"
 #include "rig/math/table_kinematics.hpp"
 
 namespace rig::math {
@@ -282,12 +283,9 @@ rig::Result<Euler> euler_checked(const std::vector<double>& v, const std::string
 
 rig::Result<MultiPoseInput> parse_multipose_json(const std::string& text,
                                                  const std::string& source) {
-  json root;
-  try {
-    root = json::parse(text);
-  } catch (const json::parse_error& e) {
-    return rig::Error(rig::Errc::invalid_argument, source + ": not valid JSON: " + e.what());
-  }
+  auto parsed = rig::json_input::parse(text, source);
+  if (!parsed) return parsed.error();
+  const json root = std::move(*parsed);
   if (!root.is_object())
     return rig::Error(rig::Errc::invalid_argument, source + ": top level must be an object");
   MultiPoseInput input;
@@ -312,9 +310,10 @@ rig::Result<MultiPoseInput> parse_multipose_json(const std::string& text,
         if (!tv.is_number() || !std::isfinite(tv.get<double>()))
           return rig::Error(rig::Errc::invalid_argument, where + " must be a number");
         if (tk == "axes") {
-          table.axes = tv.get<int>();
-          if (table.axes != 2 && table.axes != 3)
+          const double axes = tv.get<double>();
+          if (axes != 2 && axes != 3)
             return rig::Error(rig::Errc::invalid_argument, where + " must be 2 or 3");
+          table.axes = static_cast<int>(axes);
         } else if (tk == "base_azimuth_deg") {
           table.base_azimuth_deg = tv.get<double>();
         } else if (tk == "base_tilt_roll_deg") {

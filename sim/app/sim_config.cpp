@@ -75,18 +75,14 @@ Result<SimAppConfig> parse_sim_app_config(const YAML::Node& root, std::string_vi
 }
 
 Result<SimAppConfig> load_sim_app_config(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in)
-    return Error(Errc::not_found, "cannot read the simulator configuration '" + path.string() +
-                                      "'; give --config PATH");
-  YAML::Node root;
-  try {
-    root = YAML::Load(in);
-  } catch (const YAML::Exception& e) {
-    return Error(Errc::invalid_argument,
-                 path.string() + ":" + std::to_string(e.mark.line + 1) + ": YAML syntax: " + e.msg);
+  auto root = yamlcfg::load_file(path);
+  if (!root) {
+    if (root.error() == Errc::not_found)
+      return Error(Errc::not_found, "cannot read the simulator configuration '" + path.string() +
+                                        "'; give --config PATH");
+    return root.error();
   }
-  return parse_sim_app_config(root, path.string());
+  return parse_sim_app_config(*root, path.string());
 }
 
 }  // namespace rig::sim

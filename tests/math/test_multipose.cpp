@@ -266,6 +266,6 @@ TEST(MultiPoseInput, ErrorsNameTheLineOrPath) {
   EXPECT_NE(msg(rm::parse_multipose_json(R"({"poses": [{"axes_deg": [0, 0, 0]}]})", "f.json"))
                 .find("table"),
             std::string::npos);
-  EXPECT_NE(msg(rm::parse_multipose_json("{", "f.json")).find("not valid JSON"), std::string::npos);
+  EXPECT_NE(msg(rm::parse_multipose_json("{", "f.json")).find("not JSON"), std::string::npos);
   EXPECT_FALSE(rm::load_multipose_input("/nonexistent/poses.json"));
 }
