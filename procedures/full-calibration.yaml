@@ -17,6 +17,7 @@ parameters:
   level_tolerance_deg: {default: 0.03, type: number, unit: deg, min: 0.0001, max: 1, description: "verification tolerance, roll and pitch"}
   yaw_tolerance_deg: {default: 0.2, type: number, unit: deg, min: 0.0001, max: 2, description: "verification tolerance, yaw"}
 setup:
+  - drives: {on: true}
   - power: {on: true}
   - wait_ins: {until: booted, timeout_s: 30}
   # Measure the raw sensor: store the neutral set and re-power (the previous set is kept in the

@@ -11,6 +11,7 @@ parameters:
   settle_spread_deg: {default: 0.01, type: number, unit: deg}
   max_spread_deg: {default: 0.05, type: number, unit: deg}
 setup:
+  - drives: {on: true}
   - power: {on: true}
   - wait_ins: {until: booted, timeout_s: 30}
   # Measure the raw sensor: store the neutral set and re-power (the previous set is kept in the

@@ -13,6 +13,7 @@ parameters:
   max_spread_deg: {default: 0.05, type: number, unit: deg}
   headings: {default: [90, 180], type: list, unit: deg, description: extra level headings}
 setup:
+  - drives: {on: true}
   - power: {on: true}
   - wait_ins: {until: booted, timeout_s: 30}
   # Measure the raw sensor: store the neutral set and re-power (the previous set is kept in the

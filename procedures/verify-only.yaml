@@ -13,6 +13,7 @@ parameters:
   level_tolerance_deg: {default: 0.03, type: number, unit: deg, min: 0.0001, max: 1, description: roll and pitch residual allowed}
   yaw_tolerance_deg: {default: 0.2, type: number, unit: deg, min: 0.0001, max: 2, description: yaw residual allowed}
 setup:
+  - drives: {on: true}
   - power: {on: true}
   - wait_ins: {until: booted, timeout_s: 30}
 main:

@@ -6,8 +6,9 @@ add_library(rig_procedure STATIC
   calculator.cpp
   calculator_multi.cpp
   record.cpp
+  upload.cpp
 )
 add_library(rig::procedure ALIAS rig_procedure)
 target_include_directories(rig_procedure PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(rig_procedure PUBLIC rig::base rig::math rig::ins Eigen3::Eigen yaml-cpp
+target_link_libraries(rig_procedure PUBLIC rig::base rig::math rig::ins rig::table Eigen3::Eigen yaml-cpp
                                            nlohmann_json::nlohmann_json)

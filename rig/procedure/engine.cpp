@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "rig/procedure/calculator.hpp"
+#include "rig/procedure/upload.hpp"
 
 namespace rig::procedure {
 
@@ -83,25 +84,6 @@ std::string num(double v, int precision = 6) {
   std::ostringstream out;
   out.precision(precision);
   out << v;
-  return out.str();
-}
-
-/// Rounds to the INS's wire resolution (i32 micro-degrees).
-double to_wire(double deg) {
-  return std::round(deg * 1e6) / 1e6;
-}
-bool same_on_wire(const ins::ParameterSet& a, const ins::ParameterSet& b) {
-  return std::llround(a.roll_deg * 1e6) == std::llround(b.roll_deg * 1e6) &&
-         std::llround(a.pitch_deg * 1e6) == std::llround(b.pitch_deg * 1e6) &&
-         std::llround(a.yaw_deg * 1e6) == std::llround(b.yaw_deg * 1e6) && a.enabled == b.enabled;
-}
-std::string set_text(const ins::ParameterSet& s) {
-  return "(roll " + num(s.roll_deg, 9) + ", pitch " + num(s.pitch_deg, 9) + ", yaw " +
-         num(s.yaw_deg, 9) + ", " + (s.enabled ? "enabled" : "disabled") + ")";
-}
-std::string hex(std::uint32_t v) {
-  std::ostringstream out;
-  out << "0x" << std::hex << v;
   return out.str();
 }
 
@@ -255,6 +237,9 @@ class Runner {
   void act(const PowerStep& s, StepRecord& rec) {
     if (auto r = ops_.set_ins_power(s.on); !r) failed_call(rec, r.error());
   }
+  void act(const DrivesStep& s, StepRecord& rec) {
+    if (auto r = ops_.set_drives(s.on); !r) failed_call(rec, r.error());
+  }
   void act(const WaitInsStep& s, StepRecord& rec) {
     const auto t0 = Clock::now();
     if (auto r = ops_.wait_ins(s.until, s.timeout); !r) return failed_call(rec, r.error());
@@ -299,86 +284,40 @@ class Runner {
 
   void act(const UploadStep& s, StepRecord& rec) {
     learn_identity();
-    if (!s.disable) calc_.note_upload(s.from);
-    UploadRecord up;
-    up.from = s.disable ? "(disable)" : s.from;
-    auto done = [&](StepOutcome outcome, std::string message) {
-      if (outcome != StepOutcome::pass) {
-        rec.outcome = outcome;
+    UploadPlan plan;
+    plan.limit_deg = s.limit_deg.value_or(options_.misalignment_limit_deg);
+    plan.off = s.off;
+    plan.boot_timeout = s.boot_timeout;
+    if (s.disable) {
+      plan.from = "(disable)";
+      plan.set = {0, 0, 0, false};
+    } else if (s.set) {
+      plan.from = s.from.empty() ? "(set)" : s.from;
+      plan.set = *s.set;
+    } else {
+      calc_.note_upload(s.from);
+      plan.from = s.from;
+      auto refuse = [&](std::string message) {
+        rec.outcome = StepOutcome::error;
         rec.message = message;
-      }
-      up.pass = outcome == StepOutcome::pass && rec.outcome == StepOutcome::pass;
-      up.message = std::move(message);
-      record_.uploads.push_back(up);
-    };
-    // Any failure inside the upload fails the run (the values did not verify), unless aborted.
-    auto call_failed = [&](const Error& e, const std::string& doing) {
-      done(e == Errc::aborted ? StepOutcome::aborted : StepOutcome::fail,
-           doing + ": " + e.message());
-    };
-    math::AxisValues m{0.0, 0.0, 0.0};
-    if (!s.disable) {
+        UploadRecord up;
+        up.from = s.from;
+        up.message = std::move(message);
+        record_.uploads.push_back(std::move(up));
+      };
       const ResultRecord* source = record_.result(s.from);
-      if (!source)
-        return done(StepOutcome::error,
-                    "'" + s.from + "' has no result: its step did not produce one");
-      m = source->result.misalignment_deg;
+      if (!source) return refuse("'" + s.from + "' has no result: its step did not produce one");
+      const auto& m = source->result.misalignment_deg;
       if (!m.roll || !m.pitch || !m.yaw)
-        return done(StepOutcome::error, "'" + s.from + "' does not give all three axes");
+        return refuse("'" + s.from + "' does not give all three axes");
+      plan.set = {*m.roll, *m.pitch, *m.yaw, true};
     }
-    up.written = {to_wire(*m.roll), to_wire(*m.pitch), to_wire(*m.yaw), !s.disable};
-    up.expected_crc = ins::expected_crc(up.written);
-    const double limit = s.limit_deg.value_or(options_.misalignment_limit_deg);
-    const std::array<std::pair<const char*, double>, 3> axes = {
-        {{"roll_deg", up.written.roll_deg},
-         {"pitch_deg", up.written.pitch_deg},
-         {"yaw_deg", up.written.yaw_deg}}};
-    for (const auto& [name, value] : axes)
-      rec.measurements.push_back(Measurement::within(name, value, -limit, limit, "deg"));
-    if (auto range = math::check_misalignment_limit(m, limit); !range)
-      return done(StepOutcome::fail, "nothing written: " + range.error().message());
-
-    auto pending = ops_.read_pending();
-    if (!pending) return call_failed(pending.error(), "reading the previous pending set");
-    up.previous_pending = *pending;
-    auto active = ops_.read_active();
-    if (!active) return call_failed(active.error(), "reading the previous active set");
-    up.previous_active = *active;
-
-    if (auto w = ops_.write_misalignment(up.written); !w)
-      return call_failed(w.error(), "writing " + set_text(up.written));
-    auto back = ops_.read_pending();
-    if (!back) return call_failed(back.error(), "reading the written set back");
-    up.read_back = *back;
-    const bool back_ok = same_on_wire(*back, up.written);
-    rec.measurements.push_back(Measurement::equals("read_back_equal", back_ok, true));
-    if (!back_ok)
-      return done(StepOutcome::fail, "read back " + set_text(*back) + " differs from written " +
-                                         set_text(up.written) + "; nothing was stored");
-
-    if (auto st = ops_.store_parameters(); !st)
-      return call_failed(st.error(), "storing the parameters");
-    up.stored = true;
-    if (auto pc = ops_.power_cycle(s.off, s.boot_timeout); !pc)
-      return call_failed(pc.error(), "re-powering the INS after the store");
-
-    auto after = ops_.read_active();
-    if (!after) return call_failed(after.error(), "reading the active set after the re-power");
-    up.active = *after;
-    auto crc = ops_.read_stored_crc();
-    if (!crc) return call_failed(crc.error(), "reading the stored CRC after the re-power");
-    up.stored_crc = *crc;
-    const bool active_ok = same_on_wire(*after, up.written);
-    rec.measurements.push_back(Measurement::equals("active_equal", active_ok, true));
-    rec.measurements.push_back(Measurement::equals("stored_crc", *crc, up.expected_crc));
-    if (!active_ok)
-      return done(StepOutcome::fail, "after the re-power the active set " + set_text(*after) +
-                                         " differs from the written " + set_text(up.written));
-    if (*crc != up.expected_crc)
-      return done(StepOutcome::fail, "after the re-power the stored CRC " + hex(*crc) +
-                                         " differs from the expected " + hex(up.expected_crc) +
-                                         " of " + set_text(up.written));
-    done(StepOutcome::pass, "");
+    auto up = upload_parameter_set(ops_, plan, rec.measurements);
+    if (up.outcome != StepOutcome::pass) {
+      rec.outcome = up.outcome;
+      rec.message = up.message;
+    }
+    record_.uploads.push_back(std::move(up.record));
   }
 
   const Procedure& procedure_;

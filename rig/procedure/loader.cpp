@@ -1,6 +1,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -9,6 +10,8 @@
 #include <set>
 #include <sstream>
 
+#include "drivers/table/axes.hpp"
+#include "rig/base/yaml_input.hpp"
 #include "rig/procedure/procedure.hpp"
 
 namespace rig::procedure {
@@ -81,11 +84,20 @@ std::string_view to_string(Phase phase) {
   return "?";
 }
 
-std::string_view step_kind(const StepAction& action) {
-  static constexpr std::array<std::string_view, 11> kinds = {
-      "power",    "wait_ins", "move",        "settle", "capture", "compute",
-      "estimate", "upload",   "power_cycle", "verify", "report"};
-  return kinds[action.index()];
+Result<void> check_capture_name(std::string_view name) {
+  bool fine = !name.empty() && name.size() <= 64 && name.front() != '.';
+  for (char c : name)
+    fine =
+        fine && (std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.');
+  if (fine) return ok();
+  std::string shown;
+  for (char c : name.substr(0, 64))
+    shown +=
+        (static_cast<unsigned char>(c) >= 0x20 && static_cast<unsigned char>(c) < 0x7f) ? c : '?';
+  return Error(Errc::invalid_argument,
+               "capture name '" + shown +
+                   "' is not allowed: it names the capture's files in the session, so use 1 to 64 "
+                   "letters, digits, '_', '-' or '.' (not first), e.g. roll180 or h${heading}");
 }
 
 const std::vector<Step>& Procedure::steps(Phase phase) const {
@@ -405,10 +417,11 @@ void Parser::parse_parameters(const YAML::Node& node, const Overrides& overrides
         value.reset(spec["default"]);
       } else {
         origin = "--set " + p.name + "=" + o->second;
-        try {
-          value.reset(p.type == ParameterType::string ? YAML::Node(o->second)
-                                                      : YAML::Load(o->second));
-        } catch (const YAML::Exception&) {
+        if (p.type == ParameterType::string) {
+          value.reset(YAML::Node(o->second));
+        } else if (auto parsed = yamlcfg::parse(o->second, origin)) {
+          value.reset(*parsed);
+        } else {
           error(it->first,
                 what + ": " + origin + " is not a valid " + std::string(to_string(p.type)));
           continue;
@@ -572,12 +585,11 @@ std::optional<Method> method_named(const std::string& text) {
 std::optional<StepAction> Parser::parse_action(const std::string& kind, const YAML::Node& body,
                                                const YAML::Node& item, std::string& label) {
   const std::string& w = kind;
-  const std::set<std::string> known = {"power",       "wait_ins", "move",     "settle",
-                                       "capture",     "compute",  "estimate", "upload",
-                                       "power_cycle", "verify",   "report"};
-  if (!known.count(kind)) {
-    error(item, "unknown step '" + kind + "'; steps: power, wait_ins, move, settle, capture, " +
-                    "compute, estimate, upload, power_cycle, verify, report, repeat");
+  if (std::find(kStepKinds.begin(), kStepKinds.end(), kind) == kStepKinds.end()) {
+    std::string list;
+    for (auto k : kStepKinds)
+      list += std::string(k) + ", ";
+    error(item, "unknown step '" + kind + "'; steps: " + list + "repeat");
     return std::nullopt;
   }
   if (!check_map(body, w)) return std::nullopt;
@@ -589,6 +601,14 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     if (auto n = need(body, "on", w); n.IsDefined())
       if (auto v = as_bool(n, w + ": on")) s.on = *v;
     label = s.on ? "power on" : "power off";
+    return s;
+  }
+  if (kind == "drives") {
+    check_keys(body, w, {"on"});
+    DrivesStep s;
+    if (auto n = need(body, "on", w); n.IsDefined())
+      if (auto v = as_bool(n, w + ": on")) s.on = *v;
+    label = s.on ? "drives on" : "drives off";
     return s;
   }
   if (kind == "wait_ins") {
@@ -612,28 +632,35 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     if (pose.IsDefined() == axes.IsDefined()) {
       error(body, w + ": give exactly one of 'pose: {roll, pitch, heading}' and "
                       "'axes: {inner, middle, outer}'");
-    } else if (pose.IsDefined()) {
-      if (check_map(pose, w + ": pose")) {
-        check_keys(pose, w + ": pose", {"roll", "pitch", "heading"});
-        math::Euler e;
-        auto r = opt_number(pose, "roll", w + ": pose");
-        auto p = opt_number(pose, "pitch", w + ": pose");
-        auto h = opt_number(pose, "heading", w + ": pose");
-        e.roll_deg = r.value_or(0);
-        e.pitch_deg = p.value_or(0);
-        e.heading_deg = h.value_or(0);
-        s.pose = e;
-        label = "move pose " + pose_text(e);
+    } else {
+      // The numbers as YAML gives them, then the table's one rule for targets.
+      const bool is_pose = pose.IsDefined();
+      const YAML::Node& target = is_pose ? pose : axes;
+      const std::string what = w + (is_pose ? ": pose" : ": axes");
+      if (check_map(target, what)) {
+        table::TargetValues values;
+        bool readable = true;
+        for (const auto& kv : target) {
+          const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : std::string("?");
+          auto v = as_number(kv.second, what + ": " + key);
+          if (!v) readable = false;
+          values.emplace_back(key, v.value_or(0));
+        }
+        if (readable && is_pose) {
+          if (auto e = table::pose_from(values); !e)
+            error(target, what + ": " + e.error().message());
+          else
+            s.pose = *e, label = "move pose " + pose_text(*e);
+        } else if (readable) {
+          if (auto a = table::axes_from(values); !a) {
+            error(target, what + ": " + a.error().message());
+          } else {
+            s.axes = *a;
+            label = "move axes inner " + format_number(a->inner_deg) + " middle " +
+                    format_number(a->middle_deg) + " outer " + format_number(a->outer_deg);
+          }
+        }
       }
-    } else if (check_map(axes, w + ": axes")) {
-      check_keys(axes, w + ": axes", {"inner", "middle", "outer"});
-      math::AxisAngles a{};
-      a.inner_deg = opt_number(axes, "inner", w + ": axes").value_or(0);
-      a.middle_deg = opt_number(axes, "middle", w + ": axes").value_or(0);
-      a.outer_deg = opt_number(axes, "outer", w + ": axes").value_or(0);
-      s.axes = a;
-      label = "move axes inner " + format_number(a.inner_deg) + " middle " +
-              format_number(a.middle_deg) + " outer " + format_number(a.outer_deg);
     }
     s.options.speed_dps = opt_number(body, "speed_dps", w);
     s.options.accel_dps2 = opt_number(body, "accel_dps2", w);
@@ -655,7 +682,11 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
                {"name", "duration_s", "max_lost_fraction", "max_spread_deg", "stale_after_s",
                 "frozen_after_s", "require_aligned"});
     CaptureStep s;
-    if (auto n = need_string(body, "name", w)) s.options.name = *n;
+    if (auto n = need_string(body, "name", w)) {
+      s.options.name = *n;
+      if (auto named = check_capture_name(*n); !named)
+        error(body["name"], w + ": " + named.error().message());
+    }
     if (auto n = need(body, "duration_s", w); n.IsDefined())
       if (auto t = opt_seconds(body, "duration_s", w)) s.options.duration = *t;
     if (auto v = opt_number(body, "max_lost_fraction", w)) s.options.max_lost_fraction = *v;
@@ -711,11 +742,31 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     return s;
   }
   if (kind == "upload") {
-    check_keys(body, w, {"from", "disable", "off_s", "boot_timeout_s", "limit_deg"});
+    check_keys(body, w, {"from", "disable", "set", "off_s", "boot_timeout_s", "limit_deg"});
     UploadStep s;
     if (auto d = optional(body, "disable"); d.IsDefined())
       if (auto v = as_bool(d, w + ": disable")) s.disable = *v;
-    if (s.disable) {
+    const auto set = optional(body, "set");
+    if (set.IsDefined()) {
+      if (s.disable)
+        error(set, w + ": give one of 'from: <result>', 'set: {roll, pitch, yaw, enabled}' and "
+                       "'disable: true'");
+      if (check_map(set, w + ": set")) {
+        check_keys(set, w + ": set", {"roll", "pitch", "yaw", "enabled"});
+        ins::ParameterSet values;
+        values.roll_deg = need_number(set, "roll", w + ": set").value_or(0);
+        values.pitch_deg = need_number(set, "pitch", w + ": set").value_or(0);
+        values.yaw_deg = need_number(set, "yaw", w + ": set").value_or(0);
+        if (auto e = optional(set, "enabled"); e.IsDefined()) {
+          if (auto v = as_bool(e, w + ": set: enabled")) values.enabled = *v;
+        } else {
+          values.enabled = true;
+        }
+        s.set = values;
+      }
+      if (auto f = optional(body, "from"); f.IsDefined())
+        if (auto label = as_string(f, w + ": from")) s.from = *label;
+    } else if (s.disable) {
       if (optional(body, "from").IsDefined())
         error(body["from"], w + ": give either 'from: <result>' or 'disable: true', not both");
     } else if (auto f = need_string(body, "from", w)) {
@@ -724,7 +775,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     if (auto t = opt_seconds(body, "off_s", w)) s.off = *t;
     if (auto t = opt_seconds(body, "boot_timeout_s", w)) s.boot_timeout = *t;
     s.limit_deg = opt_number(body, "limit_deg", w);
-    label = s.disable ? "upload disable" : "upload " + s.from;
+    label = s.disable ? "upload disable" : s.set ? "upload set" : "upload " + s.from;
     return s;
   }
   if (kind == "power_cycle") {
@@ -837,10 +888,16 @@ Loaded parse_procedure(std::string_view text, const std::string& file, const Ove
                                         ": not UTF-8 text; give names and values as UTF-8"});
       return loaded;
     }
+  yamlcfg::ParseFailure failure;
+  auto parsed = yamlcfg::parse(text, file, &failure);
+  if (!parsed) {
+    loaded.diagnostics.push_back({file, failure.line, "not valid YAML: " + failure.what});
+    return loaded;
+  }
   try {
-    const YAML::Node root = YAML::Load(std::string(text));
+    // Node access can still throw (a map used as a list and the like): report it at its mark.
     Parser parser(file, loaded.diagnostics);
-    parser.parse(root, overrides, loaded.procedure);
+    parser.parse(*parsed, overrides, loaded.procedure);
   } catch (const YAML::Exception& e) {
     loaded.diagnostics.push_back(
         {file, e.mark.line >= 0 ? e.mark.line + 1 : 0, "not valid YAML: " + e.msg});

@@ -92,6 +92,11 @@ std::array<bool, 3> observed_axes(Method method);
 struct PowerStep {
   bool on = true;
 };
+/// Switches the table's drives on or off. Moves never switch them on by themselves: a procedure
+/// that moves has a `drives: {on: true}` step before its first move (the validator checks it).
+struct DrivesStep {
+  bool on = true;
+};
 struct WaitInsStep {
   InsCondition until = InsCondition::aligned;
   Seconds timeout{120};
@@ -105,6 +110,13 @@ struct MoveStep {
 struct SettleStep {
   SettleOptions options;
 };
+/// A capture's name is also its file name in the session (captures/<name>.csv, .json): 1 to 64
+/// letters, digits, '_', '-' or '.', not starting with '.'. The loader, the API's `capture` and
+/// the daemon all check it here.
+///   check_capture_name("roll180");   // ok
+///   check_capture_name("../x");      // Errc::invalid_argument "capture name '../x' ..."
+Result<void> check_capture_name(std::string_view name);
+
 struct CaptureStep {
   CaptureOptions options;
   double max_spread_deg = 0.05;  ///< measurement limit on the capture's spread
@@ -122,13 +134,15 @@ struct EstimateStep {
   std::vector<std::string> captures;
 };
 /// Writes a result (`from`), or with `disable` the neutral set {0, 0, 0, disabled} so that the
-/// following captures see the raw sensor (a calibration measures from uncompensated output).
+/// following captures see the raw sensor (a calibration measures from uncompensated output), or
+/// an explicit `set` (what `ins.restore` runs: the set a session recorded as found).
 struct UploadStep {
-  std::string from;                 ///< a compute (rate-table) or estimate name
-  bool disable = false;             ///< write {0, 0, 0, enabled = false} instead of `from`
-  Seconds off{2};                   ///< power-off time of the re-power
-  Seconds boot_timeout{30};         ///< until the INS booted again
-  std::optional<double> limit_deg;  ///< per-axis limit; default RigLimits/RunOptions
+  std::string from;      ///< a compute (rate-table) or estimate name; with `set`, a label
+  bool disable = false;  ///< write {0, 0, 0, enabled = false} instead of `from`
+  std::optional<ins::ParameterSet> set;  ///< write these values instead of `from`
+  Seconds off{2};                        ///< power-off time of the re-power
+  Seconds boot_timeout{30};              ///< until the INS booted again
+  std::optional<double> limit_deg;       ///< per-axis limit; default RigLimits/RunOptions
 };
 struct PowerCycleStep {
   Seconds off{2};
@@ -145,11 +159,18 @@ struct ReportStep {
 };
 
 using StepAction =
-    std::variant<PowerStep, WaitInsStep, MoveStep, SettleStep, CaptureStep, ComputeStep,
+    std::variant<PowerStep, DrivesStep, WaitInsStep, MoveStep, SettleStep, CaptureStep, ComputeStep,
                  EstimateStep, UploadStep, PowerCycleStep, VerifyStep, ReportStep>;
 
+/// The YAML keys of the step kinds, in the order of StepAction's alternatives: the one list.
+inline constexpr std::array<std::string_view, std::variant_size_v<StepAction>> kStepKinds = {
+    "power",   "drives",   "wait_ins", "move",        "settle", "capture",
+    "compute", "estimate", "upload",   "power_cycle", "verify", "report"};
+
 /// The YAML key of a step kind: "power", "wait_ins", "move", ..., "report".
-std::string_view step_kind(const StepAction& action);
+constexpr std::string_view step_kind(const StepAction& action) {
+  return kStepKinds[action.index()];
+}
 
 struct Step {
   std::string name;  ///< the step's `name:` or one made from what it does ("capture roll180")

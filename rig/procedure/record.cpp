@@ -3,6 +3,7 @@
 #include <iomanip>
 #include <sstream>
 
+#include "rig/base/json_input.hpp"
 #include "rig/math/attitude.hpp"
 #include "rig/procedure/engine.hpp"
 
@@ -151,39 +152,71 @@ json to_json(const CaptureResult& c) {
 }
 
 Result<CaptureResult> capture_from_json(const json& j) {
-  try {
-    CaptureResult c;
-    c.name = j.at("name").get<std::string>();
-    const auto& q = j.at("quaternion");
-    c.mean = Eigen::Quaterniond(q.at(0).get<double>(), q.at(1).get<double>(), q.at(2).get<double>(),
-                                q.at(3).get<double>());
-    c.spread_deg = j.at("spread_deg").get<double>();
-    const auto& s = j.at("std_deg");
-    c.std_deg = {s.at("roll").get<double>(), s.at("pitch").get<double>(),
-                 s.at("yaw").get<double>()};
-    c.samples = j.at("samples").get<std::size_t>();
-    c.lost = j.at("lost").get<std::size_t>();
-    c.compensated = j.at("compensated").get<bool>();
-    const auto& a = j.at("axes_deg");
-    c.axes = {a.at("inner").get<double>(), a.at("middle").get<double>(),
-              a.at("outer").get<double>()};
-    const auto& p = j.at("pose_quaternion");
-    c.pose = Eigen::Quaterniond(p.at(0).get<double>(), p.at(1).get<double>(), p.at(2).get<double>(),
-                                p.at(3).get<double>())
-                 .normalized()
-                 .toRotationMatrix();
-    auto started = parse_time(j.value("started", ""));
-    auto finished = parse_time(j.value("finished", ""));
-    if (!started || !finished)
-      return Error(Errc::invalid_argument, "capture '" + c.name +
-                                               "': started/finished are not "
-                                               "ISO 8601 times (2026-01-31T12:00:00.000Z)");
-    c.started = *started;
-    c.finished = *finished;
-    return c;
-  } catch (const json::exception& e) {
-    return Error(Errc::invalid_argument, std::string("capture summary is incomplete: ") + e.what());
+  // A capture file read back from a session: outside input, read without exceptions.
+  json_input::Fields f(j, "capture summary");
+  auto name = f.string("name");
+  if (!name) return name.error();
+  // The name also names the capture's files: nothing read back may lead outside the session.
+  if (auto named = check_capture_name(*name); !named) return named.error();
+  json_input::Fields c_fields(j, "capture '" + *name + "'");
+  auto quaternion = [&](std::string_view key) -> Result<Eigen::Quaterniond> {
+    const json* q = c_fields.find(key);
+    if (!q || !q->is_array() || q->size() != 4) return c_fields.error(key, "expected [w, x, y, z]");
+    double v[4];
+    for (std::size_t i = 0; i < 4; ++i) {
+      if (!(*q)[i].is_number()) return c_fields.error(key, "expected [w, x, y, z] of numbers");
+      v[i] = (*q)[i].get<double>();
+    }
+    Eigen::Quaterniond out(v[0], v[1], v[2], v[3]);
+    if (!std::isfinite(out.norm()) || std::abs(out.norm() - 1) > 1e-3)
+      return c_fields.error(key, "is not a unit quaternion");
+    return out.normalized();
+  };
+  CaptureResult c;
+  c.name = *name;
+  auto mean = quaternion("quaternion");
+  if (!mean) return mean.error();
+  c.mean = *mean;
+  auto spread = c_fields.number("spread_deg", {.min = 0, .max = 360});
+  if (!spread) return spread.error();
+  c.spread_deg = *spread;
+  auto s = c_fields.object("std_deg");
+  if (!s) return s.error();
+  for (int k = 0; k < 3; ++k) {
+    auto v = s->number(k == 0 ? "roll" : k == 1 ? "pitch" : "yaw", {.min = 0, .max = 360});
+    if (!v) return v.error();
+    c.std_deg[k] = *v;
   }
+  auto samples = c_fields.integer("samples", 0, 1'000'000'000);
+  if (!samples) return samples.error();
+  c.samples = static_cast<std::size_t>(*samples);
+  auto lost = c_fields.integer("lost", 0, 1'000'000'000);
+  if (!lost) return lost.error();
+  c.lost = static_cast<std::size_t>(*lost);
+  auto compensated = c_fields.boolean("compensated");
+  if (!compensated) return compensated.error();
+  c.compensated = *compensated;
+  auto a = c_fields.object("axes_deg");
+  if (!a) return a.error();
+  auto inner = a->number("inner", {.min = -360, .max = 360});
+  auto middle = a->number("middle", {.min = -360, .max = 360});
+  auto outer = a->number("outer", {.min = -360, .max = 360});
+  if (!inner) return inner.error();
+  if (!middle) return middle.error();
+  if (!outer) return outer.error();
+  c.axes = {*inner, *middle, *outer};
+  auto pose = quaternion("pose_quaternion");
+  if (!pose) return pose.error();
+  c.pose = pose->toRotationMatrix();
+  auto started = parse_time(c_fields.string_or("started", "").value_or(""));
+  auto finished = parse_time(c_fields.string_or("finished", "").value_or(""));
+  if (!started || !finished)
+    return Error(Errc::invalid_argument, "capture '" + c.name +
+                                             "': started/finished are not "
+                                             "ISO 8601 times (2026-01-31T12:00:00.000Z)");
+  c.started = *started;
+  c.finished = *finished;
+  return c;
 }
 
 json to_result_json(const RunRecord& r) {

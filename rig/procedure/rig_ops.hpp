@@ -92,6 +92,8 @@ class RigOps {
   virtual const math::TableGeometry& table_geometry() const = 0;
 
   virtual Result<void> set_ins_power(bool on) = 0;
+  /// Switches the table's drives on or off (a `drives` step). Moves never do it themselves.
+  virtual Result<void> set_drives(bool on) = 0;
   virtual Result<void> wait_ins(InsCondition condition, Seconds timeout) = 0;
   /// Moves the housing to a pose (through the table kinematics) and waits until in position.
   virtual Result<void> move_pose(const math::Euler& pose, const MoveOptions& options) = 0;
@@ -113,6 +115,26 @@ class RigOps {
   /// True once the run was asked to abort; long steps check it.
   virtual bool abort_requested() const = 0;
   virtual void report_progress(const Progress& progress) = 0;
+
+  /// While one of these lives, an abort does not cut calls short (they still end within their
+  /// deadlines): the upload holds one from its first write to its last read, so that an
+  /// operator abort or SIGTERM never leaves the INS's memory in a state the record does not
+  /// describe.
+  ///   { RigOps::Uninterruptible whole(ops); ops.write_misalignment(set); ops.store_parameters(); }
+  class Uninterruptible {
+   public:
+    explicit Uninterruptible(RigOps& ops) : ops_(ops) { ++ops_.uninterruptible_; }
+    ~Uninterruptible() { --ops_.uninterruptible_; }
+    Uninterruptible(const Uninterruptible&) = delete;
+    Uninterruptible& operator=(const Uninterruptible&) = delete;
+
+   private:
+    RigOps& ops_;
+  };
+  bool interruptible() const { return uninterruptible_ == 0; }
+
+ private:
+  int uninterruptible_ = 0;  ///< touched only by the thread that calls the operations
 };
 
 }  // namespace rig::procedure

@@ -3,6 +3,7 @@
 #include <set>
 #include <sstream>
 
+#include "drivers/table/axes.hpp"
 #include "rig/procedure/procedure.hpp"
 
 namespace rig::procedure {
@@ -28,8 +29,6 @@ bool within(const AxisTravel& t, double angle) {
 bool reachable(const AxisTravel& t, double angle) {
   return within(t, angle) || within(t, angle - 360) || within(t, angle + 360);
 }
-
-constexpr std::array<const char*, 3> kAxisNames = {"inner", "middle", "outer"};
 
 class Checker {
  public:
@@ -67,8 +66,9 @@ class Checker {
     for (int i = 0; i < 3; ++i) {
       if (i == 1 && limits_.geometry.axes == 2) continue;
       if (!reachable(limits_.travel[i], a[i]))
-        error(what + " needs the " + kAxisNames[i] + " axis at " + num(a[i]) +
-              " deg, outside its travel " + range_text(limits_.travel[i]));
+        error(what + " needs the " + std::string(table::to_string(static_cast<table::Axis>(i))) +
+              " axis at " + num(a[i]) + " deg, outside its travel " +
+              range_text(limits_.travel[i]));
     }
   }
   void check_rates(const MoveOptions& o) {
@@ -81,17 +81,18 @@ class Checker {
   }
 
   void on(const PowerStep&) {}
+  void on(const DrivesStep& s) { drives_on_ = s.on; }
   void on(const WaitInsStep&) {}
   void on(const MoveStep& s) {
+    if (!drives_on_)
+      error(
+          "move: the drives are not switched on before this move: add '- drives: {on: true}' "
+          "before it (setup is the place); moves never switch the drives on by themselves");
     check_rates(s.options);
     if (s.pose) {
       const auto& p = *s.pose;
       const std::string text = "pose (roll " + num(p.roll_deg) + ", pitch " + num(p.pitch_deg) +
                                ", heading " + num(p.heading_deg) + ")";
-      if (p.pitch_deg < -90 || p.pitch_deg > 90) {
-        error("move: pose pitch " + num(p.pitch_deg) + " is outside [-90, 90]");
-        return;
-      }
       auto axes = math::axes_for_housing_attitude(limits_.geometry, math::dcm_from_euler(p));
       if (!axes) {
         error("move: " + text + " is not reachable on this table: " + axes.error().message());
@@ -99,9 +100,8 @@ class Checker {
       }
       check_travel("move: " + text, *axes);
     } else if (s.axes) {
-      if (limits_.geometry.axes == 2 && std::abs(s.axes->middle_deg) > 1e-9)
-        error("move: axes middle " + num(s.axes->middle_deg) +
-              ": this is a 2-axis table without a middle axis; leave middle out");
+      if (auto r = table::check_table_axes(*s.axes, limits_.geometry.axes); !r)
+        error("move: axes: " + r.error().message());
       check_travel("move: axes", *s.axes);
     }
   }
@@ -187,7 +187,17 @@ class Checker {
     return true;
   }
   void on(const UploadStep& s) {
-    if (!s.disable) need_full_result("upload", s.from);
+    if (!s.disable && !s.set) need_full_result("upload", s.from);
+    if (s.set) {
+      const double limit = s.limit_deg.value_or(limits_.misalignment_limit_deg);
+      for (auto [name, value] :
+           {std::pair{"roll", s.set->roll_deg}, std::pair{"pitch", s.set->pitch_deg},
+            std::pair{"yaw", s.set->yaw_deg}})
+        if (!(std::abs(value) <= limit))
+          error("upload: set " + std::string(name) + " " + num(value) +
+                " deg is beyond the misalignment limit of " + num(limit) +
+                " deg: a mounting fault, not a misalignment to compensate");
+    }
     if (s.limit_deg && (*s.limit_deg <= 0 || *s.limit_deg > limits_.misalignment_limit_deg))
       error("upload: limit_deg " + num(*s.limit_deg) + " is outside (0, " +
             num(limits_.misalignment_limit_deg) + "], the rig's misalignment limit");
@@ -224,6 +234,7 @@ class Checker {
   std::vector<std::string> captures_order_;
   std::map<std::string, ResultInfo> results_;
   std::set<std::string> verifies_;
+  bool drives_on_ = false;  ///< after the last drives step so far
 };
 
 }  // namespace

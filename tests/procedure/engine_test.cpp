@@ -18,6 +18,7 @@ const std::string kCalibration = R"(name: engine-test
 parameters:
   capture_s: {default: 3, type: number, unit: s}
 setup:
+  - drives: {on: true}
   - power: {on: true}
   - wait_ins: {until: aligned, timeout_s: 10}
 main:
@@ -307,7 +308,7 @@ TEST(Engine, RigErrorIsAnErrorWithItsReason) {
   text.replace(text.find("  - power: {on: true}\n"), 22, "");
   const auto record = rp::run_procedure(load(text), rig, {});
   EXPECT_EQ(record.outcome, rp::Outcome::error);
-  EXPECT_EQ(record.reason, "setup/1 wait_ins aligned: the INS did not boot: it has no power");
+  EXPECT_EQ(record.reason, "setup/2 wait_ins aligned: the INS did not boot: it has no power");
   EXPECT_EQ(rig.calls.back(), "stop_table");
 }
 
@@ -337,4 +338,68 @@ TEST(Engine, CompensatedCapturesAreRefusedByComputeAndDisableMakesThemRaw) {
   EXPECT_EQ(*record.uploads[0].previous_active, old_set);
   EXPECT_NEAR((*record.misalignment_deg)[2], 0.2, 1e-9);
   EXPECT_EQ(rp::to_result_json(record)["upload"]["from"], "m1");
+}
+
+TEST(Engine, UploadOfAnExplicitSetGoesThroughTheSameSequenceAndCannotBeCutShort) {
+  const std::string text = R"(name: restore
+setup:
+  - power: {on: true}
+main:
+  - upload: {from: "session S", set: {roll: 0.1234564, pitch: -0.2, yaw: 0.3, enabled: true}}
+)";
+  auto p = rp::parse_procedure(text, "restore.yaml", {});
+  ASSERT_TRUE(p.ok()) << rp::to_string(p.diagnostics);
+  EXPECT_TRUE(rp::validate(p.procedure, {}).empty());
+  FakeRig rig;
+  auto record = rp::run_procedure(p.procedure, rig, {});
+  EXPECT_EQ(record.outcome, rp::Outcome::pass) << record.reason;
+  ASSERT_EQ(record.uploads.size(), 1u);
+  const auto& up = record.uploads[0];
+  EXPECT_EQ(up.from, "session S");
+  EXPECT_TRUE(up.pass);
+  EXPECT_DOUBLE_EQ(up.written.roll_deg, 0.123456);  // the wire's resolution
+  EXPECT_DOUBLE_EQ(rig.active.yaw_deg, 0.3);
+  // Write, store and re-power ran with aborts held off.
+  ASSERT_EQ(rig.interruptible_at.size(), 3u);
+  for (bool interruptible : rig.interruptible_at)
+    EXPECT_FALSE(interruptible);
+  EXPECT_TRUE(rig.interruptible());
+}
+
+TEST(Engine, AnExplicitSetOverTheLimitIsRefusedByTheValidatorAndNotWritten) {
+  const std::string text = R"(name: restore
+main:
+  - upload: {set: {roll: 4, pitch: -4, yaw: 4.5}}
+)";
+  auto p = rp::parse_procedure(text, "restore.yaml", {});
+  ASSERT_TRUE(p.ok()) << rp::to_string(p.diagnostics);
+  auto problems = rp::validate(p.procedure, {});
+  ASSERT_FALSE(problems.empty());
+  EXPECT_NE(problems[0].message.find("beyond the misalignment limit of 1 deg"), std::string::npos)
+      << problems[0].message;
+  // And should it run anyway, the upload's own range check refuses it before any write.
+  FakeRig rig;
+  rig.powered = true;
+  auto record = rp::run_procedure(p.procedure, rig, {});
+  EXPECT_EQ(record.outcome, rp::Outcome::fail);
+  EXPECT_EQ(rig.writes, 0);
+}
+
+TEST(Engine, MovesNeedTheDrivesSwitchedOn) {
+  auto p = rp::parse_procedure("name: x\nmain:\n  - move: {axes: {inner: 10, outer: 0}}\n",
+                               "x.yaml", {});
+  ASSERT_TRUE(p.ok()) << rp::to_string(p.diagnostics);
+  auto problems = rp::validate(p.procedure, {});
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_NE(problems[0].message.find("add '- drives: {on: true}'"), std::string::npos)
+      << problems[0].message;
+  auto with = rp::parse_procedure(
+      "name: x\nsetup:\n  - drives: {on: true}\nmain:\n  - move: {axes: {inner: 10, outer: 0}}\n",
+      "x.yaml", {});
+  ASSERT_TRUE(with.ok());
+  EXPECT_TRUE(rp::validate(with.procedure, {}).empty());
+  FakeRig rig;
+  auto record = rp::run_procedure(with.procedure, rig, {});
+  EXPECT_EQ(record.outcome, rp::Outcome::pass) << record.reason;
+  EXPECT_EQ(rig.calls.front(), "drives on");
 }

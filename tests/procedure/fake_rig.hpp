@@ -19,6 +19,7 @@ class FakeRig : public RigOps {
   math::Euler true_misalignment{0.12, -0.05, 0.2};
   math::AxisAngles axes{};
   bool powered = false;
+  bool drives = false;
   ins::ParameterSet pending{}, stored{}, active{};
   std::uint32_t stored_crc = ins::expected_crc({});
 
@@ -32,6 +33,8 @@ class FakeRig : public RigOps {
 
   // What happened.
   std::vector<std::string> calls;
+  /// For each write, store and power cycle: whether an abort could have cut it short then.
+  std::vector<bool> interruptible_at;
   int stop_table_calls = 0;
   int writes = 0, stores = 0;
 
@@ -48,8 +51,14 @@ class FakeRig : public RigOps {
     if (!powered) return Error(Errc::timeout, "the INS did not boot: it has no power");
     return ok();
   }
+  Result<void> set_drives(bool on) override {
+    calls.push_back(on ? "drives on" : "drives off");
+    drives = on;
+    return ok();
+  }
   Result<void> move_pose(const math::Euler& pose, const MoveOptions&) override {
     calls.push_back("move_pose");
+    if (!drives) return Error(Errc::unsafe, "drives disabled");
     auto a = math::axes_for_housing_attitude(geometry, math::dcm_from_euler(pose));
     if (!a) return a.error();
     axes = *a;
@@ -57,6 +66,7 @@ class FakeRig : public RigOps {
   }
   Result<void> move_axes(const math::AxisAngles& a, const MoveOptions&) override {
     calls.push_back("move_axes");
+    if (!drives) return Error(Errc::unsafe, "drives disabled");
     axes = a;
     return ok();
   }
@@ -107,12 +117,14 @@ class FakeRig : public RigOps {
   Result<std::uint32_t> read_stored_crc() override { return stored_crc; }
   Result<void> write_misalignment(const ins::ParameterSet& set) override {
     calls.push_back("write");
+    interruptible_at.push_back(interruptible());
     ++writes;
     pending = set;
     return ok();
   }
   Result<void> store_parameters() override {
     calls.push_back("store");
+    interruptible_at.push_back(interruptible());
     if (fail_store) return Error(Errc::rejected, "SDO abort 0x08000020: data cannot be stored");
     ++stores;
     stored = pending;
@@ -121,6 +133,7 @@ class FakeRig : public RigOps {
   }
   Result<void> power_cycle(Seconds, Seconds) override {
     calls.push_back("power_cycle");
+    interruptible_at.push_back(interruptible());
     active = stored;
     active.roll_deg += corrupt_active_deg;
     pending = stored;

@@ -37,6 +37,7 @@ parameters:
   capture_s: {default: 3, type: number, unit: s, min: 0.5, max: 60}
   headings: {default: [0, 180], type: list}
 setup:
+  - drives: {on: true}
   - power: {on: true}
   - wait_ins: {until: aligned, timeout_s: 30}
 main:
@@ -62,12 +63,12 @@ TEST(ProcedureLoad, GoodProcedureExpandsRepeatsAndSubstitutesParameters) {
   ASSERT_TRUE(v.ok()) << v.message();
   const auto& p = *v.procedure;
   EXPECT_EQ(p.name, "good");
-  ASSERT_EQ(p.setup.size(), 2u);
+  ASSERT_EQ(p.setup.size(), 3u);
   ASSERT_EQ(p.main.size(), 10u);
   const auto& move = std::get<rp::MoveStep>(p.main[2].action);
   ASSERT_TRUE(move.pose);
   EXPECT_DOUBLE_EQ(move.pose->heading_deg, 180);
-  EXPECT_EQ(p.main[2].where.line, 13);  // the line inside the repeat
+  EXPECT_EQ(p.main[2].where.line, 14);  // the line inside the repeat
   EXPECT_EQ(std::get<rp::CaptureStep>(p.main[3].action).options.name, "h180");
   EXPECT_DOUBLE_EQ(std::get<rp::CaptureStep>(p.main[3].action).options.duration.count(), 3);
   EXPECT_EQ(p.main[3].name, "capture h180");
@@ -104,7 +105,7 @@ TEST(ProcedureLoad, NotYaml) {
 
 TEST(ProcedureLoad, UnknownStep) {
   auto v = check("name: x\nmain:\n  - power: {on: true}\n  - rotate: {by: 90}\n");
-  EXPECT_TRUE(has(v, 4, "unknown step 'rotate'; steps: power, wait_ins"));
+  EXPECT_TRUE(has(v, 4, "unknown step 'rotate'; steps: power, drives, wait_ins"));
 }
 
 TEST(ProcedureLoad, UnknownKeysAtEveryLevel) {
@@ -114,6 +115,7 @@ TEST(ProcedureLoad, UnknownKeysAtEveryLevel) {
       "  - capture: {name: a, duration_s: 2, lenght: 4}\n");
   EXPECT_TRUE(has(v, 2, "procedure: unknown key 'author'"));
   EXPECT_TRUE(has(v, 4, "move: pose: unknown key 'pich'; allowed keys: roll, pitch, heading"));
+  EXPECT_TRUE(has(v, 4, "move: the drives are not switched on before this move"));
   EXPECT_TRUE(has(v, 5, "capture: unknown key 'lenght'"));
 }
 
@@ -170,7 +172,7 @@ TEST(ProcedureLoad, TwoKindsInOneStepAndBadMethod) {
 
 TEST(ProcedureValidate, PoseOutsidePitchRange) {
   auto v = check("name: x\nmain:\n  - move: {pose: {roll: 0, pitch: 120, heading: 0}}\n");
-  EXPECT_TRUE(has(v, 3, "move: pose pitch 120 is outside [-90, 90]"));
+  EXPECT_TRUE(has(v, 3, "move: pose: pitch 120 is outside [-90, 90]"));
 }
 
 TEST(ProcedureValidate, PoseOutsideAxisTravel) {
@@ -188,14 +190,14 @@ TEST(ProcedureValidate, UnreachablePoseOnTwoAxisTable) {
   limits.geometry.axes = 2;
   auto v = check(
       "name: x\nmain:\n  - move: {pose: {roll: 0, pitch: 90, heading: 0}}\n"
-      "  - move: {axes: {inner: 0, middle: 10}}\n",
+      "  - move: {axes: {inner: 0, middle: 10, outer: 0}}\n",
       {}, limits);
   EXPECT_TRUE(has(v, 3, "move: pose (roll 0, pitch 90, heading 0) is not reachable on this table"));
-  EXPECT_TRUE(has(v, 4, "this is a 2-axis table without a middle axis"));
+  EXPECT_TRUE(has(v, 4, "this is a 2-axis table: it has no middle axis; give middle 0, not 10"));
 }
 
 TEST(ProcedureValidate, SpeedOverLimit) {
-  auto v = check("name: x\nmain:\n  - move: {axes: {inner: 10}, speed_dps: 200}\n");
+  auto v = check("name: x\nmain:\n  - move: {axes: {inner: 10, outer: 0}, speed_dps: 200}\n");
   EXPECT_TRUE(has(v, 3, "move: speed_dps 200 is outside (0, 60], the rig's speed limit"));
 }
 
@@ -250,14 +252,15 @@ TEST(ProcedureValidate, EstimateAndVerifyReferences) {
 TEST(ProcedureValidate, AllErrorsAreCollectedNotOnlyTheFirst) {
   auto v = check(
       "name: x\nmain:\n"
-      "  - move: {pose: {pitch: 100}}\n"
+      "  - move: {pose: {roll: 0, pitch: 100, heading: 0}}\n"
       "  - capture: {name: a, duration_s: 2, colour: red}\n"
       "  - compute: {method: rate-table, name: m, capture: b}\n");
-  EXPECT_EQ(v.diagnostics.size(), 3u) << v.message();
+  EXPECT_EQ(v.diagnostics.size(), 4u) << v.message();
   EXPECT_TRUE(has(v, 3, "pitch 100 is outside"));
+  EXPECT_TRUE(has(v, 3, "the drives are not switched on"));
   EXPECT_TRUE(has(v, 4, "unknown key 'colour'"));
   EXPECT_TRUE(has(v, 5, "capture 'b' is not defined"));
-  EXPECT_EQ(v.diagnostics[0].to_string(), "x.yaml:3: move: pose pitch 100 is outside [-90, 90]");
+  EXPECT_EQ(v.diagnostics[0].to_string(), "x.yaml:3: move: pose: pitch 100 is outside [-90, 90]");
 }
 
 TEST(ProcedureLoad, MissingFile) {

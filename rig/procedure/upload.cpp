@@ -1,0 +1,95 @@
+#include "rig/procedure/upload.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "rig/math/methods.hpp"
+
+namespace rig::procedure {
+
+namespace {
+
+std::string hex(std::uint32_t v) {
+  return fmt::format("0x{:08x}", v);
+}
+
+}  // namespace
+
+UploadOutcome upload_parameter_set(RigOps& ops, const UploadPlan& plan,
+                                   std::vector<Measurement>& measurements) {
+  UploadOutcome out;
+  UploadRecord& up = out.record;
+  up.from = plan.from;
+  up.written = plan.set.on_wire();
+  up.expected_crc = ins::expected_crc(up.written);
+  auto finish = [&](StepOutcome outcome, std::string message) -> UploadOutcome {
+    out.outcome = outcome;
+    up.pass = outcome == StepOutcome::pass;
+    up.message = message;
+    out.message = std::move(message);
+    return out;
+  };
+  auto call_failed = [&](const Error& e, const std::string& doing) {
+    return finish(e == Errc::aborted ? StepOutcome::aborted : StepOutcome::fail,
+                  doing + ": " + e.message());
+  };
+
+  const double limit = std::min(plan.limit_deg, kInsMisalignmentRangeDeg);
+  for (const auto& [name, value] :
+       {std::pair{"roll_deg", up.written.roll_deg}, std::pair{"pitch_deg", up.written.pitch_deg},
+        std::pair{"yaw_deg", up.written.yaw_deg}})
+    measurements.push_back(Measurement::within(name, value, -limit, limit, "deg"));
+  if (auto range = math::check_misalignment_limit(
+          {up.written.roll_deg, up.written.pitch_deg, up.written.yaw_deg}, limit);
+      !range)
+    return finish(StepOutcome::fail, "nothing written: " + range.error().message());
+
+  auto pending = ops.read_pending();
+  if (!pending) return call_failed(pending.error(), "reading the previous pending set");
+  up.previous_pending = *pending;
+  auto active = ops.read_active();
+  if (!active) return call_failed(active.error(), "reading the previous active set");
+  up.previous_active = *active;
+
+  // From the first write on, the sequence runs to its end: the record must say what the INS
+  // holds, not where an abort happened to fall.
+  RigOps::Uninterruptible whole(ops);
+  if (auto w = ops.write_misalignment(up.written); !w)
+    return call_failed(w.error(), "writing " + up.written.text());
+  auto back = ops.read_pending();
+  if (!back) return call_failed(back.error(), "reading the written set back");
+  up.read_back = *back;
+  const bool back_ok = *back == up.written;
+  measurements.push_back(Measurement::equals("read_back_equal", back_ok, true));
+  if (!back_ok)
+    return finish(StepOutcome::fail, "read back " + back->text() + " differs from written " +
+                                         up.written.text() + "; nothing was stored");
+
+  if (auto st = ops.store_parameters(); !st)
+    return call_failed(st.error(), "storing the parameters");
+  up.stored = true;
+  if (auto pc = ops.power_cycle(plan.off, plan.boot_timeout); !pc)
+    return call_failed(pc.error(), "re-powering the INS after the store");
+
+  auto after = ops.read_active();
+  if (!after) return call_failed(after.error(), "reading the active set after the re-power");
+  up.active = *after;
+  auto crc = ops.read_stored_crc();
+  if (!crc) return call_failed(crc.error(), "reading the stored CRC after the re-power");
+  up.stored_crc = *crc;
+  const bool active_ok = *after == up.written;
+  measurements.push_back(Measurement::equals("active_equal", active_ok, true));
+  measurements.push_back(Measurement::equals("stored_crc", hex(*crc), hex(up.expected_crc)));
+  if (!active_ok)
+    return finish(StepOutcome::fail, "after the re-power the active set " + after->text() +
+                                         " differs from the written " + up.written.text());
+  if (*crc != up.expected_crc)
+    return finish(StepOutcome::fail, "after the re-power the stored CRC " + hex(*crc) +
+                                         " differs from the expected " + hex(up.expected_crc) +
+                                         " of " + up.written.text());
+  return finish(StepOutcome::pass, "");
+}
+
+}  // namespace rig::procedure
