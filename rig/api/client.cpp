@@ -10,9 +10,51 @@
 #include <cerrno>
 #include <cstring>
 
+#include "rig/base/json_input.hpp"
+
 namespace rig::api {
 
 namespace {
+
+// One line from the daemon, read as outside input (a daemon is a peer like any other): what
+// kind of message it is, without exceptions. Lines that are not JSON-RPC are skipped (nullopt).
+struct Incoming {
+  bool notification = false;
+  json id;  ///< responses: the id (null for a refusal)
+  std::optional<RpcError> error;
+  json result;
+  std::string method;  ///< notifications
+  json params = json::object();
+};
+
+std::optional<Incoming> incoming(std::string_view line) {
+  auto parsed = json_input::parse(line, "rigd's answer");
+  if (!parsed || !parsed->is_object()) return std::nullopt;
+  const json& m = *parsed;
+  json_input::Fields f(m, "rigd's answer");
+  Incoming in;
+  if (!m.contains("id")) {
+    auto method = f.string("method");
+    if (!method) return std::nullopt;
+    in.notification = true;
+    in.method = *method;
+    if (auto it = m.find("params"); it != m.end()) in.params = *it;
+    return in;
+  }
+  in.id = m["id"];
+  if (auto e = f.optional_object("error"); e && *e) {
+    RpcError err;
+    err.code = static_cast<int>(
+        (*e)->integer("code", -2147483647, 2147483647).value_or(static_cast<int>(Code::rig_error)));
+    err.message = (*e)->string_or("message", "").value_or("");
+    if (err.message.empty()) err.message = "rigd returned an error without a message";
+    if (auto d = m["error"].find("data"); d != m["error"].end()) err.data = *d;
+    in.error = err;
+    return in;
+  }
+  if (auto it = m.find("result"); it != m.end()) in.result = *it;
+  return in;
+}
 
 using Clock = std::chrono::steady_clock;
 constexpr std::size_t kMaxLine = 64u << 20;
@@ -163,14 +205,11 @@ Result<json> Client::call(std::string_view method, const json& params,
     for (;;) {
       auto line = read_line(std::chrono::milliseconds(0));
       if (!line || !*line) break;
-      json message = json::parse(**line, nullptr, false);
-      if (message.is_object() && message.contains("error") && message.contains("id") &&
-          message["id"].is_null()) {
-        const json& e = message["error"];
-        last_error_data_ = e.value("data", json(nullptr));
+      auto message = incoming(**line);
+      if (message && !message->notification && message->error && message->id.is_null()) {
+        last_error_data_ = message->error->data;
         close();
-        return to_rig_error(
-            {e.value("code", 1000), e.value("message", std::string()), last_error_data_});
+        return to_rig_error(*message->error);
       }
     }
     close();
@@ -188,28 +227,21 @@ Result<json> Client::call(std::string_view method, const json& params,
                           std::chrono::milliseconds(1));
     if (!line) return line.error().context(fmt::format("waiting for the answer to '{}'", method));
     if (!*line) continue;
-    json message = json::parse(**line, nullptr, false);
-    if (message.is_discarded() || !message.is_object()) continue;
-    if (!message.contains("id")) {
-      if (message.contains("method") && message["method"].is_string())
-        notifications_.push_back(
-            {message["method"].get<std::string>(), message.value("params", json::object())});
+    auto message = incoming(**line);
+    if (!message) continue;
+    if (message->notification) {
+      notifications_.push_back({std::move(message->method), std::move(message->params)});
       continue;
     }
-    const json& got = message["id"];
+    const json& got = message->id;
     bool ours = got.is_number_integer() && got.get<std::int64_t>() == id;
     if (!ours && !got.is_null()) continue;  // a late answer to a call that timed out
-    if (message.contains("error")) {
-      const json& e = message["error"];
-      RpcError err;
-      err.code = e.value("code", static_cast<int>(Code::rig_error));
-      err.message = e.value("message", std::string("rigd returned an error without a message"));
-      err.data = e.value("data", json(nullptr));
-      last_error_data_ = err.data;
-      return to_rig_error(err);
+    if (message->error) {
+      last_error_data_ = message->error->data;
+      return to_rig_error(*message->error);
     }
     if (!ours) continue;
-    return message.value("result", json(nullptr));
+    return std::move(message->result);
   }
 }
 
@@ -224,19 +256,17 @@ Result<std::optional<Notification>> Client::next_notification(std::chrono::milli
     auto line = read_line(std::chrono::milliseconds(remaining_ms(deadline)));
     if (!line) return line.error();
     if (!*line) return std::optional<Notification>{};
-    json message = json::parse(**line, nullptr, false);
-    if (message.is_discarded() || !message.is_object()) continue;
-    if (message.contains("id")) {
-      if (message["id"].is_null() && message.contains("error")) {
-        const json& e = message["error"];
-        last_error_data_ = e.value("data", json(nullptr));
-        return to_rig_error({e.value("code", 1000), e.value("message", std::string()), nullptr});
+    auto message = incoming(**line);
+    if (!message) continue;
+    if (!message->notification) {
+      if (message->id.is_null() && message->error) {
+        last_error_data_ = message->error->data;
+        return to_rig_error(*message->error);
       }
       continue;
     }
-    if (message.contains("method") && message["method"].is_string())
-      return std::optional<Notification>(Notification{message["method"].get<std::string>(),
-                                                      message.value("params", json::object())});
+    return std::optional<Notification>(
+        Notification{std::move(message->method), std::move(message->params)});
   }
 }
 

@@ -24,38 +24,14 @@
 #include <set>
 #include <sstream>
 
+#include "rig/base/json_input.hpp"
+
 namespace rig::api {
 
 namespace asio = boost::asio;
 using stream = asio::local::stream_protocol;
 
 namespace {
-
-// nlohmann::json copies and compares recursively: a line of a few kilobytes nested thousands of
-// levels deep would overflow the stack. Requests of this API are a few levels deep.
-constexpr int kMaxNesting = 64;
-
-bool nesting_exceeds(std::string_view line, int limit) {
-  int depth = 0;
-  bool in_string = false, escaped = false;
-  for (char c : line) {
-    if (in_string) {
-      if (escaped)
-        escaped = false;
-      else if (c == '\\')
-        escaped = true;
-      else if (c == '"')
-        in_string = false;
-    } else if (c == '"') {
-      in_string = true;
-    } else if (c == '{' || c == '[') {
-      if (++depth > limit) return true;
-    } else if (c == '}' || c == ']') {
-      --depth;
-    }
-  }
-  return false;
-}
 
 std::string errno_text(int e) {
   return std::strerror(e);
@@ -112,14 +88,10 @@ class Session;
 struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   Impl(asio::any_io_executor ex, Server& s) : executor(ex), acceptor(ex), server(&s) {}
 
-  struct Method {
-    Handler handler;
-  };
-
   asio::any_io_executor executor;
   stream::acceptor acceptor;
   Server* server;
-  std::map<std::string, Method, std::less<>> methods;
+  std::map<std::string, MethodSpec, std::less<>> methods;
   std::set<std::string, std::less<>> streams;
   std::map<std::uint64_t, std::shared_ptr<Session>> sessions;
   std::vector<std::function<void(const ClientInfo&)>> disconnect_callbacks;
@@ -266,28 +238,16 @@ class Session : public std::enable_shared_from_this<Session> {
   void handle_line(std::string_view line) {
     auto server = server_.lock();
     if (!server) return;
-    if (nesting_exceeds(line, kMaxNesting)) {
-      send_json(
-          error_response(nullptr, rpc(Code::invalid_request,
-                                      fmt::format("request nested deeper than {} levels: send flat "
-                                                  "parameters (objects and arrays of a few levels)",
-                                                  kMaxNesting))),
-          false);
-      return;
-    }
-    json request;
-    try {
-      request = json::parse(line);
-    } catch (const json::parse_error& e) {
-      std::string what = e.what();
-      auto pos = what.find("] ");
-      if (pos != std::string::npos) what = what.substr(pos + 2);
+    auto parsed = json_input::parse(line, "request");
+    if (!parsed) {
+      // "request: not JSON at byte 84: number 1e999 is beyond the range of a double"
       send_json(error_response(nullptr,
-                               rpc(Code::parse_error, "parse error: the line is not JSON (" + what +
-                                                          "); send one JSON-RPC object per line")),
+                               rpc(Code::parse_error, "parse error: " + parsed.error().message() +
+                                                          "; send one JSON-RPC object per line")),
                 false);
       return;
     }
+    json request = std::move(*parsed);
     auto self = shared_from_this();
     if (request.is_array()) {
       if (request.empty()) {
@@ -574,6 +534,7 @@ void Server::Impl::dispatch(const std::shared_ptr<Session>& session, const json&
                 fmt::format("no method '{}'; methods: {}", method, fmt::join(names, ", ")))));
   }
 
+  const MethodSpec& spec = found->second;
   auto state = std::make_shared<Reply::State>();
   state->executor = executor;
   state->server = weak_from_this();
@@ -581,8 +542,12 @@ void Server::Impl::dispatch(const std::shared_ptr<Session>& session, const json&
   state->notification = notification;
   state->method = method;
   state->deliver = std::move(deliver);
-  Handler handler = found->second.handler;  // a copy: the handler may re-register methods
   Reply reply(state);
+  if (auto checked = check_params(spec, params); !checked) return reply.fail(checked.error());
+  if (spec.access == Access::motion)
+    if (auto claimed = server->ownership().claim(session->info()); !claimed)
+      return reply.fail(claimed.error());
+  Handler handler = spec.handler;  // a copy: the handler may re-register methods
   try {
     handler(params, session->info(), reply);
   } catch (const std::exception& e) {
@@ -597,66 +562,81 @@ void Server::Impl::dispatch(const std::shared_ptr<Session>& session, const json&
 
 Server::Server(asio::any_io_executor executor, ServerOptions options)
     : options_(std::move(options)), impl_(std::make_shared<Impl>(executor, *this)) {
-  register_call("hello", [this](const json& p, const ClientInfo& c) -> Result<json> {
-    if (auto r = reject_unknown(p, {"name"}, "hello"); !r) return r.error();
-    auto name = require_string(p, "name");
-    if (!name) return name.error();
-    auto it = impl_->sessions.find(c.id);
-    if (it != impl_->sessions.end()) it->second->info().name = *name;
-    ownership_.rename(c.id, *name);
-    return json{{"client", c.id}};
-  });
-  register_call("release", [this](const json& p, const ClientInfo& c) -> Result<json> {
-    if (auto r = reject_unknown(p, {}, "release"); !r) return r.error();
-    if (ownership_.release(c.id)) spdlog::info("api: {} released motion", c.describe());
-    return json::object();
-  });
-  register_call("subscribe", [this](const json& p, const ClientInfo& c) -> Result<json> {
-    if (auto r = reject_unknown(p, {"streams"}, "subscribe"); !r) return r.error();
-    auto it = p.find("streams");
-    std::vector<std::string> known(impl_->streams.begin(), impl_->streams.end());
-    if (it == p.end() || !it->is_array() || it->empty())
-      return bad_params(
-          fmt::format("parameter 'streams' must be a non-empty array of stream "
-                      "names; streams: {}",
-                      fmt::join(known, ", ")));
-    std::vector<std::string> wanted;
-    for (const auto& s : *it) {
-      if (!s.is_string() || !impl_->streams.contains(s.get<std::string>()))
-        return bad_params(
-            fmt::format("unknown stream {}; streams: {}", s.dump(), fmt::join(known, ", ")));
-      wanted.push_back(s.get<std::string>());
-    }
-    auto session = impl_->sessions.find(c.id);
-    if (session == impl_->sessions.end()) return Error(Errc::disconnected, "client is gone");
-    auto& mine = session->second->streams();
-    std::set<std::string, std::less<>> next = mine;
-    next.insert(wanted.begin(), wanted.end());
-    if (next.size() > options_.max_subscriptions)
-      return bad_params(
-          fmt::format("too many subscriptions ({} asked, the limit is {} per "
-                      "client)",
-                      next.size(), options_.max_subscriptions));
-    mine = std::move(next);
-    return json{{"subscribed", json(std::vector<std::string>(mine.begin(), mine.end()))}};
-  });
-  register_call("unsubscribe", [this](const json& p, const ClientInfo& c) -> Result<json> {
-    if (auto r = reject_unknown(p, {"streams"}, "unsubscribe"); !r) return r.error();
-    auto session = impl_->sessions.find(c.id);
-    if (session == impl_->sessions.end()) return Error(Errc::disconnected, "client is gone");
-    auto& mine = session->second->streams();
-    auto it = p.find("streams");
-    if (it == p.end() || it->is_null()) {
-      mine.clear();
-    } else {
-      if (!it->is_array())
-        return bad_params("parameter 'streams' must be an array of stream names, got " +
-                          describe(*it));
-      for (const auto& s : *it)
-        if (s.is_string()) mine.erase(s.get<std::string>());
-    }
-    return json::object();
-  });
+  add_method({.name = "hello",
+              .summary = "names this connection (shown in status and ownership messages)",
+              .params = {Param::string("name", 64).required().doc("e.g. rigctl, a script's name")},
+              .handler = sync([this](const json& p, const ClientInfo& c) -> Result<json> {
+                const std::string name = p["name"].get<std::string>();
+                auto it = impl_->sessions.find(c.id);
+                if (it != impl_->sessions.end()) it->second->info().name = name;
+                ownership_.rename(c.id, name);
+                return json{{"client", c.id}};
+              })});
+  add_method({.name = "release",
+              .summary = "gives motion ownership up",
+              .handler = sync([this](const json&, const ClientInfo& c) -> Result<json> {
+                if (ownership_.release(c.id)) spdlog::info("api: {} released motion", c.describe());
+                return json::object();
+              })});
+  add_method(
+      {.name = "subscribe",
+       .summary = "starts notifications of the named streams on this connection",
+       .params = {Param::strings("streams", {}, 16)
+                      .required()
+                      .doc("stream names: see the streams of docs/api.md")},
+       .handler = sync([this](const json& p, const ClientInfo& c) -> Result<json> {
+         std::vector<std::string> known(impl_->streams.begin(), impl_->streams.end());
+         const json& streams = p["streams"];
+         if (streams.empty())
+           return bad_params(
+               fmt::format("parameter 'streams' must name at least one "
+                           "stream; streams: {}",
+                           fmt::join(known, ", ")));
+         std::vector<std::string> wanted;
+         for (const auto& s : streams) {
+           const auto& name = s.get_ref<const json::string_t&>();
+           if (!impl_->streams.contains(name))
+             return bad_params(fmt::format("unknown stream {}; streams: {}",
+                                           json_input::quoted(name), fmt::join(known, ", ")));
+           wanted.push_back(name);
+         }
+         auto session = impl_->sessions.find(c.id);
+         if (session == impl_->sessions.end()) return Error(Errc::disconnected, "client is gone");
+         auto& mine = session->second->streams();
+         std::set<std::string, std::less<>> next = mine;
+         next.insert(wanted.begin(), wanted.end());
+         if (next.size() > options_.max_subscriptions)
+           return bad_params(
+               fmt::format("too many subscriptions ({} asked, the limit is {} "
+                           "per client)",
+                           next.size(), options_.max_subscriptions));
+         mine = std::move(next);
+         return json{{"subscribed", json(std::vector<std::string>(mine.begin(), mine.end()))}};
+       })});
+  add_method({.name = "unsubscribe",
+              .summary = "stops notifications of the named streams (all without streams)",
+              .params = {Param::strings("streams", {}, 16)},
+              .handler = sync([this](const json& p, const ClientInfo& c) -> Result<json> {
+                auto session = impl_->sessions.find(c.id);
+                if (session == impl_->sessions.end())
+                  return Error(Errc::disconnected, "client is gone");
+                auto& mine = session->second->streams();
+                if (!p.contains("streams") || p["streams"].is_null()) {
+                  mine.clear();
+                } else {
+                  for (const auto& s : p["streams"])
+                    mine.erase(s.get<std::string>());
+                }
+                return json::object();
+              })});
+  add_method({.name = "api.methods",
+              .summary = "every method with its access rule and the schema of its params",
+              .handler = sync([this](const json&, const ClientInfo&) -> Result<json> {
+                json list = json::array();
+                for (const auto& m : methods())
+                  list.push_back(to_json(m));
+                return json{{"methods", list}};
+              })});
 }
 
 Server::~Server() {
@@ -777,30 +757,22 @@ void Server::stop() {
     ::unlink(options_.socket_path.c_str());
 }
 
-void Server::register_method(std::string name, Handler handler) {
-  impl_->methods[std::move(name)] = Impl::Method{std::move(handler)};
+Handler sync(SyncHandler handler) {
+  return [handler = std::move(handler)](const json& p, const ClientInfo& c, Reply r) {
+    r.finish(handler(p, c));
+  };
 }
 
-void Server::register_call(std::string name, SyncHandler handler) {
-  register_method(std::move(name),
-                  [handler = std::move(handler)](const json& p, const ClientInfo& c, Reply r) {
-                    r.finish(handler(p, c));
-                  });
+void Server::add_method(MethodSpec spec) {
+  std::string name = spec.name;
+  impl_->methods[std::move(name)] = std::move(spec);
 }
 
-void Server::register_motion_method(std::string name, Handler handler) {
-  register_method(std::move(name), [this, handler = std::move(handler)](
-                                       const json& p, const ClientInfo& c, Reply r) {
-    if (auto claimed = ownership_.claim(c); !claimed) return r.fail(claimed.error());
-    handler(p, c, std::move(r));
-  });
-}
-
-void Server::register_motion_call(std::string name, SyncHandler handler) {
-  register_motion_method(
-      std::move(name), [handler = std::move(handler)](const json& p, const ClientInfo& c, Reply r) {
-        r.finish(handler(p, c));
-      });
+std::vector<MethodSpec> Server::methods() const {
+  std::vector<MethodSpec> out;
+  for (const auto& [name, spec] : impl_->methods)
+    out.push_back(spec);
+  return out;
 }
 
 void Server::add_stream(std::string name) {

@@ -3,11 +3,17 @@
 // Unix stream socket, run on the daemon's event loop (one thread; every method of `Server` and
 // every handler runs on that loop's executor).
 //
-// - Methods are registered by name. A handler gets the params (always an object), the calling
-//   client, and a `Reply` it completes exactly once, now or later (asynchronous handlers keep
-//   the Reply and complete it when the device answers). A Reply dropped without an answer sends
-//   -32603 so no caller waits forever. Notifications (no "id") run the handler and are never
-//   answered. Batches (arrays) are answered with an array once every member has its answer.
+// - Methods come from a table of `MethodSpec`s (method_spec.hpp): name, summary, access rule,
+//   the schema of their params and a handler. `add_method` checks each request's params against
+//   the schema before the handler runs. A handler gets the params (always an object, of the
+//   declared shape), the calling client, and a `Reply` it completes exactly once, now or later
+//   (asynchronous handlers keep the Reply and complete it when the device answers). A Reply
+//   dropped without an answer sends -32603 so no caller waits forever. Notifications (no "id")
+//   run the handler and are never answered. Batches (arrays) are answered with an array once
+//   every member has its answer.
+// - Every line read is parsed by rig::json_input::parse: a line that is not JSON, holds a number
+//   beyond a double or nests deeper than 64 levels gets -32700 naming the byte; nothing a client
+//   sends can throw past the parser.
 // - Streams: clients `subscribe` to named streams; `publish(stream, params)` sends the
 //   notification {"jsonrpc":"2.0","method":stream,"params":params} to every subscriber. Each
 //   client has a bounded outgoing queue: when a notification does not fit, the oldest queued
@@ -15,9 +21,10 @@
 //   cannot stall the daemon. Once its queue drains, a client that lost notifications gets
 //   {"method":"dropped","params":{"dropped": total}}.
 // - Built in: `hello` {name} -> {client}, `release` {} -> {}, `subscribe` {streams} ->
-//   {subscribed}, `unsubscribe` {streams?} -> {}.
-// - Motion ownership: `register_motion_method` wraps a handler with the ownership check (1001
-//   "busy, owned by client N (...)"); the owner keeps motion until `release` or disconnect.
+//   {subscribed}, `unsubscribe` {streams?} -> {}, `api.methods` {} -> {methods: [to_json(spec)]}.
+// - Motion ownership: a method of `Access::motion` is called only for the client that owns
+//   motion (claimed on first use; others get 1001 "busy, owned by client N (...)"); the owner
+//   keeps motion until `release` or disconnect. `Access::safety` methods are open to everyone.
 // - Security: the socket gets `socket_mode` (0660) and optionally `socket_group`; each peer's
 //   SO_PEERCRED uid/gid is checked against `allowed_uids`/`allowed_gids` (both empty: the
 //   daemon's own uid and root only). A stale socket file is removed at start, but start refuses
@@ -29,18 +36,19 @@
 //   api::Server server(io.get_executor(), {.socket_path = "/run/rig/rigd.sock",
 //                                          .socket_group = "rig"});
 //   server.add_stream("attitude");
-//   server.register_call("status", [&](const json&, const api::ClientInfo&) -> Result<json> {
-//     return json{{"version", rig::version()}, {"owner", server.ownership().to_json()}};
-//   });
-//   server.register_motion_method("table.enable",
-//       [&](const json& p, const api::ClientInfo&, api::Reply reply) {
-//         auto on = api::require_bool(p, "on");
-//         if (!on) return reply.fail(on.error());
-//         table.async_enable(*on, [reply](Result<void> r) mutable {   // completes later
-//           if (!r) return reply.fail(r.error());
-//           reply.result(json::object());
-//         });
-//       });
+//   server.add_method({.name = "status", .summary = "the rig's state",
+//                      .handler = [&](const json&, const api::ClientInfo&, api::Reply reply) {
+//                        reply.result({{"version", rig::version()}});
+//                      }});
+//   server.add_method({.name = "table.enable", .access = api::Access::motion,
+//                      .params = {api::Param::boolean("on").required()},
+//                      .handler = [&](const json& p, const api::ClientInfo&, api::Reply reply) {
+//                        bool on = p["on"].get<bool>();   // checked against the schema already
+//                        table.async_enable(on, [reply](Result<void> r) mutable {  // later
+//                          if (!r) return reply.fail(r.error());
+//                          reply.result(json::object());
+//                        });
+//                      }});
 //   if (auto started = server.start(); !started) { log(started.error().message()); return 3; }
 //   ...
 //   server.publish("attitude", {{"time", t}, {"roll", r}, {"pitch", p}, {"heading", h}});
@@ -61,6 +69,7 @@
 #include <vector>
 
 #include "rig/api/client_info.hpp"
+#include "rig/api/method_spec.hpp"
 #include "rig/api/ownership.hpp"
 #include "rig/api/params.hpp"
 #include "rig/api/rpc.hpp"
@@ -106,8 +115,9 @@ class Reply {
   std::shared_ptr<State> state_;
 };
 
-using Handler = std::function<void(const json& params, const ClientInfo& client, Reply reply)>;
+/// A handler that answers at once: its Result is the reply. `sync(h)` makes it a Handler.
 using SyncHandler = std::function<Result<json>(const json& params, const ClientInfo& client)>;
+Handler sync(SyncHandler handler);
 
 /// A connected client's queue state, for the daemon's status and for tests.
 struct ClientStats {
@@ -132,15 +142,11 @@ class Server {
   /// Closes the listener and every client, removes the socket file. Idempotent.
   void stop();
 
-  /// Registers (or replaces) a method. Names of built-ins (hello, release, subscribe,
-  /// unsubscribe) may be replaced too.
-  void register_method(std::string name, Handler handler);
-  /// A handler that answers at once: its Result is the reply.
-  void register_call(std::string name, SyncHandler handler);
-  /// Like register_method, but the caller must own motion (claimed on first use); otherwise
-  /// the reply is 1001 naming the owner and the handler is not called.
-  void register_motion_method(std::string name, Handler handler);
-  void register_motion_call(std::string name, SyncHandler handler);
+  /// Registers (or replaces) a method: its params are checked against `spec.params` and its
+  /// access rule is applied before `spec.handler` runs.
+  void add_method(MethodSpec spec);
+  /// Every registered method, built-ins included, sorted by name (what `api.methods` answers).
+  std::vector<MethodSpec> methods() const;
 
   /// Declares a stream clients may subscribe to.
   void add_stream(std::string name);

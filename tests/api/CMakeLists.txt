@@ -5,7 +5,7 @@ gtest_discover_tests(api_server_test DISCOVERY_TIMEOUT 30)
 # rigctl's daemon commands, run as a child against a server in the test process.
 if(TARGET rigctl)
   add_executable(rigctl_daemon_test rigctl_test.cpp)
-  target_link_libraries(rigctl_daemon_test PRIVATE rig::api GTest::gtest_main)
+  target_link_libraries(rigctl_daemon_test PRIVATE rig::api rig::daemon GTest::gtest_main)
   target_compile_definitions(rigctl_daemon_test PRIVATE RIGCTL_PATH="$<TARGET_FILE:rigctl>")
   add_dependencies(rigctl_daemon_test rigctl)
   gtest_discover_tests(rigctl_daemon_test DISCOVERY_TIMEOUT 30)

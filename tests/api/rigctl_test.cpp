@@ -12,6 +12,7 @@
 #include <mutex>
 
 #include "api_test_support.hpp"
+#include "rig/daemon/daemon.hpp"
 
 #ifndef RIGCTL_PATH
 #error "RIGCTL_PATH must name the rigctl binary"
@@ -114,29 +115,51 @@ Result3 rigctl(std::vector<std::string> args, std::vector<std::string> env = {})
 }
 
 json status_answer() {
-  return json{
-      {"version", "9.9.9-test"},
-      {"table",
-       {{"connected", true},
-        {"axes",
-         {{{"position_deg", 90.0}, {"rate_dps", 0.0}, {"state", "in_position"}, {"fault", 0}},
-          {{"position_deg", 0.0}, {"rate_dps", 0.0}, {"state", "holding"}, {"fault", 0}},
-          {{"position_deg", -45.5}, {"rate_dps", 0.0}, {"state", "holding"}, {"fault", 0}}}},
-        {"interlock_closed", true},
-        {"estop_ok", true},
-        {"drives_enabled", true},
-        {"remote", true},
-        {"fault", nullptr}}},
-      {"ins",
-       {{"node_state", "operational"},
-        {"aligned", true},
-        {"compensated", false},
-        {"last_sample_age_s", 0.01},
-        {"attitude_deg", {{"roll", 0.125}, {"pitch", -0.25}, {"heading", 123.5}}}}},
-      {"power", {{"on", true}, {"power_good", true}, {"load_current_ma", 420}}},
-      {"supervisor", {{"motion_allowed", true}, {"last_stop_reason", nullptr}}},
-      {"procedure", nullptr},
-      {"owner", nullptr}};
+  return json{{"version", "9.9.9-test"},
+              {"table",
+               {{"connected", true},
+                {"axes",
+                 {{{"axis", "inner"},
+                   {"position_deg", 90.0},
+                   {"rate_dps", 0.0},
+                   {"state", "in_position"},
+                   {"fault", 0}},
+                  {{"axis", "middle"},
+                   {"position_deg", 0.0},
+                   {"rate_dps", 0.0},
+                   {"state", "holding"},
+                   {"fault", 0}},
+                  {{"axis", "outer"},
+                   {"position_deg", -45.5},
+                   {"rate_dps", 0.0},
+                   {"state", "holding"},
+                   {"fault", 0}}}},
+                {"interlock_closed", true},
+                {"estop_ok", true},
+                {"drives_enabled", true},
+                {"remote", true},
+                {"fault", nullptr}}},
+              {"ins",
+               {{"node_state", "operational"},
+                {"aligned", true},
+                {"compensated", false},
+                {"last_sample_age_s", 0.01},
+                {"attitude_deg", {{"roll", 0.125}, {"pitch", -0.25}, {"heading", 123.5}}}}},
+              {"power", {{"on", true}, {"power_good", true}, {"load_current_ma", 420}}},
+              {"supervisor", {{"motion_allowed", true}, {"last_stop_reason", nullptr}}},
+              {"procedure", nullptr},
+              {"owner", nullptr}};
+}
+
+/// Serves the daemon's method `name` (its real schema and access rule) with a stand-in handler.
+void serve(Server& s, const std::string& name, Handler handler) {
+  for (auto spec : daemon::Daemon::api_methods()) {
+    if (spec.name != name) continue;
+    spec.handler = std::move(handler);
+    s.add_method(std::move(spec));
+    return;
+  }
+  ADD_FAILURE() << "rigd has no API method " << name;
 }
 
 /// The methods rigctl needs, with a procedure run that reports progress and then finishes with
@@ -148,66 +171,67 @@ class FakeRig {
           s.add_stream("progress");
           s.add_stream("events");
           s.add_stream("attitude");
-          s.register_call("status", [&s](const json&, const ClientInfo&) -> Result<json> {
-            auto st = status_answer();
-            st["owner"] = s.ownership().to_json();
-            return st;
-          });
-          s.register_motion_call("capture", [](const json& p, const ClientInfo&) -> Result<json> {
-            auto d = require_number(p, "duration_s", {.min = 0.1, .max = 3600});
-            if (!d) return d.error();
-            return json{{"name", p.value("name", "capture-1")},
-                        {"mean_deg", {{"roll", 0.5}, {"pitch", -0.25}, {"heading", 10.0}}},
-                        {"quaternion", {1, 0, 0, 0}},
-                        {"spread_deg", 0.002},
-                        {"std_deg", {{"roll", 0.001}, {"pitch", 0.001}, {"yaw", 0.003}}},
-                        {"samples", static_cast<int>(*d * 100)},
-                        {"lost", 0}};
-          });
-          s.register_motion_call(
-              "table.move", [this](const json& p, const ClientInfo&) -> Result<json> {
-                if (!p.contains("pose") && !p.contains("axes"))
-                  return bad_params("give 'pose' or 'axes'");
-                {
-                  std::lock_guard lock(mutex_);
-                  last_move_ = p;
-                }
-                return json{{"axes", {{"inner", 180.0}, {"middle", 0.0}, {"outer", 0.0}}}};
-              });
-          s.register_motion_method("procedure.run", [this, &s](const json& p, const ClientInfo&,
-                                                               Reply reply) {
-            auto path = require_string(p, "path");
-            if (!path) return reply.fail(path.error());
-            if (path->find("invalid") != std::string::npos)
-              return reply.fail(RpcError{
-                  1005,
-                  "procedure invalid: 1 problem",
-                  {{"errors",
-                    {{{"file", *path}, {"line", 3}, {"message", "unknown step 'fly'"}}}}}});
-            std::string outcome = p.contains("set") ? p["set"].value("outcome", "pass") : "pass";
-            {
-              std::lock_guard lock(mutex_);
-              ran_path_ = *path;
-              status_ = {
-                  {"running", true}, {"name", "fake"}, {"session", "S1"}, {"step", "main/1"}};
-            }
-            reply.result({{"session", "S1"}, {"path", "/var/lib/rig/sessions/S1"}});
-            if (outcome == "hang") return;  // runs until procedure.abort
-            boost::asio::post(ts_.loop().io(), [this, &s, outcome] {
-              s.publish("progress", {{"session", "S1"},
-                                     {"step", "main/1 capture level"},
-                                     {"fraction", 0.5},
-                                     {"message", "capturing"}});
-              s.publish("events", {{"time", "12:00:00"},
-                                   {"kind", "procedure_finished"},
-                                   {"message", "fake finished: " + outcome}});
-              std::lock_guard lock(mutex_);
-              status_ = {{"running", false}, {"name", "fake"},     {"session", "S1"},
-                         {"step", nullptr},  {"outcome", outcome}, {"reason", "as asked"}};
-            });
-          });
-          s.register_call(
-              "procedure.abort", [this, &s](const json&, const ClientInfo&) -> Result<json> {
+          serve(s, "status", sync([&s](const json&, const ClientInfo&) -> Result<json> {
+                  auto st = status_answer();
+                  st["owner"] = s.ownership().to_json();
+                  return st;
+                }));
+          serve(s, "capture", sync([](const json& p, const ClientInfo&) -> Result<json> {
+                  auto d = require_number(p, "duration_s", {.min = 0.1, .max = 3600});
+                  if (!d) return d.error();
+                  return json{{"name", p.value("name", "capture-1")},
+                              {"mean_deg", {{"roll", 0.5}, {"pitch", -0.25}, {"heading", 10.0}}},
+                              {"quaternion", {1, 0, 0, 0}},
+                              {"spread_deg", 0.002},
+                              {"std_deg", {{"roll", 0.001}, {"pitch", 0.001}, {"yaw", 0.003}}},
+                              {"samples", static_cast<int>(*d * 100)},
+                              {"lost", 0}};
+                }));
+          serve(s, "table.move", sync([this](const json& p, const ClientInfo&) -> Result<json> {
+                  if (!p.contains("pose") && !p.contains("axes"))
+                    return bad_params("give 'pose' or 'axes'");
+                  {
+                    std::lock_guard lock(mutex_);
+                    last_move_ = p;
+                  }
+                  const json at = {{"inner", 180.0}, {"middle", 0.0}, {"outer", 0.0}};
+                  return json{{"target", at}, {"position", at}};
+                }));
+          serve(s, "procedure.run", ([this, &s](const json& p, const ClientInfo&, Reply reply) {
+                  auto path = require_string(p, "path");
+                  if (!path) return reply.fail(path.error());
+                  if (path->find("invalid") != std::string::npos)
+                    return reply.fail(RpcError{
+                        1005,
+                        "procedure invalid: 1 problem",
+                        {{"errors",
+                          {{{"file", *path}, {"line", 3}, {"message", "unknown step 'fly'"}}}}}});
+                  std::string outcome =
+                      p.contains("set") ? p["set"].value("outcome", "pass") : "pass";
+                  {
+                    std::lock_guard lock(mutex_);
+                    ran_path_ = *path;
+                    status_ = {
+                        {"running", true}, {"name", "fake"}, {"session", "S1"}, {"step", "main/1"}};
+                  }
+                  reply.result({{"session", "S1"}, {"path", "/var/lib/rig/sessions/S1"}});
+                  if (outcome == "hang") return;  // runs until procedure.abort
+                  boost::asio::post(ts_.loop().io(), [this, &s, outcome] {
+                    s.publish("progress", {{"session", "S1"},
+                                           {"step", "main/1 capture level"},
+                                           {"fraction", 0.5},
+                                           {"message", "capturing"}});
+                    s.publish("events", {{"time", "12:00:00"},
+                                         {"kind", "procedure_finished"},
+                                         {"message", "fake finished: " + outcome}});
+                    std::lock_guard lock(mutex_);
+                    status_ = {{"running", false}, {"name", "fake"},     {"session", "S1"},
+                               {"step", nullptr},  {"outcome", outcome}, {"reason", "as asked"}};
+                  });
+                }));
+          serve(
+              s, "procedure.abort",
+              sync([this, &s](const json&, const ClientInfo&) -> Result<json> {
                 s.publish("events", {{"kind", "procedure_aborted"}, {"message", "operator abort"}});
                 std::lock_guard lock(mutex_);
                 status_ = {{"running", false},
@@ -215,57 +239,56 @@ class FakeRig {
                            {"outcome", "aborted"},
                            {"reason", "operator abort"}};
                 return json::object();
-              });
-          s.register_motion_call("table.enable",
-                                 [](const json& p, const ClientInfo&) -> Result<json> {
-                                   auto on = require_bool(p, "on");
-                                   if (!on) return on.error();
-                                   return json::object();
-                                 });
-          s.register_motion_call("ins.power", [](const json& p, const ClientInfo&) -> Result<json> {
-            auto on = require_bool(p, "on");
-            if (!on) return on.error();
-            return json::object();
-          });
-          s.register_motion_call(
-              "table.rate", [](const json& p, const ClientInfo&) -> Result<json> {
-                auto rate = require_number(p, "rate_dps");
-                if (!rate) return rate.error();
-                if (std::abs(*rate) > 60)
-                  return Error(Errc::unsafe, "rate " + std::to_string(static_cast<int>(*rate)) +
-                                                 " deg/s is beyond the axis limit 60 deg/s");
-                return json::object();
-              });
-          s.register_call("table.stop", [](const json&, const ClientInfo&) -> Result<json> {
-            return json::object();
-          });
-          s.register_call("ins.parameters", [](const json&, const ClientInfo&) -> Result<json> {
-            return json{
-                {"identity",
-                 {{"vendor_id", 42}, {"product_code", 7}, {"revision", 1}, {"serial", 1234}}},
-                {"pending", {{"roll", 0.01}, {"pitch", -0.02}, {"yaw", 0.03}, {"enabled", true}}},
-                {"active", {{"roll", 0.01}, {"pitch", -0.02}, {"yaw", 0.03}, {"enabled", true}}},
-                {"stored_crc", 4660},
-                {"expected_crc", 4660}};
-          });
-          s.register_call("procedure.status",
-                          [this](const json&, const ClientInfo&) -> Result<json> {
-                            std::lock_guard lock(mutex_);
-                            return status_;
-                          });
-          s.register_call("sessions.list", [](const json&, const ClientInfo&) -> Result<json> {
-            return json{{"sessions",
-                         {{{"id", "S1"},
-                           {"path", "/var/lib/rig/sessions/S1"},
-                           {"procedure", "fake"},
-                           {"outcome", "pass"},
-                           {"started", "2026-12-13T01:00:00Z"}}}}};
-          });
-          s.register_call("sessions.show", [](const json& p, const ClientInfo&) -> Result<json> {
-            if (p.value("id", "") != "S1")
-              return Error(Errc::not_found, "no session '" + p.value("id", "") + "'");
-            return json{{"procedure", "fake"}, {"outcome", "pass"}};
-          });
+              }));
+          serve(s, "table.enable", sync([](const json& p, const ClientInfo&) -> Result<json> {
+                  auto on = require_bool(p, "on");
+                  if (!on) return on.error();
+                  return json::object();
+                }));
+          serve(s, "ins.power", sync([](const json& p, const ClientInfo&) -> Result<json> {
+                  auto on = require_bool(p, "on");
+                  if (!on) return on.error();
+                  return json::object();
+                }));
+          serve(s, "table.rate", sync([](const json& p, const ClientInfo&) -> Result<json> {
+                  auto rate = require_number(p, "rate_dps");
+                  if (!rate) return rate.error();
+                  if (std::abs(*rate) > 60)
+                    return Error(Errc::unsafe, "rate " + std::to_string(static_cast<int>(*rate)) +
+                                                   " deg/s is beyond the axis limit 60 deg/s");
+                  return json::object();
+                }));
+          serve(s, "table.stop", sync([](const json&, const ClientInfo&) -> Result<json> {
+                  return json::object();
+                }));
+          serve(s, "ins.parameters", sync([](const json&, const ClientInfo&) -> Result<json> {
+                  return json{
+                      {"identity",
+                       {{"vendor_id", 42}, {"product_code", 7}, {"revision", 1}, {"serial", 1234}}},
+                      {"pending",
+                       {{"roll", 0.01}, {"pitch", -0.02}, {"yaw", 0.03}, {"enabled", true}}},
+                      {"active",
+                       {{"roll", 0.01}, {"pitch", -0.02}, {"yaw", 0.03}, {"enabled", true}}},
+                      {"stored_crc", 4660},
+                      {"expected_crc", 4660}};
+                }));
+          serve(s, "procedure.status", sync([this](const json&, const ClientInfo&) -> Result<json> {
+                  std::lock_guard lock(mutex_);
+                  return status_;
+                }));
+          serve(s, "sessions.list", sync([](const json&, const ClientInfo&) -> Result<json> {
+                  return json{{"sessions",
+                               {{{"id", "S1"},
+                                 {"path", "/var/lib/rig/sessions/S1"},
+                                 {"procedure", "fake"},
+                                 {"outcome", "pass"},
+                                 {"started", "2026-12-13T01:00:00Z"}}}}};
+                }));
+          serve(s, "sessions.show", sync([](const json& p, const ClientInfo&) -> Result<json> {
+                  if (p.value("id", "") != "S1")
+                    return Error(Errc::not_found, "no session '" + p.value("id", "") + "'");
+                  return json{{"procedure", "fake"}, {"outcome", "pass"}};
+                }));
         }) {}
 
   std::string socket() const { return ts_.path(); }
@@ -349,7 +372,7 @@ TEST(Rigctl, CaptureHumanJsonAndBadInput) {
   EXPECT_EQ(rigctl({"capture", "--duration", "-1", "--socket", rig.socket()}).code, 2);
   auto pose = rigctl({"move", "--pose", "1,2", "--socket", rig.socket()});
   EXPECT_EQ(pose.code, 2);
-  EXPECT_EQ(pose.err, "rigctl: --pose '1,2' has 2 values; give 3\n");
+  EXPECT_EQ(pose.err, "rigctl: --pose: give a pose as ROLL,PITCH,HEADING, e.g. 180,0,0\n");
 }
 
 TEST(Rigctl, MoveIsRefusedWhileAnotherClientOwnsMotion) {
@@ -514,7 +537,7 @@ TEST(Rigctl, WatchPrintsNotificationsUntilInterrupted) {
 
 TEST(Rigctl, ValidateOfflineWithoutADaemon) {
   std::string dir = make_temp_dir();
-  std::ofstream(dir + "/good.yaml") << "name: small\nmain:\n  - power: {on: true}\n"
+  std::ofstream(dir + "/good.yaml") << "name: small\nmain:\n  - drives: {on: true}\n"
                                        "  - move: {pose: {roll: 180, pitch: 0, heading: 0}}\n";
   std::ofstream(dir + "/bad.yaml") << "name: small\nmain:\n  - power: {on: true}\n"
                                       "  - move: {pose: {roll: 0, pitch: 120, heading: 0}}\n";

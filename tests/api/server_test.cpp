@@ -30,21 +30,24 @@ std::string error_message(const json& answer) {
 }
 
 void register_basics(Server& s) {
-  s.register_call("status", [](const json&, const ClientInfo& c) -> Result<json> {
-    return json{{"ok", true}, {"client", c.id}};
-  });
-  s.register_call("capture", [](const json& p, const ClientInfo&) -> Result<json> {
-    if (auto r = reject_unknown(p, {"duration_s", "name"}, "capture"); !r) return r.error();
-    auto d = require_number(p, "duration_s", {.min = 0.1, .max = 3600});
-    if (!d) return d.error();
-    return json{{"duration_s", *d}};
-  });
-  s.register_call("fails", [](const json&, const ClientInfo&) -> Result<json> {
-    return Error(Errc::unsafe, "interlock open: close the door");
-  });
-  s.register_method(
-      "throws", [](const json&, const ClientInfo&, Reply) { throw std::runtime_error("boom"); });
-  s.register_method("forgets", [](const json&, const ClientInfo&, Reply) {});
+  s.add_method(
+      {.name = "status", .handler = sync([](const json&, const ClientInfo& c) -> Result<json> {
+                           return json{{"ok", true}, {"client", c.id}};
+                         })});
+  s.add_method({.name = "capture",
+                .params = {Param::number("duration_s", {.min = 0.1, .max = 3600}).required(),
+                           Param::string("name")},
+                .handler = sync([](const json& p, const ClientInfo&) -> Result<json> {
+                  return json{{"duration_s", p["duration_s"]}};
+                })});
+  s.add_method(
+      {.name = "fails", .handler = sync([](const json&, const ClientInfo&) -> Result<json> {
+                          return Error(Errc::unsafe, "interlock open: close the door");
+                        })});
+  s.add_method({.name = "throws", .handler = [](const json&, const ClientInfo&, Reply) {
+                  throw std::runtime_error("boom");
+                }});
+  s.add_method({.name = "forgets", .handler = [](const json&, const ClientInfo&, Reply) {}});
   s.add_stream("attitude");
   s.add_stream("events");
 }
@@ -192,10 +195,11 @@ TEST(Server, NotificationsAreNeverAnswered) {
   std::atomic<int> calls{0};
   TestServer ts({}, [&](Server& s) {
     register_basics(s);
-    s.register_call("count", [&](const json&, const ClientInfo&) -> Result<json> {
-      ++calls;
-      return json{{"calls", calls.load()}};
-    });
+    s.add_method(
+        {.name = "count", .handler = sync([&](const json&, const ClientInfo&) -> Result<json> {
+                            ++calls;
+                            return json{{"calls", calls.load()}};
+                          })});
   });
   auto c = ts.connect();
   ASSERT_TRUE(c.send_line(R"({"jsonrpc":"2.0","method":"count"})"));
@@ -225,15 +229,17 @@ TEST(Server, AsynchronousHandlersAnswerLaterFromAnyThread) {
   std::mutex mutex;
   std::vector<Reply> parked;
   TestServer ts({}, [&](Server& s) {
-    s.register_method("slow", [&](const json& p, const ClientInfo&, Reply r) {
-      std::lock_guard lock(mutex);
-      r.finish(json{{"echo", p.value("x", 0)}});  // answered once...
-      parked.push_back(r);                        // ...and a second answer is ignored
-    });
-    s.register_method("later", [&](const json&, const ClientInfo&, Reply r) {
-      std::lock_guard lock(mutex);
-      parked.push_back(r);
-    });
+    s.add_method({.name = "slow",
+                  .params = {Param::number("x")},
+                  .handler = [&](const json& p, const ClientInfo&, Reply r) {
+                    std::lock_guard lock(mutex);
+                    r.finish(json{{"echo", p.value("x", 0)}});  // answered once...
+                    parked.push_back(r);                        // ...and a second answer is ignored
+                  }});
+    s.add_method({.name = "later", .handler = [&](const json&, const ClientInfo&, Reply r) {
+                    std::lock_guard lock(mutex);
+                    parked.push_back(r);
+                  }});
   });
   auto c = ts.connect();
   auto first = c.call("slow", {{"x", 5}});
@@ -273,7 +279,7 @@ TEST(Server, SubscribersGetPublishedNotifications) {
   auto bad = c.call("subscribe", {{"streams", {"weather"}}});
   ASSERT_FALSE(bad);
   EXPECT_EQ(rpc_code(bad.error()), -32602);
-  EXPECT_NE(bad.error().message().find("unknown stream \"weather\"; streams: attitude, events"),
+  EXPECT_NE(bad.error().message().find("unknown stream 'weather'; streams: attitude, events"),
             std::string::npos);
 
   auto sub = c.call("subscribe", {{"streams", {"attitude"}}});
@@ -427,7 +433,7 @@ TEST(Server, DeeplyNestedRequestIsRefusedAndTheServerLivesOn) {
   ASSERT_TRUE(c.send_line(line));
   auto a = parse_line(c);
   ASSERT_TRUE(a.contains("error")) << a.dump();
-  EXPECT_EQ(error_code(a), -32600);
+  EXPECT_EQ(error_code(a), -32700);  // refused by the parser, before any of it is built
   EXPECT_NE(error_message(a).find("nested deeper than 64 levels"), std::string::npos);
   auto status = c.call("status");
   EXPECT_TRUE(status.ok()) << status.error().message();
@@ -457,11 +463,17 @@ TEST(Server, MaxClientsRefusesTheNextOneWithAReason) {
 TEST(Server, MotionOwnershipBusyReleaseDisconnectAndStopForAll) {
   TestServer ts({}, [](Server& s) {
     register_basics(s);
-    s.register_motion_call("table.enable", [](const json&, const ClientInfo& c) -> Result<json> {
-      return json{{"by", c.id}};
-    });
-    s.register_call("table.stop",
-                    [](const json&, const ClientInfo&) -> Result<json> { return json::object(); });
+    s.add_method({.name = "table.enable",
+                  .access = Access::motion,
+                  .params = {Param::boolean("on").required()},
+                  .handler = sync([](const json&, const ClientInfo& c) -> Result<json> {
+                    return json{{"by", c.id}};
+                  })});
+    s.add_method({.name = "table.stop",
+                  .access = Access::safety,
+                  .handler = sync([](const json&, const ClientInfo&) -> Result<json> {
+                    return json::object();
+                  })});
   });
   auto alice = ts.connect();
   auto bob = ts.connect();
@@ -614,10 +626,10 @@ TEST(Client, DisconnectDuringACallIsAnError) {
   std::atomic<bool> asked{false};
   std::vector<Reply> parked;
   auto ts = std::make_unique<TestServer>(ServerOptions{}, [&](Server& s) {
-    s.register_method("hang", [&](const json&, const ClientInfo&, Reply r) {
-      parked.push_back(r);
-      asked = true;
-    });
+    s.add_method({.name = "hang", .handler = [&](const json&, const ClientInfo&, Reply r) {
+                    parked.push_back(r);
+                    asked = true;
+                  }});
   });
   auto c = ts->connect();
   std::thread stopper([&] {
