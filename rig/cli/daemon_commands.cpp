@@ -15,7 +15,9 @@
 #include <string>
 #include <vector>
 
+#include "drivers/table/axes.hpp"
 #include "rig/api/client.hpp"
+#include "rig/base/json_input.hpp"
 #include "rig/daemon/config.hpp"
 #include "rig/procedure/procedure.hpp"
 
@@ -61,9 +63,12 @@ int exit_for(const Error& e) {
 int report(const Options& o, const Error& e, const json& data = nullptr) {
   std::cerr << "rigctl: " << e.message() << '\n';
   if (data.is_object() && data.contains("errors") && data["errors"].is_array())
-    for (const auto& d : data["errors"])
-      std::cerr << "  " << d.value("file", std::string()) << ':' << d.value("line", 0) << ": "
-                << d.value("message", std::string()) << '\n';
+    for (const auto& d : data["errors"]) {
+      json_input::Fields f(d, "error");
+      std::cerr << "  " << f.string_or("file", "").value_or("") << ':'
+                << f.integer("line", 0, 1 << 30).value_or(0) << ": "
+                << f.string_or("message", "").value_or("") << '\n';
+    }
   if (o.json) {
     json err{{"code", api::rpc_code(e)}, {"message", e.message()}};
     if (!data.is_null()) err["data"] = data;
@@ -152,11 +157,8 @@ std::string axes_line(const json& axes) {
       if (axes.contains(name)) out += fmt::format("{} {}  ", name, num(axes[name]));
     if (!out.empty()) out += "deg";
   } else if (axes.is_array()) {
-    const char* names[] = {"inner", "middle", "outer"};
-    for (std::size_t i = 0; i < axes.size() && i < 3; ++i) {
-      const json& a = axes[i];
-      out += fmt::format("{} {}  ", names[i], num(a.is_object() ? field(a, "position_deg") : a));
-    }
+    for (const json& a : axes)
+      out += fmt::format("{} {}  ", text(field(a, "axis")), num(field(a, "position_deg")));
     if (!out.empty()) out += "deg";
   }
   return out.empty() ? axes.dump() : out;
@@ -180,16 +182,12 @@ void print_status(const json& s) {
       yes_no(field(t, "estop_ok"), "ok", "PRESSED"),
       no_fault(field(t, "fault")) ? "no fault" : "FAULT " + text(field(t, "fault")));
   const json& axes = field(t, "axes");
-  const char* names[] = {"inner", "middle", "outer"};
   if (axes.is_array())
-    for (std::size_t i = 0; i < axes.size(); ++i) {
-      const json& a = axes[i];
+    for (const json& a : axes)
       std::cout << fmt::format(
-          "  {:<7} {:>10} deg {:>9} dps  {}{}\n",
-          i < 3 ? names[axes.size() == 2 && i == 1 ? 2 : i] : "axis", num(field(a, "position_deg")),
-          num(field(a, "rate_dps")), text(field(a, "state")),
+          "  {:<7} {:>10} deg {:>9} dps  {}{}\n", text(field(a, "axis")),
+          num(field(a, "position_deg")), num(field(a, "rate_dps")), text(field(a, "state")),
           no_fault(field(a, "fault")) ? "" : "  FAULT " + text(field(a, "fault")));
-    }
   const json& ins = field(s, "ins");
   std::cout << fmt::format("ins        {}, {}, {}, last sample {}\n",
                            text(field(ins, "node_state")),
@@ -288,32 +286,6 @@ struct SigintGuard {
 };
 
 // --- argument parsing ----------------------------------------------------------------------
-
-Result<std::vector<double>> parse_numbers(const std::string& what, const std::string& s,
-                                          std::size_t min_count, std::size_t max_count) {
-  std::vector<double> out;
-  std::size_t start = 0;
-  while (start <= s.size()) {
-    auto comma = s.find(',', start);
-    std::string item =
-        s.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-    char* end = nullptr;
-    double v = std::strtod(item.c_str(), &end);
-    if (item.empty() || end == item.c_str() || *end != '\0')
-      return Error(Errc::invalid_argument,
-                   fmt::format("{} '{}': '{}' is not a number", what, s, item));
-    out.push_back(v);
-    if (comma == std::string::npos) break;
-    start = comma + 1;
-  }
-  if (out.size() < min_count || out.size() > max_count)
-    return Error(
-        Errc::invalid_argument,
-        fmt::format("{} '{}' has {} values; give {}", what, s, out.size(),
-                    min_count == max_count ? std::to_string(min_count)
-                                           : fmt::format("{} to {}", min_count, max_count)));
-  return out;
-}
 
 Result<procedure::Overrides> parse_sets(const std::vector<std::string>& sets) {
   procedure::Overrides out;
@@ -475,22 +447,6 @@ int watch(const Options& o, const std::string& streams_csv) {
   return kOk;
 }
 
-procedure::RigLimits limits_from(const daemon::RigConfig& cfg) {
-  procedure::RigLimits limits;
-  limits.geometry = cfg.geometry();
-  double speed = 0, accel = 0;
-  for (std::size_t i = 0; i < 3; ++i) {
-    const auto& a = cfg.limits.axes[i];
-    limits.travel[i] = {a.min_deg, a.max_deg};
-    speed = i == 0 ? a.max_rate_dps : std::min(speed, a.max_rate_dps);
-    accel = i == 0 ? a.max_accel_dps2 : std::min(accel, a.max_accel_dps2);
-  }
-  limits.max_speed_dps = speed;
-  limits.max_accel_dps2 = accel;
-  limits.misalignment_limit_deg = cfg.limits.misalignment_limit_deg;
-  return limits;
-}
-
 int validate(const Options& o, const std::string& file, const std::vector<std::string>& sets,
              const std::string& config, bool ask_daemon) {
   auto overrides = parse_sets(sets);
@@ -507,7 +463,7 @@ int validate(const Options& o, const std::string& file, const std::vector<std::s
   if (!config.empty()) {
     auto cfg = daemon::load_config(config);
     if (!cfg) return report(o, cfg.error().context("reading --config " + config));
-    limits = limits_from(*cfg);
+    limits = cfg->rig_limits();
     against = config;
   }
   auto checked = procedure::validate_file(file, *overrides, limits);
@@ -615,27 +571,34 @@ void add_daemon_commands(CLI::App& app, CommandStatus& status) {
     sub->add_flag("--no-wait", *no_wait, "return when the move started, not when in position");
     sub->footer(
         "--timeout S: the table must be in position within S seconds (default 120), else rigd\n"
-        "stops it and the move fails.\n"
+        "stops it and the move fails. The drives must be on (rigctl enable on): a move never\n"
+        "switches them on. A continuous axis takes the shortest way to its target and reads in\n"
+        "(-180, 180]: --axes 0,0,350 turns the outer axis -10 deg and ends at -10; to turn the\n"
+        "long way, move in steps (e.g. 0,0,120 then 0,0,240 then 0,0,350). The answer prints\n"
+        "where the axes are.\n"
         "Examples:\n  rigctl move --pose 180,0,0\n  rigctl move --axes 0,90,0 --speed 10"
         "\n  rigctl move --axes 0,0,350 --speed 1 --timeout 400"
         "\n  rigctl move --pose 0,0,90 --no-wait && rigctl watch --streams table");
     on_run(sub, [=] {
       json params;
-      if (!pose->empty()) {
-        auto v = parse_numbers("--pose", *pose, 3, 3);
-        if (!v) return report(*o, v.error());
-        params["pose"] = {{"roll", (*v)[0]}, {"pitch", (*v)[1]}, {"heading", (*v)[2]}};
-      } else if (!axes->empty()) {
-        auto v = parse_numbers("--axes", *axes, 2, 3);
-        if (!v) return report(*o, v.error());
-        params["axes"] = v->size() == 3
-                             ? json{{"inner", (*v)[0]}, {"middle", (*v)[1]}, {"outer", (*v)[2]}}
-                             : json{{"inner", (*v)[0]}, {"outer", (*v)[1]}};
-      } else {
-        return report(*o,
-                      Error(Errc::invalid_argument,
-                            "move needs --pose ROLL,PITCH,HEADING or --axes INNER,MIDDLE,OUTER"));
-      }
+      if (pose->empty() == axes->empty())
+        return report(*o, Error(Errc::invalid_argument,
+                                "move needs --pose ROLL,PITCH,HEADING or --axes "
+                                "INNER,MIDDLE,OUTER (INNER,OUTER on a 2-axis table)"));
+      const bool is_pose = !pose->empty();
+      auto target = table::target_from_text(
+          is_pose ? table::TargetKind::pose : table::TargetKind::axes, is_pose ? *pose : *axes);
+      if (!target) return report(*o, target.error().context(is_pose ? "--pose" : "--axes"));
+      if (target->pose)
+        params["pose"] = {{"roll", target->pose->roll_deg},
+                          {"pitch", target->pose->pitch_deg},
+                          {"heading", target->pose->heading_deg}};
+      else if (std::count(axes->begin(), axes->end(), ',') == 1)
+        params["axes"] = {{"inner", target->axes->inner_deg}, {"outer", target->axes->outer_deg}};
+      else
+        params["axes"] = {{"inner", target->axes->inner_deg},
+                          {"middle", target->axes->middle_deg},
+                          {"outer", target->axes->outer_deg}};
       if (*speed > 0) params["speed_dps"] = *speed;
       if (*accel > 0) params["accel_dps2"] = *accel;
       params["wait"] = !*no_wait;
@@ -648,9 +611,9 @@ void add_daemon_commands(CLI::App& app, CommandStatus& status) {
       }
       return call_and_print(call, "table.move", params, *no_wait ? 10 : 600, [&](const json& r) {
         if (*no_wait)
-          std::cout << "moving\n";
+          std::cout << "moving to " << axes_line(field(r, "target")) << '\n';
         else
-          std::cout << "in position: " << axes_line(field(r, "axes")) << '\n';
+          std::cout << "in position: " << axes_line(field(r, "position")) << '\n';
       });
     });
   }
@@ -895,15 +858,29 @@ void add_daemon_commands(CLI::App& app, CommandStatus& status) {
                                         "replaced (all-or-nothing, verified)");
     common(restore, o);
     auto session = std::make_shared<std::string>();
-    restore->add_option("session", *session, "the session whose upload.previous to restore")
+    auto override_limit = std::make_shared<std::string>();
+    restore
+        ->add_option("session", *session,
+                     "the id of the session whose as-found set to restore (rigctl sessions)")
         ->required();
-    restore->footer("Example:\n  rigctl ins restore 20261213-010203-full-calibration");
-    on_run(restore, [o, session] {
-      return call_and_print(*o, "ins.restore", {{"session", *session}}, 180, [](const json& r) {
+    restore->add_option("--override-limit", *override_limit,
+                        "REASON: restore a set beyond the misalignment limit anyway (supervised; "
+                        "the reason is recorded)");
+    restore->footer(
+        "The restore runs as a session of its own (listed by rigctl sessions): it powers the\n"
+        "INS, writes the as-found set the session recorded before its first upload, reads it\n"
+        "back, stores it, re-powers the INS and checks the active set and its CRC.\n"
+        "Example:\n  rigctl ins restore 20261213T004725Z-full-calibration-12345678");
+    on_run(restore, [o, session, override_limit] {
+      json params = {{"session", *session}};
+      if (!override_limit->empty()) params["override_limit"] = *override_limit;
+      return call_and_print(*o, "ins.restore", params, 180, [](const json& r) {
         const json& s = field(r, "restored");
-        std::cout << fmt::format("restored roll {}  pitch {}  yaw {} deg\n",
-                                 num(field(s, "roll"), 4), num(field(s, "pitch"), 4),
-                                 num(field(s, "yaw"), 4));
+        std::cout << fmt::format(
+            "restored roll {}  pitch {}  yaw {} deg ({}), stored CRC {}\n",
+            num(field(s, "roll"), 6), num(field(s, "pitch"), 6), num(field(s, "yaw"), 6),
+            field(s, "enabled") == true ? "enabled" : "disabled", text(field(r, "stored_crc")));
+        std::cout << "session " << text(field(r, "session")) << '\n';
       });
     });
   }

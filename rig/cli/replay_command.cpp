@@ -12,6 +12,9 @@
 #include "drivers/can/candump_log.hpp"
 #include "drivers/ins/canopen_codec.hpp"
 #include "drivers/ins/sample_assembler.hpp"
+#include "rig/base/json_input.hpp"
+#include "rig/base/text_file.hpp"
+#include "rig/base/yaml_input.hpp"
 #include "rig/math/capture_stats.hpp"
 #include "rig/math/methods.hpp"
 #include "rig/procedure/engine.hpp"
@@ -23,13 +26,6 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 constexpr double kTolerance = 1e-9;
-
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 // Every leaf where `a` and `b` differ (numbers beyond kTolerance), as "path: a vs b".
 void diff(const json& a, const json& b, const std::string& path, std::vector<std::string>& out) {
@@ -74,34 +70,51 @@ int replay(const fs::path& session) {
     std::cerr << "rigctl replay: " << m << '\n';
     return 2;
   };
-  auto result = json::parse(read_text(session / "result.json"), nullptr, false);
-  if (!result.is_object())
-    return fail((session / "result.json").string() + " is missing or not JSON");
-  auto parameters = json::parse(read_text(session / "parameters.json"), nullptr, false);
+  // A session directory is outside input: every file is read through the guarded entries.
+  auto result_doc = json_input::read_file(session / "result.json");
+  if (!result_doc) return fail(result_doc.error().message());
+  if (!result_doc->is_object())
+    return fail((session / "result.json").string() + " is not an object");
+  const json& result = *result_doc;
   procedure::Overrides overrides;
-  if (parameters.is_object() && parameters["overrides"].is_object())
-    for (auto it = parameters["overrides"].begin(); it != parameters["overrides"].end(); ++it)
-      overrides[it.key()] = it->is_string() ? it->get<std::string>() : it->dump();
-  auto loaded = procedure::parse_procedure(read_text(session / "procedure.yaml"),
-                                           (session / "procedure.yaml").string(), overrides);
+  if (auto parameters = json_input::read_file(session / "parameters.json");
+      parameters && parameters->is_object())
+    if (auto it = parameters->find("overrides"); it != parameters->end() && it->is_object())
+      for (auto o = it->begin(); o != it->end(); ++o)
+        overrides[o.key()] = o->is_string() ? o->get<std::string>() : json_input::dump(*o);
+  auto procedure_text = read_text_file(session / "procedure.yaml");
+  if (!procedure_text) return fail(procedure_text.error().message());
+  auto loaded =
+      procedure::parse_procedure(*procedure_text, (session / "procedure.yaml").string(), overrides);
   if (!loaded.ok()) return fail(procedure::to_string(loaded.diagnostics));
 
   int node_id = 0x10;
   procedure::RunOptions options;
-  try {
-    YAML::Node config = YAML::LoadFile((session / "config.yaml").string());
-    if (config["ins"] && config["ins"]["node_id"]) node_id = config["ins"]["node_id"].as<int>();
-    if (config["sensor"]) {
+  {
+    const fs::path config_file = session / "config.yaml";
+    auto config = yamlcfg::load_file(config_file);
+    if (!config) return fail(config.error().message());
+    yamlcfg::Section top(*config, config_file.string(), "config");
+    if (top.has("ins") && top.child("ins").has("node_id")) {
+      auto ins = top.child("ins");
+      auto id = ins.within<int>(ins["node_id"], "node_id", 1, 127);
+      if (!id) return fail(id.error().message());
+      node_id = *id;
+    }
+    if (top.has("sensor")) {
       YAML::Emitter e;
-      e << config["sensor"];
-      auto spec = math::parse_sensor_spec(e.c_str(), (session / "config.yaml").string());
+      e << (*config)["sensor"];
+      auto spec = math::parse_sensor_spec(e.c_str(), config_file.string());
       if (!spec) return fail(spec.error().message());
       options.sensor = *spec;
     }
-    if (config["limits"] && config["limits"]["misalignment_limit_deg"])
-      options.misalignment_limit_deg = config["limits"]["misalignment_limit_deg"].as<double>();
-  } catch (const YAML::Exception& e) {
-    return fail((session / "config.yaml").string() + ": " + e.what());
+    if (top.has("limits") && top.child("limits").has("misalignment_limit_deg")) {
+      auto limits = top.child("limits");
+      auto limit = limits.within<double>(limits["misalignment_limit_deg"], "misalignment_limit_deg",
+                                         1e-6, 5);
+      if (!limit) return fail(limit.error().message());
+      options.misalignment_limit_deg = *limit;
+    }
   }
 
   // The attitude stream, decoded as the driver decodes it.
@@ -128,18 +141,26 @@ int replay(const fs::path& session) {
 
   std::map<std::string, procedure::CaptureResult> captures;
   std::vector<std::string> differences;
-  for (const auto& recorded : result["captures"]) {
+  const json no_captures = json::array();
+  const json& recorded_captures = result.contains("captures") && result["captures"].is_array()
+                                      ? result["captures"]
+                                      : no_captures;
+  for (const auto& recorded : recorded_captures) {
     auto c = procedure::capture_from_json(recorded);
     if (!c) return fail(c.error().message());
-    auto window =
-        json::parse(read_text(session / "captures" / (c->name + ".json")), nullptr, false);
-    if (!window.is_object() || !window["window"].contains("first_sample_us"))
-      return fail("captures/" + c->name + ".json has no sample window");
-    long long first = window["window"]["first_sample_us"],
-              last = window["window"]["last_sample_us"];
+    auto window_doc = json_input::read_file(session / "captures" / (c->name + ".json"));
+    if (!window_doc) return fail(window_doc.error().message());
+    json_input::Fields capture_file(*window_doc, "captures/" + c->name + ".json");
+    auto w = capture_file.object("window");
+    if (!w) return fail(w.error().message() + " (no sample window)");
+    constexpr std::int64_t kMaxUs = 1LL << 62;
+    auto first = w->integer("first_sample_us", 0, kMaxUs);
+    auto last = w->integer("last_sample_us", 0, kMaxUs);
+    if (!first) return fail(first.error().message());
+    if (!last) return fail(last.error().message());
     math::CaptureAccumulator acc;
     for (const auto& s : samples)
-      if (s.time_us >= first && s.time_us <= last) (void)acc.add(s.attitude);
+      if (s.time_us >= *first && s.time_us <= *last) (void)acc.add(s.attitude);
     auto stats = acc.finish();
     if (!stats) return fail("capture " + c->name + ": no samples in can.log for its window");
     if (stats->count != c->samples)
@@ -148,9 +169,12 @@ int replay(const fs::path& session) {
     // Losses the INS driver counted between the capture's start and end: frames read after the
     // start's counter snapshot carry a later time, frames read before its end an earlier one.
     // (Sessions without the microsecond bounds: result.json's millisecond times, end + 1 ms.)
-    const auto& w = window["window"];
-    const long long from = w.value("started_us", micros(c->started));
-    const long long to = w.value("finished_us", micros(c->finished) + 999);
+    const long long from = w->optional_integer("started_us", 0, kMaxUs)
+                               .value_or(std::nullopt)
+                               .value_or(micros(c->started));
+    const long long to = w->optional_integer("finished_us", 0, kMaxUs)
+                             .value_or(std::nullopt)
+                             .value_or(micros(c->finished) + 999);
     std::uint64_t lost = 0;
     for (const auto& l : losses)
       if (l.time_us >= from && l.time_us <= to) lost += l.samples;

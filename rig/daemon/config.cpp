@@ -5,6 +5,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "drivers/table/table_profile.hpp"
 #include "rig/base/yaml_input.hpp"
 
 namespace rig::daemon {
@@ -63,6 +64,9 @@ Result<void> load_table(const Section& root, const std::filesystem::path& file, 
                                          resolve(profile, file).string() +
                                          " and the working directory)");
   t.profile = candidate;
+  auto loaded = table::TableProfile::load(candidate.string());
+  if (!loaded) return s->error((*s)["profile"], "profile: " + loaded.error().message());
+  t.axis_count = loaded->axis_count();
   if (!s->has("endpoint")) return s->error("missing key 'endpoint'");
   auto ep = modbus::load_endpoint((*s)["endpoint"], file.string());
   if (!ep) return ep.error();
@@ -235,9 +239,25 @@ Result<math::SensorSpec> load_sensor(const Section& s, const std::filesystem::pa
 
 }  // namespace
 
-math::TableGeometry RigConfig::geometry(int axes) const {
+procedure::RigLimits RigConfig::rig_limits() const {
+  procedure::RigLimits l;
+  l.geometry = geometry();
+  l.max_speed_dps = 1e9;
+  l.max_accel_dps2 = 1e9;
+  for (table::Axis a : table::table_axes(table.axis_count)) {
+    const auto k = static_cast<std::size_t>(a);
+    const auto& axis = limits.axes[k];
+    l.travel[k] = {axis.min_deg, axis.max_deg};
+    l.max_speed_dps = std::min(l.max_speed_dps, axis.max_rate_dps);
+    l.max_accel_dps2 = std::min(l.max_accel_dps2, axis.max_accel_dps2);
+  }
+  l.misalignment_limit_deg = limits.misalignment_limit_deg;
+  return l;
+}
+
+math::TableGeometry RigConfig::geometry() const {
   math::TableGeometry g;
-  g.axes = axes;
+  g.axes = table.axis_count;
   g.base_azimuth_deg = table.base_azimuth_deg;
   g.base_tilt_roll_deg = table.base_tilt_roll_deg;
   g.base_tilt_pitch_deg = table.base_tilt_pitch_deg;
@@ -245,13 +265,9 @@ math::TableGeometry RigConfig::geometry(int axes) const {
 }
 
 Result<RigConfig> parse_config(const std::string& text, const std::filesystem::path& file) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    return Error(Errc::invalid_argument, file.string() + ":" + std::to_string(e.mark.line + 1) +
-                                             ": not valid YAML: " + e.msg);
-  }
+  auto parsed = yamlcfg::parse(text, file.string());
+  if (!parsed) return parsed.error();
+  const YAML::Node root = *parsed;
   RigConfig cfg;
   cfg.file = file;
   cfg.text = text;

@@ -48,6 +48,7 @@
 #include "rig/base/result.hpp"
 #include "rig/math/methods.hpp"
 #include "rig/math/table_kinematics.hpp"
+#include "rig/procedure/procedure.hpp"
 
 namespace rig::daemon {
 
@@ -71,6 +72,7 @@ struct TableConfig {
   milliseconds watchdog{1000};
   milliseconds heartbeat{200};
   milliseconds poll{100};
+  int axis_count = 3;  ///< from the profile: 2 (inner, outer) or 3
   double speed_dps = 20;
   double accel_dps2 = 20;
   double base_azimuth_deg = 0;
@@ -118,9 +120,12 @@ struct RigConfig {
   ApiConfig api;
   std::filesystem::path sessions_dir;
 
-  /// The nominal table geometry: the survey, no error terms (axes from the profile: 3 unless
-  /// the caller sets it).
-  math::TableGeometry geometry(int axes = 3) const;
+  /// The nominal table geometry: the survey, no error terms, the profile's axis count.
+  math::TableGeometry geometry() const;
+  /// What a procedure is validated against: the geometry, each axis' travel, the smallest rate
+  /// and acceleration limit of the axes the table has, the misalignment limit. rigd and
+  /// `rigctl validate --config` both take it from here, so they cannot disagree.
+  procedure::RigLimits rig_limits() const;
 };
 
 /// Loads and checks a configuration file (see the form above). Relative paths (profile,

@@ -54,24 +54,10 @@ Daemon::~Daemon() {
     wake_run();
     run_->thread.join();
   }
-  if (restore_thread_.joinable()) restore_thread_.join();
 }
 
 procedure::RigLimits Daemon::rig_limits() const {
-  procedure::RigLimits l;
-  l.geometry = geometry_;
-  l.max_speed_dps = 1e9;
-  l.max_accel_dps2 = 1e9;
-  for (int k = 0; k < 3; ++k) {
-    const auto& a = config_.limits.axes[k];
-    l.travel[k].min_deg = a.min_deg;
-    l.travel[k].max_deg = a.max_deg;
-    if (k == 1 && geometry_.axes == 2) continue;
-    l.max_speed_dps = std::min(l.max_speed_dps, a.max_rate_dps);
-    l.max_accel_dps2 = std::min(l.max_accel_dps2, a.max_accel_dps2);
-  }
-  l.misalignment_limit_deg = config_.limits.misalignment_limit_deg;
-  return l;
+  return config_.rig_limits();
 }
 
 procedure::RunOptions Daemon::run_options() const {
@@ -144,7 +130,8 @@ Result<void> Daemon::start() {
       if (server_ && supervisor_->status()) {
         json axes = json::array();
         for (const auto& a : supervisor_->status()->axes)
-          axes.push_back({{"position_deg", a.position_deg},
+          axes.push_back({{"axis", table::to_string(a.axis)},
+                          {"position_deg", a.position_deg},
                           {"rate_dps", a.rate_dps},
                           {"state", table::name(a.state)}});
         server_->publish("table", {{"axes", axes},
@@ -366,22 +353,21 @@ void Daemon::move_axes(const math::AxisAngles& axes, const procedure::MoveOption
   }
   table::MoveProfile profile{options.speed_dps.value_or(config_.table.speed_dps),
                              options.accel_dps2.value_or(config_.table.accel_dps2)};
-  auto timeout = to_ms(options.timeout);
-  auto go = [this, axes, profile, timeout, done](Result<void> enabled) {
-    if (!enabled) {
-      done(enabled.error().context("enabling the drives"));
-      return;
-    }
-    if (abort_requested_) {
-      done(Error(Errc::aborted, abort_reason_));
-      return;
-    }
-    supervisor_->move_axes(axes, profile, timeout, done);
-  };
-  if (supervisor_->status() && supervisor_->status()->drives_enabled)
-    go(ok());
-  else
-    supervisor_->enable_drives(true, go);
+  if (abort_requested_) {
+    done(Error(Errc::aborted, abort_reason_));
+    return;
+  }
+  // Never switches the drives on: the supervisor refuses with "drives disabled" and says how.
+  supervisor_->move_axes(axes, profile, to_ms(options.timeout), std::move(done));
+}
+
+void Daemon::set_drives(bool on, Done<void> done) {
+  if (!supervisor_->connected()) {
+    done(Error(Errc::unsafe, "the table is not connected: " + supervisor_->last_stop_reason()));
+    return;
+  }
+  event("drives", on ? "drives switched on" : "drives switched off");
+  supervisor_->enable_drives(on, std::move(done));
 }
 
 void Daemon::settle(const procedure::SettleOptions& options, Done<procedure::SettleResult> done) {
@@ -479,6 +465,10 @@ void Daemon::settle(const procedure::SettleOptions& options, Done<procedure::Set
 
 void Daemon::capture(const procedure::CaptureOptions& options,
                      Done<procedure::CaptureResult> done) {
+  if (auto named = procedure::check_capture_name(options.name); !named) {
+    done(named.error());
+    return;
+  }
   if (capture_) {
     done(Error(Errc::busy, "a capture is already running"));
     return;
@@ -497,18 +487,7 @@ void Daemon::capture(const procedure::CaptureOptions& options,
   cap->on_trip = [this](const std::string& why) { supervisor_->trip(why); };
   capture_ = cap;
   event("capture", "capture " + options.name + " started");
-  auto axes_of = [this](const table::TableStatus& s) {
-    math::AxisAngles a;
-    a.inner_deg = s.axes.at(0).position_deg;
-    if (s.axes.size() == 3) {
-      a.middle_deg = s.axes[1].position_deg;
-      a.outer_deg = s.axes[2].position_deg;
-    } else {
-      a.outer_deg = s.axes.at(1).position_deg;
-    }
-    (void)this;
-    return a;
-  };
+  auto axes_of = [](const table::TableStatus& s) { return s.positions(); };
   cap->start([this, options, session, status_at_start, axes_of,
               done = std::move(done)](Result<Capture::Outcome> r) {
     capture_.reset();
@@ -583,6 +562,8 @@ void Daemon::stop_table(std::string reason, Done<void> done) {
 }
 
 void Daemon::power_cycle(Seconds off, Seconds boot_timeout, Done<void> done) {
+  // Once begun, a power cycle runs to its end (its off time and boot timeout bound it): an
+  // abort must not leave the INS switched off halfway, nor an upload's re-power undone.
   set_ins_power(false, [this, off, boot_timeout, done](Result<void> r) {
     if (!r) {
       done(r);
@@ -590,10 +571,6 @@ void Daemon::power_cycle(Seconds off, Seconds boot_timeout, Done<void> done) {
     }
     auto timer = std::make_shared<boost::asio::steady_timer>(io_, to_ms(off));
     timer->async_wait([this, timer, boot_timeout, done](const boost::system::error_code&) {
-      if (abort_requested_) {
-        done(Error(Errc::aborted, abort_reason_));
-        return;
-      }
       auto boots_before = boot_ups_;
       set_ins_power(true, [this, boots_before, boot_timeout, done](Result<void> r) {
         if (!r) {
@@ -607,8 +584,6 @@ void Daemon::power_cycle(Seconds off, Seconds boot_timeout, Done<void> done) {
                   done]() {
           if (boot_ups_ > boots_before) {
             done(ok());
-          } else if (abort_requested_) {
-            done(Error(Errc::aborted, abort_reason_));
           } else if (std::chrono::steady_clock::now() > deadline) {
             done(Error(Errc::timeout,
                        fmt::format("no boot-up from the INS within {:.0f} s after power on",
@@ -633,7 +608,8 @@ json Daemon::status_json() const {
     const auto& s = *supervisor_->status();
     json axes = json::array();
     for (const auto& a : s.axes)
-      axes.push_back({{"position_deg", a.position_deg},
+      axes.push_back({{"axis", table::to_string(a.axis)},
+                      {"position_deg", a.position_deg},
                       {"rate_dps", a.rate_dps},
                       {"state", table::name(a.state)},
                       {"fault", table::describe(a.fault)}});
@@ -691,7 +667,8 @@ json Daemon::status_json() const {
           {"owner", owner}};
 }
 
-Result<json> Daemon::start_run(procedure::Procedure procedure, procedure::Overrides overrides) {
+Result<json> Daemon::start_run(procedure::Procedure procedure, procedure::Overrides overrides,
+                               json annotations) {
   if (run_) return Error(Errc::busy, "procedure " + run_->procedure.name + " is running");
   if (shutting_down_) return Error(Errc::busy, "the daemon is shutting down");
   std::string tag;
@@ -722,6 +699,7 @@ Result<json> Daemon::start_run(procedure::Procedure procedure, procedure::Overri
   run_ = std::make_unique<Run>();
   run_->procedure = std::move(procedure);
   run_->overrides = std::move(overrides);
+  run_->annotations = std::move(annotations);
   run_->session = session;
   run_->stops_at_start = supervisor_->stop_count();
   run_->ops = std::make_unique<DaemonRigOps>(*this);
@@ -752,6 +730,9 @@ void Daemon::on_run_finished(procedure::RunRecord record) {
   auto session = run_->session;
   json result = procedure::to_result_json(record);
   result["session"] = session->id();
+  if (run_->annotations.is_object())
+    for (auto it = run_->annotations.begin(); it != run_->annotations.end(); ++it)
+      result[it.key()] = it.value();
   auto w1 = session->write_json("result.json", result);
   auto w2 = session->write_file("report.md", procedure::to_report_markdown(record));
   std::string outcome(procedure::to_string(record.outcome));
@@ -773,7 +754,7 @@ void Daemon::on_run_finished(procedure::RunRecord record) {
   auto callbacks = std::move(run_->on_finished);
   run_.reset();
   for (auto& c : callbacks)
-    c();
+    c(result);
 }
 
 void Daemon::wake_run() {
@@ -829,22 +810,10 @@ void Daemon::shutdown(std::string reason, std::function<void()> done) {
       rest();
   };
   if (run_) {
-    run_->on_finished.push_back(close_all);
+    // An upload in progress (a run's or an ins.restore's) finishes first: it is uninterruptible
+    // from its first write and bounded by its calls' deadlines.
+    run_->on_finished.push_back([close_all](const json&) { close_all(); });
     abort_procedure(reason);
-  } else if (restoring_) {
-    // An ins.restore is writing the INS's memory or re-powering it: let it end whole (it is
-    // bounded by its calls' deadlines) rather than leave the INS half restored or unpowered.
-    event("shutdown", "waiting for the ins.restore in progress to finish");
-    auto timer = std::make_shared<boost::asio::steady_timer>(io_);
-    auto wait = std::make_shared<std::function<void()>>();
-    *wait = [this, timer, weak = std::weak_ptr(wait), close_all] {
-      if (!restoring_) return close_all();
-      timer->expires_after(std::chrono::milliseconds(50));
-      timer->async_wait([self = weak.lock()](const boost::system::error_code& ec) {
-        if (!ec && self) (*self)();
-      });
-    };
-    (*wait)();
   } else {
     close_all();
   }

@@ -34,6 +34,7 @@
 #include "drivers/ins/ins.hpp"
 #include "drivers/power/power_switch.hpp"
 #include "drivers/table/rate_table.hpp"
+#include "rig/api/server.hpp"
 #include "rig/base/result.hpp"
 #include "rig/daemon/capture.hpp"
 #include "rig/daemon/config.hpp"
@@ -43,10 +44,6 @@
 #include "rig/math/methods.hpp"
 #include "rig/procedure/engine.hpp"
 #include "rig/procedure/rig_ops.hpp"
-
-namespace rig::api {
-class Server;
-}
 
 namespace rig::daemon {
 
@@ -70,8 +67,12 @@ class Daemon {
   // ---- The rig's operations, on the loop (used by the API handlers and DaemonRigOps). ----
   void set_ins_power(bool on, Done<void> done);
   void wait_ins(procedure::InsCondition condition, procedure::Seconds timeout, Done<void> done);
+  /// Moves through the supervisor. Never switches the drives on: with the drives off it is
+  /// refused (Errc::unsafe) with the command that switches them on.
   void move_axes(const math::AxisAngles& axes, const procedure::MoveOptions& options,
                  Done<void> done);
+  /// Switches the table's drives on or off (`rigctl enable on|off`, a `drives` step).
+  void set_drives(bool on, Done<void> done);
   void settle(const procedure::SettleOptions& options, Done<procedure::SettleResult> done);
   void capture(const procedure::CaptureOptions& options, Done<procedure::CaptureResult> done);
   void stop_table(std::string reason, Done<void> done);
@@ -90,7 +91,10 @@ class Daemon {
 
   /// Starts a run of a validated procedure on its own thread: creates the session, records
   /// from now on, returns {session, path}. Errc::busy while another run is going.
-  Result<nlohmann::json> start_run(procedure::Procedure procedure, procedure::Overrides overrides);
+  /// `annotations` (an object) are added to the session's result.json (ins.restore records
+  /// where its values came from and who asked).
+  Result<nlohmann::json> start_run(procedure::Procedure procedure, procedure::Overrides overrides,
+                                   nlohmann::json annotations = nlohmann::json::object());
   void abort_procedure(std::string reason);
   /// The `procedure.status` method's answer.
   nlohmann::json procedure_status() const;
@@ -119,7 +123,36 @@ class Daemon {
   std::shared_ptr<RunWait> run_wait() const { return run_wait_; }
   void progress(const procedure::Progress& progress);
 
+  /// The control API's method table: name, summary, access rule and param schema of every
+  /// method rigd serves (handlers left empty). register_api() registers exactly these; the
+  /// method table of docs/api.md and the hostile-client tests come from it too.
+  static std::vector<api::MethodSpec> api_methods();
+  /// The API server (after start()): its connections and ownership, for tests and the fuzzer.
+  api::Server& api_server() { return *server_; }
+
  private:
+  // ---- One named handler per API method (daemon_api.cpp), registered from api_table(). ----
+  struct ApiEntry;
+  static const std::vector<ApiEntry>& api_table();
+  using ApiArgs = const nlohmann::json&;
+  void api_status(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
+  void api_table_enable(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
+  void api_table_move(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
+  void api_table_rate(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
+  void api_table_hold(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
+  void api_table_stop(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
+  void api_table_fault_reset(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
+  void api_ins_power(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
+  void api_ins_parameters(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
+  void api_ins_restore(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
+  void api_capture(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
+  void api_procedure_validate(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
+  void api_procedure_run(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
+  void api_procedure_abort(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
+  void api_procedure_status(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
+  void api_sessions_list(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
+  void api_sessions_show(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
+
   struct Run {
     procedure::Procedure procedure;
     procedure::Overrides overrides;
@@ -129,7 +162,9 @@ class Daemon {
     std::string step;
     double fraction = 0;
     std::uint64_t stops_at_start = 0;  ///< supervisor stop count when the run began
-    std::vector<std::function<void()>> on_finished;
+    nlohmann::json annotations;
+    /// Called on the loop with the session's result.json once the run has ended.
+    std::vector<std::function<void(const nlohmann::json& result)>> on_finished;
   };
   void register_api();
   void connect_table();
@@ -166,9 +201,7 @@ class Daemon {
   std::string abort_reason_;
   std::atomic<bool> safety_stopped_{false};
   std::shared_ptr<RunWait> run_wait_ = std::make_shared<RunWait>();
-  void wake_run();                      ///< after abort_requested_ or safety_stopped_ turned true
-  std::atomic<bool> restoring_{false};  ///< an ins.restore is writing, storing, re-powering
-  std::thread restore_thread_;          ///< the last ins.restore's (joined before the next)
+  void wake_run();  ///< after abort_requested_ or safety_stopped_ turned true
   std::string safety_stop_reason_;
   nlohmann::json last_run_ = nullptr;  ///< procedure.status after a run ended
 
@@ -188,6 +221,7 @@ class DaemonRigOps final : public procedure::RigOps {
 
   const math::TableGeometry& table_geometry() const override { return daemon_.geometry(); }
   Result<void> set_ins_power(bool on) override;
+  Result<void> set_drives(bool on) override;
   Result<void> wait_ins(procedure::InsCondition condition, procedure::Seconds timeout) override;
   Result<void> move_pose(const math::Euler& pose, const procedure::MoveOptions& options) override;
   Result<void> move_axes(const math::AxisAngles& axes,

@@ -1,36 +1,45 @@
-// The control API methods of /work API list (ICD E), registered on the api::Server.
+// The control API (docs/api.md): one table of methods — name, summary, access rule, param schema
+// and the named handler — registered on the api::Server. The server checks every request's
+// params against the schema before a handler runs, so the handlers below read params of the
+// declared shape.
 #include <fmt/format.h>
 
-#include <fstream>
-#include <sstream>
+#include <cmath>
 
+#include "drivers/table/axes.hpp"
 #include "rig/api/server.hpp"
+#include "rig/base/json_input.hpp"
+#include "rig/base/session_id.hpp"
 #include "rig/daemon/daemon.hpp"
 #include "rig/math/table_kinematics.hpp"
 #include "rig/procedure/procedure.hpp"
+#include "rig/procedure/upload.hpp"
 
 namespace rig::daemon {
 
 using json = nlohmann::json;
+using api::Access;
 using api::ClientInfo;
+using api::Param;
 using api::Reply;
+
+/// A method of the table: its spec, its handler, and whether it is manual motion (refused
+/// while a procedure runs, 1007).
+struct Daemon::ApiEntry {
+  api::MethodSpec spec;
+  void (Daemon::*handle)(ApiArgs, const ClientInfo&, Reply);
+  bool manual = false;
+};
 
 namespace {
 
-#define RIG_PARAM(var, expr) \
-  auto var = (expr);         \
-  if (!var) return reply.fail(var.error())
+constexpr api::NumberRange kSpeed{.min = 0.001, .max = 1000};
+constexpr api::NumberRange kAccel{.min = 0.001, .max = 1000};
+constexpr api::NumberRange kAngle{.min = table::kTargetMinDeg, .max = table::kTargetMaxDeg};
+constexpr api::NumberRange kPitch{.min = table::kPitchMinDeg, .max = table::kPitchMaxDeg};
 
-Result<procedure::Overrides> overrides_of(const json& p) {
-  procedure::Overrides o;
-  if (!p.contains("set")) return o;
-  const json& set = p["set"];
-  if (!set.is_object())
-    return api::bad_params("parameter 'set' must be an object {name: value}, got " +
-                           api::describe(set));
-  for (auto it = set.begin(); it != set.end(); ++it)
-    o[it.key()] = it->is_string() ? it->get<std::string>() : it->dump();
-  return o;
+Param axis_param() {
+  return Param::choice("axis", {"inner", "middle", "outer"});
 }
 
 api::RpcError invalid(const std::vector<procedure::Diagnostic>& diagnostics) {
@@ -44,319 +53,500 @@ api::RpcError invalid(const std::vector<procedure::Diagnostic>& diagnostics) {
   return e;
 }
 
-json axes_json(const math::AxisAngles& a) {
-  return {{"inner", a.inner_deg}, {"middle", a.middle_deg}, {"outer", a.outer_deg}};
+/// `set` {name: value} as the loader's overrides: strings as they are, other values as JSON text.
+procedure::Overrides overrides_of(const json& p) {
+  procedure::Overrides o;
+  if (auto it = p.find("set"); it != p.end() && it->is_object())
+    for (auto v = it->begin(); v != it->end(); ++v)
+      o[v.key()] = v->is_string() ? v->get<std::string>() : json_input::dump(*v);
+  return o;
 }
 
-json capture_json(const procedure::CaptureResult& c) {
-  auto e = math::euler_from_quaternion(c.mean);
-  auto q = math::canonical(c.mean);
-  return {{"name", c.name},
-          {"mean_deg", {{"roll", e.roll_deg}, {"pitch", e.pitch_deg}, {"heading", e.heading_deg}}},
-          {"quaternion", {q.w(), q.x(), q.y(), q.z()}},
-          {"spread_deg", c.spread_deg},
-          {"std_deg", {{"roll", c.std_deg.x()}, {"pitch", c.std_deg.y()}, {"yaw", c.std_deg.z()}}},
-          {"samples", c.samples},
-          {"lost", c.lost},
-          {"compensated", c.compensated},
-          {"axes", axes_json(c.axes)}};
+/// The numbers of a pose or axes object (already checked to be numbers by the schema).
+table::TargetValues target_values(const json& object) {
+  table::TargetValues values;
+  for (auto it = object.begin(); it != object.end(); ++it)
+    if (it->is_number()) values.emplace_back(it.key(), it->get<double>());
+  return values;
+}
+
+json axes_json(const math::AxisAngles& a) {
+  return {{"inner", a.inner_deg}, {"middle", a.middle_deg}, {"outer", a.outer_deg}};
 }
 
 json set_json(const ins::ParameterSet& s) {
   return {{"roll", s.roll_deg}, {"pitch", s.pitch_deg}, {"yaw", s.yaw_deg}, {"enabled", s.enabled}};
 }
 
-std::string read_file(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+std::string crc_text(std::uint32_t crc) {
+  return fmt::format("0x{:08x}", crc);
+}
+
+/// Passes a Result<void> on to the reply as {} or the error.
+std::function<void(Result<void>)> done_reply(Reply reply) {
+  return [reply](Result<void> r) mutable {
+    if (!r) return reply.fail(r.error());
+    reply.result(json::object());
+  };
+}
+
+/// The parameter set a session found in the INS before its first upload (its as-found set):
+/// uploads[0].previous.active of its result.json, read as outside input.
+Result<ins::ParameterSet> as_found_set(const std::filesystem::path& dir, const std::string& id) {
+  auto doc = json_input::read_file(dir / "result.json");
+  if (!doc) {
+    if (doc.error() == Errc::not_found)
+      return Error(Errc::not_found, "session " + id + " has no result.json (it did not finish)");
+    return doc.error();
+  }
+  json_input::Fields result(*doc, id + "/result.json");
+  auto uploads = result.optional_array("uploads");
+  if (!uploads) return uploads.error();
+  if (!*uploads || (*uploads)->empty())
+    return Error(Errc::not_found,
+                 "session " + id + " uploaded nothing, so it recorded no as-found set to restore");
+  auto previous = (**uploads)[0].object("previous");
+  if (!previous) return previous.error();
+  auto active = previous->object("active");
+  if (!active) return active.error();
+  const api::NumberRange range{.min = -procedure::kInsMisalignmentRangeDeg,
+                               .max = procedure::kInsMisalignmentRangeDeg};
+  auto roll = active->number("roll", range);
+  if (!roll) return roll.error();
+  auto pitch = active->number("pitch", range);
+  if (!pitch) return pitch.error();
+  auto yaw = active->number("yaw", range);
+  if (!yaw) return yaw.error();
+  auto enabled = active->boolean("enabled");
+  if (!enabled) return enabled.error();
+  return ins::ParameterSet{*roll, *pitch, *yaw, *enabled};
+}
+
+/// The procedure an ins.restore runs: one upload of the as-found set, recorded as a session.
+std::string restore_procedure_text(const std::string& id, const ins::ParameterSet& set,
+                                   std::optional<double> limit_deg, const std::string& who) {
+  const auto wire = set.on_wire();
+  std::string text = fmt::format(
+      "# Written by rigd for ins.restore, asked by {}.\n"
+      "name: ins-restore\n"
+      "description: >\n"
+      "  Puts back the parameter set that session {} found in the INS before its first\n"
+      "  upload (its as-found set), through the same upload as a calibration.\n"
+      "setup:\n"
+      "  - power: {{on: true}}\n"
+      "  - wait_ins: {{until: booted, timeout_s: 30}}\n"
+      "main:\n"
+      "  - upload:\n"
+      "      from: \"session {}\"\n"
+      "      set: {{roll: {:.6f}, pitch: {:.6f}, yaw: {:.6f}, enabled: {}}}\n",
+      who, id, id, wire.roll_deg, wire.pitch_deg, wire.yaw_deg, wire.enabled ? "true" : "false");
+  if (limit_deg) text += fmt::format("      limit_deg: {:.6f}\n", *limit_deg);
+  return text;
 }
 
 }  // namespace
 
-void Daemon::register_api() {
-  auto& s = *server_;
-  for (const char* stream : {"attitude", "table", "events", "progress"})
-    s.add_stream(stream);
+const std::vector<Daemon::ApiEntry>& Daemon::api_table() {
+  static const std::vector<ApiEntry> table = {
+      {{.name = "status",
+        .summary = "the rig's state: table, INS, power, supervisor, procedure, owner"},
+       &Daemon::api_status},
+      {{.name = "table.enable",
+        .summary = "switches the table's drives on or off (moves never switch them on)",
+        .access = Access::motion,
+        .params = {Param::boolean("on").required()}},
+       &Daemon::api_table_enable,
+       true},
+      {{.name = "table.move",
+        .summary = "moves the housing to a pose, or the axes to angles (continuous axes take "
+                   "the shortest way); waits until in position unless wait is false",
+        .access = Access::motion,
+        .params = {Param::object("pose", {Param::number("roll", kAngle).required(),
+                                          Param::number("pitch", kPitch).required(),
+                                          Param::number("heading", kAngle).required()})
+                       .doc("housing attitude, deg"),
+                   Param::object("axes", {Param::number("inner", kAngle).required(),
+                                          Param::number("middle", kAngle),
+                                          Param::number("outer", kAngle).required()})
+                       .doc("table axis angles, deg"),
+                   Param::number("speed_dps", kSpeed), Param::number("accel_dps2", kAccel),
+                   Param::boolean("wait"), Param::number("timeout_s", {.min = 0.1, .max = 86400})},
+        .exactly_one_of = {{"pose", "axes"}}},
+       &Daemon::api_table_move,
+       true},
+      {{.name = "table.rate",
+        .summary = "turns one continuous axis at a constant rate",
+        .access = Access::motion,
+        .params = {axis_param().required(),
+                   Param::number("rate_dps", {.min = -1000, .max = 1000}).required(),
+                   Param::number("accel_dps2", kAccel)}},
+       &Daemon::api_table_rate,
+       true},
+      {{.name = "table.hold",
+        .summary = "stops and holds one axis, or all",
+        .access = Access::motion,
+        .params = {axis_param()}},
+       &Daemon::api_table_hold,
+       true},
+      {{.name = "table.stop",
+        .summary = "controlled stop of every axis; aborts a running procedure (anyone may)",
+        .access = Access::safety},
+       &Daemon::api_table_stop},
+      {{.name = "table.fault_reset",
+        .summary = "clears the table's latched faults whose cause is gone",
+        .access = Access::motion},
+       &Daemon::api_table_fault_reset,
+       true},
+      {{.name = "ins.power",
+        .summary = "switches the INS's power relay",
+        .access = Access::motion,
+        .params = {Param::boolean("on").required()}},
+       &Daemon::api_ins_power,
+       true},
+      {{.name = "ins.parameters",
+        .summary = "the INS's identity, pending and active misalignment sets and CRCs"},
+       &Daemon::api_ins_parameters},
+      {{.name = "ins.restore",
+        .summary = "puts back the set a session found in the INS, through the upload, as a "
+                   "session of its own",
+        .access = Access::motion,
+        .params = {Param::string("session", 1024).required().doc("a session id"),
+                   Param::string("override_limit", 500)
+                       .doc("why a set beyond the misalignment limit is restored anyway "
+                            "(recorded)")}},
+       &Daemon::api_ins_restore,
+       true},
+      {{.name = "capture",
+        .summary = "averages the INS's attitude for a while (a manual capture)",
+        .access = Access::motion,
+        .params = {Param::number("duration_s", {.min = 0.1, .max = 3600}).required(),
+                   Param::string("name", 64)}},
+       &Daemon::api_capture,
+       true},
+      {{.name = "procedure.validate",
+        .summary = "checks a procedure file against this rig without moving anything",
+        .params = {Param::string("path").required(), Param::values("set")}},
+       &Daemon::api_procedure_validate},
+      {{.name = "procedure.run",
+        .summary = "starts a procedure; answers {session, path} at once",
+        .access = Access::motion,
+        .params = {Param::string("path").required(), Param::values("set")}},
+       &Daemon::api_procedure_run},
+      {{.name = "procedure.abort",
+        .summary = "aborts the running procedure (anyone may)",
+        .access = Access::safety},
+       &Daemon::api_procedure_abort},
+      {{.name = "procedure.status", .summary = "the running or last procedure and its step"},
+       &Daemon::api_procedure_status},
+      {{.name = "sessions.list", .summary = "every session with its outcome"},
+       &Daemon::api_sessions_list},
+      {{.name = "sessions.show",
+        .summary = "a session's result.json (or, for a run that did not finish, what it left)",
+        .params = {Param::string("id", 1024).required().doc("a session id")}},
+       &Daemon::api_sessions_show},
+  };
+  return table;
+}
 
-  // A manual motion method: refused while a procedure runs (1007).
-  auto manual = [this](std::string name, api::Handler h) {
-    server_->register_motion_method(std::move(name), [this, h](const json& p, const ClientInfo& c,
-                                                               Reply reply) {
-      if (run_)
+std::vector<api::MethodSpec> Daemon::api_methods() {
+  std::vector<api::MethodSpec> out;
+  for (const auto& e : api_table())
+    out.push_back(e.spec);
+  return out;
+}
+
+void Daemon::register_api() {
+  for (const char* stream : {"attitude", "table", "events", "progress"})
+    server_->add_stream(stream);
+  for (const auto& entry : api_table()) {
+    api::MethodSpec spec = entry.spec;
+    spec.handler = [this, handle = entry.handle, manual = entry.manual](
+                       const json& p, const ClientInfo& c, Reply reply) {
+      if (manual && run_)
         return reply.fail(Error(api::Code::procedure_running,
                                 "procedure " + run_->procedure.name +
-                                    " is running: manual motion refused (procedure.abort first)"));
-      if (shutting_down_) return reply.fail(Error(Errc::busy, "the daemon is shutting down"));
-      h(p, c, reply);
-    });
-  };
-  auto done_reply = [](Reply reply) {
-    return [reply](Result<void> r) mutable {
-      if (!r) return reply.fail(r.error());
-      reply.result(json::object());
+                                    " is running: abort it first (rigctl abort) to " +
+                                    "command the rig by hand"));
+      if (manual && shutting_down_)
+        return reply.fail(Error(Errc::busy, "the daemon is shutting down"));
+      (this->*handle)(p, c, std::move(reply));
     };
-  };
+    server_->add_method(std::move(spec));
+  }
+}
 
-  s.register_call("status",
-                  [this](const json&, const ClientInfo&) -> Result<json> { return status_json(); });
+// ---- The handlers, in the order of the table. ----
 
-  manual("table.enable", [this, done_reply](const json& p, const ClientInfo&, Reply reply) {
-    RIG_PARAM(bad, api::reject_unknown(p, {"on"}, "table.enable"));
-    RIG_PARAM(on, api::require_bool(p, "on"));
-    supervisor_->enable_drives(*on, done_reply(reply));
+void Daemon::api_status(ApiArgs, const ClientInfo&, Reply reply) {
+  reply.result(status_json());
+}
+
+void Daemon::api_table_enable(ApiArgs p, const ClientInfo&, Reply reply) {
+  set_drives(p["on"].get<bool>(), done_reply(reply));
+}
+
+void Daemon::api_table_move(ApiArgs p, const ClientInfo&, Reply reply) {
+  math::AxisAngles target;
+  if (p.contains("pose")) {
+    auto pose = table::pose_from(target_values(p["pose"]));
+    if (!pose) return reply.fail(api::bad_params("parameter 'pose': " + pose.error().message()));
+    auto axes = math::axes_for_housing_attitude(geometry_, math::dcm_from_euler(*pose));
+    if (!axes) return reply.fail(Error(Errc::unsafe, axes.error().message()));
+    target = *axes;
+  } else {
+    auto axes = table::axes_from(target_values(p["axes"]));
+    if (!axes) return reply.fail(api::bad_params("parameter 'axes': " + axes.error().message()));
+    if (auto fits = table::check_table_axes(*axes, geometry_.axes); !fits)
+      return reply.fail(api::bad_params("parameter 'axes': " + fits.error().message()));
+    target = *axes;
+  }
+  auto f = api::fields(p);
+  procedure::MoveOptions o;
+  o.speed_dps = f.optional_number("speed_dps").value_or(std::nullopt);
+  o.accel_dps2 = f.optional_number("accel_dps2").value_or(std::nullopt);
+  const bool wait = f.boolean_or("wait", true).value_or(true);
+  o.timeout = wait ? procedure::Seconds(f.number_or("timeout_s", 120).value_or(120))
+                   : procedure::Seconds(0);
+  move_axes(target, o, [this, reply, target](Result<void> r) mutable {
+    if (!r) return reply.fail(r.error());
+    json out = {{"target", axes_json(target)}};
+    // Where the axes are (a continuous axis reads in (-180, 180] after the shortest way).
+    if (supervisor_->status()) out["position"] = axes_json(supervisor_->status()->positions());
+    reply.result(out);
   });
+}
 
-  manual("table.move", [this](const json& p, const ClientInfo&, Reply reply) {
-    RIG_PARAM(bad, api::reject_unknown(
-                       p, {"pose", "axes", "speed_dps", "accel_dps2", "wait", "timeout_s"},
-                       "table.move"));
-    RIG_PARAM(speed, api::optional_number(p, "speed_dps", {.min = 0.001}));
-    RIG_PARAM(accel, api::optional_number(p, "accel_dps2", {.min = 0.001}));
-    RIG_PARAM(wait, api::optional_bool(p, "wait"));
-    RIG_PARAM(timeout, api::optional_number(p, "timeout_s", {.min = 0.1, .max = 86400}));
-    math::AxisAngles target;
-    if (p.contains("pose") == p.contains("axes"))
-      return reply.fail(
-          api::bad_params("give exactly one of 'pose' {roll, pitch, heading} and "
-                          "'axes' {inner, middle, outer}"));
-    if (p.contains("pose")) {
-      RIG_PARAM(pose, api::require_object(p, "pose"));
-      RIG_PARAM(roll, api::require_number(*pose, "roll"));
-      RIG_PARAM(pitch, api::require_number(*pose, "pitch", {.min = -90, .max = 90}));
-      RIG_PARAM(heading, api::require_number(*pose, "heading"));
-      auto axes = math::axes_for_housing_attitude(geometry_,
-                                                  math::dcm_from_euler({*roll, *pitch, *heading}));
-      if (!axes) return reply.fail(Error(Errc::unsafe, axes.error().message()));
-      target = *axes;
-    } else {
-      RIG_PARAM(axes, api::require_object(p, "axes"));
-      RIG_PARAM(inner, api::require_number(*axes, "inner"));
-      RIG_PARAM(outer, api::require_number(*axes, "outer"));
-      RIG_PARAM(middle, api::optional_number(*axes, "middle"));
-      target = {*inner, middle->value_or(0.0), *outer};
-    }
-    procedure::MoveOptions o;
-    o.speed_dps = *speed;
-    o.accel_dps2 = *accel;
-    o.timeout =
-        wait->value_or(true) ? procedure::Seconds(timeout->value_or(120)) : procedure::Seconds(0);
-    move_axes(target, o, [reply, target](Result<void> r) mutable {
-      if (!r) return reply.fail(r.error());
-      reply.result({{"axes", axes_json(target)}});
-    });
-  });
+void Daemon::api_table_rate(ApiArgs p, const ClientInfo&, Reply reply) {
+  auto f = api::fields(p);
+  const auto axis = table::axis_from_name(p["axis"].get<std::string>());
+  supervisor_->set_rate(*axis, p["rate_dps"].get<double>(),
+                        f.number_or("accel_dps2", config_.table.accel_dps2).value_or(1),
+                        done_reply(reply));
+}
 
-  manual("table.rate", [this, done_reply](const json& p, const ClientInfo&, Reply reply) {
-    RIG_PARAM(bad, api::reject_unknown(p, {"axis", "rate_dps", "accel_dps2"}, "table.rate"));
-    RIG_PARAM(axis, api::require_choice(p, "axis", {"inner", "middle", "outer"}));
-    RIG_PARAM(rate, api::require_number(p, "rate_dps"));
-    RIG_PARAM(accel, api::optional_number(p, "accel_dps2", {.min = 0.001}));
-    table::Axis a = *axis == "inner"    ? table::Axis::inner
-                    : *axis == "middle" ? table::Axis::middle
-                                        : table::Axis::outer;
-    supervisor_->set_rate(a, *rate, accel->value_or(config_.table.accel_dps2), done_reply(reply));
-  });
+void Daemon::api_table_hold(ApiArgs p, const ClientInfo&, Reply reply) {
+  std::optional<table::Axis> axis;
+  if (p.contains("axis")) axis = table::axis_from_name(p["axis"].get<std::string>());
+  supervisor_->hold(axis, done_reply(reply));
+}
 
-  manual("table.hold", [this, done_reply](const json& p, const ClientInfo&, Reply reply) {
-    RIG_PARAM(bad, api::reject_unknown(p, {"axis"}, "table.hold"));
-    std::optional<table::Axis> axis;
-    if (p.contains("axis")) {
-      RIG_PARAM(name, api::require_choice(p, "axis", {"inner", "middle", "outer"}));
-      axis = *name == "inner"    ? table::Axis::inner
-             : *name == "middle" ? table::Axis::middle
-                                 : table::Axis::outer;
-    }
-    supervisor_->hold(axis, done_reply(reply));
-  });
-
+void Daemon::api_table_stop(ApiArgs, const ClientInfo& c, Reply reply) {
   // Safety first: every client may stop the table, and a stop also aborts a running procedure.
-  s.register_method("table.stop",
-                    [this, done_reply](const json&, const ClientInfo& c, Reply reply) {
-                      std::string reason = "table.stop by " + c.describe();
-                      if (run_) abort_procedure(reason);
-                      supervisor_->stop(reason, done_reply(reply));
-                    });
+  std::string reason = "table.stop by " + c.describe();
+  if (run_) abort_procedure(reason);
+  supervisor_->stop(reason, done_reply(reply));
+}
 
-  manual("table.fault_reset", [this, done_reply](const json&, const ClientInfo&, Reply reply) {
-    supervisor_->fault_reset(done_reply(reply));
+void Daemon::api_table_fault_reset(ApiArgs, const ClientInfo&, Reply reply) {
+  supervisor_->fault_reset(done_reply(reply));
+}
+
+void Daemon::api_ins_power(ApiArgs p, const ClientInfo&, Reply reply) {
+  set_ins_power(p["on"].get<bool>(), done_reply(reply));
+}
+
+void Daemon::api_ins_parameters(ApiArgs, const ClientInfo&, Reply reply) {
+  // Four reads queued on the INS at once (its SDO client runs them in turn); one answer.
+  struct Reads {
+    Reply reply;
+    int left = 4;
+    std::optional<Error> error;
+    ins::Identity identity;
+    ins::ParameterSet pending, active;
+    std::uint32_t stored_crc = 0;
+  };
+  auto st = std::make_shared<Reads>();
+  st->reply = reply;
+  auto arrived = [this, st](std::optional<Error> e) {
+    if (e && !st->error) st->error = e->context("reading the INS parameters");
+    if (--st->left > 0) return;
+    if (st->error) return st->reply.fail(*st->error);
+    identity_ = st->identity;
+    st->reply.result({{"identity",
+                       {{"vendor_id", st->identity.vendor_id},
+                        {"product_code", st->identity.product_code},
+                        {"revision", st->identity.revision},
+                        {"serial", st->identity.serial}}},
+                      {"pending", set_json(st->pending)},
+                      {"active", set_json(st->active)},
+                      {"stored_crc", crc_text(st->stored_crc)},
+                      {"expected_crc", crc_text(ins::expected_crc(st->pending))},
+                      {"active_crc", crc_text(ins::expected_crc(st->active))}});
+  };
+  ins_->read_identity([st, arrived](Result<ins::Identity> r) {
+    if (r) st->identity = *r;
+    arrived(r ? std::nullopt : std::optional(r.error()));
   });
-
-  manual("ins.power", [this, done_reply](const json& p, const ClientInfo&, Reply reply) {
-    RIG_PARAM(bad, api::reject_unknown(p, {"on"}, "ins.power"));
-    RIG_PARAM(on, api::require_bool(p, "on"));
-    set_ins_power(*on, done_reply(reply));
+  ins_->read_pending([st, arrived](Result<ins::ParameterSet> r) {
+    if (r) st->pending = *r;
+    arrived(r ? std::nullopt : std::optional(r.error()));
   });
-
-  s.register_method("ins.parameters", [this](const json&, const ClientInfo&, Reply reply) {
-    auto out = std::make_shared<json>(json::object());
-    auto fail = [reply](const Error& e) mutable {
-      reply.fail(e.context("reading the INS parameters"));
-    };
-    ins_->read_identity([this, out, reply, fail](Result<ins::Identity> id) mutable {
-      if (!id) return fail(id.error());
-      identity_ = *id;
-      (*out)["identity"] = {{"vendor_id", id->vendor_id},
-                            {"product_code", id->product_code},
-                            {"revision", id->revision},
-                            {"serial", id->serial}};
-      ins_->read_pending([this, out, reply, fail](Result<ins::ParameterSet> pending) mutable {
-        if (!pending) return fail(pending.error());
-        (*out)["pending"] = set_json(*pending);
-        ins_->read_active(
-            [this, out, reply, fail, pending = *pending](Result<ins::ParameterSet> active) mutable {
-              if (!active) return fail(active.error());
-              (*out)["active"] = set_json(*active);
-              ins_->read_stored_crc(
-                  [out, reply, fail, pending, active = *active](Result<std::uint32_t> crc) mutable {
-                    if (!crc) return fail(crc.error());
-                    (*out)["stored_crc"] = *crc;
-                    (*out)["expected_crc"] = ins::expected_crc(pending);
-                    (*out)["active_crc"] = ins::expected_crc(active);
-                    reply.result(*out);
-                  });
-            });
-      });
-    });
+  ins_->read_active([st, arrived](Result<ins::ParameterSet> r) {
+    if (r) st->active = *r;
+    arrived(r ? std::nullopt : std::optional(r.error()));
   });
-
-  manual("ins.restore", [this](const json& p, const ClientInfo&, Reply reply) {
-    RIG_PARAM(bad, api::reject_unknown(p, {"session"}, "ins.restore"));
-    RIG_PARAM(id, api::require_string(p, "session"));
-    auto path = config_.sessions_dir / *id;
-    auto result = json::parse(read_file(path / "result.json"), nullptr, false);
-    if (!result.is_object())
-      return reply.fail(Error(Errc::not_found, "session " + *id + " has no result.json"));
-    // The set the INS had before the run's first upload: upload.previous.pending.
-    const json* previous = nullptr;
-    auto pick = [&](const json& u) {
-      if (!previous && u.is_object() && u.contains("previous") && u["previous"].is_object() &&
-          u["previous"].contains("pending") && u["previous"]["pending"].is_object())
-        previous = &u["previous"]["pending"];
-    };
-    if (result.contains("uploads") && result["uploads"].is_array())
-      for (const auto& u : result["uploads"])
-        pick(u);
-    if (result.contains("upload")) pick(result["upload"]);
-    if (!previous)
-      return reply.fail(Error(Errc::not_found, "session " + *id +
-                                                   " recorded no previous parameter set (no "
-                                                   "upload in it)"));
-    ins::ParameterSet set;
-    set.roll_deg = previous->value("roll", previous->value("roll_deg", 0.0));
-    set.pitch_deg = previous->value("pitch", previous->value("pitch_deg", 0.0));
-    set.yaw_deg = previous->value("yaw", previous->value("yaw_deg", 0.0));
-    set.enabled = previous->value("enabled", false);
-    if (restoring_.exchange(true))
-      return reply.fail(Error(Errc::busy, "another ins.restore is in progress"));
-    if (restore_thread_.joinable()) restore_thread_.join();  // the previous one, finished
-    // All-or-nothing, like the upload: write, read back, store, re-power, read active and CRC.
-    // On its own thread (the calls wait on the loop); a shutdown waits for it to finish.
-    restore_thread_ = std::thread([this, set, reply]() mutable {
-      auto restored = [this, &set]() -> Result<json> {
-        DaemonRigOps ops(*this);
-        if (auto r = ops.write_misalignment(set); !r) return r.error();
-        auto back = ops.read_pending();
-        if (!back) return back.error();
-        if (!(*back == set))
-          return Error(Errc::failed, "read-back differs from what was written; not stored");
-        if (auto r = ops.store_parameters(); !r) return r.error();
-        if (auto r = ops.power_cycle(procedure::Seconds(2), procedure::Seconds(30)); !r)
-          return r.error();
-        auto active = ops.read_active();
-        if (!active) return active.error();
-        auto crc = ops.read_stored_crc();
-        if (!crc) return crc.error();
-        if (!(*active == set) || *crc != ins::expected_crc(set))
-          return Error(Errc::failed,
-                       fmt::format("after the re-power the active set or its CRC differs "
-                                   "(CRC 0x{:08x}, expected 0x{:08x})",
-                                   *crc, ins::expected_crc(set)));
-        return json{{"restored", set_json(set)}, {"stored_crc", *crc}};
-      }();
-      restoring_ = false;  // before the reply: a script may run a procedure right after it
-      if (!restored) return reply.fail(restored.error().context("restoring the INS parameters"));
-      reply.result(*restored);
-    });
+  ins_->read_stored_crc([st, arrived](Result<std::uint32_t> r) {
+    if (r) st->stored_crc = *r;
+    arrived(r ? std::nullopt : std::optional(r.error()));
   });
+}
 
-  manual("capture", [this](const json& p, const ClientInfo&, Reply reply) {
-    RIG_PARAM(bad, api::reject_unknown(p, {"duration_s", "name"}, "capture"));
-    RIG_PARAM(duration, api::require_number(p, "duration_s", {.min = 0.1, .max = 3600}));
-    RIG_PARAM(name, api::optional_string(p, "name"));
-    procedure::CaptureOptions o;
-    o.name = name->value_or("manual");
-    o.duration = procedure::Seconds(*duration);
-    capture(o, [reply](Result<procedure::CaptureResult> r) mutable {
-      if (!r) return reply.fail(r.error());
-      reply.result(capture_json(*r));
-    });
+void Daemon::api_ins_restore(ApiArgs p, const ClientInfo& c, Reply reply) {
+  const std::string id = p["session"].get<std::string>();
+  auto dir = resolve_session_dir(config_.sessions_dir, id);
+  if (!dir) {
+    if (dir.error() == Errc::invalid_argument)
+      return reply.fail(api::bad_params("parameter 'session': " + dir.error().message()));
+    return reply.fail(dir.error());
+  }
+  // A record to restore from must be the record that was written.
+  if (auto intact = verify_manifest(*dir); !intact)
+    return reply.fail(Error(Errc::failed, "session " + id +
+                                              " does not match its manifest, so its as-found "
+                                              "set cannot be trusted: " +
+                                              intact.error().message()));
+  auto set = as_found_set(*dir, id);
+  if (!set) return reply.fail(set.error());
+
+  auto limits = rig_limits();
+  const double largest =
+      std::max({std::abs(set->roll_deg), std::abs(set->pitch_deg), std::abs(set->yaw_deg)});
+  std::optional<double> limit;
+  std::string override_reason;
+  if (auto it = p.find("override_limit"); it != p.end() && it->is_string()) {
+    override_reason = it->get<std::string>();
+    if (override_reason.find_first_not_of(" \t") == std::string::npos)
+      return reply.fail(api::bad_params(
+          "parameter 'override_limit' must say why the limit is overridden (it is recorded)"));
+    if (largest > limits.misalignment_limit_deg) {
+      limit = std::min(procedure::kInsMisalignmentRangeDeg, std::ceil(largest * 1e6) / 1e6);
+      limits.misalignment_limit_deg = *limit;
+    }
+  }
+  auto text = restore_procedure_text(id, *set, limit, c.describe());
+  auto checked = procedure::validate_text(text, "ins-restore (written by rigd)", {}, limits);
+  if (!checked.ok()) {
+    if (largest > limits.misalignment_limit_deg)
+      return reply.fail(Error(
+          Errc::out_of_range,
+          fmt::format("session {} found {} in the INS: {:g} deg is beyond the rig's "
+                      "misalignment limit of {:g} deg, so it is not restored; to restore it "
+                      "anyway under supervision, say why: rigctl ins restore {} --override-limit "
+                      "\"REASON\" (API: override_limit; recorded in the restore's session)",
+                      id, set->text(), largest, limits.misalignment_limit_deg, id)));
+    return reply.fail(invalid(checked.diagnostics));
+  }
+  json annotations = {
+      {"restore",
+       {{"from_session", id},
+        {"requested_by", c.describe()},
+        {"set", set_json(set->on_wire())},
+        {"override_limit", override_reason.empty() ? json(nullptr) : json(override_reason)}}}};
+  if (!override_reason.empty())
+    event("limit_override", fmt::format("ins.restore of session {} by {} overrides the "
+                                        "misalignment limit: {}",
+                                        id, c.describe(), override_reason));
+  auto started = start_run(std::move(*checked.procedure), {}, annotations);
+  if (!started) return reply.fail(started.error());
+  // Answered when the restore's run has ended, with what it left in the INS.
+  run_->on_finished.push_back([reply, started = *started](const json& result) mutable {
+    // Restored when the upload passed, whatever came after it (a SIGTERM during the upload
+    // lets it finish and marks the run aborted).
+    const json* upload = nullptr;
+    if (auto u = result.find("uploads"); u != result.end() && u->is_array() && !u->empty())
+      upload = &u->back();
+    if (!upload || !upload->is_object() || !upload->contains("pass") || (*upload)["pass"] != true) {
+      json_input::Fields r(result, "result");
+      return reply.fail(Error(
+          Errc::failed, "the restore did not complete: " + r.string_or("reason", "").value_or("") +
+                            " (session " + r.string_or("session", "").value_or("") +
+                            " records it)"));
+    }
+    json out = started;
+    for (auto [from, to] : {std::pair{"previous", "as_found"}, std::pair{"active", "as_left"},
+                            std::pair{"crc", "stored_crc"}, std::pair{"written", "restored"}})
+      out[to] = upload->contains(from) ? (*upload)[from] : json(nullptr);
+    reply.result(out);
   });
+}
 
-  s.register_method("procedure.validate", [this](const json& p, const ClientInfo&, Reply reply) {
-    RIG_PARAM(bad, api::reject_unknown(p, {"path", "set"}, "procedure.validate"));
-    RIG_PARAM(path, api::require_string(p, "path"));
-    RIG_PARAM(overrides, overrides_of(p));
-    auto v = procedure::validate_file(*path, *overrides, rig_limits());
-    if (!v.ok()) return reply.fail(invalid(v.diagnostics));
-    std::size_t steps =
-        v.procedure->setup.size() + v.procedure->main.size() + v.procedure->teardown.size();
-    reply.result({{"valid", true}, {"name", v.procedure->name}, {"steps", steps}});
+void Daemon::api_capture(ApiArgs p, const ClientInfo&, Reply reply) {
+  auto f = api::fields(p);
+  procedure::CaptureOptions o;
+  o.name = f.string_or("name", "manual").value_or("manual");
+  if (auto named = procedure::check_capture_name(o.name); !named)
+    return reply.fail(api::bad_params("parameter 'name': " + named.error().message()));
+  o.duration = procedure::Seconds(p["duration_s"].get<double>());
+  capture(o, [reply](Result<procedure::CaptureResult> r) mutable {
+    if (!r) return reply.fail(r.error());
+    reply.result(procedure::to_json(*r));
   });
+}
 
-  server_->register_motion_method(
-      "procedure.run", [this](const json& p, const ClientInfo&, Reply reply) {
-        RIG_PARAM(bad, api::reject_unknown(p, {"path", "set"}, "procedure.run"));
-        RIG_PARAM(path, api::require_string(p, "path"));
-        RIG_PARAM(overrides, overrides_of(p));
-        if (run_)
-          return reply.fail(Error(api::Code::procedure_running,
-                                  "procedure " + run_->procedure.name + " is already running"));
-        if (restoring_)
-          return reply.fail(Error(Errc::busy,
-                                  "the INS parameters are being restored (ins.restore); run the "
-                                  "procedure when that has finished"));
-        auto v = procedure::validate_file(*path, *overrides, rig_limits());
-        if (!v.ok()) return reply.fail(invalid(v.diagnostics));
-        reply.finish(start_run(std::move(*v.procedure), *overrides));
-      });
+void Daemon::api_procedure_validate(ApiArgs p, const ClientInfo&, Reply reply) {
+  auto v = procedure::validate_file(p["path"].get<std::string>(), overrides_of(p), rig_limits());
+  if (!v.ok()) return reply.fail(invalid(v.diagnostics));
+  std::size_t steps =
+      v.procedure->setup.size() + v.procedure->main.size() + v.procedure->teardown.size();
+  reply.result({{"valid", true}, {"name", v.procedure->name}, {"steps", steps}});
+}
 
-  s.register_method("procedure.abort", [this](const json&, const ClientInfo& c, Reply reply) {
-    if (!run_) return reply.fail(Error(Errc::not_found, "no procedure is running"));
-    abort_procedure("procedure.abort by " + c.describe());
-    reply.result(json::object());
-  });
+void Daemon::api_procedure_run(ApiArgs p, const ClientInfo&, Reply reply) {
+  if (run_)
+    return reply.fail(Error(api::Code::procedure_running,
+                            "procedure " + run_->procedure.name +
+                                " is already running: wait for it or abort it (rigctl abort)"));
+  auto overrides = overrides_of(p);
+  auto v = procedure::validate_file(p["path"].get<std::string>(), overrides, rig_limits());
+  if (!v.ok()) return reply.fail(invalid(v.diagnostics));
+  reply.finish(start_run(std::move(*v.procedure), overrides));
+}
 
-  s.register_call("procedure.status", [this](const json&, const ClientInfo&) -> Result<json> {
-    return procedure_status();
-  });
+void Daemon::api_procedure_abort(ApiArgs, const ClientInfo& c, Reply reply) {
+  if (!run_) return reply.fail(Error(Errc::not_found, "no procedure is running"));
+  abort_procedure("procedure.abort by " + c.describe());
+  reply.result(json::object());
+}
 
-  s.register_call("sessions.list", [this](const json&, const ClientInfo&) -> Result<json> {
-    json list = json::array();
-    for (const auto& info : list_sessions(config_.sessions_dir))
-      list.push_back({{"id", info.id},
-                      {"path", info.path.string()},
-                      {"procedure", info.procedure},
-                      {"outcome", info.outcome},
-                      {"started", info.started}});
-    return json{{"sessions", list}};
-  });
+void Daemon::api_procedure_status(ApiArgs, const ClientInfo&, Reply reply) {
+  reply.result(procedure_status());
+}
 
-  s.register_call("sessions.show", [this](const json& p, const ClientInfo&) -> Result<json> {
-    auto id = api::require_string(p, "id");
-    if (!id) return id.error();
-    if (id->find('/') != std::string::npos || *id == ".." || id->empty())
-      return api::bad_params("parameter 'id' must be a session directory name");
-    auto path = config_.sessions_dir / *id;
-    if (!std::filesystem::exists(path / "result.json"))
-      return Error(Errc::not_found, "no session '" + *id + "' with a result in " +
-                                        config_.sessions_dir.string() +
-                                        " (sessions.list shows them)");
-    auto j = json::parse(read_file(path / "result.json"), nullptr, false);
-    if (j.is_discarded()) return Error(Errc::io, (path / "result.json").string() + " is not JSON");
-    return j;
-  });
+void Daemon::api_sessions_list(ApiArgs, const ClientInfo&, Reply reply) {
+  json list = json::array();
+  for (const auto& info : list_sessions(config_.sessions_dir))
+    list.push_back({{"id", info.id},
+                    {"path", info.path.string()},
+                    {"procedure", info.procedure},
+                    {"outcome", info.outcome},
+                    {"started", info.started}});
+  reply.result({{"sessions", list}});
+}
+
+void Daemon::api_sessions_show(ApiArgs p, const ClientInfo&, Reply reply) {
+  const std::string id = p["id"].get<std::string>();
+  auto dir = resolve_session_dir(config_.sessions_dir, id);
+  if (!dir) {
+    if (dir.error() == Errc::invalid_argument)
+      return reply.fail(api::bad_params("parameter 'id': " + dir.error().message()));
+    return reply.fail(dir.error());
+  }
+  auto result = json_input::read_file(*dir / "result.json");
+  if (result) return reply.result(*result);
+  if (result.error() != Errc::not_found) return reply.fail(result.error());
+  // A run that did not finish has no result: say what it left instead.
+  for (const auto& info : list_sessions(config_.sessions_dir)) {
+    if (info.id != id) continue;
+    json out = {{"session", id},
+                {"procedure", info.procedure},
+                {"outcome", info.outcome},
+                {"started", info.started},
+                {"path", info.path.string()}};
+    if (auto note = json_input::read_file(*dir / "interrupted"); note && note->is_object())
+      out["interrupted"] = *note;
+    return reply.result(out);
+  }
+  reply.fail(Error(Errc::not_found, "session " + id + " has no result.json"));
 }
 
 }  // namespace rig::daemon

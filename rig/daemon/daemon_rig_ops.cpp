@@ -39,7 +39,7 @@ Result<T> DaemonRigOps::call(std::function<void(Done<T>)> start, Seconds deadlin
     if (safety_gated && daemon_.safety_stopped())
       return Error(Errc::unsafe, daemon_.safety_stop_reason());
     auto wake_at = limit;
-    if (abortable && daemon_.abort_requested()) {
+    if (abortable && interruptible() && daemon_.abort_requested()) {
       // Give the loop a moment to end the operation with its own reason (the supervisor's).
       if (!aborted_at) aborted_at = now;
       if (now - *aborted_at > std::chrono::seconds(2))
@@ -68,6 +68,13 @@ Result<T> DaemonRigOps::safety_gated_call(std::function<void(Done<T>)> start, Se
 Result<void> DaemonRigOps::set_ins_power(bool on) {
   return call<void>([this, on](Done<void> d) { daemon_.set_ins_power(on, std::move(d)); },
                     Seconds(10), false);
+}
+
+Result<void> DaemonRigOps::set_drives(bool on) {
+  auto start = [this, on](Done<void> d) { daemon_.set_drives(on, std::move(d)); };
+  // Switching the drives off is always safe (teardown, after a safety stop or an abort).
+  if (!on) return call<void>(start, Seconds(10), false);
+  return safety_gated_call<void>(start, Seconds(10));
 }
 
 Result<void> DaemonRigOps::wait_ins(procedure::InsCondition condition, Seconds timeout) {

@@ -12,9 +12,21 @@
 #include <set>
 #include <sstream>
 
+#include "rig/base/json_input.hpp"
+#include "rig/base/session_id.hpp"
+
 namespace rig::daemon {
 
 namespace {
+
+// A path relative to the session directory that stays inside it: not empty, not absolute, no
+// ".." and no "." part (capture names and the like end up in file names).
+bool inside_session(const fs::path& relative) {
+  if (relative.empty() || relative.is_absolute()) return false;
+  for (const auto& part : relative)
+    if (part == ".." || part == "." || part.empty()) return false;
+  return true;
+}
 
 Error errno_error(const std::string& what) {
   return Error(Errc::io, what + ": " + std::strerror(errno));
@@ -71,13 +83,6 @@ std::vector<fs::path> manifest_files(const fs::path& dir) {
   }
   std::sort(files.begin(), files.end());
   return files;
-}
-
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
 }
 
 }  // namespace
@@ -272,6 +277,9 @@ Result<std::unique_ptr<Session>> Session::create(const fs::path& sessions_dir,
 }
 
 Result<void> Session::write_file(const fs::path& relative, std::string_view content) const {
+  if (!inside_session(relative))
+    return Error(Errc::invalid_argument, "refused to write '" + relative.string() +
+                                             "': a session's files stay inside its directory");
   fs::path p = path_ / relative;
   std::error_code ec;
   fs::create_directories(p.parent_path(), ec);
@@ -280,12 +288,18 @@ Result<void> Session::write_file(const fs::path& relative, std::string_view cont
 }
 
 Result<void> Session::write_json(const fs::path& relative, const nlohmann::json& value) const {
-  return write_file(relative, value.dump(2) + "\n");
+  return write_file(relative, json_input::dump(value, 2) + "\n");
 }
 
 AppendLog& Session::log(const fs::path& relative) {
   std::lock_guard lock(logs_mutex_);
   auto& slot = logs_[relative];
+  if (!slot && !inside_session(relative)) {
+    open_errors_.push_back(
+        Error(Errc::invalid_argument, "refused to log to '" + relative.string() +
+                                          "': a session's files stay inside its directory"));
+    slot = std::unique_ptr<AppendLog>(new AppendLog(-1, path_ / "refused.log"));
+  }
   if (!slot) {
     std::error_code ec;
     fs::create_directories((path_ / relative).parent_path(), ec);
@@ -334,7 +348,7 @@ std::vector<SessionInfo> list_sessions(const fs::path& sessions_dir) {
   std::error_code ec;
   for (auto it = fs::directory_iterator(sessions_dir, ec); !ec && it != fs::end(it);
        it.increment(ec)) {
-    if (!it->is_directory()) continue;
+    if (!it->is_directory(ec) || !check_session_id(it->path().filename().string())) continue;
     SessionInfo info;
     info.id = it->path().filename().string();
     info.path = it->path();
@@ -351,13 +365,12 @@ std::vector<SessionInfo> list_sessions(const fs::path& sessions_dir) {
     } else if (fs::exists(it->path() / "interrupted")) {
       info.outcome = "interrupted";
     } else {
-      auto j = nlohmann::json::parse(read_text(it->path() / "result.json"), nullptr, false);
-      if (j.is_object()) {
-        info.outcome = j.value("outcome", "");
-        if (j.contains("procedure") && j["procedure"].is_string())
-          info.procedure = j["procedure"];
-        else if (j.contains("name") && j["name"].is_string())
-          info.procedure = j["name"];
+      // A result.json that is missing, damaged or edited by hand lists as "unknown".
+      if (auto j = json_input::read_file(it->path() / "result.json"); j && j->is_object()) {
+        json_input::Fields result(*j, "result.json");
+        info.outcome = result.string_or("outcome", "").value_or("");
+        if (auto name = result.string_or("procedure", ""); name && !name->empty())
+          info.procedure = *name;
       }
       if (info.outcome.empty()) info.outcome = "unknown";
     }
@@ -372,10 +385,10 @@ std::vector<fs::path> mark_interrupted_sessions(const fs::path& sessions_dir) {
   std::vector<fs::path> marked;
   for (const auto& info : list_sessions(sessions_dir)) {
     if (info.outcome != "running") continue;
-    auto marker = nlohmann::json::parse(read_text(info.path / "running"), nullptr, false);
-    if (marker.is_object() && marker.contains("pid") && marker["pid"].is_number_integer()) {
-      int pid = marker["pid"];
-      if (pid > 0 && pid != ::getpid() && (::kill(pid, 0) == 0 || errno == EPERM)) continue;
+    if (auto marker = json_input::read_file(info.path / "running"); marker) {
+      auto pid = json_input::Fields(*marker, "running").integer("pid", 1, 4194304);
+      if (pid && *pid != ::getpid() && (::kill(static_cast<pid_t>(*pid), 0) == 0 || errno == EPERM))
+        continue;
     }
     auto now = std::chrono::system_clock::now();
     std::string reason =

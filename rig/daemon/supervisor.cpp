@@ -27,14 +27,10 @@ std::string fmt_travel(const AxisLimits& l) {
 
 std::string fault_text(const TableStatus& s) {
   std::string out;
-  for (std::size_t k = 0; k < s.axes.size(); ++k) {
-    const auto& a = s.axes[k];
-    if (a.state == AxisState::fault || a.fault != table::FaultCode::none) {
-      int index = s.axes.size() == 2 && k == 1 ? 2 : static_cast<int>(k);
-      out += (out.empty() ? "" : "; ") + std::string(table::to_string(static_cast<Axis>(index))) +
+  for (const auto& a : s.axes)
+    if (a.state == AxisState::fault || a.fault != table::FaultCode::none)
+      out += (out.empty() ? "" : "; ") + std::string(table::to_string(a.axis)) +
              " axis: " + table::describe(a.fault);
-    }
-  }
   if (out.empty() && s.fault) out = "the controller reports a latched fault";
   return out;
 }
@@ -64,7 +60,10 @@ Result<void> check_motion_allowed(const TableStatus& s) {
     auto text = fault_text(s);
     return unsafe("table fault latched (" + text + "): remove the cause, then table.fault_reset");
   }
-  if (!s.drives_enabled) return unsafe("drives disabled: enable them first (table.enable)");
+  if (!s.drives_enabled)
+    return unsafe(
+        "drives disabled: switch them on first (rigctl enable on; in a procedure, a "
+        "'drives: {on: true}' step)");
   return ok();
 }
 
@@ -83,10 +82,9 @@ Result<void> check_dynamics(const LimitsConfig& limits, Axis axis, double rate, 
 }
 
 Result<void> check_axis_exists(const TableStatus& s, Axis axis) {
-  if (s.axes.size() == 2 && axis == Axis::middle)
-    return unsafe("this is a 2-axis table: it has no middle axis");
-  if (s.axes.size() < 2) return unsafe("the table reported no axes");
-  return ok();
+  if (s.find(axis)) return ok();
+  if (axis == Axis::middle) return unsafe("this is a 2-axis table: it has no middle axis");
+  return unsafe(fmt::format("the table reported no {} axis", table::to_string(axis)));
 }
 
 }  // namespace
@@ -310,10 +308,9 @@ void Supervisor::check_waiters() {
     ++w->polls;
     bool all_in = true;
     for (Axis a : w->axes) {
-      std::size_t index = static_cast<std::size_t>(a);
-      if (status_->axes.size() == 2 && a == Axis::outer) index = 1;
-      if (index >= status_->axes.size()) continue;
-      auto st = status_->axes[index].state;
+      const auto* axis = status_->find(a);
+      if (!axis) continue;
+      auto st = axis->state;
       if (st == AxisState::moving) w->seen_moving = true;
       if (st != AxisState::in_position) all_in = false;
     }
@@ -354,7 +351,10 @@ void Supervisor::enable_drives(bool on, std::function<void(Result<void>)> done) 
           if (!s->remote)
             return unsafe("table controller is in local mode: set its switch to remote");
         }
-        return t->enable_drives(on);
+        auto r = t->enable_drives(on);
+        // The answer carries the state the command left: status read right after it is true.
+        if (auto after = t->read_status()) *seen = *after;
+        return r;
       },
       [this, alive, seen, done = std::move(done)](Result<void> r) {
         if (alive.expired()) return;
@@ -371,9 +371,15 @@ void Supervisor::move_axes(const math::AxisAngles& target, table::MoveProfile pr
                 "): no motion until the link is back"));
     return;
   }
-  std::vector<std::pair<Axis, double>> commands = {{Axis::inner, target.inner_deg}};
-  if (axis_count_ == 3) commands.push_back({Axis::middle, target.middle_deg});
-  commands.push_back({Axis::outer, target.outer_deg});
+  if (auto r = table::check_table_axes(target, axis_count_); !r) {
+    done(unsafe(r.error().message()));
+    return;
+  }
+  std::vector<std::pair<Axis, double>> commands;
+  for (Axis a : table::table_axes(axis_count_))
+    commands.push_back({a, a == Axis::inner    ? target.inner_deg
+                           : a == Axis::middle ? target.middle_deg
+                                               : target.outer_deg});
   auto* t = table_.get();
   auto limits = options_.limits;
   std::weak_ptr<bool> alive = alive_;
@@ -461,17 +467,22 @@ void Supervisor::hold(std::optional<Axis> axis, std::function<void(Result<void>)
   auto* t = table_.get();
   int count = axis_count_;
   std::weak_ptr<bool> alive = alive_;
+  auto seen = std::make_shared<std::optional<TableStatus>>();
   worker_->run(
-      [t, axis, count]() -> Result<void> {
-        if (axis) return t->hold(*axis);
-        for (Axis a : {Axis::inner, Axis::middle, Axis::outer}) {
-          if (count == 2 && a == Axis::middle) continue;
-          if (auto r = t->hold(a); !r) return r;
-        }
-        return ok();
+      [t, axis, count, seen]() -> Result<void> {
+        auto r = [&]() -> Result<void> {
+          if (axis) return t->hold(*axis);
+          for (Axis a : table::table_axes(count))
+            if (auto h = t->hold(a); !h) return h;
+          return ok();
+        }();
+        if (auto after = t->read_status()) *seen = *after;
+        return r;
       },
-      [alive, done = std::move(done)](Result<void> r) {
-        if (!alive.expired()) done(std::move(r));
+      [this, alive, seen, done = std::move(done)](Result<void> r) {
+        if (alive.expired()) return;
+        if (*seen) on_status(std::move(**seen));
+        done(std::move(r));
       });
 }
 
@@ -481,10 +492,18 @@ void Supervisor::command_stop(std::string reason, std::function<void(Result<void
   emit(SupervisorEvent::Kind::stop, "controlled stop: " + reason);
   auto* t = table_.get();
   std::weak_ptr<bool> alive = alive_;
-  worker_->run([t] { return t->stop(); },
-               [alive, done = std::move(done)](Result<void> r) {
-                 if (!alive.expired()) done(std::move(r));
-               });
+  auto seen = std::make_shared<std::optional<TableStatus>>();
+  worker_->run(
+      [t, seen]() -> Result<void> {
+        auto r = t->stop();
+        if (auto after = t->read_status()) *seen = *after;
+        return r;
+      },
+      [this, alive, seen, done = std::move(done)](Result<void> r) {
+        if (alive.expired()) return;
+        if (*seen) on_status(std::move(**seen));
+        done(std::move(r));
+      });
 }
 
 void Supervisor::stop(std::string reason, std::function<void(Result<void>)> done) {
@@ -500,12 +519,19 @@ void Supervisor::trip(std::string reason) {
 void Supervisor::fault_reset(std::function<void(Result<void>)> done) {
   auto* t = table_.get();
   std::weak_ptr<bool> alive = alive_;
-  worker_->run([t] { return t->reset_faults(); },
-               [this, alive, done = std::move(done)](Result<void> r) {
-                 if (alive.expired()) return;
-                 if (r) last_fault_text_.clear();
-                 done(std::move(r));
-               });
+  auto seen = std::make_shared<std::optional<TableStatus>>();
+  worker_->run(
+      [t, seen]() -> Result<void> {
+        auto r = t->reset_faults();
+        if (auto after = t->read_status()) *seen = *after;
+        return r;
+      },
+      [this, alive, seen, done = std::move(done)](Result<void> r) {
+        if (alive.expired()) return;
+        if (r) last_fault_text_.clear();
+        if (*seen) on_status(std::move(**seen));
+        done(std::move(r));
+      });
 }
 
 }  // namespace rig::daemon

@@ -55,9 +55,6 @@ Result<void> check_move(const table::TableStatus& status, const LimitsConfig& li
 Result<void> check_rate(const table::TableStatus& status, const LimitsConfig& limits,
                         table::Axis axis, double rate_dps, double accel_dps2);
 
-/// "inner", "middle", "outer".
-const char* axis_name(table::Axis axis);
-
 struct SupervisorEvent {
   enum class Kind { connected, link_lost, link_restored, fault, stop, refused, status };
   Kind kind;

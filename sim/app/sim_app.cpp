@@ -15,6 +15,7 @@
 #include <list>
 
 #include "drivers/can/socketcan_bus.hpp"
+#include "rig/base/json_input.hpp"
 #include "sim/can/socketcand_server.hpp"
 #include "sim/can/virtual_bus.hpp"
 #include "sim/ins/sim_ins.hpp"
@@ -50,15 +51,24 @@ int parse_axis(const json& v) {
   throw BadRequest{"'axis' must be 0, 1, 2 or \"inner\", \"middle\", \"outer\", got " + v.dump()};
 }
 
+// A request's argument through the guarded reader (rig/base/json_input.hpp), its error turned
+// into the BadRequest this file answers with.
 template <class T>
 T arg(const json& req, const char* key) {
-  if (!req.contains(key)) throw BadRequest{std::string("missing argument '") + key + "'"};
-  try {
-    return req.at(key).get<T>();
-  } catch (const json::exception&) {
-    throw BadRequest{std::string("argument '") + key +
-                     "' has the wrong type: " + req.at(key).dump()};
-  }
+  const rig::json_input::Fields f(req, "request", rig::json_input::Naming::parameter);
+  auto value = [&] {
+    if constexpr (std::is_same_v<T, bool>)
+      return f.boolean(key);
+    else if constexpr (std::is_same_v<T, std::string>)
+      return f.string(key);
+    else if constexpr (std::is_integral_v<T>)
+      return f.integer(key, static_cast<std::int64_t>(std::numeric_limits<T>::min()),
+                       static_cast<std::int64_t>(std::numeric_limits<T>::max()));
+    else
+      return f.number(key);
+  }();
+  if (!value) throw BadRequest{value.error().message()};
+  return static_cast<T>(*value);
 }
 
 template <class T>
@@ -114,21 +124,22 @@ class ControlSession : public std::enable_shared_from_this<ControlSession> {
       while (!line.empty() && (line.back() == '\n' || line.back() == '\r'))
         line.pop_back();
       if (!line.empty()) {
-        json request = json::parse(line, nullptr, false);
-        if (request.is_discarded() || !request.is_object())
-          self->reply({{"id", nullptr},
-                       {"ok", false},
-                       {"error",
-                        "not a JSON object; send one object per line, e.g. "
-                        "{\"id\":1,\"cmd\":\"state\"}"}});
+        auto request = rig::json_input::parse(line, "request");
+        if (!request || !request->is_object())
+          self->reply(
+              {{"id", nullptr},
+               {"ok", false},
+               {"error", (request ? std::string("not a JSON object") : request.error().message()) +
+                             "; send one object per line, e.g. "
+                             "{\"id\":1,\"cmd\":\"state\"}"}});
         else
-          self->reply(self->app_.handle(request));
+          self->reply(self->app_.handle(*request));
       }
       self->read();
     });
   }
   void reply(const json& j) {
-    queue_.push_back(j.dump() + "\n");
+    queue_.push_back(rig::json_input::dump(j) + "\n");
     if (queue_.size() == 1) write();
   }
   void write() {

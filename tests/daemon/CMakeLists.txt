@@ -1,4 +1,4 @@
-add_executable(test_daemon_config test_config.cpp)
+add_executable(test_daemon_config test_config.cpp test_api_table.cpp)
 target_link_libraries(test_daemon_config PRIVATE rig::daemon GTest::gtest_main)
 target_compile_definitions(test_daemon_config PRIVATE RIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(test_daemon_config DISCOVERY_TIMEOUT 30)

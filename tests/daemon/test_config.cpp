@@ -19,7 +19,9 @@ class ConfigTest : public ::testing::Test {
   void SetUp() override {
     dir_ = fs::temp_directory_path() / ("rig-config-test-" + std::to_string(::getpid()));
     fs::create_directories(dir_ / "tables");
-    std::ofstream(dir_ / "tables" / "t.yaml") << "# a profile file only has to exist here\n";
+    // The configuration loads its table profile (the axis count comes from it).
+    fs::copy_file(fs::path(RIG_SOURCE_DIR) / "config/tables/generic-3axis.yaml",
+                  dir_ / "tables" / "t.yaml", fs::copy_options::overwrite_existing);
   }
   void TearDown() override { fs::remove_all(dir_); }
 

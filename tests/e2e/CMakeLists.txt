@@ -13,4 +13,9 @@ if(TARGET rig-sim AND TARGET rigd AND TARGET rigctl)
   add_executable(test_e2e test_e2e.cpp)
   target_link_libraries(test_e2e PRIVATE rig_e2e_harness GTest::gtest_main)
   gtest_discover_tests(test_e2e DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 400 RUN_SERIAL TRUE)
+
+  # Hostile clients against a real rigd, generated from its method table (api.methods).
+  add_executable(test_hostile test_hostile.cpp)
+  target_link_libraries(test_hostile PRIVATE rig_e2e_harness GTest::gtest_main)
+  gtest_discover_tests(test_hostile DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 300)
 endif()

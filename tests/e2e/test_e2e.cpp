@@ -31,6 +31,7 @@ json read_json(const fs::path& p) {
 
 // Setup that every test procedure shares: the INS on, booted, measuring the raw sensor.
 const std::string kSetup = R"(setup:
+  - drives: {on: true}
   - power: {on: true}
   - wait_ins: {until: booted, timeout_s: 30}
 teardown:
@@ -258,6 +259,7 @@ TEST(EndToEnd, InterlockOpenedMidMoveStopsTheRun) {
 TEST(EndToEnd, ManualMoveThatMissesItsTimeoutStopsTheTable) {
   RigHarness rig;
   ASSERT_TRUE(rig.ok()) << rig.failure();
+  ASSERT_TRUE(rig.api().call("table.enable", {{"on", true}}, seconds(10)).ok());
   const auto began = steady_clock::now();
   // 90 deg at 5 deg/s takes 19 s; the move is given 1 s.
   auto moved = rig.api().call("table.move",
@@ -335,10 +337,13 @@ TEST(EndToEnd, InsRestorePutsBackTheSetARunReplaced) {
   ASSERT_TRUE(result["upload"].value("stored", false)) << result["upload"].dump();
   ASSERT_TRUE(result["upload"]["written"].value("enabled", false));
 
-  auto missing = rig.api().call("ins.restore", {{"session", "no-such-session"}}, seconds(10));
+  auto missing =
+      rig.api().call("ins.restore", {{"session", "20261213T004725Z-no-such-session"}}, seconds(10));
   ASSERT_FALSE(missing.ok());
-  EXPECT_NE(missing.error().message().find("no result.json"), std::string::npos)
-      << missing.error().message();
+  EXPECT_EQ(rig::api::rpc_code(missing.error()), 1004) << missing.error().message();
+  auto not_an_id = rig.api().call("ins.restore", {{"session", "no-such-session"}}, seconds(10));
+  ASSERT_FALSE(not_an_id.ok());
+  EXPECT_EQ(rig::api::rpc_code(not_an_id.error()), -32602) << not_an_id.error().message();
 
   // The run replaced the neutral set the simulated INS was built with: restore puts it back,
   // stored and active after a re-power, with its CRC.
@@ -346,6 +351,23 @@ TEST(EndToEnd, InsRestorePutsBackTheSetARunReplaced) {
   auto restored = rig.api().call("ins.restore", {{"session", session}}, seconds(60));
   ASSERT_TRUE(restored.ok()) << restored.error().message();
   EXPECT_FALSE((*restored)["restored"].value("enabled", true)) << restored->dump();
+  // The restore is an audited session of its own: who asked, from which session, the as-found
+  // and as-left sets, listed like any run.
+  auto record = rig.api().call("sessions.show", {{"id", (*restored)["session"]}}, seconds(10));
+  ASSERT_TRUE(record.ok()) << record.error().message();
+  EXPECT_EQ(record->value("procedure", ""), "ins-restore");
+  EXPECT_EQ((*record)["restore"].value("from_session", ""), session) << record->dump();
+  EXPECT_NE((*record)["restore"].value("requested_by", "").find("client"), std::string::npos);
+  ASSERT_EQ((*record)["uploads"].size(), 1u);
+  EXPECT_TRUE((*record)["uploads"][0]["previous"]["active"].value("enabled", false))
+      << "as-found: the calibration's set";
+  EXPECT_FALSE((*record)["uploads"][0]["active"].value("enabled", true)) << "as-left";
+  auto listed = rig.api().call("sessions.list", json::object(), seconds(10));
+  ASSERT_TRUE(listed.ok());
+  bool found = false;
+  for (const auto& s : (*listed)["sessions"])
+    found = found || s["id"] == (*restored)["session"];
+  EXPECT_TRUE(found) << listed->dump();
   auto params = rig.api().call("ins.parameters", json::object(), seconds(10));
   ASSERT_TRUE(params.ok()) << params.error().message();
   for (const char* axis : {"roll", "pitch", "yaw"})

@@ -18,6 +18,7 @@ namespace fs = std::filesystem;
 
 const std::string kLongMove = R"(name: death
 setup:
+  - drives: {on: true}
   - power: {on: true}
   - wait_ins: {until: booted, timeout_s: 20}
 main:

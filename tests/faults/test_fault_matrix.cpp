@@ -33,6 +33,7 @@ namespace fs = std::filesystem;
 // Short on purpose: about 15 s on rig-sim to the last phase. The roll = 180 pose feeds method 1.
 const std::string kProcedure = R"(name: faults-short
 setup:
+  - drives: {on: true}
   - power: {on: true}
   - wait_ins: {until: booted, timeout_s: 20}
 main:
