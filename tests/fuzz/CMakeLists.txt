@@ -12,7 +12,7 @@ set(rig_fuzz_libs_socketcand rig::can)
 set(rig_fuzz_libs_candump rig::can)
 set(rig_fuzz_libs_canopen rig::ins)
 set(rig_fuzz_libs_procedure rig::procedure)
-set(rig_fuzz_libs_api rig::api spdlog::spdlog Boost::headers)
+set(rig_fuzz_libs_api rig::api rig::daemon spdlog::spdlog Boost::headers fmt::fmt)
 set(rig_fuzz_libs_table rig::table rig::modbus PkgConfig::MODBUS)
 
 set(rig_fuzz_build OFF)

@@ -1,11 +1,14 @@
-// Fuzz target: the control API's line -> response path (rig/api/server.hpp), through a real
-// Server on a Unix socket in a temporary directory, its event loop run by the fuzzing thread.
+// Fuzz target: the control API's line -> response path, through real servers on Unix sockets in
+// a temporary directory, their event loop run by the fuzzing thread.
 //
 // Input: bytes a client sends; they are split into lines by the server as usual, and a final
-// request with id "fuzz-end" marks the end. Each input is sent to two servers: one with the
-// default options and one with tight limits (256-byte lines, a 4-message queue). The servers
-// carry the built-in methods and a few handlers using the parameter checks, motion ownership,
-// asynchronous, dropped, doubly completed and throwing replies, and publishing. Invariants:
+// request with id "fuzz-end" marks the end. Each input is sent to two servers:
+//   - rigd's own: a real rig::daemon::Daemon with every method of its table registered (the
+//     real dispatch, schemas and handlers), its devices configured on closed local ports so
+//     that every handler answers at once with the error a missing device gives;
+//   - a bare api::Server with tight limits (256-byte lines, a 4-message queue) whose handlers
+//     answer asynchronously, never, twice, by throwing, or by publishing.
+// Invariants:
 //   - the server never crashes, and answers the end marker unless it closed the connection
 //     because a line was too long;
 //   - every line it sends is strict JSON (valid UTF-8): a JSON-RPC 2.0 response with an id and
@@ -13,6 +16,7 @@
 //     them, or a notification; unparsable lines get -32700;
 //   - no more answers than requests; after the client disconnects the server forgets it and
 //     motion is free again.
+#include <fmt/format.h>
 #include <signal.h>
 #include <spdlog/spdlog.h>
 #include <stdlib.h>
@@ -29,6 +33,8 @@
 #include <string>
 
 #include "rig/api/server.hpp"
+#include "rig/daemon/config.hpp"
+#include "rig/daemon/daemon.hpp"
 #include "tests/fuzz/fuzz_check.hpp"
 
 namespace asio = boost::asio;
@@ -42,60 +48,82 @@ constexpr const char* kEnd =
     R"({"jsonrpc":"2.0","id":"fuzz-end","method":"hello","params":{"name":"end"}})";
 
 void register_methods(api::Server& server, asio::io_context& io) {
+  using api::Param;
   server.add_stream("attitude");
   server.add_stream("events");
-  server.register_call(
-      "echo", [](const json& p, const api::ClientInfo&) -> rig::Result<json> { return p; });
-  server.register_motion_call(
-      "table.rate", [](const json& p, const api::ClientInfo&) -> rig::Result<json> {
-        if (auto r = api::reject_unknown(p, {"axis", "rate_dps", "accel_dps2"}, "table.rate"); !r)
-          return r.error();
-        auto axis = api::require_choice(p, "axis", {"inner", "middle", "outer"});
-        if (!axis) return axis.error();
-        auto rate = api::require_number(p, "rate_dps", {.min = -100, .max = 100});
-        if (!rate) return rate.error();
-        auto accel = api::optional_number(p, "accel_dps2", {.min = 0.1, .max = 50});
-        if (!accel) return accel.error();
-        return json{{"axis", *axis}, {"rate_dps", *rate}, {"accel_dps2", accel->value_or(10)}};
-      });
-  server.register_motion_method(
-      "capture", [&io](const json& p, const api::ClientInfo&, api::Reply reply) {
-        auto name = api::optional_string(p, "name");
-        if (!name) return reply.fail(name.error());
-        auto enabled = api::optional_bool(p, "enabled");
-        if (!enabled) return reply.fail(enabled.error());
-        auto pose = api::optional_object(p, "pose");
-        if (!pose) return reply.fail(pose.error());
-        asio::post(io, [reply, n = name->value_or("c")]() mutable { reply.result({{"name", n}}); });
-      });
-  server.register_method("forget", [](const json&, const api::ClientInfo&, api::Reply) {});
-  server.register_method("twice", [](const json&, const api::ClientInfo&, api::Reply reply) {
-    reply.result(1);
-    reply.fail(rig::Error(rig::Errc::busy, "second answer"));
-  });
-  server.register_call("throws", [](const json& p, const api::ClientInfo&) -> rig::Result<json> {
-    throw std::runtime_error("handler failed on " + api::describe(p));
-  });
-  server.register_call("publish",
-                       [&server](const json& p, const api::ClientInfo&) -> rig::Result<json> {
-                         auto count = api::require_number(p, "count", {.min = 0, .max = 64});
-                         if (!count) return count.error();
-                         std::size_t sent = 0;
-                         for (int i = 0; i < int(*count); ++i)
-                           sent += server.publish("attitude", {{"i", i}});
-                         return json{{"sent", sent}};
+  server.add_method(
+      {.name = "echo",
+       .params = {Param::string("text"), Param::number("n"), Param::values("set")},
+       .handler = api::sync(
+           [](const json& p, const api::ClientInfo&) -> rig::Result<json> { return p; })});
+  server.add_method({.name = "capture",
+                     .access = api::Access::motion,
+                     .params = {Param::string("name", 64), Param::boolean("enabled"),
+                                Param::object("pose", {Param::number("roll").required()})},
+                     .handler = [&io](const json& p, const api::ClientInfo&, api::Reply reply) {
+                       asio::post(io, [reply, n = p.value("name", "c")]() mutable {
+                         reply.result({{"name", n}});
                        });
-  server.register_call("fail", [](const json& p, const api::ClientInfo&) -> rig::Result<json> {
-    auto code = api::require_number(p, "code", {.min = 0, .max = 20});
-    if (!code) return code.error();
-    return rig::Error(static_cast<rig::Errc>(int(*code)), "asked to fail");
-  });
+                     }});
+  server.add_method(
+      {.name = "forget", .handler = [](const json&, const api::ClientInfo&, api::Reply) {}});
+  server.add_method(
+      {.name = "twice", .handler = [](const json&, const api::ClientInfo&, api::Reply reply) {
+         reply.result(1);
+         reply.fail(rig::Error(rig::Errc::busy, "second answer"));
+       }});
+  server.add_method(
+      {.name = "throws", .handler = [](const json& p, const api::ClientInfo&, api::Reply) {
+         throw std::runtime_error("handler failed on " + api::describe(p));
+       }});
+  server.add_method(
+      {.name = "publish",
+       .params = {Param::integer("count", {.min = 0, .max = 64}).required()},
+       .handler = api::sync([&server](const json& p, const api::ClientInfo&) -> rig::Result<json> {
+         std::size_t sent = 0;
+         for (int i = 0; i < p["count"].get<int>(); ++i)
+           sent += server.publish("attitude", {{"i", i}});
+         return json{{"sent", sent}};
+       })});
+  server.add_method(
+      {.name = "fail",
+       .params = {Param::integer("code", {.min = 0, .max = 20}).required()},
+       .handler = api::sync([](const json& p, const api::ClientInfo&) -> rig::Result<json> {
+         return rig::Error(static_cast<rig::Errc>(p["code"].get<int>()), "asked to fail");
+       })});
+}
+
+// rigd's configuration for the fuzzer: every device on a closed local port, short timeouts.
+std::string daemon_config(const std::string& dir) {
+  return fmt::format(R"(table:
+  profile: {0}/config/tables/generic-3axis.yaml
+  endpoint: {{name: table, tcp: {{host: 127.0.0.1, port: 9}}, unit_id: 1, response_timeout_ms: 20, attempts: 1}}
+  watchdog_ms: 1000
+  heartbeat_ms: 200
+  poll_ms: 100
+  move: {{speed_dps: 30, accel_dps2: 30}}
+  survey: {{base_azimuth_deg: 0, base_tilt_roll_deg: 0, base_tilt_pitch_deg: 0}}
+relay:
+  endpoint: {{name: relay, tcp: {{host: 127.0.0.1, port: 9}}, unit_id: 2, response_timeout_ms: 20, attempts: 1}}
+can: {{transport: socketcand, host: 127.0.0.1, port: 9, bus: vcan0}}
+ins: {{node_id: 0x10, sdo_timeout_ms: 20, heartbeat_period_ms: 100, heartbeat_timeout_ms: 350}}
+limits:
+  inner: {{travel_deg: continuous, max_rate_dps: 60, max_accel_dps2: 60}}
+  middle: {{travel_deg: [-95, 95], max_rate_dps: 60, max_accel_dps2: 60}}
+  outer: {{travel_deg: continuous, max_rate_dps: 60, max_accel_dps2: 60}}
+  misalignment_limit_deg: 1.0
+sensor: {{accel_bias_ug: 100, gyro_bias_dph: 0.01, attitude_noise_deg: 0.002, latitude_deg: 35, sample_rate_hz: 100, table_pose_sigma_deg: 0.003}}
+api: {{socket: {1}/rigd.sock, mode: "0660"}}
+sessions: {{dir: {1}/sessions}}
+)",
+                     RIG_SOURCE_DIR, dir);
 }
 
 struct Rig {
   std::string dir;
   asio::io_context io;
-  std::unique_ptr<api::Server> normal, tight;
+  std::unique_ptr<rig::daemon::Daemon> daemon;
+  std::unique_ptr<api::Server> tight;
 
   Rig() {
     ::signal(SIGPIPE, SIG_IGN);
@@ -103,23 +131,26 @@ struct Rig {
     std::string tmpl = (std::filesystem::temp_directory_path() / "rig-api-fuzz-XXXXXX").string();
     FUZZ_CHECK(::mkdtemp(tmpl.data()) != nullptr);
     dir = tmpl;
-    api::ServerOptions a;
-    a.socket_path = dir + "/normal.sock";
+    auto config = rig::daemon::parse_config(daemon_config(dir), dir + "/rig.yaml");
+    FUZZ_CHECK(config.ok(), config ? std::string() : config.error().message());
+    daemon = std::make_unique<rig::daemon::Daemon>(io, std::move(*config));
+    auto up = daemon->start();
+    FUZZ_CHECK(up.ok(), up ? std::string() : up.error().message());
     api::ServerOptions b;
     b.socket_path = dir + "/tight.sock";
     b.max_request_bytes = 256;
     b.queue_messages = 4;
     b.queue_bytes = 1024;
-    normal = std::make_unique<api::Server>(io.get_executor(), a);
     tight = std::make_unique<api::Server>(io.get_executor(), b);
-    for (auto* s : {normal.get(), tight.get()}) {
-      register_methods(*s, io);
-      auto started = s->start();
-      FUZZ_CHECK(started.ok(), started ? std::string() : started.error().message());
-    }
+    register_methods(*tight, io);
+    auto started = tight->start();
+    FUZZ_CHECK(started.ok(), started ? std::string() : started.error().message());
   }
   ~Rig() {
-    normal->stop();
+    bool closed = false;
+    daemon->shutdown("end of fuzzing", [&] { closed = true; });
+    for (int i = 0; i < 100 && !closed; ++i)
+      io.run_one_for(std::chrono::milliseconds(50));
     tight->stop();
     std::filesystem::remove_all(dir);
   }
@@ -221,7 +252,7 @@ void run_one(Rig& rig, api::Server& server, std::string_view input) {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static Rig rig;
   const std::string_view input = rig::fuzz::as_text(data, size);
-  run_one(rig, *rig.normal, input);
+  run_one(rig, rig.daemon->api_server(), input);
   run_one(rig, *rig.tight, input);
   return 0;
 }
