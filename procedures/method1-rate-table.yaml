@@ -1,6 +1,6 @@
 name: method1-rate-table
 description: >
-  Method 1 (METHODS.md section 3): the table puts the housing at the known pose roll = 180,
+  Method 1 (docs/methods.md section 3): the table puts the housing at the known pose roll = 180,
   pitch = 0, heading = 0 (C_box^N = diag(1, -1, -1)); the INS, aligned there, reports C_b^N;
   m = Euler321((C_b^N)^T C_box^N). All three axes; the table's survey enters 1:1.
 parameters:

@@ -1,6 +1,6 @@
 name: method2-level-reversal
 description: >
-  Method 2 (METHODS.md section 3): the housing level on the table at heading 0, read, turned
+  Method 2 (docs/methods.md section 3): the housing level on the table at heading 0, read, turned
   180 deg about the vertical (outer axis), read again. Roll and pitch; the table's level tilt
   flips sign in the housing frame and cancels. Yaw is not observable.
 parameters:

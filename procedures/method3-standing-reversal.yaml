@@ -1,6 +1,6 @@
 name: method3-standing-reversal
 description: >
-  Method 3 (METHODS.md section 3): the housing standing with its x axis up (middle axis at 90),
+  Method 3 (docs/methods.md section 3): the housing standing with its x axis up (middle axis at 90),
   read, turned 180 deg about the vertical (outer axis 0 -> 180), read again. Yaw from the
   elevation of the sensor y axis; the table's fixture holds the mounting face.
 parameters:

@@ -1,6 +1,6 @@
 name: method4-roll-reversal
 description: >
-  Method 4 (METHODS.md section 3): the housing on the table's inner (roll) axis, read at inner 0,
+  Method 4 (docs/methods.md section 3): the housing on the table's inner (roll) axis, read at inner 0,
   rolled 180 deg about its own x axis, read again. Pitch and yaw; roll is not observable.
 parameters:
   capture_s: {default: 4, type: number, unit: s, min: 0.5, max: 600}

@@ -1,6 +1,6 @@
 name: multi-pose
 description: >
-  Multi-pose least-squares estimation (METHODS.md section 3): gravity seen along +-z, +-x and
+  Multi-pose least-squares estimation (docs/methods.md section 4): gravity seen along +-z, +-x and
   +-y of the housing (roll 0/180, pitch +-90, roll +-90) plus level poses at more headings. The
   estimator solves for the misalignment with the accelerometer bias and the table's base tilt,
   and needs no north reference.

@@ -1,6 +1,6 @@
 name: verify-only
 description: >
-  Verification of an INS already compensated (METHODS.md section 5): at known table poses the
+  Verification of an INS already compensated (docs/methods.md section 7): at known table poses the
   compensated attitude C_out^N must match the housing pose C_box^N within the tolerances;
   residual = Euler321((C_box^N)^T C_out^N) per housing axis. Nothing is written to the INS.
 parameters:

@@ -60,7 +60,7 @@ std::int32_t quaternion_to_wire(double component);
 ///   quaternion_from_wire(1 << 29) == 0.5
 double quaternion_from_wire(std::int32_t wire);
 
-/// Euler 3-2-1 angles of `C_out^N` (METHODS.md §1): roll in (-180, 180], pitch in [-90, 90],
+/// Euler 3-2-1 angles of `C_out^N` (docs/methods.md §1): roll in (-180, 180], pitch in [-90, 90],
 /// heading in [0, 360), degrees. At pitch +-90 (singular) roll is 0 and heading carries the
 /// rotation about the vertical, as rig::math::euler_from_dcm does.
 ///   euler321_deg(Eigen::Quaterniond::Identity()) == (0, 0, 0)

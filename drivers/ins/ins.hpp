@@ -95,7 +95,7 @@ struct Identity {
   std::uint32_t serial = 0;
 };
 
-/// A misalignment parameter set (0x2100 pending / 0x2101 active), canonical sign (METHODS.md).
+/// A misalignment parameter set (0x2100 pending / 0x2101 active), canonical sign (docs/methods.md §2).
 /// Angles are carried on the wire as i32 micro-degrees, so two sets are equal when they are
 /// equal at that resolution: what the INS can hold is all that can be compared.
 ///   ParameterSet a{0.1234564, 0, 0, true}, b{0.1234561, 0, 0, true};

@@ -1,4 +1,4 @@
-# rig::math: attitude math, table kinematics, the misalignment methods (METHODS.md).
+# rig::math: attitude math, table kinematics, the misalignment methods (docs/methods.md).
 add_library(rig_math STATIC
   attitude.cpp
   table_kinematics.cpp

@@ -1,5 +1,5 @@
 #pragma once
-// Attitude representations and conversions (METHODS.md §1).
+// Attitude representations and conversions (docs/methods.md §1).
 //
 // Conventions, once for the whole rig:
 // - A DCM `C_a^c` takes coordinates in frame a to frame c: v^c = C_a^c v^a.

@@ -1,5 +1,5 @@
 #pragma once
-// Cross-check between methods (METHODS.md §3): pairwise, per axis, like a lab's
+// Cross-check between methods (docs/methods.md §5): pairwise, per axis, like a lab's
 // method-comparison table.
 //
 // For two MethodResults a and b and each axis both observe:

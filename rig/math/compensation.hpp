@@ -1,5 +1,5 @@
 #pragma once
-// Compensation of the INS output with the canonical misalignment (METHODS.md §2).
+// Compensation of the INS output with the canonical misalignment (docs/methods.md §2).
 //
 // m = Euler321(C_box^b). The INS compensates with C_box^N = C_b^N * C_box^b and then reports
 // the housing's attitude instead of the sensor's. The inverse recovers the sensor's attitude

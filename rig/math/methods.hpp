@@ -1,5 +1,5 @@
 #pragma once
-// The misalignment methods of METHODS.md §3 and their sensor-limited uncertainty (§4).
+// The misalignment methods of docs/methods.md §3 and their sensor-limited uncertainty (§6).
 //
 // Every method returns a MethodResult in the CANONICAL sign, m = Euler321(C_box^b) (the small
 // rotation taking the sensor frame onto the housing frame; compensate with
@@ -147,7 +147,7 @@ MethodResult method3_standing_reversal(const Eigen::Quaterniond& before,
 
 /// Method 4: on a roll axis along the housing x, read, rolled 180 deg, read again (Euler).
 /// P = (pitch_a - pitch_b)/2, H = wrap(heading_a - heading_b)/2 * cos(carrier pitch); with the
-/// first reading at roll ~ 0: raw pitch = P, raw yaw = H (METHODS.md). In general the housing
+/// first reading at roll ~ 0: raw pitch = P, raw yaw = H (docs/methods.md §3). In general the housing
 /// roll of the first reading, r = roll_a, rotates them: raw pitch = P cos r + H sin r, raw yaw
 /// = -P sin r + H cos r (so starting at roll 180 and rolling to 0 gives the same result as the
 /// other way round). canonical = -raw, roll absent. extra: carrier_pitch_deg = (pitch_a +

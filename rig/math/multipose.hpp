@@ -1,6 +1,6 @@
 #pragma once
-// Multi-pose least-squares estimation of the misalignment (METHODS.md §3, "Beyond the
-// single-pair methods"), together with the accelerometer bias and the table's base tilt.
+// Multi-pose least-squares estimation of the misalignment (docs/methods.md §4), together with
+// the accelerometer bias and the table's base tilt.
 //
 // Unknowns (8): m = rotation vector of C_box^b (3; reported as Euler321, canonical sign),
 // beta = accelerometer bias / g in sensor axes (3; reported in micro-g), tau = base tilt as a

@@ -1,7 +1,7 @@
 #pragma once
 // Rate-table kinematics: from axis angles to the housing's attitude C_box^N, and back.
 //
-// The model (METHODS.md §1, frames N, base, table, box):
+// The model (docs/methods.md §1, frames N, base, table, box):
 //
 //   C_box^N = C_base^N * A_outer * A_middle * A_inner * C_box^table
 //   C_base^N = Rz(base_azimuth) * Ry(base_tilt_pitch) * Rx(base_tilt_roll)

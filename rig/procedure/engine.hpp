@@ -13,7 +13,7 @@
 // step failed; else pass. `reason` is the abort reason, or the message of the first step that
 // errored or failed (the supervisor's reason when the rig call carried it).
 //
-// What the steps compute (METHODS.md):
+// What the steps compute (docs/methods.md):
 // - compute rate-table: `method1_rate_table(capture.pose, capture.mean)`;
 //   level-reversal / roll-reversal: the methods on the Euler angles of the capture means;
 //   standing-reversal: on the mean quaternions.

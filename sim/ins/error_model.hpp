@@ -1,5 +1,5 @@
 #pragma once
-// The simulated INS's attitude error model (METHODS.md §4), as pure functions.
+// The simulated INS's attitude error model (docs/methods.md §6), as pure functions.
 //
 // Convention for the attitude error: phi = (phi_N, phi_E, phi_D), radians, resolved in N, is the
 // small rotation that takes the true sensor attitude onto the reported one:

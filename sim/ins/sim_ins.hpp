@@ -3,7 +3,7 @@
 // the virtual bus; where the kernel has CAN it could be a SocketCanBus), on an Asio executor. It
 // reads the true housing attitude and motion (`HousingMotion`) and its power line
 // (`InsPowerLine`), and reports the attitude an INS with the configured sensor errors would
-// (error_model.hpp, METHODS.md §4).
+// (error_model.hpp, docs/methods.md §6).
 //
 // Life of the node:
 //   power off    -> silent; pending set and active set gone (RAM), stored set kept (file).
