@@ -1,5 +1,5 @@
-// rig-bench-subscriber: a control-API subscriber of rigd's `attitude` stream (ICD E), for the
-// latency figure through the daemon. It subscribes, prints "ready", and writes "index t_ns" per
+// rig-bench-subscriber: a control-API subscriber of rigd's `attitude` stream (docs/icd.md §E), for
+// the latency figure through the daemon. It subscribes, prints "ready", and writes "index t_ns" per
 // notification to `--times` (the steady-clock time at which the notification was parsed; the
 // index is the roll of rig-bench-blaster's samples in micro-degrees), until `--expect`
 // notifications, `--idle-ms` of silence after the first, or `--max-s`. Then one JSON line.

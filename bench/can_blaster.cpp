@@ -1,10 +1,11 @@
 // rig-bench-blaster: a socketcand client that plays the INS at a chosen rate. It joins the
-// simulator's virtual bus (ICD C handshake), then sends attitude samples (the four frames of ICD B)
-// at `--rate` frames per second for `--duration` seconds, plus a heartbeat every 100 ms, and prints
-// one JSON line with what it sent. Each sample's roll carries its index in micro-degrees (sample i
-// has roll = i * 1e-6 deg, the quaternion matching), so a receiver can tell a lost sample from a
-// late one and match each sample to its send time (`--times FILE`: "index t_ns" per line, the
-// steady-clock time at which the write holding the sample's last frame returned).
+// simulator's virtual bus (docs/icd.md §C handshake), then sends attitude samples (the four frames
+// of docs/icd.md §B) at `--rate` frames per second for `--duration` seconds, plus a heartbeat every
+// 100 ms, and prints one JSON line with what it sent. Each sample's roll carries its index in
+// micro-degrees (sample i has roll = i * 1e-6 deg, the quaternion matching), so a receiver can tell
+// a lost sample from a late one and match each sample to its send time (`--times FILE`: "index
+// t_ns" per line, the steady-clock time at which the write holding the sample's last frame
+// returned).
 //
 //   rig-bench-blaster --port 40322 --rate 100000 --duration 2
 //   {"samples":50000,"frames":200000,"t_first_ns":..., "t_last_ns":..., "achieved_fps":99987.1}
@@ -75,7 +76,7 @@ std::string read_element(int fd) {
   return element;
 }
 
-// Sample `index` as the four frames of ICD B, roll = index micro-degrees.
+// Sample `index` as the four frames of docs/icd.md §B, roll = index micro-degrees.
 auto sample_frames(std::uint8_t node, std::uint64_t index) {
   const double roll_deg = double(index) * 1e-6;
   auto wire = canopen::make_wire_sample(canopen::quaternion_from_euler321_deg(roll_deg, 0, 0),

@@ -538,7 +538,7 @@ class Bench:
 
 
 class Rpc:
-    """A tiny JSON-RPC 2.0 client of rigd's control socket (ICD E): one object per line."""
+    """A tiny JSON-RPC 2.0 client of rigd's control socket (docs/icd.md §E): one object per line."""
 
     def __init__(self, path):
         self.sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)

@@ -1,9 +1,9 @@
 // rig-bench-floor: the least any receiver of the attitude stream can do. It joins the virtual bus
-// (ICD C handshake, with the rig's socketcand formatters) and then only blocks in recv(), throwing
-// the bytes away: no framing, no decoding, no log, no event loop. Whatever CPU it uses while the
-// stream runs at 100 Hz is the cost of being woken once per sample on this machine (the kernel's
-// and, on a virtual machine, the hypervisor's), which every receiver pays, the rig and the Python
-// baseline alike. The benchmark prints it as the floor of the idle-streaming figure and the
+// (docs/icd.md §C handshake, with the rig's socketcand formatters) and then only blocks in recv(),
+// throwing the bytes away: no framing, no decoding, no log, no event loop. Whatever CPU it uses
+// while the stream runs at 100 Hz is the cost of being woken once per sample on this machine (the
+// kernel's and, on a virtual machine, the hypervisor's), which every receiver pays, the rig and the
+// Python baseline alike. The benchmark prints it as the floor of the idle-streaming figure and the
 // ratio Python / floor as the most that any receiver could reach against Python here.
 //
 // It prints "ready" once the bus is open, and on SIGTERM/SIGINT or end of stream one JSON line:

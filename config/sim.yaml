@@ -2,13 +2,13 @@
 # Every key is optional; the values here are the defaults unless noted. See docs/rig-sim.md.
 seed: 1                       # bus faults, INS turn-on biases and noise (ins.seed overrides)
 
-modbus:                       # table controller and relay, Modbus TCP (ICD A)
+modbus:                       # table controller and relay, Modbus TCP (docs/icd.md §A)
   host: 127.0.0.1
   port: 1502                  # 0 = a free port (rig-sim prints it); --modbus-port overrides
   table_unit: 1
   relay_unit: 2
 
-can:                          # the INS's CAN bus (ICD B, C)
+can:                          # the INS's CAN bus (docs/icd.md §B, §C)
   transport: socketcand       # socketcand (virtual bus over TCP) | socketcan (kernel interface)
   host: 127.0.0.1
   port: 29536                 # 0 = a free port; --can-port overrides

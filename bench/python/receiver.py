@@ -2,8 +2,8 @@
 """The Python baseline of rig-bench-receiver: the way a lab script reads the INS today.
 
 python-can's socketcand interface joins the bus, every frame is recorded in a candump -L log
-(can.CanutilsLogWriter), the four attitude frames of ICD B are decoded with struct into a sample,
-the sample counter is checked, and each sample is added to a capture (the 4x4 sum of q q^T of the
+(can.CanutilsLogWriter), the four attitude frames of docs/icd.md §B are decoded with struct into a
+sample, the sample counter is checked, and each sample is added to a capture (the 4x4 sum of q q^T of the
 eigenvector mean). Prints "ready" once joined, then, when done (--expect samples, --idle-ms of
 silence after the first sample, --max-s, or SIGTERM), one JSON line with the same keys as
 rig-bench-receiver (cpu_s: user + system time from "ready" to the end, every thread). Samples

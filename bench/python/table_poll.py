@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""The Python baseline of rig-bench-table: pymodbus polling the rate table of ICD A.
+"""The Python baseline of rig-bench-table: pymodbus polling the rate table of docs/icd.md §A.
 
 Status poll = what ModbusRateTable::read_status reads: input registers 0..51 (three axis blocks
 and the globals) and discrete inputs 0..4, floats decoded (abcd). Command = a hold block for the

@@ -1,4 +1,4 @@
-# Register map of a 2-axis (inner + outer) rate-table controller per ICD A.
+# Register map of a 2-axis (inner + outer) rate-table controller per docs/icd.md §A.
 # Addresses are zero-based PDU addresses. A controller with another layout or word order gets
 # its own file like this one; the driver (drivers/table/modbus_rate_table.hpp) reads it.
 profile: generic-2axis

@@ -4,8 +4,10 @@
 // the session recorder) never knows which transport carries the frames.
 //
 // Backends:
-//   - `SocketCanBus`   (socketcan_bus.hpp): CAN_RAW on a Linux interface such as can0, through Asio.
-//   - `SocketcandBus`  (socketcand_bus.hpp): client of the socketcand protocol over TCP (ICD C).
+//   - `SocketCanBus`   (socketcan_bus.hpp): CAN_RAW on a Linux interface such as can0, through
+//   Asio.
+//   - `SocketcandBus`  (socketcand_bus.hpp): client of the socketcand protocol over TCP
+//   (docs/icd.md §C).
 //   - `VirtualBus::attach()` (sim/can/virtual_bus.hpp): an in-process port on the simulator's bus.
 //
 // Every backend runs on the Asio executor it was created with. All calls and all callbacks happen
@@ -56,7 +58,8 @@ struct Frame {
   static Frame standard(std::uint32_t id, std::initializer_list<std::uint8_t> bytes) {
     Frame f;
     f.id = id;
-    for (auto b : bytes) f.data[f.len++] = b;
+    for (auto b : bytes)
+      f.data[f.len++] = b;
     return f;
   }
   bool operator==(const Frame&) const = default;
@@ -75,12 +78,12 @@ struct Filter {
 };
 
 struct BusCounters {
-  std::uint64_t rx_frames = 0;    ///< data/remote frames received and delivered
-  std::uint64_t tx_frames = 0;    ///< frames handed to the transport
-  std::uint64_t rx_dropped = 0;   ///< frames lost on the way in (overflow, unparsable line, ...)
-  std::uint64_t tx_dropped = 0;   ///< frames not sent (link down, queue full)
-  std::uint64_t error_frames = 0; ///< error frames / `< error >` lines seen
-  std::uint64_t reconnects = 0;   ///< successful re-opens after a link loss
+  std::uint64_t rx_frames = 0;     ///< data/remote frames received and delivered
+  std::uint64_t tx_frames = 0;     ///< frames handed to the transport
+  std::uint64_t rx_dropped = 0;    ///< frames lost on the way in (overflow, unparsable line, ...)
+  std::uint64_t tx_dropped = 0;    ///< frames not sent (link down, queue full)
+  std::uint64_t error_frames = 0;  ///< error frames / `< error >` lines seen
+  std::uint64_t reconnects = 0;    ///< successful re-opens after a link loss
 };
 
 struct BusEvent {

@@ -1,6 +1,6 @@
 #pragma once
-// The candump log format (`candump -L`, ICD D): the raw CAN traffic of a session, one frame per
-// line, readable by can-utils (canplayer, log2asc) and by `CandumpReader`.
+// The candump log format (`candump -L`, docs/icd.md §D): the raw CAN traffic of a session, one
+// frame per line, readable by can-utils (canplayer, log2asc) and by `CandumpReader`.
 //
 // Grammar (one line; HEX = [0-9A-Fa-f], written upper case):
 //

@@ -1,6 +1,7 @@
 #pragma once
 // `SocketcandBus`: the CanBus backend that reaches a CAN interface on another machine through a
-// socketcand server (ICD C), over TCP with Boost.Asio. Protocol text is in socketcand_codec.hpp.
+// socketcand server (docs/icd.md §C), over TCP with Boost.Asio. Protocol text is in
+// socketcand_codec.hpp.
 //
 // Lifecycle:
 //   open(done): resolve + connect (connect_timeout), then the handshake, each step with

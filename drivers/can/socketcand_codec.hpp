@@ -1,5 +1,5 @@
 #pragma once
-// The socketcand protocol (linux-can/socketcand, doc/protocol.md; ICD section C) as pure code:
+// The socketcand protocol (linux-can/socketcand, doc/protocol.md; docs/icd.md §C) as pure code:
 // an incremental framer that cuts `< ... >` elements out of a TCP byte stream, a parser for the
 // elements both sides send, and formatters. No I/O here; the client (`SocketcandBus`) and the
 // simulator's server (`sim/can/socketcand_server.hpp`) use it. Every input, however malformed,

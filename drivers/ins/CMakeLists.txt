@@ -1,5 +1,5 @@
-# The INS driver: the ICD B wire codecs (shared with the simulated INS), the sample assembler and
-# the CANopen INS over any rig::can::CanBus.
+# The INS driver: the docs/icd.md §B wire codecs (shared with the simulated INS), the sample
+# assembler and the CANopen INS over any rig::can::CanBus.
 add_library(rig_ins STATIC
     ins.cpp
     canopen_codec.cpp

@@ -1,7 +1,7 @@
 #pragma once
-// The CANopen wire format of the INS (ICD B), as pure functions: frames in, values out, and back.
-// The rig's driver (`CanopenIns`) and the simulated INS node (sim/ins) both use these, so the two
-// sides of the bus cannot disagree about a byte.
+// The CANopen wire format of the INS (docs/icd.md §B), as pure functions: frames in, values out,
+// and back. The rig's driver (`CanopenIns`) and the simulated INS node (sim/ins) both use these, so
+// the two sides of the bus cannot disagree about a byte.
 //
 // Every `decode_*` takes any frame and returns either the decoded value or an `Error`
 // (Errc::protocol, with a message saying which byte was wrong and what was expected); none of them
@@ -76,7 +76,7 @@ struct NmtMessage {
 };
 /// id 0x000, [command, node].
 can::Frame encode_nmt(NmtCommand command, std::uint8_t node);
-/// Accepts id 0x000, len 2, a command of ICD B, node 0..127.
+/// Accepts id 0x000, len 2, a command of docs/icd.md §B, node 0..127.
 ///   decode_nmt(Frame::standard(0, {0x81, 0x10})) -> {reset_node, 0x10}
 ///   decode_nmt(Frame::standard(0, {0x03, 0x10})) -> Error "NMT command 0x03 is not one of ..."
 Result<NmtMessage> decode_nmt(const can::Frame& frame);
@@ -224,7 +224,8 @@ std::optional<can::Frame> sdo_abort_for_bad_request(std::uint8_t node, const can
 ///   decode_sdo_response(0x10, [80 00 21 05 02 00 01 06] on 0x590) -> {abort, .., value 0x06010002}
 Result<SdoResponse> decode_sdo_response(std::uint8_t node, const can::Frame& frame);
 
-// ---- SDO abort codes (ICD B) ---------------------------------------------------------------
+// ---- SDO abort codes (docs/icd.md §B)
+// ---------------------------------------------------------------
 namespace abort_code {
 inline constexpr std::uint32_t timeout = 0x05040000;
 inline constexpr std::uint32_t bad_command_specifier = 0x05040001;
@@ -236,7 +237,8 @@ inline constexpr std::uint32_t value_out_of_range = 0x06090030;
 inline constexpr std::uint32_t cannot_store = 0x08000020;
 }  // namespace abort_code
 
-/// Every ICD B abort code in words, with the code; anything else as "unknown abort 0x....".
+/// Every docs/icd.md §B abort code in words, with the code; anything else as "unknown abort
+/// 0x....".
 ///   describe_abort(0x08000020) == "data cannot be stored (abort 0x08000020)"
 ///   describe_abort(0x12345678) == "unknown abort 0x12345678"
 std::string describe_abort(std::uint32_t code);
@@ -246,7 +248,7 @@ std::string object_name(std::uint16_t index, std::uint8_t sub);
 
 // ---- parameter set CRC ---------------------------------------------------------------------
 /// zlib crc32 over roll, pitch, yaw (i32 little-endian, 1e-6 deg) then enable (one byte): the
-/// value ICD B puts in 0x2100/5.  parameter_crc(0, 0, 0, 0) == crc32 of 13 zero bytes.
+/// value docs/icd.md §B puts in 0x2100/5.  parameter_crc(0, 0, 0, 0) == crc32 of 13 zero bytes.
 std::uint32_t parameter_crc(std::int32_t roll, std::int32_t pitch, std::int32_t yaw,
                             std::uint8_t enable);
 

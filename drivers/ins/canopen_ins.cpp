@@ -114,7 +114,7 @@ void CanopenIns::on_frame(const can::Frame& frame, can::TimePoint time) {
 
 void CanopenIns::on_heartbeat(const can::Frame& frame) {
   auto hb = decode_heartbeat(frame);
-  if (!hb) return;  // not a heartbeat ICD B allows; supervision treats it as silence
+  if (!hb) return;  // not a heartbeat docs/icd.md §B allows; supervision treats it as silence
   const bool was_lost = state_ == NodeState::lost;
   heard_heartbeat_ = true;
   if (hb->boot_up()) {

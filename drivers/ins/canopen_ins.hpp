@@ -1,14 +1,15 @@
 #pragma once
-// `CanopenIns`: the rig's INS driver for ICD B (CANopen, CiA 301 subset) over any `can::CanBus`.
+// `CanopenIns`: the rig's INS driver for docs/icd.md §B (CANopen, CiA 301 subset) over any
+// `can::CanBus`.
 //
 // What it does:
 //   - NMT: `nmt(cmd)` sends [cmd, node] on 0x000.
 //   - Boot-up and heartbeat (0x700+N) drive `node_state()`. A boot-up moves the node to
-//     pre-operational (ICD B) and raises `boot_up`; a change of state raises `state_changed`.
-//     Heartbeat supervision: when nothing arrives on 0x700+N for `heartbeat_timeout_factor` x
-//     `heartbeat_period` (default 3 x 100 ms) after `start()` or after the last heartbeat, the
-//     node is `lost` and `heartbeat_lost` is raised (an error condition: the INS lost power or the
-//     bus broke); the next heartbeat raises `heartbeat_restored`.
+//     pre-operational (docs/icd.md §B) and raises `boot_up`; a change of state raises
+//     `state_changed`. Heartbeat supervision: when nothing arrives on 0x700+N for
+//     `heartbeat_timeout_factor` x `heartbeat_period` (default 3 x 100 ms) after `start()` or after
+//     the last heartbeat, the node is `lost` and `heartbeat_lost` is raised (an error condition:
+//     the INS lost power or the bus broke); the next heartbeat raises `heartbeat_restored`.
 //   - EMCY (0x080+N) raises `emcy` with the code in words (0x5530 stored parameters failed their
 //     CRC, 0x5000 sensor fault).
 //   - The attitude stream goes through a `SampleAssembler`: only complete samples reach the
@@ -23,7 +24,8 @@
 //       * `Errc::timeout` when no answer comes within `sdo_timeout` (the client then sends abort
 //         0x05040000 to the INS, as CiA 301 has it): "... no answer within 500 ms: SDO protocol
 //         timed out (abort 0x05040000)";
-//       * `Errc::protocol` when the INS answered, but not what ICD B allows. An answer that names
+//       * `Errc::protocol` when the INS answered, but not what docs/icd.md §B allows. An answer
+//       that names
 //         another object (index/sub) than the one requested is NOT taken as the answer: it may be
 //         a late reply to an earlier, timed-out request. It is counted and the transfer keeps
 //         waiting; if its deadline passes after such answers, it fails with Errc::protocol
@@ -80,7 +82,7 @@ struct CanopenInsConfig {
   double heartbeat_timeout_factor = 3.0;
 };
 
-/// Limit of a misalignment angle on the wire (ICD B: +-5e6 micro-degrees).
+/// Limit of a misalignment angle on the wire (docs/icd.md §B: +-5e6 micro-degrees).
 inline constexpr double max_misalignment_deg = 5.0;
 
 class CanopenIns final : public Ins {

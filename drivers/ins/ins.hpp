@@ -1,7 +1,7 @@
 #pragma once
 // The INS as the rig sees it: its node state, its attitude stream, and its parameters. One
-// interface; the CANopen implementation of ICD B (`CanopenIns`, canopen_ins.hpp) runs over any
-// `can::CanBus`.
+// interface; the CANopen implementation of docs/icd.md §B (`CanopenIns`, canopen_ins.hpp) runs over
+// any `can::CanBus`.
 //
 // Threading: like the bus it runs on, an `Ins` lives on one Asio executor; every call and every
 // callback happens there; nothing blocks. Operations that wait for the device (SDO transfers)
@@ -38,7 +38,7 @@ namespace rig::ins {
 
 using TimePoint = std::chrono::system_clock::time_point;
 
-/// ICD B status bits of the attitude stream.
+/// docs/icd.md §B status bits of the attitude stream.
 namespace status_bit {
 inline constexpr std::uint8_t aligned = 1u << 0;
 inline constexpr std::uint8_t aligning = 1u << 1;
@@ -95,8 +95,8 @@ struct Identity {
   std::uint32_t serial = 0;
 };
 
-/// A misalignment parameter set (0x2100 pending / 0x2101 active), canonical sign (docs/methods.md §2).
-/// Angles are carried on the wire as i32 micro-degrees, so two sets are equal when they are
+/// A misalignment parameter set (0x2100 pending / 0x2101 active), canonical sign (docs/methods.md
+/// §2). Angles are carried on the wire as i32 micro-degrees, so two sets are equal when they are
 /// equal at that resolution: what the INS can hold is all that can be compared.
 ///   ParameterSet a{0.1234564, 0, 0, true}, b{0.1234561, 0, 0, true};
 ///   a == b;                       // true: both are 123456 micro-degrees on the wire
@@ -164,8 +164,9 @@ class Ins {
                             std::uint8_t size, Handler<void> done) = 0;
 };
 
-/// CRC-32 (zlib's crc32) of a parameter set as ICD B defines it: sub 1-3 as i32 little-endian
-/// (micro-degrees, rounded), then sub 4 as one byte. The rig checks the INS's 0x2100/5 with it.
+/// CRC-32 (zlib's crc32) of a parameter set as docs/icd.md §B defines it: sub 1-3 as i32
+/// little-endian (micro-degrees, rounded), then sub 4 as one byte. The rig checks the INS's
+/// 0x2100/5 with it.
 ///   expected_crc({.roll_deg = 0, .pitch_deg = 0, .yaw_deg = 0, .enabled = false}) == crc32 of 13
 ///   zero bytes
 std::uint32_t expected_crc(const ParameterSet& set);

@@ -1,5 +1,6 @@
 #pragma once
-// Builds attitude samples from the INS's four stream frames (ICD B: 0x180, 0x280, 0x380, 0x480
+// Builds attitude samples from the INS's four stream frames (docs/icd.md §B: 0x180, 0x280, 0x380,
+// 0x480
 // + N, always in this order). A sample is delivered only when all four arrived in order and
 // decoded; otherwise the whole sample is dropped and counted, never half-filled. The sample
 // counter of consecutive complete samples is checked for gaps.

@@ -11,10 +11,10 @@
 //     # or: rtu: {device: /dev/ttyUSB0, baud: 115200, parity: N, data_bits: 8, stop_bits: 1}
 //     unit_id: 1                   # 1..247
 //     response_timeout_ms: 250     # per request; also the connect and inter-byte timeout bound
-//     attempts: 2                  # tries per call (reads and writes are idempotent per ICD A)
-//     backoff_initial_ms: 50       # wait before reconnecting after a failure, doubled per
-//     backoff_max_ms: 500          #   consecutive failure, at most this
-//     word_order: abcd             # abcd | cdab | badc | dcba (libmodbus names)
+//     attempts: 2                  # tries per call (reads and writes are idempotent per
+//     docs/icd.md §A) backoff_initial_ms: 50       # wait before reconnecting after a failure,
+//     doubled per backoff_max_ms: 500          #   consecutive failure, at most this word_order:
+//     abcd             # abcd | cdab | badc | dcba (libmodbus names)
 //
 // Worked example:
 //

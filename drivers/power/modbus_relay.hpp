@@ -1,7 +1,7 @@
 #pragma once
-// PowerSwitch over Modbus per ICD A: coil 0 = INS power, discrete input 0 = power_good, input
-// register 0 = load current in mA. Its own unit id (2 by default on the table's endpoint) and its
-// own ModbusClient (one thread at a time; calls bounded by the endpoint's worst_case_call()).
+// PowerSwitch over Modbus per docs/icd.md §A: coil 0 = INS power, discrete input 0 = power_good,
+// input register 0 = load current in mA. Its own unit id (2 by default on the table's endpoint) and
+// its own ModbusClient (one thread at a time; calls bounded by the endpoint's worst_case_call()).
 //
 // Worked example:
 //

@@ -1,5 +1,5 @@
 #pragma once
-// The switch that powers the INS. One interface; the Modbus relay of ICD A (`ModbusRelay`,
+// The switch that powers the INS. One interface; the Modbus relay of docs/icd.md §A (`ModbusRelay`,
 // modbus_relay.hpp) implements it. Used from one thread at a time, every call bounded by its
 // deadline, like `RateTable`.
 //

@@ -36,7 +36,7 @@
 
 namespace rig::table {
 
-/// ICD A axis index: 0 inner (roll), 1 middle (pitch/tilt), 2 outer (heading).
+/// docs/icd.md §A axis index: 0 inner (roll), 1 middle (pitch/tilt), 2 outer (heading).
 enum class Axis : int { inner = 0, middle = 1, outer = 2 };
 inline constexpr std::array<Axis, 3> kAllAxes = {Axis::inner, Axis::middle, Axis::outer};
 

@@ -1,5 +1,5 @@
 #pragma once
-// RateTable over Modbus per ICD A, with the register map from a TableProfile.
+// RateTable over Modbus per docs/icd.md §A, with the register map from a TableProfile.
 //
 // - Commands: the axis block (+0..+7: mode, target, rate, accel, seq) is written in one FC16
 //   with a new seq; the call returns when the controller's ack_seq equals that seq (polled

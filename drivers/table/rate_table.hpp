@@ -1,6 +1,6 @@
 #pragma once
 // The rate table as the rig sees it: per-axis position, rate and state, the safety inputs, and
-// the commands of ICD A. One interface; the Modbus implementation (`ModbusRateTable`,
+// the commands of docs/icd.md §A. One interface; the Modbus implementation (`ModbusRateTable`,
 // modbus_rate_table.hpp) reads its register map from a profile such as
 // config/tables/generic-3axis.yaml, so another controller is a new YAML file, not new code.
 //

@@ -1,7 +1,7 @@
 #pragma once
 // A rate-table controller's register map and limits, read from a YAML profile such as
-// config/tables/generic-3axis.yaml (ICD A). Another controller layout or word order is a new
-// profile file, not new code. Every register address must be given; unknown keys are errors
+// config/tables/generic-3axis.yaml (docs/icd.md §A). Another controller layout or word order is a
+// new profile file, not new code. Every register address must be given; unknown keys are errors
 // with file:line.
 //
 // Worked example:

@@ -1,7 +1,7 @@
 #pragma once
-// The JSON-RPC 2.0 vocabulary of the control API (ICD E, docs/api.md): error codes, the error
-// category that carries them inside `rig::Error`, and the mapping between the rig's errors and
-// the wire.
+// The JSON-RPC 2.0 vocabulary of the control API (docs/icd.md §E, docs/api.md): error codes, the
+// error category that carries them inside `rig::Error`, and the mapping between the rig's errors
+// and the wire.
 //
 // On the wire an error is {"code": 1001, "message": "...", "data": {"errc": "busy"}}. Inside the
 // rig it is a `rig::Error` whose code is either a `rig::Errc` (from the devices, the supervisor,

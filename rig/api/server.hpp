@@ -1,6 +1,6 @@
 #pragma once
-// The control API server (ICD E, docs/api.md): JSON-RPC 2.0, one JSON object per line, on a
-// Unix stream socket, run on the daemon's event loop (one thread; every method of `Server` and
+// The control API server (docs/icd.md §E, docs/api.md): JSON-RPC 2.0, one JSON object per line, on
+// a Unix stream socket, run on the daemon's event loop (one thread; every method of `Server` and
 // every handler runs on that loop's executor).
 //
 // - Methods come from a table of `MethodSpec`s (method_spec.hpp): name, summary, access rule,

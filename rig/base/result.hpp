@@ -40,7 +40,7 @@ enum class Errc {
   out_of_range = 2,      ///< a value beyond a limit (travel, rate, misalignment limit, ...)
   timeout = 3,           ///< no answer within the deadline
   disconnected = 4,      ///< the link is down
-  protocol = 5,          ///< the peer answered something the ICD does not allow
+  protocol = 5,          ///< the peer answered something docs/icd.md does not allow
   rejected = 6,          ///< the device refused the command (reject code, SDO abort, ...)
   device_fault = 7,      ///< the device reports a fault (axis fault, e-stop, sensor fault)
   unsafe = 8,            ///< the safety supervisor refused or stopped it

@@ -1,7 +1,7 @@
 #pragma once
 // The daemon: owns the devices (table behind the safety supervisor, the INS power relay, the
-// CAN bus and the INS), the sessions, procedure runs and the control API (ICD E; every method of
-// the API list). docs/daemon.md describes how it runs.
+// CAN bus and the INS), the sessions, procedure runs and the control API (docs/icd.md §E; every
+// method of the API list). docs/daemon.md describes how it runs.
 //
 // Threading: one io_context thread (the loop) owns all of this state. The table and the relay
 // each have a ModbusWorker thread; a procedure runs on its own thread and reaches the rig through

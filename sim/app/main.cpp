@@ -1,5 +1,6 @@
 // rig-sim: the simulated rate table, INS power relay and CANopen INS, on the wire protocols of
-// ICD.md. `rig-sim --config config/sim.yaml`; docs/rig-sim.md describes it and its control socket.
+// docs/icd.md. `rig-sim --config config/sim.yaml`; docs/rig-sim.md describes it and its control
+// socket.
 #include <CLI/CLI.hpp>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/signal_set.hpp>

@@ -1,8 +1,8 @@
 #pragma once
 // `SimApp`: the whole simulated rig of `rig-sim`, wired together on one io_context:
-//   - SimTable + SimRelay served by ModbusSimServer (ICD A; its own thread),
-//   - the simulated CANopen INS (ICD B) on a port of a VirtualBus served over TCP by a
-//     SocketcandServer (ICD C), or, with `can.transport: socketcan`, on a SocketCanBus,
+//   - SimTable + SimRelay served by ModbusSimServer (docs/icd.md §A; its own thread),
+//   - the simulated CANopen INS (docs/icd.md §B) on a port of a VirtualBus served over TCP by a
+//     SocketcandServer (docs/icd.md §C), or, with `can.transport: socketcan`, on a SocketCanBus,
 //   - a control interface: JSON lines on a Unix stream socket (the protocol below).
 //
 // Lifecycle: construct -> start() (binds everything; then `ready_line()`) -> stop() (cancels

@@ -4,12 +4,12 @@
 //
 //   seed: 1                  # one seed for the whole simulation (bus faults, INS biases, noise);
 //                            # the INS uses `ins.seed` if set there, else this one
-//   modbus:                  # the table controller and the INS relay (ICD A)
+//   modbus:                  # the table controller and the INS relay (docs/icd.md §A)
 //     host: 127.0.0.1        # address to bind
 //     port: 1502             # 0 = pick a free port (printed in the ready line)
 //     table_unit: 1
 //     relay_unit: 2
-//   can:                     # the INS's bus (ICD B, C)
+//   can:                     # the INS's bus (docs/icd.md §B, §C)
 //     transport: socketcand  # socketcand: a virtual bus served over TCP (host, port, bus);
 //                            # socketcan: the INS on the kernel interface `interface`
 //     host: 127.0.0.1

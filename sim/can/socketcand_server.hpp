@@ -1,8 +1,8 @@
 #pragma once
-// The simulator's socketcand server (ICD C): serves a `VirtualBus` over TCP so that the rig (its
-// `SocketcandBus`) and stock clients (python-can's `socketcand` interface, ...) join the virtual
-// bus. Each client is a port on the hub, labelled "tcp<N>" (N counting connections from 1), so
-// bus faults can be scoped to it.
+// The simulator's socketcand server (docs/icd.md §C): serves a `VirtualBus` over TCP so that the
+// rig (its `SocketcandBus`) and stock clients (python-can's `socketcand` interface, ...) join the
+// virtual bus. Each client is a port on the hub, labelled "tcp<N>" (N counting connections from 1),
+// so bus faults can be scoped to it.
 //
 // Per connection:
 //   server: "< hi >"

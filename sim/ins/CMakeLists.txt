@@ -1,4 +1,4 @@
-# The simulated INS node (ICD B) with its error model (docs/methods.md §6).
+# The simulated INS node (docs/icd.md §B) with its error model (docs/methods.md §6).
 add_library(rig_sim_ins STATIC
     error_model.cpp
     sim_ins_config.cpp

@@ -27,7 +27,7 @@ struct Meta {
   bool writable;
 };
 
-// ICD B's object dictionary: the entry's type size and access, or the abort code.
+// The object dictionary of docs/icd.md §B: the entry's type size and access, or the abort code.
 std::variant<Meta, std::uint32_t> lookup(std::uint16_t index, std::uint8_t sub) {
   auto only = [&](std::initializer_list<std::uint8_t> subs,
                   Meta meta) -> std::variant<Meta, std::uint32_t> {

@@ -1,7 +1,7 @@
 #pragma once
-// The simulated INS: a CANopen node that speaks ICD B on any `can::CanBus` (in rig-sim a port of
-// the virtual bus; where the kernel has CAN it could be a SocketCanBus), on an Asio executor. It
-// reads the true housing attitude and motion (`HousingMotion`) and its power line
+// The simulated INS: a CANopen node that speaks docs/icd.md §B on any `can::CanBus` (in rig-sim a
+// port of the virtual bus; where the kernel has CAN it could be a SocketCanBus), on an Asio
+// executor. It reads the true housing attitude and motion (`HousingMotion`) and its power line
 // (`InsPowerLine`), and reports the attitude an INS with the configured sensor errors would
 // (error_model.hpp, docs/methods.md §6).
 //
@@ -29,10 +29,10 @@
 //   reported C_b^N_est = Exp(phi + noise) * C_b^N (error_model.hpp). When the active set is
 //   enabled: out = C_b^N_est * C_box^b(active set), status bit 2.
 //
-// Object dictionary: exactly the entries of ICD B, access rights as listed. Aborts: 0x05040001
-// bad command specifier, 0x06010002 write to a read-only entry, 0x06020000 no such object,
-// 0x06090011 no such sub-index, 0x06070010 a download whose size is not the entry's type size,
-// 0x06090030 value out of range (angles beyond +-5e6, enable not 0/1, latitude beyond +-90e6,
+// Object dictionary: exactly the entries of docs/icd.md §B, access rights as listed. Aborts:
+// 0x05040001 bad command specifier, 0x06010002 write to a read-only entry, 0x06020000 no such
+// object, 0x06090011 no such sub-index, 0x06070010 a download whose size is not the entry's type
+// size, 0x06090030 value out of range (angles beyond +-5e6, enable not 0/1, latitude beyond +-90e6,
 // sample period 0 or > 1000), 0x08000020 store/restore with the wrong signature, or a store that
 // failed (fault, or the state file could not be written).
 //

@@ -1,6 +1,7 @@
 #pragma once
 // The simulated table controller and INS relay served over real Modbus (libmodbus), TCP or RTU,
-// with link fault injection. Implements ICD A's register map (profile generic-3axis) exactly:
+// with link fault injection. Implements the register map of docs/icd.md §A (profile generic-3axis)
+// exactly:
 //
 //   unit `table_unit` (1): coils 0-2, discrete inputs 0-4, input registers 0..51 (axis blocks at
 //   16k, globals 48-51), holding registers 100..201 (command blocks at 100 + 16k; 200 heartbeat,

@@ -1,6 +1,6 @@
 #pragma once
-// The simulated INS power relay of ICD A (coil 0 = power, discrete input 0 = power_good, input
-// register 0 = load current in mA). Switching on: the supply reports power_good after
+// The simulated INS power relay of docs/icd.md §A (coil 0 = power, discrete input 0 = power_good,
+// input register 0 = load current in mA). Switching on: the supply reports power_good after
 // `power_good_delay`; the load draws `inrush_ma` for `inrush_duration`, then `steady_ma`.
 // Off: no current, no power_good. A supply fault (fault injection) drops the output: no
 // power_good, no current, the INS unpowered, until cleared.

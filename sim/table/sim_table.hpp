@@ -1,5 +1,5 @@
 #pragma once
-// The simulated rate-table controller of ICD A: per-axis dynamics, the controller's rules
+// The simulated rate-table controller of docs/icd.md §A: per-axis dynamics, the controller's rules
 // (reject codes, faults, watchdog, interlock, e-stop, local/remote) and the table's true
 // kinematics with its errors (rig::math::housing_attitude), so the simulated INS sees the
 // housing where a real one would be, survey and axis errors included.
@@ -102,7 +102,7 @@ struct SimTableConfig {
   bool interlock_closed = true;
   bool estop_ok = true;
   bool remote = true;
-  std::array<double, 3> initial_position_deg{0, 0, 0};  ///< index = ICD axis k
+  std::array<double, 3> initial_position_deg{0, 0, 0};  ///< index = axis k of docs/icd.md §A
   std::array<SimAxisLimits, 3> limits{SimAxisLimits{true, -180, 180, 300, 200},
                                       SimAxisLimits{false, -95, 95, 100, 100},
                                       SimAxisLimits{true, -180, 180, 300, 200}};
@@ -132,7 +132,8 @@ struct SimAxisSnapshot {
 };
 
 struct SimTableSnapshot {
-  std::array<SimAxisSnapshot, 3> axes;  ///< index = ICD axis k; axes[1].present is false on 2-axis
+  /// Index = axis k of docs/icd.md §A; axes[1].present is false on 2-axis.
+  std::array<SimAxisSnapshot, 3> axes;
   bool interlock_closed = false, estop_ok = false, drives_enabled = false, drives_coil = false;
   bool fault = false, remote = false;
   std::uint16_t heartbeat_echo = 0;

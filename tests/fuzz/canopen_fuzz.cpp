@@ -1,10 +1,10 @@
-// Fuzz target: the ICD B CANopen codecs and the attitude sample assembler
+// Fuzz target: the docs/icd.md §B CANopen codecs and the attitude sample assembler
 // (drivers/ins/canopen_codec.hpp, drivers/ins/sample_assembler.hpp).
 //
 // Input: byte 0 is the node id; then frames of 12 bytes each: flags (bit 0 extended, 1 remote,
 // 2 error, bit 3 "use a canonical identifier", bits 4-7 len 0..15), a u16 identifier (or, with
-// bit 3, an index into the ICD B identifiers of the node), one byte unused, 8 data bytes (bytes
-// past len are zeroed, as a backend delivers them). Invariants:
+// bit 3, an index into the docs/icd.md §B identifiers of the node), one byte unused, 8 data bytes
+// (bytes past len are zeroed, as a backend delivers them). Invariants:
 //   - every decode_* returns a value or an Errc::protocol error with a message, never crashes;
 //   - round trips: a decoded NMT/heartbeat/EMCY frame re-encodes to the same frame; a decoded
 //     SDO request/response re-encodes to a frame that decodes to the same fields; a decoded PDO

@@ -14,11 +14,12 @@
 //   odd:  profile. The rest is a profile's YAML text; a profile that loads is used for one
 //         read_status against the same server.
 // Invariants:
-//   - decode_float is the byte permutation ICD A names, and encode_float its exact inverse;
+//   - decode_float is the byte permutation docs/icd.md §A names, and encode_float its exact
+//   inverse;
 //   - read_status either returns the status the registers say (positions and rates decoded in
 //     the profile's word order, states in range, bits and globals as served), or, exactly when
-//     a value is implausible (not finite, |position| > 360, state/fault/reject outside ICD A),
-//     an Errc::protocol error; never a crash;
+//     a value is implausible (not finite, |position| > 360, state/fault/reject outside docs/icd.md
+//     §A), an Errc::protocol error; never a crash;
 //   - TableProfile::parse returns a profile or an error with a message, never throws; a loaded
 //     profile has 2 or 3 axes and an input span of 1..125 registers; read_status with it never
 //     crashes and, when it succeeds, reports one status per profile axis.
@@ -115,7 +116,8 @@ const tb::TableProfile& shipped(int which) {
   return profiles[std::size_t(which) % profiles.size()];
 }
 
-/// The float ICD A means: bytes A B C D (most significant first) laid out per the word order.
+/// The float docs/icd.md §A means: bytes A B C D (most significant first) laid out per the word
+/// order.
 float expected_float(std::uint16_t r0, std::uint16_t r1, mb::WordOrder order) {
   const std::uint8_t b[4] = {std::uint8_t(r0 >> 8), std::uint8_t(r0), std::uint8_t(r1 >> 8),
                              std::uint8_t(r1)};
@@ -181,7 +183,7 @@ void check_status(rig::fuzz::Input& in) {
     const int at = profile.input_address(a, offset);
     return expected_float(regs[at], regs[at + 1], profile.word_order);
   };
-  // What the registers say, by ICD A.
+  // What the registers say, by docs/icd.md §A.
   bool plausible = true;
   for (const auto& a : profile.axes) {
     const float pos = reg_float(a, profile.input.position_deg);

@@ -1,5 +1,5 @@
-// CanopenIns against a scripted peer on the virtual bus: answers the ICD does not allow must give
-// clear errors, never a hang.
+// CanopenIns against a scripted peer on the virtual bus: answers docs/icd.md does not allow must
+// give clear errors, never a hang.
 #include "drivers/ins/canopen_ins.hpp"
 
 #include <gtest/gtest.h>
