@@ -94,9 +94,9 @@ double probability(const json& req) {
 }  // namespace
 
 // ---- the control socket: JSON lines, one reply line per request line ----
-class ControlSession : public std::enable_shared_from_this<ControlSession> {
+class ControlConnection : public std::enable_shared_from_this<ControlConnection> {
  public:
-  ControlSession(local::socket socket, SimApp& app) : socket_(std::move(socket)), app_(app) {}
+  ControlConnection(local::socket socket, SimApp& app) : socket_(std::move(socket)), app_(app) {}
   void start() { read(); }
   void stop() {
     stopped_ = true;
@@ -184,7 +184,7 @@ struct SimApp::Impl {
   std::unique_ptr<can::CanBus> ins_port;
   std::unique_ptr<SimulatedIns> ins;
   local::acceptor acceptor;
-  std::list<std::weak_ptr<ControlSession>> sessions;
+  std::list<std::weak_ptr<ControlConnection>> connections;
   std::filesystem::path control_path;
   bool started = false;
   bool stopped = false;
@@ -200,12 +200,12 @@ struct SimApp::Impl {
   void accept() {
     acceptor.async_accept([this](const error_code& ec, local::socket socket) {
       if (ec || stopped) return;
-      sessions.remove_if([](const auto& w) {
+      connections.remove_if([](const auto& w) {
         auto s = w.lock();
         return !s || s->stopped();
       });
-      auto s = std::make_shared<ControlSession>(std::move(socket), app);
-      sessions.push_back(s);
+      auto s = std::make_shared<ControlConnection>(std::move(socket), app);
+      connections.push_back(s);
       s->start();
       accept();
     });
@@ -543,9 +543,9 @@ void SimApp::stop() {
   im.stopped = true;
   error_code ignored;
   im.acceptor.close(ignored);
-  for (auto& w : im.sessions)
+  for (auto& w : im.connections)
     if (auto s = w.lock()) s->stop();
-  im.sessions.clear();
+  im.connections.clear();
   if (im.started) ::unlink(im.control_path.c_str());
   if (im.ins) im.ins->stop();
   if (im.ins_port) im.ins_port->close();

@@ -19,10 +19,10 @@ namespace sc = rig::can::socketcand;
 
 namespace {
 
-class Session : public std::enable_shared_from_this<Session> {
+class Connection : public std::enable_shared_from_this<Connection> {
  public:
-  Session(tcp::socket socket, VirtualBus& bus, const SocketcandServerConfig& config,
-          SocketcandServerStats& stats, std::uint64_t number)
+  Connection(tcp::socket socket, VirtualBus& bus, const SocketcandServerConfig& config,
+             SocketcandServerStats& stats, std::uint64_t number)
       : socket_(std::move(socket)),
         grace_(socket_.get_executor()),
         bus_(bus),
@@ -107,7 +107,7 @@ class Session : public std::enable_shared_from_this<Session> {
 
   void open_port() {
     port_ = bus_.attach(config_.bus, label_);
-    std::weak_ptr<Session> weak = shared_from_this();
+    std::weak_ptr<Connection> weak = shared_from_this();
     port_->add_listener(
         [weak](const rig::can::Frame& f, rig::can::TimePoint t, rig::can::Direction d) {
           auto self = weak.lock();
@@ -217,7 +217,7 @@ struct SocketcandServer::Impl : std::enable_shared_from_this<SocketcandServer::I
   VirtualBus& bus;
   SocketcandServerConfig config;
   tcp::acceptor acceptor;
-  std::list<std::weak_ptr<Session>> sessions;
+  std::list<std::weak_ptr<Connection>> connections;
   SocketcandServerStats stats;
   std::uint16_t bound_port = 0;
   bool running = false;
@@ -227,11 +227,11 @@ struct SocketcandServer::Impl : std::enable_shared_from_this<SocketcandServer::I
     acceptor.async_accept([self](const error_code& ec, tcp::socket socket) {
       if (!self->running) return;
       if (!ec) {
-        self->sessions.remove_if([](const auto& w) {
+        self->connections.remove_if([](const auto& w) {
           auto s = w.lock();
           return !s || s->stopped();
         });
-        if (self->sessions.size() >= self->config.max_clients) {
+        if (self->connections.size() >= self->config.max_clients) {
           const std::string busy =
               sc::format_error("too many clients (" + std::to_string(self->config.max_clients) +
                                "); close another connection");
@@ -239,10 +239,10 @@ struct SocketcandServer::Impl : std::enable_shared_from_this<SocketcandServer::I
           asio::write(socket, asio::buffer(busy), ignored);
           socket.close(ignored);
         } else {
-          auto session = std::make_shared<Session>(std::move(socket), self->bus, self->config,
-                                                   self->stats, ++self->stats.connections);
-          self->sessions.push_back(session);
-          session->start();
+          auto connection = std::make_shared<Connection>(std::move(socket), self->bus, self->config,
+                                                         self->stats, ++self->stats.connections);
+          self->connections.push_back(connection);
+          connection->start();
         }
       }
       self->accept();
@@ -290,9 +290,9 @@ void SocketcandServer::stop() {
   im.running = false;
   error_code ignored;
   im.acceptor.close(ignored);
-  for (auto& w : im.sessions)
+  for (auto& w : im.connections)
     if (auto s = w.lock()) s->stop();
-  im.sessions.clear();
+  im.connections.clear();
 }
 
 std::uint16_t SocketcandServer::port() const {
