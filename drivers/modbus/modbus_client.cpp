@@ -10,6 +10,8 @@
 #include <optional>
 #include <thread>
 
+#include "drivers/modbus/modbus_transport.hpp"
+
 namespace rig::modbus {
 
 namespace {
@@ -66,14 +68,6 @@ std::string hint(int err, bool tcp) {
     default:
       return "";
   }
-}
-
-std::string hex16(unsigned v) {
-  static const char digits[] = "0123456789ABCDEF";
-  std::string s = "0x";
-  for (int shift = 12; shift >= 0; shift -= 4)
-    s += digits[(v >> shift) & 0xF];
-  return s;
 }
 
 std::string range(const char* what, int address, int count) {
@@ -151,8 +145,7 @@ struct ModbusClient::Impl {
   int opened = 0;
   std::chrono::steady_clock::time_point next_connect{};
   std::function<void(const Transaction&)> observer;
-  std::uint16_t last_tid = 0;
-  std::string reply_problem;  // what was wrong with the last reply, for the message
+  std::unique_ptr<ModbusTransport> transport;  // TCP framed by the rig, RTU by libmodbus
 
   explicit Impl(ModbusEndpoint e) : ep(std::move(e)) {}
   ~Impl() {
@@ -167,7 +160,8 @@ struct ModbusClient::Impl {
 
   Error error(const std::string& what, int err) const {
     std::string text = ep.describe() + ": " + what + ": " + modbus_strerror(err);
-    if (!reply_problem.empty()) text += " (" + reply_problem + ")";
+    if (transport && !transport->reply_problem().empty())
+      text += " (" + transport->reply_problem() + ")";
     return Error(make_modbus_error(err), text + hint(err, tcp()));
   }
 
@@ -192,6 +186,10 @@ struct ModbusClient::Impl {
     }
     if (!ctx) return error("create the libmodbus context", errno);
     modbus_set_slave(ctx, ep.unit_id);
+    if (tcp())
+      transport = std::make_unique<TcpTransport>(ctx, ep.unit_id);
+    else
+      transport = std::make_unique<RtuTransport>(ctx);
     modbus_set_error_recovery(ctx, MODBUS_ERROR_RECOVERY_NONE);
     const auto us = std::chrono::duration_cast<std::chrono::microseconds>(ep.response_timeout);
     modbus_set_response_timeout(ctx, std::uint32_t(us.count() / 1000000),
@@ -240,7 +238,7 @@ struct ModbusClient::Impl {
       t.count = count;
       t.values = written;
       const auto start = std::chrono::steady_clock::now();
-      reply_problem.clear();
+      transport->clear_reply_problem();
       const int rc = op(t);
       const int err = errno;
       t.duration = std::chrono::duration_cast<std::chrono::microseconds>(
@@ -264,152 +262,10 @@ struct ModbusClient::Impl {
 
   bool tcp() const { return std::holds_alternative<TcpLink>(ep.link); }
 
-  int bad_reply(std::string problem) {
-    reply_problem = std::move(problem);
-    errno = EMBBADDATA;
-    return -1;
-  }
-
-  // Modbus TCP: sends `pdu` in an MBAP frame of our own transaction id and receives one bounded
-  // reply frame (libmodbus frames it by function code and byte count, at most 260 bytes), then
-  // checks every MBAP field and the function. Returns the reply PDU, or -1 with errno set.
-  int tcp_exchange(const std::vector<std::uint8_t>& pdu, std::vector<std::uint8_t>& reply) {
-    const std::uint16_t tid = ++last_tid;
-    const std::size_t length = pdu.size() + 1;
-    std::vector<std::uint8_t> adu = {
-        std::uint8_t(tid >> 8), std::uint8_t(tid),       0, 0, std::uint8_t(length >> 8),
-        std::uint8_t(length),   std::uint8_t(ep.unit_id)};
-    adu.insert(adu.end(), pdu.begin(), pdu.end());
-    for (std::size_t sent = 0; sent < adu.size();) {
-      const ssize_t n =
-          ::send(modbus_get_socket(ctx), adu.data() + sent, adu.size() - sent, MSG_NOSIGNAL);
-      if (n < 0) {
-        if (errno == EINTR) continue;
-        if (errno == EAGAIN || errno == EWOULDBLOCK) errno = ETIMEDOUT;
-        return -1;
-      }
-      sent += std::size_t(n);
-    }
-    std::uint8_t rsp[MODBUS_TCP_MAX_ADU_LENGTH];
-    const int n = modbus_receive_confirmation(ctx, rsp);
-    if (n < 0) {
-      if (errno == EMBBADDATA)
-        reply_problem = "the reply's byte count runs past the longest Modbus TCP frame";
-      return -1;
-    }
-    const unsigned rtid = (rsp[0] << 8) | rsp[1], protocol = (rsp[2] << 8) | rsp[3],
-                   rlength = (rsp[4] << 8) | rsp[5], unit = rsp[6], function = rsp[7];
-    if (rtid != tid)
-      return bad_reply("reply has transaction id " + hex16(rtid) + ", the request had " +
-                       hex16(tid) + ": a stale or foreign reply");
-    if (protocol != 0)
-      return bad_reply("reply has protocol id " + hex16(protocol) +
-                       ", not 0: not a Modbus TCP reply");
-    if (rlength != unsigned(n - 6))
-      return bad_reply("reply's MBAP length field says " + std::to_string(rlength) +
-                       " bytes follow, its function and byte count make " + std::to_string(n - 6));
-    if (unit != unsigned(ep.unit_id))
-      return bad_reply("reply is from unit id " + std::to_string(unit) + ", the request was for " +
-                       std::to_string(ep.unit_id));
-    if (function == pdu[0] + 0x80u) {
-      const int code = rsp[8];
-      errno = code > 0 && code < MODBUS_EXCEPTION_MAX ? MODBUS_ENOBASE + code : EMBBADEXC;
-      return -1;
-    }
-    if (function != pdu[0])
-      return bad_reply("reply is for function " + std::to_string(function) +
-                       ", the request was function " + std::to_string(pdu[0]));
-    reply.assign(rsp + 7, rsp + n);
-    return int(reply.size());
-  }
-
-  static void put16(std::vector<std::uint8_t>& v, unsigned x) {
-    v.push_back(std::uint8_t(x >> 8));
-    v.push_back(std::uint8_t(x));
-  }
-
-  int tcp_read(int function, int address, int count, int max, std::vector<std::uint8_t>& data) {
-    if (count < 1 || count > max) {
-      errno = EMBMDATA;
-      return -1;
-    }
-    std::vector<std::uint8_t> pdu = {std::uint8_t(function)}, reply;
-    put16(pdu, unsigned(address));
-    put16(pdu, unsigned(count));
-    if (tcp_exchange(pdu, reply) < 0) return -1;
-    const bool registers = function >= MODBUS_FC_READ_HOLDING_REGISTERS;
-    const unsigned expected = registers ? 2u * unsigned(count) : (unsigned(count) + 7) / 8;
-    if (reply.size() < 2 || reply[1] != expected)
-      return bad_reply("reply's byte count is " + std::to_string(reply.size() < 2 ? 0 : reply[1]) +
-                       " for " + std::to_string(count) + (registers ? " registers" : " bits") +
-                       ", expected " + std::to_string(expected));
-    data.assign(reply.begin() + 2, reply.end());
-    return count;
-  }
-
-  // FC 5, 6, 15, 16: the reply echoes the request's first four data bytes.
-  int tcp_write(std::vector<std::uint8_t> pdu) {
-    std::vector<std::uint8_t> reply;
-    if (tcp_exchange(pdu, reply) < 0) return -1;
-    if (reply.size() != 5 || !std::equal(reply.begin(), reply.end(), pdu.begin()))
-      return bad_reply("reply's echo (address, value or quantity) differs from the request");
-    return 1;
-  }
-
-  int tcp_read_bits(int function, int address, int count, std::uint8_t* bits) {
-    std::vector<std::uint8_t> data;
-    if (tcp_read(function, address, count, MODBUS_MAX_READ_BITS, data) < 0) return -1;
-    for (int i = 0; i < count; ++i)
-      bits[i] = (data[std::size_t(i / 8)] >> (i % 8)) & 1;
-    return count;
-  }
-
-  int tcp_read_regs(int function, int address, int count, std::uint16_t* regs) {
-    std::vector<std::uint8_t> data;
-    if (tcp_read(function, address, count, MODBUS_MAX_READ_REGISTERS, data) < 0) return -1;
-    for (int i = 0; i < count; ++i)
-      regs[i] = std::uint16_t((data[std::size_t(2 * i)] << 8) | data[std::size_t(2 * i + 1)]);
-    return count;
-  }
-
-  int tcp_write_bits(int address, int count, const std::uint8_t* bits) {
-    if (count < 1 || count > MODBUS_MAX_WRITE_BITS) return errno = EMBMDATA, -1;
-    std::vector<std::uint8_t> pdu = {MODBUS_FC_WRITE_MULTIPLE_COILS};
-    put16(pdu, unsigned(address));
-    put16(pdu, unsigned(count));
-    pdu.push_back(std::uint8_t((count + 7) / 8));
-    for (int i = 0; i < count; ++i) {
-      if (i % 8 == 0) pdu.push_back(0);
-      if (bits[i]) pdu.back() |= std::uint8_t(1 << (i % 8));
-    }
-    return tcp_write(std::move(pdu));
-  }
-
-  int tcp_write_regs(int address, int count, const std::uint16_t* values) {
-    if (count < 1 || count > MODBUS_MAX_WRITE_REGISTERS) return errno = EMBMDATA, -1;
-    std::vector<std::uint8_t> pdu = {MODBUS_FC_WRITE_MULTIPLE_REGISTERS};
-    put16(pdu, unsigned(address));
-    put16(pdu, unsigned(count));
-    pdu.push_back(std::uint8_t(2 * count));
-    for (int i = 0; i < count; ++i)
-      put16(pdu, values[i]);
-    return tcp_write(std::move(pdu));
-  }
-
-  int tcp_write_single(int function, int address, unsigned value) {
-    std::vector<std::uint8_t> pdu = {std::uint8_t(function)};
-    put16(pdu, unsigned(address));
-    put16(pdu, value);
-    return tcp_write(std::move(pdu));
-  }
-
-  template <class Op>
-  Result<std::vector<bool>> read_bits(const char* name, int function, int address, int count,
-                                      Op fn) {
+  Result<std::vector<bool>> read_bits(const char* name, int function, int address, int count) {
     std::vector<std::uint8_t> buf(std::size_t(std::max(count, 0)));
     auto r = run(range(name, address, count), function, address, count, [&](Transaction& t) {
-      const int rc = tcp() ? tcp_read_bits(function, address, count, buf.data())
-                           : fn(ctx, address, count, buf.data());
+      const int rc = transport->read_bits(function, address, count, buf.data());
       if (rc >= 0) t.values.assign(buf.begin(), buf.end());
       return rc;
     });
@@ -417,13 +273,11 @@ struct ModbusClient::Impl {
     return std::vector<bool>(buf.begin(), buf.end());
   }
 
-  template <class Op>
   Result<std::vector<std::uint16_t>> read_regs(const char* name, int function, int address,
-                                               int count, Op fn) {
+                                               int count) {
     std::vector<std::uint16_t> buf(std::size_t(std::max(count, 0)));
     auto r = run(range(name, address, count), function, address, count, [&](Transaction& t) {
-      const int rc = tcp() ? tcp_read_regs(function, address, count, buf.data())
-                           : fn(ctx, address, count, buf.data());
+      const int rc = transport->read_registers(function, address, count, buf.data());
       if (rc >= 0) t.values = buf;
       return rc;
     });
@@ -456,33 +310,26 @@ int ModbusClient::connections_opened() const {
 }
 
 Result<std::vector<bool>> ModbusClient::read_coils(int address, int count) {
-  return impl_->read_bits("read coils", MODBUS_FC_READ_COILS, address, count, modbus_read_bits);
+  return impl_->read_bits("read coils", MODBUS_FC_READ_COILS, address, count);
 }
 
 Result<std::vector<bool>> ModbusClient::read_discrete_inputs(int address, int count) {
-  return impl_->read_bits("read discrete inputs", MODBUS_FC_READ_DISCRETE_INPUTS, address, count,
-                          modbus_read_input_bits);
+  return impl_->read_bits("read discrete inputs", MODBUS_FC_READ_DISCRETE_INPUTS, address, count);
 }
 
 Result<std::vector<std::uint16_t>> ModbusClient::read_input_registers(int address, int count) {
-  return impl_->read_regs("read input registers", MODBUS_FC_READ_INPUT_REGISTERS, address, count,
-                          modbus_read_input_registers);
+  return impl_->read_regs("read input registers", MODBUS_FC_READ_INPUT_REGISTERS, address, count);
 }
 
 Result<std::vector<std::uint16_t>> ModbusClient::read_holding_registers(int address, int count) {
   return impl_->read_regs("read holding registers", MODBUS_FC_READ_HOLDING_REGISTERS, address,
-                          count, modbus_read_registers);
+                          count);
 }
 
 Result<void> ModbusClient::write_coil(int address, bool on) {
   return impl_->run("write coil " + std::to_string(address) + " = " + (on ? "1" : "0"),
                     MODBUS_FC_WRITE_SINGLE_COIL, address, 1,
-                    [&](Transaction&) {
-                      if (impl_->tcp())
-                        return impl_->tcp_write_single(MODBUS_FC_WRITE_SINGLE_COIL, address,
-                                                       on ? 0xFF00 : 0x0000);
-                      return modbus_write_bit(impl_->ctx, address, on ? 1 : 0);
-                    },
+                    [&](Transaction&) { return impl_->transport->write_coil(address, on); },
                     {std::uint16_t(on)});
 }
 
@@ -491,22 +338,14 @@ Result<void> ModbusClient::write_coils(int address, const std::vector<bool>& bit
   const int n = int(buf.size());
   return impl_->run(
       range("write coils", address, n), MODBUS_FC_WRITE_MULTIPLE_COILS, address, n,
-      [&](Transaction&) {
-        if (impl_->tcp()) return impl_->tcp_write_bits(address, n, buf.data());
-        return modbus_write_bits(impl_->ctx, address, n, buf.data());
-      },
+      [&](Transaction&) { return impl_->transport->write_coils(address, n, buf.data()); },
       std::vector<std::uint16_t>(buf.begin(), buf.end()));
 }
 
 Result<void> ModbusClient::write_register(int address, std::uint16_t value) {
   return impl_->run("write register " + std::to_string(address) + " = " + std::to_string(value),
                     MODBUS_FC_WRITE_SINGLE_REGISTER, address, 1,
-                    [&](Transaction&) {
-                      if (impl_->tcp())
-                        return impl_->tcp_write_single(MODBUS_FC_WRITE_SINGLE_REGISTER, address,
-                                                       value);
-                      return modbus_write_register(impl_->ctx, address, value);
-                    },
+                    [&](Transaction&) { return impl_->transport->write_register(address, value); },
                     {value});
 }
 
@@ -514,10 +353,7 @@ Result<void> ModbusClient::write_registers(int address, std::span<const std::uin
   const int n = int(values.size());
   return impl_->run(
       range("write registers", address, n), MODBUS_FC_WRITE_MULTIPLE_REGISTERS, address, n,
-      [&](Transaction&) {
-        if (impl_->tcp()) return impl_->tcp_write_regs(address, n, values.data());
-        return modbus_write_registers(impl_->ctx, address, n, values.data());
-      },
+      [&](Transaction&) { return impl_->transport->write_registers(address, n, values.data()); },
       std::vector<std::uint16_t>(values.begin(), values.end()));
 }
 

@@ -14,12 +14,12 @@
 // `code() == std::errc::timed_out` works for the system errno values; `classify()` maps a code
 // to the rig's `Errc` (timeout, disconnected, rejected for Modbus exceptions, protocol).
 //
-// Over TCP the client frames requests itself and checks every reply before using it: transaction
-// id, protocol id 0, MBAP length against the bytes framed by the function's byte count, unit id,
-// function, byte count against the quantity asked, write echoes. A mismatch is EMBBADDATA with
-// the mismatch in words ("reply has transaction id 0x0002, the request had 0x0001: a stale or
-// foreign reply"). A reply is read as one bounded frame (<= 260 bytes) that must arrive whole
-// within the response timeout (no inter-byte timeout to stretch it).
+// The wire goes through a `ModbusTransport` (modbus_transport.hpp): over TCP `TcpTransport`
+// frames requests itself and checks every reply field before using it (libmodbus 3.1.6 accepted
+// wrong unit ids and false lengths); over RTU `RtuTransport` uses libmodbus. A mismatch is
+// EMBBADDATA with the mismatch in words ("reply has transaction id 0x0002, the request had
+// 0x0001: a stale or foreign reply"). A reply must arrive whole within the response timeout (no
+// inter-byte timeout to stretch it).
 //
 // Link recovery: after a timeout, bad data or a dropped connection the client closes the link;
 // the next try reconnects, first waiting a backoff (backoff_initial doubled per consecutive
