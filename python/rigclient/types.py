@@ -1,0 +1,334 @@
+"""The shapes of rigd's answers and notifications (docs/api.md), as TypedDicts.
+
+They describe what rigd sends; at run time they are plain dicts, so ``status["table"]["axes"]``
+works as usual and a type checker knows that ``axes[0]["position_deg"]`` is a float. Keys the
+daemon adds later are still in the dict, only unknown to the checker. Angles are in degrees,
+rates in deg/s, times ISO 8601 UTC strings unless the name says otherwise.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal, NotRequired, TypedDict, Union
+
+#: A procedure parameter value (``set``): typed by the procedure's declarations.
+ParamValue = Union[str, float, bool, list[Union[str, float, bool]]]
+
+#: The streams a client can subscribe to.
+Stream = Literal["attitude", "table", "events", "progress"]
+
+#: How a run ended (``result.json`` ``outcome``); ``running``/``interrupted`` for one that did not.
+Outcome = Literal["pass", "fail", "aborted", "error", "running", "interrupted"]
+
+
+class Pose(TypedDict):
+    """The housing's attitude for ``move(pose=...)``: pitch in [-90, 90], the others in
+    [-360, 360]."""
+
+    roll: float
+    pitch: float
+    heading: float
+
+
+class AxesTarget(TypedDict):
+    """Table axis angles for ``move(axes=...)``, each in [-360, 360]."""
+
+    inner: float
+    middle: NotRequired[float]
+    outer: float
+
+
+class AxisAngles(TypedDict):
+    inner: float
+    middle: float
+    outer: float
+
+
+class MoveResult(TypedDict):
+    """``table.move``: the commanded angles and where the axes are (a continuous axis takes the
+    shortest way and reads in (-180, 180])."""
+
+    target: AxisAngles
+    position: AxisAngles
+
+
+class Attitude(TypedDict):
+    roll: float
+    pitch: float
+    heading: float
+
+
+class Misalignment(TypedDict):
+    """A canonical misalignment or residual; ``None`` for an axis a method cannot observe."""
+
+    roll: float | None
+    pitch: float | None
+    yaw: float | None
+
+
+class AxisStatus(TypedDict):
+    axis: str
+    position_deg: float
+    rate_dps: float
+    state: str
+    fault: str
+
+
+class TableStatus(TypedDict):
+    connected: bool
+    axes: list[AxisStatus]
+    interlock_closed: bool
+    estop_ok: bool
+    drives_enabled: bool
+    remote: bool
+    fault: bool
+    state: NotRequired[str]
+
+
+class InsStatus(TypedDict):
+    node_state: str
+    aligned: bool
+    compensated: bool
+    last_sample_age_s: float | None
+    attitude_deg: Attitude | None
+    counters: dict[str, int]
+    can: NotRequired[dict[str, Any]]
+
+
+class PowerStatus(TypedDict):
+    on: bool
+    power_good: bool
+    load_current_ma: float
+    connected: NotRequired[bool]
+    state: NotRequired[str]
+
+
+class SupervisorStatus(TypedDict):
+    motion_allowed: bool
+    refusal: str
+    last_stop_reason: str
+
+
+class RunningProcedure(TypedDict):
+    running: bool
+    name: str
+    session: str
+    step: str
+    progress: float
+    path: NotRequired[str]
+
+
+class Owner(TypedDict):
+    client: int
+    name: str
+    pid: int
+    uid: int
+    since: str
+
+
+class Status(TypedDict):
+    """``status``: the whole rig at a glance."""
+
+    version: str
+    table: TableStatus
+    ins: InsStatus
+    power: PowerStatus
+    supervisor: SupervisorStatus
+    procedure: RunningProcedure | None
+    owner: Owner | None
+
+
+class ProcedureStatus(TypedDict):
+    """``procedure.status``: the running or the last procedure."""
+
+    running: bool
+    name: NotRequired[str]
+    session: NotRequired[str]
+    path: NotRequired[str]
+    step: NotRequired[str]
+    progress: NotRequired[float]
+    outcome: NotRequired[Outcome]
+    reason: NotRequired[str]
+
+
+class Started(TypedDict):
+    """``procedure.run``: the session the run writes, answered at once."""
+
+    session: str
+    path: str
+
+
+class Validated(TypedDict):
+    valid: bool
+    name: str
+    steps: int
+
+
+class ProcedureProblem(TypedDict):
+    """One entry of a 1005 error's ``data.errors``."""
+
+    file: str
+    line: int
+    message: str
+
+
+class Capture(TypedDict):
+    """A capture as a session stores it (``capture``, result.json ``captures``)."""
+
+    name: str
+    mean_deg: Attitude
+    quaternion: list[float]
+    spread_deg: float
+    std_deg: Misalignment
+    samples: int
+    lost: int
+    compensated: bool
+    axes_deg: Any
+    pose_deg: Any
+    pose_quaternion: Any
+    started: str
+    finished: str
+
+
+VerifyCheck = TypedDict(
+    "VerifyCheck",
+    {
+        "name": str,
+        "capture": str,
+        "residual_deg": Misalignment,
+        "tolerance_deg": Misalignment,
+        "compensated": bool,
+        "pass": bool,
+    },
+)
+VerifyCheck.__doc__ = """One pose of a verification: residual = Euler321((C_box^N)^T C_out^N)."""
+
+Verification = TypedDict(
+    "Verification",
+    {
+        "pass": bool,
+        "residual_deg": Misalignment,
+        "tolerance_deg": Misalignment,
+        "checks": list[VerifyCheck],
+    },
+)
+Verification.__doc__ = """result.json ``verify``; ``residual_deg`` is the largest per axis."""
+
+
+class RunResult(TypedDict, total=False):
+    """A run's record: the session's result.json (docs/procedures.md, "The run record")."""
+
+    session: str
+    procedure: str
+    file: str
+    parameters: dict[str, Any]
+    outcome: Outcome
+    reason: str
+    started: str
+    finished: str
+    path: str
+    interrupted: Any
+    ins: dict[str, Any] | None
+    misalignment_deg: Misalignment | None
+    final: Any
+    methods: dict[str, dict[str, Any]]
+    comparison_deg: list[dict[str, Any]]
+    upload: dict[str, Any] | None
+    uploads: list[dict[str, Any]]
+    verify: Verification | None
+    steps: list[dict[str, Any]]
+    captures: list[Capture]
+
+
+class SessionEntry(TypedDict):
+    id: str
+    path: str
+    procedure: str
+    outcome: Outcome
+    started: str
+
+
+class InsParameterSet(TypedDict):
+    roll: float
+    pitch: float
+    yaw: float
+    enabled: bool
+
+
+class InsParameters(TypedDict):
+    """``ins.parameters``: identity, pending and active sets, CRCs as ``"0x%08x"``."""
+
+    identity: dict[str, Any]
+    pending: InsParameterSet
+    active: InsParameterSet
+    stored_crc: str
+    expected_crc: str
+    active_crc: str
+
+
+class MethodParam(TypedDict):
+    name: str
+    type: str
+    required: bool
+    min: NotRequired[float]
+    max: NotRequired[float]
+    choices: NotRequired[list[str]]
+    fields: NotRequired[list[MethodParam]]
+    max_length: NotRequired[int]
+    doc: NotRequired[str]
+
+
+class MethodInfo(TypedDict):
+    """One method of ``api.methods``."""
+
+    name: str
+    summary: str
+    access: Literal["read", "motion", "safety"]
+    params: list[MethodParam]
+    exactly_one_of: NotRequired[list[list[str]]]
+
+
+class AttitudeSample(TypedDict):
+    """An ``attitude`` notification, at the INS's rate."""
+
+    time: str
+    roll: float
+    pitch: float
+    heading: float
+    status: int
+    counter: NotRequired[int]
+    aligned: bool
+    compensated: bool
+
+
+class TableAxis(TypedDict):
+    axis: str
+    position_deg: float
+    rate_dps: float
+    state: str
+
+
+class TableUpdate(TypedDict):
+    """A ``table`` notification, about 10 Hz: each axis' position, rate and state (``moving``,
+    ``in_position``, ``holding``, ...)."""
+
+    axes: list[TableAxis]
+    drives_enabled: bool
+    interlock_closed: bool
+
+
+class Event(TypedDict):
+    """An ``events`` notification: ``kind`` is e.g. ``procedure_finished``, ``supervisor_stop``,
+    ``step``, ``capture``, ``drives``."""
+
+    time: str
+    kind: str
+    message: str
+
+
+class Progress(TypedDict):
+    """A ``progress`` notification of the running procedure."""
+
+    session: str
+    step: str
+    fraction: float
+    message: str
