@@ -15,7 +15,7 @@ from __future__ import annotations
 import os
 import time
 from pathlib import Path
-from typing import Iterator
+from typing import Iterator, Literal
 
 import pytest
 
@@ -24,6 +24,7 @@ from rigclient.types import RunResult
 
 #: A production unit must pass with half the procedure's tolerance left unused.
 MARGIN = 0.5
+AXES: tuple[Literal["roll", "pitch", "yaw"], ...] = ("roll", "pitch", "yaw")
 PROCEDURES = Path(os.environ.get("RIG_PROCEDURES", Path(__file__).resolve().parents[2] / "procedures"))
 
 
@@ -55,7 +56,7 @@ def test_unit_passes_verification(rig: rigclient.Rig) -> None:
     assert [c["name"] for c in verify["checks"]] == ["level_h90", "roll180"]
     for check in verify["checks"]:
         assert check["compensated"], f"{check['name']}: the INS was not compensating"
-        for axis in ("roll", "pitch", "yaw"):
+        for axis in AXES:
             residual = check["residual_deg"][axis]
             tolerance = check["tolerance_deg"][axis]
             assert residual is not None and tolerance is not None

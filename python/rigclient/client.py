@@ -54,9 +54,9 @@ from .types import (
 #: rigd's socket when neither an argument nor ``RIGD_SOCKET`` names one.
 DEFAULT_SOCKET = "/run/rig/rigd.sock"
 
-#: How many notifications are kept per stream for a subscription that is not being read; the
-#: oldest are dropped beyond that (counted in :attr:`Rig.dropped`), as rigd does for a slow client.
-PENDING_PER_STREAM = 10_000
+#: How many notifications a subscription keeps while it is not being read; beyond that the oldest
+#: are dropped (counted in :attr:`Rig.dropped`), as rigd does for a slow client.
+PENDING_PER_SUBSCRIPTION = 10_000
 
 _MAX_LINE = 64 * 1024 * 1024
 
@@ -102,13 +102,11 @@ class Rig:
     ):
         self.socket_path = os.fspath(socket_path) if socket_path is not None else default_socket()
         self.timeout = timeout
-        #: Notifications dropped by this client because nobody read them (see PENDING_PER_STREAM).
+        #: Notifications dropped by this client because nobody read them (see PENDING_PER_SUBSCRIPTION).
         self.dropped = 0
         self._next_id = 1
         self._buffer = bytearray()
-        self._pending: dict[str, deque[tuple[int, Notification]]] = {}
-        self._sequence = 0
-        self._subscribers: dict[str, int] = {}
+        self._subscriptions: list[Subscription] = []
         self._sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
         try:
             self._sock.settimeout(timeout)
@@ -173,60 +171,52 @@ class Rig:
 
     def subscribe(self, *streams: str, timeout: float | None = None) -> Subscription:
         """Subscribes to streams (``attitude``, ``table``, ``events``, ``progress``) and returns
-        an iterator of their :class:`Notification` s, oldest first. Iterating waits for the next
-        one; with ``timeout`` (seconds) a wait longer than that raises ``TimeoutError``. Closing
-        the subscription (or leaving its ``with`` block) unsubscribes the streams no other
-        subscription of this connection still reads."""
+        an iterator of their :class:`Notification` s from now on, oldest first. Iterating waits
+        for the next one; with ``timeout`` (seconds) a wait longer than that raises
+        ``TimeoutError``. Each subscription of a connection sees every notification of its
+        streams. Closing it (or leaving its ``with`` block) unsubscribes the streams no other
+        open subscription of this connection reads."""
         if not streams:
             raise ValueError("subscribe: name at least one stream (attitude, table, events, progress)")
-        self.call("subscribe", {"streams": list(streams)})
-        for s in streams:
-            self._subscribers[s] = self._subscribers.get(s, 0) + 1
-            self._pending.setdefault(s, deque())
-        return Subscription(self, streams, timeout)
+        subscription = Subscription(self, streams, timeout)
+        self._subscriptions.append(subscription)  # before the answer: notifications may precede it
+        try:
+            self.call("subscribe", {"streams": list(streams)})
+        except BaseException:
+            self._subscriptions.remove(subscription)
+            raise
+        return subscription
 
-    def _unsubscribe(self, streams: tuple[str, ...]) -> None:
-        last: list[str] = []
-        for s in streams:
-            self._subscribers[s] -= 1
-            if self._subscribers[s] == 0:
-                del self._subscribers[s]
-                self._pending.pop(s, None)
-                last.append(s)
+    def _unsubscribe(self, subscription: Subscription) -> None:
+        self._subscriptions.remove(subscription)
+        still_read = {s for other in self._subscriptions for s in other.streams}
+        last = [s for s in dict.fromkeys(subscription.streams) if s not in still_read]
         if last and self._sock.fileno() >= 0:
             self.call("unsubscribe", {"streams": last})
 
-    def _next_notification(self, streams: tuple[str, ...], deadline: float | None) -> Notification:
-        while True:
-            oldest: deque[tuple[int, Notification]] | None = None
-            for s in (*streams, "dropped"):
-                queue = self._pending.get(s)
-                if queue and (oldest is None or queue[0][0] < oldest[0][0]):
-                    oldest = queue
-            if oldest is not None:
-                return oldest.popleft()[1]
-            message = self._read_message(deadline, "a notification on " + ", ".join(streams))
+    def _next_notification(self, subscription: Subscription, deadline: float | None) -> Notification:
+        while not subscription._queue:
+            what = "notification on " + ", ".join(subscription.streams)
+            message = self._read_message(deadline, what)
             if "id" in message:
                 if message["id"] is None and "error" in message:
                     raise error_from(message["error"])
                 continue  # the late answer of a call that timed out
             self._keep(message)
+        return subscription._queue.popleft()
 
     def _keep(self, message: dict[str, Any]) -> None:
         stream = message.get("method")
         params = message.get("params")
         if not isinstance(stream, str):
             return
-        if stream == "dropped":
-            self._pending.setdefault("dropped", deque())
-        queue = self._pending.get(stream)
-        if queue is None:
-            return  # a stream nobody here reads any more
-        if len(queue) >= PENDING_PER_STREAM:
-            queue.popleft()
-            self.dropped += 1
-        self._sequence += 1
-        queue.append((self._sequence, Notification(stream, params if isinstance(params, dict) else {})))
+        notification = Notification(stream, params if isinstance(params, dict) else {})
+        for subscription in self._subscriptions:
+            if stream in subscription.streams or stream == "dropped":
+                if len(subscription._queue) >= PENDING_PER_SUBSCRIPTION:
+                    subscription._queue.popleft()
+                    self.dropped += 1
+                subscription._queue.append(notification)
 
     def _read_message(self, deadline: float | None, waiting_for: str) -> dict[str, Any]:
         while True:
@@ -420,6 +410,7 @@ class Subscription(Iterator[Notification]):
         self.timeout = timeout
         self._rig = rig
         self._open = True
+        self._queue: deque[Notification] = deque()
 
     def __iter__(self) -> Subscription:
         return self
@@ -428,13 +419,16 @@ class Subscription(Iterator[Notification]):
         if not self._open:
             raise StopIteration
         deadline = None if self.timeout is None else time.monotonic() + self.timeout
-        return self._rig._next_notification(self.streams, deadline)
+        return self._rig._next_notification(self, deadline)
 
     def next(self, timeout: float | None = None) -> Notification | None:
-        """The next notification, or ``None`` when none came within ``timeout`` seconds."""
+        """The next notification, or ``None`` when none came within ``timeout`` seconds (or the
+        subscription is closed)."""
+        if not self._open:
+            return None
         try:
             deadline = None if timeout is None else time.monotonic() + timeout
-            return self._rig._next_notification(self.streams, deadline)
+            return self._rig._next_notification(self, deadline)
         except TimeoutError:
             return None
 
@@ -442,7 +436,8 @@ class Subscription(Iterator[Notification]):
         """Unsubscribes (streams no other subscription of the connection reads)."""
         if self._open:
             self._open = False
-            self._rig._unsubscribe(self.streams)
+            self._queue.clear()
+            self._rig._unsubscribe(self)
 
     def __enter__(self) -> Subscription:
         return self

@@ -1,0 +1,195 @@
+"""rigclient against a real rigd + rig-sim (the rig_under_test plugin starts them)."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Iterator
+
+import pytest
+
+import rigclient
+from rig_under_test import SOURCE_DIR, RigUnderTest
+
+VERIFY_ONLY = SOURCE_DIR / "procedures" / "verify-only.yaml"
+FAST = {"capture_s": 0.5, "speed_dps": 60, "accel_dps2": 60}
+
+
+@pytest.fixture
+def rig() -> Iterator[rigclient.Rig]:
+    with rigclient.connect(name="pytest") as rig:
+        yield rig
+
+
+def sim_axes(rig_under_test: RigUnderTest) -> list[float]:
+    return [a["position_deg"] for a in rig_under_test.sim("state")["table"]["axes"]]
+
+
+def test_connect_takes_the_socket_from_RIGD_SOCKET(rig_under_test: RigUnderTest) -> None:
+    assert rigclient.default_socket() == str(rig_under_test.socket)
+    with rigclient.connect() as rig:
+        status = rig.status()
+    assert status["version"]
+    assert [a["axis"] for a in status["table"]["axes"]] == ["inner", "middle", "outer"]
+    assert status["table"]["connected"]
+
+
+def test_connect_to_no_daemon_names_the_socket(tmp_path: Path) -> None:
+    missing = tmp_path / "no-rigd.sock"
+    with pytest.raises(rigclient.RigConnectionError, match=re.escape(str(missing)) + ".*is rigd running"):
+        rigclient.connect(missing)
+
+
+def test_move_answers_target_and_position_where_the_simulator_is(
+    rig: rigclient.Rig, rig_under_test: RigUnderTest
+) -> None:
+    rig.enable(True)
+    moved = rig.move(pose={"roll": 0, "pitch": 0, "heading": 45}, speed_dps=60, accel_dps2=60)
+    assert moved["target"]["outer"] == pytest.approx(45, abs=1e-6)
+    assert moved["position"]["outer"] == pytest.approx(45, abs=0.01)
+    assert sim_axes(rig_under_test)[2] == pytest.approx(45, abs=0.01)
+    moved = rig.move(axes={"inner": 10, "outer": -20}, speed_dps=60, accel_dps2=60)
+    assert moved["position"]["inner"] == pytest.approx(10, abs=0.01)
+    assert sim_axes(rig_under_test)[0] == pytest.approx(10, abs=0.01)
+    assert sim_axes(rig_under_test)[2] == pytest.approx(-20, abs=0.01)
+    rig.release()
+
+
+def test_move_with_the_drives_off_is_a_safety_refusal(rig: rigclient.Rig, rig_under_test: RigUnderTest) -> None:
+    rig.enable(False)
+    before = sim_axes(rig_under_test)
+    with pytest.raises(rigclient.SafetyRefusal, match="drives disabled") as refused:
+        rig.move(pose={"roll": 30, "pitch": 0, "heading": 0})
+    assert refused.value.code == 1002
+    assert refused.value.method == "table.move"
+    assert rig.status()["table"]["drives_enabled"] is False
+    assert sim_axes(rig_under_test) == before
+    rig.enable(True)
+
+
+def test_errors_carry_the_api_code_and_message(rig: rigclient.Rig) -> None:
+    with pytest.raises(rigclient.InvalidParams) as bad:
+        rig.move(pose={"roll": 0, "pitch": 120, "heading": 0})
+    assert bad.value.code == -32602
+    assert bad.value.message == "parameter 'pose.pitch' must be <= 90, got 120"
+    assert "rigd error -32602" in str(bad.value)
+    with pytest.raises(rigclient.MethodNotFound) as unknown:
+        rig.call("table.go")
+    assert unknown.value.code == -32601 and "table.go" in unknown.value.message
+    with pytest.raises(rigclient.NotFound) as missing:
+        rig.session("20261213T004725Z-full-calibration-12345678")
+    assert missing.value.code == 1004
+    with pytest.raises(ValueError, match="exactly one of pose"):
+        rig.move(pose={"roll": 0, "pitch": 0, "heading": 0}, axes={"inner": 0, "outer": 0})
+
+
+def test_a_second_client_is_busy_while_the_first_owns_motion(rig: rigclient.Rig) -> None:
+    rig.enable(True)
+    with rigclient.connect(name="other-bench") as other:
+        with pytest.raises(rigclient.Busy, match="pytest") as busy:
+            other.enable(True)
+        assert busy.value.code == 1001
+        rig.release()
+        other.enable(True)  # motion is free again
+
+
+def test_invalid_procedure_lists_its_problems(rig: rigclient.Rig, tmp_path: Path) -> None:
+    bad = tmp_path / "no-drives.yaml"
+    bad.write_text("name: no-drives\nmain:\n  - move: {pose: {roll: 0, pitch: 0, heading: 0}}\n")
+    with pytest.raises(rigclient.ProcedureInvalid) as invalid:
+        rig.run(bad)
+    assert invalid.value.code == 1005
+    assert invalid.value.errors and invalid.value.errors[0]["file"] == str(bad)
+    assert any("drives" in e["message"] for e in invalid.value.errors)
+    assert rig.validate(VERIFY_ONLY, capture_s=1)["name"] == "verify-only"
+
+
+def test_table_stream_follows_a_move_as_an_iterator(rig: rigclient.Rig) -> None:
+    rig.enable(True)
+    rig.move(axes={"inner": 0, "outer": 0}, speed_dps=60, accel_dps2=60)
+    with rig.subscribe("table", timeout=5) as updates:
+        rig.move(axes={"inner": 30, "outer": 0}, speed_dps=60, accel_dps2=60, wait=False)
+        seen: list[float] = []
+        for n in updates:
+            assert n.stream == "table"
+            inner = n.params["axes"][0]
+            seen.append(inner["position_deg"])
+            if inner["state"] == "in_position" and abs(inner["position_deg"] - 30) < 0.01:
+                break
+    assert len(seen) > 3 and 0 < min(p for p in seen if p > 0.01) < 30  # it saw the way there
+    assert updates.next(0.1) is None  # closed: unsubscribed
+    rig.release()
+
+
+def test_a_quiet_stream_times_out(rig: rigclient.Rig) -> None:
+    with rig.subscribe("progress", timeout=0.3) as progress:
+        assert progress.next(0.2) is None
+        started = time.monotonic()
+        with pytest.raises(TimeoutError, match="progress"):
+            next(progress)
+        assert 0.25 < time.monotonic() - started < 3
+
+
+def test_run_returns_the_result_and_a_failed_run_raises_with_it(rig: rigclient.Rig) -> None:
+    with rig.subscribe("attitude", "events") as both, rig.subscribe("events") as events:
+        result = rig.run(VERIFY_ONLY, **FAST)
+        # what came while run() waited was kept, for each subscription of its streams
+        samples, messages = 0, []
+        while (n := both.next(0)) is not None:
+            if n.stream == "attitude":
+                samples += 1
+                assert -180 <= n.params["roll"] <= 360
+            elif n.stream == "events":
+                messages.append(n.params["message"])
+        assert samples > 100  # the INS streams at 100 Hz once operational
+        assert any(m.startswith("verify-only: pass") for m in messages), messages
+        assert [n.params["message"] for n in iter(lambda: events.next(0), None)] == messages
+    assert result["outcome"] == "pass" and result["procedure"] == "verify-only"
+    assert result["verify"] is not None and len(result["verify"]["checks"]) == 2
+    assert rig.session(result["session"])["finished"] == result["finished"]
+    with pytest.raises(rigclient.RunFailed) as failed:
+        rig.run(VERIFY_ONLY, **FAST, level_tolerance_deg=0.0001)
+    assert failed.value.outcome == "fail"
+    assert "level_h90" in failed.value.reason
+    verify = failed.value.result["verify"]
+    assert verify is not None and verify["pass"] is False
+
+
+def test_abort_ends_the_run_and_manual_motion_waits_for_it(rig: rigclient.Rig) -> None:
+    with rig.subscribe("progress", timeout=30) as progress:
+        started = rig.start(VERIFY_ONLY, **FAST)
+        while "move" not in next(progress).params["step"]:
+            pass
+    with pytest.raises(rigclient.ProcedureRunning) as running:
+        rig.move(pose={"roll": 0, "pitch": 0, "heading": 0})
+    assert running.value.code == 1007 and "abort it first" in running.value.message
+    with rigclient.connect(name="operator") as operator:
+        operator.abort()  # anyone may
+    with pytest.raises(rigclient.RunFailed) as aborted:
+        rig.wait(timeout=60)
+    assert aborted.value.outcome == "aborted"
+    assert aborted.value.session == started["session"]
+
+
+def test_the_client_wraps_methods_the_daemon_has(rig: rigclient.Rig) -> None:
+    wrapped = re.findall(r'self\.call\("([a-z_.]+)"', Path(rigclient.client.__file__).read_text())
+    methods = {m["name"] for m in rig.methods()}
+    assert len(wrapped) > 15 and set(wrapped) <= methods
+
+
+def test_the_readme_script_runs_a_procedure(rig_under_test: RigUnderTest) -> None:
+    readme = (SOURCE_DIR / "README.md").read_text()
+    block = re.search(r"<!-- python-example -->\n```python\n(.*?)```", readme, re.S)
+    assert block, "README.md has no ```python block after <!-- python-example -->"
+    script = block.group(1)
+    assert len(script.strip().splitlines()) <= 10
+    env = dict(os.environ, PYTHONPATH=str(SOURCE_DIR / "python"))
+    done = subprocess.run(
+        [sys.executable, "-c", script], cwd=SOURCE_DIR, env=env, capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    assert re.search(r"level_h90 .*roll180 ", done.stdout, re.S), done.stdout
