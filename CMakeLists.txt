@@ -68,6 +68,7 @@ set(RIG_COMPONENTS
     drivers/power
     sim
     rig
+    python
     tests
     bench)
 foreach(component IN LISTS RIG_COMPONENTS)

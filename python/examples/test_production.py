@@ -25,7 +25,9 @@ from rigclient.types import RunResult
 #: A production unit must pass with half the procedure's tolerance left unused.
 MARGIN = 0.5
 AXES: tuple[Literal["roll", "pitch", "yaw"], ...] = ("roll", "pitch", "yaw")
-PROCEDURES = Path(os.environ.get("RIG_PROCEDURES", Path(__file__).resolve().parents[2] / "procedures"))
+PROCEDURES = Path(
+    os.environ.get("RIG_PROCEDURES", Path(__file__).resolve().parents[2] / "procedures")
+)
 
 
 @pytest.fixture
@@ -42,12 +44,12 @@ def test_unit_passes_verification(rig: rigclient.Rig) -> None:
         status = rig.status()
         if status["power"]["power_good"] and status["ins"]["counters"]["boot_ups"] > boots:
             break
-        assert time.monotonic() < deadline, f"the INS did not boot: {status['power']}, {status['ins']}"
+        assert time.monotonic() < deadline, f"the INS did not boot: {status}"
         time.sleep(0.2)
     serial = rig.ins_parameters()["identity"]["serial"]
 
     try:
-        result: RunResult = rig.run(PROCEDURES / "verify-only.yaml", capture_s=2)
+        result: RunResult = rig.run(PROCEDURES / "verify-only.yaml", capture_s=1)
     except rigclient.RunFailed as failed:
         pytest.fail(f"INS {serial}: {failed} (report: {failed.result.get('path', failed.session)})")
 

@@ -7,7 +7,7 @@ It speaks the JSON-RPC 2.0 of docs/api.md on rigd's Unix socket (``$RIGD_SOCKET`
     import rigclient
 
     with rigclient.connect(name="line-2") as rig:
-        result = rig.run("procedures/verify-only.yaml", capture_s=2)   # raises RunFailed unless pass
+        result = rig.run("procedures/verify-only.yaml", capture_s=2)  # RunFailed unless pass
         print(result["verify"]["residual_deg"])
 
 Errors answered by rigd are :class:`RigError` subclasses carrying the API's ``code`` and

@@ -102,7 +102,7 @@ class Rig:
     ):
         self.socket_path = os.fspath(socket_path) if socket_path is not None else default_socket()
         self.timeout = timeout
-        #: Notifications dropped by this client because nobody read them (see PENDING_PER_SUBSCRIPTION).
+        #: Notifications this client dropped because nobody read them (PENDING_PER_SUBSCRIPTION).
         self.dropped = 0
         self._next_id = 1
         self._buffer = bytearray()
@@ -149,11 +149,14 @@ class Rig:
         when the connection is lost."""
         request_id = self._next_id
         self._next_id += 1
-        request = {"jsonrpc": "2.0", "id": request_id, "method": method, "params": dict(params or {})}
+        request = {"jsonrpc": "2.0", "id": request_id, "method": method}
+        request["params"] = dict(params or {})
         try:
             self._sock.sendall(json.dumps(request).encode("utf-8") + b"\n")
         except OSError as e:
-            raise RigConnectionError(f"{method}: cannot send to rigd at {self.socket_path}: {e}") from e
+            raise RigConnectionError(
+                f"{method}: cannot send to rigd at {self.socket_path}: {e}"
+            ) from e
         wait = self.timeout if timeout is None else timeout
         deadline = time.monotonic() + wait
         while True:
@@ -177,7 +180,7 @@ class Rig:
         streams. Closing it (or leaving its ``with`` block) unsubscribes the streams no other
         open subscription of this connection reads."""
         if not streams:
-            raise ValueError("subscribe: name at least one stream (attitude, table, events, progress)")
+            raise ValueError("subscribe: name a stream (attitude, table, events, progress)")
         subscription = Subscription(self, streams, timeout)
         self._subscriptions.append(subscription)  # before the answer: notifications may precede it
         try:
@@ -194,7 +197,9 @@ class Rig:
         if last and self._sock.fileno() >= 0:
             self.call("unsubscribe", {"streams": last})
 
-    def _next_notification(self, subscription: Subscription, deadline: float | None) -> Notification:
+    def _next_notification(
+        self, subscription: Subscription, deadline: float | None
+    ) -> Notification:
         while not subscription._queue:
             what = "notification on " + ", ".join(subscription.streams)
             message = self._read_message(deadline, what)
@@ -229,9 +234,13 @@ class Rig:
                 try:
                     message = json.loads(line)
                 except ValueError as e:
-                    raise RigConnectionError(f"rigd sent a line that is not JSON ({e}): {line[:200]!r}") from e
+                    raise RigConnectionError(
+                        f"rigd sent a line that is not JSON ({e}): {line[:200]!r}"
+                    ) from e
                 if not isinstance(message, dict):
-                    raise RigConnectionError(f"rigd sent a line that is not a JSON object: {line[:200]!r}")
+                    raise RigConnectionError(
+                        f"rigd sent a line that is not a JSON object: {line[:200]!r}"
+                    )
                 return message
             if len(self._buffer) > _MAX_LINE:
                 raise RigConnectionError(f"rigd sent a line longer than {_MAX_LINE} bytes")
@@ -244,10 +253,12 @@ class Rig:
             except socket.timeout:
                 raise TimeoutError(f"rigd at {self.socket_path}: no {waiting_for}") from None
             except OSError as e:
-                raise RigConnectionError(f"lost the connection to rigd at {self.socket_path}: {e}") from e
+                raise RigConnectionError(
+                    f"lost the connection to rigd at {self.socket_path}: {e}"
+                ) from e
             if not chunk:
                 raise RigConnectionError(
-                    f"rigd at {self.socket_path} closed the connection while waiting for {waiting_for}"
+                    f"rigd at {self.socket_path} closed the connection (waiting for {waiting_for})"
                 )
             self._buffer += chunk
 
@@ -303,14 +314,22 @@ class Rig:
         (default 120 s) the table is stopped and :class:`~rigclient.DeviceError` is raised. The
         drives must be on (:meth:`enable`), else :class:`~rigclient.SafetyRefusal`."""
         if (pose is None) == (axes is None):
-            raise ValueError("move: give exactly one of pose={roll, pitch, heading} or axes={inner, middle?, outer}")
-        params: dict[str, Any] = {"pose": dict(pose)} if pose is not None else {"axes": dict(axes or {})}
-        for key, value in (("speed_dps", speed_dps), ("accel_dps2", accel_dps2), ("timeout_s", timeout_s)):
+            raise ValueError(
+                "move: give exactly one of pose={roll, pitch, heading} "
+                "or axes={inner, middle?, outer}"
+            )
+        params: dict[str, Any] = {"pose": dict(pose)} if pose is not None else {}
+        if axes is not None:
+            params["axes"] = dict(axes)
+        options = {"speed_dps": speed_dps, "accel_dps2": accel_dps2, "timeout_s": timeout_s}
+        for key, value in options.items():
             if value is not None:
                 params[key] = value
         params["wait"] = wait
-        answer_within = (timeout_s if timeout_s is not None else 120.0) + 10.0 if wait else self.timeout
-        return cast(MoveResult, self.call("table.move", params, timeout=max(answer_within, self.timeout)))
+        # with wait, rigd answers within timeout_s (default 120 s), or fails the move then
+        answer_within = (120.0 if timeout_s is None else timeout_s) + 10.0 if wait else 0.0
+        moved = self.call("table.move", params, timeout=max(answer_within, self.timeout))
+        return cast(MoveResult, moved)
 
     def rate(self, axis: str, rate_dps: float, *, accel_dps2: float | None = None) -> None:
         """Turns one continuous axis (``inner``, ``middle``, ``outer``) at a constant rate."""
@@ -332,7 +351,8 @@ class Rig:
         params: dict[str, Any] = {"duration_s": duration_s}
         if name is not None:
             params["name"] = name
-        return cast(Capture, self.call("capture", params, timeout=max(self.timeout, duration_s + 60)))
+        captured = self.call("capture", params, timeout=max(self.timeout, duration_s + 60))
+        return cast(Capture, captured)
 
     def release(self) -> None:
         """Gives up motion ownership, so another client may command the rig."""
@@ -359,9 +379,14 @@ class Rig:
     def start(self, procedure: str | os.PathLike[str], **params: ParamValue) -> Started:
         """Starts a procedure with its parameters (``capture_s=2``) and returns {session, path}
         at once; :meth:`wait` waits for its result."""
-        return cast(Started, self.call("procedure.run", _run_params(procedure, params), timeout=max(self.timeout, 60)))
+        started = self.call(
+            "procedure.run", _run_params(procedure, params), timeout=max(self.timeout, 60)
+        )
+        return cast(Started, started)
 
-    def wait(self, session: str | None = None, *, timeout: float | None = None, poll_s: float = 0.2) -> RunResult:
+    def wait(
+        self, session: str | None = None, *, timeout: float | None = None, poll_s: float = 0.2
+    ) -> RunResult:
         """Waits until the run of ``session`` (default: the running or last procedure) has ended
         and returns its result.json. Raises :class:`~rigclient.RunFailed` (with the result) when
         the outcome is not ``pass``, ``TimeoutError`` after ``timeout`` seconds (the run goes
@@ -376,14 +401,23 @@ class Rig:
             if not (st["running"] and st.get("session") == session):
                 break
             if deadline is not None and time.monotonic() >= deadline:
-                raise TimeoutError(f"procedure {st.get('name')} (session {session}) still running at step {st.get('step')}")
+                raise TimeoutError(
+                    f"procedure {st.get('name')} (session {session}) is still running, at "
+                    f"step {st.get('step')}, after {timeout:g} s"
+                )
             time.sleep(poll_s)
         result = self.session(session)
         if result.get("outcome") != "pass":
             raise RunFailed(result)
         return result
 
-    def run(self, procedure: str | os.PathLike[str], *, timeout: float | None = None, **params: ParamValue) -> RunResult:
+    def run(
+        self,
+        procedure: str | os.PathLike[str],
+        *,
+        timeout: float | None = None,
+        **params: ParamValue,
+    ) -> RunResult:
         """Runs a procedure to its end and returns its result (the session's result.json, with
         ``verify``, ``methods``, ``captures``, ...). Keyword arguments other than ``timeout``
         are the procedure's parameters (typed by its declarations). Raises
@@ -399,7 +433,8 @@ class Rig:
         params: dict[str, Any] = {"session": session}
         if override_limit is not None:
             params["override_limit"] = override_limit
-        return cast(dict[str, Any], self.call("ins.restore", params, timeout=max(self.timeout, 300)))
+        restored = self.call("ins.restore", params, timeout=max(self.timeout, 300))
+        return cast(dict[str, Any], restored)
 
 
 class Subscription(Iterator[Notification]):
@@ -455,6 +490,8 @@ class Subscription(Iterator[Notification]):
                 raise
 
 
-def _run_params(procedure: str | os.PathLike[str], params: Mapping[str, ParamValue]) -> dict[str, Any]:
+def _run_params(
+    procedure: str | os.PathLike[str], params: Mapping[str, ParamValue]
+) -> dict[str, Any]:
     # rigd reads the file itself, so it gets an absolute path.
     return {"path": os.path.abspath(os.fspath(procedure)), "set": dict(params)}

@@ -62,12 +62,12 @@ class RigUnderTest:
     def start(self) -> None:
         for binary in (RIG_SIM_BIN, RIGD_BIN):
             if not binary.exists():
-                raise RuntimeError(f"{binary} not found: build it (cmake --build build --target rig-sim rigd)")
+                raise RuntimeError(f"{binary} not found: build it (cmake --build build)")
         sim_out = self.dir / "rig-sim.out"
         with open(sim_out, "wb") as out, open(self.dir / "rig-sim.log", "wb") as log:
             self._sim = subprocess.Popen(
-                [str(RIG_SIM_BIN), "--config", str(SOURCE_DIR / "config/sim.yaml"), "--modbus-port", "0",
-                 "--can-port", "0", "--state-dir", str(self.dir / "sim")],
+                [str(RIG_SIM_BIN), "--config", str(SOURCE_DIR / "config/sim.yaml"),
+                 "--modbus-port", "0", "--can-port", "0", "--state-dir", str(self.dir / "sim")],
                 stdout=out, stderr=log)  # fmt: skip
 
         def ready_line() -> str | None:
@@ -82,18 +82,20 @@ class RigUnderTest:
             raise RuntimeError(f"cannot read rig-sim's ready line: {ready}")
         self.control = m.group(3)
         config = (SOURCE_DIR / "config/rig-sim.yaml").read_text()
-        config = config.replace("port: 1502", f"port: {m.group(1)}").replace("port: 29536", f"port: {m.group(2)}")
+        config = config.replace("port: 1502", f"port: {m.group(1)}")
+        config = config.replace("port: 29536", f"port: {m.group(2)}")
         config = config.replace("profile: tables/", f"profile: {SOURCE_DIR}/config/tables/")
         (self.dir / "rig.yaml").write_text(config)
         with open(self.dir / "rigd.log", "wb") as log:
             self._rigd = subprocess.Popen(
-                [str(RIGD_BIN), "--config", str(self.dir / "rig.yaml"), "--socket", str(self.socket),
-                 "--sessions", str(self.sessions)],
+                [str(RIGD_BIN), "--config", str(self.dir / "rig.yaml"),
+                 "--socket", str(self.socket), "--sessions", str(self.sessions)],
                 stdout=log, stderr=subprocess.STDOUT)  # fmt: skip
 
         def table_connected() -> bool:
             if self._rigd is not None and self._rigd.poll() is not None:
-                raise RuntimeError("rigd exited: " + (self.dir / "rigd.log").read_text(errors="replace")[-3000:])
+                log = (self.dir / "rigd.log").read_text(errors="replace")
+                raise RuntimeError("rigd exited; its log:\n" + log[-3000:])
             try:
                 with rigclient.connect(self.socket, name="rig-under-test", timeout=2) as rig:
                     return rig.status()["table"]["connected"]
@@ -125,9 +127,10 @@ class RigUnderTest:
         procedure = self.dir / "compensate.yaml"
         procedure.write_text(
             "name: compensate-sim-ins\n"
-            "description: test set-up, the simulated INS leaves calibration with its true misalignment\n"
+            "description: test set-up, the simulated INS gets its true misalignment\n"
             "setup:\n  - power: {on: true}\n  - wait_ins: {until: booted, timeout_s: 30}\n"
-            f"main:\n  - upload: {{from: simulator truth, set: {{roll: {roll:.6f}, pitch: {pitch:.6f}, yaw: {yaw:.6f}, enabled: true}}}}\n"
+            "main:\n  - upload:\n      from: simulator truth\n"
+            f"      set: {{roll: {roll:.6f}, pitch: {pitch:.6f}, yaw: {yaw:.6f}, enabled: true}}\n"
             "teardown:\n  - power: {on: false}\n")  # fmt: skip
         with rigclient.connect(self.socket, name="rig-under-test") as rig:
             rig.run(procedure, timeout=120)

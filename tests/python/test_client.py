@@ -40,7 +40,8 @@ def test_connect_takes_the_socket_from_RIGD_SOCKET(rig_under_test: RigUnderTest)
 
 def test_connect_to_no_daemon_names_the_socket(tmp_path: Path) -> None:
     missing = tmp_path / "no-rigd.sock"
-    with pytest.raises(rigclient.RigConnectionError, match=re.escape(str(missing)) + ".*is rigd running"):
+    expected = re.escape(str(missing)) + ".*is rigd running"
+    with pytest.raises(rigclient.RigConnectionError, match=expected):
         rigclient.connect(missing)
 
 
@@ -59,7 +60,9 @@ def test_move_answers_target_and_position_where_the_simulator_is(
     rig.release()
 
 
-def test_move_with_the_drives_off_is_a_safety_refusal(rig: rigclient.Rig, rig_under_test: RigUnderTest) -> None:
+def test_move_with_the_drives_off_is_a_safety_refusal(
+    rig: rigclient.Rig, rig_under_test: RigUnderTest
+) -> None:
     rig.enable(False)
     before = sim_axes(rig_under_test)
     with pytest.raises(rigclient.SafetyRefusal, match="drives disabled") as refused:
@@ -134,10 +137,13 @@ def test_a_quiet_stream_times_out(rig: rigclient.Rig) -> None:
         assert 0.25 < time.monotonic() - started < 3
 
 
-def test_run_returns_the_result_and_a_failed_run_raises_with_it(rig: rigclient.Rig) -> None:
+def test_a_failed_run_raises_with_its_result_and_streams_keep_what_came_meanwhile(
+    rig: rigclient.Rig,
+) -> None:
+    # (a passing run's result: the README's script and examples/test_production.py)
     with rig.subscribe("attitude", "events") as both, rig.subscribe("events") as events:
-        result = rig.run(VERIFY_ONLY, **FAST)
-        # what came while run() waited was kept, for each subscription of its streams
+        with pytest.raises(rigclient.RunFailed) as failed:
+            rig.run(VERIFY_ONLY, **FAST, level_tolerance_deg=0.0001)
         samples, messages = 0, []
         while (n := both.next(0)) is not None:
             if n.stream == "attitude":
@@ -146,17 +152,14 @@ def test_run_returns_the_result_and_a_failed_run_raises_with_it(rig: rigclient.R
             elif n.stream == "events":
                 messages.append(n.params["message"])
         assert samples > 100  # the INS streams at 100 Hz once operational
-        assert any(m.startswith("verify-only: pass") for m in messages), messages
+        assert any(m.startswith("verify-only: fail") for m in messages), messages
         assert [n.params["message"] for n in iter(lambda: events.next(0), None)] == messages
-    assert result["outcome"] == "pass" and result["procedure"] == "verify-only"
-    assert result["verify"] is not None and len(result["verify"]["checks"]) == 2
-    assert rig.session(result["session"])["finished"] == result["finished"]
-    with pytest.raises(rigclient.RunFailed) as failed:
-        rig.run(VERIFY_ONLY, **FAST, level_tolerance_deg=0.0001)
     assert failed.value.outcome == "fail"
-    assert "level_h90" in failed.value.reason
-    verify = failed.value.result["verify"]
-    assert verify is not None and verify["pass"] is False
+    assert "level_h90" in failed.value.reason and failed.value.reason in str(failed.value)
+    result = failed.value.result
+    assert result["procedure"] == "verify-only" and result == rig.session(failed.value.session)
+    assert result["verify"] is not None and result["verify"]["pass"] is False
+    assert result["verify"]["checks"][0]["tolerance_deg"]["roll"] == 0.0001
 
 
 def test_abort_ends_the_run_and_manual_motion_waits_for_it(rig: rigclient.Rig) -> None:
@@ -189,7 +192,24 @@ def test_the_readme_script_runs_a_procedure(rig_under_test: RigUnderTest) -> Non
     assert len(script.strip().splitlines()) <= 10
     env = dict(os.environ, PYTHONPATH=str(SOURCE_DIR / "python"))
     done = subprocess.run(
-        [sys.executable, "-c", script], cwd=SOURCE_DIR, env=env, capture_output=True, text=True, timeout=120
-    )
+        [sys.executable, "-c", script],
+        cwd=SOURCE_DIR, env=env, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert re.search(r"level_h90 .*roll180 ", done.stdout, re.S), done.stdout
+
+
+def test_the_install_rule_puts_the_package_where_debian_python_finds_it(tmp_path: Path) -> None:
+    build, cmake = os.environ.get("RIG_BUILD_DIR"), os.environ.get("RIG_CMAKE", "cmake")
+    if not build:
+        pytest.skip("RIG_BUILD_DIR is not set (ctest sets it)")
+    prefix = str(tmp_path / "usr")
+    subprocess.run([cmake, "--install", build, "--component", "python", "--prefix", prefix],
+                   check=True, capture_output=True)  # fmt: skip
+    package = tmp_path / "usr/lib/python3/dist-packages/rigclient"
+    assert sorted(p.name for p in package.iterdir()) == [
+        "__init__.py", "client.py", "errors.py", "py.typed", "types.py"]  # fmt: skip
+    env = {"PATH": os.environ.get("PATH", ""), "PYTHONPATH": str(package.parent)}
+    done = subprocess.run([sys.executable, "-c", "import rigclient; print(rigclient.__file__)"],
+                          env=env, capture_output=True, text=True, check=True)  # fmt: skip
+    assert done.stdout.strip() == str(package / "__init__.py")

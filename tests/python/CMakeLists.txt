@@ -1,0 +1,26 @@
+# The Python client (python/rigclient) under Debian's Python with pytest, against a real rigd and
+# rig-sim started by rig_under_test.py; and its types under mypy --strict. Both are `slow`.
+set(RIG_SYSTEM_PYTHON /usr/bin/python3 CACHE FILEPATH "Debian's Python, for the Python client's tests")
+if(TARGET rig-sim AND TARGET rigd)
+  set(python_env
+      "PYTHONPATH=${PROJECT_SOURCE_DIR}/python:${CMAKE_CURRENT_SOURCE_DIR}"
+      "PYTHONDONTWRITEBYTECODE=1"
+      "RIG_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
+      "RIG_BUILD_DIR=${PROJECT_BINARY_DIR}"
+      "RIG_CMAKE=${CMAKE_COMMAND}"
+      "RIG_SIM_BIN=$<TARGET_FILE:rig-sim>"
+      "RIGD_BIN=$<TARGET_FILE:rigd>")
+  add_test(NAME python.rigclient
+           COMMAND ${RIG_SYSTEM_PYTHON} -m pytest -p rig_under_test -p no:cacheprovider -q
+                   ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/python/examples
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(python.rigclient PROPERTIES LABELS slow TIMEOUT 300
+                                                   ENVIRONMENT "${python_env}")
+endif()
+add_test(NAME python.mypy
+         COMMAND ${RIG_SYSTEM_PYTHON} -m mypy --strict --cache-dir ${CMAKE_CURRENT_BINARY_DIR}/mypy-cache
+                 ${PROJECT_SOURCE_DIR}/python/rigclient ${PROJECT_SOURCE_DIR}/python/examples
+                 ${CMAKE_CURRENT_SOURCE_DIR}
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(python.mypy PROPERTIES LABELS slow TIMEOUT 120
+                                 ENVIRONMENT "MYPYPATH=${PROJECT_SOURCE_DIR}/python:${CMAKE_CURRENT_SOURCE_DIR}")
