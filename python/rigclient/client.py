@@ -154,6 +154,7 @@ class Rig:
         try:
             self._sock.sendall(json.dumps(request).encode("utf-8") + b"\n")
         except OSError as e:
+            self._raise_refusal()  # rigd may have said why it closed the connection
             raise RigConnectionError(
                 f"{method}: cannot send to rigd at {self.socket_path}: {e}"
             ) from e
@@ -169,6 +170,15 @@ class Rig:
             if "error" in message:
                 raise error_from(message["error"], method if message["id"] is not None else None)
             return message.get("result")
+
+    def _raise_refusal(self) -> None:
+        try:
+            while True:
+                message = self._read_message(time.monotonic() + 1.0, "the reason")
+                if message.get("id", 0) is None and "error" in message:
+                    raise error_from(message["error"])
+        except (OSError, TimeoutError):
+            return
 
     # --- streams ----------------------------------------------------------------------------
 

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import os
 import re
+import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Iterator
@@ -213,3 +215,37 @@ def test_the_install_rule_puts_the_package_where_debian_python_finds_it(tmp_path
     done = subprocess.run([sys.executable, "-c", "import rigclient; print(rigclient.__file__)"],
                           env=env, capture_output=True, text=True, check=True)  # fmt: skip
     assert done.stdout.strip() == str(package / "__init__.py")
+
+
+def test_a_refused_connection_is_a_rig_error_with_the_reason() -> None:
+    clients: list[rigclient.Rig] = []
+    try:
+        with pytest.raises(rigclient.RigError, match="too many clients") as refused:
+            for _ in range(64):  # rigd's api.max_clients is 32
+                clients.append(rigclient.connect(name="crowd", timeout=5))
+        assert refused.value.code == 1000 and refused.value.method is None
+        assert 0 < len(clients) <= 32
+    finally:
+        for c in clients:
+            c.close()
+
+
+def test_garbage_from_the_socket_is_a_connection_error(tmp_path: Path) -> None:
+    path = str(tmp_path / "not-rigd.sock")
+    with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as server:
+        server.bind(path)
+        server.listen(1)
+
+        def answer(reply: bytes) -> None:
+            peer, _ = server.accept()
+            with peer:
+                peer.recv(65536)
+                peer.sendall(reply)
+
+        for reply, expected in ((b"<html>\n", "not JSON"), (b"[1]\n", "not a JSON object"),
+                                (b"", "closed the connection")):  # fmt: skip
+            worker = threading.Thread(target=answer, args=(reply,))
+            worker.start()
+            with pytest.raises(rigclient.RigConnectionError, match=expected):
+                rigclient.connect(path, timeout=5)
+            worker.join()
