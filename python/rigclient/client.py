@@ -152,7 +152,8 @@ class Rig:
         request = {"jsonrpc": "2.0", "id": request_id, "method": method}
         request["params"] = dict(params or {})
         try:
-            self._sock.sendall(json.dumps(request).encode("utf-8") + b"\n")
+            line = json.dumps(request, allow_nan=False).encode("utf-8") + b"\n"  # NaN: ValueError
+            self._sock.sendall(line)
         except OSError as e:
             self._raise_refusal()  # rigd may have said why it closed the connection
             raise RigConnectionError(

@@ -88,6 +88,8 @@ def test_errors_carry_the_api_code_and_message(rig: rigclient.Rig) -> None:
     with pytest.raises(rigclient.NotFound) as missing:
         rig.session("20261213T004725Z-full-calibration-12345678")
     assert missing.value.code == 1004
+    with pytest.raises(ValueError, match="not JSON compliant"):  # never sent as NaN
+        rig.move(pose={"roll": float("nan"), "pitch": 0, "heading": 0})
     with pytest.raises(ValueError, match="exactly one of pose"):
         rig.move(pose={"roll": 0, "pitch": 0, "heading": 0}, axes={"inner": 0, "outer": 0})
 
