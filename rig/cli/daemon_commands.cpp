@@ -17,6 +17,7 @@
 
 #include "drivers/table/axes.hpp"
 #include "rig/api/client.hpp"
+#include "rig/base/install_paths.hpp"
 #include "rig/base/json_input.hpp"
 #include "rig/daemon/config.hpp"
 #include "rig/procedure/procedure.hpp"
@@ -306,8 +307,16 @@ json to_json(const procedure::Overrides& o) {
   return j;
 }
 
+// A procedure file as given, else the installed one of that name (share/rig/procedures/), so
+// `rigctl run procedures/full-calibration.yaml` works from any directory on an installed rig.
 std::string absolute(const std::string& path) {
   std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) {
+    std::filesystem::path name(path);
+    if (auto installed = find_installed(name)) return installed->string();
+    if (auto installed = find_installed(std::filesystem::path("procedures") / name.filename()))
+      return installed->string();
+  }
   auto p = std::filesystem::absolute(path, ec);
   return ec ? path : p.lexically_normal().string();
 }

@@ -9,6 +9,8 @@ add_library(rig_daemon STATIC
   daemon.cpp
   daemon_api.cpp
   daemon_rig_ops.cpp
+  service_notify.cpp
+  journal_log.cpp
 )
 add_library(rig::daemon ALIAS rig_daemon)
 target_include_directories(rig_daemon PUBLIC ${PROJECT_SOURCE_DIR})
@@ -16,7 +18,7 @@ target_link_libraries(rig_daemon PUBLIC
   rig::base rig::version rig::math rig::modbus rig::table rig::power rig::can rig::ins
   rig::procedure rig::api
   fmt::fmt spdlog::spdlog Boost::headers nlohmann_json::nlohmann_json yaml-cpp OpenSSL::Crypto
-  Threads::Threads)
+  Threads::Threads PkgConfig::SYSTEMD)
 
 add_executable(rigd main.cpp)
 target_link_libraries(rigd PRIVATE rig::daemon CLI11::CLI11)

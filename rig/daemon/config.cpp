@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "drivers/table/table_profile.hpp"
+#include "rig/base/install_paths.hpp"
 #include "rig/base/yaml_input.hpp"
 
 namespace rig::daemon {
@@ -60,9 +61,11 @@ Result<void> load_table(const Section& root, const std::filesystem::path& file, 
   auto candidate = resolve(profile, file);
   if (!std::filesystem::exists(candidate) && std::filesystem::exists(profile)) candidate = profile;
   if (!std::filesystem::exists(candidate))
+    if (auto installed = find_installed(profile)) candidate = *installed;
+  if (!std::filesystem::exists(candidate))
     return s->error((*s)["profile"], "profile: no table profile at '" + profile + "' (looked in " +
                                          resolve(profile, file).string() +
-                                         " and the working directory)");
+                                         ", the working directory and the installed share/rig)");
   t.profile = candidate;
   auto loaded = table::TableProfile::load(candidate.string());
   if (!loaded) return s->error((*s)["profile"], "profile: " + loaded.error().message());

@@ -99,6 +99,10 @@ class Daemon {
   /// The `procedure.status` method's answer.
   nlohmann::json procedure_status() const;
   bool procedure_running() const { return run_ != nullptr; }
+  /// The procedure being run, nullptr when none (its step count for systemd's STATUS=).
+  const procedure::Procedure* running_procedure() const {
+    return run_ ? &run_->procedure : nullptr;
+  }
 
   /// Publishes an event to the API `events` stream and the running session.
   void event(const std::string& kind, const std::string& message);

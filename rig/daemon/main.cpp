@@ -10,6 +10,8 @@
 #include "rig/base/version.hpp"
 #include "rig/daemon/config.hpp"
 #include "rig/daemon/daemon.hpp"
+#include "rig/daemon/journal_log.hpp"
+#include "rig/daemon/service_notify.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -19,25 +21,44 @@ int main(int argc, char** argv) {
       "Example, against the simulator:\n"
       "  rig-sim --config config/sim.yaml &\n"
       "  rigd --config config/rig-sim.yaml --socket /tmp/rigd.sock --sessions /tmp/sessions\n"
-      "  rigctl --socket /tmp/rigd.sock run procedures/full-calibration.yaml\n"};
-  std::string config_path, socket, sessions, log_level = "info";
+      "  rigctl --socket /tmp/rigd.sock run procedures/full-calibration.yaml\n\n"
+      "Installed (the Debian package): systemd runs `rigd --config /etc/rig/rigd.yaml`\n"
+      "(rigd.service, Type=notify); check an edited configuration with\n"
+      "  rigd --check-config /etc/rig/rigd.yaml\n"
+      "Relative paths in a configuration resolve against its own directory, then the\n"
+      "installed share/rig (table profiles, examples).\n"};
+  std::string config_path, check_path, socket, sessions, log_level = "info";
   bool version = false;
   app.add_option("--config", config_path, "rig configuration (YAML), e.g. config/rig-sim.yaml");
   app.add_option("--socket", socket, "control socket path (overrides api.socket)");
   app.add_option("--sessions", sessions, "sessions directory (overrides sessions.dir)");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
+  app.add_option("--check-config", check_path,
+                 "load and validate FILE (and its table profile), print what it names, exit "
+                 "(0 valid, 2 not)");
   app.add_flag("--version", version, "print the version and exit");
   CLI11_PARSE(app, argc, argv);
   if (version) {
     std::cout << "rigd " << rig::version() << '\n';
     return 0;
   }
+  if (!check_path.empty()) {
+    auto checked = rig::daemon::load_config(check_path);
+    if (!checked) {
+      std::cerr << "rigd: " << checked.error().message() << '\n';
+      return 2;
+    }
+    std::cout << check_path << ": valid (table profile " << checked->table.profile.string() << ", "
+              << checked->table.axis_count << " axes; socket " << checked->api.socket.string()
+              << "; sessions " << checked->sessions_dir.string() << ")\n";
+    return 0;
+  }
   if (config_path.empty()) {
     std::cerr << "rigd: --config FILE is required (try config/rig-sim.yaml); see --help\n";
     return 2;
   }
-  spdlog::set_level(spdlog::level::from_str(log_level));
+  rig::daemon::setup_logging(spdlog::level::from_str(log_level));
 
   auto config = rig::daemon::load_config(config_path);
   if (!config) {
@@ -55,6 +76,8 @@ int main(int argc, char** argv) {
     return 3;
   }
   spdlog::info("rigd {} listening on {}", rig::version(), daemon.config().api.socket.string());
+  rig::daemon::ServiceNotifier notifier(io, daemon);
+  notifier.ready();
 
   boost::asio::signal_set signals(io, SIGTERM, SIGINT);
   bool stopped = false;
@@ -62,6 +85,7 @@ int main(int argc, char** argv) {
     if (ec) return;
     std::string name = signo == SIGTERM ? "SIGTERM" : "SIGINT";
     spdlog::info("{}: stopping", name);
+    notifier.stopping(name);
     daemon.shutdown(name, [&] {
       stopped = true;
       spdlog::info("rigd stopped");
