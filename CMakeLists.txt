@@ -18,6 +18,7 @@ endif()
 option(RIG_WERROR "Treat warnings as errors (CI turns this on)" OFF)
 set(RIG_SANITIZE "" CACHE STRING "Sanitizers to build with: address,undefined or thread (empty: none)")
 option(RIG_BUILD_BENCHMARKS "Build the Google Benchmark microbenchmarks" ON)
+option(RIG_BUILD_TESTS "Build the tests (scripts/package turns them off)" ON)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(RIG_WERROR)
@@ -71,8 +72,14 @@ set(RIG_COMPONENTS
     rig
     tests
     bench)
+if(NOT RIG_BUILD_TESTS)
+  list(REMOVE_ITEM RIG_COMPONENTS tests bench)
+endif()
 foreach(component IN LISTS RIG_COMPONENTS)
   if(EXISTS ${CMAKE_SOURCE_DIR}/${component}/CMakeLists.txt)
     add_subdirectory(${component})
   endif()
 endforeach()
+
+# Install rules and the Debian package (scripts/package).
+include(${CMAKE_SOURCE_DIR}/cmake/packaging.cmake)
