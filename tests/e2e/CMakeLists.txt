@@ -19,3 +19,10 @@ if(TARGET rig-sim AND TARGET rigd AND TARGET rigctl)
   target_link_libraries(test_hostile PRIVATE rig_e2e_harness GTest::gtest_main)
   gtest_discover_tests(test_hostile DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 300)
 endif()
+
+# rigd's systemd notify protocol against a NOTIFY_SOCKET of the test's own.
+if(TARGET rig_e2e_harness)
+  add_executable(test_service_notify test_service_notify.cpp)
+  target_link_libraries(test_service_notify PRIVATE rig_e2e_harness GTest::gtest_main)
+  gtest_discover_tests(test_service_notify DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 200)
+endif()
