@@ -2,8 +2,11 @@
 // test's own: READY=1 only once the control socket accepts connections, STATUS= following a
 // procedure run step by step, WATCHDOG=1 at half of WATCHDOG_USEC, STOPPING=1 at SIGTERM. And
 // the pure parts: the STATUS= text and the journal priorities.
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <spdlog/spdlog.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <sys/un.h>
 #include <unistd.h>
 
@@ -12,6 +15,8 @@
 #include <chrono>
 #include <csignal>
 #include <cstdlib>
+#include <fstream>
+#include <iterator>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -205,6 +210,38 @@ TEST(ServiceNotify, JournalPrioritiesFollowTheLevels) {
   EXPECT_FALSE(daemon::logging_to_journal());
   ::unsetenv("JOURNAL_STREAM");
   EXPECT_FALSE(daemon::logging_to_journal());
+}
+
+// stdout on a file that JOURNAL_STREAM names, as systemd sets it up: "<N>message" lines, no
+// timestamp of rigd's own.
+TEST(ServiceNotify, JournalLinesCarryThePriorityAndNoTimestamp) {
+  fs::path file = fs::temp_directory_path() / ("rig-journal-" + std::to_string(::getpid()));
+  std::fflush(stdout);
+  int saved = ::dup(1);
+  int fd = ::open(file.c_str(), O_CREAT | O_TRUNC | O_WRONLY | O_CLOEXEC, 0600);
+  ASSERT_GE(fd, 0);
+  ::dup2(fd, 1);
+  struct stat st {};
+  ::fstat(fd, &st);
+  ::setenv("JOURNAL_STREAM", (std::to_string(st.st_dev) + ":" + std::to_string(st.st_ino)).c_str(),
+           1);
+  bool journal = daemon::logging_to_journal();
+  daemon::setup_logging(spdlog::level::info);
+  spdlog::warn("table link lost");
+  spdlog::info("rigd listening");
+  spdlog::debug("not shown");
+  spdlog::default_logger()->flush();
+  std::fflush(stdout);
+  ::dup2(saved, 1);
+  ::close(saved);
+  ::close(fd);
+  ::unsetenv("JOURNAL_STREAM");
+  spdlog::set_pattern("%+");
+  EXPECT_TRUE(journal);
+  std::ifstream in(file);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  fs::remove(file);
+  EXPECT_EQ(text, "<4>table link lost\n<6>rigd listening\n");
 }
 
 }  // namespace
