@@ -1,7 +1,5 @@
 #include "rig/cli/replay_command.hpp"
 
-#include <yaml-cpp/yaml.h>
-
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -13,11 +11,10 @@
 #include "drivers/ins/canopen_codec.hpp"
 #include "drivers/ins/sample_assembler.hpp"
 #include "rig/base/json_input.hpp"
-#include "rig/base/text_file.hpp"
-#include "rig/base/yaml_input.hpp"
 #include "rig/math/capture_stats.hpp"
 #include "rig/math/methods.hpp"
 #include "rig/procedure/engine.hpp"
+#include "rig/procedure/session_inputs.hpp"
 
 namespace rig::cli {
 
@@ -76,46 +73,10 @@ int replay(const fs::path& session) {
   if (!result_doc->is_object())
     return fail((session / "result.json").string() + " is not an object");
   const json& result = *result_doc;
-  procedure::Overrides overrides;
-  if (auto parameters = json_input::read_file(session / "parameters.json");
-      parameters && parameters->is_object())
-    if (auto it = parameters->find("overrides"); it != parameters->end() && it->is_object())
-      for (auto o = it->begin(); o != it->end(); ++o)
-        overrides[o.key()] = o->is_string() ? o->get<std::string>() : json_input::dump(*o);
-  auto procedure_text = read_text_file(session / "procedure.yaml");
-  if (!procedure_text) return fail(procedure_text.error().message());
-  auto loaded =
-      procedure::parse_procedure(*procedure_text, (session / "procedure.yaml").string(), overrides);
-  if (!loaded.ok()) return fail(procedure::to_string(loaded.diagnostics));
-
-  int node_id = 0x10;
-  procedure::RunOptions options;
-  {
-    const fs::path config_file = session / "config.yaml";
-    auto config = yamlcfg::load_file(config_file);
-    if (!config) return fail(config.error().message());
-    yamlcfg::Section top(*config, config_file.string(), "config");
-    if (top.has("ins") && top.child("ins").has("node_id")) {
-      auto ins = top.child("ins");
-      auto id = ins.within<int>(ins["node_id"], "node_id", 1, 127);
-      if (!id) return fail(id.error().message());
-      node_id = *id;
-    }
-    if (top.has("sensor")) {
-      YAML::Emitter e;
-      e << (*config)["sensor"];
-      auto spec = math::parse_sensor_spec(e.c_str(), config_file.string());
-      if (!spec) return fail(spec.error().message());
-      options.sensor = *spec;
-    }
-    if (top.has("limits") && top.child("limits").has("misalignment_limit_deg")) {
-      auto limits = top.child("limits");
-      auto limit = limits.within<double>(limits["misalignment_limit_deg"], "misalignment_limit_deg",
-                                         1e-6, 5);
-      if (!limit) return fail(limit.error().message());
-      options.misalignment_limit_deg = *limit;
-    }
-  }
+  auto inputs = procedure::load_session_inputs(session);
+  if (!inputs) return fail(inputs.error().message());
+  const int node_id = inputs->node_id;
+  const procedure::RunOptions& options = inputs->options;
 
   // The attitude stream, decoded as the driver decodes it.
   ins::SampleAssembler assembler(static_cast<std::uint8_t>(node_id));
@@ -190,7 +151,7 @@ int replay(const fs::path& session) {
     captures[c->name] = *c;
   }
 
-  auto again = procedure::recompute_results(loaded.procedure, captures, options);
+  auto again = procedure::recompute_results(inputs->procedure, captures, options);
   if (!again) return fail(again.error().message());
   for (const char* key : {"methods", "comparison_deg", "verify", "misalignment_deg", "final"})
     if (result.contains(key) || again->contains(key))

@@ -7,6 +7,8 @@ add_library(rig_procedure STATIC
   calculator_multi.cpp
   record.cpp
   upload.cpp
+  budget.cpp
+  session_inputs.cpp
 )
 add_library(rig::procedure ALIAS rig_procedure)
 target_include_directories(rig_procedure PUBLIC ${PROJECT_SOURCE_DIR})

@@ -1,0 +1,53 @@
+#include "rig/procedure/session_inputs.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include "rig/base/json_input.hpp"
+#include "rig/base/text_file.hpp"
+#include "rig/base/yaml_input.hpp"
+#include "rig/math/methods.hpp"
+
+namespace rig::procedure {
+
+Result<SessionInputs> load_session_inputs(const std::filesystem::path& session) {
+  Overrides overrides;
+  if (auto parameters = json_input::read_file(session / "parameters.json");
+      parameters && parameters->is_object())
+    if (auto it = parameters->find("overrides"); it != parameters->end() && it->is_object())
+      for (auto o = it->begin(); o != it->end(); ++o)
+        overrides[o.key()] = o->is_string() ? o->get<std::string>() : json_input::dump(*o);
+  auto procedure_text = read_text_file(session / "procedure.yaml");
+  if (!procedure_text) return procedure_text.error();
+  auto loaded = parse_procedure(*procedure_text, (session / "procedure.yaml").string(), overrides);
+  if (!loaded.ok()) return Error(Errc::invalid_argument, to_string(loaded.diagnostics));
+
+  SessionInputs in;
+  in.procedure = std::move(loaded.procedure);
+  const auto config_file = session / "config.yaml";
+  auto config = yamlcfg::load_file(config_file);
+  if (!config) return config.error();
+  yamlcfg::Section top(*config, config_file.string(), "config");
+  if (top.has("ins") && top.child("ins").has("node_id")) {
+    auto ins = top.child("ins");
+    auto id = ins.within<int>(ins["node_id"], "node_id", 1, 127);
+    if (!id) return id.error();
+    in.node_id = *id;
+  }
+  if (top.has("sensor")) {
+    YAML::Emitter e;
+    e << (*config)["sensor"];
+    auto spec = math::parse_sensor_spec(e.c_str(), config_file.string());
+    if (!spec) return spec.error();
+    in.options.sensor = *spec;
+  }
+  if (top.has("limits") && top.child("limits").has("misalignment_limit_deg")) {
+    auto limits = top.child("limits");
+    auto limit =
+        limits.within<double>(limits["misalignment_limit_deg"], "misalignment_limit_deg", 1e-6, 5);
+    if (!limit) return limit.error();
+    in.options.misalignment_limit_deg = *limit;
+  }
+  return in;
+}
+
+}  // namespace rig::procedure
