@@ -10,6 +10,7 @@
 #include "rig/cli/daemon_commands.hpp"
 #include "rig/cli/offline_commands.hpp"
 #include "rig/cli/replay_command.hpp"
+#include "rig/cli/report_command.hpp"
 
 int main(int argc, char** argv) {
   try {
@@ -19,6 +20,7 @@ int main(int argc, char** argv) {
     rig::cli::add_offline_commands(app, status);
     rig::cli::add_daemon_commands(app, status);
     rig::cli::add_replay_command(app, status);
+    rig::cli::add_report_command(app, status);
     try {
       app.parse(argc, argv);
     } catch (const CLI::Success& e) {

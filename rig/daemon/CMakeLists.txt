@@ -1,6 +1,31 @@
 # rigd: the daemon that runs the rig (config, devices, safety supervisor, captures, sessions,
 # procedure runs, the control API). rig_daemon is the library the tests link; rigd the binary.
+# Files compiled in (embedded_files.hpp): read at configure time, re-read when they change.
+set(RIG_EMBEDDED
+    D3_JS third_party/d3/d3.min.js
+    D3_LICENSE third_party/d3/LICENSE
+    PLOT_JS third_party/observablehq-plot/plot.umd.min.js
+    PLOT_LICENSE third_party/observablehq-plot/LICENSE
+    INS_DBC config/ins/ins-node16.dbc
+    INS_EDS config/ins/ins.eds)
+while(RIG_EMBEDDED)
+  list(POP_FRONT RIG_EMBEDDED name file)
+  file(READ ${PROJECT_SOURCE_DIR}/${file} content)
+  string(FIND "${content}" ")rigembed\"" clash)
+  if(NOT clash EQUAL -1)
+    message(FATAL_ERROR "${file} contains the raw-string delimiter )rigembed\"")
+  endif()
+  set(RIG_EMBED_${name} "${content}")
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/${file})
+endwhile()
+configure_file(embedded_files.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/embedded_files.cpp @ONLY)
+set_source_files_properties(${CMAKE_CURRENT_BINARY_DIR}/embedded_files.cpp PROPERTIES
+                            COMPILE_OPTIONS -Wno-overlength-strings)
+
 add_library(rig_daemon STATIC
+  ${CMAKE_CURRENT_BINARY_DIR}/embedded_files.cpp
+  embedded.cpp
+  certificate.cpp
   config.cpp
   session.cpp
   supervisor.cpp

@@ -1,0 +1,31 @@
+#pragma once
+// Files compiled into the binaries so that a session is complete without an installation tree:
+// the vendored plotting libraries the certificate inlines (third_party/, npm packages with their
+// licences) and the INS description files other tools read (config/ins/ins-node16.dbc,
+// config/ins/ins.eds), copied into every session as ins.dbc and ins.eds.
+//
+// Worked example:
+//
+//   session->write_file("ins.dbc", rig::daemon::ins_dbc(0x11));  // identifiers 0x191, 0x291, ...
+//   session->write_file("ins.eds", rig::daemon::embedded::ins_eds());
+//   html += "<script>" + std::string(rig::daemon::embedded::d3_js()) + "</script>";
+#include <string>
+#include <string_view>
+
+namespace rig::daemon {
+
+namespace embedded {
+std::string_view d3_js();           ///< third_party/d3/d3.min.js (d3 7.9.2, ISC)
+std::string_view d3_license();      ///< third_party/d3/LICENSE
+std::string_view plot_js();         ///< third_party/observablehq-plot/plot.umd.min.js (0.6.19)
+std::string_view plot_license();    ///< third_party/observablehq-plot/LICENSE
+std::string_view ins_dbc_node16();  ///< config/ins/ins-node16.dbc, the INS at node 0x10
+std::string_view ins_eds();         ///< config/ins/ins.eds
+}  // namespace embedded
+
+/// The DBC of the INS at CANopen node `node_id` (1..127): the shipped file with every frame
+/// identifier moved from node 0x10 to `node_id` (0x190 -> 0x180 + node_id, ...).
+///   ins_dbc(0x10) == embedded::ins_dbc_node16()
+std::string ins_dbc(int node_id);
+
+}  // namespace rig::daemon
