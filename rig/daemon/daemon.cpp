@@ -11,9 +11,12 @@
 #include "drivers/can/candump_log.hpp"
 #include "rig/api/server.hpp"
 #include "rig/base/version.hpp"
+#include "rig/daemon/certificate.hpp"
 #include "rig/daemon/devices.hpp"
+#include "rig/daemon/embedded_files.hpp"
 #include "rig/math/attitude.hpp"
 #include "rig/math/capture_stats.hpp"
+#include "rig/procedure/budget.hpp"
 
 namespace rig::daemon {
 
@@ -686,6 +689,8 @@ Result<json> Daemon::start_run(procedure::Procedure procedure, procedure::Overri
   for (auto r : {session->write_file("procedure.yaml", procedure.source_text),
                  session->write_file("config.yaml", config_.text),
                  session->write_file("version.txt", std::string(rig::version()) + "\n"),
+                 session->write_file("ins.dbc", ins_dbc(config_.ins.node_id)),
+                 session->write_file("ins.eds", embedded::ins_eds()),
                  session->write_json("parameters.json", {{"overrides", set},
                                                          {"values", procedure.parameter_values()},
                                                          {"procedure_file", procedure.file},
@@ -733,16 +738,28 @@ void Daemon::on_run_finished(procedure::RunRecord record) {
   if (run_->annotations.is_object())
     for (auto it = run_->annotations.begin(); it != run_->annotations.end(); ++it)
       result[it.key()] = it.value();
+  {
+    std::map<std::string, procedure::CaptureResult> captures;
+    for (const auto& c : record.captures)
+      captures[c.name] = c;
+    auto budget = procedure::uncertainty_budget(run_->procedure, captures, run_options());
+    result["uncertainty_budget"] = budget ? *budget : json(nullptr);
+  }
   auto w1 = session->write_json("result.json", result);
   auto w2 = session->write_file("report.md", procedure::to_report_markdown(record));
+  // The certificate reads the session's files (result.json above); the manifest comes last.
+  auto html = certificate_html(session->path(), {.manifest_written = false});
+  Result<void> w3 = html ? session->write_file("report.html", *html)
+                         : Result<void>(html.error().context("writing report.html"));
   std::string outcome(procedure::to_string(record.outcome));
   event("procedure_finished", run_->procedure.name + ": " + outcome +
                                   (record.reason.empty() ? "" : " (" + record.reason + ")"));
   set_recording(nullptr);
   auto finished = session->finish();
-  if (!w1 || !w2 || !finished) {
+  if (!w1 || !w2 || !w3 || !finished) {
     std::string why = !w1   ? w1.error().message()
                       : !w2 ? w2.error().message()
+                      : !w3 ? w3.error().message()
                             : finished.error().message();
     spdlog::error("session {} is incomplete: {}", session->path().string(), why);
     event("session_error", why);
