@@ -298,6 +298,11 @@ constexpr std::string_view kScript = R"js(
     });
     place(host, svg, {kind: "verify", axis, points: rows.length});
   }
+  // cert.html#only=method-plot-yaw shows that element alone (for a picture of one plot:
+  // chromium --headless --screenshot=plot.png 'file:///.../cert.html#only=capture-plots-0').
+  const only = location.hash.startsWith("#only=") &&
+               document.getElementById(decodeURIComponent(location.hash.slice(6)));
+  if (only) document.body.replaceChildren(only);
   document.body.dataset.plotted = "true";
 })();
 )js";
@@ -494,7 +499,8 @@ Result<std::string> certificate_html(const fs::path& session, CertificateOptions
   } else {
     h += "<tr><td colspan=\"6\">" + not_recorded() + "</td></tr>\n";
   }
-  h += "</table>\n<h3>Method comparison (value &plusmn; U, k = 2)</h3>\n<div class=\"plots\">";
+  h += "</table>\n<h3>Method comparison (value &plusmn; U, k = 2)</h3>\n<div class=\"plots\" "
+       "id=\"method-plots\">";
   for (const char* a : kAxes)
     h += fmt::format("<div id=\"method-plot-{}\"></div>", a);
   h += "</div>\n";
@@ -621,7 +627,7 @@ Result<std::string> certificate_html(const fs::path& session, CertificateOptions
        "is k&nbsp;&radic;2 times the per-reading uncertainty of the sensor spec (the "
        "calibration reading and the verification reading).</p>\n";
   h += "<h3>Residuals against the tolerance band (green; residual &plusmn; U)</h3>\n"
-       "<div class=\"plots\">";
+       "<div class=\"plots\" id=\"verify-plots\">";
   for (const char* a : kAxes)
     h += fmt::format("<div id=\"verify-plot-{}\"></div>", a);
   h += "</div>\n<h2>Records</h2>\n<table class=\"kv\">\n";
