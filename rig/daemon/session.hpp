@@ -4,10 +4,10 @@
 //
 //   <sessions>/20261213T004725Z-full-calibration-12345678/
 //     running            marker while the run is in progress (pid, start time)
-//     procedure.yaml     config.yaml     version.txt
+//     procedure.yaml     config.yaml     version.txt     ins.dbc     ins.eds
 //     can.log            modbus.log      events.jsonl          (append-only raw logs)
 //     captures/<name>.csv  captures/<name>.json
-//     result.json        report.md       MANIFEST.sha256       (written last)
+//     result.json        report.md       report.html     MANIFEST.sha256 (written last)
 //
 // Files other than the raw logs are written atomically: a temporary file in the same directory,
 // fsync, rename, fsync of the directory. A reader therefore sees the old file or the new one,
