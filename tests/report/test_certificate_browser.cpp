@@ -4,7 +4,8 @@
 //   it with no console error, every plot holds the points of its capture, the PDF has a page
 //   per sheet (check_certificate.py);
 // - the session's can.log decoded with its ins.dbc by canmatrix gives the attitude of the
-//   capture CSVs (decode_can_log.py).
+//   capture CSVs (decode_can_log.py), and its ins.eds read as an INI file has the objects of
+//   ICD B with their types (check_eds.py).
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -90,6 +91,9 @@ TEST(CertificateInChromium, ASessionsCertificateAndCanLogReadByOutsideTools) {
             0);
   EXPECT_EQ(run("/usr/bin/python3 " RIG_REPORT_TESTS "/decode_can_log.py " + session.string() +
                 " 2>/dev/null"),
+            0);
+  EXPECT_EQ(run("/usr/bin/python3 " RIG_REPORT_TESTS "/check_eds.py " +
+                (session / "ins.eds").string()),
             0);
   // A session that is not one: one line, exit 2.
   EXPECT_EQ(run(std::string(RIGCTL_BIN) + " report " + rig.dir().string() + " --html " +
