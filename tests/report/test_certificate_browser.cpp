@@ -92,9 +92,9 @@ TEST(CertificateInChromium, ASessionsCertificateAndCanLogReadByOutsideTools) {
   EXPECT_EQ(run("/usr/bin/python3 " RIG_REPORT_TESTS "/decode_can_log.py " + session.string() +
                 " 2>/dev/null"),
             0);
-  EXPECT_EQ(run("/usr/bin/python3 " RIG_REPORT_TESTS "/check_eds.py " +
-                (session / "ins.eds").string()),
-            0);
+  EXPECT_EQ(
+      run("/usr/bin/python3 " RIG_REPORT_TESTS "/check_eds.py " + (session / "ins.eds").string()),
+      0);
   // A session that is not one: one line, exit 2.
   EXPECT_EQ(run(std::string(RIGCTL_BIN) + " report " + rig.dir().string() + " --html " +
                 html.string() + " 2>/dev/null"),
