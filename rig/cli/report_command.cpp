@@ -122,7 +122,8 @@ int report(const fs::path& session, const std::string& html_out, const std::stri
     if (auto w = daemon::write_file_atomic(page, *html); !w) return fail(w.error().message());
     if (auto p = print_pdf(page, fs::absolute(pdf_out), work); !p) return fail(p.error().message());
   }
-  std::cout << "certificate CAL-" << session.filename().string() << ": "
+  std::cout << "certificate CAL-"
+            << (session / "").lexically_normal().parent_path().filename().string() << ": "
             << (html_out.empty() ? "" : html_out)
             << (html_out.empty() || pdf_out.empty() ? "" : ", ") << (pdf_out.empty() ? "" : pdf_out)
             << '\n';

@@ -350,9 +350,10 @@ Result<std::string> certificate_html(const fs::path& session, CertificateOptions
   const json& result = *result_doc;
   YAML::Node config;
   if (auto c = yamlcfg::load_file(session / "config.yaml")) config = *c;
-  const std::string session_id = at(result, {"session"}) && at(result, {"session"})->is_string()
-                                     ? at(result, {"session"})->get<std::string>()
-                                     : session.filename().string();
+  const std::string session_id =
+      at(result, {"session"}) && at(result, {"session"})->is_string()
+          ? at(result, {"session"})->get<std::string>()
+          : (session / "").lexically_normal().parent_path().filename().string();
 
   // The budget: recorded by rigd in result.json, else recomputed as rig/math does.
   json budget;
