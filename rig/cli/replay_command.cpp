@@ -1,5 +1,6 @@
 #include "rig/cli/replay_command.hpp"
 
+#include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
@@ -72,6 +73,21 @@ int replay(const fs::path& session) {
   };
   // A session directory is outside input: every file is read through the guarded entries.
   auto result_doc = json_input::read_file(session / "result.json");
+  if (!result_doc && result_doc.error() == Errc::not_found) {
+    // A run that never finished (rigd stopped during it) has no result to compare against.
+    auto note = json_input::read_file(session / "interrupted");
+    std::string why;
+    if (note && note->is_object())
+      why = json_input::Fields(*note, "interrupted").string_or("reason", "").value_or("");
+    return fail(fmt::format(
+        "session {} did not finish{}, so it has no result.json to recompute and compare; its "
+        "raw CAN log is {} (rigctl sessions show {} says what it left)",
+        session.filename().string(),
+        note ? " (interrupted: " +
+                   (why.empty() ? std::string("rigd stopped during the run") : why) + ")"
+             : "",
+        (session / "can.log").string(), session.filename().string()));
+  }
   if (!result_doc) return fail(result_doc.error().message());
   if (!result_doc->is_object())
     return fail((session / "result.json").string() + " is not an object");
@@ -192,6 +208,14 @@ int replay(const fs::path& session) {
 
   auto again = procedure::recompute_results(loaded.procedure, captures, options);
   if (!again) return fail(again.error().message());
+  const std::string outcome =
+      json_input::Fields(result, "result.json").string_or("outcome", "").value_or("");
+  if (const auto& before = (*again)["stopped_before_capture"]; before.is_string())
+    std::cout << fmt::format(
+        "replay: the run ended ({}) before capture '{}'; recomputing what it "
+        "reached\n",
+        outcome.empty() ? "early" : outcome, before.get<std::string>());
+  again->erase("stopped_before_capture");
   for (const char* key : {"methods", "comparison_deg", "verify", "misalignment_deg", "final"})
     if (result.contains(key) || again->contains(key))
       diff(result.contains(key) ? result[key] : json(),
@@ -217,6 +241,9 @@ void add_replay_command(CLI::App& app, CommandStatus& status) {
       "replay", "Recompute a session's calibration from its can.log and compare with its result");
   auto session = std::make_shared<std::string>();
   cmd->add_option("SESSION", *session, "session directory")->required();
+  cmd->footer(
+      "Exit status: 0 identical, 1 differences, 2 the session cannot be replayed.\n"
+      "Example:\n  rigctl replay /var/lib/rig/sessions/20261213T004725Z-full-calibration-12345678");
   cmd->callback([session, &status] { status.exit_code = replay(*session); });
 }
 

@@ -144,6 +144,23 @@ void Calculator::finish() {
     const auto& m = r->result.misalignment_deg;
     record_.misalignment_deg = Eigen::Vector3d(*m.roll, *m.pitch, *m.yaw);
     record_.final_source = name;
+    return;
+  }
+  // No result observes all three axes (a level reversal alone): the named or the last result
+  // that observes any is still the run's answer for the axes it observes.
+  if (!r)
+    for (auto it = record_.results.rbegin(); it != record_.results.rend(); ++it) {
+      const auto& m = it->result.misalignment_deg;
+      if (m.roll || m.pitch || m.yaw) {
+        r = &*it;
+        break;
+      }
+    }
+  if (r) {
+    const auto& m = r->result.misalignment_deg;
+    if (!(m.roll || m.pitch || m.yaw)) return;
+    record_.partial_misalignment_deg = m;
+    record_.final_source = r->name;
   }
 }
 

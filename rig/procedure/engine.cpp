@@ -45,6 +45,12 @@ Measurement Measurement::at_most(std::string name, double value, double high, st
   return m;
 }
 
+Measurement Measurement::count_at_least(std::string name, std::size_t value, std::size_t low) {
+  Measurement m{std::move(name), value, "", double(low), std::nullopt, nullptr, true};
+  m.pass = value >= low;
+  return m;
+}
+
 Measurement Measurement::within(std::string name, double value, double low, double high,
                                 std::string unit) {
   Measurement m{std::move(name), value, std::move(unit), low, high, nullptr, true};
@@ -266,8 +272,7 @@ class Runner {
     CaptureResult capture = std::move(*r);
     if (capture.name.empty()) capture.name = s.options.name;
     const double total = double(capture.samples + capture.lost);
-    rec.measurements.push_back(Measurement::within("samples", double(capture.samples), 1,
-                                                   std::numeric_limits<double>::infinity(), ""));
+    rec.measurements.push_back(Measurement::count_at_least("samples", capture.samples, 1));
     rec.measurements.push_back(Measurement::at_most(
         "lost_fraction", total > 0 ? capture.lost / total : 1.0, s.options.max_lost_fraction, ""));
     rec.measurements.push_back(
@@ -341,13 +346,18 @@ Result<nlohmann::json> recompute_results(const Procedure& procedure,
   RunRecord record;
   record.procedure = procedure.name;
   Calculator calc(options, record);
+  // A run that ended early (aborted, failed) took the captures up to where it stopped: the
+  // results are recomputed as far as it got, as the run computed them.
+  std::string stopped_before;
   for (auto phase : {Phase::setup, Phase::main, Phase::teardown}) {
+    if (!stopped_before.empty()) break;
     for (const auto& step : procedure.steps(phase)) {
       if (const auto* c = std::get_if<CaptureStep>(&step.action)) {
         const auto found = captures.find(c->options.name);
-        if (found == captures.end())
-          return Error(Errc::not_found, "capture '" + c->options.name +
-                                            "' of the procedure is not among the captures given");
+        if (found == captures.end()) {
+          stopped_before = c->options.name;
+          break;
+        }
         record.captures.push_back(found->second);
         record.captures.back().name = c->options.name;
         continue;
@@ -368,6 +378,8 @@ Result<nlohmann::json> recompute_results(const Procedure& procedure,
   nlohmann::json out;
   for (const char* key : {"methods", "comparison_deg", "verify", "misalignment_deg", "final"})
     out[key] = full[key];
+  out["stopped_before_capture"] =
+      stopped_before.empty() ? nlohmann::json(nullptr) : nlohmann::json(stopped_before);
   return out;
 }
 

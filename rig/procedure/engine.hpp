@@ -72,6 +72,8 @@ struct Measurement {
 
   /// value <= high:   Measurement::at_most("spread_deg", 0.003, 0.05, "deg")
   static Measurement at_most(std::string name, double value, double high, std::string unit);
+  /// a count of at least `low`:   Measurement::count_at_least("samples", 400, 1)
+  static Measurement count_at_least(std::string name, std::size_t value, std::size_t low);
   /// low <= value <= high
   static Measurement within(std::string name, double value, double low, double high,
                             std::string unit);
@@ -145,8 +147,10 @@ struct RunRecord {
   std::vector<ComparisonRecord> comparison;
   std::vector<UploadRecord> uploads;
   std::vector<VerifyRecord> verifies;
-  std::optional<Eigen::Vector3d> misalignment_deg;  ///< the final canonical value
-  std::string final_source;                         ///< the result it came from
+  std::optional<Eigen::Vector3d> misalignment_deg;  ///< the final canonical value, all 3 axes
+  /// When no result has all three axes: the final result's observable axes (m2: roll, pitch).
+  std::optional<math::AxisValues> partial_misalignment_deg;
+  std::string final_source;  ///< the result the final value came from
   bool stop_table_called = false;
 
   const CaptureResult* capture(const std::string& name) const;
@@ -185,7 +189,8 @@ Result<CaptureResult> capture_from_json(const nlohmann::json& j);
 /// Redoes compute, estimate, comparison, verify and the final misalignment from captures alone
 /// (no hardware): what `rigctl replay SESSION` compares against the recorded result.json. The
 /// keys are those of result.json: `methods`, `comparison_deg`, `verify`, `misalignment_deg`,
-/// `final`. A capture the procedure names but `captures` lacks is an error (Errc::not_found).
+/// `final`, and `stopped_before_capture`: the first capture the procedure names that `captures`
+/// lacks (a run aborted or failed before it), where the recomputation stops, or null.
 ///   auto again = recompute_results(procedure, captures_from_can_log, options);
 ///   if (again && (*again)["methods"] != recorded["methods"]) print_differences(...);
 Result<nlohmann::json> recompute_results(const Procedure& procedure,

@@ -1,3 +1,5 @@
+#include <fmt/format.h>
+
 #include <cmath>
 #include <ctime>
 #include <iomanip>
@@ -74,8 +76,9 @@ json upload_json(const UploadRecord& u) {
           {"written", set_json(u.written)},
           {"read_back", set_json(u.read_back)},
           {"active", set_json(u.active)},
-          {"crc", u.stored_crc ? json(*u.stored_crc) : json(nullptr)},
-          {"expected_crc", u.expected_crc},
+          // CRCs as the INS documents them, "0x%08x", like every other place that shows one.
+          {"crc", u.stored_crc ? json(fmt::format("0x{:08x}", *u.stored_crc)) : json(nullptr)},
+          {"expected_crc", fmt::format("0x{:08x}", u.expected_crc)},
           {"previous",
            {{"pending", set_json(u.previous_pending)}, {"active", set_json(u.previous_active)}}},
           {"stored", u.stored},
@@ -114,7 +117,10 @@ std::string fixed(const std::optional<double>& v, int digits = 4) {
   return v ? fixed(*v, digits) : "—";
 }
 std::string value_text(const json& v) {
-  if (v.is_number_float()) return fixed(v.get<double>(), 6);
+  if (v.is_number_float()) {
+    const double x = v.get<double>();
+    return fixed(std::abs(x) < 5e-7 ? 0.0 : x, 6);  // no "-0.000000"
+  }
   if (v.is_string()) return v.get<std::string>();
   return v.dump();
 }
@@ -235,7 +241,11 @@ json to_result_json(const RunRecord& r) {
                 {"serial", r.ins->serial}};
   else
     j["ins"] = nullptr;
-  j["misalignment_deg"] = r.misalignment_deg ? vec_json(*r.misalignment_deg) : json(nullptr);
+  // All three axes, or (no result observed all three) the final result's observable ones.
+  j["misalignment_deg"] = r.misalignment_deg           ? vec_json(*r.misalignment_deg)
+                          : r.partial_misalignment_deg ? axes_json(*r.partial_misalignment_deg)
+                                                       : json(nullptr);
+  j["misalignment_complete"] = r.misalignment_deg.has_value();
   j["final"] = r.final_source.empty() ? json(nullptr) : json(r.final_source);
 
   json methods = json::object();
@@ -311,7 +321,16 @@ std::string to_report_markdown(const RunRecord& r) {
     md << "| Misalignment (canonical, from " << r.final_source << ") | roll "
        << fixed((*r.misalignment_deg)[0]) << ", pitch " << fixed((*r.misalignment_deg)[1])
        << ", yaw " << fixed((*r.misalignment_deg)[2]) << " deg |\n";
-  else
+  else if (r.partial_misalignment_deg) {
+    const auto& m = *r.partial_misalignment_deg;
+    std::string missing;
+    for (auto [name, v] :
+         {std::pair{"roll", m.roll}, std::pair{"pitch", m.pitch}, std::pair{"yaw", m.yaw}})
+      if (!v) missing += std::string(missing.empty() ? "" : ", ") + name;
+    md << "| Misalignment (canonical, from " << r.final_source << "; " << missing
+       << " not observable by it) | roll " << fixed(m.roll) << ", pitch " << fixed(m.pitch)
+       << ", yaw " << fixed(m.yaw) << " deg |\n";
+  } else
     md << "| Misalignment | not determined |\n";
   if (!r.parameters.empty()) md << "| Parameters | `" << cell(r.parameters.dump()) << "` |\n";
   md << "\nThe misalignment is m = Euler321(C_box^b), the rotation taking the sensor frame onto "
@@ -366,7 +385,13 @@ std::string to_report_markdown(const RunRecord& r) {
 
   md << "\n## Upload\n\n";
   if (r.uploads.empty()) md << "Nothing was uploaded.\n";
+  std::size_t upload_number = 0;
   for (const auto& u : r.uploads) {
+    // Each upload under its own heading: a setup's neutral set is not the calibration's.
+    std::string what = u.from == "(disable)" ? "compensation disabled (neutral set)"
+                       : u.from == "(set)"   ? "a given set"
+                                             : "from " + u.from;
+    md << "### Upload " << ++upload_number << " of " << r.uploads.size() << ": " << what << "\n\n";
     auto set = [](const std::optional<ins::ParameterSet>& s) -> std::string {
       if (!s) return "—";
       return "roll " + fixed(s->roll_deg, 6) + ", pitch " + fixed(s->pitch_deg, 6) + ", yaw " +
@@ -402,6 +427,8 @@ std::string to_report_markdown(const RunRecord& r) {
         ms += " in [" + fixed(*m.low, 4) + ", " + fixed(*m.high, 4) + "]";
       else if (m.high)
         ms += " <= " + fixed(*m.high, 4);
+      else if (m.low && m.value.is_number_integer())
+        ms += " >= " + std::to_string(static_cast<long long>(*m.low));
       else if (m.low)
         ms += " >= " + fixed(*m.low, 4);
       ms += m.pass ? " ok" : " FAIL";
