@@ -89,6 +89,9 @@ struct MethodSpec {
   /// Groups of params of which exactly one must be given: {{"pose", "axes"}} for table.move.
   std::vector<std::vector<std::string>> exactly_one_of{};
   Handler handler{};
+  /// Checked after the params and before motion ownership is claimed: a refusal that matters
+  /// more than who owns motion (rigd's: 1007 while a procedure runs). Empty: none.
+  std::function<Result<void>()> gate{};
 };
 
 /// Checks `params` (the request's, always an object) against `spec`; -32602 naming the first

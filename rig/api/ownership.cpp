@@ -55,8 +55,10 @@ json Ownership::to_json() const {
 
 std::string Ownership::busy_message() const {
   if (!owner_) return {};
-  return fmt::format("busy, owned by {} since {}; it must release or disconnect",
-                     owner_->client.describe(), clock_time(owner_->since));
+  return fmt::format(
+      "busy, owned by {} since {}; it must release or disconnect (a rigctl command "
+      "releases when it ends; a script calls release)",
+      owner_->client.describe(), clock_time(owner_->since));
 }
 
 }  // namespace rig::api

@@ -544,6 +544,8 @@ void Server::Impl::dispatch(const std::shared_ptr<Session>& session, const json&
   state->deliver = std::move(deliver);
   Reply reply(state);
   if (auto checked = check_params(spec, params); !checked) return reply.fail(checked.error());
+  if (spec.gate)
+    if (auto open = spec.gate(); !open) return reply.fail(open.error());
   if (spec.access == Access::motion)
     if (auto claimed = server->ownership().claim(session->info()); !claimed)
       return reply.fail(claimed.error());
@@ -698,10 +700,11 @@ Result<void> Server::start() {
            buf.size() < (1u << 20))
       buf.resize(buf.size() * 2);
     if (!found)
-      return Error(Errc::invalid_argument,
-                   fmt::format("socket group '{}' does not exist; create it (groupadd {}) or "
-                               "change api.socket_group",
-                               options_.socket_group, options_.socket_group));
+      return Error(
+          Errc::invalid_argument,
+          fmt::format("socket group '{}' does not exist; create it (groupadd {}) or "
+                      "change api.group in the configuration (docs/daemon.md, Lab bring-up)",
+                      options_.socket_group, options_.socket_group));
     group = gr.gr_gid;
   }
 

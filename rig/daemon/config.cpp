@@ -204,6 +204,7 @@ Result<void> load_api(const Section& root, const std::filesystem::path& file, Ap
       auto name = s->as<std::string>(item, key);
       if (!name) return name.error();
       out->push_back(*name);
+      a.positions.emplace(*name, yamlcfg::position(item, file.string()));
     }
   }
   return ok();

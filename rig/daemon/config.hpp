@@ -40,6 +40,7 @@
 #include <array>
 #include <chrono>
 #include <filesystem>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -106,6 +107,13 @@ struct ApiConfig {
   std::string group;  ///< empty: the daemon's group
   std::vector<std::string> allowed_users;
   std::vector<std::string> allowed_groups;
+  /// "file:line" of each name in allowed_users and allowed_groups, for messages at start.
+  std::map<std::string, std::string> positions;
+  /// Where `name` was written ("config/rig-lab.yaml:51"), or "the configuration".
+  std::string where(const std::string& name) const {
+    auto it = positions.find(name);
+    return it == positions.end() ? std::string("the configuration") : it->second;
+  }
 };
 
 struct RigConfig {

@@ -32,6 +32,20 @@ Result<gid_t> lookup_gid(const std::string& name) {
   return Error(Errc::not_found, "no group named '" + name + "'");
 }
 
+/// What to check when the CAN bus cannot be opened or goes down.
+std::string can_check_for(const CanConfig& c) {
+  if (c.transport == CanConfig::Transport::socketcan)
+    return fmt::format(
+        "that {0} exists and is up (sudo ip link set {0} up type can bitrate "
+        "BITRATE, the INS's bitrate, e.g. 500000), the wiring and its "
+        "termination, and can.interface in the configuration",
+        c.interface);
+  return fmt::format(
+      "that socketcand serves bus {} at {}:{} (can.host, can.port, can.bus in the "
+      "configuration)",
+      c.bus, c.host, c.port);
+}
+
 std::chrono::milliseconds to_ms(Seconds s) {
   return std::chrono::milliseconds(static_cast<long long>(s.count() * 1000.0));
 }
@@ -67,10 +81,15 @@ procedure::RunOptions Daemon::run_options() const {
   return o;
 }
 
-void Daemon::event(const std::string& kind, const std::string& message) {
+void Daemon::event(const std::string& kind, const std::string& message, Severity severity) {
   json e = {
       {"time", iso_time(std::chrono::system_clock::now())}, {"kind", kind}, {"message", message}};
-  spdlog::info("{}: {}", kind, message);
+  if (severity == Severity::error)
+    spdlog::error("{}: {}", kind, message);
+  else if (severity == Severity::warn)
+    spdlog::warn("{}: {}", kind, message);
+  else
+    spdlog::info("{}: {}", kind, message);
   if (server_) server_->publish("events", e);
   std::shared_ptr<Session> s;
   {
@@ -89,6 +108,37 @@ void Daemon::progress(const procedure::Progress& p) {
                                   {"step", p.step},
                                   {"fraction", p.fraction},
                                   {"message", p.message}});
+}
+
+void Daemon::device_failed(Unreachable& d, const std::string& kind, const std::string& error,
+                           const std::string& check) {
+  const bool first = !d.since;
+  if (first) d.since = std::chrono::system_clock::now();
+  const bool changed = d.error != error;
+  d.error = error;
+  // The first failure is worth a warning that says what to check; retries only at debug.
+  if (first)
+    event(kind,
+          fmt::format("{} unreachable: {}; check {} (rigd keeps retrying)", kind, error, check),
+          Severity::warn);
+  else if (changed)
+    spdlog::debug("{} still unreachable: {}", kind, error);
+}
+
+void Daemon::device_ok(Unreachable& d, const std::string& kind, const std::string& message) {
+  if (d.since)
+    event(kind, fmt::format("{} (unreachable since {})", message, iso_time(*d.since)));
+  else
+    event(kind, message);
+  d = Unreachable{};
+}
+
+json Daemon::unreachable_json(const Unreachable& d) const {
+  if (!d.since) return nullptr;
+  return {
+      {"since", iso_time(*d.since)},
+      {"for_s", std::chrono::duration<double>(std::chrono::system_clock::now() - *d.since).count()},
+      {"error", d.error}};
 }
 
 void Daemon::set_recording(std::shared_ptr<Session> session) {
@@ -149,12 +199,23 @@ Result<void> Daemon::start() {
       // here too, so that nothing more is written to the session after the run has finished.
       if (capture_) capture_->safety_stop(e.message);
     }
+    if (e.kind == SupervisorEvent::Kind::link_lost) {
+      device_failed(table_down_, "table", e.message,
+                    "the table controller's power, its network or serial cable, and "
+                    "table.endpoint in the configuration");
+      return;
+    }
+    if (e.kind == SupervisorEvent::Kind::link_restored ||
+        e.kind == SupervisorEvent::Kind::connected) {
+      device_ok(table_down_, "table", e.message);
+      return;
+    }
     const char* kind = "supervisor";
+    Severity severity = Severity::info;
     if (e.kind == SupervisorEvent::Kind::stop) kind = "supervisor_stop";
-    if (e.kind == SupervisorEvent::Kind::fault) kind = "table_fault";
-    if (e.kind == SupervisorEvent::Kind::link_lost) kind = "table_link_lost";
+    if (e.kind == SupervisorEvent::Kind::fault) kind = "table_fault", severity = Severity::error;
     if (e.kind == SupervisorEvent::Kind::refused) kind = "supervisor_refused";
-    event(kind, e.message);
+    event(kind, e.message, severity);
   });
 
   relay_ = make_relay(config_.relay, sink);
@@ -167,8 +228,10 @@ Result<void> Daemon::start() {
   bus_->add_listener(
       [this](const can::Frame& f, can::TimePoint t, can::Direction d) { record_can(f, t, d); });
   bus_->add_event_listener([this](const can::BusEvent& e) {
-    if (e.kind == can::BusEvent::Kind::link_down || e.kind == can::BusEvent::Kind::link_up)
-      event("can", e.message);
+    if (e.kind == can::BusEvent::Kind::link_down)
+      device_failed(can_down_, "CAN bus", e.message, can_check_for(config_.can));
+    else if (e.kind == can::BusEvent::Kind::link_up)
+      device_ok(can_down_, "CAN bus", e.message);
   });
   ins_->add_sample_listener([this](const ins::AttitudeSample& s) { on_sample(s); });
   ins_->add_event_listener([this](const ins::InsEvent& e) { on_ins_event(e); });
@@ -179,12 +242,23 @@ Result<void> Daemon::start() {
   ao.socket_group = config_.api.group;
   for (const auto& user : config_.api.allowed_users) {
     auto uid = lookup_uid(user);
-    if (!uid) return uid.error().context("api.allowed_users");
+    if (!uid)
+      return Error(Errc::not_found,
+                   fmt::format("{}: api.allowed_users: no user named '{}' on this machine; "
+                               "create the account or remove it from the list",
+                               config_.api.where(user), user));
     ao.allowed_uids.push_back(*uid);
   }
   for (const auto& group : config_.api.allowed_groups) {
     auto gid = lookup_gid(group);
-    if (!gid) return gid.error().context("api.allowed_groups");
+    if (!gid)
+      return Error(
+          Errc::not_found,
+          fmt::format("{}: api.allowed_groups: no group named '{}' on this machine; "
+                      "create it and add the operators (sudo groupadd {}; sudo usermod -aG {} "
+                      "USER; see docs/daemon.md, Lab bring-up) or remove it from the "
+                      "list",
+                      config_.api.where(group), group, group, group));
     ao.allowed_gids.push_back(*gid);
   }
   server_ = std::make_unique<api::Server>(io_.get_executor(), ao);
@@ -193,10 +267,10 @@ Result<void> Daemon::start() {
 
   bus_->open([this](Result<void> r) {
     if (!r) {
-      event("can", "CAN bus not open yet: " + r.error().message());
+      device_failed(can_down_, "CAN bus", r.error().message(), can_check_for(config_.can));
       return;
     }
-    event("can", "CAN bus " + bus_->name() + " open");
+    device_ok(can_down_, "CAN bus", "CAN bus " + bus_->name() + " open");
   });
   ins_->start();
   connect_table();
@@ -208,7 +282,9 @@ void Daemon::connect_table() {
   if (shutting_down_) return;
   supervisor_->start([this](Result<void> r) {
     if (r || shutting_down_) return;
-    event("table", r.error().message() + "; retrying in 2 s");
+    device_failed(table_down_, "table", r.error().message(),
+                  "that the table controller is on, its network or serial cable, and "
+                  "table.endpoint in the configuration");
     retry_timer_.expires_after(std::chrono::seconds(2));
     retry_timer_.async_wait([this](const boost::system::error_code& ec) {
       if (!ec) connect_table();
@@ -227,12 +303,14 @@ void Daemon::connect_relay() {
       [this](Result<power::PowerStatus> r) {
         if (shutting_down_) return;
         if (r) {
-          if (!relay_connected_) event("relay", "INS power relay connected");
+          if (!relay_connected_) device_ok(relay_down_, "relay", "INS power relay connected");
           relay_connected_ = true;
           relay_state_ = DeviceState::active;
           power_status_ = *r;
         } else {
-          if (relay_connected_) event("relay", "INS power relay lost: " + r.error().message());
+          device_failed(relay_down_, "relay", r.error().message(),
+                        "that the power relay is on, its cable, and relay.endpoint in the "
+                        "configuration");
           relay_connected_ = false;
           relay_state_ = DeviceState::inactive;
         }
@@ -261,7 +339,15 @@ void Daemon::on_sample(const ins::AttitudeSample& s) {
 
 void Daemon::on_ins_event(const ins::InsEvent& e) {
   if (e.kind == ins::InsEvent::Kind::boot_up) ++boot_ups_;
-  if (e.kind != ins::InsEvent::Kind::sample_dropped) event("ins", e.message);
+  const bool known_off = power_status_ && relay_connected_ && !power_status_->on;
+  if (e.kind == ins::InsEvent::Kind::heartbeat_lost && power_off_intended_)
+    event("ins", "the INS fell silent after rigd switched its power off (expected)");
+  else if (e.kind == ins::InsEvent::Kind::heartbeat_lost && known_off)
+    event("ins", "no heartbeat from the INS: its power is off (expected; rigctl power on)");
+  else if (e.kind == ins::InsEvent::Kind::heartbeat_lost)
+    event("ins", e.message, Severity::warn);
+  else if (e.kind != ins::InsEvent::Kind::sample_dropped)
+    event("ins", e.message);
   if (auto c = capture_) c->ins_event(e);
 }
 
@@ -281,6 +367,13 @@ void Daemon::set_ins_power(bool on, Done<void> done) {
         power_status_ = *r;
         relay_connected_ = true;
         relay_state_ = DeviceState::active;
+        power_off_intended_ = !on;
+        if (on) {
+          powered_on_at_ = std::chrono::steady_clock::now();
+          boot_ups_at_power_on_ = boot_ups_;
+        } else {
+          powered_on_at_.reset();
+        }
         event("power", on ? "INS power on" : "INS power off");
         done(ok());
       });
@@ -339,6 +432,94 @@ void Daemon::wait_ins(procedure::InsCondition condition, Seconds timeout, Done<v
     }
     w->timer.expires_after(std::chrono::milliseconds(50));
     w->timer.async_wait([self = weak.lock()](const boost::system::error_code& ec) {
+      if (!ec && self) (*self)();
+    });
+  };
+  (*check)();
+}
+
+Daemon::InsState Daemon::ins_state() const {
+  const auto node = ins_ ? ins_->node_state() : ins::NodeState::unknown;
+  const std::string bus = bus_ ? bus_->name() : std::string("the CAN bus");
+  if (power_status_ && relay_connected_ && !power_status_->on)
+    return {"off",
+            "the INS is powered off: switch it on (rigctl power on), then start it "
+            "(rigctl ins start --until aligned)"};
+  if (bus_ && !bus_->is_open())
+    return {"silent", fmt::format("the CAN bus {} is not open ({}): check {}", bus,
+                                  can_down_.error.empty() ? "not yet" : can_down_.error,
+                                  can_check_for(config_.can))};
+  switch (node) {
+    case ins::NodeState::booting:
+      return {"booting",
+              "the INS is booting: wait for its boot-up, then start it (rigctl ins "
+              "start --until aligned)"};
+    case ins::NodeState::pre_operational:
+      return {"pre-operational",
+              "the INS is pre-operational, so it sends no attitude: start it "
+              "(rigctl ins start --until aligned)"};
+    case ins::NodeState::stopped:
+      return {"stopped", "the INS is stopped (NMT): start it (rigctl ins start --until aligned)"};
+    case ins::NodeState::unknown:
+    case ins::NodeState::lost:
+      if (powered_on_at_ && boot_ups_ == boot_ups_at_power_on_ &&
+          std::chrono::steady_clock::now() - *powered_on_at_ < std::chrono::seconds(30))
+        return {"booting",
+                "the INS was just switched on and has not announced its boot-up yet: "
+                "wait a moment, then start it (rigctl ins start --until aligned)"};
+      return {"silent",
+              fmt::format("the INS is silent: no heartbeat on {}{}; check its power (rigctl "
+                          "status), its node id (ins.node_id) and the CAN link",
+                          bus, relay_connected_ ? "" : " and the power relay is not reachable")};
+    case ins::NodeState::operational:
+      break;
+  }
+  auto sample = ins_->latest_sample();
+  const auto age = sample ? std::chrono::system_clock::now() - sample->time
+                          : std::chrono::system_clock::duration::max();
+  if (!sample || age > std::chrono::seconds(1))
+    return {"not streaming",
+            sample ? fmt::format("the INS is operational but its last attitude sample is "
+                                 "{:.1f} s old: check the CAN link and the bus load",
+                                 std::chrono::duration<double>(age).count())
+                   : std::string("the INS is operational but has sent no attitude yet: check "
+                                 "its PDO configuration and the CAN link")};
+  if (!sample->aligned())
+    return {"not aligned",
+            fmt::format("the INS is not aligned yet (status 0x{:02x}): wait for its alignment "
+                        "(rigctl ins start --until aligned waits for it)",
+                        static_cast<int>(sample->status))};
+  return {"ready", "", true};
+}
+
+void Daemon::start_ins(bool aligned, Seconds timeout, Done<void> done) {
+  if (power_status_ && relay_connected_ && !power_status_->on) {
+    done(Error(Errc::failed, "the INS is powered off: switch it on first (rigctl power on)"));
+    return;
+  }
+  event("ins", aligned ? "starting the INS (NMT start), waiting until it is aligned"
+                       : "starting the INS (NMT start)");
+  if (ins_->node_state() != ins::NodeState::operational) ins_->nmt(ins::NmtCommand::start);
+  wait_ins(aligned ? procedure::InsCondition::aligned : procedure::InsCondition::operational,
+           timeout, std::move(done));
+}
+
+void Daemon::stop_ins(Done<void> done) {
+  event("ins", "stopping the INS's attitude stream (NMT enter pre-operational)");
+  ins_->nmt(ins::NmtCommand::pre_operational);
+  // Answered once its heartbeat says pre-operational, so that a status after it is true.
+  auto timer = std::make_shared<boost::asio::steady_timer>(io_);
+  auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  auto check = std::make_shared<std::function<void()>>();
+  *check = [this, timer, deadline, done = std::move(done), weak = std::weak_ptr(check)]() {
+    const auto state = ins_->node_state();
+    if (state == ins::NodeState::pre_operational) return done(ok());
+    if (std::chrono::steady_clock::now() > deadline)
+      return done(
+          Error(Errc::timeout, "the INS did not report pre-operational within 5 s (node state " +
+                                   ins::describe(state) + "); check its power and the CAN link"));
+    timer->expires_after(std::chrono::milliseconds(20));
+    timer->async_wait([self = weak.lock()](const boost::system::error_code& ec) {
       if (!ec && self) (*self)();
     });
   };
@@ -604,7 +785,9 @@ void Daemon::power_cycle(Seconds off, Seconds boot_timeout, Done<void> done) {
 json Daemon::status_json() const {
   json table = {{"connected", supervisor_ && supervisor_->connected()},
                 {"state", supervisor_ ? to_string(supervisor_->state()) : "configured"}};
-  if (supervisor_ && supervisor_->status()) {
+  table["unreachable"] = unreachable_json(table_down_);
+  // Without a link the last status read is not the table's state: nothing is guessed.
+  if (supervisor_ && supervisor_->connected() && supervisor_->status()) {
     const auto& s = *supervisor_->status();
     json axes = json::array();
     for (const auto& a : s.axes)
@@ -622,24 +805,36 @@ json Daemon::status_json() const {
   }
   json ins = {{"node_state", ins_ ? ins::describe(ins_->node_state()) : "unknown"}};
   if (ins_) {
+    const auto state = ins_state();
+    ins["state"] = state.word;
+    ins["ready"] = state.ready;
+    ins["hint"] = state.ready ? json(nullptr) : json(state.detail);
     auto s = ins_->latest_sample();
-    ins["aligned"] = s && s->aligned();
-    ins["compensated"] = s && s->compensated();
-    ins["last_sample_age_s"] =
-        s ? json(std::chrono::duration<double>(std::chrono::system_clock::now() - s->time).count())
-          : json(nullptr);
-    ins["attitude_deg"] =
-        s ? json{{"roll", s->roll_deg}, {"pitch", s->pitch_deg}, {"heading", s->heading_deg}}
-          : json(nullptr);
+    const double age =
+        s ? std::chrono::duration<double>(std::chrono::system_clock::now() - s->time).count() : 0;
+    // Aligned, compensated and the attitude are what the INS says now, not what it last said.
+    const bool fresh = s && age <= 1.0 && ins_->node_state() == ins::NodeState::operational;
+    auto attitude = [&] {
+      return json{{"roll", s->roll_deg}, {"pitch", s->pitch_deg}, {"heading", s->heading_deg}};
+    };
+    ins["aligned"] = fresh ? json(s->aligned()) : json(nullptr);
+    ins["compensated"] = fresh ? json(s->compensated()) : json(nullptr);
+    ins["last_sample_age_s"] = s ? json(age) : json(nullptr);
+    ins["attitude_deg"] = fresh ? attitude() : json(nullptr);
+    ins["last_attitude_deg"] = s && !fresh ? attitude() : json(nullptr);
     auto c = ins_->counters();
     ins["counters"] = {{"samples", c.samples},           {"samples_dropped", c.samples_dropped},
                        {"counter_gaps", c.counter_gaps}, {"heartbeats", c.heartbeats},
                        {"boot_ups", c.boot_ups},         {"emcy", c.emcy},
                        {"sdo_timeouts", c.sdo_timeouts}, {"sdo_aborts", c.sdo_aborts}};
-    ins["can"] = {{"bus", bus_->name()}, {"open", bus_->is_open()}};
+    ins["can"] = {{"bus", bus_->name()},
+                  {"open", bus_->is_open()},
+                  {"unreachable", unreachable_json(can_down_)}};
   }
-  json power = {{"connected", relay_connected_}, {"state", to_string(relay_state_)}};
-  if (power_status_) {
+  json power = {{"connected", relay_connected_},
+                {"state", to_string(relay_state_)},
+                {"unreachable", unreachable_json(relay_down_)}};
+  if (power_status_ && relay_connected_) {
     power["on"] = power_status_->on;
     power["power_good"] = power_status_->power_good;
     power["load_current_ma"] = power_status_->load_current_ma;

@@ -100,8 +100,27 @@ class Daemon {
   nlohmann::json procedure_status() const;
   bool procedure_running() const { return run_ != nullptr; }
 
-  /// Publishes an event to the API `events` stream and the running session.
-  void event(const std::string& kind, const std::string& message);
+  /// How much an event matters to whoever reads rigd's log (the API stream carries them all).
+  enum class Severity { info, warn, error };
+  /// Publishes an event to the API `events` stream and the running session, and logs it.
+  void event(const std::string& kind, const std::string& message,
+             Severity severity = Severity::info);
+
+  /// What the INS is doing, in the operator's words: `word` is one of off, booting,
+  /// pre-operational, stopped, silent, not streaming, not aligned, ready; `detail` says what to
+  /// do when it is not ready. A manual capture is refused with it unless `ready`.
+  ///   auto s = daemon.ins_state();  // {"pre-operational", "it does not stream attitude: ...",
+  ///   false}
+  struct InsState {
+    std::string word;
+    std::string detail;
+    bool ready = false;
+  };
+  InsState ins_state() const;
+  /// Sends NMT start and answers once the INS is operational (or aligned, with `aligned`).
+  void start_ins(bool aligned, procedure::Seconds timeout, Done<void> done);
+  /// Sends NMT enter-pre-operational (the stream stops, parameters stay readable).
+  void stop_ins(Done<void> done);
 
   // For DaemonRigOps.
   boost::asio::io_context& io() { return io_; }
@@ -143,6 +162,8 @@ class Daemon {
   void api_table_stop(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
   void api_table_fault_reset(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
   void api_ins_power(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
+  void api_ins_start(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
+  void api_ins_stop(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
   void api_ins_parameters(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
   void api_ins_restore(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
   void api_capture(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
@@ -187,6 +208,22 @@ class Daemon {
   std::unique_ptr<power::PowerSwitch> relay_;
   std::unique_ptr<ModbusWorker> relay_worker_;
   bool relay_connected_ = false;
+  /// A device that could not be reached: what failed and since when (status shows it; the
+  /// first failure is logged at warn with what to check, the retries at debug).
+  struct Unreachable {
+    std::string error;
+    std::optional<std::chrono::system_clock::time_point> since;
+  };
+  Unreachable table_down_, relay_down_, can_down_;
+  void device_failed(Unreachable& d, const std::string& kind, const std::string& error,
+                     const std::string& check);
+  void device_ok(Unreachable& d, const std::string& kind, const std::string& message);
+  nlohmann::json unreachable_json(const Unreachable& d) const;
+  bool power_off_intended_ = false;  ///< the INS was switched off by rigd (heartbeat loss expected)
+  /// When rigd last switched the INS on, and the boot-ups counted then: until the next boot-up
+  /// the INS is booting, not silent.
+  std::optional<std::chrono::steady_clock::time_point> powered_on_at_;
+  std::uint64_t boot_ups_at_power_on_ = 0;
   DeviceState relay_state_ = DeviceState::configured;
   std::optional<power::PowerStatus> power_status_;
   boost::asio::steady_timer retry_timer_, relay_poll_timer_, table_stream_timer_;

@@ -203,6 +203,22 @@ const std::vector<Daemon::ApiEntry>& Daemon::api_table() {
         .params = {Param::boolean("on").required()}},
        &Daemon::api_ins_power,
        true},
+      {{.name = "ins.start",
+        .summary = "starts the INS's attitude stream (NMT start) and answers once it is "
+                   "operational, or aligned with until: aligned",
+        .access = Access::motion,
+        .params = {Param::choice("until", {"operational", "aligned"})
+                       .doc("what to wait for (default operational)"),
+                   Param::number("timeout_s", {.min = 0.1, .max = 3600})
+                       .doc("how long to wait (default 60)")}},
+       &Daemon::api_ins_start,
+       true},
+      {{.name = "ins.stop",
+        .summary = "stops the INS's attitude stream (NMT enter pre-operational; its parameters "
+                   "stay readable)",
+        .access = Access::motion},
+       &Daemon::api_ins_stop,
+       true},
       {{.name = "ins.parameters",
         .summary = "the INS's identity, pending and active misalignment sets and CRCs"},
        &Daemon::api_ins_parameters},
@@ -260,15 +276,19 @@ void Daemon::register_api() {
     server_->add_stream(stream);
   for (const auto& entry : api_table()) {
     api::MethodSpec spec = entry.spec;
-    spec.handler = [this, handle = entry.handle, manual = entry.manual](
-                       const json& p, const ClientInfo& c, Reply reply) {
-      if (manual && run_)
-        return reply.fail(Error(api::Code::procedure_running,
-                                "procedure " + run_->procedure.name +
-                                    " is running: abort it first (rigctl abort) to " +
-                                    "command the rig by hand"));
-      if (manual && shutting_down_)
-        return reply.fail(Error(Errc::busy, "the daemon is shutting down"));
+    // Manual commands are refused while a procedure runs, before anyone's motion ownership is
+    // looked at: the run's own client owns motion, and "busy" would hide why.
+    if (entry.manual)
+      spec.gate = [this]() -> Result<void> {
+        if (run_)
+          return Error(api::Code::procedure_running,
+                       "procedure " + run_->procedure.name +
+                           " is running: abort it first (rigctl abort) to command the rig by hand");
+        if (shutting_down_) return Error(Errc::busy, "the daemon is shutting down");
+        return ok();
+      };
+    spec.handler = [this, handle = entry.handle](const json& p, const ClientInfo& c,
+                                                 Reply reply) {
       (this->*handle)(p, c, std::move(reply));
     };
     server_->add_method(std::move(spec));
@@ -343,6 +363,23 @@ void Daemon::api_table_fault_reset(ApiArgs, const ClientInfo&, Reply reply) {
 
 void Daemon::api_ins_power(ApiArgs p, const ClientInfo&, Reply reply) {
   set_ins_power(p["on"].get<bool>(), done_reply(reply));
+}
+
+void Daemon::api_ins_start(ApiArgs p, const ClientInfo&, Reply reply) {
+  auto f = api::fields(p);
+  const bool aligned = f.string_or("until", "operational").value_or("operational") == "aligned";
+  const double timeout = f.number_or("timeout_s", 60).value_or(60);
+  start_ins(aligned, procedure::Seconds(timeout), [this, reply](Result<void> r) mutable {
+    if (!r) return reply.fail(r.error());
+    reply.result({{"state", ins_state().word}, {"node_state", ins::describe(ins_->node_state())}});
+  });
+}
+
+void Daemon::api_ins_stop(ApiArgs, const ClientInfo&, Reply reply) {
+  stop_ins([this, reply](Result<void> r) mutable {
+    if (!r) return reply.fail(r.error());
+    reply.result({{"state", ins_state().word}, {"node_state", ins::describe(ins_->node_state())}});
+  });
 }
 
 void Daemon::api_ins_parameters(ApiArgs, const ClientInfo&, Reply reply) {
@@ -477,6 +514,10 @@ void Daemon::api_capture(ApiArgs p, const ClientInfo&, Reply reply) {
   if (auto named = procedure::check_capture_name(o.name); !named)
     return reply.fail(api::bad_params("parameter 'name': " + named.error().message()));
   o.duration = procedure::Seconds(p["duration_s"].get<double>());
+  // Refused with what the INS really is doing (off, booting, pre-operational, not aligned,
+  // silent), not later with a stale-attitude timeout that blames the CAN link.
+  if (auto state = ins_state(); !state.ready)
+    return reply.fail(Error(Errc::failed, "capture refused: " + state.detail));
   capture(o, [reply](Result<procedure::CaptureResult> r) mutable {
     if (!r) return reply.fail(r.error());
     reply.result(procedure::to_json(*r));

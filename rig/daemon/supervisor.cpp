@@ -52,13 +52,15 @@ const char* to_string(DeviceState state) {
 Result<void> check_motion_allowed(const TableStatus& s) {
   if (!s.estop_ok)
     return unsafe(
-        "emergency stop is pressed or its circuit is open: release it, then reset faults");
+        "emergency stop is pressed or its circuit is open: release it, then reset the faults "
+        "(rigctl fault-reset)");
   if (!s.interlock_closed) return unsafe("interlock open: close the enclosure door");
   if (!s.remote)
     return unsafe("table controller is in local mode: set its front-panel switch to remote");
   if (s.fault) {
     auto text = fault_text(s);
-    return unsafe("table fault latched (" + text + "): remove the cause, then table.fault_reset");
+    return unsafe("table fault latched (" + text +
+                  "): remove the cause, then reset it (rigctl fault-reset)");
   }
   if (!s.drives_enabled)
     return unsafe(

@@ -7,6 +7,7 @@
 #include <regex>
 
 #include "rig/daemon/config.hpp"
+#include "rig/daemon/daemon.hpp"
 
 namespace fs = std::filesystem;
 using rig::daemon::load_config;
@@ -164,6 +165,36 @@ TEST(ShippedConfig, LabExampleLoads) {
   EXPECT_TRUE(std::holds_alternative<rig::modbus::RtuLink>(cfg->relay.endpoint.link));
   EXPECT_NE(cfg->table.base_azimuth_deg, 0);
   EXPECT_DOUBLE_EQ(*cfg->limits.axes[1].max_deg, 92);
+}
+
+}  // namespace
+
+namespace {
+
+class StartTest : public ConfigTest {};
+
+// A group named in api.allowed_groups that this machine lacks stops rigd at start with the
+// file:line of the name and the fix, not only "no group named 'rig'".
+TEST_F(StartTest, AnUnknownAllowedGroupNamesItsLineAndTheFix) {
+  std::string text = replace(good(), "  mode: \"0660\"\n",
+                             "  mode: \"0660\"\n  allowed_groups: [no-such-group-rig12]\n");
+  int line = 1;
+  for (std::size_t i = 0; i < text.find("allowed_groups"); ++i)
+    line += text[i] == '\n';
+  auto cfg = parse(text);
+  ASSERT_TRUE(cfg.ok()) << cfg.error().message();
+  boost::asio::io_context io;
+  rig::daemon::Daemon daemon(io, *cfg);
+  auto started = daemon.start();
+  ASSERT_FALSE(started.ok());
+  const std::string& msg = started.error().message();
+  EXPECT_EQ(msg.rfind((dir_ / "rig.yaml").string() + ":" + std::to_string(line) + ": ", 0), 0u)
+      << msg;
+  EXPECT_NE(msg.find("api.allowed_groups: no group named 'no-such-group-rig12'"),
+            std::string::npos)
+      << msg;
+  EXPECT_NE(msg.find("sudo groupadd no-such-group-rig12"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("or remove it from the list"), std::string::npos) << msg;
 }
 
 }  // namespace

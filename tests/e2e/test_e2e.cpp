@@ -401,6 +401,16 @@ TEST(EndToEnd, SigtermMidProcedureAbortsAndCompletesTheSession) {
   ASSERT_TRUE(rig.ok()) << rig.failure();
   auto run = start(rig, kMoves);
   ASSERT_TRUE(rig.wait_progress("capture c0", seconds(120)));
+  // Another client's manual move is refused because the procedure runs (1007), not as "busy"
+  // although the run's client owns motion.
+  auto other = rig::api::Client::connect((rig.dir() / "rigd.sock").string(), seconds(5));
+  ASSERT_TRUE(other.ok()) << other.error().message();
+  auto move = other->call("table.move", {{"axes", {{"inner", 10}, {"outer", 0}}}}, seconds(10));
+  ASSERT_FALSE(move.ok());
+  EXPECT_EQ(rig::api::rpc_code(move.error()), 1007) << move.error().message();
+  EXPECT_NE(move.error().message().find("procedure e2e-moves is running: abort it first"),
+            std::string::npos)
+      << move.error().message();
   EXPECT_EQ(rig.stop_rigd(SIGTERM), 0);
   fs::path session = run.value("path", "");
   EXPECT_TRUE(rig.wait_table_stopped(seconds(20)));
@@ -409,6 +419,16 @@ TEST(EndToEnd, SigtermMidProcedureAbortsAndCompletesTheSession) {
   auto result = read_json(session / "result.json");
   EXPECT_EQ(result.value("outcome", ""), "aborted");
   EXPECT_EQ(result.value("reason", ""), "SIGTERM");
+  // Replay recomputes what the aborted run reached and says where it ended.
+  const fs::path out = rig.dir() / "replay.out";
+  const int replay = std::system((std::string(RIGCTL_BIN) + " replay " + session.string() + " > " +
+                                  out.string() + " 2>&1")
+                                     .c_str());
+  std::ifstream in(out);
+  std::string said((std::istreambuf_iterator<char>(in)), {});
+  EXPECT_EQ(WEXITSTATUS(replay), 0) << said;
+  EXPECT_NE(said.find("the run ended (aborted) before capture 'c0'"), std::string::npos) << said;
+  EXPECT_EQ(said.find("not among the captures"), std::string::npos) << said;
 }
 
 TEST(EndToEnd, ValidationErrorsReachTheClientWithFileAndLine) {
@@ -428,3 +448,75 @@ TEST(EndToEnd, ValidationErrorsReachTheClientWithFileAndLine) {
 }
 
 }  // namespace
+
+namespace {
+
+// status's ins section once `pred` holds for it (status is polled; nullopt on the deadline).
+std::optional<json> ins_status_when(RigHarness& rig, const std::function<bool(const json&)>& pred,
+                                    seconds timeout) {
+  auto deadline = steady_clock::now() + timeout;
+  while (steady_clock::now() < deadline) {
+    auto s = rig.api().call("status");
+    if (s && pred(*s)) return *s;
+    (void)rig.api().next_notification(milliseconds(50));
+  }
+  return std::nullopt;
+}
+
+std::string capture_refusal(RigHarness& rig) {
+  auto c = rig.api().call("capture", {{"duration_s", 0.5}}, seconds(20));
+  EXPECT_FALSE(c.ok()) << "a capture was taken: " << (c ? c->dump() : "");
+  return c ? std::string() : c.error().message();
+}
+
+}  // namespace
+
+// A manual session: the INS off, powered, started (aligned), stopped, off again. A capture is
+// refused with the INS's real state each time it is not ready, and status says what is true.
+TEST(EndToEnd, ManualSessionStartsTheInsAndStatusSaysWhatIsTrue) {
+  RigHarness rig;
+  ASSERT_TRUE(rig.ok()) << rig.failure();
+  auto off = ins_status_when(
+      rig, [](const json& s) { return s["power"].value("connected", false); }, seconds(20));
+  ASSERT_TRUE(off) << "the relay never connected";
+  EXPECT_EQ((*off)["ins"]["state"], "off") << off->dump();
+  EXPECT_NE(capture_refusal(rig).find("the INS is powered off: switch it on (rigctl power on)"),
+            std::string::npos);
+  auto start_refused = rig.api().call("ins.start", json::object(), seconds(20));
+  ASSERT_FALSE(start_refused.ok());
+  EXPECT_NE(start_refused.error().message().find("powered off"), std::string::npos);
+
+  ASSERT_TRUE(rig.power_ins_and_wait_boot(seconds(30)));
+  auto pre = ins_status_when(
+      rig, [](const json& s) { return s["ins"]["state"] == "pre-operational"; }, seconds(10));
+  ASSERT_TRUE(pre) << "the INS did not report pre-operational after its boot-up";
+  EXPECT_TRUE((*pre)["ins"]["aligned"].is_null()) << pre->dump();
+  EXPECT_NE(capture_refusal(rig).find("pre-operational"), std::string::npos);
+
+  auto started = rig.api().call("ins.start", {{"until", "aligned"}}, seconds(60));
+  ASSERT_TRUE(started.ok()) << started.error().message();
+  EXPECT_EQ((*started)["state"], "ready");
+  auto capture = rig.api().call("capture", {{"duration_s", 0.5}, {"name", "manual"}}, seconds(20));
+  ASSERT_TRUE(capture.ok()) << capture.error().message();
+  EXPECT_GT((*capture)["samples"].get<int>(), 10);
+
+  auto stopped = rig.api().call("ins.stop", json::object(), seconds(10));
+  ASSERT_TRUE(stopped.ok()) << stopped.error().message();
+  EXPECT_EQ((*stopped)["state"], "pre-operational");
+  EXPECT_NE(capture_refusal(rig).find("pre-operational"), std::string::npos);
+
+  // Powered off: not "lost, aligned, compensated" with the old attitude.
+  ASSERT_TRUE(rig.api().call("ins.power", {{"on", false}}, seconds(10)).ok());
+  auto dark = ins_status_when(
+      rig, [](const json& s) { return s["ins"]["node_state"] == "lost"; }, seconds(10));
+  ASSERT_TRUE(dark) << "the INS's heartbeat did not stop after the power off";
+  EXPECT_EQ((*dark)["ins"]["state"], "off");
+  EXPECT_TRUE((*dark)["ins"]["aligned"].is_null());
+  EXPECT_TRUE((*dark)["ins"]["attitude_deg"].is_null());
+  EXPECT_TRUE((*dark)["ins"]["last_attitude_deg"].is_object());
+  // The intended power-off is not logged as a wiring fault.
+  std::ifstream log(rig.dir() / "rigd.log");
+  std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("switched its power off (expected)"), std::string::npos) << text;
+  EXPECT_EQ(text.find("check the CAN wiring"), std::string::npos) << text;
+}

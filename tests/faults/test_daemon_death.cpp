@@ -2,7 +2,9 @@
 // next rigd marks the unfinished session interrupted and never moves the table by itself.
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/wait.h>
 
+#include <cstdlib>
 #include <fstream>
 #include <thread>
 
@@ -93,6 +95,20 @@ TEST(DaemonDeath, KillMidMoveWatchdogStopsTableAndRestartMarksInterrupted) {
   auto list = rig.api().call("sessions.list");
   ASSERT_TRUE(list.ok());
   EXPECT_NE(list->dump().find("interrupted"), std::string::npos) << list->dump();
+  // What sessions lists, sessions show shows; replay says why there is nothing to recompute.
+  auto shown = rig.api().call("sessions.show", {{"id", session.filename().string()}});
+  ASSERT_TRUE(shown.ok()) << shown.error().message();
+  EXPECT_EQ(shown->value("outcome", ""), "interrupted") << shown->dump();
+  EXPECT_TRUE((*shown)["interrupted"].is_object()) << shown->dump();
+  const fs::path replay_err = rig.dir() / "replay.err";
+  const int replay = std::system((std::string(RIGCTL_BIN) + " replay " + session.string() +
+                                  " > /dev/null 2> " + replay_err.string())
+                                     .c_str());
+  EXPECT_EQ(WEXITSTATUS(replay), 2);
+  std::ifstream err(replay_err);
+  std::string said((std::istreambuf_iterator<char>(err)), {});
+  EXPECT_NE(said.find("did not finish (interrupted: "), std::string::npos) << said;
+  EXPECT_NE(said.find("no result.json to recompute"), std::string::npos) << said;
 
   // Never resumed: over a few watchdog periods no procedure runs, the table stays where it
   // stopped, still latched (nobody reset its faults), no axis was commanded.
