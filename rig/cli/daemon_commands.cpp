@@ -61,8 +61,11 @@ int exit_for(const Error& e) {
 }
 
 int report(const Options& o, const Error& e, const json& data = nullptr) {
-  std::cerr << "rigctl: " << e.message() << '\n';
-  if (data.is_object() && data.contains("errors") && data["errors"].is_array())
+  const bool listed = data.is_object() && data.contains("errors") && data["errors"].is_array();
+  // The message of an invalid procedure lists its problems too: each is printed once, below.
+  const std::string& message = e.message();
+  std::cerr << "rigctl: " << (listed ? message.substr(0, message.find('\n')) : message) << '\n';
+  if (listed)
     for (const auto& d : data["errors"]) {
       json_input::Fields f(d, "error");
       std::cerr << "  " << f.string_or("file", "").value_or("") << ':'
@@ -141,8 +144,22 @@ std::string text(const json& v) {
 }
 
 std::string yes_no(const json& v, const char* yes, const char* no) {
-  if (!v.is_boolean()) return std::string(no) + "?";
+  if (!v.is_boolean()) return "unknown";  // not read: nothing is guessed
   return v.get<bool>() ? yes : no;
+}
+
+/// " since 2026-12-19T18:00:00Z (42 s): connect: Connection refused" for a device rigd cannot
+/// reach, "" for one it can.
+std::string unreachable_text(const json& u) {
+  if (!u.is_object()) return "";
+  return fmt::format(" since {} ({:.0f} s): {}", text(field(u, "since")),
+                     field(u, "for_s").is_number() ? field(u, "for_s").get<double>() : 0.0,
+                     text(field(u, "error")));
+}
+
+/// "1 step", "3 steps".
+std::string plural(const json& count, const std::string& noun) {
+  return text(count) + " " + noun + (count == 1 ? "" : "s");
 }
 
 std::string rpy(const json& att, const char* third = "heading") {
@@ -173,44 +190,66 @@ bool no_fault(const json& f) {
 void print_status(const json& s) {
   std::cout << "rigd " << text(field(s, "version")) << '\n';
   const json& t = field(s, "table");
-  std::cout << fmt::format(
-      "table      {}, {}, drives {}, interlock {}, e-stop {}, {}\n",
-      yes_no(field(t, "connected"), "connected", "not connected"),
-      yes_no(field(t, "remote"), "remote", "local"),
-      yes_no(field(t, "drives_enabled"), "enabled", "disabled"),
-      yes_no(field(t, "interlock_closed"), "closed", "OPEN"),
-      yes_no(field(t, "estop_ok"), "ok", "PRESSED"),
-      no_fault(field(t, "fault")) ? "no fault" : "FAULT " + text(field(t, "fault")));
-  const json& axes = field(t, "axes");
-  if (axes.is_array())
-    for (const json& a : axes)
-      std::cout << fmt::format(
-          "  {:<7} {:>10} deg {:>9} dps  {}{}\n", text(field(a, "axis")),
-          num(field(a, "position_deg")), num(field(a, "rate_dps")), text(field(a, "state")),
-          no_fault(field(a, "fault")) ? "" : "  FAULT " + text(field(a, "fault")));
+  if (field(t, "connected") == true) {
+    std::cout << fmt::format(
+        "table      connected, {}, drives {}, interlock {}, e-stop {}, {}\n",
+        yes_no(field(t, "remote"), "remote", "local"),
+        yes_no(field(t, "drives_enabled"), "enabled", "disabled"),
+        yes_no(field(t, "interlock_closed"), "closed", "OPEN"),
+        yes_no(field(t, "estop_ok"), "ok", "PRESSED"),
+        no_fault(field(t, "fault")) ? "no fault" : "FAULT " + text(field(t, "fault")));
+    const json& axes = field(t, "axes");
+    if (axes.is_array())
+      for (const json& a : axes)
+        std::cout << fmt::format(
+            "  {:<7} {:>10} deg {:>9} dps  {}{}\n", text(field(a, "axis")),
+            num(field(a, "position_deg")), num(field(a, "rate_dps")), text(field(a, "state")),
+            no_fault(field(a, "fault")) ? "" : "  FAULT " + text(field(a, "fault")));
+  } else {
+    std::cout << fmt::format(
+        "table      NOT connected{}; interlock, e-stop, drives and axes "
+        "unknown\n",
+        unreachable_text(field(t, "unreachable")));
+  }
   const json& ins = field(s, "ins");
-  std::cout << fmt::format("ins        {}, {}, {}, last sample {}\n",
-                           text(field(ins, "node_state")),
-                           yes_no(field(ins, "aligned"), "aligned", "not aligned"),
-                           yes_no(field(ins, "compensated"), "compensated", "not compensated"),
-                           field(ins, "last_sample_age_s").is_number()
-                               ? num(field(ins, "last_sample_age_s"), 2) + " s ago"
-                               : "never");
+  std::string ins_line =
+      field(ins, "state").is_string() ? text(field(ins, "state")) : text(field(ins, "node_state"));
+  if (field(ins, "aligned").is_boolean())
+    ins_line += ", " + yes_no(field(ins, "aligned"), "aligned", "not aligned") + ", " +
+                yes_no(field(ins, "compensated"), "compensated", "not compensated");
+  ins_line += ", node " + text(field(ins, "node_state")) + ", last sample " +
+              (field(ins, "last_sample_age_s").is_number()
+                   ? num(field(ins, "last_sample_age_s"), 2) + " s ago"
+                   : std::string("never"));
+  std::cout << "ins        " << ins_line << '\n';
   if (field(ins, "attitude_deg").is_object())
     std::cout << "  attitude " << rpy(field(ins, "attitude_deg")) << '\n';
+  else if (field(ins, "last_attitude_deg").is_object())
+    std::cout << "  last attitude " << rpy(field(ins, "last_attitude_deg")) << " (not current)\n";
+  if (field(ins, "hint").is_string()) std::cout << "  " << text(field(ins, "hint")) << '\n';
+  if (const auto& can = field(ins, "can"); field(can, "unreachable").is_object())
+    std::cout << fmt::format("  CAN bus {} unreachable{}\n", text(field(can, "bus")),
+                             unreachable_text(field(can, "unreachable")));
   const json& p = field(s, "power");
-  std::cout << fmt::format(
-      "power      {}, power good {}, load {} mA\n", yes_no(field(p, "on"), "on", "off"),
-      yes_no(field(p, "power_good"), "yes", "no"), num(field(p, "load_current_ma"), 0));
+  if (field(p, "connected") == false)
+    std::cout << fmt::format("power      relay NOT reachable{}; INS power unknown\n",
+                             unreachable_text(field(p, "unreachable")));
+  else
+    std::cout << fmt::format(
+        "power      {}, power good {}, load {} mA\n", yes_no(field(p, "on"), "on", "off"),
+        yes_no(field(p, "power_good"), "yes", "no"), num(field(p, "load_current_ma"), 0));
   const json& sup = field(s, "supervisor");
-  std::string refusal =
-      field(sup, "refusal").is_string() ? " (" + text(field(sup, "refusal")) + ")" : "";
+  std::string refusal = field(sup, "refusal").is_string() && !field(sup, "refusal").empty() &&
+                                field(sup, "refusal") != ""
+                            ? " (" + text(field(sup, "refusal")) + ")"
+                            : "";
   std::cout << fmt::format(
       "supervisor motion {}{}; last stop: {}\n",
       yes_no(field(sup, "motion_allowed"), "allowed", "NOT allowed"), refusal,
       field(sup, "last_stop_reason").is_null() ? "none" : text(field(sup, "last_stop_reason")));
   const json& proc = field(s, "procedure");
-  if (proc.is_object() && field(proc, "running") != false)
+  const bool running = proc.is_object() && field(proc, "running") != false;
+  if (running)
     std::cout << fmt::format(
         "procedure  {} running, session {}, step {} {}\n", text(field(proc, "name")),
         text(field(proc, "session")), text(field(proc, "step")),
@@ -221,10 +260,14 @@ void print_status(const json& s) {
     std::cout << "procedure  none running\n";
   const json& owner = field(s, "owner");
   if (owner.is_object())
-    std::cout << fmt::format("motion     owned by client {} ({}, pid {}, uid {}) since {}\n",
+    std::cout << fmt::format("motion     owned by client {} ({}, pid {}, uid {}) since {}{}\n",
                              text(field(owner, "client")), text(field(owner, "name")),
                              text(field(owner, "pid")), text(field(owner, "uid")),
-                             text(field(owner, "since")));
+                             text(field(owner, "since")),
+                             running ? ", and the procedure holds the rig" : "");
+  else if (running)
+    std::cout << fmt::format("motion     held by procedure {} (rigctl abort to take over)\n",
+                             text(field(proc, "name")));
   else
     std::cout << "motion     free\n";
 }
@@ -260,6 +303,40 @@ std::string notification_line(const api::Notification& n) {
     return fmt::format("({} notifications dropped so far: this client read too slowly)",
                        text(field(p, "dropped")));
   return n.method + " " + p.dump();
+}
+
+/// The computes and estimates of a run (result.json's methods), which one is final, the
+/// misalignment, the uploads and the verification: what `run` and `sessions show` print.
+void print_results(const json& r) {
+  const json& methods = field(r, "methods");
+  const std::string final_name = field(r, "final").is_string() ? text(field(r, "final")) : "";
+  if (methods.is_object() && !methods.empty()) {
+    std::cout << "results (misalignment, deg; - not observable by the method):\n";
+    for (auto it = methods.begin(); it != methods.end(); ++it) {
+      const json& m = field(*it, "misalignment_deg");
+      std::cout << fmt::format("  {:<14} {:<24} roll {:>8}  pitch {:>8}  yaw {:>8}{}\n", it.key(),
+                               text(field(*it, "method")), num(field(m, "roll"), 4),
+                               num(field(m, "pitch"), 4), num(field(m, "yaw"), 4),
+                               it.key() == final_name ? "  <- final" : "");
+    }
+  } else {
+    std::cout << "results: none computed\n";
+  }
+  const json& mis = field(r, "misalignment_deg");
+  if (mis.is_object())
+    std::cout << fmt::format(
+        "misalignment: roll {}  pitch {}  yaw {} deg (from {}{})\n", num(field(mis, "roll"), 4),
+        num(field(mis, "pitch"), 4), num(field(mis, "yaw"), 4), final_name,
+        field(r, "misalignment_complete") == false ? "; not every axis is observable by it" : "");
+  else
+    std::cout << "misalignment: not determined\n";
+  if (const json& ups = field(r, "uploads"); ups.is_array())
+    for (const auto& u : ups)
+      std::cout << fmt::format("upload from {}: {}{}\n", text(field(u, "from")),
+                               field(u, "pass") == true ? "stored and verified" : "NOT done",
+                               field(u, "crc").is_string() ? ", CRC " + text(field(u, "crc")) : "");
+  if (const json& v = field(r, "verify"); v.is_object() && field(v, "pass").is_boolean())
+    std::cout << "verify: " << (field(v, "pass") == true ? "pass" : "FAIL") << '\n';
 }
 
 // --- Ctrl-C --------------------------------------------------------------------------------
@@ -341,7 +418,8 @@ int run_procedure(const Options& o, const std::string& file, const std::vector<s
       std::cout << fmt::format("started session {}\n  {}\n", session, session_path);
     return kOk;
   }
-  if (!o.json) std::cout << fmt::format("session {}\n  {}\n", session, session_path) << std::flush;
+  (o.json ? std::cerr : std::cout)
+      << fmt::format("session {}\n  {}\n", session, session_path) << std::flush;
 
   c->set_interrupt(&g_interrupted);
   bool abort_sent = false;
@@ -368,13 +446,11 @@ int run_procedure(const Options& o, const std::string& file, const std::vector<s
     bool poll_now = std::chrono::steady_clock::now() >= next_poll;
     if (*n) {
       const auto& note = **n;
-      if (o.json) {
-        std::cout << json{{"method", note.method}, {"params", note.params}}.dump() << std::endl;
-      } else {
-        auto line = notification_line(note);
-        if (line != last_line) std::cout << "  " << line << std::endl;
-        last_line = line;
-      }
+      // With --json stdout carries the one outcome object; the progress goes to stderr.
+      auto& out = o.json ? std::cerr : std::cout;
+      auto line = notification_line(note);
+      if (line != last_line) out << "  " << line << std::endl;
+      last_line = line;
       poll_now = poll_now || note.method == "events";
     }
     if (!poll_now) continue;
@@ -390,22 +466,31 @@ int run_procedure(const Options& o, const std::string& file, const std::vector<s
     for (;;) {  // what came before the outcome is printed before it
       auto late = c->next_notification(0ms);
       if (!late || !*late) break;
-      if (o.json)
-        std::cout << json{{"method", (*late)->method}, {"params", (*late)->params}}.dump()
-                  << std::endl;
-      else
-        std::cout << "  " << notification_line(**late) << std::endl;
+      (o.json ? std::cerr : std::cout) << "  " << notification_line(**late) << std::endl;
     }
     std::string outcome = text(field(*st, "outcome"));
     json final{{"session", session}, {"path", session_path}, {"outcome", outcome}};
     if (const auto& reason = field(*st, "reason"); !reason.is_null() && reason != "")
       final["reason"] = reason;
+    // The run's results, as its result.json records them.
+    auto shown = c->call("sessions.show", {{"id", session}}, 10s);
+    const json result = shown ? *shown : json::object();
+    for (const char* key : {"misalignment_deg", "misalignment_complete", "final", "methods",
+                            "comparison_deg", "verify"})
+      final[key] = field(result, key);
+    final["uploads"] = json::array();
+    if (field(result, "uploads").is_array())
+      for (const auto& u : result["uploads"])
+        final["uploads"].push_back(
+            {{"from", field(u, "from")}, {"pass", field(u, "pass")}, {"crc", field(u, "crc")}});
     if (o.json) {
       std::cout << final.dump() << std::endl;
     } else {
       std::cout << "outcome: " << outcome;
       if (final.contains("reason")) std::cout << " (" << text(final["reason"]) << ")";
-      std::cout << "\nsession: " << session_path << std::endl;
+      std::cout << '\n';
+      print_results(final);
+      std::cout << "session: " << session_path << std::endl;
     }
     return outcome == "pass" ? kOk : kRunFailed;
   }
@@ -435,8 +520,19 @@ int watch(const Options& o, const std::string& streams_csv) {
   SigintGuard guard;
   g_interrupted = false;
   c->set_interrupt(&g_interrupted);
+  // --timeout S: watch for S seconds, then stop (exit 0).
+  const auto until =
+      o.timeout_s > 0 ? std::optional(std::chrono::steady_clock::now() + timeout_or(o, o.timeout_s))
+                      : std::nullopt;
   while (!g_interrupted) {
-    auto n = c->next_notification(1s);
+    auto wait = std::chrono::milliseconds(1000);
+    if (until) {
+      auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          *until - std::chrono::steady_clock::now());
+      if (left.count() <= 0) break;
+      wait = std::min(wait, left);
+    }
+    auto n = c->next_notification(wait);
     if (!n) return report(o, n.error());
     if (!*n) continue;
     if (o.json)
@@ -451,13 +547,32 @@ int validate(const Options& o, const std::string& file, const std::vector<std::s
              const std::string& config, bool ask_daemon) {
   auto overrides = parse_sets(sets);
   if (!overrides) return report(o, overrides.error());
-  if (ask_daemon)
-    return call_and_print(
-        o, "procedure.validate", {{"path", absolute(file)}, {"set", to_json(*overrides)}}, 30,
-        [&](const json& r) {
-          std::cout << fmt::format("{}: valid ({}, {} steps; checked by rigd against its rig)\n",
-                                   file, text(field(r, "name")), text(field(r, "steps")));
-        });
+  if (ask_daemon) {
+    // The same shape as the offline check: {valid, file, limits, name?, steps?, errors}.
+    auto c = connect(o);
+    if (!c) return report(o, c.error());
+    auto r = c->call("procedure.validate", {{"path", absolute(file)}, {"set", to_json(*overrides)}},
+                     timeout_or(o, 30));
+    const json data = r ? json(nullptr) : c->last_error_data();
+    const bool invalid = !r && field(data, "errors").is_array();
+    if (!r && !invalid) return report(o, r.error(), data);
+    json out{{"valid", r.ok()}, {"file", file}, {"limits", "rigd's configuration"}};
+    if (r) out["name"] = field(*r, "name"), out["steps"] = field(*r, "steps");
+    out["errors"] = invalid ? data["errors"] : json::array();
+    if (o.json) {
+      std::cout << out.dump() << std::endl;
+    } else if (r) {
+      std::cout << fmt::format("{}: valid ({}, {}; checked by rigd against its rig)\n", file,
+                               text(field(*r, "name")), plural(field(*r, "steps"), "step"));
+    } else {
+      for (const auto& d : data["errors"])
+        std::cerr << text(field(d, "file")) << ':' << text(field(d, "line")) << ": "
+                  << text(field(d, "message")) << '\n';
+      std::cerr << fmt::format("{}: {}; nothing was run\n", file,
+                               plural(json(data["errors"].size()), "problem"));
+    }
+    return r ? kOk : kBadInput;
+  }
   procedure::RigLimits limits;
   std::string against = "the default limits (pass --config RIG.yaml for a rig's own)";
   if (!config.empty()) {
@@ -483,14 +598,13 @@ int validate(const Options& o, const std::string& file, const std::vector<std::s
     out["errors"] = errors;
     std::cout << out.dump() << std::endl;
   } else if (checked.ok()) {
-    std::cout << fmt::format("{}: valid ({}, {} steps; checked against {})\n", file, name, steps,
-                             against);
+    std::cout << fmt::format("{}: valid ({}, {}; checked against {})\n", file, name,
+                             plural(json(steps), "step"), against);
   } else {
     for (const auto& d : checked.diagnostics)
       std::cerr << d.to_string() << '\n';
-    std::cerr << fmt::format("{}: {} problem{}; nothing was run\n", file,
-                             checked.diagnostics.size(),
-                             checked.diagnostics.size() == 1 ? "" : "s");
+    std::cerr << fmt::format("{}: {}; nothing was run\n", file,
+                             plural(json(checked.diagnostics.size()), "problem"));
   }
   return checked.ok() ? kOk : kBadInput;
 }
@@ -535,6 +649,10 @@ void add_daemon_commands(CLI::App& app, CommandStatus& status) {
   app.add_option("--socket", o->socket,
                  "rigd's control socket for the daemon commands (default /run/rig/rigd.sock; "
                  "env RIGD_SOCKET)");
+  app.add_option("--timeout", o->timeout_s,
+                 "seconds to wait for the daemon's answer (each command has its own default; "
+                 "watch: how long to watch)")
+      ->check(CLI::PositiveNumber);
 
   // status
   {
@@ -629,8 +747,12 @@ void add_daemon_commands(CLI::App& app, CommandStatus& status) {
     sub->add_option("state", *state, "on or off")->required()->check(CLI::IsMember({"on", "off"}));
     sub->footer(fmt::format("Examples:\n  rigctl {} on\n  rigctl {} off", name, name));
     on_run(sub, [o, state, method = std::string(method), what = std::string(what)] {
-      return call_and_print(*o, method, {{"on", *state == "on"}}, 30,
-                            [&](const json&) { std::cout << what << ' ' << *state << '\n'; });
+      return call_and_print(*o, method, {{"on", *state == "on"}}, 30, [&](const json&) {
+        std::cout << what << ' ' << *state << '\n';
+        if (method == "ins.power" && *state == "on")
+          std::cout << "the INS boots into pre-operational (no attitude yet); start it with "
+                       "`rigctl ins start --until aligned`\n";
+      });
     });
   }
 
@@ -734,11 +856,16 @@ void add_daemon_commands(CLI::App& app, CommandStatus& status) {
     sub->add_option("--set", *sets, "override a parameter: name=value (repeatable)");
     sub->add_flag("--no-wait", *no_wait, "print the session and return at once");
     sub->footer(
+        "Prints the progress, then the outcome, every compute and estimate (the final one\n"
+        "marked), the misalignment, the uploads and the session. With --json stdout is one\n"
+        "object {session, path, outcome, reason?, misalignment_deg, misalignment_complete,\n"
+        "final, methods, comparison_deg, verify, uploads} and the progress goes to stderr.\n"
         "Ctrl-C aborts the run (teardown still runs); Ctrl-C again stops waiting.\n"
         "Exit status: 0 pass, 1 fail/aborted/error, 2 invalid procedure, 3 rig error.\n"
         "Examples:\n  rigctl run procedures/full-calibration.yaml\n"
-        "  rigctl run procedures/level-reversal.yaml --set capture_s=3 --set repeats=2\n"
-        "  rigctl run procedures/verify.yaml --no-wait --json | jq -r .session");
+        "  rigctl run procedures/method2-level-reversal.yaml --set capture_s=3 --set speed_dps=20\n"
+        "  rigctl run procedures/method2-level-reversal.yaml --json | jq .misalignment_deg\n"
+        "  rigctl run procedures/verify-only.yaml --no-wait --json | jq -r .session");
     on_run(sub, [=] { return run_procedure(*o, *file, *sets, *no_wait); });
   }
 
@@ -761,8 +888,9 @@ void add_daemon_commands(CLI::App& app, CommandStatus& status) {
     sub->footer(
         "Exit status: 0 valid, 2 invalid (every problem printed as file:line).\n"
         "Examples:\n  rigctl validate procedures/full-calibration.yaml\n"
-        "  rigctl validate procedures/x.yaml --config config/rig-sim.yaml --set capture_s=3"
-        "\n  rigctl validate procedures/x.yaml --daemon");
+        "  rigctl validate procedures/method1-rate-table.yaml --config config/rig-sim.yaml "
+        "--set capture_s=3\n"
+        "  rigctl validate procedures/verify-only.yaml --daemon --json");
     on_run(sub, [=] { return validate(*o, *file, *sets, *config, *ask); });
   }
 
@@ -777,12 +905,21 @@ void add_daemon_commands(CLI::App& app, CommandStatus& status) {
         std::cout << "no sessions\n";
         return;
       }
-      std::cout << fmt::format("{:<24} {:<20} {:<24} {:<8} {}\n", "ID", "STARTED", "PROCEDURE",
-                               "OUTCOME", "PATH");
+      // Each column as wide as its widest cell, so that the columns line up.
+      const char* keys[] = {"id", "started", "procedure", "outcome"};
+      std::size_t width[] = {2, 7, 9, 7};
       for (const auto& s : list)
-        std::cout << fmt::format("{:<24} {:<20} {:<24} {:<8} {}\n", text(field(s, "id")),
-                                 text(field(s, "started")), text(field(s, "procedure")),
-                                 text(field(s, "outcome")), text(field(s, "path")));
+        for (int k = 0; k < 4; ++k)
+          width[k] = std::max(width[k], text(field(s, keys[k])).size());
+      auto row = [&](const std::string& a, const std::string& b, const std::string& c,
+                     const std::string& d, const std::string& e) {
+        std::cout << fmt::format("{:<{}}  {:<{}}  {:<{}}  {:<{}}  {}\n", a, width[0], b, width[1],
+                                 c, width[2], d, width[3], e);
+      };
+      row("ID", "STARTED", "PROCEDURE", "OUTCOME", "PATH");
+      for (const auto& s : list)
+        row(text(field(s, "id")), text(field(s, "started")), text(field(s, "procedure")),
+            text(field(s, "outcome")), text(field(s, "path")));
     };
     auto* list = sub->add_subcommand("list", "List the sessions (the default)");
     common(list, o);
@@ -795,16 +932,31 @@ void add_daemon_commands(CLI::App& app, CommandStatus& status) {
     common(show, o);
     auto id = std::make_shared<std::string>();
     show->add_option("id", *id, "the session id (from `rigctl sessions`)")->required();
-    show->footer("Example:\n  rigctl sessions show 20261213-010203-full-calibration");
+    show->footer(
+        "--json prints the session's result.json (for a run that did not finish, what it left).\n"
+        "Example:\n  rigctl sessions show 20261213T004725Z-full-calibration-12345678");
     on_run(show, [o, id] {
-      return call_and_print(*o, "sessions.show", {{"id", *id}}, 30, [](const json& r) {
-        if (r.contains("outcome") || r.contains("procedure"))
-          std::cout << fmt::format("procedure {}  outcome {}\n", text(field(r, "procedure")),
-                                   text(field(r, "outcome")));
-        std::cout << r.dump(2) << '\n';
+      return call_and_print(*o, "sessions.show", {{"id", *id}}, 30, [id](const json& r) {
+        std::cout << fmt::format("session    {}\nprocedure  {}\noutcome    {}{}\n", *id,
+                                 text(field(r, "procedure")), text(field(r, "outcome")),
+                                 field(r, "reason").is_string() && field(r, "reason") != ""
+                                     ? " (" + text(field(r, "reason")) + ")"
+                                     : "");
+        if (field(r, "started").is_string())
+          std::cout << "started    " << text(field(r, "started")) << '\n';
+        if (field(r, "finished").is_string())
+          std::cout << "finished   " << text(field(r, "finished")) << '\n';
+        if (const json& note = field(r, "interrupted"); note.is_object())
+          std::cout << "interrupted " << text(field(note, "time")) << ": "
+                    << text(field(note, "reason")) << '\n';
+        if (field(r, "methods").is_object()) print_results(r);
+        if (field(r, "path").is_string())
+          std::cout << "path       " << text(field(r, "path")) << '\n';
       });
     });
-    sub->footer("Examples:\n  rigctl sessions\n  rigctl sessions show ID");
+    sub->footer(
+        "Examples:\n  rigctl sessions\n"
+        "  rigctl sessions show 20261213T004725Z-full-calibration-12345678");
     sub->callback([sub, o, print_list] {  // `rigctl sessions` alone lists them
       if (sub->get_subcommands().empty())
         o->status->exit_code = call_and_print(*o, "sessions.list", json::object(), 30, print_list);
@@ -819,16 +971,54 @@ void add_daemon_commands(CLI::App& app, CommandStatus& status) {
     sub->add_option("--streams", *streams, "comma-separated: attitude, table, events, progress")
         ->capture_default_str();
     sub->footer(
-        "With --json: one JSON object per line ({method, params}).\n"
-        "Examples:\n  rigctl watch\n  rigctl watch --streams attitude\n"
+        "--timeout S: stop after S seconds (exit 0). With --json: one JSON object per line\n"
+        "({method, params}).\n"
+        "Examples:\n  rigctl watch\n  rigctl watch --streams attitude --timeout 2\n"
         "  rigctl watch --streams events --json | jq -c .params");
     on_run(sub, [o, streams] { return watch(*o, *streams); });
   }
 
   // ins
   {
-    auto* sub = app.add_subcommand("ins", "The INS's compensation parameters");
+    auto* sub = app.add_subcommand("ins",
+                                   "The INS: start or stop its attitude stream, its "
+                                   "compensation parameters, restore a session's set");
     sub->require_subcommand(1);
+    auto* start = sub->add_subcommand("start",
+                                      "Start the INS's attitude stream (NMT start) and wait "
+                                      "until it is operational, or aligned (takes motion "
+                                      "ownership)");
+    common(start, o);
+    auto until = std::make_shared<std::string>("operational");
+    start->add_option("--until", *until, "operational or aligned")
+        ->check(CLI::IsMember({"operational", "aligned"}))
+        ->capture_default_str();
+    start->footer(
+        "After `rigctl power on` the INS boots into pre-operational and sends no attitude; a\n"
+        "capture needs it started and aligned. --timeout S: how long to wait (default 60).\n"
+        "Examples:\n  rigctl power on && rigctl ins start --until aligned\n"
+        "  rigctl ins start --json");
+    on_run(start, [o, until] {
+      json params{{"until", *until}};
+      if (o->timeout_s > 0) params["timeout_s"] = o->timeout_s;
+      Options call = *o;
+      call.timeout_s = (o->timeout_s > 0 ? o->timeout_s : 60) + 10;
+      return call_and_print(call, "ins.start", params, 70, [](const json& r) {
+        std::cout << "INS " << text(field(r, "state")) << " (node " << text(field(r, "node_state"))
+                  << ")\n";
+      });
+    });
+    auto* stop = sub->add_subcommand("stop",
+                                     "Stop the INS's attitude stream (NMT pre-operational; "
+                                     "parameters stay readable; takes motion ownership)");
+    common(stop, o);
+    stop->footer("Example:\n  rigctl ins stop && rigctl status");
+    on_run(stop, [o] {
+      return call_and_print(*o, "ins.stop", json::object(), 10, [](const json& r) {
+        std::cout << "INS " << text(field(r, "state")) << " (node " << text(field(r, "node_state"))
+                  << ")\n";
+      });
+    });
     auto* params = sub->add_subcommand("parameters",
                                        "Show the INS's identity and its pending, "
                                        "active and stored compensation");

@@ -41,7 +41,11 @@ std::string trim(const std::string& s) {
 std::string fmt(double v, const char* spec = "%.6f") {
   char text[64];
   std::snprintf(text, sizeof text, spec, v);
-  return text;
+  std::string out = text;
+  // A value that rounds to zero is printed as zero, not "-0.000000".
+  if (out.size() > 1 && out[0] == '-' && out.find_first_not_of("-0.") == std::string::npos)
+    out.erase(0, 1);
+  return out;
 }
 
 rig::Result<std::vector<double>> parse_numbers(const std::string& option, const std::string& text,
@@ -223,6 +227,9 @@ void add_rate_table(CLI::App* compute, CommandStatus& status) {
   sub->add_option("--measured", o->measured, "INS attitude R,P,H (C_b^N as Euler), degrees")
       ->required();
   add_common(sub, o->common);
+  sub->footer(
+      "Examples:\n  rigctl compute rate-table --pose 180,0,0 --measured 179.88,0.05,359.8\n"
+      "  rigctl compute rate-table --pose 0,0,90 --measured 0.12,-0.05,90.2 --json");
   sub->callback([o, &status] {
     auto spec = prepare(o->common, status);
     if (!spec) return;
@@ -248,6 +255,10 @@ void add_euler_reversal(CLI::App* compute, CommandStatus& status, bool level) {
             : "method 4: read, rolled 180 deg about the housing x axis, read (pitch, yaw)");
   sub->add_option("--before", o->before, "INS attitude R,P,H before the turn, degrees")->required();
   sub->add_option("--after", o->after, "INS attitude R,P,H after the turn, degrees")->required();
+  sub->footer(level ? "Example:\n  rigctl compute level-reversal --before 0.13,-0.04,10 --after "
+                      "0.11,-0.06,190.2 --json"
+                    : "Example:\n  rigctl compute roll-reversal --before 0,0.1,20 --after "
+                      "180,-0.1,19.8");
   add_common(sub, o->common);
   add_reversal(sub, o->reversal);
   sub->callback([o, &status, level] {
@@ -282,6 +293,9 @@ void add_standing_reversal(CLI::App* compute, CommandStatus& status) {
   sub->add_option("--after-quat", o->after, "INS attitude quaternion W,X,Y,Z after the turn")
       ->required();
   add_common(sub, o->common);
+  sub->footer(
+      "Example:\n  rigctl compute standing-reversal --before-quat 0.7071068,0,0.7071068,0 "
+      "--after-quat 0,-0.7071068,0,0.7071068");
   add_reversal(sub, o->reversal);
   sub->callback([o, &status] {
     auto spec = prepare(o->common, status);
@@ -318,6 +332,7 @@ void add_multi_pose(CLI::App* compute, CommandStatus& status) {
       "multi-pose", "least squares over static poses: misalignment, accelerometer bias, base tilt");
   sub->add_option("--input", o->input, "poses and readings, JSON or CSV (docs/compute.md)")
       ->required();
+  sub->footer("Example:\n  rigctl compute multi-pose --input docs/examples/six-poses.csv");
   sub->add_option("--level-sigma-deg", o->level_sigma_deg,
                   "1-sigma of each level reading (default: the file's, else the sensor spec's)");
   sub->add_option("--heading-sigma-deg", o->heading_sigma_deg,
@@ -362,6 +377,7 @@ void add_compensate(CLI::App& app, CommandStatus& status) {
       "compensate", "apply a canonical misalignment to a measured attitude: C_b^N * C_box^b");
   sub->add_option("--misalignment", o->misalignment, "canonical misalignment R,P,Y, degrees")
       ->required();
+  sub->footer("Example:\n  rigctl compensate --misalignment 0.12,-0.05,0.2 --measured 0.3,1.2,45");
   sub->add_option("--measured", o->measured, "INS attitude R,P,H (C_b^N as Euler), degrees")
       ->required();
   sub->add_flag("--json", o->json, "print one JSON object instead of a table");

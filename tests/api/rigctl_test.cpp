@@ -171,10 +171,26 @@ class FakeRig {
           s.add_stream("progress");
           s.add_stream("events");
           s.add_stream("attitude");
-          serve(s, "status", sync([&s](const json&, const ClientInfo&) -> Result<json> {
+          serve(s, "status", sync([this, &s](const json&, const ClientInfo&) -> Result<json> {
                   auto st = status_answer();
                   st["owner"] = s.ownership().to_json();
+                  std::lock_guard lock(mutex_);
+                  st.merge_patch(status_patch_);
                   return st;
+                }));
+          serve(s, "ins.start", sync([](const json&, const ClientInfo&) -> Result<json> {
+                  return json{{"state", "ready"}, {"node_state", "operational"}};
+                }));
+          serve(s, "procedure.validate", sync([](const json& p, const ClientInfo&) -> Result<json> {
+                  auto path = require_string(p, "path");
+                  if (!path) return path.error();
+                  if (path->find("invalid") != std::string::npos)
+                    return RpcError{
+                        1005,
+                        "procedure invalid:\n" + *path + ":3: unknown step 'fly'",
+                        {{"errors",
+                          {{{"file", *path}, {"line", 3}, {"message", "unknown step 'fly'"}}}}}};
+                  return json{{"valid", true}, {"name", "fake"}, {"steps", 1}};
                 }));
           serve(s, "capture", sync([](const json& p, const ClientInfo&) -> Result<json> {
                   auto d = require_number(p, "duration_s", {.min = 0.1, .max = 3600});
@@ -203,7 +219,7 @@ class FakeRig {
                   if (path->find("invalid") != std::string::npos)
                     return reply.fail(RpcError{
                         1005,
-                        "procedure invalid: 1 problem",
+                        "procedure invalid:\n" + *path + ":3: unknown step 'fly'",
                         {{"errors",
                           {{{"file", *path}, {"line", 3}, {"message", "unknown step 'fly'"}}}}}});
                   std::string outcome =
@@ -269,25 +285,46 @@ class FakeRig {
                        {{"roll", 0.01}, {"pitch", -0.02}, {"yaw", 0.03}, {"enabled", true}}},
                       {"active",
                        {{"roll", 0.01}, {"pitch", -0.02}, {"yaw", 0.03}, {"enabled", true}}},
-                      {"stored_crc", 4660},
-                      {"expected_crc", 4660}};
+                      {"stored_crc", "0x00001234"},
+                      {"expected_crc", "0x00001234"}};
                 }));
           serve(s, "procedure.status", sync([this](const json&, const ClientInfo&) -> Result<json> {
                   std::lock_guard lock(mutex_);
                   return status_;
                 }));
-          serve(s, "sessions.list", sync([](const json&, const ClientInfo&) -> Result<json> {
-                  return json{{"sessions",
-                               {{{"id", "S1"},
-                                 {"path", "/var/lib/rig/sessions/S1"},
-                                 {"procedure", "fake"},
-                                 {"outcome", "pass"},
-                                 {"started", "2026-12-13T01:00:00Z"}}}}};
-                }));
+          serve(
+              s, "sessions.list", sync([](const json&, const ClientInfo&) -> Result<json> {
+                return json{
+                    {"sessions",
+                     {{{"id", "S1"},
+                       {"path", "/var/lib/rig/sessions/S1"},
+                       {"procedure", "fake"},
+                       {"outcome", "pass"},
+                       {"started", "2026-12-13T01:00:00Z"}},
+                      {{"id", "20261213T004725Z-full-calibration-12345678"},
+                       {"path", "/var/lib/rig/sessions/20261213T004725Z-full-calibration-12345678"},
+                       {"procedure", "full-calibration"},
+                       {"outcome", "interrupted"},
+                       {"started", "2026-12-13T00:47:25Z"}}}}};
+              }));
           serve(s, "sessions.show", sync([](const json& p, const ClientInfo&) -> Result<json> {
                   if (p.value("id", "") != "S1")
                     return Error(Errc::not_found, "no session '" + p.value("id", "") + "'");
-                  return json{{"procedure", "fake"}, {"outcome", "pass"}};
+                  return json{
+                      {"procedure", "fake"},
+                      {"outcome", "pass"},
+                      {"reason", ""},
+                      {"started", "2026-12-13T01:00:00.000Z"},
+                      {"misalignment_deg", {{"roll", 0.12}, {"pitch", -0.05}, {"yaw", nullptr}}},
+                      {"misalignment_complete", false},
+                      {"final", "m2"},
+                      {"methods",
+                       {{"m2",
+                         {{"method", "level-reversal"},
+                          {"misalignment_deg",
+                           {{"roll", 0.12}, {"pitch", -0.05}, {"yaw", nullptr}}}}}}},
+                      {"uploads", json::array()},
+                      {"verify", nullptr}};
                 }));
         }) {}
 
@@ -301,12 +338,18 @@ class FakeRig {
     std::lock_guard lock(mutex_);
     return last_move_;
   }
+  /// Changes the status answer (a JSON merge patch: null removes a key).
+  void patch_status(json patch) {
+    std::lock_guard lock(mutex_);
+    status_patch_ = std::move(patch);
+  }
 
  private:
   std::mutex mutex_;
   json status_ = {{"running", false}, {"session", nullptr}};
   std::string ran_path_;
   json last_move_;
+  json status_patch_ = json::object();
   TestServer ts_;
 };
 
@@ -426,7 +469,15 @@ TEST(Rigctl, RunShowsProgressAndExitsByOutcome) {
       << pass.out;
   EXPECT_NE(pass.out.find("event    procedure_finished: fake finished: pass"), std::string::npos)
       << pass.out;
-  EXPECT_NE(pass.out.find("outcome: pass (as asked)\nsession: /var/lib/rig/sessions/S1\n"),
+  EXPECT_NE(pass.out.find("outcome: pass (as asked)\n"), std::string::npos) << pass.out;
+  EXPECT_NE(pass.out.find("session: /var/lib/rig/sessions/S1\n"), std::string::npos) << pass.out;
+  // Its results: every compute and estimate, the final one marked, and the misalignment.
+  EXPECT_NE(pass.out.find("  m2             level-reversal           roll   0.1200  pitch  "
+                          "-0.0500  yaw        -  <- final"),
+            std::string::npos)
+      << pass.out;
+  EXPECT_NE(pass.out.find("misalignment: roll 0.1200  pitch -0.0500  yaw - deg (from m2; not "
+                          "every axis is observable by it)"),
             std::string::npos)
       << pass.out;
 
@@ -436,10 +487,15 @@ TEST(Rigctl, RunShowsProgressAndExitsByOutcome) {
 
   auto js = rigctl({"run", file, "--set", "outcome=aborted", "--json", "--socket", rig.socket()});
   EXPECT_EQ(js.code, 1);
-  auto last_line = js.out.substr(js.out.rfind('\n', js.out.size() - 2) + 1);
-  auto final = json::parse(last_line, nullptr, false);
+  // --json: stdout is one object (the progress is on stderr), with the run's results.
+  auto final = json::parse(js.out, nullptr, false);
+  ASSERT_TRUE(final.is_object()) << js.out;
   EXPECT_EQ(final["outcome"], "aborted") << js.out;
   EXPECT_EQ(final["session"], "S1");
+  EXPECT_EQ(final["misalignment_deg"]["roll"], 0.12) << js.out;
+  EXPECT_EQ(final["final"], "m2");
+  EXPECT_TRUE(final["methods"].contains("m2"));
+  EXPECT_NE(js.err.find("progress main/1 capture level"), std::string::npos) << js.err;
 
   auto no_wait = rigctl({"run", file, "--no-wait", "--socket", rig.socket()});
   EXPECT_EQ(no_wait.code, 0);
@@ -452,6 +508,39 @@ TEST(Rigctl, RunShowsProgressAndExitsByOutcome) {
   EXPECT_EQ(invalid.code, 2);
   EXPECT_NE(invalid.err.find(dir + "/invalid.yaml:3: unknown step 'fly'"), std::string::npos)
       << invalid.err;
+  // Each problem once.
+  auto once = [](const std::string& text, const std::string& what) {
+    std::size_t n = 0;
+    for (auto at = text.find(what); at != std::string::npos; at = text.find(what, at + 1))
+      ++n;
+    return n;
+  };
+  EXPECT_EQ(once(invalid.err, "unknown step 'fly'"), 1u) << invalid.err;
+  auto daemon_invalid =
+      rigctl({"validate", dir + "/invalid.yaml", "--daemon", "--socket", rig.socket()});
+  EXPECT_EQ(daemon_invalid.code, 2);
+  EXPECT_EQ(once(daemon_invalid.err, "unknown step 'fly'"), 1u) << daemon_invalid.err;
+  EXPECT_NE(daemon_invalid.err.find("1 problem; nothing was run"), std::string::npos)
+      << daemon_invalid.err;
+  // validate --json has one shape, asked offline or of the daemon.
+  std::ofstream(dir + "/invalid.yaml") << "name: x\nmain:\n  - fly: {}\n";
+  auto offline =
+      json::parse(rigctl({"validate", dir + "/invalid.yaml", "--json"}).out, nullptr, false);
+  auto online = json::parse(
+      rigctl({"validate", dir + "/invalid.yaml", "--daemon", "--json", "--socket", rig.socket()})
+          .out,
+      nullptr, false);
+  ASSERT_TRUE(offline.is_object());
+  ASSERT_TRUE(online.is_object());
+  for (const auto* key : {"valid", "file", "limits", "errors"}) {
+    EXPECT_TRUE(offline.contains(key)) << key << offline.dump();
+    EXPECT_TRUE(online.contains(key)) << key << online.dump();
+  }
+  EXPECT_EQ(online["valid"], false);
+  EXPECT_EQ(online["errors"][0]["line"], 3);
+  auto valid = rigctl({"validate", file, "--daemon", "--socket", rig.socket()});
+  EXPECT_EQ(valid.code, 0) << valid.err;
+  EXPECT_NE(valid.out.find("(fake, 1 step;"), std::string::npos) << valid.out;
   std::filesystem::remove_all(dir);
 }
 
@@ -496,8 +585,19 @@ TEST(Rigctl, ManualCommandsAndTheirExitCodes) {
   EXPECT_NE(params.out.find("pending   roll 0.0100  pitch -0.0200  yaw 0.0300 deg, enabled"),
             std::string::npos)
       << params.out;
-  EXPECT_NE(params.out.find("crc       stored 4660 expected 4660 (match)"), std::string::npos)
+  EXPECT_NE(params.out.find("crc       stored 0x00001234 expected 0x00001234 (match)"),
+            std::string::npos)
       << params.out;
+  auto on = rigctl({"power", "on", "--socket", sock});
+  EXPECT_EQ(on.code, 0) << on.err;
+  EXPECT_NE(on.out.find("start it with `rigctl ins start --until aligned`"), std::string::npos)
+      << on.out;
+  auto start = rigctl({"ins", "start", "--until", "aligned", "--socket", sock});
+  EXPECT_EQ(start.code, 0) << start.err;
+  EXPECT_EQ(start.out, "INS ready (node operational)\n");
+  // The global --timeout that docs/api.md documents.
+  auto global = rigctl({"--timeout", "5", "--socket", sock, "status"});
+  EXPECT_EQ(global.code, 0) << global.err;
 }
 
 TEST(Rigctl, SessionsListAndShow) {
@@ -511,6 +611,76 @@ TEST(Rigctl, SessionsListAndShow) {
   auto missing = rigctl({"sessions", "show", "S9", "--socket", rig.socket()});
   EXPECT_EQ(missing.code, 2);
   EXPECT_EQ(missing.err, "rigctl: no session 'S9'\n");
+  // The columns line up however long the ids are.
+  std::istringstream lines(list.out);
+  std::string header, row1, row2;
+  std::getline(lines, header);
+  std::getline(lines, row1);
+  std::getline(lines, row2);
+  EXPECT_EQ(header.find("STARTED"), row1.find("2026-12-13T01:00:00Z")) << list.out;
+  EXPECT_EQ(header.find("STARTED"), row2.find("2026-12-13T00:47:25Z")) << list.out;
+  EXPECT_EQ(header.find("OUTCOME"), row2.find("interrupted")) << list.out;
+  // show: a summary a person reads, not raw JSON.
+  auto show = rigctl({"sessions", "show", "S1", "--socket", rig.socket()});
+  EXPECT_EQ(show.code, 0) << show.err;
+  EXPECT_EQ(show.out.find('{'), std::string::npos) << show.out;
+  EXPECT_NE(show.out.find("outcome    pass\n"), std::string::npos) << show.out;
+  EXPECT_NE(show.out.find("misalignment: roll 0.1200"), std::string::npos) << show.out;
+}
+
+TEST(Rigctl, StatusSaysUnknownRatherThanGuessing) {
+  FakeRig rig;
+  rig.patch_status({{"table",
+                     {{"connected", false},
+                      {"axes", nullptr},
+                      {"interlock_closed", nullptr},
+                      {"estop_ok", nullptr},
+                      {"drives_enabled", nullptr},
+                      {"remote", nullptr},
+                      {"unreachable",
+                       {{"since", "2026-12-19T18:02:11Z"},
+                        {"for_s", 40},
+                        {"error", "connect: No route to host"}}}}},
+                    {"ins",
+                     {{"state", "off"},
+                      {"node_state", "lost"},
+                      {"aligned", nullptr},
+                      {"compensated", nullptr},
+                      {"attitude_deg", nullptr},
+                      {"last_attitude_deg", {{"roll", 1}, {"pitch", 2}, {"heading", 3}}},
+                      {"hint", "the INS is powered off: switch it on (rigctl power on)"}}},
+                    {"supervisor", {{"motion_allowed", true}, {"refusal", ""}}},
+                    {"procedure",
+                     {{"running", true},
+                      {"name", "full-calibration"},
+                      {"session", "S1"},
+                      {"step", "main/2"},
+                      {"progress", 0.5}}}});
+  auto r = rigctl({"status", "--socket", rig.socket()});
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out.find("OPEN?"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("PRESSED?"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("table      NOT connected since 2026-12-19T18:02:11Z (40 s): connect: No "
+                       "route to host; interlock, e-stop, drives and axes unknown"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("ins        off, node lost"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find(" aligned"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("last attitude roll 1.000  pitch 2.000  heading 3.000 deg (not current)"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("the INS is powered off: switch it on (rigctl power on)"), std::string::npos)
+      << r.out;
+  EXPECT_EQ(r.out.find("()"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("motion     free"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("motion     held by procedure full-calibration"), std::string::npos)
+      << r.out;
+}
+
+TEST(Rigctl, WatchTimeoutStops) {
+  FakeRig rig;
+  Rigctl watch({"watch", "--streams", "events", "--timeout", "1", "--socket", rig.socket()});
+  EXPECT_EQ(watch.wait(15s), 0) << watch.err;
 }
 
 TEST(Rigctl, WatchPrintsNotificationsUntilInterrupted) {

@@ -4,8 +4,12 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -375,4 +379,171 @@ TEST(Rigctl, MultiPoseBadInput) {
   const std::string one = write_file(
       "rigctl_one.json", R"({"poses": [{"pose_deg": [0, 0, 0], "measured_deg": [0, 0, 0]}]})");
   expect_bad_input({"compute", "multi-pose", "--input", one}, "--input", "at least 2 poses");
+}
+
+// ---- Every example of every --help works as written ----------------------------------------
+
+// rigctl run in the source tree (examples name procedures/..., config/...), without a daemon.
+Outcome rigctl_in_source(const std::vector<std::string>& args) {
+  const std::string base = testing::TempDir() + "rigctl_src_" + std::to_string(getpid());
+  const std::string out_path = base + ".out", err_path = base + ".err";
+  const pid_t pid = fork();
+  if (pid == 0) {
+    if (chdir(RIG_SOURCE_DIR) != 0) _exit(126);
+    setenv("RIGD_SOCKET", "/nonexistent/rigd.sock", 1);
+    const int out = open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+    const int err = open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+    dup2(out, 1);
+    dup2(err, 2);
+    std::vector<std::string> copy = args;
+    std::vector<char*> argv{const_cast<char*>(RIGCTL_PATH)};
+    for (auto& a : copy)
+      argv.push_back(a.data());
+    argv.push_back(nullptr);
+    execv(RIGCTL_PATH, argv.data());
+    _exit(127);
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  Outcome r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  r.out = slurp(out_path);
+  r.err = slurp(err_path);
+  unlink(out_path.c_str());
+  unlink(err_path.c_str());
+  return r;
+}
+
+std::vector<std::string> words(const std::string& s) {
+  std::vector<std::string> out;
+  std::istringstream in(s);
+  for (std::string w; in >> w;)
+    out.push_back(w);
+  return out;
+}
+
+// The subcommands a --help lists (CLI11: a "SUBCOMMANDS:" heading, then "  name  summary").
+std::vector<std::string> subcommands_of(const std::string& help) {
+  std::vector<std::string> out;
+  std::istringstream in(help);
+  bool listing = false;
+  for (std::string line; std::getline(in, line);) {
+    std::string upper = line;
+    for (auto& c : upper)
+      c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+    if (upper.rfind("SUBCOMMANDS:", 0) == 0) {
+      listing = true;
+      continue;
+    }
+    if (!listing) continue;
+    if (line.empty() || line[0] != ' ') {
+      listing = false;
+      continue;
+    }
+    const auto w = words(line);
+    if (!w.empty() && std::isalpha(static_cast<unsigned char>(w[0][0]))) out.push_back(w[0]);
+  }
+  return out;
+}
+
+// Each "rigctl ..." command of the examples: pipes, &&, redirections and comments removed.
+std::vector<std::vector<std::string>> examples_of(const std::string& help) {
+  std::vector<std::vector<std::string>> out;
+  std::istringstream in(help);
+  bool examples = false;
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("Example", 0) == 0) {
+      examples = true;
+      continue;
+    }
+    if (!examples || line.rfind("  ", 0) != 0) continue;
+    if (auto hash = line.find(" #"); hash != std::string::npos) line.erase(hash);
+    std::vector<std::string> segment;
+    auto flush = [&] {
+      if (!segment.empty() && segment[0] == "rigctl") out.push_back(segment);
+      segment.clear();
+    };
+    const auto w = words(line);
+    for (std::size_t i = 0; i < w.size(); ++i) {
+      if (w[i] == "|" || w[i] == "&&") {
+        flush();
+        continue;
+      }
+      if (w[i] == ">") {  // a redirection: skip its target
+        ++i;
+        continue;
+      }
+      if (segment.empty() && w[i].find('=') != std::string::npos) continue;  // VAR=value
+      segment.push_back(w[i]);
+    }
+    flush();
+  }
+  return out;
+}
+
+bool looks_like_session_id(const std::string& s) {
+  static const std::regex id(R"(^[0-9]{8}T[0-9]{6}Z-[a-z0-9-]+-[0-9]+$)");
+  return std::regex_match(s, id);
+}
+
+TEST(RigctlHelp, EveryExampleOfEveryHelpParsesNamesRealFilesAndValidates) {
+  std::vector<std::vector<std::string>> commands{{}};
+  std::size_t examples = 0;
+  for (std::size_t k = 0; k < commands.size(); ++k) {
+    auto args = commands[k];
+    args.push_back("--help");
+    const Outcome help = rigctl_in_source(args);
+    ASSERT_EQ(help.exit_code, 0) << "rigctl " << ::testing::PrintToString(args) << help.err;
+    for (const auto& sub : subcommands_of(help.out)) {
+      auto next = commands[k];
+      next.push_back(sub);
+      commands.push_back(next);
+    }
+    for (const auto& example : examples_of(help.out)) {
+      ++examples;
+      std::string text;
+      for (const auto& w : example)
+        text += w + " ";
+      SCOPED_TRACE(text);
+      const std::vector<std::string> args_of(example.begin() + 1, example.end());
+      for (const auto& a : args_of) {
+        if (a.find('/') != std::string::npos && a[0] != '/' && a[0] != '.') {
+          EXPECT_TRUE(std::filesystem::exists(std::string(RIG_SOURCE_DIR) + "/" + a))
+              << a << " does not exist";
+        }
+        const std::string last = std::filesystem::path(a).filename().string();
+        const bool dated = last.size() > 16 && last.find(',') == std::string::npos &&
+                           std::all_of(last.begin(), last.begin() + 8, [](char c) {
+                             return std::isdigit(static_cast<unsigned char>(c));
+                           });
+        if (dated) {
+          EXPECT_TRUE(looks_like_session_id(last)) << a << " is not a session id's form";
+        }
+      }
+      if (args_of.empty() || args_of[0] == "replay") continue;  // its session is an example
+      // As written: an offline command succeeds; a daemon command gets as far as connecting.
+      const Outcome r = rigctl_in_source(args_of);
+      const bool offline = args_of[0] == "compute" || args_of[0] == "compensate" ||
+                           (args_of[0] == "validate" &&
+                            std::find(args_of.begin(), args_of.end(), "--daemon") == args_of.end());
+      if (offline) {
+        EXPECT_EQ(r.exit_code, 0) << r.err;
+      } else {
+        EXPECT_EQ(r.exit_code, 3) << r.err;
+        EXPECT_NE(r.err.find("rigd is not running"), std::string::npos) << r.err;
+      }
+      // A run's file and --set values are those of a valid procedure.
+      if (args_of[0] == "run") {
+        std::vector<std::string> validate{"validate"};
+        for (std::size_t i = 1; i < args_of.size(); ++i) {
+          if (args_of[i] == "--no-wait" || args_of[i] == "--json") continue;
+          validate.push_back(args_of[i]);
+        }
+        const Outcome v = rigctl_in_source(validate);
+        EXPECT_EQ(v.exit_code, 0) << v.err;
+      }
+    }
+  }
+  EXPECT_GT(commands.size(), 20u);
+  EXPECT_GT(examples, 30u);
 }
