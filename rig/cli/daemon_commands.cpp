@@ -332,7 +332,10 @@ void print_results(const json& r) {
     std::cout << "misalignment: not determined\n";
   if (const json& ups = field(r, "uploads"); ups.is_array())
     for (const auto& u : ups)
-      std::cout << fmt::format("upload from {}: {}{}\n", text(field(u, "from")),
+      std::cout << fmt::format("upload {}: {}{}\n",
+                               field(u, "from") == "(disable)"
+                                   ? std::string("of the neutral set (compensation disabled)")
+                                   : "from " + text(field(u, "from")),
                                field(u, "pass") == true ? "stored and verified" : "NOT done",
                                field(u, "crc").is_string() ? ", CRC " + text(field(u, "crc")) : "");
   if (const json& v = field(r, "verify"); v.is_object() && field(v, "pass").is_boolean())

@@ -181,17 +181,17 @@ class FakeRig {
           serve(s, "ins.start", sync([](const json&, const ClientInfo&) -> Result<json> {
                   return json{{"state", "ready"}, {"node_state", "operational"}};
                 }));
-          serve(s, "procedure.validate", sync([](const json& p, const ClientInfo&) -> Result<json> {
-                  auto path = require_string(p, "path");
-                  if (!path) return path.error();
-                  if (path->find("invalid") != std::string::npos)
-                    return RpcError{
-                        1005,
-                        "procedure invalid:\n" + *path + ":3: unknown step 'fly'",
-                        {{"errors",
-                          {{{"file", *path}, {"line", 3}, {"message", "unknown step 'fly'"}}}}}};
-                  return json{{"valid", true}, {"name", "fake"}, {"steps", 1}};
-                }));
+          serve(s, "procedure.validate", [](const json& p, const ClientInfo&, Reply reply) {
+            auto path = require_string(p, "path");
+            if (!path) return reply.fail(path.error());
+            if (path->find("invalid") != std::string::npos)
+              return reply.fail(RpcError{
+                  1005,
+                  "procedure invalid:\n" + *path + ":3: unknown step 'fly'",
+                  {{"errors",
+                    {{{"file", *path}, {"line", 3}, {"message", "unknown step 'fly'"}}}}}});
+            reply.result({{"valid", true}, {"name", "fake"}, {"steps", 1}});
+          });
           serve(s, "capture", sync([](const json& p, const ClientInfo&) -> Result<json> {
                   auto d = require_number(p, "duration_s", {.min = 0.1, .max = 3600});
                   if (!d) return d.error();

@@ -190,11 +190,43 @@ TEST_F(StartTest, AnUnknownAllowedGroupNamesItsLineAndTheFix) {
   const std::string& msg = started.error().message();
   EXPECT_EQ(msg.rfind((dir_ / "rig.yaml").string() + ":" + std::to_string(line) + ": ", 0), 0u)
       << msg;
-  EXPECT_NE(msg.find("api.allowed_groups: no group named 'no-such-group-rig12'"),
-            std::string::npos)
+  EXPECT_NE(msg.find("api.allowed_groups: no group named 'no-such-group-rig12'"), std::string::npos)
       << msg;
   EXPECT_NE(msg.find("sudo groupadd no-such-group-rig12"), std::string::npos) << msg;
   EXPECT_NE(msg.find("or remove it from the list"), std::string::npos) << msg;
+}
+
+}  // namespace
+
+namespace {
+
+// A table and a relay nobody answers for: rigd starts, and status says which device is
+// unreachable, since when and why, instead of guessed values.
+TEST_F(StartTest, StatusNamesTheUnreachableDevicesAndSinceWhen) {
+  std::string text = good();
+  for (int i = 0; i < 2; ++i)
+    text = replace(text, "port: 1502}", "port: 1}");
+  auto cfg = parse(text);
+  ASSERT_TRUE(cfg.ok()) << cfg.error().message();
+  boost::asio::io_context io;
+  rig::daemon::Daemon daemon(io, *cfg);
+  ASSERT_TRUE(daemon.start().ok());
+  io.run_for(std::chrono::milliseconds(1500));
+  const auto s = daemon.status_json();
+  EXPECT_EQ(s["table"]["connected"], false) << s.dump();
+  ASSERT_TRUE(s["table"]["unreachable"].is_object()) << s.dump();
+  EXPECT_TRUE(s["table"]["unreachable"]["since"].is_string());
+  EXPECT_NE(s["table"]["unreachable"]["error"].get<std::string>().find("127.0.0.1:1"),
+            std::string::npos)
+      << s.dump();
+  EXPECT_FALSE(s["table"].contains("interlock_closed")) << "guessed: " << s.dump();
+  ASSERT_TRUE(s["power"]["unreachable"].is_object()) << s.dump();
+  EXPECT_FALSE(s["power"].contains("on")) << s.dump();
+  bool closed = false;
+  daemon.shutdown("test", [&] { closed = true; });
+  for (int i = 0; i < 100 && !closed; ++i)
+    io.run_for(std::chrono::milliseconds(50));
+  EXPECT_TRUE(closed);
 }
 
 }  // namespace
