@@ -421,9 +421,9 @@ TEST(EndToEnd, SigtermMidProcedureAbortsAndCompletesTheSession) {
   EXPECT_EQ(result.value("reason", ""), "SIGTERM");
   // Replay recomputes what the aborted run reached and says where it ended.
   const fs::path out = rig.dir() / "replay.out";
-  const int replay = std::system((std::string(RIGCTL_BIN) + " replay " + session.string() + " > " +
-                                  out.string() + " 2>&1")
-                                     .c_str());
+  const int replay = std::system(
+      (std::string(RIGCTL_BIN) + " replay " + session.string() + " > " + out.string() + " 2>&1")
+          .c_str());
   std::ifstream in(out);
   std::string said((std::istreambuf_iterator<char>(in)), {});
   EXPECT_EQ(WEXITSTATUS(replay), 0) << said;
@@ -508,7 +508,11 @@ TEST(EndToEnd, ManualSessionStartsTheInsAndStatusSaysWhatIsTrue) {
   // Powered off: not "lost, aligned, compensated" with the old attitude.
   ASSERT_TRUE(rig.api().call("ins.power", {{"on", false}}, seconds(10)).ok());
   auto dark = ins_status_when(
-      rig, [](const json& s) { return s["ins"]["node_state"] == "lost"; }, seconds(10));
+      rig,
+      [](const json& s) {
+        return s["ins"].value("node_state", "").rfind("lost", 0) == 0;  // "lost (no heartbeat)"
+      },
+      seconds(10));
   ASSERT_TRUE(dark) << "the INS's heartbeat did not stop after the power off";
   EXPECT_EQ((*dark)["ins"]["state"], "off");
   EXPECT_TRUE((*dark)["ins"]["aligned"].is_null());

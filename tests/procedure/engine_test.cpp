@@ -179,10 +179,12 @@ TEST(Engine, RecomputeFromCapturesGivesTheSameResults) {
   EXPECT_NEAR((*recomputed)["verify"]["residual_deg"]["roll"].get<double>(),
               recorded["verify"]["residual_deg"]["roll"].get<double>(), 1e-12);
 
+  EXPECT_TRUE((*recomputed)["stopped_before_capture"].is_null());
+  // A run that ended before a capture (aborted, failed): recomputed as far as it got.
   captures.erase("h180");
-  auto missing = rp::recompute_results(procedure, captures);
-  ASSERT_FALSE(missing);
-  EXPECT_NE(missing.error().message().find("capture 'h180'"), std::string::npos);
+  auto shorter = rp::recompute_results(procedure, captures);
+  ASSERT_TRUE(shorter) << shorter.error().message();
+  EXPECT_EQ((*shorter)["stopped_before_capture"], "h180");
 }
 
 TEST(Engine, ActiveSetMismatchAfterRepowerFailsAndNothingPasses) {

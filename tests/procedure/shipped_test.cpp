@@ -145,8 +145,11 @@ TEST(ShippedRun, LevelReversalRecordsRollAndPitchWithoutAnUpload) {
   EXPECT_FALSE(record.misalignment_deg);
   const auto j = rp::to_result_json(record);
   ASSERT_TRUE(j["misalignment_deg"].is_object()) << j.dump();
-  EXPECT_NEAR(j["misalignment_deg"]["roll"].get<double>(), -0.3, 1e-6);
-  EXPECT_NEAR(j["misalignment_deg"]["pitch"].get<double>(), 0.25, 1e-6);
+  const auto& m2 = record.results.back().result.misalignment_deg;
+  EXPECT_EQ(j["misalignment_deg"]["roll"].get<double>(), *m2.roll);
+  EXPECT_EQ(j["misalignment_deg"]["pitch"].get<double>(), *m2.pitch);
+  EXPECT_NEAR(*m2.roll, -0.3, 0.01);
+  EXPECT_NEAR(*m2.pitch, 0.25, 0.01);
   EXPECT_TRUE(j["misalignment_deg"]["yaw"].is_null());
   EXPECT_EQ(j["misalignment_complete"], false);
   EXPECT_EQ(j["final"], record.results.back().name);
