@@ -547,3 +547,17 @@ TEST(RigctlHelp, EveryExampleOfEveryHelpParsesNamesRealFilesAndValidates) {
   EXPECT_GT(commands.size(), 20u);
   EXPECT_GT(examples, 30u);
 }
+
+TEST(Rigctl, ZeroIsNeverPrintedNegative) {
+  for (const auto& args : std::vector<std::vector<std::string>>{
+           {"compute", "standing-reversal", "--before-quat",
+            "0.7071067811865476,0,0.7071067811865476,0", "--after-quat",
+            "0,-0.7071067811865476,0,0.7071067811865476"},
+           {"compute", "level-reversal", "--before", "-0.0000001,0,10", "--after",
+            "0,0.0000001,190"},
+           {"compensate", "--misalignment", "0,0,0", "--measured", "-0.0000001,0,0"}}) {
+    const Outcome r = rigctl(args);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(r.out.find("-0.000000"), std::string::npos) << r.out;
+  }
+}
