@@ -110,8 +110,8 @@ void Daemon::progress(const procedure::Progress& p) {
                                   {"message", p.message}});
 }
 
-void Daemon::device_failed(Unreachable& d, const std::string& kind, const std::string& error,
-                           const std::string& check) {
+void Daemon::device_failed(Unreachable& d, const std::string& kind, const std::string& device,
+                           const std::string& error, const std::string& check) {
   const bool first = !d.since;
   if (first) d.since = std::chrono::system_clock::now();
   const bool changed = d.error != error;
@@ -119,10 +119,10 @@ void Daemon::device_failed(Unreachable& d, const std::string& kind, const std::s
   // The first failure is worth a warning that says what to check; retries only at debug.
   if (first)
     event(kind,
-          fmt::format("{} unreachable: {}; check {} (rigd keeps retrying)", kind, error, check),
+          fmt::format("{} unreachable: {}; check {} (rigd keeps retrying)", device, error, check),
           Severity::warn);
   else if (changed)
-    spdlog::debug("{} still unreachable: {}", kind, error);
+    spdlog::debug("{} still unreachable: {}", device, error);
 }
 
 void Daemon::device_ok(Unreachable& d, const std::string& kind, const std::string& message) {
@@ -199,22 +199,21 @@ Result<void> Daemon::start() {
       // here too, so that nothing more is written to the session after the run has finished.
       if (capture_) capture_->safety_stop(e.message);
     }
+    // The table's link: status says since when it is down; the events keep their kinds.
     if (e.kind == SupervisorEvent::Kind::link_lost) {
-      device_failed(table_down_, "table", e.message,
-                    "the table controller's power, its network or serial cable, and "
-                    "table.endpoint in the configuration");
-      return;
+      if (!table_down_.since) table_down_.since = std::chrono::system_clock::now();
+      table_down_.error = e.message;
     }
     if (e.kind == SupervisorEvent::Kind::link_restored ||
-        e.kind == SupervisorEvent::Kind::connected) {
-      device_ok(table_down_, "table", e.message);
-      return;
-    }
+        e.kind == SupervisorEvent::Kind::connected)
+      table_down_ = Unreachable{};
     const char* kind = "supervisor";
     Severity severity = Severity::info;
     if (e.kind == SupervisorEvent::Kind::stop) kind = "supervisor_stop";
     if (e.kind == SupervisorEvent::Kind::fault) kind = "table_fault", severity = Severity::error;
     if (e.kind == SupervisorEvent::Kind::refused) kind = "supervisor_refused";
+    if (e.kind == SupervisorEvent::Kind::link_lost)
+      kind = "table_link_lost", severity = Severity::warn;
     event(kind, e.message, severity);
   });
 
@@ -229,9 +228,9 @@ Result<void> Daemon::start() {
       [this](const can::Frame& f, can::TimePoint t, can::Direction d) { record_can(f, t, d); });
   bus_->add_event_listener([this](const can::BusEvent& e) {
     if (e.kind == can::BusEvent::Kind::link_down)
-      device_failed(can_down_, "CAN bus", e.message, can_check_for(config_.can));
+      device_failed(can_down_, "can", "CAN bus", e.message, can_check_for(config_.can));
     else if (e.kind == can::BusEvent::Kind::link_up)
-      device_ok(can_down_, "CAN bus", e.message);
+      device_ok(can_down_, "can", e.message);
   });
   ins_->add_sample_listener([this](const ins::AttitudeSample& s) { on_sample(s); });
   ins_->add_event_listener([this](const ins::InsEvent& e) { on_ins_event(e); });
@@ -267,10 +266,10 @@ Result<void> Daemon::start() {
 
   bus_->open([this](Result<void> r) {
     if (!r) {
-      device_failed(can_down_, "CAN bus", r.error().message(), can_check_for(config_.can));
+      device_failed(can_down_, "can", "CAN bus", r.error().message(), can_check_for(config_.can));
       return;
     }
-    device_ok(can_down_, "CAN bus", "CAN bus " + bus_->name() + " open");
+    device_ok(can_down_, "can", "CAN bus " + bus_->name() + " open");
   });
   ins_->start();
   connect_table();
@@ -282,7 +281,7 @@ void Daemon::connect_table() {
   if (shutting_down_) return;
   supervisor_->start([this](Result<void> r) {
     if (r || shutting_down_) return;
-    device_failed(table_down_, "table", r.error().message(),
+    device_failed(table_down_, "table", "table", r.error().message(),
                   "that the table controller is on, its network or serial cable, and "
                   "table.endpoint in the configuration");
     retry_timer_.expires_after(std::chrono::seconds(2));
@@ -308,7 +307,7 @@ void Daemon::connect_relay() {
           relay_state_ = DeviceState::active;
           power_status_ = *r;
         } else {
-          device_failed(relay_down_, "relay", r.error().message(),
+          device_failed(relay_down_, "relay", "INS power relay", r.error().message(),
                         "that the power relay is on, its cable, and relay.endpoint in the "
                         "configuration");
           relay_connected_ = false;

@@ -215,8 +215,8 @@ class Daemon {
     std::optional<std::chrono::system_clock::time_point> since;
   };
   Unreachable table_down_, relay_down_, can_down_;
-  void device_failed(Unreachable& d, const std::string& kind, const std::string& error,
-                     const std::string& check);
+  void device_failed(Unreachable& d, const std::string& kind, const std::string& device,
+                     const std::string& error, const std::string& check);
   void device_ok(Unreachable& d, const std::string& kind, const std::string& message);
   nlohmann::json unreachable_json(const Unreachable& d) const;
   bool power_off_intended_ = false;  ///< the INS was switched off by rigd (heartbeat loss expected)
