@@ -505,8 +505,19 @@ TEST(EndToEnd, ManualSessionStartsTheInsAndStatusSaysWhatIsTrue) {
   EXPECT_EQ((*stopped)["state"], "pre-operational");
   EXPECT_NE(capture_refusal(rig).find("pre-operational"), std::string::npos);
 
-  // Powered off: not "lost, aligned, compensated" with the old attitude.
+  // Powered off: not "lost, aligned, compensated" with the old attitude, and the INS falling
+  // silent is not reported as a wiring fault.
+  ASSERT_TRUE(rig.api().call("subscribe", {{"streams", {"events"}}}).ok());
   ASSERT_TRUE(rig.api().call("ins.power", {{"on", false}}, seconds(10)).ok());
+  std::string silent;
+  for (auto deadline = steady_clock::now() + seconds(10);
+       silent.empty() && steady_clock::now() < deadline;) {
+    auto n = rig.api().next_notification(milliseconds(100));
+    if (n && *n && (*n)->method == "events" && (*n)->params.value("kind", "") == "ins")
+      silent = (*n)->params.value("message", "");
+  }
+  EXPECT_NE(silent.find("switched its power off (expected)"), std::string::npos) << silent;
+  EXPECT_EQ(silent.find("check the CAN wiring"), std::string::npos) << silent;
   auto dark = ins_status_when(
       rig,
       [](const json& s) {
@@ -518,9 +529,4 @@ TEST(EndToEnd, ManualSessionStartsTheInsAndStatusSaysWhatIsTrue) {
   EXPECT_TRUE((*dark)["ins"]["aligned"].is_null());
   EXPECT_TRUE((*dark)["ins"]["attitude_deg"].is_null());
   EXPECT_TRUE((*dark)["ins"]["last_attitude_deg"].is_object());
-  // The intended power-off is not logged as a wiring fault.
-  std::ifstream log(rig.dir() / "rigd.log");
-  std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
-  EXPECT_NE(text.find("switched its power off (expected)"), std::string::npos) << text;
-  EXPECT_EQ(text.find("check the CAN wiring"), std::string::npos) << text;
 }
