@@ -6,6 +6,8 @@
 //
 //   ClientInfo c{.id = 3, .name = "rigctl", .pid = 1234, .uid = 0, .gid = 0};
 //   c.describe();  // "client 3 (rigctl, pid 1234, uid 0)"
+//   ClientInfo w{.id = 4, .name = "dashboard", .address = "web 192.168.1.20:50112"};
+//   w.describe();  // "client 4 (dashboard, web 192.168.1.20:50112)"
 #include <sys/types.h>
 
 #include <chrono>
@@ -20,9 +22,11 @@ struct ClientInfo {
   pid_t pid = 0;
   uid_t uid = 0;
   gid_t gid = 0;
+  std::string address{};  ///< a client that is not on the socket: "web 192.168.1.20:50112"
   std::chrono::system_clock::time_point connected{};
 
-  /// "client 3 (rigctl, pid 1234, uid 0)"; "unnamed" when there was no hello.
+  /// "client 3 (rigctl, pid 1234, uid 0)"; "unnamed" when there was no hello; the address
+  /// instead of pid and uid when there is one.
   std::string describe() const;
 };
 

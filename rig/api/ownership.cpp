@@ -7,6 +7,8 @@
 namespace rig::api {
 
 std::string ClientInfo::describe() const {
+  if (!address.empty())
+    return fmt::format("client {} ({}, {})", id, name.empty() ? "unnamed" : name, address);
   return fmt::format("client {} ({}, pid {}, uid {})", id, name.empty() ? "unnamed" : name, pid,
                      uid);
 }

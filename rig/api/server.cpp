@@ -83,7 +83,35 @@ Probe probe_socket(const std::string& path) {
 
 // ---------------------------------------------------------------------------------------------
 
-class Session;
+class Connection;
+
+/// The Unix-socket carrier: a byte stream of lines.
+class SocketTransport final : public Transport {
+ public:
+  explicit SocketTransport(stream::socket socket) : socket_(std::move(socket)) {}
+  bool framed() const override { return false; }
+  void async_read(ReadHandler done) override {
+    socket_.async_read_some(
+        asio::buffer(buffer_),
+        [this, done = std::move(done)](boost::system::error_code ec, std::size_t n) {
+          done(ec, std::string_view(buffer_.data(), ec ? 0 : n));
+        });
+  }
+  void async_write(const std::vector<asio::const_buffer>& chunks, WriteHandler done) override {
+    asio::async_write(
+        socket_, chunks,
+        [done = std::move(done)](boost::system::error_code ec, std::size_t) { done(ec); });
+  }
+  void close() override {
+    boost::system::error_code ignored;
+    socket_.shutdown(stream::socket::shutdown_both, ignored);
+    socket_.close(ignored);
+  }
+
+ private:
+  stream::socket socket_;
+  std::array<char, 64 * 1024> buffer_{};
+};
 
 struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   Impl(asio::any_io_executor ex, Server& s) : executor(ex), acceptor(ex), server(&s) {}
@@ -93,7 +121,7 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   Server* server;
   std::map<std::string, MethodSpec, std::less<>> methods;
   std::set<std::string, std::less<>> streams;
-  std::map<std::uint64_t, std::shared_ptr<Session>> sessions;
+  std::map<std::uint64_t, std::shared_ptr<Connection>> connections;
   std::vector<std::function<void(const ClientInfo&)>> disconnect_callbacks;
   std::uint64_t next_id = 1;
   std::atomic<bool> running{false};
@@ -101,23 +129,35 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   dev_t socket_dev = 0;
 
   void accept();
-  void admit(stream::socket socket);
-  void dispatch(const std::shared_ptr<Session>& session, const json& request,
+  void admit_socket(stream::socket socket);
+  void admit(std::unique_ptr<Transport> transport, ClientInfo info, ConnectionPolicy policy,
+             std::string refusal);
+  void dispatch(const std::shared_ptr<Connection>& connection, const json& request,
                 std::function<void(json)> deliver);
   void closed(std::uint64_t id);
 };
 
-class Session : public std::enable_shared_from_this<Session> {
+/// One subscription of a connection: the stream and, with max_rate_hz, its least interval.
+struct Subscription {
+  std::chrono::steady_clock::duration min_interval{0};
+  std::chrono::steady_clock::time_point last_sent{};
+};
+
+/// One client connection, whatever carries it: its requests, its subscriptions and its bounded
+/// outgoing queue. Everything queued waiting is written in one gathered write.
+class Connection : public std::enable_shared_from_this<Connection> {
  public:
-  Session(std::weak_ptr<Server::Impl> server, stream::socket socket, ClientInfo info,
-          const ServerOptions& options)
+  Connection(std::weak_ptr<Server::Impl> server, std::unique_ptr<Transport> transport,
+             ClientInfo info, ConnectionPolicy policy, const ServerOptions& options)
       : server_(std::move(server)),
-        socket_(std::move(socket)),
+        transport_(std::move(transport)),
         info_(std::move(info)),
+        policy_(std::move(policy)),
         options_(options) {}
 
   ClientInfo& info() { return info_; }
-  std::set<std::string, std::less<>>& streams() { return streams_; }
+  const ConnectionPolicy& policy() const { return policy_; }
+  std::map<std::string, Subscription, std::less<>>& streams() { return streams_; }
   std::uint64_t dropped() const { return dropped_; }
   std::size_t queued_messages() const { return queue_.size(); }
   std::size_t queued_bytes() const { return queued_bytes_; }
@@ -125,54 +165,71 @@ class Session : public std::enable_shared_from_this<Session> {
 
   void start() { read(); }
 
-  /// Queues one line (without its newline). Responses are never dropped.
-  void send(std::string text, bool droppable) {
+  /// True when a notification of `stream` is due for this connection now (subscribed, and its
+  /// max_rate_hz interval has passed); marks it sent.
+  bool due(std::string_view stream, std::chrono::steady_clock::time_point now) {
+    auto it = streams_.find(stream);
+    if (it == streams_.end()) return false;
+    auto& sub = it->second;
+    if (sub.min_interval.count() > 0) {
+      if (now - sub.last_sent < sub.min_interval) return false;
+      // Keep the cadence: the next one is due one interval after this one was due.
+      sub.last_sent =
+          now - sub.last_sent < 2 * sub.min_interval ? sub.last_sent + sub.min_interval : now;
+    }
+    return true;
+  }
+
+  /// Queues one line (with its newline). Responses are never dropped.
+  void send(std::shared_ptr<const std::string> text, bool droppable) {
     if (!open_ || closing_) return;
-    text.push_back('\n');
     if (droppable) {
       while (!queue_.empty() && (queue_.size() >= options_.queue_messages ||
-                                 queued_bytes_ + text.size() > options_.queue_bytes)) {
-        auto victim = std::find_if(queue_.begin() + (writing_ ? 1 : 0), queue_.end(),
-                                   [](const Outgoing& o) { return o.droppable; });
+                                 queued_bytes_ + text->size() > options_.queue_bytes)) {
+        auto victim = std::find_if(queue_.begin() + static_cast<std::ptrdiff_t>(in_flight_),
+                                   queue_.end(), [](const Outgoing& o) { return o.droppable; });
         if (victim == queue_.end()) {
           note_drop();
           return;
         }
-        queued_bytes_ -= victim->text.size();
+        queued_bytes_ -= victim->text->size();
         queue_.erase(victim);
         note_drop();
       }
     }
-    queued_bytes_ += text.size();
+    queued_bytes_ += text->size();
     queue_.push_back({std::move(text), droppable});
     write();
   }
 
   void send_json(const json& message, bool droppable) {
-    send(message.dump(-1, ' ', false, json::error_handler_t::replace), droppable);
+    auto text = message.dump(-1, ' ', false, json::error_handler_t::replace);
+    text.push_back('\n');
+    send(std::make_shared<const std::string>(std::move(text)), droppable);
   }
 
   /// Sends what is queued, then closes.
   void close_after_flush() {
     if (!open_) return;
     closing_ = true;
-    if (!writing_) shutdown();
+    if (in_flight_ == 0) shutdown();
   }
 
   void shutdown() {
     if (!open_) return;
     open_ = false;
-    boost::system::error_code ignored;
-    socket_.shutdown(stream::socket::shutdown_both, ignored);
-    socket_.close(ignored);
+    transport_->close();
     if (auto s = server_.lock()) s->closed(info_.id);
   }
 
  private:
   struct Outgoing {
-    std::string text;
+    std::shared_ptr<const std::string> text;
     bool droppable;
   };
+  /// At most this much goes into one gathered write.
+  static constexpr std::size_t kWriteBatchMessages = 256;
+  static constexpr std::size_t kWriteBatchBytes = 256 * 1024;
 
   void note_drop() {
     if (dropped_ == 0 || dropped_ % 1000 == 0)
@@ -189,19 +246,25 @@ class Session : public std::enable_shared_from_this<Session> {
       return;
     }
     reading_ = true;
-    socket_.async_read_some(
-        asio::buffer(buffer_),
-        [self = shared_from_this()](boost::system::error_code ec, std::size_t n) {
+    transport_->async_read(
+        [self = shared_from_this()](boost::system::error_code ec, std::string_view data) {
           self->reading_ = false;
+          if (!self->open_) return;
           if (ec) {
             if (ec != asio::error::operation_aborted && ec != asio::error::eof)
               spdlog::debug("api: {} read: {}", self->info_.describe(), ec.message());
             self->closing_ = true;
-            if (!self->writing_) self->shutdown();
+            if (self->in_flight_ == 0) self->shutdown();
             return;
           }
-          self->input_.append(self->buffer_.data(), n);
-          self->take_lines();
+          if (self->transport_->framed()) {
+            if (data.size() > self->options_.max_request_bytes) return self->too_large();
+            if (data.find_first_not_of(" \t\r\n") != std::string_view::npos)
+              self->handle_line(data);
+          } else {
+            self->input_.append(data);
+            self->take_lines();
+          }
           self->read();
         });
   }
@@ -262,7 +325,7 @@ class Session : public std::enable_shared_from_this<Session> {
       };
       auto batch = std::make_shared<Batch>();
       batch->pending = request.size();
-      std::weak_ptr<Session> weak = self;
+      std::weak_ptr<Connection> weak = self;
       auto member_done = [batch, weak](json answer) {
         if (!answer.is_null()) batch->answers.push_back(std::move(answer));
         if (--batch->pending != 0) return;
@@ -273,7 +336,7 @@ class Session : public std::enable_shared_from_this<Session> {
         server->dispatch(self, member, member_done);
       return;
     }
-    std::weak_ptr<Session> weak = self;
+    std::weak_ptr<Connection> weak = self;
     server->dispatch(self, request, [weak](json answer) {
       if (answer.is_null()) return;
       if (auto s = weak.lock()) s->send_json(answer, false);
@@ -281,46 +344,56 @@ class Session : public std::enable_shared_from_this<Session> {
   }
 
   void write() {
-    if (writing_ || queue_.empty() || !open_) return;
-    writing_ = true;
-    asio::async_write(
-        socket_, asio::buffer(queue_.front().text),
-        [self = shared_from_this()](boost::system::error_code ec, std::size_t) {
-          self->writing_ = false;
-          if (!self->open_) return;
-          if (ec) {
-            self->shutdown();
-            return;
-          }
-          self->queued_bytes_ -= self->queue_.front().text.size();
-          self->queue_.pop_front();
-          if (self->queue_.empty() && self->drop_notice_due_ && !self->closing_) {
-            self->drop_notice_due_ = false;
-            self->send_json({{"jsonrpc", "2.0"},
-                             {"method", "dropped"},
-                             {"params", {{"dropped", self->dropped_}}}},
-                            true);
-          }
-          if (self->queue_.empty() && self->closing_) return self->shutdown();
-          self->write();
-          if (self->read_paused_ && self->queued_bytes_ <= self->options_.queue_bytes) {
-            self->read_paused_ = false;
-            self->read();
-          }
-        });
+    if (in_flight_ != 0 || queue_.empty() || !open_) return;
+    std::size_t bytes = 0;
+    buffers_.clear();
+    for (const auto& o : queue_) {
+      if (in_flight_ == kWriteBatchMessages ||
+          (in_flight_ > 0 && bytes + o.text->size() > kWriteBatchBytes))
+        break;
+      buffers_.emplace_back(o.text->data(), o.text->size());
+      bytes += o.text->size();
+      ++in_flight_;
+    }
+    transport_->async_write(buffers_, [self = shared_from_this()](boost::system::error_code ec) {
+      if (!self->open_) return;
+      if (ec) {
+        self->in_flight_ = 0;
+        self->shutdown();
+        return;
+      }
+      for (; self->in_flight_ > 0; --self->in_flight_) {
+        self->queued_bytes_ -= self->queue_.front().text->size();
+        self->queue_.pop_front();
+      }
+      if (self->queue_.empty() && self->drop_notice_due_ && !self->closing_) {
+        self->drop_notice_due_ = false;
+        self->send_json(
+            {{"jsonrpc", "2.0"}, {"method", "dropped"}, {"params", {{"dropped", self->dropped_}}}},
+            true);
+      }
+      if (self->queue_.empty() && self->closing_) return self->shutdown();
+      self->write();
+      if (self->read_paused_ && self->queued_bytes_ <= self->options_.queue_bytes) {
+        self->read_paused_ = false;
+        self->read();
+      }
+    });
   }
 
   std::weak_ptr<Server::Impl> server_;
-  stream::socket socket_;
+  std::unique_ptr<Transport> transport_;
   ClientInfo info_;
+  ConnectionPolicy policy_;
   const ServerOptions options_;
-  std::array<char, 64 * 1024> buffer_{};
   std::string input_;
   std::deque<Outgoing> queue_;
+  std::vector<asio::const_buffer> buffers_;
+  std::size_t in_flight_ = 0;  ///< queue_'s first messages, being written
   std::size_t queued_bytes_ = 0;
   std::uint64_t dropped_ = 0;
-  std::set<std::string, std::less<>> streams_;
-  bool open_ = true, closing_ = false, writing_ = false, reading_ = false, read_paused_ = false;
+  std::map<std::string, Subscription, std::less<>> streams_;
+  bool open_ = true, closing_ = false, reading_ = false, read_paused_ = false;
   bool drop_notice_due_ = false;
 };
 
@@ -408,13 +481,13 @@ void Server::Impl::accept() {
           if (ec == asio::error::operation_aborted) return;
           spdlog::warn("api: accept on {}: {}", self->server->options_.socket_path, ec.message());
         } else {
-          self->admit(std::move(socket));
+          self->admit_socket(std::move(socket));
         }
         self->accept();
       });
 }
 
-void Server::Impl::admit(stream::socket socket) {
+void Server::Impl::admit_socket(stream::socket socket) {
   const auto& opt = server->options_;
   ClientInfo info;
   info.id = next_id++;
@@ -451,32 +524,40 @@ void Server::Impl::admit(stream::socket socket) {
           info.uid, info.gid, opt.socket_path, fmt::join(opt.allowed_uids, ", "),
           fmt::join(opt.allowed_gids, ", "));
   }
-  if (refusal.empty() && sessions.size() >= opt.max_clients)
+  admit(std::make_unique<SocketTransport>(std::move(socket)), std::move(info), {},
+        std::move(refusal));
+}
+
+void Server::Impl::admit(std::unique_ptr<Transport> transport, ClientInfo info,
+                         ConnectionPolicy policy, std::string refusal) {
+  const auto& opt = server->options_;
+  if (refusal.empty() && connections.size() >= opt.max_clients)
     refusal = fmt::format(
         "too many clients ({} connected, the limit is {}); close another "
-        "rigctl/watch or raise the daemon's api.max_clients",
-        sessions.size(), opt.max_clients);
+        "rigctl/watch/dashboard or raise the daemon's api.max_clients",
+        connections.size(), opt.max_clients);
 
-  auto session = std::make_shared<Session>(weak_from_this(), std::move(socket), info, opt);
+  auto connection = std::make_shared<Connection>(weak_from_this(), std::move(transport), info,
+                                                 std::move(policy), opt);
   if (!refusal.empty()) {
-    spdlog::warn("api: refused pid {} uid {}: {}", info.pid, info.uid, refusal);
-    session->send_json(
+    spdlog::warn("api: refused {}: {}", info.describe(), refusal);
+    connection->send_json(
         error_response(nullptr, rpc(Code::rig_error, refusal, {{"errc", "rejected"}})), false);
-    session->close_after_flush();
-    // Not registered: the session keeps itself alive through its pending write.
+    connection->close_after_flush();
+    // Not registered: the connection keeps itself alive through its pending write.
     return;
   }
   spdlog::info("api: {} connected", info.describe());
-  sessions[info.id] = session;
-  session->start();
+  connections[info.id] = connection;
+  connection->start();
 }
 
 void Server::Impl::closed(std::uint64_t id) {
-  auto it = sessions.find(id);
-  if (it == sessions.end()) return;
-  auto session = it->second;
-  sessions.erase(it);
-  ClientInfo info = session->info();
+  auto it = connections.find(id);
+  if (it == connections.end()) return;
+  auto connection = it->second;
+  connections.erase(it);
+  ClientInfo info = connection->info();
   if (server->ownership_.release(id))
     spdlog::info("api: {} disconnected; motion is free again", info.describe());
   else
@@ -485,7 +566,7 @@ void Server::Impl::closed(std::uint64_t id) {
     cb(info);
 }
 
-void Server::Impl::dispatch(const std::shared_ptr<Session>& session, const json& request,
+void Server::Impl::dispatch(const std::shared_ptr<Connection>& connection, const json& request,
                             std::function<void(json)> deliver) {
   auto invalid = [&](const json& id, std::string message) {
     deliver(error_response(id, rpc(Code::invalid_request, std::move(message))));
@@ -544,12 +625,19 @@ void Server::Impl::dispatch(const std::shared_ptr<Session>& session, const json&
   state->deliver = std::move(deliver);
   Reply reply(state);
   if (auto checked = check_params(spec, params); !checked) return reply.fail(checked.error());
+  if (spec.access == Access::motion && connection->policy().read_only)
+    return reply.fail(
+        rpc(Code::rig_error,
+            fmt::format("'{}' moves the rig, and {} is read-only ({}): command the "
+                        "rig with rigctl on the rig's computer",
+                        method, connection->info().describe(), connection->policy().why_read_only),
+            {{"errc", "rejected"}}));
   if (spec.access == Access::motion)
-    if (auto claimed = server->ownership().claim(session->info()); !claimed)
+    if (auto claimed = server->ownership().claim(connection->info()); !claimed)
       return reply.fail(claimed.error());
   Handler handler = spec.handler;  // a copy: the handler may re-register methods
   try {
-    handler(params, session->info(), reply);
+    handler(params, connection->info(), reply);
   } catch (const std::exception& e) {
     spdlog::error("api: '{}' threw: {}", method, e.what());
     reply.fail(rpc(Code::internal_error,
@@ -567,8 +655,8 @@ Server::Server(asio::any_io_executor executor, ServerOptions options)
               .params = {Param::string("name", 64).required().doc("e.g. rigctl, a script's name")},
               .handler = sync([this](const json& p, const ClientInfo& c) -> Result<json> {
                 const std::string name = p["name"].get<std::string>();
-                auto it = impl_->sessions.find(c.id);
-                if (it != impl_->sessions.end()) it->second->info().name = name;
+                auto it = impl_->connections.find(c.id);
+                if (it != impl_->connections.end()) it->second->info().name = name;
                 ownership_.rename(c.id, name);
                 return json{{"client", c.id}};
               })});
@@ -580,10 +668,14 @@ Server::Server(asio::any_io_executor executor, ServerOptions options)
               })});
   add_method(
       {.name = "subscribe",
-       .summary = "starts notifications of the named streams on this connection",
+       .summary = "starts notifications of the named streams on this connection, at most "
+                  "max_rate_hz each when given",
        .params = {Param::strings("streams", {}, 16)
                       .required()
-                      .doc("stream names: see the streams of docs/api.md")},
+                      .doc("stream names: see the streams of docs/api.md"),
+                  Param::number("max_rate_hz", {.min = 0.01, .max = 10000})
+                      .doc("at most this many notifications a second of each of these streams "
+                           "(the rest are skipped, not queued)")},
        .handler = sync([this](const json& p, const ClientInfo& c) -> Result<json> {
          std::vector<std::string> known(impl_->streams.begin(), impl_->streams.end());
          const json& streams = p["streams"];
@@ -600,32 +692,43 @@ Server::Server(asio::any_io_executor executor, ServerOptions options)
                                            json_input::quoted(name), fmt::join(known, ", ")));
            wanted.push_back(name);
          }
-         auto session = impl_->sessions.find(c.id);
-         if (session == impl_->sessions.end()) return Error(Errc::disconnected, "client is gone");
-         auto& mine = session->second->streams();
-         std::set<std::string, std::less<>> next = mine;
-         next.insert(wanted.begin(), wanted.end());
-         if (next.size() > options_.max_subscriptions)
+         auto connection = impl_->connections.find(c.id);
+         if (connection == impl_->connections.end())
+           return Error(Errc::disconnected, "client is gone");
+         Subscription sub;
+         if (auto rate = p.find("max_rate_hz"); rate != p.end())
+           sub.min_interval = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+               std::chrono::duration<double>(1.0 / rate->get<double>()));
+         auto& mine = connection->second->streams();
+         std::size_t after = mine.size();
+         for (const auto& name : wanted)
+           if (!mine.contains(name)) ++after;
+         if (after > options_.max_subscriptions)
            return bad_params(
                fmt::format("too many subscriptions ({} asked, the limit is {} "
                            "per client)",
-                           next.size(), options_.max_subscriptions));
-         mine = std::move(next);
-         return json{{"subscribed", json(std::vector<std::string>(mine.begin(), mine.end()))}};
+                           after, options_.max_subscriptions));
+         for (const auto& name : wanted)
+           mine[name] = sub;
+         json list = json::array();
+         for (const auto& [name, s] : mine)
+           list.push_back(name);
+         return json{{"subscribed", list}};
        })});
   add_method({.name = "unsubscribe",
               .summary = "stops notifications of the named streams (all without streams)",
               .params = {Param::strings("streams", {}, 16)},
               .handler = sync([this](const json& p, const ClientInfo& c) -> Result<json> {
-                auto session = impl_->sessions.find(c.id);
-                if (session == impl_->sessions.end())
+                auto connection = impl_->connections.find(c.id);
+                if (connection == impl_->connections.end())
                   return Error(Errc::disconnected, "client is gone");
-                auto& mine = session->second->streams();
+                auto& mine = connection->second->streams();
                 if (!p.contains("streams") || p["streams"].is_null()) {
                   mine.clear();
                 } else {
                   for (const auto& s : p["streams"])
-                    mine.erase(s.get<std::string>());
+                    if (auto it = mine.find(s.get_ref<const json::string_t&>()); it != mine.end())
+                      mine.erase(it);
                 }
                 return json::object();
               })});
@@ -747,10 +850,10 @@ void Server::stop() {
   impl_->running = false;
   boost::system::error_code ignored;
   impl_->acceptor.close(ignored);
-  auto sessions = impl_->sessions;
-  for (auto& [id, s] : sessions)
-    s->shutdown();
-  impl_->sessions.clear();
+  auto connections = impl_->connections;
+  for (auto& [id, c] : connections)
+    c->shutdown();
+  impl_->connections.clear();
   struct stat st {};
   if (::stat(options_.socket_path.c_str(), &st) == 0 && st.st_ino == impl_->socket_inode &&
       st.st_dev == impl_->socket_dev)
@@ -780,26 +883,48 @@ void Server::add_stream(std::string name) {
 }
 
 std::size_t Server::publish(std::string_view stream_name, const json& params) {
-  std::string text;
+  if (!has_subscribers(stream_name)) return 0;
+  return publish_text(stream_name, params.dump(-1, ' ', false, json::error_handler_t::replace));
+}
+
+std::size_t Server::publish_text(std::string_view stream_name, std::string_view params_text) {
+  std::shared_ptr<const std::string> text;
   std::size_t count = 0;
-  for (auto& [id, s] : impl_->sessions) {
-    if (!s->streams().contains(stream_name)) continue;
-    // The envelope around params, without copying them into a new document; both parts
-    // replace invalid UTF-8 as the whole document's dump did.
-    if (text.empty())
-      text = R"({"jsonrpc":"2.0","method":)" +
-             json(stream_name).dump(-1, ' ', false, json::error_handler_t::replace) +
-             R"(,"params":)" + params.dump(-1, ' ', false, json::error_handler_t::replace) + "}";
-    s->send(text, true);
+  const auto now = std::chrono::steady_clock::now();
+  for (auto& [id, c] : impl_->connections) {
+    if (!c->due(stream_name, now)) continue;
+    // Built once for every subscriber, shared by their queues. The stream's name is one of
+    // ours (add_stream), so it needs no escaping beyond what dump gives.
+    if (!text) {
+      std::string line;
+      line.reserve(params_text.size() + stream_name.size() + 48);
+      line += R"({"jsonrpc":"2.0","method":)";
+      line += json(stream_name).dump(-1, ' ', false, json::error_handler_t::replace);
+      line += R"(,"params":)";
+      line += params_text;
+      line += "}\n";
+      text = std::make_shared<const std::string>(std::move(line));
+    }
+    c->send(text, true);
     ++count;
   }
   return count;
 }
 
 bool Server::has_subscribers(std::string_view stream_name) const {
-  for (const auto& [id, s] : impl_->sessions)
-    if (s->streams().contains(stream_name)) return true;
+  for (const auto& [id, c] : impl_->connections)
+    if (c->streams().contains(stream_name)) return true;
   return false;
+}
+
+void Server::adopt(std::unique_ptr<Transport> transport, ClientInfo info, ConnectionPolicy policy) {
+  if (!impl_->running) {
+    transport->close();
+    return;
+  }
+  info.id = impl_->next_id++;
+  info.connected = std::chrono::system_clock::now();
+  impl_->admit(std::move(transport), std::move(info), std::move(policy), {});
 }
 
 void Server::on_disconnect(std::function<void(const ClientInfo&)> callback) {
@@ -808,9 +933,12 @@ void Server::on_disconnect(std::function<void(const ClientInfo&)> callback) {
 
 std::vector<ClientStats> Server::clients() const {
   std::vector<ClientStats> out;
-  for (const auto& [id, s] : impl_->sessions)
-    out.push_back({s->info(), s->queued_messages(), s->queued_bytes(), s->dropped(),
-                   std::vector<std::string>(s->streams().begin(), s->streams().end())});
+  for (const auto& [id, c] : impl_->connections) {
+    ClientStats stats{c->info(), c->queued_messages(), c->queued_bytes(), c->dropped(), {}};
+    for (const auto& [name, sub] : c->streams())
+      stats.streams.push_back(name);
+    out.push_back(std::move(stats));
+  }
   return out;
 }
 

@@ -15,13 +15,16 @@
 //   beyond a double or nests deeper than 64 levels gets -32700 naming the byte; nothing a client
 //   sends can throw past the parser.
 // - Streams: clients `subscribe` to named streams; `publish(stream, params)` sends the
-//   notification {"jsonrpc":"2.0","method":stream,"params":params} to every subscriber. Each
+//   notification {"jsonrpc":"2.0","method":stream,"params":params} to every subscriber (the line
+//   is built once and shared; what waits in a queue goes out in one gathered write). Each
 //   client has a bounded outgoing queue: when a notification does not fit, the oldest queued
 //   notification is dropped and counted (responses are never dropped), so a slow subscriber
 //   cannot stall the daemon. Once its queue drains, a client that lost notifications gets
 //   {"method":"dropped","params":{"dropped": total}}.
-// - Built in: `hello` {name} -> {client}, `release` {} -> {}, `subscribe` {streams} ->
-//   {subscribed}, `unsubscribe` {streams?} -> {}, `api.methods` {} -> {methods: [to_json(spec)]}.
+// - Built in: `hello` {name} -> {client}, `release` {} -> {}, `subscribe` {streams,
+//   max_rate_hz?} -> {subscribed} (with max_rate_hz, at most that many notifications a second of
+//   each of those streams; the others are skipped before they cost anything), `unsubscribe`
+//   {streams?} -> {}, `api.methods` {} -> {methods: [to_json(spec)]}.
 // - Motion ownership: a method of `Access::motion` is called only for the client that owns
 //   motion (claimed on first use; others get 1001 "busy, owned by client N (...)"); the owner
 //   keeps motion until `release` or disconnect. `Access::safety` methods are open to everyone.
@@ -59,6 +62,8 @@
 
 #include <atomic>
 #include <boost/asio/any_io_executor.hpp>
+#include <boost/asio/buffer.hpp>
+#include <boost/system/error_code.hpp>
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
@@ -119,6 +124,39 @@ class Reply {
 using SyncHandler = std::function<Result<json>(const json& params, const ClientInfo& client)>;
 Handler sync(SyncHandler handler);
 
+/// What carries one connection's requests and answers: the Unix socket (a stream of lines) or
+/// another transport handed to `Server::adopt` (the dashboard's WebSocket: one request per
+/// message). Used on the server's loop only; the server calls one read and one write at a time.
+///
+///   class WsTransport final : public api::Transport {
+///     bool framed() const override { return true; }          // each read is one request
+///     void async_read(ReadHandler done) override;            // done(ec, message)
+///     void async_write(const std::vector<boost::asio::const_buffer>& lines,
+///                      WriteHandler done) override;          // the lines as one message
+///     void close() override;
+///   };
+class Transport {
+ public:
+  using ReadHandler = std::function<void(boost::system::error_code, std::string_view data)>;
+  using WriteHandler = std::function<void(boost::system::error_code)>;
+  virtual ~Transport() = default;
+  /// True when each read gives one whole request; false for a byte stream split at newlines.
+  virtual bool framed() const = 0;
+  /// Reads some bytes (or one message); `data` is valid until the next read.
+  virtual void async_read(ReadHandler done) = 0;
+  /// Writes these complete lines (each ends in '\n'); the buffers stay valid until `done`.
+  virtual void async_write(const std::vector<boost::asio::const_buffer>& lines,
+                           WriteHandler done) = 0;
+  virtual void close() = 0;
+};
+
+/// What a connection may do. A read-only connection (the dashboard) is refused every method of
+/// `Access::motion`; `Access::read` and `Access::safety` (stop, abort) stay open to it.
+struct ConnectionPolicy {
+  bool read_only = false;
+  std::string why_read_only{};  ///< said in the refusal, e.g. "the web dashboard"
+};
+
 /// A connected client's queue state, for the daemon's status and for tests.
 struct ClientStats {
   ClientInfo info{};
@@ -153,10 +191,20 @@ class Server {
   /// Sends {"jsonrpc":"2.0","method":stream,"params":params} to every subscriber of `stream`;
   /// returns how many subscribers it was queued for.
   std::size_t publish(std::string_view stream, const json& params);
+  /// The same with params already written as JSON text (a publisher that writes it without
+  /// building a document, once per sample): the line is built once and shared by every queue.
+  ///   server.publish_text("attitude", R"({"roll":1.5,"pitch":0,"heading":90})");
+  std::size_t publish_text(std::string_view stream, std::string_view params_json);
   /// True when a client subscribes to `stream`: a publisher skips building a notification
   /// nobody reads.
   ///   if (server.has_subscribers("attitude")) server.publish("attitude", make_attitude(s));
   bool has_subscribers(std::string_view stream) const;
+
+  /// Serves a connection that arrived by another way than the socket (the dashboard's
+  /// WebSocket) exactly as a socket client: the same methods, streams and bounded queue, with
+  /// `policy`. `info` names the peer (its id and connect time are set here); closed at once
+  /// when the server does not run.
+  void adopt(std::unique_ptr<Transport> transport, ClientInfo info, ConnectionPolicy policy);
 
   Ownership& ownership() { return ownership_; }
   const Ownership& ownership() const { return ownership_; }

@@ -14,7 +14,7 @@ add_library(rig::daemon ALIAS rig_daemon)
 target_include_directories(rig_daemon PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(rig_daemon PUBLIC
   rig::base rig::version rig::math rig::modbus rig::table rig::power rig::can rig::ins
-  rig::procedure rig::api
+  rig::procedure rig::api rig::web
   fmt::fmt spdlog::spdlog Boost::headers nlohmann_json::nlohmann_json yaml-cpp OpenSSL::Crypto
   Threads::Threads)
 

@@ -272,7 +272,7 @@ Result<RigConfig> parse_config(const std::string& text, const std::filesystem::p
   cfg.file = file;
   cfg.text = text;
   Section top(root, file.string(), "config");
-  RIG_TRY(top.only({"table", "relay", "can", "ins", "limits", "sensor", "api", "sessions"}));
+  RIG_TRY(top.only({"table", "relay", "can", "ins", "limits", "sensor", "api", "sessions", "web"}));
   RIG_TRY(load_table(top, file, cfg.table));
   {
     auto relay = section(top, "relay");
@@ -295,6 +295,18 @@ Result<RigConfig> parse_config(const std::string& text, const std::filesystem::p
     cfg.sensor = *spec;
   }
   RIG_TRY(load_api(top, file, cfg.api));
+  if (top.has("web")) {
+    auto web = section(top, "web");
+    if (!web) return web.error();
+    RIG_TRY(web->only({"listen", "token_file"}));
+    cfg.web.enabled = true;
+    auto listen = web->get<std::string>("listen", cfg.web.listen);
+    if (!listen) return listen.error();
+    cfg.web.listen = *listen;
+    auto token = web->get<std::string>("token_file", "");
+    if (!token) return token.error();
+    if (!token->empty()) cfg.web.token_file = resolve(*token, file);
+  }
   {
     auto sessions = section(top, "sessions");
     if (!sessions) return sessions.error();

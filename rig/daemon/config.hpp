@@ -29,6 +29,7 @@
 //   sensor: {accel_bias_ug: 100, gyro_bias_dph: 0.01, latitude_deg: 35}   # math::SensorSpec
 //   api: {socket: /run/rig/rigd.sock, mode: "0660", group: rig, allowed_users: [], allowed_groups:
 //   []} sessions: {dir: /var/lib/rig/sessions}
+//   web: {listen: 127.0.0.1:8080, token_file: /etc/rig/web-token}   # optional: the dashboard
 //
 // Worked example:
 //
@@ -108,6 +109,15 @@ struct ApiConfig {
   std::vector<std::string> allowed_groups;
 };
 
+/// The dashboard (docs/dashboard.md); off unless the file has a `web` section.
+///   web: {listen: 127.0.0.1:8080}                                  # this computer only
+///   web: {listen: 0.0.0.0:8080, token_file: /etc/rig/web-token}    # the lab network, token
+struct WebConfig {
+  bool enabled = false;
+  std::string listen = "127.0.0.1:8080";
+  std::filesystem::path token_file;  ///< required for a non-loopback listen address
+};
+
 struct RigConfig {
   std::filesystem::path file;  ///< where it was loaded from
   std::string text;            ///< the file as read (recorded in every session)
@@ -118,6 +128,7 @@ struct RigConfig {
   LimitsConfig limits;
   math::SensorSpec sensor;  ///< the `sensor` section (rig::math::SensorSpec keys)
   ApiConfig api;
+  WebConfig web;
   std::filesystem::path sessions_dir;
 
   /// The nominal table geometry: the survey, no error terms, the profile's axis count.

@@ -6,7 +6,9 @@
 #include <spdlog/spdlog.h>
 
 #include <boost/asio/post.hpp>
+#include <cmath>
 #include <deque>
+#include <iterator>
 
 #include "drivers/can/candump_log.hpp"
 #include "rig/api/server.hpp"
@@ -84,10 +86,12 @@ void Daemon::progress(const procedure::Progress& p) {
   if (!run_) return;
   run_->step = p.step;
   run_->fraction = p.fraction;
+  if (p.fraction >= 1 && run_->steps_done < run_->steps_total) ++run_->steps_done;
   if (server_)
     server_->publish("progress", {{"session", run_->session->id()},
                                   {"step", p.step},
                                   {"fraction", p.fraction},
+                                  {"overall", overall_progress()},
                                   {"message", p.message}});
 }
 
@@ -190,6 +194,18 @@ Result<void> Daemon::start() {
   server_ = std::make_unique<api::Server>(io_.get_executor(), ao);
   register_api();
   if (auto r = server_->start(); !r) return r;
+  if (config_.web.enabled) {
+    web::WebOptions wo;
+    wo.listen = config_.web.listen;
+    wo.sessions_dir = config_.sessions_dir;
+    if (!config_.web.token_file.empty()) {
+      auto token = web::read_token_file(config_.web.token_file);
+      if (!token) return token.error();
+      wo.token = *token;
+    }
+    web_ = std::make_unique<web::WebServer>(io_.get_executor(), *server_, wo);
+    if (auto r = web_->start(); !r) return r;
+  }
 
   bus_->open([this](Result<void> r) {
     if (!r) {
@@ -248,15 +264,18 @@ void Daemon::on_sample(const ins::AttitudeSample& s) {
   // Copies: a capture or settle that ends here clears the member it is called through.
   if (auto c = capture_) c->add(s);
   if (auto l = settle_listener_) l(s);
-  if (server_ && server_->has_subscribers("attitude"))
-    server_->publish("attitude", {{"time", iso_time(s.time)},
-                                  {"roll", s.roll_deg},
-                                  {"pitch", s.pitch_deg},
-                                  {"heading", s.heading_deg},
-                                  {"status", s.status},
-                                  {"counter", s.counter},
-                                  {"aligned", s.aligned()},
-                                  {"compensated", s.compensated()}});
+  if (server_ && server_->has_subscribers("attitude")) {
+    // Written straight into text, once per sample (not a document per sample): the same
+    // fields and values as before, non-finite angles as null.
+    auto number = [](double v) { return std::isfinite(v) ? fmt::format("{}", v) : "null"; };
+    attitude_text_.clear();
+    fmt::format_to(std::back_inserter(attitude_text_),
+                   R"({{"time":"{}","roll":{},"pitch":{},"heading":{},"status":{},"counter":{},)"
+                   R"("aligned":{},"compensated":{}}})",
+                   iso_time(s.time), number(s.roll_deg), number(s.pitch_deg),
+                   number(s.heading_deg), s.status, s.counter, s.aligned(), s.compensated());
+    server_->publish_text("attitude", attitude_text_);
+  }
 }
 
 void Daemon::on_ins_event(const ins::InsEvent& e) {
@@ -538,6 +557,8 @@ void Daemon::capture(const procedure::CaptureOptions& options,
     }
     event("capture", fmt::format("capture {} done: {} samples, spread {:.4f} deg", c.name,
                                  c.samples, c.spread_deg));
+    if (server_ && server_->has_subscribers("captures"))
+      server_->publish("captures", procedure::to_json(c));
     done(std::move(c));
   });
 }
@@ -601,6 +622,28 @@ void Daemon::power_cycle(Seconds off, Seconds boot_timeout, Done<void> done) {
   });
 }
 
+double Daemon::overall_progress() const {
+  if (!run_ || run_->steps_total == 0) return 0;
+  return std::min(1.0, static_cast<double>(run_->steps_done) /
+                           static_cast<double>(run_->steps_total));
+}
+
+json Daemon::run_timing() const {
+  if (!run_) return json::object();
+  const double elapsed_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - run_->started).count();
+  // From the pace so far: the steps left take as long as the steps done did, on average.
+  json time_left = nullptr;
+  if (run_->steps_done > 0)
+    time_left = elapsed_s * static_cast<double>(run_->steps_total - run_->steps_done) /
+                static_cast<double>(run_->steps_done);
+  return {{"overall", overall_progress()},
+          {"steps_done", run_->steps_done},
+          {"steps", run_->steps_total},
+          {"elapsed_s", elapsed_s},
+          {"time_left_s", time_left}};
+}
+
 json Daemon::status_json() const {
   json table = {{"connected", supervisor_ && supervisor_->connected()},
                 {"state", supervisor_ ? to_string(supervisor_->state()) : "configured"}};
@@ -656,6 +699,7 @@ json Daemon::status_json() const {
             {"session", run_->session->path().string()},
             {"step", run_->step},
             {"progress", run_->fraction}};
+  if (run_) proc.update(run_timing());
   json owner = nullptr;
   if (server_ && server_->ownership().owner()) owner = server_->ownership().to_json();
   return {{"version", std::string(rig::version())},
@@ -702,6 +746,9 @@ Result<json> Daemon::start_run(procedure::Procedure procedure, procedure::Overri
   run_->annotations = std::move(annotations);
   run_->session = session;
   run_->stops_at_start = supervisor_->stop_count();
+  run_->started = std::chrono::steady_clock::now();
+  run_->steps_total =
+      run_->procedure.setup.size() + run_->procedure.main.size() + run_->procedure.teardown.size();
   run_->ops = std::make_unique<DaemonRigOps>(*this);
   set_recording(session);
   event("procedure_started", run_->procedure.name + " in session " + session->id());
@@ -775,13 +822,16 @@ void Daemon::abort_procedure(std::string reason) {
 }
 
 json Daemon::procedure_status() const {
-  if (run_)
-    return {{"running", true},
-            {"name", run_->procedure.name},
-            {"session", run_->session->id()},
-            {"path", run_->session->path().string()},
-            {"step", run_->step},
-            {"progress", run_->fraction}};
+  if (run_) {
+    json out = {{"running", true},
+                {"name", run_->procedure.name},
+                {"session", run_->session->id()},
+                {"path", run_->session->path().string()},
+                {"step", run_->step},
+                {"progress", run_->fraction}};
+    out.update(run_timing());
+    return out;
+  }
   if (!last_run_.is_null()) return last_run_;
   return {{"running", false}};
 }
@@ -801,6 +851,7 @@ void Daemon::shutdown(std::string reason, std::function<void()> done) {
         relay_worker_->post([relay] { relay->disconnect(); });
         relay_worker_->drain_and_shutdown();
       }
+      if (web_) web_->stop();
       if (server_) server_->stop();
       done();
     };

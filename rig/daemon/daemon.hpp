@@ -44,6 +44,7 @@
 #include "rig/math/methods.hpp"
 #include "rig/procedure/engine.hpp"
 #include "rig/procedure/rig_ops.hpp"
+#include "rig/web/web_server.hpp"
 
 namespace rig::daemon {
 
@@ -88,6 +89,10 @@ class Daemon {
 
   /// The `status` method's answer.
   nlohmann::json status_json() const;
+  /// The running procedure's steps done / steps (0 without a run).
+  double overall_progress() const;
+  /// {overall, steps_done, steps, elapsed_s, time_left_s} of the running procedure ({} without).
+  nlohmann::json run_timing() const;
 
   /// Starts a run of a validated procedure on its own thread: creates the session, records
   /// from now on, returns {session, path}. Errc::busy while another run is going.
@@ -129,6 +134,8 @@ class Daemon {
   static std::vector<api::MethodSpec> api_methods();
   /// The API server (after start()): its connections and ownership, for tests and the fuzzer.
   api::Server& api_server() { return *server_; }
+  /// The dashboard's server, when the configuration has a `web` section (after start()).
+  web::WebServer* web_server() { return web_.get(); }
 
  private:
   // ---- One named handler per API method (daemon_api.cpp), registered from api_table(). ----
@@ -162,6 +169,8 @@ class Daemon {
     std::string step;
     double fraction = 0;
     std::uint64_t stops_at_start = 0;  ///< supervisor stop count when the run began
+    std::chrono::steady_clock::time_point started{};
+    std::size_t steps_total = 0, steps_done = 0;  ///< for the overall progress and time left
     nlohmann::json annotations;
     /// Called on the loop with the session's result.json once the run has ended.
     std::vector<std::function<void(const nlohmann::json& result)>> on_finished;
@@ -180,6 +189,7 @@ class Daemon {
   math::TableGeometry geometry_;
   math::SensorSpec sensor_;
   std::unique_ptr<api::Server> server_;
+  std::unique_ptr<web::WebServer> web_;
 
   std::unique_ptr<can::CanBus> bus_;
   std::unique_ptr<ins::Ins> ins_;
@@ -210,6 +220,7 @@ class Daemon {
   AppendLog* can_log_ = nullptr;  ///< recording_'s can.log (every frame goes there)
   std::string can_interface_;     ///< the bus's name, as can.log lines carry it
   std::string can_line_;          ///< reused for each can.log line
+  std::string attitude_text_;     ///< reused for each attitude notification
   bool shutting_down_ = false;
 };
 

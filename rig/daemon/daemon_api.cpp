@@ -256,7 +256,7 @@ std::vector<api::MethodSpec> Daemon::api_methods() {
 }
 
 void Daemon::register_api() {
-  for (const char* stream : {"attitude", "table", "events", "progress"})
+  for (const char* stream : {"attitude", "table", "events", "progress", "captures"})
     server_->add_stream(stream);
   for (const auto& entry : api_table()) {
     api::MethodSpec spec = entry.spec;

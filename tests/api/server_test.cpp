@@ -300,6 +300,36 @@ TEST(Server, SubscribersGetPublishedNotifications) {
   EXPECT_EQ(ts.loop().on_loop([&] { return ts.server().publish("attitude", {{"roll", 2}}); }), 0u);
 }
 
+TEST(Server, MaxRateHzSkipsNotificationsBeyondTheRateForThatClientOnly) {
+  TestServer ts({}, register_basics);
+  auto slow = ts.connect();
+  auto full = ts.connect();
+  ASSERT_TRUE(slow.call("subscribe", {{"streams", {"attitude"}}, {"max_rate_hz", 10}}));
+  ASSERT_TRUE(full.call("subscribe", {{"streams", {"attitude"}}}));
+  auto zero = slow.call("subscribe", {{"streams", {"attitude"}}, {"max_rate_hz", 0}});
+  ASSERT_FALSE(zero);
+  EXPECT_EQ(rpc_code(zero.error()), -32602);
+  // 100 samples 10 ms apart (1 s): the 10 Hz client gets about a tenth, the other all of them.
+  std::size_t queued = 0;
+  for (int i = 0; i < 100; ++i) {
+    queued += ts.loop().on_loop([&] { return ts.server().publish_text("attitude", "{\"i\":1}"); });
+    std::this_thread::sleep_for(10ms);
+  }
+  auto count = [](Client& c) {
+    int n = 0;
+    while (true) {
+      auto got = c.next_notification(300ms);
+      if (!got || !*got) return n;
+      ++n;
+    }
+  };
+  const int full_got = count(full), slow_got = count(slow);
+  EXPECT_EQ(full_got, 100);
+  EXPECT_GE(slow_got, 8);
+  EXPECT_LE(slow_got, 13);
+  EXPECT_EQ(queued, static_cast<std::size_t>(full_got + slow_got));
+}
+
 TEST(Server, HasSubscribersFollowsSubscribeUnsubscribeAndDisconnect) {
   TestServer ts({}, register_basics);
   auto has = [&](const char* stream) {

@@ -1,0 +1,500 @@
+// Beast speaks std::string_view here (defined before any Beast header of this file).
+#define BOOST_BEAST_USE_STD_STRING_VIEW 1
+#include "rig/web/web_server.hpp"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+#include <chrono>
+#include <map>
+#include <optional>
+#include <string_view>
+
+#include "rig/base/session_id.hpp"
+#include "rig/base/text_file.hpp"
+#include "rig/web/static_files.hpp"
+
+namespace rig::web {
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+using tcp = asio::ip::tcp;
+
+namespace {
+
+constexpr std::string_view kCookie = "rig_token";
+
+std::string trim(std::string_view s) {
+  auto b = s.find_first_not_of(" \t\r\n");
+  if (b == std::string_view::npos) return {};
+  auto e = s.find_last_not_of(" \t\r\n");
+  return std::string(s.substr(b, e - b + 1));
+}
+
+/// Compares without stopping at the first difference (no timing hint about the token).
+bool same_secret(std::string_view a, std::string_view b) {
+  unsigned char diff = a.size() == b.size() ? 0 : 1;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    diff |= static_cast<unsigned char>(a[i] ^ (i < b.size() ? b[i] : 0));
+  return diff == 0;
+}
+
+/// The value of cookie `name` in a Cookie header, if there.
+std::optional<std::string_view> cookie(std::string_view header, std::string_view name) {
+  while (!header.empty()) {
+    auto semi = header.find(';');
+    auto part = header.substr(0, semi);
+    header = semi == std::string_view::npos ? std::string_view() : header.substr(semi + 1);
+    while (!part.empty() && part.front() == ' ')
+      part.remove_prefix(1);
+    auto eq = part.find('=');
+    if (eq != std::string_view::npos && part.substr(0, eq) == name) return part.substr(eq + 1);
+  }
+  return std::nullopt;
+}
+
+/// The value of `name` in an application/x-www-form-urlencoded body, decoded.
+std::string form_value(std::string_view body, std::string_view name) {
+  while (!body.empty()) {
+    auto amp = body.find('&');
+    auto part = body.substr(0, amp);
+    body = amp == std::string_view::npos ? std::string_view() : body.substr(amp + 1);
+    auto eq = part.find('=');
+    if (eq == std::string_view::npos || part.substr(0, eq) != name) continue;
+    std::string out;
+    auto v = part.substr(eq + 1);
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      if (v[i] == '+') {
+        out.push_back(' ');
+      } else if (v[i] == '%') {
+        auto hex = [](char c) -> int {
+          if (c >= '0' && c <= '9') return c - '0';
+          if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+          if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+          return -1;
+        };
+        int hi = i + 1 < v.size() ? hex(v[i + 1]) : -1;
+        int lo = i + 2 < v.size() ? hex(v[i + 2]) : -1;
+        if (hi < 0 || lo < 0) return {};
+        out.push_back(static_cast<char>(hi * 16 + lo));
+        i += 2;
+      } else {
+        out.push_back(v[i]);
+      }
+    }
+    return out;
+  }
+  return {};
+}
+
+/// "host:port" or "[v6]:port".
+Result<tcp::endpoint> parse_listen(const std::string& listen) {
+  auto bad = [&](const std::string& why) {
+    return Error(Errc::invalid_argument,
+                 fmt::format("web.listen '{}': {}; write host:port such as 127.0.0.1:8080", listen,
+                             why));
+  };
+  auto colon = listen.rfind(':');
+  if (colon == std::string::npos || colon + 1 == listen.size()) return bad("no port");
+  std::string host = listen.substr(0, colon);
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']')
+    host = host.substr(1, host.size() - 2);
+  if (host == "localhost") host = "127.0.0.1";
+  unsigned long port = 0;
+  try {
+    std::size_t used = 0;
+    port = std::stoul(listen.substr(colon + 1), &used);
+    if (used != listen.size() - colon - 1 || port > 65535) return bad("the port is not 0-65535");
+  } catch (const std::exception&) {
+    return bad("the port is not a number");
+  }
+  boost::system::error_code ec;
+  auto address = asio::ip::make_address(host, ec);
+  if (ec) return bad("'" + host + "' is not an IP address");
+  return tcp::endpoint(address, static_cast<unsigned short>(port));
+}
+
+std::string peer_text(const tcp::endpoint& ep) {
+  if (ep.address().is_v6()) return fmt::format("[{}]:{}", ep.address().to_string(), ep.port());
+  return fmt::format("{}:{}", ep.address().to_string(), ep.port());
+}
+
+/// The host part of an Origin ("http://host:port") or Host ("host:port") header.
+std::string_view authority(std::string_view v) {
+  if (auto scheme = v.find("://"); scheme != std::string_view::npos) v.remove_prefix(scheme + 3);
+  if (auto slash = v.find('/'); slash != std::string_view::npos) v = v.substr(0, slash);
+  return v;
+}
+
+const char* login_page() {
+  return R"(<!doctype html><html><head><meta charset="utf-8"><title>rig dashboard: token</title>
+<link rel="icon" href="data:,"></head><body style="font-family:sans-serif">
+<h1>rig dashboard</h1><p>This dashboard is served on a network address: it needs the token from
+the daemon's <code>web.token_file</code>.</p>
+<form method="post" action="/login"><input name="token" type="password" size="40" autofocus>
+<button type="submit">Open</button></form></body></html>
+)";
+}
+
+}  // namespace
+
+bool is_loopback(const std::string& host) {
+  if (host == "localhost") return true;
+  boost::system::error_code ec;
+  auto a = asio::ip::make_address(host, ec);
+  return !ec && a.is_loopback();
+}
+
+Result<std::string> read_token_file(const std::filesystem::path& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 && (st.st_mode & S_IROTH))
+    return Error(Errc::invalid_argument,
+                 fmt::format("web.token_file {} is readable by everyone: chmod o-r {} (the token "
+                             "guards the dashboard)",
+                             path.string(), path.string()));
+  auto text = read_text_file(path, 4096);
+  if (!text) return text.error().context("web.token_file");
+  std::string token = trim(std::string_view(*text).substr(0, text->find('\n')));
+  if (token.size() < 16)
+    return Error(Errc::invalid_argument,
+                 fmt::format("web.token_file {}: the token on its first line has {} characters; "
+                             "use at least 16 (e.g. `openssl rand -hex 16 > {}`)",
+                             path.string(), token.size(), path.string()));
+  return token;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+/// A dashboard's WebSocket as an API connection: one request per message; each write sends
+/// the queued lines as one text message.
+class WsTransport final : public api::Transport {
+ public:
+  explicit WsTransport(websocket::stream<beast::tcp_stream> ws) : ws_(std::move(ws)) {}
+  bool framed() const override { return true; }
+  void async_read(ReadHandler done) override {
+    buffer_.consume(buffer_.size());
+    ws_.async_read(buffer_, [this, done = std::move(done)](beast::error_code ec, std::size_t) {
+      auto data = buffer_.cdata();
+      done(ec, ec ? std::string_view() : std::string_view(static_cast<const char*>(data.data()),
+                                                          data.size()));
+    });
+  }
+  void async_write(const std::vector<asio::const_buffer>& lines, WriteHandler done) override {
+    lines_ = lines;
+    ws_.text(true);
+    ws_.async_write(lines_, [done = std::move(done)](beast::error_code ec, std::size_t) {
+      done(ec);
+    });
+  }
+  void close() override {
+    beast::error_code ignored;
+    beast::get_lowest_layer(ws_).socket().shutdown(tcp::socket::shutdown_both, ignored);
+    beast::get_lowest_layer(ws_).close();
+  }
+
+ private:
+  websocket::stream<beast::tcp_stream> ws_;
+  beast::flat_buffer buffer_;
+  std::vector<asio::const_buffer> lines_;
+};
+
+class HttpConnection;
+
+struct WebServer::Impl : std::enable_shared_from_this<WebServer::Impl> {
+  Impl(asio::any_io_executor ex, api::Server& a, WebOptions o)
+      : executor(ex), acceptor(ex), api(&a), options(std::move(o)) {}
+  asio::any_io_executor executor;
+  tcp::acceptor acceptor;
+  api::Server* api;
+  WebOptions options;
+  bool token_required = false;
+  bool running = false;
+  std::uint64_t next_id = 1;
+  std::map<std::uint64_t, std::weak_ptr<HttpConnection>> connections;
+
+  void accept();
+};
+
+class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
+ public:
+  HttpConnection(std::shared_ptr<WebServer::Impl> server, tcp::socket socket, std::uint64_t id)
+      : server_(std::move(server)), stream_(std::move(socket)), id_(id) {
+    boost::system::error_code ec;
+    auto ep = stream_.socket().remote_endpoint(ec);
+    peer_ = ec ? std::string("unknown peer") : peer_text(ep);
+  }
+
+  void start() { read(); }
+  void close() {
+    beast::error_code ignored;
+    stream_.socket().shutdown(tcp::socket::shutdown_both, ignored);
+    stream_.close();
+  }
+
+ private:
+  using Request = http::request<http::string_body>;
+  using Response = http::response<http::string_body>;
+
+  void read() {
+    parser_.emplace();
+    parser_->body_limit(server_->options.max_request_bytes);
+    parser_->header_limit(16 * 1024);
+    stream_.expires_after(std::chrono::seconds(30));
+    http::async_read(stream_, buffer_, *parser_,
+                     [self = shared_from_this()](beast::error_code ec, std::size_t) {
+                       if (ec) return self->finish();
+                       self->handle(self->parser_->release());
+                     });
+  }
+
+  void finish() {
+    close();
+    server_->connections.erase(id_);
+  }
+
+  bool authorized(const Request& req) const {
+    if (!server_->token_required) return true;
+    const std::string& token = server_->options.token;
+    if (auto h = req.find(http::field::authorization); h != req.end()) {
+      std::string_view v = h->value();
+      if (v.substr(0, 7) == "Bearer " && same_secret(trim(v.substr(7)), token)) return true;
+    }
+    if (auto h = req.find("X-Rig-Token"); h != req.end() && same_secret(trim(h->value()), token))
+      return true;
+    if (auto h = req.find(http::field::cookie); h != req.end())
+      if (auto c = cookie(h->value(), kCookie); c && same_secret(*c, token)) return true;
+    return false;
+  }
+
+  Response reply(const Request& req, http::status status, std::string_view type,
+                 std::string body) {
+    Response res{status, req.version()};
+    res.set(http::field::server, "rigd");
+    res.set(http::field::content_type, type);
+    res.set(http::field::cache_control, "no-store");
+    res.set("X-Content-Type-Options", "nosniff");
+    res.set("X-Frame-Options", "DENY");
+    res.set("Referrer-Policy", "no-referrer");
+    res.set("Content-Security-Policy",
+            "default-src 'self'; connect-src 'self'; img-src 'self' data:; "
+            "frame-ancestors 'none'");
+    res.keep_alive(req.keep_alive());
+    res.body() = req.method() == http::verb::head ? std::string() : std::move(body);
+    res.prepare_payload();
+    if (req.method() == http::verb::head)
+      res.content_length(0);
+    return res;
+  }
+
+  Response text(const Request& req, http::status status, std::string message) {
+    return reply(req, status, "text/plain; charset=utf-8", std::move(message) + "\n");
+  }
+
+  void handle(Request req) {
+    const std::string_view target = req.target();
+    const std::string_view path = target.substr(0, target.find('?'));
+    const bool get = req.method() == http::verb::get || req.method() == http::verb::head;
+
+    if (path == "/login") {
+      if (req.method() == http::verb::post) {
+        const std::string given = form_value(req.body(), "token");
+        if (!server_->token_required || same_secret(given, server_->options.token)) {
+          Response res = reply(req, http::status::see_other, "text/plain; charset=utf-8", "");
+          res.set(http::field::location, "/");
+          if (server_->token_required)
+            res.set(http::field::set_cookie,
+                    fmt::format("{}={}; Path=/; HttpOnly; SameSite=Strict", kCookie, given));
+          return send(std::move(res));
+        }
+        spdlog::warn("web: {} sent a wrong token to /login", peer_);
+        return send(reply(req, http::status::unauthorized, "text/html; charset=utf-8",
+                          login_page()));
+      }
+      if (get) return send(reply(req, http::status::ok, "text/html; charset=utf-8", login_page()));
+      return send(text(req, http::status::method_not_allowed, "use GET or POST on /login"));
+    }
+
+    if (!authorized(req)) {
+      spdlog::info("web: refused {} {} from {}: no valid token", std::string(req.method_string()),
+                   std::string(path), peer_);
+      if (websocket::is_upgrade(req) || !get)
+        return send(text(req, http::status::unauthorized,
+                         "this dashboard needs its token: send 'Authorization: Bearer TOKEN' or "
+                         "open /login"));
+      return send(reply(req, http::status::unauthorized, "text/html; charset=utf-8",
+                        login_page()));
+    }
+
+    if (path == "/ws") return upgrade(std::move(req));
+    if (!get)
+      return send(text(req, http::status::method_not_allowed,
+                       "the dashboard is read-only over HTTP: GET pages, use the WebSocket "
+                       "for the API"));
+    if (const StaticFile* f = find_static_file(path == "/" ? "/index.html" : path))
+      return send(reply(req, http::status::ok, f->content_type, std::string(f->content)));
+
+    constexpr std::string_view prefix = "/sessions/", suffix = "/report";
+    if (path.size() > prefix.size() + suffix.size() && path.substr(0, prefix.size()) == prefix &&
+        path.substr(path.size() - suffix.size()) == suffix) {
+      const std::string id(path.substr(prefix.size(), path.size() - prefix.size() - suffix.size()));
+      auto dir = resolve_session_dir(server_->options.sessions_dir, id);
+      if (!dir)
+        return send(text(req,
+                         dir.error() == Errc::not_found ? http::status::not_found
+                                                        : http::status::bad_request,
+                         dir.error().message()));
+      auto report = read_text_file(*dir / "report.md");
+      if (!report)
+        return send(text(req, http::status::not_found,
+                         "session " + id + " has no report.md yet (it is running or did not "
+                                           "finish)"));
+      return send(reply(req, http::status::ok, "text/plain; charset=utf-8", std::move(*report)));
+    }
+    return send(text(req, http::status::not_found,
+                     "no page " + std::string(path) + " here; the dashboard is at /"));
+  }
+
+  void send(Response res) {
+    auto response = std::make_shared<Response>(std::move(res));
+    stream_.expires_after(std::chrono::seconds(30));
+    http::async_write(stream_, *response,
+                      [self = shared_from_this(), response](beast::error_code ec, std::size_t) {
+                        if (ec || !response->keep_alive()) return self->finish();
+                        self->read();
+                      });
+  }
+
+  void upgrade(Request req) {
+    if (!websocket::is_upgrade(req))
+      return send(text(req, http::status::bad_request, "/ws is the dashboard's WebSocket"));
+    // Only the page's own origin: another site in the same browser may not reach the rig.
+    if (auto origin = req.find(http::field::origin); origin != req.end()) {
+      auto host = req.find(http::field::host);
+      if (host == req.end() || authority(origin->value()) != authority(host->value())) {
+        spdlog::warn("web: refused a WebSocket from {} with Origin {}", peer_,
+                     std::string(origin->value()));
+        return send(text(req, http::status::forbidden,
+                         "WebSocket from another origin refused: open the dashboard's own page"));
+      }
+    }
+    server_->connections.erase(id_);
+    auto ws = std::make_shared<websocket::stream<beast::tcp_stream>>(std::move(stream_));
+    beast::get_lowest_layer(*ws).expires_never();
+    ws->set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
+    ws->read_message_max(server_->options.max_request_bytes);
+    ws->set_option(websocket::stream_base::decorator(
+        [](websocket::response_type& res) { res.set(http::field::server, "rigd"); }));
+    auto request = std::make_shared<Request>(std::move(req));
+    ws->async_accept(*request, [ws, request, server = server_,
+                                peer = peer_](beast::error_code ec) {
+      if (ec) {
+        spdlog::debug("web: WebSocket handshake with {}: {}", peer, ec.message());
+        return;
+      }
+      api::ClientInfo info;
+      info.name = "dashboard";
+      info.address = "web " + peer;
+      server->api->adopt(std::make_unique<WsTransport>(std::move(*ws)), std::move(info),
+                         {.read_only = true, .why_read_only = "the web dashboard"});
+    });
+  }
+
+  std::shared_ptr<WebServer::Impl> server_;
+  beast::tcp_stream stream_;
+  std::uint64_t id_;
+  std::string peer_;
+  beast::flat_buffer buffer_;
+  std::optional<http::request_parser<http::string_body>> parser_;
+};
+
+void WebServer::Impl::accept() {
+  acceptor.async_accept([self = shared_from_this()](beast::error_code ec, tcp::socket socket) {
+    if (!self->running) return;
+    if (ec) {
+      if (ec == asio::error::operation_aborted) return;
+      spdlog::warn("web: accept: {}", ec.message());
+    } else if (self->connections.size() >= self->options.max_http_connections) {
+      beast::error_code ignored;
+      socket.close(ignored);
+      spdlog::warn("web: refused an HTTP connection: {} open already",
+                   self->options.max_http_connections);
+    } else {
+      auto id = self->next_id++;
+      auto c = std::make_shared<HttpConnection>(self, std::move(socket), id);
+      self->connections[id] = c;
+      c->start();
+    }
+    self->accept();
+  });
+}
+
+WebServer::WebServer(asio::any_io_executor executor, api::Server& api, WebOptions options)
+    : impl_(std::make_shared<Impl>(executor, api, std::move(options))) {}
+
+WebServer::~WebServer() {
+  stop();
+}
+
+Result<void> WebServer::start() {
+  auto endpoint = parse_listen(impl_->options.listen);
+  if (!endpoint) return endpoint.error();
+  impl_->token_required = !endpoint->address().is_loopback();
+  if (impl_->token_required && impl_->options.token.empty())
+    return Error(Errc::invalid_argument,
+                 fmt::format("web.listen {} is not a loopback address: anyone on that network "
+                             "could watch the rig, so a token is required; set web.token_file "
+                             "or listen on 127.0.0.1",
+                             impl_->options.listen));
+  beast::error_code ec;
+  auto& a = impl_->acceptor;
+  a.open(endpoint->protocol(), ec);
+  if (!ec) a.set_option(asio::socket_base::reuse_address(true), ec);
+  if (!ec) a.bind(*endpoint, ec);
+  if (!ec) a.listen(asio::socket_base::max_listen_connections, ec);
+  if (ec) {
+    beast::error_code ignored;
+    a.close(ignored);
+    return Error(Errc::io, fmt::format("cannot serve the dashboard on {}: {}; choose another "
+                                       "web.listen",
+                                       impl_->options.listen, ec.message()));
+  }
+  impl_->running = true;
+  spdlog::info("web: dashboard on {}{}", url(),
+               impl_->token_required ? " (token required)" : "");
+  impl_->accept();
+  return ok();
+}
+
+void WebServer::stop() {
+  if (!impl_->running) return;
+  impl_->running = false;
+  beast::error_code ignored;
+  impl_->acceptor.close(ignored);
+  auto connections = impl_->connections;
+  for (auto& [id, weak] : connections)
+    if (auto c = weak.lock()) c->close();
+  impl_->connections.clear();
+}
+
+std::uint16_t WebServer::port() const {
+  beast::error_code ec;
+  auto ep = impl_->acceptor.local_endpoint(ec);
+  return ec ? 0 : ep.port();
+}
+
+std::string WebServer::url() const {
+  beast::error_code ec;
+  auto ep = impl_->acceptor.local_endpoint(ec);
+  if (ec) return "(not listening)";
+  return "http://" + peer_text(ep) + "/";
+}
+
+}  // namespace rig::web

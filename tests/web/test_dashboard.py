@@ -1,0 +1,331 @@
+#!/usr/bin/python3
+"""The dashboard in a real browser (headless Chromium through Selenium) against rigd + rig-sim.
+
+    /usr/bin/python3 tests/web/test_dashboard.py --bin build --screenshot docs/images/dashboard.png
+
+Checks: the page loads without console errors; the axis positions follow a move on rig-sim;
+the attitude plot gains points; a capture's result appears when it finishes; Stop stops the
+table (the simulator's own state says so) and is recorded with the browser's address; the page
+reconnects after rigd restarts; bound to a non-loopback address, a request without the token is
+refused (HTTP and WebSocket) and one with it is served. Every wait has a deadline. Exit 0 when
+all pass; the first failure is printed and exits 1.
+"""
+import argparse
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.error
+import urllib.request
+
+from selenium import webdriver
+from selenium.webdriver.chrome.options import Options
+from selenium.webdriver.chrome.service import Service
+from selenium.webdriver.common.by import By
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+PROCEDURE = """name: dashboard-test
+description: the dashboard's browser test (tests/web/test_dashboard.py)
+setup:
+  - drives: {on: true}
+  - power: {on: true}
+  - wait_ins: {until: aligned, timeout_s: 60}
+main:
+  - capture: {name: level, duration_s: 1, max_spread_deg: 1}
+  - move: {axes: {inner: 170, middle: 0, outer: 0}, speed_dps: 8, accel_dps2: 20}
+  - capture: {name: never, duration_s: 1, max_spread_deg: 1}
+"""
+
+
+class Failure(Exception):
+    pass
+
+
+def check(condition, message):
+    if not condition:
+        raise Failure(message)
+
+
+def wait_for(what, predicate, timeout):
+    deadline = time.monotonic() + timeout
+    last = None
+    while time.monotonic() < deadline:
+        try:
+            last = predicate()
+            if last:
+                return last
+        except Failure:
+            raise
+        except Exception as e:  # the page or a socket between two states
+            last = e
+        time.sleep(0.1)
+    raise Failure(f"timed out after {timeout} s waiting for {what} (last: {last!r})")
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def line_request(path, request):
+    """One JSON line on a Unix socket (rigd's API or rig-sim's control), the answer parsed."""
+    with socket.socket(socket.AF_UNIX) as s:
+        s.settimeout(10)
+        s.connect(path)
+        s.sendall((json.dumps(request) + "\n").encode())
+        data = b""
+        while not data.endswith(b"\n"):
+            chunk = s.recv(65536)
+            if not chunk:
+                break
+            data += chunk
+    return json.loads(data.split(b"\n")[0])
+
+
+class Rig:
+    def __init__(self, bindir, tmp):
+        self.bin, self.tmp = bindir, tmp
+        self.sim = self.rigd = None
+        self.port = free_port()
+
+    def start_sim(self):
+        self.sim = subprocess.Popen(
+            [os.path.join(self.bin, "bin", "rig-sim"), "--config",
+             os.path.join(ROOT, "config/sim.yaml"), "--modbus-port", "0", "--can-port", "0",
+             "--state-dir", os.path.join(self.tmp, "sim")],
+            stdout=subprocess.PIPE, stderr=open(os.path.join(self.tmp, "sim.err"), "w"), text=True)
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline:
+            line = self.sim.stdout.readline()
+            if line.startswith("rig-sim ready"):
+                fields = dict(f.split("=", 1) for f in line.split()[2:])
+                self.modbus = int(fields["modbus"].rsplit(":", 1)[1])
+                self.can = int(fields["can"].rsplit(":", 1)[1])
+                self.control = fields["control"]
+                return
+            if not line and self.sim.poll() is not None:
+                break
+        raise Failure("rig-sim did not start: see " + os.path.join(self.tmp, "sim.err"))
+
+    def truth(self):
+        reply = line_request(self.control, {"cmd": "state"})
+        return reply["result"]["table"]
+
+    def start_rigd(self, web):
+        with open(os.path.join(ROOT, "config/rig-sim.yaml")) as f:
+            text = f.read()
+        text = text.replace("profile: tables/", "profile: " + os.path.join(ROOT, "config/tables/"))
+        text = text.replace("port: 1502", f"port: {self.modbus}")
+        text = text.replace("port: 29536", f"port: {self.can}")
+        text = text.replace("dir: ../sessions", "dir: " + os.path.join(self.tmp, "sessions"))
+        text += "web: " + web + "\n"
+        cfg = os.path.join(self.tmp, "rigd.yaml")
+        with open(cfg, "w") as f:
+            f.write(text)
+        self.socket = os.path.join(self.tmp, "rigd.sock")
+        self.rigd_log = os.path.join(self.tmp, "rigd.err")
+        self.rigd = subprocess.Popen(
+            [os.path.join(self.bin, "bin", "rigd"), "--config", cfg, "--socket",
+             self.socket, "--log-level", "info"],
+            stdout=subprocess.DEVNULL, stderr=open(self.rigd_log, "a"))
+
+        def up():
+            check(self.rigd.poll() is None, "rigd exited: see " + self.rigd_log)
+            st = self.api("status")
+            return st.get("result", {}).get("table", {}).get("connected")
+        wait_for("rigd with the table connected", up, 30)
+
+    def stop_rigd(self):
+        if self.rigd and self.rigd.poll() is None:
+            self.rigd.send_signal(signal.SIGTERM)
+            try:
+                self.rigd.wait(15)
+            except subprocess.TimeoutExpired:
+                self.rigd.kill()
+                self.rigd.wait()
+
+    def api(self, method, params=None):
+        return line_request(self.socket, {"jsonrpc": "2.0", "id": 1, "method": method,
+                                          "params": params or {}})
+
+    def close(self):
+        self.stop_rigd()
+        if self.sim and self.sim.poll() is None:
+            self.sim.terminate()
+            try:
+                self.sim.wait(10)
+            except subprocess.TimeoutExpired:
+                self.sim.kill()
+
+
+def browser():
+    o = Options()
+    for a in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+              "--window-size=1400,1000", "--no-first-run", "--disable-extensions"):
+        o.add_argument(a)
+    o.binary_location = shutil.which("chromium") or "/usr/bin/chromium"
+    o.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    return webdriver.Chrome(service=Service(shutil.which("chromedriver") or
+                                            "/usr/bin/chromedriver"), options=o)
+
+
+def console_errors(driver):
+    return [e for e in driver.get_log("browser") if e.get("level") == "SEVERE"]
+
+
+def page_axis(driver, axis):
+    # Read in the page in one step: the rows are replaced several times a second.
+    return float(driver.execute_script(
+        "const c = document.querySelector(`#axes tr[data-axis='${arguments[0]}'] td.position`);"
+        "return c ? c.textContent : 'nan';", axis))
+
+
+def plot_points(driver):
+    return int(driver.find_element(By.ID, "plot").get_attribute("data-points"))
+
+
+def run(args):
+    tmp = tempfile.mkdtemp(prefix="rig-web-test.")
+    rig = Rig(os.path.abspath(args.bin), tmp)
+    driver = None
+    try:
+        rig.start_sim()
+        rig.start_rigd(f"{{listen: 127.0.0.1:{rig.port}}}")
+        url = f"http://127.0.0.1:{rig.port}/"
+        driver = browser()
+        driver.get(url)
+        wait_for("the page's WebSocket", lambda: driver.find_element(By.TAG_NAME, "body")
+                 .get_attribute("data-connected") == "true", 15)
+        wait_for("the axes in the page", lambda: driver.find_elements(By.CSS_SELECTOR,
+                                                                       "#axes tbody tr"), 10)
+        time.sleep(1.0)  # a few status rounds: errors of the running page show up too
+        errors = console_errors(driver)
+        check(not errors, f"console errors on load: {errors}")
+        print("ok: the page loads without console errors")
+
+        proc = os.path.join(tmp, "dashboard-test.yaml")
+        with open(proc, "w") as f:
+            f.write(PROCEDURE)
+        started = rig.api("procedure.run", {"path": proc})
+        check("result" in started, f"procedure.run failed: {started}")
+
+        wait_for("a capture's result in the page", lambda: "level" in
+                 driver.find_element(By.ID, "captures").text, 90)
+        print("ok: the capture's result appears when it finishes")
+        n0 = plot_points(driver)
+        wait_for("the plot to gain points", lambda: plot_points(driver) > n0 + 10, 10)
+        print(f"ok: the attitude plot gains points ({n0} -> {plot_points(driver)})")
+
+        def follows():
+            truth = next(a for a in rig.truth()["axes"] if a["axis"] == "inner")["position_deg"]
+            shown = page_axis(driver, "inner")
+            return truth > 10 and abs(shown - truth) < 3 and shown > 10
+        wait_for("the page's inner axis to follow the move", follows, 40)
+        first = page_axis(driver, "inner")
+        wait_for("the page's inner axis to keep following", lambda: page_axis(driver, "inner") >
+                 first + 2, 10)
+        print(f"ok: the axis positions follow the move ({first:.1f} -> "
+              f"{page_axis(driver, 'inner'):.1f} deg)")
+        text = driver.find_element(By.ID, "procedure").text
+        check("dashboard-test" in text and "left" in text, f"no procedure progress shown: {text}")
+        if args.screenshot:
+            os.makedirs(os.path.dirname(os.path.abspath(args.screenshot)), exist_ok=True)
+            driver.save_screenshot(args.screenshot)
+            print("ok: screenshot " + args.screenshot)
+
+        driver.find_element(By.ID, "stop").click()
+        wait_for("the simulator's table to stop", lambda: rig.truth()["all_stopped"], 15)
+        stopped_at = next(a for a in rig.truth()["axes"] if a["axis"] == "inner")["position_deg"]
+        check(stopped_at < 160, f"the table reached {stopped_at} deg: Stop did not stop it")
+        time.sleep(0.5)
+        still = next(a for a in rig.truth()["axes"] if a["axis"] == "inner")["position_deg"]
+        check(abs(still - stopped_at) < 0.05, f"the table moves on after Stop ({stopped_at} -> "
+              f"{still})")
+        reason = rig.api("status")["result"]["supervisor"]["last_stop_reason"] or ""
+        check("web 127.0.0.1:" in reason, f"the stop is not recorded with the browser's address: "
+              f"{reason!r}")
+        wait_for("the run to end aborted", lambda: not rig.api("procedure.status")["result"]
+                 .get("running"), 30)
+        print(f"ok: Stop stops the table at {stopped_at:.2f} deg ({reason})")
+
+        refused = driver.execute_async_script("""
+            const done = arguments[arguments.length - 1];
+            const ws = new WebSocket("ws://" + location.host + "/ws");
+            ws.onopen = () => ws.send(JSON.stringify({jsonrpc: "2.0", id: 1, method: "table.move",
+                                                      params: {axes: {inner: 1, outer: 0}}}));
+            ws.onmessage = (e) => { done(e.data); ws.close(); };
+            ws.onerror = () => done("error");""")
+        check('"error"' in refused and "read-only" in refused,
+              f"a motion method over the dashboard's WebSocket was not refused: {refused}")
+        print("ok: motion methods are refused on the dashboard's WebSocket")
+
+        rig.stop_rigd()
+        wait_for("the page to notice rigd went away", lambda: driver.find_element(
+            By.TAG_NAME, "body").get_attribute("data-connected") == "false", 10)
+        rig.start_rigd(f"{{listen: 127.0.0.1:{rig.port}}}")
+        wait_for("the page to reconnect", lambda: driver.find_element(
+            By.TAG_NAME, "body").get_attribute("data-connected") == "true", 20)
+        n1 = plot_points(driver)
+        wait_for("status after the reconnect", lambda: driver.find_element(
+            By.ID, "verdict").text != "–", 5)
+        print(f"ok: the page reconnects after rigd restarts (plot kept {n1} points)")
+        driver.quit()
+        driver = None
+
+        rig.stop_rigd()
+        token = "0123456789abcdef-dashboard-token"
+        token_file = os.path.join(tmp, "web-token")
+        with open(token_file, "w") as f:
+            f.write(token + "\n")
+        os.chmod(token_file, 0o640)
+        rig.start_rigd(f"{{listen: 0.0.0.0:{rig.port}, token_file: {token_file}}}")
+        for path in ("/", "/dashboard.js", "/ws"):
+            try:
+                urllib.request.urlopen(f"http://127.0.0.1:{rig.port}{path}", timeout=5)
+                raise Failure(f"{path} was served without the token on 0.0.0.0")
+            except urllib.error.HTTPError as e:
+                check(e.code == 401, f"{path} without the token: HTTP {e.code}, wanted 401")
+        req = urllib.request.Request(f"http://127.0.0.1:{rig.port}/",
+                                     headers={"Authorization": "Bearer " + token})
+        with urllib.request.urlopen(req, timeout=5) as r:
+            check(r.status == 200 and b"rig dashboard" in r.read(), "the token did not open /")
+        req = urllib.request.Request(f"http://127.0.0.1:{rig.port}/",
+                                     headers={"Cookie": "rig_token=" + token})
+        with urllib.request.urlopen(req, timeout=5) as r:
+            check(r.status == 200, "the token cookie did not open /")
+        print("ok: on 0.0.0.0 a request without the token is refused (401), with it served")
+        return 0
+    except Failure as e:
+        print("FAIL: " + str(e))
+        for name in ("rigd.err", "sim.err"):
+            p = os.path.join(tmp, name)
+            if os.path.exists(p):
+                print(f"--- last lines of {name}:")
+                with open(p) as f:
+                    print("".join(f.readlines()[-25:]))
+        return 1
+    finally:
+        if driver:
+            driver.quit()
+        rig.close()
+        if not args.keep:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--bin", required=True, help="the build directory (rig-sim, rigd)")
+    ap.add_argument("--screenshot", help="write a PNG of the page during the move here")
+    ap.add_argument("--keep", action="store_true", help="keep the temporary directory")
+    sys.exit(run(ap.parse_args()))
+
+
+if __name__ == "__main__":
+    main()
