@@ -272,8 +272,8 @@ void Daemon::on_sample(const ins::AttitudeSample& s) {
     fmt::format_to(std::back_inserter(attitude_text_),
                    R"({{"time":"{}","roll":{},"pitch":{},"heading":{},"status":{},"counter":{},)"
                    R"("aligned":{},"compensated":{}}})",
-                   iso_time(s.time), number(s.roll_deg), number(s.pitch_deg),
-                   number(s.heading_deg), s.status, s.counter, s.aligned(), s.compensated());
+                   iso_time(s.time), number(s.roll_deg), number(s.pitch_deg), number(s.heading_deg),
+                   s.status, s.counter, s.aligned(), s.compensated());
     server_->publish_text("attitude", attitude_text_);
   }
 }
@@ -624,8 +624,8 @@ void Daemon::power_cycle(Seconds off, Seconds boot_timeout, Done<void> done) {
 
 double Daemon::overall_progress() const {
   if (!run_ || run_->steps_total == 0) return 0;
-  return std::min(1.0, static_cast<double>(run_->steps_done) /
-                           static_cast<double>(run_->steps_total));
+  return std::min(1.0,
+                  static_cast<double>(run_->steps_done) / static_cast<double>(run_->steps_total));
 }
 
 json Daemon::run_timing() const {

@@ -98,9 +98,9 @@ std::string form_value(std::string_view body, std::string_view name) {
 /// "host:port" or "[v6]:port".
 Result<tcp::endpoint> parse_listen(const std::string& listen) {
   auto bad = [&](const std::string& why) {
-    return Error(Errc::invalid_argument,
-                 fmt::format("web.listen '{}': {}; write host:port such as 127.0.0.1:8080", listen,
-                             why));
+    return Error(
+        Errc::invalid_argument,
+        fmt::format("web.listen '{}': {}; write host:port such as 127.0.0.1:8080", listen, why));
   };
   auto colon = listen.rfind(':');
   if (colon == std::string::npos || colon + 1 == listen.size()) return bad("no port");
@@ -183,16 +183,15 @@ class WsTransport final : public api::Transport {
     buffer_.consume(buffer_.size());
     ws_.async_read(buffer_, [this, done = std::move(done)](beast::error_code ec, std::size_t) {
       auto data = buffer_.cdata();
-      done(ec, ec ? std::string_view() : std::string_view(static_cast<const char*>(data.data()),
-                                                          data.size()));
+      done(ec, ec ? std::string_view()
+                  : std::string_view(static_cast<const char*>(data.data()), data.size()));
     });
   }
   void async_write(const std::vector<asio::const_buffer>& lines, WriteHandler done) override {
     lines_ = lines;
     ws_.text(true);
-    ws_.async_write(lines_, [done = std::move(done)](beast::error_code ec, std::size_t) {
-      done(ec);
-    });
+    ws_.async_write(lines_,
+                    [done = std::move(done)](beast::error_code ec, std::size_t) { done(ec); });
   }
   void close() override {
     beast::error_code ignored;
@@ -274,8 +273,7 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
     return false;
   }
 
-  Response reply(const Request& req, http::status status, std::string_view type,
-                 std::string body) {
+  Response reply(const Request& req, http::status status, std::string_view type, std::string body) {
     Response res{status, req.version()};
     res.set(http::field::server, "rigd");
     res.set(http::field::content_type, type);
@@ -289,8 +287,7 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
     res.keep_alive(req.keep_alive());
     res.body() = req.method() == http::verb::head ? std::string() : std::move(body);
     res.prepare_payload();
-    if (req.method() == http::verb::head)
-      res.content_length(0);
+    if (req.method() == http::verb::head) res.content_length(0);
     return res;
   }
 
@@ -315,8 +312,8 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
           return send(std::move(res));
         }
         spdlog::warn("web: {} sent a wrong token to /login", peer_);
-        return send(reply(req, http::status::unauthorized, "text/html; charset=utf-8",
-                          login_page()));
+        return send(
+            reply(req, http::status::unauthorized, "text/html; charset=utf-8", login_page()));
       }
       if (get) return send(reply(req, http::status::ok, "text/html; charset=utf-8", login_page()));
       return send(text(req, http::status::method_not_allowed, "use GET or POST on /login"));
@@ -329,8 +326,7 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
         return send(text(req, http::status::unauthorized,
                          "this dashboard needs its token: send 'Authorization: Bearer TOKEN' or "
                          "open /login"));
-      return send(reply(req, http::status::unauthorized, "text/html; charset=utf-8",
-                        login_page()));
+      return send(reply(req, http::status::unauthorized, "text/html; charset=utf-8", login_page()));
     }
 
     if (path == "/ws") return upgrade(std::move(req));
@@ -347,15 +343,16 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
       const std::string id(path.substr(prefix.size(), path.size() - prefix.size() - suffix.size()));
       auto dir = resolve_session_dir(server_->options.sessions_dir, id);
       if (!dir)
-        return send(text(req,
-                         dir.error() == Errc::not_found ? http::status::not_found
-                                                        : http::status::bad_request,
-                         dir.error().message()));
+        return send(text(
+            req,
+            dir.error() == Errc::not_found ? http::status::not_found : http::status::bad_request,
+            dir.error().message()));
       auto report = read_text_file(*dir / "report.md");
       if (!report)
         return send(text(req, http::status::not_found,
-                         "session " + id + " has no report.md yet (it is running or did not "
-                                           "finish)"));
+                         "session " + id +
+                             " has no report.md yet (it is running or did not "
+                             "finish)"));
       return send(reply(req, http::status::ok, "text/plain; charset=utf-8", std::move(*report)));
     }
     return send(text(req, http::status::not_found,
@@ -393,8 +390,7 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
     ws->set_option(websocket::stream_base::decorator(
         [](websocket::response_type& res) { res.set(http::field::server, "rigd"); }));
     auto request = std::make_shared<Request>(std::move(req));
-    ws->async_accept(*request, [ws, request, server = server_,
-                                peer = peer_](beast::error_code ec) {
+    ws->async_accept(*request, [ws, request, server = server_, peer = peer_](beast::error_code ec) {
       if (ec) {
         spdlog::debug("web: WebSocket handshake with {}: {}", peer, ec.message());
         return;
@@ -467,8 +463,7 @@ Result<void> WebServer::start() {
                                        impl_->options.listen, ec.message()));
   }
   impl_->running = true;
-  spdlog::info("web: dashboard on {}{}", url(),
-               impl_->token_required ? " (token required)" : "");
+  spdlog::info("web: dashboard on {}{}", url(), impl_->token_required ? " (token required)" : "");
   impl_->accept();
   return ok();
 }

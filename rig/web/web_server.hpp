@@ -35,11 +35,11 @@
 namespace rig::web {
 
 struct WebOptions {
-  std::string listen = "127.0.0.1:8080";  ///< "host:port" (IPv4 or [IPv6]); port 0: any free
-  std::string token{};                    ///< required unless `listen` is a loopback address
-  std::filesystem::path sessions_dir{};   ///< where /sessions/<id>/report reads from
-  std::size_t max_http_connections = 32;  ///< HTTP connections at once (WebSockets count as API
-                                          ///< clients, under api.max_clients)
+  std::string listen = "127.0.0.1:8080";      ///< "host:port" (IPv4 or [IPv6]); port 0: any free
+  std::string token{};                        ///< required unless `listen` is a loopback address
+  std::filesystem::path sessions_dir{};       ///< where /sessions/<id>/report reads from
+  std::size_t max_http_connections = 32;      ///< HTTP connections at once (WebSockets count as API
+                                              ///< clients, under api.max_clients)
   std::size_t max_request_bytes = 64 * 1024;  ///< an HTTP request or one WebSocket message
 };
 

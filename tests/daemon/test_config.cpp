@@ -106,6 +106,21 @@ TEST_F(ConfigTest, GoodConfigLoadsEveryValue) {
   EXPECT_EQ(cfg->sessions_dir, dir_ / "sessions");
 }
 
+TEST_F(ConfigTest, WebSectionIsOptionalAndResolvesTheTokenFile) {
+  auto none = parse(good());
+  ASSERT_TRUE(none.ok()) << none.error().message();
+  EXPECT_FALSE(none->web.enabled) << "no web section: no dashboard";
+  auto local = parse(good() + "web: {}\n");
+  ASSERT_TRUE(local.ok()) << local.error().message();
+  EXPECT_TRUE(local->web.enabled);
+  EXPECT_EQ(local->web.listen, "127.0.0.1:8080") << "loopback by default";
+  auto lan = parse(good() + "web: {listen: 0.0.0.0:9000, token_file: web-token}\n");
+  ASSERT_TRUE(lan.ok()) << lan.error().message();
+  EXPECT_EQ(lan->web.listen, "0.0.0.0:9000");
+  EXPECT_EQ(lan->web.token_file, dir_ / "web-token");
+  expect_error(good() + "web: {listen: 127.0.0.1:80, tokn: x}\n", 34, "unknown key 'tokn'");
+}
+
 TEST_F(ConfigTest, UnknownKeyNamesItsLine) {
   expect_error(replace(good(), "  poll_ms: 100\n", "  poll_ms: 100\n  pol_ms: 100\n"), 7,
                "unknown key 'pol_ms'");
