@@ -23,7 +23,7 @@ add_executable(rig-bench-floor wakeup_floor.cpp)
 target_link_libraries(rig-bench-floor PRIVATE rig::can CLI11::CLI11)
 
 add_executable(rig-bench-subscriber api_subscriber.cpp)
-target_link_libraries(rig-bench-subscriber PRIVATE rig::api CLI11::CLI11)
+target_link_libraries(rig-bench-subscriber PRIVATE rig::api CLI11::CLI11 Boost::boost Threads::Threads)
 
 add_executable(rig-bench-table table_bench.cpp)
 target_link_libraries(rig-bench-table PRIVATE rig::table CLI11::CLI11)

@@ -31,7 +31,12 @@ TARGETS = {
     "procedure_overhead_pct": 2.0,
     "idle_cpu_pct": 2.0,
     "ratio": 10.0,
+    "client_cpu_pct": 0.5,
 }
+
+
+class StreamsOnly(Exception):
+    """--streams-only: the rest of the run is skipped."""
 
 
 def log(*a):
@@ -159,6 +164,10 @@ class Bench:
         text = text.replace("port: 1502", f"port: {sim['modbus']}")
         text = text.replace("port: 29536", f"port: {sim['can']}")
         text = text.replace("dir: ../sessions", "dir: " + self.path(f"sessions-{tag}"))
+        with socket.socket() as s:  # the dashboard on a free port of loopback
+            s.bind(("127.0.0.1", 0))
+            web = f"127.0.0.1:{s.getsockname()[1]}"
+        text += f"web: {{listen: {web}}}\n"
         cfg = self.path(f"rigd-{tag}.yaml")
         with open(cfg, "w") as f:
             f.write(text)
@@ -173,7 +182,8 @@ class Bench:
                     st = c.call("status")
                     c.close()
                     if st.get("table", {}).get("connected"):
-                        return {"proc": p, "socket": sock, "sessions": self.path(f"sessions-{tag}")}
+                        return {"proc": p, "socket": sock, "web": web,
+                                "sessions": self.path(f"sessions-{tag}")}
                 except OSError:
                     pass
             if p.poll() is not None:
@@ -409,13 +419,16 @@ class Bench:
         can.log and the capture CSV), rigd's CPU meanwhile (the window lies inside the
         capture). With `subscriber`, one client of the attitude stream (rig-bench-subscriber,
         C++: the figure is rigd's, not an interpreter's scheduling) and the latency from the
-        blaster's write to the subscriber parsing the notification."""
+        blaster's write to the subscriber parsing the notification: "api" on the socket, "api10"
+        the same subscribed with max_rate_hz 10, "ws" a dashboard client on the WebSocket."""
         times_tx, times_rx = self.path("rigd-tx-times"), self.path("rigd-rx-times")
         n = int(100 * seconds)
         sub = None
         if subscriber:
-            sub = self.spawn([os.path.join(self.bin, "rig-bench-subscriber"), "--socket",
-                              rigd["socket"], "--times", times_rx, "--expect", str(n),
+            way = (["--ws", rigd["web"]] if subscriber == "ws" else ["--socket", rigd["socket"]])
+            rate = ["--max-rate-hz", "10"] if subscriber == "api10" else []
+            sub = self.spawn([os.path.join(self.bin, "rig-bench-subscriber")] + way + rate +
+                             ["--times", times_rx, "--expect", str(0 if rate else n),
                               "--max-s", str(seconds + 20)], "subscriber.err")
             if not wait_line(sub, "ready", 15):
                 stop(sub)
@@ -446,11 +459,15 @@ class Bench:
     def stream_rigd_rounds(self, rigd, port, seconds, window, rounds):
         """rigd's 100 Hz rounds, alternating without and with a subscriber so that the host's
         bursts fall on both alike: 'rigd' is streaming and recording (the issue's figure),
-        'rigd_sub' the same with one client of the attitude stream (the latency figure)."""
-        runs = {"rigd": [], "rigd_sub": []}
+        'rigd_sub' the same with one client of the attitude stream (the latency figure),
+        'rigd_sub10' with that client at max_rate_hz 10, 'rigd_ws' with one dashboard client on
+        the WebSocket instead. A client's CPU is its round's less the round without."""
+        runs = {"rigd": [], "rigd_sub": [], "rigd_sub10": [], "rigd_ws": []}
         for _ in range(rounds):
-            runs["rigd"].append(self.stream_rigd(rigd, port, seconds, window, False))
-            runs["rigd_sub"].append(self.stream_rigd(rigd, port, seconds, window, True))
+            runs["rigd"].append(self.stream_rigd(rigd, port, seconds, window, None))
+            runs["rigd_sub"].append(self.stream_rigd(rigd, port, seconds, window, "api"))
+            runs["rigd_sub10"].append(self.stream_rigd(rigd, port, seconds, window, "api10"))
+            runs["rigd_ws"].append(self.stream_rigd(rigd, port, seconds, window, "ws"))
         return {key: best_round(rs) for key, rs in runs.items()}
 
     def cpu_window(self, pid, window):
@@ -759,7 +776,9 @@ def build_table(r):
         v = [x for x in values or [] if x is not None]
         return f" (rounds {spec.format(min(v))}-{spec.format(max(v))})" if len(v) > 1 else ""
 
-    for key, label in (("rigd_sub", "rigd -> API subscriber"), ("lib", "rig libraries")):
+    for key, label in (("rigd_sub", "rigd -> API subscriber"),
+                       ("rigd_ws", "rigd -> dashboard WebSocket client"),
+                       ("lib", "rig libraries")):
         lat = st.get(key, {}).get("latency")
         if lat:
             rows.append((f"attitude latency p50 / p99, {label}{best_of} (ms)",
@@ -795,17 +814,30 @@ def build_table(r):
         rows.append(("procedure overhead, full calibration", why, "<= 2 %", "n/a"))
     for key, label in (("rigd", "idle streaming 100 Hz CPU, rigd recording a session"),
                        ("rigd_sub", "  the same with one attitude subscriber"),
+                       ("rigd_sub10", "  the same, that subscriber at max_rate_hz 10"),
+                       ("rigd_ws", "  the same with one dashboard WebSocket client"),
                        ("lib", "idle streaming 100 Hz CPU, rig libraries"),
                        ("py", "idle streaming 100 Hz CPU, python-can")):
         cpu = st.get(key, {}).get("cpu_pct")
         if cpu is not None or key in st:
-            target = {"py": "baseline", "rigd_sub": "(reported)"}.get(
+            target = {"py": "baseline", "rigd_sub": "(reported)", "rigd_sub10": "(reported)",
+                      "rigd_ws": "(reported)"}.get(
                 key, f"<= {T['idle_cpu_pct']}")
             rows.append((f"{label}{best_of} (% of a core)",
                          fmt(cpu, "{:.2f}") + spread(st[key].get("cpu_rounds"), "{:.2f}"),
                          target,
-                         "" if key in ("py", "rigd_sub") else
+                         "" if key in ("py", "rigd_sub", "rigd_sub10", "rigd_ws") else
                          verdict(None if cpu is None else cpu <= T["idle_cpu_pct"])))
+    base = st.get("rigd", {}).get("cpu_pct")
+    for key, label in (("rigd_sub", "API subscriber at 100 Hz"),
+                       ("rigd_ws", "dashboard WebSocket client at 100 Hz"),
+                       ("rigd_sub10", "API subscriber at max_rate_hz 10")):
+        cpu = st.get(key, {}).get("cpu_pct")
+        if cpu is None or base is None:
+            continue
+        each = cpu - base
+        rows.append((f"CPU per connected client, {label} (% of a core)", f"{each:.2f}",
+                     f"<= {T['client_cpu_pct']}", verdict(each <= T["client_cpu_pct"])))
     fl = st.get("floor")
     floor_cpu = fl.get("cpu_pct") if fl else None
     if fl:
@@ -863,6 +895,9 @@ def main():
     ap.add_argument("--no-rigd", action="store_true", help="library harness only")
     ap.add_argument("--no-procedure", action="store_true", help="skip the full calibration")
     ap.add_argument("--keep", action="store_true", help="keep the temporary directory")
+    ap.add_argument("--streams-only", action="store_true",
+                    help="only rigd's 100 Hz streams: API and dashboard clients (a few minutes)")
+    ap.add_argument("--rounds", type=int, help="rounds of each 100 Hz stream figure")
     args = ap.parse_args()
 
     b = Bench(args)
@@ -875,6 +910,17 @@ def main():
     py_rates = [2000, 5000, 10000, 20000, 40000, 60000, 80000, 100000, 150000, 200000, 300000]
     have_rigd = not args.no_rigd and os.path.exists(os.path.join(b.bin, "rigd"))
     try:
+        if args.streams_only:
+            rounds = args.rounds or (1 if quick else 3)
+            r["ingest"], r["stream"], r["memory"] = {}, {}, {}
+            sim = b.start_sim("rigd")
+            rigd = b.start_rigd(sim, "rigd")
+            log(f"streaming 100 Hz through rigd ({rounds} rounds: no client, API client, API "
+                "client at 10 Hz, dashboard client)")
+            r["stream"].update(b.stream_rigd_rounds(rigd, sim["can"], stream_s, window, rounds))
+            stop(rigd["proc"])
+            stop(sim["proc"])
+            raise StreamsOnly()
         sim = b.start_sim("can")
         r["ingest"], r["stream"], r["memory"] = {}, {}, {}
         log("ingest: rig libraries")
@@ -884,7 +930,7 @@ def main():
         log("ingest capacity: each receiver fed as fast as it reads")
         r["capacity"] = {"lib": b.capacity("cpp", 1000000 if quick else 4000000),
                          "py": b.capacity("py", 250000 if quick else 1000000)}
-        rounds = 1 if quick else 3
+        rounds = args.rounds or (1 if quick else 3)
         log(f"streaming 100 Hz: latency and CPU ({rounds} rounds of rig, python, floor)")
         r["stream"].update(b.stream_rounds(sim["can"], stream_s, window, rounds))
         mem_rate = max(4000, min(40000, r["ingest"]["lib"]["max_zero_loss_fps"] or 4000))
@@ -918,6 +964,8 @@ def main():
             r["procedure"] = {"reason": "not measured yet (no rigd built)"}
         log("microbenchmarks")
         r["micro"] = b.micro()
+    except StreamsOnly:
+        pass
     finally:
         b.cleanup()
     r["elapsed_s"] = time.monotonic() - started
