@@ -125,6 +125,7 @@ class Bench:
     def __init__(self, args):
         self.args = args
         self.bin = os.path.join(args.build, "bin")
+        self.clients = [c for c in args.clients.split(",") if c]
         self.tmp = tempfile.mkdtemp(prefix="rig-bench-")
         self.procs = []
         self.rigd_next_index = 0
@@ -164,10 +165,12 @@ class Bench:
         text = text.replace("port: 1502", f"port: {sim['modbus']}")
         text = text.replace("port: 29536", f"port: {sim['can']}")
         text = text.replace("dir: ../sessions", "dir: " + self.path(f"sessions-{tag}"))
-        with socket.socket() as s:  # the dashboard on a free port of loopback
-            s.bind(("127.0.0.1", 0))
-            web = f"127.0.0.1:{s.getsockname()[1]}"
-        text += f"web: {{listen: {web}}}\n"
+        web = None
+        if "ws" in self.clients:
+            with socket.socket() as s:  # the dashboard on a free port of loopback
+                s.bind(("127.0.0.1", 0))
+                web = f"127.0.0.1:{s.getsockname()[1]}"
+            text += f"web: {{listen: {web}}}\n"
         cfg = self.path(f"rigd-{tag}.yaml")
         with open(cfg, "w") as f:
             f.write(text)
@@ -462,12 +465,13 @@ class Bench:
         'rigd_sub' the same with one client of the attitude stream (the latency figure),
         'rigd_sub10' with that client at max_rate_hz 10, 'rigd_ws' with one dashboard client on
         the WebSocket instead. A client's CPU is its round's less the round without."""
-        runs = {"rigd": [], "rigd_sub": [], "rigd_sub10": [], "rigd_ws": []}
+        keys = {"api": "rigd_sub", "api10": "rigd_sub10", "ws": "rigd_ws"}
+        runs = {"rigd": []}
+        runs.update({keys[c]: [] for c in self.clients})
         for _ in range(rounds):
             runs["rigd"].append(self.stream_rigd(rigd, port, seconds, window, None))
-            runs["rigd_sub"].append(self.stream_rigd(rigd, port, seconds, window, "api"))
-            runs["rigd_sub10"].append(self.stream_rigd(rigd, port, seconds, window, "api10"))
-            runs["rigd_ws"].append(self.stream_rigd(rigd, port, seconds, window, "ws"))
+            for c in self.clients:
+                runs[keys[c]].append(self.stream_rigd(rigd, port, seconds, window, c))
         return {key: best_round(rs) for key, rs in runs.items()}
 
     def cpu_window(self, pid, window):
@@ -898,6 +902,9 @@ def main():
     ap.add_argument("--streams-only", action="store_true",
                     help="only rigd's 100 Hz streams: API and dashboard clients (a few minutes)")
     ap.add_argument("--rounds", type=int, help="rounds of each 100 Hz stream figure")
+    ap.add_argument("--clients", default="api,api10,ws",
+                    help="rigd's 100 Hz clients: api (socket), api10 (max_rate_hz 10), ws "
+                         "(dashboard); e.g. --clients api for a daemon without a dashboard")
     args = ap.parse_args()
 
     b = Bench(args)
