@@ -395,6 +395,7 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
         spdlog::debug("web: WebSocket handshake with {}: {}", peer, ec.message());
         return;
       }
+      if (!server->running) return;  // stopped during the handshake: the API may be gone
       api::ClientInfo info;
       info.name = "dashboard";
       info.address = "web " + peer;
