@@ -2,8 +2,10 @@ name: full-calibration
 description: >
   The full calibration of one INS: power on, then eight static poses (level at heading 0 and
   180, standing x up at outer 0 and 180, x down, roll -90, +90 and 180) ordered to keep the
-  moves short. Method 1 (rate-table pose roll = 180) gives the misalignment that is uploaded;
-  methods 2, 3, 4 and the multi-pose estimate cross-check it (comparison table). The upload
+  moves short. Methods 1-4 and the multi-pose estimate are computed; the upload takes the best
+  of them (upload: {from: best}: the smallest uncertainty among the results with all three
+  axes, which must agree with every other result; on rig-sim the multi-pose estimate, which
+  separates the accelerometer bias that method 1 reads as misalignment). The upload
   writes, reads back, stores, re-powers the INS and checks the active set and its CRC; then the
   compensated attitude is verified at roll 180 and level at heading 90. About 90 s on rig-sim.
 parameters:
@@ -61,7 +63,7 @@ main:
   - compute: {method: standing-reversal, name: m3, before: standing0, after: standing180, x_up: true}
   - compute: {method: roll-reversal, name: m4, before: h0, after: roll180}
   - estimate: {name: multipose, captures: [h0, h180, standing180, standing0, x_down, roll_m90, roll_p90, roll180]}
-  - upload: {from: m1, off_s: "${off_s}", boot_timeout_s: 30}
+  - upload: {from: best, off_s: "${off_s}", boot_timeout_s: 30}
   - wait_ins: {until: aligned, timeout_s: "${align_timeout_s}"}
   - settle: {spread_deg: "${settle_spread_deg}", window_s: 0.5, timeout_s: 30}
   - capture: {name: verify_roll180, duration_s: "${capture_s}", max_spread_deg: "${max_spread_deg}"}
@@ -71,6 +73,6 @@ main:
   - settle: {spread_deg: "${settle_spread_deg}", window_s: 0.5, timeout_s: 30}
   - capture: {name: verify_level_h90, duration_s: "${capture_s}", max_spread_deg: "${max_spread_deg}"}
   - verify: {name: level_h90, capture: verify_level_h90, tolerance_deg: {roll: "${level_tolerance_deg}", pitch: "${level_tolerance_deg}", yaw: "${yaw_tolerance_deg}"}}
-  - report: {compare: [m1, m2, m3, m4, multipose], final: m1}
+  - report: {compare: [m1, m2, m3, m4, multipose], final: best}
 teardown:
   - power: {on: false}

@@ -116,8 +116,8 @@ void Calculator::verify(const VerifyStep& s, StepRecord& rec) {
 }
 
 void Calculator::report(const ReportStep& s, StepRecord& rec) {
-  (void)rec;
   if (!s.final_name.empty()) final_name_ = s.final_name;
+  if (final_name_ == kBestResult) best(rec);
   std::vector<std::string> names = s.compare;
   if (names.empty())
     for (const auto& r : record_.results)
@@ -133,6 +133,13 @@ void Calculator::finish() {
     compare(names);
   }
   std::string name = !final_name_.empty() ? final_name_ : last_upload_;
+  if (name == kBestResult) {
+    if (!record_.best) {
+      StepRecord scratch;
+      best(scratch);
+    }
+    name = record_.best->chosen;
+  }
   if (name.empty())
     for (const auto& r : record_.results)
       if (full(r.result.misalignment_deg)) {

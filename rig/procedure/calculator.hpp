@@ -25,6 +25,9 @@ class Calculator {
   void report(const ReportStep& step, StepRecord& rec);
   /// An upload names the result the run ends with unless a report says otherwise.
   void note_upload(const std::string& from) { last_upload_ = from; }
+  /// Resolves `best` (engine.hpp BestChoice) into record.best; on no candidate or a
+  /// disagreement the step fails with the comparison table in its message and nullptr returns.
+  const ResultRecord* best(StepRecord& rec);
   /// Fills the final misalignment, and the comparison table if no report step made one.
   void finish();
 
@@ -32,6 +35,7 @@ class Calculator {
   const CaptureResult* need(const std::string& name, StepRecord& rec);
   void add_result(ResultRecord result, StepRecord& rec);
   void compare(const std::vector<std::string>& names);
+  ComparisonRecord compare_pair(const ResultRecord& a, const ResultRecord& b) const;
 
   const RunOptions& options_;
   RunRecord& record_;

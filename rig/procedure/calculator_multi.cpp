@@ -1,11 +1,22 @@
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "rig/math/comparison.hpp"
 #include "rig/math/multipose.hpp"
 #include "rig/procedure/calculator.hpp"
 
 namespace rig::procedure {
+namespace {
+
+std::string join_names(const std::vector<std::string>& names) {
+  std::string out;
+  for (const auto& n : names)
+    out += (out.empty() ? "" : ", ") + n;
+  return out;
+}
+
+}  // namespace
 
 void Calculator::estimate(const EstimateStep& s, StepRecord& rec) {
   const auto reading = math::reading_uncertainty(options_.sensor);
@@ -58,9 +69,7 @@ void Calculator::estimate(const EstimateStep& s, StepRecord& rec) {
   add_result(std::move(r), rec);
 }
 
-void Calculator::compare(const std::vector<std::string>& names) {
-  compared_ = true;
-  record_.comparison.clear();
+ComparisonRecord Calculator::compare_pair(const ResultRecord& a, const ResultRecord& b) const {
   // math::compare gives k * rss(u_a, u_b); the floor keeps a noise-free rig from reporting
   // disagreement over differences at the INS's output resolution.
   auto axis = [&](const std::optional<math::AxisComparison>& in, std::optional<double>& d,
@@ -70,20 +79,95 @@ void Calculator::compare(const std::vector<std::string>& names) {
     bound = std::max(options_.comparison_floor_deg, in->combined_uncertainty_deg);
     return std::abs(*d) <= *bound;
   };
+  const auto m = math::compare(a.result, b.result, options_.comparison_sigma);
+  ComparisonRecord c;
+  c.a = a.name;
+  c.b = b.name;
+  c.agree = axis(m.roll, c.difference_deg.roll, c.bound_deg.roll);
+  c.agree = axis(m.pitch, c.difference_deg.pitch, c.bound_deg.pitch) && c.agree;
+  c.agree = axis(m.yaw, c.difference_deg.yaw, c.bound_deg.yaw) && c.agree;
+  return c;
+}
+
+void Calculator::compare(const std::vector<std::string>& names) {
+  compared_ = true;
+  record_.comparison.clear();
   for (std::size_t i = 0; i < names.size(); ++i)
     for (std::size_t j = i + 1; j < names.size(); ++j) {
       const auto* a = record_.result(names[i]);
       const auto* b = record_.result(names[j]);
-      if (!a || !b) continue;
-      const auto m = math::compare(a->result, b->result, options_.comparison_sigma);
-      ComparisonRecord c;
-      c.a = a->name;
-      c.b = b->name;
-      c.agree = axis(m.roll, c.difference_deg.roll, c.bound_deg.roll);
-      c.agree = axis(m.pitch, c.difference_deg.pitch, c.bound_deg.pitch) && c.agree;
-      c.agree = axis(m.yaw, c.difference_deg.yaw, c.bound_deg.yaw) && c.agree;
-      record_.comparison.push_back(c);
+      if (a && b) record_.comparison.push_back(compare_pair(*a, *b));
     }
+}
+
+namespace {
+
+std::string fixed4(const std::optional<double>& v) {
+  if (!v) return "-";
+  char text[32];
+  std::snprintf(text, sizeof text, "%+.4f", *v);
+  return text;
+}
+
+}  // namespace
+
+const ResultRecord* Calculator::best(StepRecord& rec) {
+  BestChoice choice;
+  for (const auto& r : record_.results) {
+    const auto& m = r.result.misalignment_deg;
+    const auto& u = r.result.uncertainty_deg;
+    if (!(m.roll && m.pitch && m.yaw && u.roll && u.pitch && u.yaw)) continue;
+    choice.candidates.push_back(
+        {r.name, std::sqrt(*u.roll * *u.roll + *u.pitch * *u.pitch + *u.yaw * *u.yaw)});
+  }
+  std::stable_sort(choice.candidates.begin(), choice.candidates.end(),
+                   [](const auto& a, const auto& b) { return a.sigma_rss_deg < b.sigma_rss_deg; });
+  auto fail = [&](std::string message) -> const ResultRecord* {
+    rec.outcome = StepOutcome::fail;
+    rec.message = std::move(message);
+    choice.why = rec.message;
+    record_.best = std::move(choice);
+    return nullptr;
+  };
+  if (choice.candidates.empty())
+    return fail(
+        "best: no result of the run gives all three axes with an uncertainty; add a rate-table "
+        "compute or an estimate before this step");
+  const auto* first = record_.result(choice.candidates.front().name);
+  std::vector<std::string> others, disagree;
+  for (const auto& r : record_.results) {
+    if (r.name == first->name) continue;
+    auto c = compare_pair(*first, r);
+    others.push_back(r.name);
+    if (!c.agree) disagree.push_back(r.name);
+    choice.checks.push_back(std::move(c));
+  }
+  const double sigma = choice.candidates.front().sigma_rss_deg;
+  if (!disagree.empty()) {
+    std::string table =
+        "best: '" + first->name + "' has the smallest uncertainty (" + fixed4(sigma) +
+        " deg rss 1-sigma) but disagrees with " + join_names(disagree) +
+        "; nothing is uploaded. Check the setup (survey, fixture, INS) and the pose set, or "
+        "upload a named result after review. Comparison (a - b, deg; bound):";
+    for (const auto& c : choice.checks)
+      table += "\n  " + c.a + " - " + c.b + ": roll " + fixed4(c.difference_deg.roll) + " (" +
+               fixed4(c.bound_deg.roll) + "), pitch " + fixed4(c.difference_deg.pitch) + " (" +
+               fixed4(c.bound_deg.pitch) + "), yaw " + fixed4(c.difference_deg.yaw) + " (" +
+               fixed4(c.bound_deg.yaw) + ") " + (c.agree ? "agree" : "DISAGREE");
+    return fail(table);
+  }
+  choice.chosen = first->name;
+  choice.why = "'" + first->name + "' (" + first->result.method +
+               "): the smallest uncertainty among the results with all three axes (" +
+               fixed4(sigma).substr(1) + " deg rss 1-sigma";
+  for (std::size_t i = 1; i < choice.candidates.size(); ++i)
+    choice.why += std::string(i == 1 ? "; next: " : ", ") + choice.candidates[i].name + " " +
+                  fixed4(choice.candidates[i].sigma_rss_deg).substr(1);
+  choice.why += ")" + std::string(others.empty() ? ", the only result of the run"
+                                                 : ", agreeing with " + join_names(others) +
+                                                       " within the comparison bound");
+  record_.best = std::move(choice);
+  return first;
 }
 
 }  // namespace rig::procedure

@@ -305,7 +305,20 @@ class Runner {
         up.message = std::move(message);
         record_.uploads.push_back(std::move(up));
       };
-      const ResultRecord* source = record_.result(s.from);
+      const ResultRecord* source = nullptr;
+      if (s.from == kBestResult) {
+        source = calc_.best(rec);
+        if (!source) {
+          UploadRecord up;
+          up.from = std::string(kBestResult);
+          up.message = rec.message;
+          record_.uploads.push_back(std::move(up));
+          return;
+        }
+        plan.from = source->name;
+      } else {
+        source = record_.result(s.from);
+      }
       if (!source) return refuse("'" + s.from + "' has no result: its step did not produce one");
       const auto& m = source->result.misalignment_deg;
       if (!m.roll || !m.pitch || !m.yaw)

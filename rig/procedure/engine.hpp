@@ -123,6 +123,24 @@ struct ComparisonRecord {
   bool agree = true;
 };
 
+/// How `best` (`upload: {from: best}`, `report: {final: best}`) chose its result: among the
+/// results that give all three axes with an uncertainty, the one with the smallest
+/// root-sum-square 1-sigma, held against every other result of the run on the axes they share
+/// (the comparison's bound: max(k * combined 1-sigma, floor)). `chosen` is empty when there was
+/// no candidate or the candidate disagreed with another result (`disagreements` then lists the
+/// pairs; the step that asked for `best` fails and nothing is uploaded).
+struct BestChoice {
+  struct Candidate {
+    std::string name;
+    double sigma_rss_deg = 0;  ///< sqrt(u_roll^2 + u_pitch^2 + u_yaw^2)
+  };
+  std::string chosen;
+  std::vector<Candidate> candidates;     ///< smallest uncertainty first
+  std::vector<ComparisonRecord> checks;  ///< the candidate against every other result
+  std::string why;                       ///< one sentence for the report
+  bool ok() const { return !chosen.empty(); }
+};
+
 /// The result of a compute or estimate step, by name.
 struct ResultRecord {
   std::string name;
@@ -147,6 +165,7 @@ struct RunRecord {
   std::vector<VerifyRecord> verifies;
   std::optional<Eigen::Vector3d> misalignment_deg;  ///< the final canonical value
   std::string final_source;                         ///< the result it came from
+  std::optional<BestChoice> best;                   ///< set when a step asked for `best`
   bool stop_table_called = false;
 
   const CaptureResult* capture(const std::string& name) const;

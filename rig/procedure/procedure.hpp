@@ -153,6 +153,10 @@ struct VerifyStep {
   std::string capture;
   std::optional<Eigen::Vector3d> tolerance_deg;  ///< roll, pitch, yaw; default RunOptions
 };
+/// The name `upload.from` and `report.final` take to mean "the best result of the run" (engine.hpp
+/// BestChoice); no compute or estimate may be called so.
+inline constexpr std::string_view kBestResult = "best";
+
 struct ReportStep {
   std::vector<std::string> compare;  ///< compute/estimate names for the comparison table
   std::string final_name;            ///< the result reported as the misalignment ("" = default)

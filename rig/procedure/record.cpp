@@ -237,6 +237,23 @@ json to_result_json(const RunRecord& r) {
     j["ins"] = nullptr;
   j["misalignment_deg"] = r.misalignment_deg ? vec_json(*r.misalignment_deg) : json(nullptr);
   j["final"] = r.final_source.empty() ? json(nullptr) : json(r.final_source);
+  if (r.best) {
+    json candidates = json::array(), checks = json::array();
+    for (const auto& c : r.best->candidates)
+      candidates.push_back({{"name", c.name}, {"sigma_rss_deg", c.sigma_rss_deg}});
+    for (const auto& c : r.best->checks)
+      checks.push_back({{"a", c.a},
+                        {"b", c.b},
+                        {"difference_deg", axes_json(c.difference_deg)},
+                        {"bound_deg", axes_json(c.bound_deg)},
+                        {"agree", c.agree}});
+    j["best"] = {{"chosen", r.best->chosen.empty() ? json(nullptr) : json(r.best->chosen)},
+                 {"why", r.best->why},
+                 {"candidates", candidates},
+                 {"checks", checks}};
+  } else {
+    j["best"] = nullptr;
+  }
 
   json methods = json::object();
   for (const auto& res : r.results)
@@ -346,6 +363,24 @@ std::string to_report_markdown(const RunRecord& r) {
          << fixed(c.difference_deg.pitch) << " | " << fixed(c.difference_deg.yaw) << " | "
          << fixed(c.bound_deg.roll) << " | " << fixed(c.bound_deg.pitch) << " | "
          << fixed(c.bound_deg.yaw) << " | " << (c.agree ? "yes" : "**no**") << " |\n";
+  }
+
+  if (r.best) {
+    md << "\n## Which result is final\n\n";
+    if (r.best->ok())
+      md << "`best` chose " << cell(r.best->why) << ".\n";
+    else
+      md << "`best` found no result to upload; nothing was uploaded from it: "
+         << cell(r.best->why.substr(0, r.best->why.find('\n'))) << "\n";
+    if (!r.best->checks.empty()) {
+      md << "\n| a | b | Δroll | Δpitch | Δyaw | bound roll | bound pitch | bound yaw | agree "
+            "|\n|---|---|---:|---:|---:|---:|---:|---:|---|\n";
+      for (const auto& c : r.best->checks)
+        md << "| " << c.a << " | " << c.b << " | " << fixed(c.difference_deg.roll) << " | "
+           << fixed(c.difference_deg.pitch) << " | " << fixed(c.difference_deg.yaw) << " | "
+           << fixed(c.bound_deg.roll) << " | " << fixed(c.bound_deg.pitch) << " | "
+           << fixed(c.bound_deg.yaw) << " | " << (c.agree ? "yes" : "**no**") << " |\n";
+    }
   }
 
   md << "\n## Verification\n\n";

@@ -131,6 +131,12 @@ class Checker {
   }
   void define_result(const std::string& name, std::array<bool, 3> axes, const std::string& what) {
     if (name.empty()) return;
+    if (name == kBestResult) {
+      error(who(name) +
+            ": 'best' is reserved (upload: {from: best} chooses the best result of "
+            "the run); give the result another name");
+      return;
+    }
     if (results_.count(name)) {
       error(who(name) + ": result name '" + name +
             "' is already used by an earlier compute or estimate; give each its own name");
@@ -163,6 +169,14 @@ class Checker {
   }
   bool need_full_result(const std::string& what, const std::string& name) {
     if (name.empty()) return false;
+    if (name == kBestResult) {
+      for (const auto& [k, v] : results_)
+        if (v.axes[0] && v.axes[1] && v.axes[2]) return true;
+      error(what +
+            ": 'best' chooses among the results with all three axes, and none is defined "
+            "before this step: add a rate-table compute or an estimate before it");
+      return false;
+    }
     const auto r = results_.find(name);
     if (r == results_.end()) {
       std::string known;

@@ -5,6 +5,7 @@
 // is enabled it reports compensate(C_b^N, active). Parameters live in pending / stored / active
 // like the real INS: a store copies pending to NV memory, a power cycle loads NV into active.
 // Knobs inject the failures the engine must handle.
+#include <map>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,9 @@ class FakeRig : public RigOps {
   bool fail_store = false;           ///< store answers an SDO abort
   std::string abort_on_capture;      ///< this capture returns Errc::aborted
   bool abort_flag = false;
+  /// Extra sensor rotation (Euler of a right-multiplied DCM) in the named capture only: an INS
+  /// reading that disagrees with the others.
+  std::map<std::string, math::Euler> capture_offset;
 
   // What happened.
   std::vector<std::string> calls;
@@ -84,6 +88,8 @@ class FakeRig : public RigOps {
     const Eigen::Matrix3d c_box_n = math::housing_attitude(geometry, axes);
     const Eigen::Matrix3d c_b_n = c_box_n * math::dcm_from_euler(true_misalignment).transpose();
     Eigen::Matrix3d out = c_b_n;
+    if (auto o2 = capture_offset.find(o.name); o2 != capture_offset.end())
+      out = out * math::dcm_from_euler(o2->second);
     if (active.enabled)
       out = math::compensate(c_b_n, {active.roll_deg, active.pitch_deg, active.yaw_deg});
     CaptureResult c;

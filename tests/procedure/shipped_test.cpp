@@ -80,17 +80,23 @@ INSTANTIATE_TEST_SUITE_P(Methods, ShippedRun,
                                            "method4-roll-reversal.yaml", "multi-pose.yaml",
                                            "full-calibration.yaml"));
 
-TEST(ShippedRun, FullCalibrationUploadsMethod1AndVerifies) {
+TEST(ShippedRun, FullCalibrationUploadsTheBestResultAndVerifies) {
   auto v = rp::validate_file(path("full-calibration.yaml"), {}, sim_limits());
   ASSERT_TRUE(v.ok()) << v.message();
   rp::testing::FakeRig rig;
   rig.true_misalignment = {-0.3, 0.25, -0.4};
   const auto record = rp::run_procedure(*v.procedure, rig, {});
   ASSERT_EQ(record.outcome, rp::Outcome::pass) << record.reason;
-  EXPECT_EQ(record.final_source, "m1");
-  EXPECT_NEAR((*record.misalignment_deg)[0], -0.3, 1e-9);
-  EXPECT_NEAR((*record.misalignment_deg)[1], 0.25, 1e-9);
-  EXPECT_NEAR((*record.misalignment_deg)[2], -0.4, 1e-9);
+  EXPECT_EQ(record.final_source, "multipose");
+  ASSERT_TRUE(record.best && record.best->ok());
+  EXPECT_EQ(record.best->chosen, "multipose");
+  EXPECT_EQ(record.uploads.back().from, "multipose");
+  EXPECT_NE(record.best->why.find("smallest uncertainty"), std::string::npos) << record.best->why;
+  EXPECT_EQ(record.best->checks.size(), 4u);  // against m1, m2, m3, m4
+  EXPECT_NEAR((*record.misalignment_deg)[0], -0.3, 1e-4);
+  EXPECT_NEAR((*record.misalignment_deg)[1], 0.25, 1e-4);
+  EXPECT_NEAR((*record.misalignment_deg)[2], -0.4, 1e-4);
+  ASSERT_NE(record.result("m1"), nullptr);  // method 1 stays computed and reported
   const auto* mp = record.result("multipose");
   ASSERT_NE(mp, nullptr);
   EXPECT_NEAR(*mp->result.misalignment_deg.yaw, -0.4, 1e-4);
@@ -100,7 +106,41 @@ TEST(ShippedRun, FullCalibrationUploadsMethod1AndVerifies) {
   ASSERT_EQ(record.verifies.size(), 2u);
   for (const auto& check : record.verifies)
     EXPECT_TRUE(check.pass) << check.name;
-  EXPECT_EQ(rig.stored, (rig::ins::ParameterSet{-0.3, 0.25, -0.4, true}));
+  EXPECT_NEAR(rig.stored.roll_deg, -0.3, 1e-4);
+  EXPECT_NEAR(rig.stored.yaw_deg, -0.4, 1e-4);
+  EXPECT_TRUE(rig.stored.enabled);
+}
+
+TEST(ShippedRun, FullCalibrationRefusesToUploadWhenTheBestDisagrees) {
+  auto v = rp::validate_file(path("full-calibration.yaml"), {}, sim_limits());
+  ASSERT_TRUE(v.ok()) << v.message();
+  rp::testing::FakeRig rig;
+  rig.capture_offset["h180"] = {0.3, 0.0, 0.0};  // one reading off: m2 and the estimate move
+  const auto record = rp::run_procedure(*v.procedure, rig, {});
+  EXPECT_EQ(record.outcome, rp::Outcome::fail);
+  EXPECT_NE(record.reason.find("disagrees with"), std::string::npos) << record.reason;
+  EXPECT_NE(record.reason.find("Comparison (a - b"), std::string::npos) << record.reason;
+  ASSERT_TRUE(record.best.has_value());
+  EXPECT_FALSE(record.best->ok());
+  EXPECT_EQ(rig.writes, 1);  // the neutral set of the setup only
+  EXPECT_FALSE(rig.stored.enabled);
+  ASSERT_FALSE(record.uploads.empty());
+  EXPECT_EQ(record.uploads.back().from, "best");
+  EXPECT_FALSE(record.uploads.back().pass);
+}
+
+TEST(ShippedProcedures, BestIsReservedAndNeedsAFullResult) {
+  const std::string text =
+      "name: x\nmain:\n  - drives: {on: true}\n  - move: {pose: {roll: 0, pitch: 0, heading: "
+      "0}}\n  - capture: {name: a, duration_s: 1}\n  - capture: {name: b, duration_s: 1}\n"
+      "  - compute: {method: level-reversal, name: best, before: a, after: b}\n"
+      "  - upload: {from: best}\n";
+  auto v = rp::validate_text(text, "x.yaml", {}, sim_limits());
+  EXPECT_NE(v.message().find("x.yaml:7: compute best: 'best' is reserved"), std::string::npos)
+      << v.message();
+  EXPECT_NE(v.message().find("x.yaml:8: upload: 'best' chooses among the results with all three"),
+            std::string::npos)
+      << v.message();
 }
 
 TEST(ShippedRun, VerifyOnlyFailsOnAnUncalibratedInsAndPassesOnACalibratedOne) {
