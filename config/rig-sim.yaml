@@ -13,7 +13,7 @@ table:
   watchdog_ms: 1000
   heartbeat_ms: 200
   poll_ms: 100
-  move: {speed_dps: 30, accel_dps2: 30}
+  move: {speed_dps: 60, accel_dps2: 60}   # what moves use when a procedure gives no speed
   survey: {base_azimuth_deg: 0, base_tilt_roll_deg: 0, base_tilt_pitch_deg: 0}
 relay:
   endpoint:

@@ -5,11 +5,13 @@ description: >
   m = Euler321((C_b^N)^T C_box^N). All three axes; the table's survey enters 1:1.
 parameters:
   capture_s: {default: 4, type: number, unit: s, min: 0.5, max: 600, description: averaging time of the capture}
-  speed_dps: {default: 45, type: number, unit: deg/s, min: 1, max: 60, description: move speed}
-  accel_dps2: {default: 45, type: number, unit: deg/s^2, min: 1, max: 60, description: move acceleration}
   align_timeout_s: {default: 120, type: number, unit: s, description: until the INS has aligned after a move}
   settle_spread_deg: {default: 0.01, type: number, unit: deg, description: steadiness required before the capture}
   max_spread_deg: {default: 0.05, type: number, unit: deg, description: largest deviation of a sample from the capture mean}
+defaults:
+  wait_ins: {until: aligned, timeout_s: "${align_timeout_s}"}
+  settle: {spread_deg: "${settle_spread_deg}", window_s: 0.5, timeout_s: 30}
+  capture: {duration_s: "${capture_s}", max_spread_deg: "${max_spread_deg}"}
 setup:
   - drives: {on: true}
   - power: {on: true}
@@ -18,10 +20,7 @@ setup:
   # record, upload.previous, for ins.restore).
   - upload: {disable: true, off_s: 1, boot_timeout_s: 30}
 main:
-  - move: {pose: {roll: 180, pitch: 0, heading: 0}, speed_dps: "${speed_dps}", accel_dps2: "${accel_dps2}"}
-  - wait_ins: {until: aligned, timeout_s: "${align_timeout_s}"}
-  - settle: {spread_deg: "${settle_spread_deg}", window_s: 0.5, timeout_s: 30}
-  - capture: {name: roll180, duration_s: "${capture_s}", max_spread_deg: "${max_spread_deg}"}
+  - station: {name: roll180, pose: {roll: 180, pitch: 0, heading: 0}}
   - compute: {method: rate-table, name: m1, capture: roll180}
   - report: {final: m1}
 teardown:

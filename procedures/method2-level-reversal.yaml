@@ -5,11 +5,13 @@ description: >
   flips sign in the housing frame and cancels. Yaw is not observable.
 parameters:
   capture_s: {default: 4, type: number, unit: s, min: 0.5, max: 600, description: averaging time of each capture}
-  speed_dps: {default: 45, type: number, unit: deg/s, min: 1, max: 60}
-  accel_dps2: {default: 45, type: number, unit: deg/s^2, min: 1, max: 60}
   align_timeout_s: {default: 120, type: number, unit: s}
   settle_spread_deg: {default: 0.01, type: number, unit: deg}
   max_spread_deg: {default: 0.05, type: number, unit: deg}
+defaults:
+  wait_ins: {until: aligned, timeout_s: "${align_timeout_s}"}
+  settle: {spread_deg: "${settle_spread_deg}", window_s: 0.5, timeout_s: 30}
+  capture: {duration_s: "${capture_s}", max_spread_deg: "${max_spread_deg}"}
 setup:
   - drives: {on: true}
   - power: {on: true}
@@ -21,10 +23,7 @@ main:
   - repeat:
       over: {heading: [0, 180]}
       steps:
-        - move: {pose: {roll: 0, pitch: 0, heading: "${heading}"}, speed_dps: "${speed_dps}", accel_dps2: "${accel_dps2}"}
-        - wait_ins: {until: aligned, timeout_s: "${align_timeout_s}"}
-        - settle: {spread_deg: "${settle_spread_deg}", window_s: 0.5, timeout_s: 30}
-        - capture: {name: "h${heading}", duration_s: "${capture_s}", max_spread_deg: "${max_spread_deg}"}
+        - station: {name: "h${heading}", pose: {roll: 0, pitch: 0, heading: "${heading}"}}
   - compute: {method: level-reversal, name: m2, before: h0, after: h180}
   - report: {compare: [m2]}
 teardown:

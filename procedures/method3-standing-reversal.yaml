@@ -5,11 +5,13 @@ description: >
   elevation of the sensor y axis; the table's fixture holds the mounting face.
 parameters:
   capture_s: {default: 4, type: number, unit: s, min: 0.5, max: 600}
-  speed_dps: {default: 45, type: number, unit: deg/s, min: 1, max: 60}
-  accel_dps2: {default: 45, type: number, unit: deg/s^2, min: 1, max: 60}
   align_timeout_s: {default: 120, type: number, unit: s}
   settle_spread_deg: {default: 0.01, type: number, unit: deg}
   max_spread_deg: {default: 0.05, type: number, unit: deg}
+defaults:
+  wait_ins: {until: aligned, timeout_s: "${align_timeout_s}"}
+  settle: {spread_deg: "${settle_spread_deg}", window_s: 0.5, timeout_s: 30}
+  capture: {duration_s: "${capture_s}", max_spread_deg: "${max_spread_deg}"}
 setup:
   - drives: {on: true}
   - power: {on: true}
@@ -21,10 +23,7 @@ main:
   - repeat:
       over: {outer: [0, 180]}
       steps:
-        - move: {axes: {inner: 0, middle: 90, outer: "${outer}"}, speed_dps: "${speed_dps}", accel_dps2: "${accel_dps2}"}
-        - wait_ins: {until: aligned, timeout_s: "${align_timeout_s}"}
-        - settle: {spread_deg: "${settle_spread_deg}", window_s: 0.5, timeout_s: 30}
-        - capture: {name: "standing${outer}", duration_s: "${capture_s}", max_spread_deg: "${max_spread_deg}"}
+        - station: {name: "standing${outer}", axes: {inner: 0, middle: 90, outer: "${outer}"}}
   - compute: {method: standing-reversal, name: m3, before: standing0, after: standing180, x_up: true}
   - report: {compare: [m3]}
 teardown:

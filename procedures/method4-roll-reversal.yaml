@@ -4,11 +4,13 @@ description: >
   rolled 180 deg about its own x axis, read again. Pitch and yaw; roll is not observable.
 parameters:
   capture_s: {default: 4, type: number, unit: s, min: 0.5, max: 600}
-  speed_dps: {default: 45, type: number, unit: deg/s, min: 1, max: 60}
-  accel_dps2: {default: 45, type: number, unit: deg/s^2, min: 1, max: 60}
   align_timeout_s: {default: 120, type: number, unit: s}
   settle_spread_deg: {default: 0.01, type: number, unit: deg}
   max_spread_deg: {default: 0.05, type: number, unit: deg}
+defaults:
+  wait_ins: {until: aligned, timeout_s: "${align_timeout_s}"}
+  settle: {spread_deg: "${settle_spread_deg}", window_s: 0.5, timeout_s: 30}
+  capture: {duration_s: "${capture_s}", max_spread_deg: "${max_spread_deg}"}
 setup:
   - drives: {on: true}
   - power: {on: true}
@@ -20,10 +22,7 @@ main:
   - repeat:
       over: {inner: [0, 180]}
       steps:
-        - move: {axes: {inner: "${inner}", middle: 0, outer: 0}, speed_dps: "${speed_dps}", accel_dps2: "${accel_dps2}"}
-        - wait_ins: {until: aligned, timeout_s: "${align_timeout_s}"}
-        - settle: {spread_deg: "${settle_spread_deg}", window_s: 0.5, timeout_s: 30}
-        - capture: {name: "inner${inner}", duration_s: "${capture_s}", max_spread_deg: "${max_spread_deg}"}
+        - station: {name: "inner${inner}", axes: {inner: "${inner}", middle: 0, outer: 0}}
   - compute: {method: roll-reversal, name: m4, before: inner0, after: inner180}
   - report: {compare: [m4]}
 teardown:

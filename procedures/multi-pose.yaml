@@ -6,12 +6,14 @@ description: >
   and needs no north reference.
 parameters:
   capture_s: {default: 4, type: number, unit: s, min: 0.5, max: 600}
-  speed_dps: {default: 45, type: number, unit: deg/s, min: 1, max: 60}
-  accel_dps2: {default: 45, type: number, unit: deg/s^2, min: 1, max: 60}
   align_timeout_s: {default: 120, type: number, unit: s}
   settle_spread_deg: {default: 0.01, type: number, unit: deg}
   max_spread_deg: {default: 0.05, type: number, unit: deg}
   headings: {default: [90, 180], type: list, unit: deg, description: extra level headings}
+defaults:
+  wait_ins: {until: aligned, timeout_s: "${align_timeout_s}"}
+  settle: {spread_deg: "${settle_spread_deg}", window_s: 0.5, timeout_s: 30}
+  capture: {duration_s: "${capture_s}", max_spread_deg: "${max_spread_deg}"}
 setup:
   - drives: {on: true}
   - power: {on: true}
@@ -20,37 +22,16 @@ setup:
   # record, upload.previous, for ins.restore).
   - upload: {disable: true, off_s: 1, boot_timeout_s: 30}
 main:
-  - move: {pose: {roll: 0, pitch: 0, heading: 0}, speed_dps: "${speed_dps}", accel_dps2: "${accel_dps2}"}
-  - wait_ins: {until: aligned, timeout_s: "${align_timeout_s}"}
-  - settle: {spread_deg: "${settle_spread_deg}", window_s: 0.5, timeout_s: 30}
-  - capture: {name: level, duration_s: "${capture_s}", max_spread_deg: "${max_spread_deg}"}
+  - station: {name: level, pose: {roll: 0, pitch: 0, heading: 0}}
   - repeat:
       over: {heading: "${headings}"}
       steps:
-        - move: {pose: {roll: 0, pitch: 0, heading: "${heading}"}, speed_dps: "${speed_dps}", accel_dps2: "${accel_dps2}"}
-        - wait_ins: {until: aligned, timeout_s: "${align_timeout_s}"}
-        - settle: {spread_deg: "${settle_spread_deg}", window_s: 0.5, timeout_s: 30}
-        - capture: {name: "level_h${heading}", duration_s: "${capture_s}", max_spread_deg: "${max_spread_deg}"}
-  - move: {axes: {inner: 0, middle: 90, outer: 0}, speed_dps: "${speed_dps}", accel_dps2: "${accel_dps2}"}
-  - wait_ins: {until: aligned, timeout_s: "${align_timeout_s}"}
-  - settle: {spread_deg: "${settle_spread_deg}", window_s: 0.5, timeout_s: 30}
-  - capture: {name: x_up, duration_s: "${capture_s}", max_spread_deg: "${max_spread_deg}"}
-  - move: {axes: {inner: 0, middle: -90, outer: 0}, speed_dps: "${speed_dps}", accel_dps2: "${accel_dps2}"}
-  - wait_ins: {until: aligned, timeout_s: "${align_timeout_s}"}
-  - settle: {spread_deg: "${settle_spread_deg}", window_s: 0.5, timeout_s: 30}
-  - capture: {name: x_down, duration_s: "${capture_s}", max_spread_deg: "${max_spread_deg}"}
-  - move: {pose: {roll: -90, pitch: 0, heading: 0}, speed_dps: "${speed_dps}", accel_dps2: "${accel_dps2}"}
-  - wait_ins: {until: aligned, timeout_s: "${align_timeout_s}"}
-  - settle: {spread_deg: "${settle_spread_deg}", window_s: 0.5, timeout_s: 30}
-  - capture: {name: roll_m90, duration_s: "${capture_s}", max_spread_deg: "${max_spread_deg}"}
-  - move: {pose: {roll: 90, pitch: 0, heading: 0}, speed_dps: "${speed_dps}", accel_dps2: "${accel_dps2}"}
-  - wait_ins: {until: aligned, timeout_s: "${align_timeout_s}"}
-  - settle: {spread_deg: "${settle_spread_deg}", window_s: 0.5, timeout_s: 30}
-  - capture: {name: roll_p90, duration_s: "${capture_s}", max_spread_deg: "${max_spread_deg}"}
-  - move: {pose: {roll: 180, pitch: 0, heading: 0}, speed_dps: "${speed_dps}", accel_dps2: "${accel_dps2}"}
-  - wait_ins: {until: aligned, timeout_s: "${align_timeout_s}"}
-  - settle: {spread_deg: "${settle_spread_deg}", window_s: 0.5, timeout_s: 30}
-  - capture: {name: roll180, duration_s: "${capture_s}", max_spread_deg: "${max_spread_deg}"}
+        - station: {name: "level_h${heading}", pose: {roll: 0, pitch: 0, heading: "${heading}"}}
+  - station: {name: x_up, axes: {inner: 0, middle: 90, outer: 0}}
+  - station: {name: x_down, axes: {inner: 0, middle: -90, outer: 0}}
+  - station: {name: roll_m90, pose: {roll: -90, pitch: 0, heading: 0}}
+  - station: {name: roll_p90, pose: {roll: 90, pitch: 0, heading: 0}}
+  - station: {name: roll180, pose: {roll: 180, pitch: 0, heading: 0}}
   - estimate: {name: multipose, captures: [level, level_h90, level_h180, x_up, x_down, roll_m90, roll_p90, roll180]}
   - report: {final: multipose}
 teardown:

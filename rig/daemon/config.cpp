@@ -252,6 +252,8 @@ procedure::RigLimits RigConfig::rig_limits() const {
     l.max_accel_dps2 = std::min(l.max_accel_dps2, axis.max_accel_dps2);
   }
   l.misalignment_limit_deg = limits.misalignment_limit_deg;
+  l.move_speed_dps = table.speed_dps;
+  l.move_accel_dps2 = table.accel_dps2;
   return l;
 }
 

@@ -153,9 +153,11 @@ class Parser {
  private:
   using Scope = std::map<std::string, YAML::Node>;
 
+  // Nodes made by the loader (a station's steps, defaults merged into a step) have no mark:
+  // they belong to the step being read.
   int line_of(const YAML::Node& node) const {
     const auto mark = node.Mark();
-    return mark.line >= 0 ? mark.line + 1 : 0;
+    return mark.line >= 0 ? mark.line + 1 : current_line_;
   }
   void error(const YAML::Node& at, std::string message) {
     diagnostics_.push_back({file_, line_of(at), std::move(message)});
@@ -206,13 +208,16 @@ class Parser {
       }
       out += text.substr(pos, start - pos);
       const std::string name = text.substr(start + 2, end - start - 2);
+      // A parameter whose value was refused is reported once, at its declaration.
+      if (unusable_.count(name)) return std::nullopt;
       const auto found = scope_.find(name);
       if (found == scope_.end()) {
-        std::vector<std::string> known;
+        std::vector<std::string> known(declared_.begin(), declared_.end()), loops;
         for (const auto& [k, v] : scope_)
-          known.push_back(k);
+          if (!declared_.count(k)) loops.push_back(k);
         error(node, what + ": undefined parameter '${" + name + "}'; define it under " +
-                        "'parameters:' (known: " + (known.empty() ? "none" : join(known)) + ")");
+                        "'parameters:' (parameters: " + (known.empty() ? "none" : join(known)) +
+                        (loops.empty() ? "" : "; repeat variables here: " + join(loops)) + ")");
         return std::nullopt;
       }
       if (start == 0 && end + 1 == text.size()) return found->second;
@@ -224,6 +229,15 @@ class Parser {
       pos = end + 1;
     }
     return YAML::Node(out);
+  }
+
+  /// "name" when the node is exactly "${name}" of a declared parameter, else "".
+  std::string whole_reference(const YAML::Node& node) const {
+    if (!node.IsDefined() || !node.IsScalar()) return "";
+    const std::string& t = node.Scalar();
+    if (t.size() < 4 || t.rfind("${", 0) != 0 || t.back() != '}') return "";
+    const std::string name = t.substr(2, t.size() - 3);
+    return declared_.count(name) ? name : "";
   }
 
   std::optional<double> as_number(const YAML::Node& raw, const std::string& what) {
@@ -332,10 +346,22 @@ class Parser {
   std::optional<StepAction> parse_action(const std::string& kind, const YAML::Node& body,
                                          const YAML::Node& item, std::string& label);
   void parse_repeat(const YAML::Node& body, const std::string& where, std::vector<Step>& out);
+  void parse_defaults(const YAML::Node& node);
+  void parse_repeat_records(const YAML::Node& over, const YAML::Node& steps,
+                            const std::string& where, std::vector<Step>& out);
+  YAML::Node with_defaults(const std::string& kind, const YAML::Node& body) const;
+  void parse_station(const YAML::Node& body, const YAML::Node& item, const std::string& where,
+                     std::optional<bool> stop, std::vector<Step>& out);
+  void add_step(std::string kind, const YAML::Node& body, const YAML::Node& item,
+                std::optional<std::string> name, std::optional<bool> stop, std::vector<Step>& out);
 
   std::string file_;
   std::vector<Diagnostic>& diagnostics_;
   Scope scope_;
+  std::set<std::string> declared_;  ///< parameter names
+  std::set<std::string> unusable_;  ///< parameters whose value was refused (reported already)
+  std::map<std::string, YAML::Node> defaults_;  ///< step kind -> its `defaults:` map
+  int current_line_ = 0;                        ///< of the step being read
 };
 
 std::optional<ParameterType> parameter_type(const std::string& text) {
@@ -393,6 +419,8 @@ void Parser::parse_parameters(const YAML::Node& node, const Overrides& overrides
       p.where = {file_, line_of(it->first)};
       const std::string what = "parameter '" + p.name + "'";
       declared.insert(p.name);
+      declared_.insert(p.name);
+      unusable_.insert(p.name);  // until its value is accepted below
       const YAML::Node spec = it->second;
       if (!check_map(spec, what)) continue;
       check_keys(spec, what, {"default", "type", "unit", "description", "min", "max"});
@@ -414,7 +442,8 @@ void Parser::parse_parameters(const YAML::Node& node, const Overrides& overrides
       const auto o = overrides.find(p.name);
       YAML::Node value;
       if (o == overrides.end()) {
-        value.reset(spec["default"]);
+        // (A missing key of a const node is an invalid node: reset() would throw on it.)
+        if (auto d = optional(spec, "default"); d.IsDefined()) value.reset(d);
       } else {
         origin = "--set " + p.name + "=" + o->second;
         if (p.type == ParameterType::string) {
@@ -429,7 +458,8 @@ void Parser::parse_parameters(const YAML::Node& node, const Overrides& overrides
         p.overridden = true;
       }
       if (!value.IsDefined() || value.IsNull()) {
-        error(it->first, what + ": missing required key 'default'");
+        error(it->first, what + ": has no default; give one (e.g. " + p.name +
+                             ": {default: 3, type: number}) so the procedure runs without --set");
         continue;
       }
       if (auto why = to_json(value, p.type, p.value)) {
@@ -451,6 +481,7 @@ void Parser::parse_parameters(const YAML::Node& node, const Overrides& overrides
       }
       scope_.erase(p.name);
       scope_.emplace(p.name, value);
+      unusable_.erase(p.name);
       out.parameters.push_back(std::move(p));
     }
   }
@@ -481,6 +512,13 @@ std::string pose_text(const math::Euler& e) {
 }
 
 void Parser::parse_step(const YAML::Node& item, const std::string& where, std::vector<Step>& out) {
+  const int outer_line = current_line_;
+  current_line_ = item.Mark().line >= 0 ? item.Mark().line + 1 : current_line_;
+  struct Restore {
+    int& line;
+    int value;
+    ~Restore() { line = value; }
+  } restore{current_line_, outer_line};
   if (!item.IsMap()) {
     error(item, where + ": a step is a one-key map such as '- capture: {name: a, duration_s: 5}'" +
                     ", got " + describe(item));
@@ -506,8 +544,8 @@ void Parser::parse_step(const YAML::Node& item, const std::string& where, std::v
   }
   if (kind.empty()) {
     error(item, where +
-                    ": the step has no kind (power, wait_ins, move, settle, capture, "
-                    "compute, estimate, upload, power_cycle, verify, report, repeat)");
+                    ": the step has no kind (power, drives, wait_ins, move, settle, capture, "
+                    "compute, estimate, upload, power_cycle, verify, report, station, repeat)");
     return;
   }
   if (kind == "repeat") {
@@ -516,7 +554,23 @@ void Parser::parse_step(const YAML::Node& item, const std::string& where, std::v
     parse_repeat(body, where, out);
     return;
   }
+  if (kind == "station") {
+    if (name)
+      error(item,
+            "station: its name goes inside, as the capture's: - station: {name: h0, pose: "
+            "{...}}");
+    parse_station(body, item, where, stop, out);
+    return;
+  }
+  add_step(kind, body, item, name, stop, out);
+}
+
+void Parser::add_step(std::string kind, const YAML::Node& given, const YAML::Node& item,
+                      std::optional<std::string> name, std::optional<bool> stop,
+                      std::vector<Step>& out) {
+  YAML::Node body = given;
   if (body.IsNull()) body = YAML::Node(YAML::NodeType::Map);
+  body = with_defaults(kind, body);
   std::string label;
   auto action = parse_action(kind, body, item, label);
   if (!action) return;
@@ -528,6 +582,93 @@ void Parser::parse_step(const YAML::Node& item, const std::string& where, std::v
   out.push_back(std::move(step));
 }
 
+YAML::Node Parser::with_defaults(const std::string& kind, const YAML::Node& body) const {
+  const auto d = defaults_.find(kind);
+  if (d == defaults_.end() || !body.IsMap()) return body;
+  YAML::Node merged(YAML::NodeType::Map);
+  for (auto it = d->second.begin(); it != d->second.end(); ++it)
+    if (!body[it->first.Scalar()].IsDefined()) merged[it->first.Scalar()] = it->second;
+  for (auto it = body.begin(); it != body.end(); ++it)
+    merged[it->first.Scalar()] = it->second;
+  return merged;
+}
+
+void Parser::parse_defaults(const YAML::Node& node) {
+  if (!node.IsDefined() || node.IsNull()) return;
+  if (!check_map(node, "defaults")) return;
+  for (auto it = node.begin(); it != node.end(); ++it) {
+    const std::string kind = it->first.IsScalar() ? it->first.Scalar() : std::string("?");
+    if (std::find(kStepKinds.begin(), kStepKinds.end(), kind) == kStepKinds.end()) {
+      std::string list;
+      for (auto k : kStepKinds)
+        list += (list.empty() ? "" : ", ") + std::string(k);
+      error(it->first, "defaults: '" + kind + "' is not a step kind; defaults are given per " +
+                           "step kind: " + list);
+      continue;
+    }
+    if (!check_map(it->second, "defaults: " + kind)) continue;
+    if (it->second["name"].IsDefined())
+      error(it->second["name"], "defaults: " + kind + ": a name cannot be a default (names must " +
+                                    "be unique); give it on the step");
+    defaults_[kind] = it->second;
+  }
+}
+
+void Parser::parse_station(const YAML::Node& body, const YAML::Node& item, const std::string& where,
+                           std::optional<bool> stop, std::vector<Step>& out) {
+  const std::string w = "station";
+  if (!check_map(body, w)) return;
+  check_keys(body, w, {"name", "pose", "axes", "move", "wait_ins", "settle", "capture"});
+  auto name = need_string(body, "name", w);
+  if (!name) return;
+  const std::string at = w + " " + *name;
+  auto overrides = [&](const char* kind, std::initializer_list<std::string_view> forbidden) {
+    YAML::Node o = optional(body, kind);
+    if (!o.IsDefined()) return YAML::Node(YAML::NodeType::Map);
+    if (!check_map(o, at + ": " + kind)) return YAML::Node(YAML::NodeType::Map);
+    for (auto key : forbidden)
+      if (o[std::string(key)].IsDefined())
+        error(o[std::string(key)], at + ": " + kind + ": '" + std::string(key) +
+                                       "' is the station's own (give it on the station)");
+    return o;
+  };
+  const YAML::Node pose = optional(body, "pose"), axes = optional(body, "axes");
+  if (pose.IsDefined() && axes.IsDefined()) {
+    error(body, at + ": give one of 'pose: {roll, pitch, heading}' and 'axes: {inner, middle, "
+                     "outer}' (or neither, to capture where the table is)");
+    return;
+  }
+  // Copies, so the merge below never writes into the document.
+  auto copy = [](const YAML::Node& map) {
+    YAML::Node c(YAML::NodeType::Map);
+    for (auto it = map.begin(); it != map.end(); ++it)
+      c[it->first.Scalar()] = it->second;
+    return c;
+  };
+  const std::string suffix = " (station " + *name + ")";
+  if (pose.IsDefined() || axes.IsDefined()) {
+    YAML::Node move = copy(overrides("move", {"pose", "axes"}));
+    move[pose.IsDefined() ? "pose" : "axes"] = pose.IsDefined() ? pose : axes;
+    std::vector<Step> one;
+    add_step("move", move, item, std::nullopt, stop, one);
+    for (auto& s : one)
+      s.name += suffix, out.push_back(std::move(s));
+  }
+  YAML::Node wait = copy(overrides("wait_ins", {}));
+  if (!wait["until"].IsDefined() &&
+      !(defaults_.count("wait_ins") && defaults_.at("wait_ins")["until"].IsDefined()))
+    wait["until"] = "aligned";
+  std::vector<Step> more;
+  add_step("wait_ins", wait, item, std::nullopt, stop, more);
+  add_step("settle", copy(overrides("settle", {})), item, std::nullopt, stop, more);
+  for (auto& s : more)
+    s.name += suffix, out.push_back(std::move(s));
+  YAML::Node capture = copy(overrides("capture", {"name"}));
+  capture["name"] = body["name"];
+  add_step("capture", capture, item, std::nullopt, stop, out);
+  (void)where;
+}
+
 void Parser::parse_repeat(const YAML::Node& body, const std::string& where,
                           std::vector<Step>& out) {
   if (!check_map(body, "repeat")) return;
@@ -535,6 +676,14 @@ void Parser::parse_repeat(const YAML::Node& body, const std::string& where,
   auto over = need(body, "over", "repeat");
   auto steps = need(body, "steps", "repeat");
   if (!over.IsDefined() || !steps.IsDefined()) return;
+  if (!steps.IsSequence()) {
+    error(steps, "repeat: steps: expected a list of steps, got " + describe(steps));
+    return;
+  }
+  if (over.IsSequence()) {
+    parse_repeat_records(over, steps, where, out);
+    return;
+  }
   if (!check_map(over, "repeat: over")) return;
   if (over.size() != 1) {
     error(over, "repeat: over takes exactly one variable, e.g. over: {heading: [0, 90, 180]}");
@@ -545,10 +694,6 @@ void Parser::parse_repeat(const YAML::Node& body, const std::string& where,
   if (!values) return;
   if (values->size() == 0) {
     error(over, "repeat: over: " + var + " has no values");
-    return;
-  }
-  if (!steps.IsSequence()) {
-    error(steps, "repeat: steps: expected a list of steps, got " + describe(steps));
     return;
   }
   // (yaml-cpp's Node assignment rebinds the node it refers to: erase and emplace instead.)
@@ -566,6 +711,48 @@ void Parser::parse_repeat(const YAML::Node& body, const std::string& where,
   }
   scope_.erase(var);
   if (saved) scope_.emplace(var, *saved);
+}
+
+void Parser::parse_repeat_records(const YAML::Node& over, const YAML::Node& steps,
+                                  const std::string& where, std::vector<Step>& out) {
+  if (over.size() == 0) {
+    error(over, "repeat: over has no records");
+    return;
+  }
+  for (const auto& record : over) {
+    if (!record.IsMap() || record.size() == 0) {
+      error(record.Mark().line >= 0 ? record : over,
+            "repeat: over: each record is a map of variables, e.g. over: [{name: h0, heading: "
+            "0}, {name: h180, heading: 180}]");
+      return;
+    }
+    std::map<std::string, std::optional<YAML::Node>> saved;
+    std::string text;
+    bool fine = true;
+    for (auto it = record.begin(); it != record.end(); ++it) {
+      const std::string var = it->first.Scalar();
+      if (!it->second.IsScalar()) {
+        error(it->second, "repeat: over: " + var + ": every value must be a single value");
+        fine = false;
+        break;
+      }
+      if (!saved.count(var)) {
+        const auto found = scope_.find(var);
+        saved[var] = found == scope_.end() ? std::nullopt : std::optional(found->second);
+      }
+      scope_.erase(var);
+      scope_.emplace(var, YAML::Node(it->second));
+      text += (text.empty() ? "" : ", ") + var + "=" + it->second.Scalar();
+    }
+    if (fine)
+      for (const auto& item : steps)
+        parse_step(item, where + ": repeat " + text, out);
+    for (auto& [var, value] : saved) {
+      scope_.erase(var);
+      if (value) scope_.emplace(var, *value);
+    }
+    if (!fine) return;
+  }
 }
 
 std::optional<InsCondition> ins_condition(const std::string& text) {
@@ -664,6 +851,8 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     }
     s.options.speed_dps = opt_number(body, "speed_dps", w);
     s.options.accel_dps2 = opt_number(body, "accel_dps2", w);
+    s.speed_parameter = whole_reference(optional(body, "speed_dps"));
+    s.accel_parameter = whole_reference(optional(body, "accel_dps2"));
     if (auto t = opt_seconds(body, "timeout_s", w)) s.options.timeout = *t;
     return s;
   }
@@ -824,7 +1013,8 @@ void Parser::parse(const YAML::Node& root, const Overrides& overrides, Procedure
     return;
   }
   check_keys(root, "procedure",
-             {"name", "description", "parameters", "setup", "main", "teardown", "stop_on_failure"});
+             {"name", "description", "parameters", "defaults", "setup", "main", "teardown",
+              "stop_on_failure"});
   if (auto n = need(root, "name", "procedure"); n.IsDefined()) {
     if (n.IsScalar())
       out.name = n.Scalar();
@@ -835,6 +1025,7 @@ void Parser::parse(const YAML::Node& root, const Overrides& overrides, Procedure
   if (auto s = optional(root, "stop_on_failure"); s.IsDefined())
     if (auto v = as_bool(s, "procedure: stop_on_failure")) out.stop_on_failure = *v;
   parse_parameters(root["parameters"], overrides, out);
+  parse_defaults(root["defaults"]);
   out.setup = parse_steps(root["setup"], "setup");
   out.main = parse_steps(root["main"], "main");
   out.teardown = parse_steps(root["teardown"], "teardown");

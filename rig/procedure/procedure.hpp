@@ -102,10 +102,15 @@ struct WaitInsStep {
   Seconds timeout{120};
 };
 /// Exactly one of `pose` (housing attitude, through the kinematics) and `axes` is set.
+/// Without speed_dps/accel_dps2 a move runs at the rig's configured move profile (table.move
+/// in its configuration); a procedure asks for less by giving them.
 struct MoveStep {
   std::optional<math::Euler> pose;
   std::optional<math::AxisAngles> axes;
   MoveOptions options;
+  /// The parameter speed_dps / accel_dps2 came from ("" when written on the step), so a limit
+  /// that bites can name the --set that fixes it.
+  std::string speed_parameter, accel_parameter;
 };
 struct SettleStep {
   SettleOptions options;
@@ -230,6 +235,9 @@ struct RigLimits {
   std::array<AxisTravel, 3> travel{};  ///< index: inner, middle, outer
   double max_speed_dps = 60;
   double max_accel_dps2 = 60;
+  /// The rig's move profile for moves that give no speed/acceleration (table.move).
+  double move_speed_dps = 20;
+  double move_accel_dps2 = 20;
   double misalignment_limit_deg = 1.0;  ///< per axis, for uploads
 };
 

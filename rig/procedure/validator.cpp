@@ -71,13 +71,21 @@ class Checker {
               range_text(limits_.travel[i]));
     }
   }
-  void check_rates(const MoveOptions& o) {
-    if (o.speed_dps && (*o.speed_dps <= 0 || *o.speed_dps > limits_.max_speed_dps))
-      error("move: speed_dps " + num(*o.speed_dps) + " is outside (0, " +
-            num(limits_.max_speed_dps) + "], the rig's speed limit");
-    if (o.accel_dps2 && (*o.accel_dps2 <= 0 || *o.accel_dps2 > limits_.max_accel_dps2))
-      error("move: accel_dps2 " + num(*o.accel_dps2) + " is outside (0, " +
-            num(limits_.max_accel_dps2) + "], the rig's acceleration limit");
+  void check_rates(const MoveStep& s) {
+    const auto& o = s.options;
+    auto check = [&](const std::optional<double>& v, double limit, const std::string& key,
+                     const std::string& parameter, const char* what, const char* unit) {
+      if (!v || (*v > 0 && *v <= limit)) return;
+      const std::string fix =
+          !parameter.empty() ? "run with --set " + parameter + "=" + num(limit) + " (or less)"
+                             : "give at most " + num(limit) + " here, or leave " + key +
+                                   " out to move at the rig's configured " + what + " (table.move)";
+      error("move: " + key + " " + num(*v) + " is outside (0, " + num(limit) + "], the rig's " +
+            what + " limit (" + unit + ", the lowest of its axes' limits): " + fix);
+    };
+    check(o.speed_dps, limits_.max_speed_dps, "speed_dps", s.speed_parameter, "speed", "deg/s");
+    check(o.accel_dps2, limits_.max_accel_dps2, "accel_dps2", s.accel_parameter, "acceleration",
+          "deg/s^2");
   }
 
   void on(const PowerStep&) {}
@@ -88,7 +96,7 @@ class Checker {
       error(
           "move: the drives are not switched on before this move: add '- drives: {on: true}' "
           "before it (setup is the place); moves never switch the drives on by themselves");
-    check_rates(s.options);
+    check_rates(s);
     if (s.pose) {
       const auto& p = *s.pose;
       const std::string text = "pose (roll " + num(p.roll_deg) + ", pitch " + num(p.pitch_deg) +

@@ -114,6 +114,11 @@ TEST(EndToEnd, FullCalibrationRecoversTheTruthAndVerifiesAfterRepower) {
     EXPECT_NEAR(measured, truth_k, bound[k] + pose_error) << axes[k];
   }
   EXPECT_TRUE(result["verify"]["pass"].get<bool>());
+  // The best result is uploaded (the multi-pose estimate on rig-sim), method 1 stays reported.
+  EXPECT_EQ(result["best"]["chosen"], "multipose") << result["best"].dump();
+  EXPECT_EQ(result["upload"]["from"], "multipose");
+  EXPECT_EQ(result["final"], "multipose");
+  EXPECT_TRUE(result["methods"].contains("m1"));
   // Uploaded whole: stored, active after the re-power, CRC as expected.
   const json& upload = result["upload"];
   EXPECT_TRUE(upload["stored"].get<bool>()) << upload.dump();

@@ -46,9 +46,22 @@ TEST(ShippedProcedures, OverridesApply) {
   auto v = rp::validate_file(path("full-calibration.yaml"), {{"capture_s", "5"}}, sim_limits());
   ASSERT_TRUE(v.ok()) << v.message();
   EXPECT_EQ(v.procedure->parameter_values()["capture_s"], 5.0);
-  auto bad = rp::validate_file(path("full-calibration.yaml"), {{"speed_dps", "90"}}, sim_limits());
+  auto bad = rp::validate_file(path("full-calibration.yaml"), {{"capture_s", "900"}}, sim_limits());
   EXPECT_FALSE(bad.ok());
-  EXPECT_NE(bad.message().find("90 is above max 60"), std::string::npos) << bad.message();
+  EXPECT_NE(bad.message().find("900 is above max 600"), std::string::npos) << bad.message();
+}
+
+TEST(ShippedProcedures, AllValidateOnTheLabExampleLimits) {
+  // config/rig-lab.example.yaml: 20 deg/s and 10 deg/s^2 on its slowest axis, middle +-92.
+  rp::RigLimits lab;
+  lab.travel[1] = {.min_deg = -92, .max_deg = 92};
+  lab.max_speed_dps = 20;
+  lab.max_accel_dps2 = 10;
+  for (const auto& entry : fs::directory_iterator(std::string(RIG_SOURCE_DIR) + "/procedures")) {
+    if (entry.path().extension() != ".yaml") continue;
+    auto v = rp::validate_file(entry.path().string(), {}, lab);
+    EXPECT_TRUE(v.ok()) << entry.path() << ":\n" << v.message();
+  }
 }
 
 class ShippedRun : public ::testing::TestWithParam<const char*> {};

@@ -281,3 +281,115 @@ TEST(ProcedureLoad, TextThatIsNotUtf8IsRefusedWithItsLine) {
   EXPECT_FALSE(o.ok());
   EXPECT_NE(o.message().find("not UTF-8"), std::string::npos) << o.message();
 }
+
+TEST(ProcedureValidate, ASpeedFromAParameterNamesTheSetThatFixesIt) {
+  rp::RigLimits lab = sim_limits();
+  lab.max_speed_dps = 20;
+  lab.max_accel_dps2 = 10;
+  auto v = check(
+      "name: x\nparameters:\n  speed_dps: {default: 60, type: number}\nsetup:\n"
+      "  - drives: {on: true}\nmain:\n"
+      "  - move: {axes: {inner: 10, outer: 0}, speed_dps: \"${speed_dps}\", accel_dps2: 45}\n"
+      "  - move: {axes: {inner: 20, outer: 0}}\n",
+      {}, lab);
+  EXPECT_TRUE(has(v, 7, "speed_dps 60 is outside (0, 20], the rig's speed limit"));
+  EXPECT_TRUE(has(v, 7, "run with --set speed_dps=20"));
+  EXPECT_TRUE(has(v, 7, "accel_dps2 45 is outside (0, 10]"));
+  EXPECT_TRUE(has(v, 7, "give at most 10 here, or leave accel_dps2 out"));
+  EXPECT_EQ(v.diagnostics.size(), 2u) << v.message();  // the move without speeds is fine
+}
+
+TEST(ProcedureLoad, AParameterWithoutADefaultIsAnErrorOnItsLine) {
+  auto v =
+      check("name: x\nparameters:\n  capture_s: {type: number}\nmain:\n  - power: {on: true}\n");
+  EXPECT_TRUE(has(v, 3, "parameter 'capture_s': has no default; give one"));
+  EXPECT_EQ(v.message().find("not valid YAML"), std::string::npos) << v.message();
+}
+
+TEST(ProcedureLoad, ABadSetIsReportedOnceAndNotAsAnUndefinedLoopVariable) {
+  auto v = check(kGood, {{"capture_s", "abc"}});
+  EXPECT_TRUE(has(v, 4, "--set capture_s=abc value 'abc' is not a number"));
+  EXPECT_EQ(v.message().find("undefined parameter"), std::string::npos) << v.message();
+  EXPECT_EQ(v.diagnostics.size(), 1u) << v.message();
+  auto undefined = check(
+      "name: x\nsetup:\n  - drives: {on: true}\nmain:\n  - repeat:\n      over: {h: [0]}\n"
+      "      steps:\n        - capture: {name: \"c${h}\", duration_s: \"${capture_s}\"}\n");
+  EXPECT_TRUE(has(undefined, 8, "undefined parameter '${capture_s}'"));
+  EXPECT_TRUE(has(undefined, 8, "(parameters: none; repeat variables here: h)"));
+}
+
+const char* kStations = R"(name: st
+parameters:
+  capture_s: {default: 2, type: number}
+defaults:
+  move: {speed_dps: 30}
+  settle: {spread_deg: 0.01, window_s: 0.5, timeout_s: 30}
+  capture: {duration_s: "${capture_s}", max_spread_deg: 0.04}
+setup:
+  - drives: {on: true}
+main:
+  - station: {name: h0, pose: {roll: 0, pitch: 0, heading: 0}}
+  - station: {name: s90, axes: {inner: 0, middle: 90, outer: 0}, capture: {duration_s: 5}, move: {speed_dps: 10}}
+  - repeat:
+      over: [{n: a, heading: 90}, {n: b, heading: 270}]
+      steps:
+        - station: {name: "l_${n}", pose: {roll: 0, pitch: 0, heading: "${heading}"}}
+  - station: {name: here}
+  - capture: {name: plain}
+)";
+
+TEST(ProcedureLoad, AStationExpandsIntoMoveWaitSettleCaptureOnItsOwnLine) {
+  auto v = check(kStations);
+  ASSERT_TRUE(v.ok()) << v.message();
+  const auto& main = v.procedure->main;
+  // 4 stations with a move, one without, one plain capture.
+  ASSERT_EQ(main.size(), 4u * 4 + 3 + 1);
+  const char* kinds[] = {"move", "wait_ins", "settle", "capture"};
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_EQ(main[i].kind(), kinds[i]);
+    EXPECT_EQ(main[i].where.line, 11);
+  }
+  const auto& move = std::get<rp::MoveStep>(main[0].action);
+  EXPECT_EQ(move.options.speed_dps, 30.0);  // from defaults
+  EXPECT_EQ(std::get<rp::WaitInsStep>(main[1].action).until, rp::InsCondition::aligned);
+  const auto& cap = std::get<rp::CaptureStep>(main[3].action);
+  EXPECT_EQ(cap.options.name, "h0");
+  EXPECT_EQ(cap.options.duration.count(), 2.0);
+  EXPECT_EQ(cap.max_spread_deg, 0.04);
+  // Overrides on the station win over the defaults.
+  EXPECT_EQ(std::get<rp::MoveStep>(main[4].action).options.speed_dps, 10.0);
+  EXPECT_EQ(std::get<rp::CaptureStep>(main[7].action).options.duration.count(), 5.0);
+  // repeat over a list of records.
+  EXPECT_EQ(std::get<rp::CaptureStep>(main[11].action).options.name, "l_a");
+  EXPECT_EQ(std::get<rp::MoveStep>(main[12].action).pose->heading_deg, 270.0);
+  EXPECT_EQ(std::get<rp::CaptureStep>(main[15].action).options.name, "l_b");
+  // A station without a pose captures where the table is.
+  EXPECT_EQ(main[16].kind(), "wait_ins");
+  EXPECT_EQ(std::get<rp::CaptureStep>(main[18].action).options.name, "here");
+  // Defaults apply to plain steps too.
+  EXPECT_EQ(std::get<rp::CaptureStep>(main[19].action).options.duration.count(), 2.0);
+}
+
+TEST(ProcedureValidate, StationMistakesPointAtTheStationsLine) {
+  auto v = check(
+      "name: x\nsetup:\n  - drives: {on: true}\nmain:\n"
+      "  - station: {name: a, pose: {roll: 0, pitch: 120, heading: 0}, capture: {duration_s: 1}}\n"
+      "  - station: {name: a, axes: {inner: 0, middle: 100, outer: 0}, capture: {duration_s: 1, "
+      "lenght: 2}}\n"
+      "  - station: {pose: {roll: 0, pitch: 0, heading: 0}}\n"
+      "defaults:\n  bogus: {x: 1}\n  capture: {name: c}\n");
+  EXPECT_TRUE(has(v, 5, "pitch 120"));
+  EXPECT_TRUE(has(v, 6, "needs the middle axis at 100 deg, outside its travel"));
+  EXPECT_TRUE(has(v, 6, "capture name 'a' is used twice"));
+  EXPECT_TRUE(has(v, 6, "unknown key 'lenght'"));
+  EXPECT_TRUE(has(v, 7, "station: missing required key 'name'"));
+  EXPECT_TRUE(has(v, 9, "defaults: 'bogus' is not a step kind"));
+  EXPECT_TRUE(has(v, 10, "defaults: capture: a name cannot be a default"));
+}
+
+TEST(ProcedureLoad, RepeatOverRecordsNeedsMaps) {
+  auto v = check(
+      "name: x\nmain:\n  - repeat:\n      over: [1, 2]\n      steps:\n        - power: {on: "
+      "true}\n");
+  EXPECT_TRUE(has(v, 4, "each record is a map of variables"));
+}
