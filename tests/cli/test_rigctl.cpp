@@ -376,3 +376,30 @@ TEST(Rigctl, MultiPoseBadInput) {
       "rigctl_one.json", R"({"poses": [{"pose_deg": [0, 0, 0], "measured_deg": [0, 0, 0]}]})");
   expect_bad_input({"compute", "multi-pose", "--input", one}, "--input", "at least 2 poses");
 }
+
+// Issue 12 item 2: the shipped procedures run on the lab example rig (20 deg/s, 10 deg/s^2),
+// and a limit that still bites names the --set that fixes it.
+TEST(Rigctl, ShippedProceduresValidateOnTheLabExampleRig) {
+  const std::string src = RIG_SOURCE_DIR;
+  for (const char* name :
+       {"full-calibration", "method1-rate-table", "method2-level-reversal",
+        "method3-standing-reversal", "method4-roll-reversal", "multi-pose", "verify-only"}) {
+    const Outcome r = rigctl({"validate", src + "/procedures/" + name + ".yaml", "--config",
+                              src + "/config/rig-lab.example.yaml"});
+    EXPECT_EQ(r.exit_code, 0) << name << ": " << r.out << r.err;
+  }
+  const std::string fast = write_file(
+      "rigctl_fast.yaml",
+      "name: fast\nparameters:\n  speed_dps: {default: 60, type: number}\nsetup:\n"
+      "  - drives: {on: true}\nmain:\n"
+      "  - move: {pose: {roll: 180, pitch: 0, heading: 0}, speed_dps: \"${speed_dps}\"}\n");
+  const Outcome r = rigctl({"validate", fast, "--config", src + "/config/rig-lab.example.yaml"});
+  EXPECT_EQ(r.exit_code, 2) << r.out << r.err;
+  EXPECT_NE(r.err.find("rigctl_fast.yaml:7: move: speed_dps 60 is outside (0, 20]"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("run with --set speed_dps=20"), std::string::npos) << r.err;
+  const Outcome fixed = rigctl({"validate", fast, "--config", src + "/config/rig-lab.example.yaml",
+                                "--set", "speed_dps=20"});
+  EXPECT_EQ(fixed.exit_code, 0) << fixed.err;
+}
