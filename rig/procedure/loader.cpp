@@ -458,8 +458,13 @@ void Parser::parse_parameters(const YAML::Node& node, const Overrides& overrides
         p.overridden = true;
       }
       if (!value.IsDefined() || value.IsNull()) {
-        error(it->first, what + ": has no default; give one (e.g. " + p.name +
-                             ": {default: 3, type: number}) so the procedure runs without --set");
+        const char* example = p.type == ParameterType::list      ? "[0, 180]"
+                              : p.type == ParameterType::boolean ? "false"
+                              : p.type == ParameterType::string  ? "unit-a"
+                                                                 : "3";
+        error(it->first, what + ": has no default; give one (e.g. " + p.name + ": {default: " +
+                             example + ", type: " + std::string(to_string(p.type)) +
+                             "}) so the procedure runs without --set");
         continue;
       }
       if (auto why = to_json(value, p.type, p.value)) {
