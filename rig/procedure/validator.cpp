@@ -71,13 +71,21 @@ class Checker {
               range_text(limits_.travel[i]));
     }
   }
-  void check_rates(const MoveOptions& o) {
-    if (o.speed_dps && (*o.speed_dps <= 0 || *o.speed_dps > limits_.max_speed_dps))
-      error("move: speed_dps " + num(*o.speed_dps) + " is outside (0, " +
-            num(limits_.max_speed_dps) + "], the rig's speed limit");
-    if (o.accel_dps2 && (*o.accel_dps2 <= 0 || *o.accel_dps2 > limits_.max_accel_dps2))
-      error("move: accel_dps2 " + num(*o.accel_dps2) + " is outside (0, " +
-            num(limits_.max_accel_dps2) + "], the rig's acceleration limit");
+  void check_rates(const MoveStep& s) {
+    const auto& o = s.options;
+    auto check = [&](const std::optional<double>& v, double limit, const std::string& key,
+                     const std::string& parameter, const char* what, const char* unit) {
+      if (!v || (*v > 0 && *v <= limit)) return;
+      const std::string fix =
+          !parameter.empty() ? "run with --set " + parameter + "=" + num(limit) + " (or less)"
+                             : "give at most " + num(limit) + " here, or leave " + key +
+                                   " out to move at the rig's configured " + what + " (table.move)";
+      error("move: " + key + " " + num(*v) + " is outside (0, " + num(limit) + "], the rig's " +
+            what + " limit (" + unit + ", the lowest of its axes' limits): " + fix);
+    };
+    check(o.speed_dps, limits_.max_speed_dps, "speed_dps", s.speed_parameter, "speed", "deg/s");
+    check(o.accel_dps2, limits_.max_accel_dps2, "accel_dps2", s.accel_parameter, "acceleration",
+          "deg/s^2");
   }
 
   void on(const PowerStep&) {}
@@ -88,7 +96,7 @@ class Checker {
       error(
           "move: the drives are not switched on before this move: add '- drives: {on: true}' "
           "before it (setup is the place); moves never switch the drives on by themselves");
-    check_rates(s.options);
+    check_rates(s);
     if (s.pose) {
       const auto& p = *s.pose;
       const std::string text = "pose (roll " + num(p.roll_deg) + ", pitch " + num(p.pitch_deg) +
@@ -131,6 +139,12 @@ class Checker {
   }
   void define_result(const std::string& name, std::array<bool, 3> axes, const std::string& what) {
     if (name.empty()) return;
+    if (name == kBestResult) {
+      error(who(name) +
+            ": 'best' is reserved (upload: {from: best} chooses the best result of "
+            "the run); give the result another name");
+      return;
+    }
     if (results_.count(name)) {
       error(who(name) + ": result name '" + name +
             "' is already used by an earlier compute or estimate; give each its own name");
@@ -163,6 +177,14 @@ class Checker {
   }
   bool need_full_result(const std::string& what, const std::string& name) {
     if (name.empty()) return false;
+    if (name == kBestResult) {
+      for (const auto& [k, v] : results_)
+        if (v.axes[0] && v.axes[1] && v.axes[2]) return true;
+      error(what +
+            ": 'best' chooses among the results with all three axes, and none is defined "
+            "before this step: add a rate-table compute or an estimate before it");
+      return false;
+    }
     const auto r = results_.find(name);
     if (r == results_.end()) {
       std::string known;
