@@ -560,6 +560,8 @@ TEST(Rigctl, ZeroIsNeverPrintedNegative) {
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_EQ(r.out.find("-0.000000"), std::string::npos) << r.out;
   }
+}
+
 // Issue 12 item 2: the shipped procedures run on the lab example rig (20 deg/s, 10 deg/s^2),
 // and a limit that still bites names the --set that fixes it.
 TEST(Rigctl, ShippedProceduresValidateOnTheLabExampleRig) {
