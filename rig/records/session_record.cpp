@@ -1,0 +1,261 @@
+#include "rig/records/session_record.hpp"
+
+#include <sstream>
+
+#include "rig/base/json_input.hpp"
+
+namespace rig::records {
+
+using json = nlohmann::json;
+using json_input::Fields;
+
+namespace {
+
+#define RIG_TAKE(var, expr)                      \
+  auto var##_r = (expr);                         \
+  if (!var##_r) return var##_r.error();          \
+  auto var = std::move(*var##_r)
+
+Result<Axes> axes_of(const Fields& parent, std::string_view key, const char* const names[3]) {
+  Axes a;
+  RIG_TAKE(o, parent.optional_object(key));
+  if (!o) return a;
+  for (int k = 0; k < 3; ++k) {
+    RIG_TAKE(v, o->optional_number(names[k]));
+    a[k] = v;
+  }
+  return a;
+}
+
+const char* const kAxes[3] = {"roll", "pitch", "yaw"};
+
+Result<std::optional<ParameterSet>> set_of(const Fields& parent, std::string_view key) {
+  RIG_TAKE(o, parent.optional_object(key));
+  if (!o) return std::optional<ParameterSet>();
+  ParameterSet s;
+  RIG_TAKE(deg, axes_of(parent, key, kAxes));
+  s.deg = deg;
+  RIG_TAKE(enabled, o->optional_boolean("enabled"));
+  s.enabled = enabled;
+  return std::optional<ParameterSet>(s);
+}
+
+json axes_json(const Axes& a) {
+  json j = json::object();
+  for (int k = 0; k < 3; ++k)
+    j[kAxes[k]] = a[k] ? json(*a[k]) : json(nullptr);
+  return j;
+}
+
+json set_json(const ParameterSet* s) {
+  if (!s) return nullptr;
+  json j = axes_json(s->deg);
+  j["enabled"] = s->enabled ? json(*s->enabled) : json(nullptr);
+  return j;
+}
+
+std::string first_line(const std::string& text) {
+  auto end = text.find('\n');
+  return text.substr(0, end);
+}
+
+}  // namespace
+
+Result<SessionRecord> parse_session(const std::string& id, const std::string& path,
+                                    const std::string& result_json, const std::string& manifest,
+                                    const std::string& version, const std::string& digest) {
+  SessionRecord r;
+  r.session_id = id;
+  r.path = path;
+  r.software_version = first_line(version);
+  r.manifest_sha256 = digest;
+  std::istringstream lines(manifest);
+  for (std::string line; std::getline(lines, line);)
+    if (line.size() > 66 && line.compare(66, std::string::npos, "procedure.yaml") == 0)
+      r.procedure_sha256 = line.substr(0, 64);
+  if (result_json.empty()) {
+    r.outcome = "interrupted";
+    return r;
+  }
+  RIG_TAKE(doc, json_input::parse(result_json, "result.json"));
+  Fields f(doc, "result.json");
+  if (!f.is_object()) return f.error("", "expected an object");
+  RIG_TAKE(procedure, f.string_or("procedure", ""));
+  r.procedure = procedure;
+  RIG_TAKE(outcome, f.string("outcome"));
+  r.outcome = outcome;
+  RIG_TAKE(reason, f.string_or("reason", ""));
+  r.reason = reason;
+  RIG_TAKE(started, f.string_or("started", ""));
+  r.started = started;
+  RIG_TAKE(finished, f.string_or("finished", ""));
+  r.finished = finished;
+  constexpr std::int64_t u32 = 0xffffffffLL;
+  RIG_TAKE(ins, f.optional_object("ins"));
+  if (ins) {
+    RIG_TAKE(serial, ins->optional_integer("serial", 0, u32));
+    RIG_TAKE(vendor, ins->optional_integer("vendor_id", 0, u32));
+    RIG_TAKE(product, ins->optional_integer("product_code", 0, u32));
+    RIG_TAKE(revision, ins->optional_integer("revision", 0, u32));
+    r.ins_serial = serial;
+    r.ins_vendor = vendor;
+    r.ins_product = product;
+    r.ins_revision = revision;
+  }
+  RIG_TAKE(rig, f.optional_object("rig"));
+  if (rig) {
+    RIG_TAKE(rig_id, rig->string_or("id", ""));
+    r.rig.id = rig_id;
+    RIG_TAKE(reference, rig->optional_object("reference"));
+    if (reference) {
+      RIG_TAKE(model, reference->string_or("model", ""));
+      RIG_TAKE(serial, reference->string_or("serial", ""));
+      RIG_TAKE(due, reference->string_or("calibration_due", ""));
+      r.rig.reference_model = model;
+      r.rig.reference_serial = serial;
+      r.rig.calibration_due = due;
+    }
+    RIG_TAKE(override_reason, rig->string_or("reference_override", ""));
+    r.reference_override = override_reason;
+  }
+  RIG_TAKE(op, f.optional_object("operator"));
+  if (op) {
+    RIG_TAKE(user, op->string_or("user", ""));
+    r.operator_name = user;
+  }
+  RIG_TAKE(final_method, f.string_or("final", ""));
+  r.final_method = final_method;
+  RIG_TAKE(misalignment, axes_of(f, "misalignment_deg", kAxes));
+  r.misalignment_deg = misalignment;
+
+  RIG_TAKE(methods, f.optional_object("methods"));
+  if (methods)
+    for (auto it = methods->value().begin(); it != methods->value().end(); ++it) {
+      RIG_TAKE(m, methods->object(it.key()));
+      MethodResult mr;
+      mr.name = it.key();
+      RIG_TAKE(method, m.string_or("method", ""));
+      mr.method = method;
+      RIG_TAKE(value, axes_of(m, "misalignment_deg", kAxes));
+      RIG_TAKE(sigma, axes_of(m, "uncertainty_deg", kAxes));
+      mr.misalignment_deg = value;
+      mr.uncertainty_deg = sigma;
+      if (mr.name == r.final_method) r.uncertainty_deg = sigma;
+      r.methods.push_back(std::move(mr));
+    }
+
+  RIG_TAKE(uploads, f.optional_array("uploads"));
+  if (uploads)
+    for (const auto& u : *uploads) {
+      UploadResult up;
+      RIG_TAKE(from, u.string_or("from", ""));
+      up.from = from;
+      RIG_TAKE(previous, u.optional_object("previous"));
+      if (previous) {
+        RIG_TAKE(before, set_of(*previous, "active"));
+        up.before = before;
+      }
+      RIG_TAKE(written, set_of(u, "written"));
+      RIG_TAKE(after, set_of(u, "active"));
+      up.written = written;
+      up.after = after;
+      RIG_TAKE(crc, u.optional_integer("crc", 0, u32));
+      RIG_TAKE(expected, u.optional_integer("expected_crc", 0, u32));
+      up.crc = crc;
+      up.expected_crc = expected;
+      RIG_TAKE(stored, u.boolean_or("stored", false));
+      RIG_TAKE(pass, u.boolean_or("pass", false));
+      RIG_TAKE(message, u.string_or("message", ""));
+      up.stored = stored;
+      up.pass = pass;
+      up.message = message;
+      r.uploads.push_back(std::move(up));
+    }
+
+  RIG_TAKE(verify, f.optional_object("verify"));
+  if (verify) {
+    RIG_TAKE(pass, verify->optional_boolean("pass"));
+    r.verify_pass = pass;
+    RIG_TAKE(checks, verify->optional_array("checks"));
+    if (checks)
+      for (const auto& c : *checks) {
+        VerifyResult v;
+        RIG_TAKE(name, c.string_or("name", ""));
+        RIG_TAKE(capture, c.string_or("capture", ""));
+        v.name = name;
+        v.capture = capture;
+        RIG_TAKE(residual, axes_of(c, "residual_deg", kAxes));
+        RIG_TAKE(tolerance, axes_of(c, "tolerance_deg", kAxes));
+        v.residual_deg = residual;
+        v.tolerance_deg = tolerance;
+        RIG_TAKE(check_pass, c.boolean_or("pass", false));
+        v.pass = check_pass;
+        r.verifications.push_back(std::move(v));
+      }
+  }
+  return r;
+}
+
+json to_json(const SessionRecord& r) {
+  auto opt = [](const std::optional<std::int64_t>& v) { return v ? json(*v) : json(nullptr); };
+  json methods = json::array();
+  for (const auto& m : r.methods)
+    methods.push_back({{"name", m.name},
+                       {"method", m.method},
+                       {"misalignment_deg", axes_json(m.misalignment_deg)},
+                       {"uncertainty_deg", axes_json(m.uncertainty_deg)}});
+  json uploads = json::array();
+  for (const auto& u : r.uploads)
+    uploads.push_back({{"from", u.from},
+                       {"before", set_json(u.before ? &*u.before : nullptr)},
+                       {"written", set_json(u.written ? &*u.written : nullptr)},
+                       {"after", set_json(u.after ? &*u.after : nullptr)},
+                       {"crc", opt(u.crc)},
+                       {"expected_crc", opt(u.expected_crc)},
+                       {"stored", u.stored},
+                       {"pass", u.pass},
+                       {"message", u.message}});
+  json verifications = json::array();
+  for (const auto& v : r.verifications)
+    verifications.push_back({{"name", v.name},
+                             {"capture", v.capture},
+                             {"residual_deg", axes_json(v.residual_deg)},
+                             {"tolerance_deg", axes_json(v.tolerance_deg)},
+                             {"pass", v.pass}});
+  return {{"session", r.session_id},
+          {"path", r.path},
+          {"ins",
+           {{"serial", opt(r.ins_serial)},
+            {"vendor_id", opt(r.ins_vendor)},
+            {"product_code", opt(r.ins_product)},
+            {"revision", opt(r.ins_revision)}}},
+          {"rig",
+           {{"id", r.rig.id},
+            {"reference",
+             {{"model", r.rig.reference_model},
+              {"serial", r.rig.reference_serial},
+              {"calibration_due", r.rig.calibration_due}}},
+            {"reference_override",
+             r.reference_override.empty() ? json(nullptr) : json(r.reference_override)}}},
+          {"procedure", r.procedure},
+          {"procedure_sha256", r.procedure_sha256},
+          {"software_version", r.software_version},
+          {"operator", r.operator_name},
+          {"started", r.started},
+          {"finished", r.finished},
+          {"outcome", r.outcome},
+          {"reason", r.reason},
+          {"final", r.final_method},
+          {"misalignment_deg", axes_json(r.misalignment_deg)},
+          {"uncertainty_deg", axes_json(r.uncertainty_deg)},
+          {"as_found", set_json(r.as_found())},
+          {"as_left", set_json(r.as_left())},
+          {"as_left_crc", opt(r.as_left_crc())},
+          {"verify_pass", r.verify_pass ? json(*r.verify_pass) : json(nullptr)},
+          {"manifest_sha256", r.manifest_sha256},
+          {"methods", methods},
+          {"uploads", uploads},
+          {"verifications", verifications}};
+}
+
+}  // namespace rig::records
