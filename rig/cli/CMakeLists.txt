@@ -6,5 +6,5 @@ target_link_libraries(rig_cli_offline PUBLIC rig::math CLI11::CLI11 nlohmann_jso
 add_executable(rigctl rigctl_main.cpp)
 target_link_libraries(rigctl PRIVATE rig_cli_offline rig::version CLI11::CLI11
                                      nlohmann_json::nlohmann_json yaml-cpp)
-target_sources(rigctl PRIVATE daemon_commands.cpp replay_command.cpp)
-target_link_libraries(rigctl PRIVATE rig::api rig::procedure rig::daemon)
+target_sources(rigctl PRIVATE daemon_commands.cpp replay_command.cpp history_command.cpp)
+target_link_libraries(rigctl PRIVATE rig::api rig::procedure rig::records rig::daemon fmt::fmt)

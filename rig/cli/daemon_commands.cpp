@@ -315,7 +315,7 @@ std::string absolute(const std::string& path) {
 // --- the commands ----------------------------------------------------------------------------
 
 int run_procedure(const Options& o, const std::string& file, const std::vector<std::string>& sets,
-                  bool no_wait) {
+                  bool no_wait, const std::string& override_calibration_due) {
   auto overrides = parse_sets(sets);
   if (!overrides) return report(o, overrides.error());
   auto c = connect(o);
@@ -329,8 +329,10 @@ int run_procedure(const Options& o, const std::string& file, const std::vector<s
   g_interrupted = false;
   g_interrupts = 0;
   if (!no_wait) guard.emplace();
-  auto started = c->call("procedure.run", {{"path", absolute(file)}, {"set", to_json(*overrides)}},
-                         timeout_or(o, 60));
+  json params = {{"path", absolute(file)}, {"set", to_json(*overrides)}};
+  if (!override_calibration_due.empty())
+    params["override_calibration_due"] = override_calibration_due;
+  auto started = c->call("procedure.run", params, timeout_or(o, 60));
   if (!started) return report(o, started.error(), c->last_error_data());
   std::string session = text(field(*started, "session"));
   std::string session_path = text(field(*started, "path"));
@@ -733,13 +735,17 @@ void add_daemon_commands(CLI::App& app, CommandStatus& status) {
     sub->add_option("file", *file, "the procedure (YAML)")->required();
     sub->add_option("--set", *sets, "override a parameter: name=value (repeatable)");
     sub->add_flag("--no-wait", *no_wait, "print the session and return at once");
+    auto overdue = std::make_shared<std::string>();
+    sub->add_option("--override-calibration-due", *overdue,
+                    "REASON: run under supervision although the reference equipment is past its "
+                    "calibration due date (recorded in the session and the results database)");
     sub->footer(
         "Ctrl-C aborts the run (teardown still runs); Ctrl-C again stops waiting.\n"
         "Exit status: 0 pass, 1 fail/aborted/error, 2 invalid procedure, 3 rig error.\n"
         "Examples:\n  rigctl run procedures/full-calibration.yaml\n"
         "  rigctl run procedures/level-reversal.yaml --set capture_s=3 --set repeats=2\n"
         "  rigctl run procedures/verify.yaml --no-wait --json | jq -r .session");
-    on_run(sub, [=] { return run_procedure(*o, *file, *sets, *no_wait); });
+    on_run(sub, [=] { return run_procedure(*o, *file, *sets, *no_wait, *overdue); });
   }
 
   // validate

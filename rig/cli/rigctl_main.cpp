@@ -8,6 +8,7 @@
 #include "rig/base/version.hpp"
 #include "rig/cli/command_status.hpp"
 #include "rig/cli/daemon_commands.hpp"
+#include "rig/cli/history_command.hpp"
 #include "rig/cli/offline_commands.hpp"
 #include "rig/cli/replay_command.hpp"
 
@@ -19,6 +20,7 @@ int main(int argc, char** argv) {
     rig::cli::add_offline_commands(app, status);
     rig::cli::add_daemon_commands(app, status);
     rig::cli::add_replay_command(app, status);
+    rig::cli::add_history_command(app, status);
     try {
       app.parse(argc, argv);
     } catch (const CLI::Success& e) {

@@ -9,12 +9,13 @@ add_library(rig_daemon STATIC
   daemon.cpp
   daemon_api.cpp
   daemon_rig_ops.cpp
+  recorder.cpp
 )
 add_library(rig::daemon ALIAS rig_daemon)
 target_include_directories(rig_daemon PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(rig_daemon PUBLIC
   rig::base rig::version rig::math rig::modbus rig::table rig::power rig::can rig::ins
-  rig::procedure rig::api
+  rig::procedure rig::records rig::api
   fmt::fmt spdlog::spdlog Boost::headers nlohmann_json::nlohmann_json yaml-cpp OpenSSL::Crypto
   Threads::Threads)
 

@@ -2,7 +2,9 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <ctime>
 #include <fstream>
+#include <regex>
 #include <sstream>
 
 #include "drivers/table/table_profile.hpp"
@@ -237,7 +239,75 @@ Result<math::SensorSpec> load_sensor(const Section& s, const std::filesystem::pa
   return Error(Errc::invalid_argument, where + ": sensor: " + msg);
 }
 
+bool is_date(const std::string& t) {
+  static const std::regex date(R"(\d{4}-(0[1-9]|1[0-2])-(0[1-9]|[12]\d|3[01]))");
+  return std::regex_match(t, date);
+}
+
+Result<void> load_rig(const Section& root, records::RigInfo& rig) {
+  if (!root.has("rig")) return ok();
+  auto s = section(root, "rig");
+  if (!s) return s.error();
+  RIG_TRY(s->only({"id", "reference"}));
+  RIG_TRY(read(*s, "id", rig.id));
+  if (!s->has("reference")) return ok();
+  auto r = section(*s, "reference");
+  if (!r) return r.error();
+  RIG_TRY(r->only({"model", "serial", "calibration_due"}));
+  RIG_TRY(read(*r, "model", rig.reference_model));
+  RIG_TRY(read(*r, "serial", rig.reference_serial));
+  RIG_TRY(read(*r, "calibration_due", rig.calibration_due));
+  if (!is_date(rig.calibration_due))
+    return r->error((*r)["calibration_due"],
+                    "calibration_due: expected a date YYYY-MM-DD, got '" + rig.calibration_due +
+                        "'");
+  return ok();
+}
+
+Result<void> load_results(const Section& root, const std::filesystem::path& file,
+                          std::optional<records::Target>& out) {
+  if (!root.has("results")) return ok();
+  auto s = section(root, "results");
+  if (!s) return s.error();
+  RIG_TRY(s->only({"sqlite", "postgresql"}));
+  if (s->has("sqlite") == s->has("postgresql"))
+    return s->error("give exactly one of sqlite: PATH or postgresql: \"host=... dbname=...\"");
+  std::string where;
+  if (s->has("sqlite")) {
+    RIG_TRY(read(*s, "sqlite", where));
+    out = records::Target{records::Target::Kind::sqlite, resolve(where, file).string()};
+  } else {
+    RIG_TRY(read(*s, "postgresql", where));
+    out = records::Target{records::Target::Kind::postgresql, where};
+  }
+  return ok();
+}
+
 }  // namespace
+
+records::Target RigConfig::results_target() const {
+  if (results) return *results;
+  return {records::Target::Kind::sqlite, (sessions_dir / "results.sqlite").string()};
+}
+
+Result<void> reference_in_date(const records::RigInfo& rig, const std::string& today) {
+  if (rig.calibration_due.empty() || today <= rig.calibration_due) return ok();
+  return Error(Errc::unsafe,
+               "the reference equipment (" + rig.reference_model + ", serial " +
+                   rig.reference_serial + ") was due for calibration on " + rig.calibration_due +
+                   ": have it calibrated and update rig.reference.calibration_due, or run under "
+                   "supervision with rigctl run FILE --override-calibration-due \"REASON\" (API: "
+                   "override_calibration_due; recorded in the session and the results database)");
+}
+
+std::string utc_date_today() {
+  std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&now, &tm);
+  char text[16];
+  std::strftime(text, sizeof text, "%Y-%m-%d", &tm);
+  return text;
+}
 
 procedure::RigLimits RigConfig::rig_limits() const {
   procedure::RigLimits l;
@@ -272,7 +342,8 @@ Result<RigConfig> parse_config(const std::string& text, const std::filesystem::p
   cfg.file = file;
   cfg.text = text;
   Section top(root, file.string(), "config");
-  RIG_TRY(top.only({"table", "relay", "can", "ins", "limits", "sensor", "api", "sessions"}));
+  RIG_TRY(top.only(
+      {"table", "relay", "can", "ins", "limits", "sensor", "api", "sessions", "rig", "results"}));
   RIG_TRY(load_table(top, file, cfg.table));
   {
     auto relay = section(top, "relay");
@@ -303,6 +374,8 @@ Result<RigConfig> parse_config(const std::string& text, const std::filesystem::p
     RIG_TRY(read(*sessions, "dir", dir));
     cfg.sessions_dir = resolve(dir, file);
   }
+  RIG_TRY(load_rig(top, cfg.rig));
+  RIG_TRY(load_results(top, file, cfg.results));
   return cfg;
 }
 

@@ -29,6 +29,10 @@
 //   sensor: {accel_bias_ug: 100, gyro_bias_dph: 0.01, latitude_deg: 35}   # math::SensorSpec
 //   api: {socket: /run/rig/rigd.sock, mode: "0660", group: rig, allowed_users: [], allowed_groups:
 //   []} sessions: {dir: /var/lib/rig/sessions}
+//   rig:                                   # optional: who measured (recorded in every session)
+//     id: lab-rig-1
+//     reference: {model: "Acutronic AC3350", serial: "T-0042", calibration_due: 2027-06-30}
+//   results: {sqlite: /var/lib/rig/results.sqlite}   # optional; or {postgresql: "host=db ..."}
 //
 // Worked example:
 //
@@ -49,6 +53,8 @@
 #include "rig/math/methods.hpp"
 #include "rig/math/table_kinematics.hpp"
 #include "rig/procedure/procedure.hpp"
+#include "rig/records/database.hpp"
+#include "rig/records/session_record.hpp"
 
 namespace rig::daemon {
 
@@ -119,7 +125,13 @@ struct RigConfig {
   math::SensorSpec sensor;  ///< the `sensor` section (rig::math::SensorSpec keys)
   ApiConfig api;
   std::filesystem::path sessions_dir;
+  /// The `rig` section: the rig's id and its reference equipment (all empty when absent).
+  records::RigInfo rig;
+  /// The `results` section; unset: `results.sqlite` in the sessions directory.
+  std::optional<records::Target> results;
 
+  /// Where finished sessions are recorded (the `results` section or its default).
+  records::Target results_target() const;
   /// The nominal table geometry: the survey, no error terms, the profile's axis count.
   math::TableGeometry geometry() const;
   /// What a procedure is validated against: the geometry, each axis' travel, the smallest rate
@@ -127,6 +139,14 @@ struct RigConfig {
   /// `rigctl validate --config` both take it from here, so they cannot disagree.
   procedure::RigLimits rig_limits() const;
 };
+
+/// Whether the reference equipment's calibration is past due on `today` (YYYY-MM-DD, UTC): the
+/// error says since when and how to go ahead under supervision. No due date configured: ok.
+///   reference_in_date(cfg.rig, "2027-07-01")  // Errc::unsafe "reference equipment ... was due
+///                                              //  for calibration on 2027-06-30 ..."
+Result<void> reference_in_date(const records::RigInfo& rig, const std::string& today);
+/// Today's date in UTC, YYYY-MM-DD.
+std::string utc_date_today();
 
 /// Loads and checks a configuration file (see the form above). Relative paths (profile,
 /// sessions dir, socket) are resolved against the file's directory first, then the working

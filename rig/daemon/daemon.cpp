@@ -108,9 +108,13 @@ void Daemon::record_can(const can::Frame& frame, can::TimePoint t, can::Directio
 }
 
 Result<void> Daemon::start() {
-  for (const auto& p : mark_interrupted_sessions(config_.sessions_dir))
+  recorder_ = std::make_unique<Recorder>(Recorder::Options{
+      .target = config_.results_target(), .queue_dir = config_.sessions_dir / ".records-queue"});
+  for (const auto& p : mark_interrupted_sessions(config_.sessions_dir)) {
     spdlog::warn("session {} was left running by a daemon that stopped; marked interrupted",
                  p.string());
+    (void)recorder_->submit(p);
+  }
 
   auto sink = [this](const std::string& device, const modbus::Transaction& t) {
     std::lock_guard lock(recording_mutex_);
@@ -747,6 +751,9 @@ void Daemon::on_run_finished(procedure::RunRecord record) {
     spdlog::error("session {} is incomplete: {}", session->path().string(), why);
     event("session_error", why);
   }
+  if (recorder_)
+    if (auto queued = recorder_->submit(session->path()); !queued)
+      event("session_error", queued.error().message());
   last_run_ = {{"running", false},         {"name", run_->procedure.name},
                {"session", session->id()}, {"path", session->path().string()},
                {"step", run_->step},       {"outcome", outcome},

@@ -39,6 +39,7 @@
 #include "rig/daemon/capture.hpp"
 #include "rig/daemon/config.hpp"
 #include "rig/daemon/modbus_worker.hpp"
+#include "rig/daemon/recorder.hpp"
 #include "rig/daemon/session.hpp"
 #include "rig/daemon/supervisor.hpp"
 #include "rig/math/methods.hpp"
@@ -167,6 +168,9 @@ class Daemon {
     std::vector<std::function<void(const nlohmann::json& result)>> on_finished;
   };
   void register_api();
+  /// What every run's result.json records about who ran it where: {operator, rig}.
+  nlohmann::json run_annotations(const api::ClientInfo& c,
+                                 const std::string& reference_override) const;
   void connect_table();
   void connect_relay();
   void on_sample(const ins::AttitudeSample& sample);
@@ -211,6 +215,7 @@ class Daemon {
   std::string can_interface_;     ///< the bus's name, as can.log lines carry it
   std::string can_line_;          ///< reused for each can.log line
   bool shutting_down_ = false;
+  std::unique_ptr<Recorder> recorder_;  ///< finished sessions into the results database
 };
 
 /// `procedure::RigOps` for the engine's thread: every call posts to the daemon's loop and waits

@@ -3,6 +3,7 @@
 // params against the schema before a handler runs, so the handlers below read params of the
 // declared shape.
 #include <fmt/format.h>
+#include <pwd.h>
 
 #include <cmath>
 
@@ -146,6 +147,21 @@ std::string restore_procedure_text(const std::string& id, const ins::ParameterSe
 
 }  // namespace
 
+json Daemon::run_annotations(const ClientInfo& c, const std::string& reference_override) const {
+  std::string user = "uid " + std::to_string(c.uid);
+  if (auto* pw = ::getpwuid(c.uid)) user = pw->pw_name;
+  const auto& rig = config_.rig;
+  return {{"operator", {{"user", user}, {"uid", c.uid}, {"client", c.describe()}}},
+          {"rig",
+           {{"id", rig.id},
+            {"reference",
+             {{"model", rig.reference_model},
+              {"serial", rig.reference_serial},
+              {"calibration_due", rig.calibration_due}}},
+            {"reference_override",
+             reference_override.empty() ? json(nullptr) : json(reference_override)}}}};
+}
+
 const std::vector<Daemon::ApiEntry>& Daemon::api_table() {
   static const std::vector<ApiEntry> table = {
       {{.name = "status",
@@ -230,7 +246,10 @@ const std::vector<Daemon::ApiEntry>& Daemon::api_table() {
       {{.name = "procedure.run",
         .summary = "starts a procedure; answers {session, path} at once",
         .access = Access::motion,
-        .params = {Param::string("path").required(), Param::values("set")}},
+        .params = {Param::string("path").required(), Param::values("set"),
+                   Param::string("override_calibration_due")
+                       .doc("why a supervised run goes ahead with the reference equipment past "
+                            "its calibration due date (recorded)")}},
        &Daemon::api_procedure_run},
       {{.name = "procedure.abort",
         .summary = "aborts the running procedure (anyone may)",
@@ -436,12 +455,13 @@ void Daemon::api_ins_restore(ApiArgs p, const ClientInfo& c, Reply reply) {
                       id, set->text(), largest, limits.misalignment_limit_deg, id)));
     return reply.fail(invalid(checked.diagnostics));
   }
-  json annotations = {
+  json annotations = run_annotations(c, "");
+  annotations.update(json{
       {"restore",
        {{"from_session", id},
         {"requested_by", c.describe()},
         {"set", set_json(set->on_wire())},
-        {"override_limit", override_reason.empty() ? json(nullptr) : json(override_reason)}}}};
+        {"override_limit", override_reason.empty() ? json(nullptr) : json(override_reason)}}}});
   if (!override_reason.empty())
     event("limit_override", fmt::format("ins.restore of session {} by {} overrides the "
                                         "misalignment limit: {}",
@@ -491,7 +511,7 @@ void Daemon::api_procedure_validate(ApiArgs p, const ClientInfo&, Reply reply) {
   reply.result({{"valid", true}, {"name", v.procedure->name}, {"steps", steps}});
 }
 
-void Daemon::api_procedure_run(ApiArgs p, const ClientInfo&, Reply reply) {
+void Daemon::api_procedure_run(ApiArgs p, const ClientInfo& c, Reply reply) {
   if (run_)
     return reply.fail(Error(api::Code::procedure_running,
                             "procedure " + run_->procedure.name +
@@ -499,7 +519,24 @@ void Daemon::api_procedure_run(ApiArgs p, const ClientInfo&, Reply reply) {
   auto overrides = overrides_of(p);
   auto v = procedure::validate_file(p["path"].get<std::string>(), overrides, rig_limits());
   if (!v.ok()) return reply.fail(invalid(v.diagnostics));
-  reply.finish(start_run(std::move(*v.procedure), overrides));
+  // Measured against reference equipment out of calibration, a result is not traceable:
+  // refused before anything moves, unless a supervisor says why it goes ahead.
+  std::string override_reason;
+  if (auto it = p.find("override_calibration_due"); it != p.end() && it->is_string())
+    override_reason = it->get<std::string>();
+  if (auto in_date = reference_in_date(config_.rig, utc_date_today()); !in_date) {
+    if (override_reason.find_first_not_of(" \t") == std::string::npos)
+      return reply.fail(in_date.error());
+    event("calibration_due_override",
+          fmt::format("{} runs {} with the reference equipment past its calibration due date "
+                      "{}: {}",
+                      c.describe(), v.procedure->name, config_.rig.calibration_due,
+                      override_reason));
+  } else {
+    override_reason.clear();  // nothing was overridden
+  }
+  reply.finish(
+      start_run(std::move(*v.procedure), overrides, run_annotations(c, override_reason)));
 }
 
 void Daemon::api_procedure_abort(ApiArgs, const ClientInfo& c, Reply reply) {

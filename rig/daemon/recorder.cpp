@@ -1,0 +1,162 @@
+#include "rig/daemon/recorder.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <optional>
+
+#include "rig/base/json_input.hpp"
+#include "rig/base/session_id.hpp"
+#include "rig/base/text_file.hpp"
+#include "rig/daemon/session.hpp"
+
+namespace rig::daemon {
+
+namespace fs = std::filesystem;
+
+Result<records::SessionRecord> load_session_record(const fs::path& dir) {
+  const std::string id = dir.filename().string();
+  if (auto good = check_session_id(id); !good) return good.error();
+  if (fs::exists(dir / "running"))
+    return Error(Errc::busy, dir.string() + ": the session is still running");
+  if (auto intact = verify_manifest(dir); !intact)
+    return Error(Errc::failed, dir.string() + ": does not match its manifest, so it is not "
+                                              "recorded: " +
+                                   intact.error().message());
+  auto manifest = read_text_file(dir / "MANIFEST.sha256");
+  if (!manifest) return manifest.error();
+  auto digest = sha256_file(dir / "MANIFEST.sha256");
+  if (!digest) return digest.error();
+  auto version = read_text_file(dir / "version.txt");
+  std::string result;
+  if (fs::exists(dir / "result.json")) {
+    auto text = read_text_file(dir / "result.json");
+    if (!text) return text.error();
+    result = *text;
+  }
+  auto rec = records::parse_session(id, fs::absolute(dir).lexically_normal().string(), result,
+                                    *manifest, version ? *version : "", *digest);
+  if (!rec) return rec.error().context(dir.string());
+  if (result.empty()) {
+    // Interrupted: what the directory name and the `interrupted` note say.
+    for (const auto& info : list_sessions(dir.parent_path()))
+      if (info.id == id) {
+        rec->procedure = info.procedure;
+        rec->started = info.started;
+      }
+    if (auto note = json_input::read_file(dir / "interrupted"); note && note->is_object()) {
+      json_input::Fields f(*note, "interrupted");
+      rec->reason = f.string_or("reason", "").value_or("");
+      rec->finished = f.string_or("time", "").value_or("");
+    }
+  }
+  return rec;
+}
+
+Recorder::Recorder(Options options) : options_(std::move(options)) {
+  std::error_code ec;
+  fs::create_directories(options_.queue_dir, ec);
+  worker_ = std::thread([this] { work(); });
+}
+
+Recorder::~Recorder() {
+  {
+    std::lock_guard lock(mutex_);
+    stop_ = true;
+  }
+  wake_.notify_all();
+  if (worker_.joinable()) worker_.join();
+}
+
+Result<void> Recorder::submit(const fs::path& session_dir) {
+  const std::string id = session_dir.filename().string();
+  if (auto good = check_session_id(id); !good) return good.error();
+  if (auto w = write_file_atomic(options_.queue_dir / id,
+                                 fs::absolute(session_dir).lexically_normal().string() + "\n");
+      !w)
+    return w.error().context("queueing session " + id + " for the results database");
+  {
+    std::lock_guard lock(mutex_);
+    kick_ = true;
+  }
+  wake_.notify_all();
+  return ok();
+}
+
+std::size_t Recorder::queued() const {
+  std::error_code ec;
+  std::size_t n = 0;
+  for (auto it = fs::directory_iterator(options_.queue_dir, ec); !ec && it != fs::end(it);
+       it.increment(ec))
+    if (check_session_id(it->path().filename().string())) ++n;
+  return n;
+}
+
+void Recorder::work() {
+  std::optional<records::Store> store;
+  bool away = false;  // the database was unreachable at the last attempt
+  for (;;) {
+    std::vector<fs::path> entries;
+    std::error_code ec;
+    for (auto it = fs::directory_iterator(options_.queue_dir, ec); !ec && it != fs::end(it);
+         it.increment(ec))
+      if (check_session_id(it->path().filename().string())) entries.push_back(it->path());
+    std::sort(entries.begin(), entries.end());
+    bool retry_later = false;
+    if (!entries.empty() && !store) {
+      auto opened = records::Store::open(options_.target);
+      if (opened) {
+        store.emplace(std::move(*opened));
+        if (away)
+          spdlog::info("results database {} is back: recording {} queued session(s)",
+                       options_.target.describe(), entries.size());
+        away = false;
+      } else {
+        if (!away)
+          spdlog::warn("{}; {} session(s) stay queued in {} and are recorded when it is back",
+                       opened.error().message(), entries.size(), options_.queue_dir.string());
+        away = true;
+        retry_later = true;
+      }
+    }
+    for (const auto& entry : store ? entries : std::vector<fs::path>{}) {
+      {
+        std::lock_guard lock(mutex_);
+        if (stop_) return;
+      }
+      auto text = read_text_file(entry, 4096);
+      std::string dir = text ? *text : "";
+      while (!dir.empty() && (dir.back() == '\n' || dir.back() == '\r'))
+        dir.pop_back();
+      auto rec = load_session_record(dir);
+      if (!rec) {
+        spdlog::error("session {} is not recorded in the results database: {} (fix it, then "
+                      "rigctl history --reindex {})",
+                      entry.filename().string(), rec.error().message(),
+                      fs::path(dir).parent_path().string());
+        fs::remove(entry, ec);
+        continue;
+      }
+      auto recorded = store->record(*rec);
+      if (!recorded) {
+        spdlog::warn("{}; the session stays queued and is recorded when the database is back",
+                     recorded.error().message());
+        store.reset();
+        away = true;
+        retry_later = true;
+        break;
+      }
+      spdlog::info("session {} recorded in {}", rec->session_id, options_.target.describe());
+      fs::remove(entry, ec);
+    }
+    std::unique_lock lock(mutex_);
+    if (stop_) return;
+    if (retry_later)
+      wake_.wait_for(lock, options_.retry, [this] { return stop_; });
+    else
+      wake_.wait(lock, [this] { return stop_ || kick_; });
+    kick_ = false;
+  }
+}
+
+}  // namespace rig::daemon

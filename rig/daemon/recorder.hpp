@@ -1,0 +1,60 @@
+#pragma once
+// Records finished sessions in the results database (rig/records) without ever losing one:
+// `submit` first writes the session into a queue on disk (<sessions>/.records-queue/<id>), then
+// a worker thread records it in one transaction and removes it from the queue. While the
+// database is unreachable the queue waits and is retried every few seconds; a rigd that stops
+// finds its queue again at start. The session id is the database's key, so a session recorded
+// and then retried (a crash between the commit and the removal) is not recorded twice.
+//
+// Worked example (what rigd does):
+//
+//   Recorder recorder({.target = cfg.results_target(), .queue_dir = cfg.sessions_dir /
+//                      ".records-queue"});
+//   recorder.submit(session->path());   // after the session's manifest is written
+//   // later, `rigctl history 12345` shows it
+#include <chrono>
+#include <condition_variable>
+#include <filesystem>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "rig/base/result.hpp"
+#include "rig/records/session_record.hpp"
+#include "rig/records/store.hpp"
+
+namespace rig::daemon {
+
+/// Reads a finished session's record from its directory. Its manifest must hold (the session
+/// directory is the source of truth; a session that does not match it is not recorded).
+///   load_session_record(dir);  // Errc::failed "…: does not match its manifest: ..."
+Result<records::SessionRecord> load_session_record(const std::filesystem::path& dir);
+
+class Recorder {
+ public:
+  struct Options {
+    records::Target target;
+    std::filesystem::path queue_dir;
+    std::chrono::milliseconds retry{2000};  ///< between attempts while the database is away
+  };
+  explicit Recorder(Options options);
+  ~Recorder();  ///< stops the worker; what is still queued stays on disk for the next start
+  Recorder(const Recorder&) = delete;
+  Recorder& operator=(const Recorder&) = delete;
+
+  /// Queues a finished session (on disk first) and wakes the worker.
+  Result<void> submit(const std::filesystem::path& session_dir);
+  /// Sessions waiting to be recorded.
+  std::size_t queued() const;
+
+ private:
+  void work();
+  Options options_;
+  mutable std::mutex mutex_;
+  std::condition_variable wake_;
+  bool stop_ = false;
+  bool kick_ = false;
+  std::thread worker_;
+};
+
+}  // namespace rig::daemon
