@@ -26,6 +26,14 @@ Result<Target> parse_target(const std::string& text) {
 
 namespace {
 
+std::string one_line(std::string why) {
+  for (auto& c : why)
+    if (c == '\n' || c == '\t') c = ' ';
+  while (!why.empty() && why.back() == ' ')
+    why.pop_back();
+  return why;
+}
+
 std::string number_text(double v) {
   return fmt::format("{}", v);  // shortest text that reads back to the same double
 }
@@ -139,9 +147,7 @@ class PgDatabase final : public Database {
   Result<void> check(PGresult* r) {
     auto status = PQresultStatus(r);
     if (status == PGRES_COMMAND_OK || status == PGRES_TUPLES_OK) return ok();
-    std::string why = r ? PQresultErrorMessage(r) : PQerrorMessage(conn_);
-    while (!why.empty() && (why.back() == '\n' || why.back() == ' '))
-      why.pop_back();
+    std::string why = one_line(r ? PQresultErrorMessage(r) : PQerrorMessage(conn_));
     return Error(healthy() ? Errc::io : Errc::disconnected, "results database " + name_ + ": " +
                                                                 why);
   }
@@ -213,10 +219,8 @@ Result<std::unique_ptr<Database>> Database::open(const Target& target) {
   PGconn* conn = PQconnectdbParams(keys, values, 1);
   if (!conn) return Error(Errc::io, "results database: out of memory connecting");
   if (PQstatus(conn) != CONNECTION_OK) {
-    std::string why = PQerrorMessage(conn);
+    std::string why = one_line(PQerrorMessage(conn));
     PQfinish(conn);
-    while (!why.empty() && (why.back() == '\n' || why.back() == ' '))
-      why.pop_back();
     return Error(Errc::disconnected, "results database " + target.describe() +
                                          ": could not connect: " + why +
                                          " (is the server up and reachable?)");

@@ -19,3 +19,18 @@ if(TARGET rig-sim AND TARGET rigd AND TARGET rigctl)
   target_link_libraries(test_hostile PRIVATE rig_e2e_harness GTest::gtest_main)
   gtest_discover_tests(test_hostile DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 300)
 endif()
+
+# The results database end to end: SQLite (rigd's default), and a real PostgreSQL server that
+# the test starts and kills (label slow). One source, built once per database.
+if(TARGET rig_e2e_harness)
+  foreach(backend IN ITEMS sqlite postgresql)
+    add_executable(test_records_e2e_${backend} test_records_e2e.cpp)
+    target_include_directories(test_records_e2e_${backend} PRIVATE ${PROJECT_SOURCE_DIR}/tests/records)
+    target_link_libraries(test_records_e2e_${backend} PRIVATE rig_e2e_harness GTest::gtest_main)
+  endforeach()
+  target_compile_definitions(test_records_e2e_postgresql PRIVATE RIG_RECORDS_POSTGRESQL=1)
+  gtest_discover_tests(test_records_e2e_sqlite DISCOVERY_TIMEOUT 30
+                       PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
+  gtest_discover_tests(test_records_e2e_postgresql DISCOVERY_TIMEOUT 30
+                       PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE LABELS slow)
+endif()

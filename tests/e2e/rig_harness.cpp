@@ -91,7 +91,7 @@ int ChildProcess::stop(int signal, milliseconds timeout) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
-RigHarness::RigHarness() {
+RigHarness::RigHarness(const std::string& extra_config) {
   char tmpl[] = "/tmp/rig-e2e.XXXXXX";
   if (!::mkdtemp(tmpl)) {
     failure_ = "mkdtemp failed";
@@ -124,7 +124,7 @@ RigHarness::RigHarness() {
   cfg = std::regex_replace(cfg, std::regex("port: 29536"), "port: " + m[2].str());
   cfg = std::regex_replace(cfg, std::regex("profile: tables/"),
                            std::string("profile: ") + RIG_SOURCE_DIR + "/config/tables/");
-  std::ofstream(dir_ / "rig.yaml") << cfg;
+  std::ofstream(dir_ / "rig.yaml") << cfg << extra_config;
   start_rigd();
 }
 

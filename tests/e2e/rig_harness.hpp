@@ -38,7 +38,8 @@ struct ChildProcess {
 
 class RigHarness {
  public:
-  RigHarness();
+  /// `extra_config` is appended to rig.yaml (e.g. a `results:` or `rig:` section).
+  explicit RigHarness(const std::string& extra_config = "");
   ~RigHarness();
 
   bool ok() const { return failure_.empty(); }
