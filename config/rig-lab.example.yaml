@@ -51,3 +51,7 @@ api:
   allowed_groups: [rig]
 sessions:
   dir: /var/lib/rig/sessions
+rig:                                      # recorded with every session (docs/records.md)
+  id: lab-rig-1
+  reference: {model: "Acutronic AC3350", serial: "T-0042", calibration_due: 2027-06-30}
+results: {sqlite: /var/lib/rig/sessions/results.sqlite}   # or {postgresql: "host=db dbname=rig"}

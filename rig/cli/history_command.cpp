@@ -107,31 +107,29 @@ void print_history(const std::vector<records::SessionRecord>& rows, const Histor
     for (const auto& r : rows)
       std::cout << csv_cell(r.started) << ',' << csv_cell(r.session_id) << ','
                 << (r.ins_serial ? std::to_string(*r.ins_serial) : "") << ','
-                << csv_cell(r.procedure) << ',' << csv_cell(r.outcome) << ','
-                << csv_cell(r.reason) << ',' << axes_csv(set_axes(r.as_found())) << ','
-                << axes_csv(set_axes(r.as_left())) << ','
-                << (r.as_left_crc() ? fmt::format("0x{:08x}", *r.as_left_crc()) : "") << ','
+                << csv_cell(r.procedure) << ',' << csv_cell(r.outcome) << ',' << csv_cell(r.reason)
+                << ',' << axes_csv(set_axes(r.as_found())) << ',' << axes_csv(set_axes(r.as_left()))
+                << ',' << (r.as_left_crc() ? fmt::format("0x{:08x}", *r.as_left_crc()) : "") << ','
                 << axes_csv(r.misalignment_deg) << ',' << axes_csv(r.uncertainty_deg) << ','
                 << csv_cell(r.rig.id) << ',' << csv_cell(r.operator_name) << '\n';
     return;
   }
   if (rows.empty()) {
-    std::cout << "no calibrations recorded" << (o.serial.empty() ? "" : " for " + o.serial)
-              << '\n';
+    std::cout << "no calibrations recorded" << (o.serial.empty() ? "" : " for " + o.serial) << '\n';
     return;
   }
   std::cout << fmt::format("{:<24} {:>10} {:<18} {:<11} {:<26} {:<26} {:<10} {:<26} {:<22} {}\n",
                            "date", "serial", "procedure", "outcome", "as-found r/p/y deg",
-                           "as-left r/p/y deg", "crc", "result r/p/y deg", "1σ r/p/y deg",
-                           "rig");
+                           "as-left r/p/y deg", "crc", "result r/p/y deg", "1σ r/p/y deg", "rig");
   for (const auto& r : rows)
-    std::cout << fmt::format(
-        "{:<24} {:>10} {:<18} {:<11} {:<26} {:<26} {:<10} {:<26} {:<22} {}\n", r.started,
-        r.ins_serial ? std::to_string(*r.ins_serial) : "-", r.procedure, r.outcome,
-        r.as_found() ? axes_text(r.as_found()->deg) : "-",
-        r.as_left() ? axes_text(r.as_left()->deg) : "-",
-        r.as_left_crc() ? fmt::format("0x{:08x}", *r.as_left_crc()) : "-",
-        axes_text(r.misalignment_deg), axes_text(r.uncertainty_deg), r.rig.id.empty() ? "-" : r.rig.id);
+    std::cout << fmt::format("{:<24} {:>10} {:<18} {:<11} {:<26} {:<26} {:<10} {:<26} {:<22} {}\n",
+                             r.started, r.ins_serial ? std::to_string(*r.ins_serial) : "-",
+                             r.procedure, r.outcome,
+                             r.as_found() ? axes_text(r.as_found()->deg) : "-",
+                             r.as_left() ? axes_text(r.as_left()->deg) : "-",
+                             r.as_left_crc() ? fmt::format("0x{:08x}", *r.as_left_crc()) : "-",
+                             axes_text(r.misalignment_deg), axes_text(r.uncertainty_deg),
+                             r.rig.id.empty() ? "-" : r.rig.id);
 }
 
 int print_drift(const std::vector<records::SessionRecord>& rows, const HistoryOptions& o) {
@@ -170,11 +168,10 @@ int print_drift(const std::vector<records::SessionRecord>& rows, const HistoryOp
                              "bound r/p/y deg", "", "session (previous)");
     for (const auto& d : drifts) {
       std::string mark = d.flagged ? "DRIFTED" : "ok";
-      std::cout << fmt::format("{:<24} {:<26} {:<26} {:<8} {} ({}){}\n", d.started,
-                               axes_text(d.drift_deg), axes_text(d.bound_deg), mark, d.session,
-                               d.previous_session,
-                               d.set_changed ? "; the INS's set was changed since that as-left"
-                                             : "");
+      std::cout << fmt::format(
+          "{:<24} {:<26} {:<26} {:<8} {} ({}){}\n", d.started, axes_text(d.drift_deg),
+          axes_text(d.bound_deg), mark, d.session, d.previous_session,
+          d.set_changed ? "; the INS's set was changed since that as-left" : "");
     }
   }
   return flagged ? 1 : 0;

@@ -258,9 +258,8 @@ Result<void> load_rig(const Section& root, records::RigInfo& rig) {
   RIG_TRY(read(*r, "serial", rig.reference_serial));
   RIG_TRY(read(*r, "calibration_due", rig.calibration_due));
   if (!is_date(rig.calibration_due))
-    return r->error((*r)["calibration_due"],
-                    "calibration_due: expected a date YYYY-MM-DD, got '" + rig.calibration_due +
-                        "'");
+    return r->error((*r)["calibration_due"], "calibration_due: expected a date YYYY-MM-DD, got '" +
+                                                 rig.calibration_due + "'");
   return ok();
 }
 

@@ -527,16 +527,15 @@ void Daemon::api_procedure_run(ApiArgs p, const ClientInfo& c, Reply reply) {
   if (auto in_date = reference_in_date(config_.rig, utc_date_today()); !in_date) {
     if (override_reason.find_first_not_of(" \t") == std::string::npos)
       return reply.fail(in_date.error());
-    event("calibration_due_override",
-          fmt::format("{} runs {} with the reference equipment past its calibration due date "
-                      "{}: {}",
-                      c.describe(), v.procedure->name, config_.rig.calibration_due,
-                      override_reason));
+    event(
+        "calibration_due_override",
+        fmt::format("{} runs {} with the reference equipment past its calibration due date "
+                    "{}: {}",
+                    c.describe(), v.procedure->name, config_.rig.calibration_due, override_reason));
   } else {
     override_reason.clear();  // nothing was overridden
   }
-  reply.finish(
-      start_run(std::move(*v.procedure), overrides, run_annotations(c, override_reason)));
+  reply.finish(start_run(std::move(*v.procedure), overrides, run_annotations(c, override_reason)));
 }
 
 void Daemon::api_procedure_abort(ApiArgs, const ClientInfo& c, Reply reply) {

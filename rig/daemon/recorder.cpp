@@ -20,8 +20,9 @@ Result<records::SessionRecord> load_session_record(const fs::path& dir) {
   if (fs::exists(dir / "running"))
     return Error(Errc::busy, dir.string() + ": the session is still running");
   if (auto intact = verify_manifest(dir); !intact)
-    return Error(Errc::failed, dir.string() + ": does not match its manifest, so it is not "
-                                              "recorded: " +
+    return Error(Errc::failed, dir.string() +
+                                   ": does not match its manifest, so it is not "
+                                   "recorded: " +
                                    intact.error().message());
   auto manifest = read_text_file(dir / "MANIFEST.sha256");
   if (!manifest) return manifest.error();
@@ -130,10 +131,10 @@ void Recorder::work() {
         dir.pop_back();
       auto rec = load_session_record(dir);
       if (!rec) {
-        spdlog::error("session {} is not recorded in the results database: {} (fix it, then "
-                      "rigctl history --reindex {})",
-                      entry.filename().string(), rec.error().message(),
-                      fs::path(dir).parent_path().string());
+        spdlog::error(
+            "session {} is not recorded in the results database: {} (fix it, then "
+            "rigctl history --reindex {})",
+            entry.filename().string(), rec.error().message(), fs::path(dir).parent_path().string());
         fs::remove(entry, ec);
         continue;
       }

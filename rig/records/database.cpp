@@ -100,8 +100,12 @@ class SqliteDatabase final : public Database {
       Row row;
       for (int c = 0; c < sqlite3_column_count(st); ++c) {
         switch (sqlite3_column_type(st, c)) {
-          case SQLITE_NULL: row.emplace_back(std::nullopt); break;
-          case SQLITE_FLOAT: row.emplace_back(number_text(sqlite3_column_double(st, c))); break;
+          case SQLITE_NULL:
+            row.emplace_back(std::nullopt);
+            break;
+          case SQLITE_FLOAT:
+            row.emplace_back(number_text(sqlite3_column_double(st, c)));
+            break;
           default: {
             auto* text = reinterpret_cast<const char*>(sqlite3_column_text(st, c));
             row.emplace_back(std::string(text ? text : "",
@@ -148,8 +152,8 @@ class PgDatabase final : public Database {
     auto status = PQresultStatus(r);
     if (status == PGRES_COMMAND_OK || status == PGRES_TUPLES_OK) return ok();
     std::string why = one_line(r ? PQresultErrorMessage(r) : PQerrorMessage(conn_));
-    return Error(healthy() ? Errc::io : Errc::disconnected, "results database " + name_ + ": " +
-                                                                why);
+    return Error(healthy() ? Errc::io : Errc::disconnected,
+                 "results database " + name_ + ": " + why);
   }
 
   static std::string numbered(const std::string& sql) {
@@ -225,7 +229,8 @@ Result<std::unique_ptr<Database>> Database::open(const Target& target) {
                                          ": could not connect: " + why +
                                          " (is the server up and reachable?)");
   }
-  PQsetNoticeProcessor(conn, [](void*, const char*) {}, nullptr);
+  PQsetNoticeProcessor(
+      conn, [](void*, const char*) {}, nullptr);
   return std::unique_ptr<Database>(std::make_unique<PgDatabase>(conn, target.describe()));
 }
 

@@ -11,9 +11,9 @@ using json_input::Fields;
 
 namespace {
 
-#define RIG_TAKE(var, expr)                      \
-  auto var##_r = (expr);                         \
-  if (!var##_r) return var##_r.error();          \
+#define RIG_TAKE(var, expr)             \
+  auto var##_r = (expr);                \
+  if (!var##_r) return var##_r.error(); \
   auto var = std::move(*var##_r)
 
 Result<Axes> axes_of(const Fields& parent, std::string_view key, const char* const names[3]) {

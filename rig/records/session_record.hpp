@@ -56,7 +56,7 @@ struct UploadResult {
   std::string from;                    ///< which result was written
   std::optional<ParameterSet> before;  ///< active set before (the as-found of the first upload)
   std::optional<ParameterSet> written;
-  std::optional<ParameterSet> after;   ///< active set after (the as-left of the last upload)
+  std::optional<ParameterSet> after;  ///< active set after (the as-left of the last upload)
   std::optional<std::int64_t> crc, expected_crc;
   bool stored = false, pass = false;
   std::string message;
@@ -77,7 +77,7 @@ struct SessionRecord {
   std::string procedure, procedure_sha256, software_version, operator_name;
   std::string started, finished;  ///< ISO 8601 UTC
   std::string outcome, reason;
-  std::string final_method;             ///< which result is the session's answer
+  std::string final_method;                ///< which result is the session's answer
   Axes misalignment_deg, uncertainty_deg;  ///< that result and its 1-sigma uncertainty
   std::string manifest_sha256;
   std::vector<MethodResult> methods;

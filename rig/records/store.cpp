@@ -1,11 +1,12 @@
 #include "rig/records/store.hpp"
 
+#include <fmt/chrono.h>
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <charconv>
 #include <chrono>
 #include <cmath>
-#include <fmt/chrono.h>
-#include <fmt/format.h>
 
 namespace rig::records {
 
@@ -64,13 +65,21 @@ const std::vector<std::string>& migrations() {
   return steps;
 }
 
-Value v(const std::optional<double>& d) { return d ? Value(*d) : Value(nullptr); }
-Value v(const std::optional<std::int64_t>& n) { return n ? Value(*n) : Value(nullptr); }
+Value v(const std::optional<double>& d) {
+  return d ? Value(*d) : Value(nullptr);
+}
+Value v(const std::optional<std::int64_t>& n) {
+  return n ? Value(*n) : Value(nullptr);
+}
 Value v(const std::optional<bool>& b) {
   return b ? Value(std::int64_t{*b ? 1 : 0}) : Value(nullptr);
 }
-Value v(bool b) { return Value(std::int64_t{b ? 1 : 0}); }
-Value v(const std::string& s) { return Value(s); }
+Value v(bool b) {
+  return Value(std::int64_t{b ? 1 : 0});
+}
+Value v(const std::string& s) {
+  return Value(s);
+}
 
 void push_axes(std::vector<Value>& out, const Axes& a) {
   for (int k = 0; k < 3; ++k)
@@ -101,7 +110,9 @@ std::optional<bool> b(const std::optional<std::string>& t) {
   if (!x) return std::nullopt;
   return *x != 0;
 }
-std::string s(const std::optional<std::string>& t) { return t.value_or(""); }
+std::string s(const std::optional<std::string>& t) {
+  return t.value_or("");
+}
 Axes axes_at(const Row& row, std::size_t at) {
   return {d(row[at]), d(row[at + 1]), d(row[at + 2])};
 }
@@ -161,8 +172,8 @@ Result<void> Store::migrate() {
                              {version, now_text()});
     if (!applied) {
       (void)db_->exec("ROLLBACK");
-      return applied.error().context(fmt::format("migrating the results database to schema {}",
-                                                 version));
+      return applied.error().context(
+          fmt::format("migrating the results database to schema {}", version));
     }
     if (auto r = db_->exec("COMMIT"); !r) return r.error();
   }
@@ -182,20 +193,30 @@ Result<void> Store::record(const SessionRecord& r) {
     return e.context("recording a session in " + target_.describe());
   };
   for (const char* table : {"method_results", "uploads", "verifications", "sessions"})
-    if (auto del = db_->execute(fmt::format("DELETE FROM {} WHERE session_id = ?", table),
-                                {r.session_id});
+    if (auto del =
+            db_->execute(fmt::format("DELETE FROM {} WHERE session_id = ?", table), {r.session_id});
         !del)
       return rollback(del.error());
-  std::vector<Value> p = {r.session_id,          r.path,
-                          v(r.ins_serial),       v(r.ins_vendor),
-                          v(r.ins_product),      v(r.ins_revision),
-                          r.rig.id,              r.rig.reference_model,
-                          r.rig.reference_serial, r.rig.calibration_due,
-                          r.reference_override,  r.procedure,
-                          r.procedure_sha256,    r.software_version,
-                          r.operator_name,       r.started,
-                          r.finished,            r.outcome,
-                          r.reason,              r.final_method};
+  std::vector<Value> p = {r.session_id,
+                          r.path,
+                          v(r.ins_serial),
+                          v(r.ins_vendor),
+                          v(r.ins_product),
+                          v(r.ins_revision),
+                          r.rig.id,
+                          r.rig.reference_model,
+                          r.rig.reference_serial,
+                          r.rig.calibration_due,
+                          r.reference_override,
+                          r.procedure,
+                          r.procedure_sha256,
+                          r.software_version,
+                          r.operator_name,
+                          r.started,
+                          r.finished,
+                          r.outcome,
+                          r.reason,
+                          r.final_method};
   push_axes(p, r.misalignment_deg);
   push_axes(p, r.uncertainty_deg);
   p.push_back(v(r.verify_pass));
@@ -238,8 +259,8 @@ Result<void> Store::record(const SessionRecord& r) {
     push_axes(q, c.residual_deg);
     push_axes(q, c.tolerance_deg);
     q.push_back(v(c.pass));
-    if (auto e = db_->execute("INSERT INTO verifications VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                              q);
+    if (auto e =
+            db_->execute("INSERT INTO verifications VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", q);
         !e)
       return rollback(e.error());
   }
@@ -290,28 +311,31 @@ Result<std::vector<SessionRecord>> Store::history(std::optional<std::int64_t> se
     r.verify_pass = b(row[26]);
     r.manifest_sha256 = s(row[27]);
 
-    auto methods = db_->query("SELECT name, method, roll_deg, pitch_deg, yaw_deg, u_roll_deg, "
-                              "u_pitch_deg, u_yaw_deg FROM method_results WHERE session_id = ? "
-                              "ORDER BY name",
-                              {r.session_id});
+    auto methods = db_->query(
+        "SELECT name, method, roll_deg, pitch_deg, yaw_deg, u_roll_deg, "
+        "u_pitch_deg, u_yaw_deg FROM method_results WHERE session_id = ? "
+        "ORDER BY name",
+        {r.session_id});
     if (!methods) return methods.error();
     for (const auto& m : *methods)
       r.methods.push_back({s(m[0]), s(m[1]), axes_at(m, 2), axes_at(m, 5)});
-    auto uploads = db_->query("SELECT source, before_roll_deg, before_pitch_deg, before_yaw_deg, "
-                              "before_enabled, written_roll_deg, written_pitch_deg, "
-                              "written_yaw_deg, written_enabled, after_roll_deg, after_pitch_deg, "
-                              "after_yaw_deg, after_enabled, crc, expected_crc, stored, pass, "
-                              "message FROM uploads WHERE session_id = ? ORDER BY seq",
-                              {r.session_id});
+    auto uploads = db_->query(
+        "SELECT source, before_roll_deg, before_pitch_deg, before_yaw_deg, "
+        "before_enabled, written_roll_deg, written_pitch_deg, "
+        "written_yaw_deg, written_enabled, after_roll_deg, after_pitch_deg, "
+        "after_yaw_deg, after_enabled, crc, expected_crc, stored, pass, "
+        "message FROM uploads WHERE session_id = ? ORDER BY seq",
+        {r.session_id});
     if (!uploads) return uploads.error();
     for (const auto& u : *uploads)
       r.uploads.push_back({s(u[0]), set_at(u, 1), set_at(u, 5), set_at(u, 9), n(u[13]), n(u[14]),
                            b(u[15]).value_or(false), b(u[16]).value_or(false), s(u[17])});
-    auto checks = db_->query("SELECT name, capture, residual_roll_deg, residual_pitch_deg, "
-                             "residual_yaw_deg, tolerance_roll_deg, tolerance_pitch_deg, "
-                             "tolerance_yaw_deg, pass FROM verifications WHERE session_id = ? "
-                             "ORDER BY seq",
-                             {r.session_id});
+    auto checks = db_->query(
+        "SELECT name, capture, residual_roll_deg, residual_pitch_deg, "
+        "residual_yaw_deg, tolerance_roll_deg, tolerance_pitch_deg, "
+        "tolerance_yaw_deg, pass FROM verifications WHERE session_id = ? "
+        "ORDER BY seq",
+        {r.session_id});
     if (!checks) return checks.error();
     for (const auto& c : *checks)
       r.verifications.push_back(

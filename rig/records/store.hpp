@@ -50,11 +50,11 @@ class Store {
 struct Drift {
   std::string session, previous_session;
   std::string started;
-  Axes measured_deg;      ///< this session's result
-  Axes previous_left_deg; ///< the previous session's as-left set
-  Axes drift_deg;         ///< measured - previous as-left
-  Axes bound_deg;         ///< 2 * sqrt(u_this^2 + u_previous^2)
-  bool flagged = false;   ///< some axis beyond its bound
+  Axes measured_deg;         ///< this session's result
+  Axes previous_left_deg;    ///< the previous session's as-left set
+  Axes drift_deg;            ///< measured - previous as-left
+  Axes bound_deg;            ///< 2 * sqrt(u_this^2 + u_previous^2)
+  bool flagged = false;      ///< some axis beyond its bound
   bool set_changed = false;  ///< the as-found set differs from the previous as-left
 };
 

@@ -84,10 +84,10 @@ void expect_drift(const RigHarness& rig, const std::string& db, const json& seco
   const json& d = (*drift)[0];
   EXPECT_EQ(d["session"], second_end["session"]);
   for (const char* axis : {"roll", "pitch", "yaw"}) {
-    EXPECT_NEAR(d["drift_deg"][axis].get<double>(),
-                d["measured_deg"][axis].get<double>() -
-                    d["previous_as_left_deg"][axis].get<double>(),
-                1e-12);
+    EXPECT_NEAR(
+        d["drift_deg"][axis].get<double>(),
+        d["measured_deg"][axis].get<double>() - d["previous_as_left_deg"][axis].get<double>(),
+        1e-12);
     EXPECT_GT(d["bound_deg"][axis].get<double>(), 0);
   }
   auto [text_rc, text] = rigctl(rig, "history 12345 --drift --db '" + db + "'");
@@ -146,17 +146,17 @@ main:
   EXPECT_NE(refused.error().message().find("2020-01-31"), std::string::npos)
       << refused.error().message();
   EXPECT_TRUE(rig::daemon::list_sessions(rig.sessions()).empty()) << "a session was started";
-  auto run = rig.api().call("procedure.run", {{"path", procedure},
-                                              {"override_calibration_due", "supervised by Bob"}});
+  auto run = rig.api().call(
+      "procedure.run", {{"path", procedure}, {"override_calibration_due", "supervised by Bob"}});
   ASSERT_TRUE(run.ok()) << run.error().message();
   auto end = rig.wait_procedure_end(seconds(120));
   ASSERT_TRUE(end.has_value());
-  auto result = rig::json_input::read_file(fs::path((*end)["path"].get<std::string>()) /
-                                           "result.json");
+  auto result =
+      rig::json_input::read_file(fs::path((*end)["path"].get<std::string>()) / "result.json");
   ASSERT_TRUE(result.ok());
   EXPECT_EQ((*result)["rig"]["reference_override"], "supervised by Bob");
-  auto [rc, out] = rigctl(rig, "history --json --db " +
-                                   (rig.sessions() / "results.sqlite").string());
+  auto [rc, out] =
+      rigctl(rig, "history --json --db " + (rig.sessions() / "results.sqlite").string());
   for (auto deadline = steady_clock::now() + seconds(30);
        out.find("supervised by Bob") == std::string::npos && steady_clock::now() < deadline;) {
     std::this_thread::sleep_for(milliseconds(200));

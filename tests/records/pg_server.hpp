@@ -6,8 +6,8 @@
 //
 //   PgServer pg;
 //   if (!pg.available()) GTEST_SKIP() << pg.why();
-//   auto store = rig::records::Store::open({rig::records::Target::Kind::postgresql, pg.conninfo()});
-//   pg.stop();    // the database goes away (immediate shutdown, like a crash)
+//   auto store = rig::records::Store::open({rig::records::Target::Kind::postgresql,
+//   pg.conninfo()}); pg.stop();    // the database goes away (immediate shutdown, like a crash)
 //   pg.start();   // and comes back with its data
 #include <netinet/in.h>
 #include <sys/socket.h>

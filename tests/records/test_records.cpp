@@ -33,10 +33,10 @@ json set(double r, double p, double y) {
 // A finished session as rigd leaves it: result.json, procedure.yaml, version.txt, manifest.
 fs::path make_session(const fs::path& sessions, const std::string& started, std::int64_t serial,
                       Measured m, json as_found, json as_left) {
-  auto t = std::chrono::sys_days(std::chrono::year_month_day{
-               std::chrono::year(std::stoi(started.substr(0, 4))),
-               std::chrono::month(std::stoi(started.substr(5, 2))),
-               std::chrono::day(std::stoi(started.substr(8, 2)))}) +
+  auto t = std::chrono::sys_days(
+               std::chrono::year_month_day{std::chrono::year(std::stoi(started.substr(0, 4))),
+                                           std::chrono::month(std::stoi(started.substr(5, 2))),
+                                           std::chrono::day(std::stoi(started.substr(8, 2)))}) +
            std::chrono::hours(std::stoi(started.substr(11, 2)));
   auto s = rig::daemon::Session::create(sessions, "full-calibration", std::to_string(serial), t);
   EXPECT_TRUE(s.ok());
@@ -52,7 +52,8 @@ fs::path make_session(const fs::path& sessions, const std::string& started, std:
       {"misalignment_deg", axes},
       {"final", "multi"},
       {"methods",
-       {{"multi", {{"method", "multi-pose"}, {"misalignment_deg", axes}, {"uncertainty_deg", sigma}}},
+       {{"multi",
+         {{"method", "multi-pose"}, {"misalignment_deg", axes}, {"uncertainty_deg", sigma}}},
         {"level",
          {{"method", "level-reversal"},
           {"misalignment_deg", {{"roll", m.roll}, {"pitch", m.pitch}, {"yaw", nullptr}}},
@@ -68,11 +69,12 @@ fs::path make_session(const fs::path& sessions, const std::string& started, std:
                                 {"message", ""}}})},
       {"verify",
        {{"pass", true},
-        {"checks", json::array({{{"name", "v0"},
-                                 {"capture", "v0"},
-                                 {"residual_deg", {{"roll", 0.001}, {"pitch", -0.002}, {"yaw", 0.0}}},
-                                 {"tolerance_deg", {{"roll", 0.01}, {"pitch", 0.01}, {"yaw", 0.05}}},
-                                 {"pass", true}}})}}},
+        {"checks",
+         json::array({{{"name", "v0"},
+                       {"capture", "v0"},
+                       {"residual_deg", {{"roll", 0.001}, {"pitch", -0.002}, {"yaw", 0.0}}},
+                       {"tolerance_deg", {{"roll", 0.01}, {"pitch", 0.01}, {"yaw", 0.05}}},
+                       {"pass", true}}})}}},
       {"rig",
        {{"id", "rig-7"},
         {"reference", {{"model", "AC3350"}, {"serial", "T-42"}, {"calibration_due", "2030-01-31"}}},
@@ -199,8 +201,8 @@ TEST_F(Records, HistoryIsNewestFirstAndDriftBeyondTheBoundIsFlagged) {
   auto sessions = dir_ / "sessions";
   // 1: found zero, left m1. 2: measures m1 again (within noise). 3: the mount moved 0.05 deg.
   std::vector<fs::path> paths = {
-      make_session(sessions, "2026-01-01T10:00:00.000Z", 777, {0.2, 0.1, -0.3, 0.002},
-                   set(0, 0, 0), set(0.2, 0.1, -0.3)),
+      make_session(sessions, "2026-01-01T10:00:00.000Z", 777, {0.2, 0.1, -0.3, 0.002}, set(0, 0, 0),
+                   set(0.2, 0.1, -0.3)),
       make_session(sessions, "2026-02-01T10:00:00.000Z", 777, {0.201, 0.099, -0.3, 0.002},
                    set(0.2, 0.1, -0.3), set(0.201, 0.099, -0.3)),
       make_session(sessions, "2026-03-01T10:00:00.000Z", 777, {0.251, 0.099, -0.3, 0.002},
@@ -274,8 +276,9 @@ TEST(RecordsConfig, RigAndResultsKeysAreReadAndAnOverdueReferenceRefuses) {
   auto plain = rig::daemon::parse_config(text, RIG_SOURCE_DIR "/config/rig-sim.yaml");
   ASSERT_TRUE(plain.ok()) << plain.error().message();
   EXPECT_EQ(plain->results_target().where, (plain->sessions_dir / "results.sqlite").string());
-  text += "rig:\n  id: rig-7\n  reference: {model: AC3350, serial: T-42, calibration_due: "
-          "2026-06-30}\nresults: {postgresql: \"host=db dbname=rig\"}\n";
+  text +=
+      "rig:\n  id: rig-7\n  reference: {model: AC3350, serial: T-42, calibration_due: "
+      "2026-06-30}\nresults: {postgresql: \"host=db dbname=rig\"}\n";
   auto cfg = rig::daemon::parse_config(text, RIG_SOURCE_DIR "/config/rig-sim.yaml");
   ASSERT_TRUE(cfg.ok()) << cfg.error().message();
   EXPECT_EQ(cfg->rig.id, "rig-7");
