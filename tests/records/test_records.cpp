@@ -238,6 +238,28 @@ TEST_F(Records, ASessionThatDoesNotMatchItsManifestIsNotRecorded) {
   EXPECT_NE(rec.error().message().find("manifest"), std::string::npos) << rec.error().message();
 }
 
+TEST_F(Records, AnInterruptedSessionIsRecordedAsInterrupted) {
+  auto s = rig::daemon::Session::create(dir_ / "sessions", "full-calibration", "12345",
+                                        std::chrono::system_clock::now());
+  ASSERT_TRUE(s.ok());
+  ASSERT_TRUE((*s)->write_file("procedure.yaml", "name: full-calibration\n").ok());
+  auto path = (*s)->path();
+  s->reset();  // the daemon died: the session keeps its `running` marker
+  ASSERT_EQ(rig::daemon::mark_interrupted_sessions(dir_ / "sessions").size(), 1u);
+  auto rec = rig::daemon::load_session_record(path);
+  ASSERT_TRUE(rec.ok()) << rec.error().message();
+  EXPECT_EQ(rec->outcome, "interrupted");
+  EXPECT_EQ(rec->procedure, "full-calibration");
+  EXPECT_FALSE(rec->reason.empty());
+  auto store = Store::open(target_);
+  ASSERT_TRUE(store.ok());
+  ASSERT_TRUE(store->record(*rec).ok());
+  auto rows = store->history(std::nullopt);
+  ASSERT_TRUE(rows.ok());
+  ASSERT_EQ(rows->size(), 1u);
+  EXPECT_EQ(rows->front().outcome, "interrupted");
+}
+
 TEST_F(Records, ARecorderKeepsSessionsQueuedWhileTheDatabaseIsAwayAndRecordsThemOnce) {
   auto sessions = dir_ / "sessions";
   auto a = make_session(sessions, "2026-03-01T10:00:00.000Z", 12345, {0.25, -0.15, 0.5, 0.002},
