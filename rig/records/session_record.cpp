@@ -1,6 +1,7 @@
 #include "rig/records/session_record.hpp"
 
 #include <sstream>
+#include <string>
 
 #include "rig/base/json_input.hpp"
 
@@ -28,6 +29,29 @@ Result<Axes> axes_of(const Fields& parent, std::string_view key, const char* con
 }
 
 const char* const kAxes[3] = {"roll", "pitch", "yaw"};
+
+// A CRC as result.json writes it ("0x0f744682"), or as an integer (sessions written before).
+Result<std::optional<std::int64_t>> crc_of(const Fields& upload, std::string_view key) {
+  auto number = upload.optional_integer(key, 0, 0xffffffffLL);
+  if (number) return number;
+  auto text = upload.optional_string(key);
+  if (!text) return number.error();
+  if (!*text) return std::optional<std::int64_t>();
+  const std::string& t = **text;
+  std::size_t used = 0;
+  unsigned long long v = 0;
+  if (t.size() > 2 && t.size() <= 10 && t[0] == '0' && (t[1] == 'x' || t[1] == 'X')) {
+    try {
+      v = std::stoull(t.substr(2), &used, 16);
+    } catch (...) {
+      used = 0;
+    }
+  }
+  if (used == 0 || used != t.size() - 2)
+    return Error(Errc::invalid_argument,
+                 std::string(key) + ": expected a CRC like \"0x0f744682\", got \"" + t + "\"");
+  return std::optional<std::int64_t>(static_cast<std::int64_t>(v));
+}
 
 Result<std::optional<ParameterSet>> set_of(const Fields& parent, std::string_view key) {
   RIG_TAKE(o, parent.optional_object(key));
@@ -159,8 +183,8 @@ Result<SessionRecord> parse_session(const std::string& id, const std::string& pa
       RIG_TAKE(after, set_of(u, "active"));
       up.written = written;
       up.after = after;
-      RIG_TAKE(crc, u.optional_integer("crc", 0, u32));
-      RIG_TAKE(expected, u.optional_integer("expected_crc", 0, u32));
+      RIG_TAKE(crc, crc_of(u, "crc"));
+      RIG_TAKE(expected, crc_of(u, "expected_crc"));
       up.crc = crc;
       up.expected_crc = expected;
       RIG_TAKE(stored, u.boolean_or("stored", false));

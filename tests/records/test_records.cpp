@@ -61,8 +61,8 @@ fs::path make_session(const fs::path& sessions, const std::string& started, std:
       {"uploads", json::array({{{"from", "multi"},
                                 {"written", as_left},
                                 {"active", as_left},
-                                {"crc", 0xdeadbeefLL},
-                                {"expected_crc", 0xdeadbeefLL},
+                                {"crc", "0xdeadbeef"},  // as rigd writes it
+                                {"expected_crc", 0xdeadbeefLL},  // as older sessions hold it
                                 {"previous", {{"pending", as_found}, {"active", as_found}}},
                                 {"stored", true},
                                 {"pass", true},
