@@ -32,7 +32,7 @@ field() { dpkg-deb -f "$deb" "$1"; }
 [ "$(field Version)" = "$version" ] || fail "Version: $(field Version)"
 [ "$(field Architecture)" = "$arch" ] || fail "Architecture: $(field Architecture)"
 [ -n "$(field Maintainer)" ] || fail "no Maintainer"
-for dep in adduser libsystemd0 libmodbus5 libc6 libstdc++6; do   # shlibdeps and the scripts
+for dep in adduser python3 libsystemd0 libmodbus5 libc6 libstdc++6; do   # shlibdeps and the scripts
   field Depends | grep -q "\b$dep\b" || fail "Depends lacks $dep: $(field Depends)"
 done
 dpkg-deb --ctrl-tarfile "$deb" | tar -t | sed 's|^\./||' | sort >"$work/control.txt"
@@ -52,7 +52,8 @@ for f in /usr/bin/rigd /usr/bin/rigctl /usr/bin/rig-sim /etc/rig/rigd.yaml \
          /usr/share/bash-completion/completions/rigctl /usr/share/doc/rig/copyright \
          /usr/share/doc/rig/changelog.gz /usr/share/doc/rig/README.md /usr/share/doc/rig/install.md \
          /usr/share/rig/procedures/full-calibration.yaml /usr/share/rig/tables/generic-3axis.yaml \
-         /usr/share/rig/examples/rig-sim.yaml /usr/share/rig/examples/sim.yaml; do
+         /usr/share/rig/examples/rig-sim.yaml /usr/share/rig/examples/sim.yaml \
+         /usr/lib/python3/dist-packages/rigclient/__init__.py; do
   grep -qx "$f" "$work/files.txt" || fail "the package lacks $f"
 done
 ! grep -E '\.(a|o|cmake|h|hpp)$|/include/' "$work/files.txt" || fail "build files in the package"
