@@ -881,7 +881,8 @@ void add_daemon_commands(CLI::App& app, CommandStatus& status) {
         "Ctrl-C aborts the run (teardown still runs); Ctrl-C again stops waiting.\n"
         "Exit status: 0 pass, 1 fail/aborted/error, 2 invalid procedure, 3 rig error.\n"
         "Examples:\n  rigctl run procedures/full-calibration.yaml\n"
-        "  rigctl run procedures/method2-level-reversal.yaml --set capture_s=3 --set settle_spread_deg=0.02\n"
+        "  rigctl run procedures/method2-level-reversal.yaml --set capture_s=3 --set "
+        "settle_spread_deg=0.02\n"
         "  rigctl run procedures/method2-level-reversal.yaml --json | jq .misalignment_deg\n"
         "  rigctl run procedures/verify-only.yaml --no-wait --json | jq -r .session");
     on_run(sub, [=] { return run_procedure(*o, *file, *sets, *no_wait, *overdue); });

@@ -183,11 +183,13 @@ void add_history_command(CLI::App& app, CommandStatus& status) {
   auto o = std::make_shared<HistoryOptions>();
   auto* sub = app.add_subcommand(
       "history",
-      "the calibrations of a unit from the results database, newest first (no daemon needed)\n"
+      "The calibrations of a unit from the results database, newest first (no daemon needed)");
+  sub->footer(
+      "Examples:\n"
       "  rigctl history 12345 --config config/rig-sim.yaml\n"
-      "  rigctl history 12345 --drift --db sessions/results.sqlite\n"
+      "  rigctl history 12345 --drift --db /var/lib/rig/sessions/results.sqlite\n"
       "  rigctl history --db \"host=db.lab dbname=rig\" --csv > all.csv\n"
-      "  rigctl history --reindex sessions      # rebuild the records from the session dirs");
+      "  rigctl history --reindex /var/lib/rig/sessions   # rebuild the records from the sessions");
   sub->add_option("serial", o->serial, "the INS serial number (all units when left out)");
   auto* json_flag = sub->add_flag("--json", o->as_json, "print JSON");
   sub->add_flag("--csv", o->as_csv, "print CSV")->excludes(json_flag);

@@ -136,9 +136,11 @@ void add_report_command(CLI::App& app, CommandStatus& status) {
   auto* cmd = app.add_subcommand(
       "report",
       "Write the calibration certificate of a finished session: a self-contained HTML page "
-      "(plots inline, opens offline) and/or its PDF (headless Chromium). No daemon needed.\n"
-      "  rigctl report SESSIONS/20261219T191225Z-full-calibration-001 --html cert.html "
-      "--pdf cert.pdf");
+      "(plots inline, opens offline) and/or its PDF (headless Chromium). No daemon needed.");
+  cmd->footer(
+      "Examples:\n"
+      "  rigctl report /var/lib/rig/sessions/20261219T191225Z-full-calibration-001 "
+      "--html cert.html --pdf cert.pdf");
   auto session = std::make_shared<std::string>();
   auto html = std::make_shared<std::string>();
   auto pdf = std::make_shared<std::string>();

@@ -4,8 +4,8 @@
 // contained (styles, data, plotting library inline); the PDF is that page printed by headless
 // Chromium (Debian's `chromium`; another binary with RIG_CHROMIUM=PATH).
 //
-//   $ rigctl report /var/lib/rig/sessions/20261219T191225Z-full-calibration-001 \
-//       --html cert.html --pdf cert.pdf
+//   $ cd /var/lib/rig/sessions
+//   $ rigctl report 20261219T191225Z-full-calibration-001 --html cert.html --pdf cert.pdf
 //   certificate CAL-20261219T191225Z-full-calibration-001: cert.html, cert.pdf
 //   $ echo $?   # 0 written; 2 the session cannot be read or Chromium failed (one line why)
 #include <CLI/CLI.hpp>

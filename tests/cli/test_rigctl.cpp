@@ -440,6 +440,7 @@ std::vector<std::string> subcommands_of(const std::string& help) {
       listing = false;
       continue;
     }
+    if (line.size() > 2 && line[2] == ' ') continue;  // a description's continuation line
     const auto w = words(line);
     if (!w.empty() && std::isalpha(static_cast<unsigned char>(w[0][0]))) out.push_back(w[0]);
   }
@@ -520,7 +521,10 @@ TEST(RigctlHelp, EveryExampleOfEveryHelpParsesNamesRealFilesAndValidates) {
           EXPECT_TRUE(looks_like_session_id(last)) << a << " is not a session id's form";
         }
       }
-      if (args_of.empty() || args_of[0] == "replay") continue;  // its session is an example
+      // Their session or database is an example of the form, not a file of the source tree.
+      if (args_of.empty() || args_of[0] == "replay" || args_of[0] == "report" ||
+          args_of[0] == "history")
+        continue;
       // As written: an offline command succeeds; a daemon command gets as far as connecting.
       const Outcome r = rigctl_in_source(args_of);
       const bool offline = args_of[0] == "compute" || args_of[0] == "compensate" ||

@@ -223,7 +223,7 @@ TEST(ShippedRun, FullCalibrationReportHeadsEachUpload) {
   const auto md = rp::to_report_markdown(record);
   EXPECT_NE(md.find("### Upload 1 of 2: compensation disabled (neutral set)"), std::string::npos)
       << md;
-  EXPECT_NE(md.find("### Upload 2 of 2: from m1"), std::string::npos) << md;
+  EXPECT_NE(md.find("### Upload 2 of 2: from multipose"), std::string::npos) << md;
   const auto j = rp::to_result_json(record);
   EXPECT_TRUE(j["upload"]["crc"].is_string());
   EXPECT_EQ(j["upload"]["crc"].get<std::string>().rfind("0x", 0), 0u);

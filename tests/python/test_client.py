@@ -18,7 +18,7 @@ import rigclient
 from rig_under_test import SOURCE_DIR, RigUnderTest
 
 VERIFY_ONLY = SOURCE_DIR / "procedures" / "verify-only.yaml"
-FAST = {"capture_s": 0.5, "speed_dps": 60, "accel_dps2": 60}
+FAST = {"capture_s": 0.5}  # moves run at the configuration's table.move (60 deg/s on rig-sim)
 
 
 @pytest.fixture
