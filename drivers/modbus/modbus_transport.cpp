@@ -38,10 +38,12 @@ int TcpTransport::bad_reply(std::string problem) {
 int TcpTransport::exchange(const std::vector<std::uint8_t>& pdu, std::vector<std::uint8_t>& reply) {
   const std::uint16_t tid = ++last_tid_;
   const std::size_t length = pdu.size() + 1;
-  std::vector<std::uint8_t> adu = {
+  std::vector<std::uint8_t> adu(7 + pdu.size());
+  const std::uint8_t mbap[7] = {
       std::uint8_t(tid >> 8), std::uint8_t(tid),     0, 0, std::uint8_t(length >> 8),
       std::uint8_t(length),   std::uint8_t(unit_id_)};
-  adu.insert(adu.end(), pdu.begin(), pdu.end());
+  std::copy(std::begin(mbap), std::end(mbap), adu.begin());
+  std::copy(pdu.begin(), pdu.end(), adu.begin() + 7);
   for (std::size_t sent = 0; sent < adu.size();) {
     const ssize_t n =
         ::send(modbus_get_socket(ctx_), adu.data() + sent, adu.size() - sent, MSG_NOSIGNAL);
