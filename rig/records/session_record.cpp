@@ -1,5 +1,7 @@
 #include "rig/records/session_record.hpp"
 
+#include <algorithm>
+#include <cctype>
 #include <sstream>
 #include <string>
 
@@ -38,18 +40,13 @@ Result<std::optional<std::int64_t>> crc_of(const Fields& upload, std::string_vie
   if (!text) return number.error();
   if (!*text) return std::optional<std::int64_t>();
   const std::string& t = **text;
-  std::size_t used = 0;
-  unsigned long long v = 0;
-  if (t.size() > 2 && t.size() <= 10 && t[0] == '0' && (t[1] == 'x' || t[1] == 'X')) {
-    try {
-      v = std::stoull(t.substr(2), &used, 16);
-    } catch (...) {
-      used = 0;
-    }
-  }
-  if (used == 0 || used != t.size() - 2)
+  const bool hex = t.size() > 2 && t.size() <= 10 && t[0] == '0' && (t[1] == 'x' || t[1] == 'X') &&
+                   std::all_of(t.begin() + 2, t.end(),
+                               [](char c) { return std::isxdigit(static_cast<unsigned char>(c)); });
+  if (!hex)
     return Error(Errc::invalid_argument,
                  std::string(key) + ": expected a CRC like \"0x0f744682\", got \"" + t + "\"");
+  const auto v = std::stoull(t.substr(2), nullptr, 16);  // 1-8 hex digits: cannot throw
   return std::optional<std::int64_t>(static_cast<std::int64_t>(v));
 }
 
