@@ -13,6 +13,7 @@ table:
   watchdog_ms: 1000
   heartbeat_ms: 200
   poll_ms: 100
+  in_position_ms: 50                      # rig-sim's settle time in the window (for rigctl plan)
   move: {speed_dps: 60, accel_dps2: 60}   # what moves use when a procedure gives no speed
   survey: {base_azimuth_deg: 0, base_tilt_roll_deg: 0, base_tilt_pitch_deg: 0}
 relay:
@@ -32,6 +33,8 @@ ins:
   sdo_timeout_ms: 500
   heartbeat_period_ms: 100
   heartbeat_timeout_ms: 350
+  boot_ms: 600                            # power on -> boot-up: relay 0.1 s + rig-sim's 0.5 s
+  align_ms: 2000                          # rig-sim's align_time_s (for rigctl plan)
 limits:
   inner: {travel_deg: continuous, max_rate_dps: 60, max_accel_dps2: 60}
   middle: {travel_deg: [-95, 95], max_rate_dps: 60, max_accel_dps2: 60}

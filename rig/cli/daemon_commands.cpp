@@ -20,6 +20,7 @@
 #include "rig/base/install_paths.hpp"
 #include "rig/base/json_input.hpp"
 #include "rig/daemon/config.hpp"
+#include "rig/procedure/plan.hpp"
 #include "rig/procedure/procedure.hpp"
 
 namespace rig::cli {
@@ -623,6 +624,41 @@ int validate(const Options& o, const std::string& file, const std::vector<std::s
   return checked.ok() ? kOk : kBadInput;
 }
 
+// Offline: the predicted duration, sigmas and pose contributions (rig/procedure/plan.hpp).
+int plan(const Options& o, const std::string& file, const std::vector<std::string>& sets,
+         const std::string& config, bool order) {
+  auto overrides = parse_sets(sets);
+  if (!overrides) return report(o, overrides.error());
+  procedure::PlanOptions options;
+  options.against = "the default limits, sensor spec and timing (pass --config RIG.yaml)";
+  if (!config.empty()) {
+    auto cfg = daemon::load_config(config);
+    if (!cfg) return report(o, cfg.error().context("reading --config " + config));
+    options = cfg->plan_options();
+  }
+  options.order = order;
+  auto planned = procedure::plan_file(file, *overrides, options);
+  if (!planned.plan) {
+    if (o.json) {
+      json errors = json::array();
+      for (const auto& d : planned.diagnostics)
+        errors.push_back({{"file", d.file}, {"line", d.line}, {"message", d.message}});
+      std::cout << json{{"valid", false}, {"file", file}, {"errors", errors}}.dump() << std::endl;
+    } else {
+      for (const auto& d : planned.diagnostics)
+        std::cerr << d.to_string() << '\n';
+      std::cerr << fmt::format("{}: {}; nothing was planned\n", file,
+                               plural(json(planned.diagnostics.size()), "problem"));
+    }
+    return kBadInput;
+  }
+  if (o.json)
+    std::cout << procedure::to_json(*planned.plan).dump() << std::endl;
+  else
+    std::cout << procedure::to_text(*planned.plan);
+  return kOk;
+}
+
 // --- wiring ----------------------------------------------------------------------------------
 
 /// Adds --socket, --json and --timeout to a subcommand.
@@ -911,6 +947,34 @@ void add_daemon_commands(CLI::App& app, CommandStatus& status) {
         "--set capture_s=3\n"
         "  rigctl validate procedures/verify-only.yaml --daemon --json");
     on_run(sub, [=] { return validate(*o, *file, *sets, *config, *ask); });
+  }
+
+  // plan
+  {
+    auto* sub = app.add_subcommand(
+        "plan",
+        "Predict a procedure's duration, the 1-sigma of its results and what each pose "
+        "contributes (offline: nothing moves, no daemon needed)");
+    auto file = std::make_shared<std::string>();
+    auto sets = std::make_shared<std::vector<std::string>>();
+    auto config = std::make_shared<std::string>();
+    auto order = std::make_shared<bool>(false);
+    sub->add_option("file", *file, "the procedure (YAML)")->required();
+    sub->add_option("--set", *sets, "override a parameter: name=value (repeatable)");
+    sub->add_option("--config", *config,
+                    "the rig configuration: limits, move profile, sensor spec, INS and table "
+                    "timing (default: built-in values)");
+    sub->add_flag("--order", *order,
+                  "also find the station order with the least travel and print the saving "
+                  "(the file is not rewritten)");
+    sub->add_flag("--json", o->json, "print the plan as JSON (one object) for scripts");
+    sub->footer(
+        "Exit status: 0 planned, 2 the procedure is invalid (every problem printed as "
+        "file:line).\n"
+        "Examples:\n  rigctl plan procedures/full-calibration.yaml --config config/rig-sim.yaml\n"
+        "  rigctl plan procedures/multi-pose.yaml --config config/rig-sim.yaml --order\n"
+        "  rigctl plan procedures/full-calibration.yaml --set capture_s=10 --json | jq .total_s");
+    on_run(sub, [=] { return plan(*o, *file, *sets, *config, *order); });
   }
 
   // sessions

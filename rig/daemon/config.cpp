@@ -56,8 +56,8 @@ std::filesystem::path resolve(const std::filesystem::path& p, const std::filesys
 Result<void> load_table(const Section& root, const std::filesystem::path& file, TableConfig& t) {
   auto s = section(root, "table");
   if (!s) return s.error();
-  RIG_TRY(
-      s->only({"profile", "endpoint", "watchdog_ms", "heartbeat_ms", "poll_ms", "move", "survey"}));
+  RIG_TRY(s->only({"profile", "endpoint", "watchdog_ms", "heartbeat_ms", "poll_ms", "move",
+                   "survey", "in_position_ms"}));
   std::string profile;
   RIG_TRY(read(*s, "profile", profile));
   auto candidate = resolve(profile, file);
@@ -80,6 +80,7 @@ Result<void> load_table(const Section& root, const std::filesystem::path& file, 
   RIG_TRY(read_ms(*s, "watchdog_ms", t.watchdog, 50));
   RIG_TRY(read_ms(*s, "heartbeat_ms", t.heartbeat, 10));
   RIG_TRY(read_ms(*s, "poll_ms", t.poll, 10));
+  if (s->has("in_position_ms")) RIG_TRY(read_ms(*s, "in_position_ms", t.in_position, 0));
   if (t.watchdog.count() > 65535)
     return s->error((*s)["watchdog_ms"], "watchdog_ms: at most 65535 (a u16 register)");
   if (t.heartbeat * 2 > t.watchdog)
@@ -128,12 +129,19 @@ Result<void> load_can(const Section& root, CanConfig& c) {
 Result<void> load_ins(const Section& root, InsConfig& i) {
   auto s = section(root, "ins");
   if (!s) return s.error();
-  RIG_TRY(s->only({"node_id", "sdo_timeout_ms", "heartbeat_period_ms", "heartbeat_timeout_ms"}));
+  RIG_TRY(s->only({"node_id", "sdo_timeout_ms", "heartbeat_period_ms", "heartbeat_timeout_ms",
+                   "boot_ms", "align_ms"}));
   RIG_TRY(read(*s, "node_id", i.node_id));
   if (i.node_id < 1 || i.node_id > 127) return s->error((*s)["node_id"], "node_id: must be 1..127");
   RIG_TRY(read_ms(*s, "sdo_timeout_ms", i.sdo_timeout, 10));
   RIG_TRY(read_ms(*s, "heartbeat_period_ms", i.heartbeat_period, 10));
   RIG_TRY(read_ms(*s, "heartbeat_timeout_ms", i.heartbeat_timeout, 10));
+  for (auto [key, out] : {std::pair{"boot_ms", &i.boot}, std::pair{"align_ms", &i.align}})
+    if (s->has(key)) {
+      milliseconds ms{0};
+      RIG_TRY(read_ms(*s, key, ms, 0));
+      *out = ms;
+    }
   if (i.heartbeat_timeout <= i.heartbeat_period)
     return s->error((*s)["heartbeat_timeout_ms"],
                     "heartbeat_timeout_ms: must be longer than heartbeat_period_ms (" +
@@ -328,6 +336,22 @@ procedure::RigLimits RigConfig::rig_limits() const {
   l.move_speed_dps = table.speed_dps;
   l.move_accel_dps2 = table.accel_dps2;
   return l;
+}
+
+procedure::PlanOptions RigConfig::plan_options() const {
+  procedure::PlanOptions o;
+  o.limits = rig_limits();
+  o.sensor = sensor;
+  o.against = file.string();
+  auto& t = o.timing;
+  const std::string in = " in " + file.string();
+  auto seconds = [](milliseconds ms) { return static_cast<double>(ms.count()) / 1000.0; };
+  if (ins.boot) t.ins_boot_s = seconds(*ins.boot), t.source["ins_boot_s"] = "ins.boot_ms" + in;
+  t.ins_align_s = ins.align ? seconds(*ins.align) : sensor.alignment_s;
+  t.source["ins_align_s"] = ins.align ? "ins.align_ms" + in : "sensor.alignment_s";
+  t.in_position_s = seconds(table.in_position + table.poll);
+  t.source["in_position_s"] = "table.in_position_ms + poll_ms" + in;
+  return o;
 }
 
 math::TableGeometry RigConfig::geometry() const {

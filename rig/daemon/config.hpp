@@ -20,7 +20,8 @@
 //     host: 127.0.0.1
 //     port: 29536
 //     bus: vcan0
-//   ins: {node_id: 0x10, sdo_timeout_ms: 500, heartbeat_period_ms: 100, heartbeat_timeout_ms: 350}
+//   ins: {node_id: 0x10, sdo_timeout_ms: 500, heartbeat_period_ms: 100, heartbeat_timeout_ms: 350,
+//         boot_ms: 600, align_ms: 2000}       # boot and alignment times: optional, for the plan
 //   limits:
 //     inner:  {travel_deg: continuous, max_rate_dps: 60, max_accel_dps2: 60}
 //     middle: {travel_deg: [-95, 95],   max_rate_dps: 60, max_accel_dps2: 60}
@@ -54,6 +55,7 @@
 #include "rig/base/result.hpp"
 #include "rig/math/methods.hpp"
 #include "rig/math/table_kinematics.hpp"
+#include "rig/procedure/plan.hpp"
 #include "rig/procedure/procedure.hpp"
 #include "rig/records/database.hpp"
 #include "rig/records/session_record.hpp"
@@ -80,6 +82,9 @@ struct TableConfig {
   milliseconds watchdog{1000};
   milliseconds heartbeat{200};
   milliseconds poll{100};
+  /// The controller's in-position time (in the window, settled) for the plan (`in_position_ms`,
+  /// optional; the rig sees it at the next poll).
+  milliseconds in_position{50};
   int axis_count = 3;  ///< from the profile: 2 (inner, outer) or 3
   double speed_dps = 20;
   double accel_dps2 = 20;
@@ -106,6 +111,9 @@ struct InsConfig {
   milliseconds sdo_timeout{500};
   milliseconds heartbeat_period{100};  ///< the INS's 0x1017
   milliseconds heartbeat_timeout{350};
+  /// For `rigctl plan` (optional keys): power on -> boot-up (`boot_ms`), and the stationary
+  /// time the INS needs to align after it booted (`align_ms`; unset: sensor.alignment_s).
+  std::optional<milliseconds> boot, align;
 };
 
 struct ApiConfig {
@@ -157,6 +165,9 @@ struct RigConfig {
   /// and acceleration limit of the axes the table has, the misalignment limit. rigd and
   /// `rigctl validate --config` both take it from here, so they cannot disagree.
   procedure::RigLimits rig_limits() const;
+  /// What `rigctl plan --config` and `procedure.plan` plan with: rig_limits(), the sensor spec
+  /// and the timing (ins.boot_ms, ins.align_ms, table.in_position_ms + poll_ms).
+  procedure::PlanOptions plan_options() const;
 };
 
 /// Whether the reference equipment's calibration is past due on `today` (YYYY-MM-DD, UTC): the

@@ -180,6 +180,7 @@ class Daemon {
   void api_ins_restore(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
   void api_capture(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
   void api_procedure_validate(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
+  void api_procedure_plan(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
   void api_procedure_run(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
   void api_procedure_abort(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
   void api_procedure_status(ApiArgs p, const api::ClientInfo& c, api::Reply reply);

@@ -13,6 +13,7 @@
 #include "rig/base/session_id.hpp"
 #include "rig/daemon/daemon.hpp"
 #include "rig/math/table_kinematics.hpp"
+#include "rig/procedure/plan.hpp"
 #include "rig/procedure/procedure.hpp"
 #include "rig/procedure/upload.hpp"
 
@@ -259,6 +260,14 @@ const std::vector<Daemon::ApiEntry>& Daemon::api_table() {
         .summary = "checks a procedure file against this rig without moving anything",
         .params = {Param::string("path").required(), Param::values("set")}},
        &Daemon::api_procedure_validate},
+      {{.name = "procedure.plan",
+        .summary = "predicts a procedure's duration, result sigmas and pose contributions "
+                   "without moving anything",
+        .params = {Param::string("path").required(), Param::values("set"),
+                   Param::boolean("order").doc(
+                       "also find the station order with the least travel (the file is not "
+                       "rewritten)")}},
+       &Daemon::api_procedure_plan},
       {{.name = "procedure.run",
         .summary = "starts a procedure; answers {session, path} at once",
         .access = Access::motion,
@@ -550,6 +559,20 @@ void Daemon::api_procedure_validate(ApiArgs p, const ClientInfo&, Reply reply) {
   std::size_t steps =
       v.procedure->setup.size() + v.procedure->main.size() + v.procedure->teardown.size();
   reply.result({{"valid", true}, {"name", v.procedure->name}, {"steps", steps}});
+}
+
+void Daemon::api_procedure_plan(ApiArgs p, const ClientInfo&, Reply reply) {
+  auto options = config_.plan_options();
+  options.order = api::fields(p).boolean_or("order", false).value_or(false);
+  // From where the table stands now, when the daemon knows it.
+  if (const auto& status = supervisor_->status())
+    for (const auto& a : status->axes)
+      (a.axis == table::Axis::inner    ? options.start_axes.inner_deg
+       : a.axis == table::Axis::middle ? options.start_axes.middle_deg
+                                       : options.start_axes.outer_deg) = a.position_deg;
+  auto planned = procedure::plan_file(p["path"].get<std::string>(), overrides_of(p), options);
+  if (!planned.plan) return reply.fail(invalid(planned.diagnostics));
+  reply.result(procedure::to_json(*planned.plan));
 }
 
 void Daemon::api_procedure_run(ApiArgs p, const ClientInfo& c, Reply reply) {

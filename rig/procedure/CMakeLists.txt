@@ -8,6 +8,7 @@ add_library(rig_procedure STATIC
   record.cpp
   upload.cpp
   budget.cpp
+  plan.cpp
   session_inputs.cpp
 )
 add_library(rig::procedure ALIAS rig_procedure)
