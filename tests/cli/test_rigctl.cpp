@@ -528,6 +528,7 @@ TEST(RigctlHelp, EveryExampleOfEveryHelpParsesNamesRealFilesAndValidates) {
       // As written: an offline command succeeds; a daemon command gets as far as connecting.
       const Outcome r = rigctl_in_source(args_of);
       const bool offline = args_of[0] == "compute" || args_of[0] == "compensate" ||
+                           args_of[0] == "plan" ||
                            (args_of[0] == "validate" &&
                             std::find(args_of.begin(), args_of.end(), "--daemon") == args_of.end());
       if (offline) {
@@ -550,6 +551,39 @@ TEST(RigctlHelp, EveryExampleOfEveryHelpParsesNamesRealFilesAndValidates) {
   }
   EXPECT_GT(commands.size(), 20u);
   EXPECT_GT(examples, 30u);
+}
+
+TEST(RigctlPlan, FullCalibrationPrintsDurationAndSigmas) {
+  const Outcome text = rigctl_in_source(
+      {"plan", "procedures/full-calibration.yaml", "--config", "config/rig-sim.yaml"});
+  ASSERT_EQ(text.exit_code, 0) << text.err;
+  for (const char* words : {"Duration (predicted)", "total ", "Predicted 1-sigma", "multipose",
+                            "What each pose contributes",
+                            "m1 not computable without it (roll, pitch, yaw unobservable)"})
+    EXPECT_NE(text.out.find(words), std::string::npos) << words << "\n" << text.out;
+  const Outcome j = rigctl_in_source({"plan", "procedures/full-calibration.yaml", "--config",
+                                      "config/rig-sim.yaml", "--order", "--json"});
+  ASSERT_EQ(j.exit_code, 0) << j.err;
+  const auto plan = nlohmann::json::parse(j.out);
+  // rig-sim ran it in 72.8 s (docs/procedures.md, Planning).
+  EXPECT_NEAR(plan["total_s"].get<double>(), 72.8, 7.28);
+  EXPECT_GT(plan["sigma_deg"]["multipose"]["yaw"].get<double>(), 0);
+  EXPECT_TRUE(plan["sigma_deg"]["m2"]["yaw"].is_null());
+  EXPECT_EQ(plan["best"], "multipose");
+  ASSERT_EQ(plan["order"].size(), 1u);
+  EXPECT_GE(plan["order"][0]["saving_s"].get<double>(), 0);
+}
+
+TEST(RigctlPlan, AnInvalidProcedureGivesFileLineErrorsAndExit2) {
+  const std::string file = testing::TempDir() + "rigctl_plan_bad.yaml";
+  std::ofstream(file) << "name: bad\nmain:\n  - drives: {on: true}\n  - move: {pose: {roll: 0, "
+                         "pitch: 120, heading: 0}}\n";
+  const Outcome r = rigctl_in_source({"plan", file});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(file + ":4:"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("nothing was planned"), std::string::npos) << r.err;
+  const Outcome set = rigctl_in_source({"plan", "procedures/full-calibration.yaml", "--set", "x"});
+  EXPECT_EQ(set.exit_code, 2) << set.err;
 }
 
 TEST(Rigctl, ZeroIsNeverPrintedNegative) {

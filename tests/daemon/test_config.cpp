@@ -151,6 +151,29 @@ TEST_F(ConfigTest, BadValuesAreExplained) {
                "no table profile");
 }
 
+TEST_F(ConfigTest, PlanTimingIsOptionalAndNamesWhereItCameFrom) {
+  auto plain = parse(good());
+  ASSERT_TRUE(plain.ok()) << plain.error().message();
+  auto o = plain->plan_options();
+  EXPECT_DOUBLE_EQ(o.timing.ins_align_s, plain->sensor.alignment_s);  // the spec's, unset
+  EXPECT_EQ(o.timing.source["ins_align_s"], "sensor.alignment_s");
+  EXPECT_DOUBLE_EQ(o.timing.in_position_s, 0.05 + 0.1);  // default in-position + poll_ms
+  EXPECT_DOUBLE_EQ(o.limits.move_speed_dps, 20);
+  auto timed =
+      parse(replace(replace(good(), "  poll_ms: 100\n", "  poll_ms: 100\n  in_position_ms: 20\n"),
+                    "  heartbeat_timeout_ms: 350\n",
+                    "  heartbeat_timeout_ms: 350\n  boot_ms: 700\n  align_ms: 5000\n"));
+  ASSERT_TRUE(timed.ok()) << timed.error().message();
+  o = timed->plan_options();
+  EXPECT_DOUBLE_EQ(o.timing.ins_boot_s, 0.7);
+  EXPECT_DOUBLE_EQ(o.timing.ins_align_s, 5);
+  EXPECT_DOUBLE_EQ(o.timing.in_position_s, 0.12);
+  EXPECT_NE(o.timing.source["ins_boot_s"].find("ins.boot_ms in "), std::string::npos);
+  expect_error(replace(good(), "  heartbeat_timeout_ms: 350\n",
+                       "  heartbeat_timeout_ms: 350\n  align_ms: -5\n"),
+               21, "align_ms: must be at least 0 ms");
+}
+
 TEST_F(ConfigTest, MissingFileIsNotFound) {
   auto cfg = load_config(dir_ / "absent.yaml");
   ASSERT_FALSE(cfg.ok());
