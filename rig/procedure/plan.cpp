@@ -85,6 +85,7 @@ struct Timeline {
   double t = 0;
   math::AxisAngles axes;
   bool powered = true;
+  bool failed = false;  // the last step would fail (a wait or settle past its timeout)
   double booted_at = -kInf, aligned_at = -kInf;
 
   void boot_at(double when) {
@@ -127,14 +128,17 @@ double advance(Timeline& tl, const Step& step, std::string& detail, std::vector<
           return 0.0;
         } else if constexpr (std::is_same_v<T, WaitInsStep>) {
           if (!tl.powered) {
-            notes.push_back(label + ": the INS is off: this wait times out");
+            notes.push_back(label + ": the INS is off: this wait times out and the step fails");
+            tl.failed = true;
             return s.timeout.count();
           }
           const double until = s.until == InsCondition::aligned ? tl.aligned_at : tl.booted_at;
           const double wait = std::max(0.0, until - tl.t);
           if (wait > s.timeout.count()) {
-            notes.push_back(label + fmt(": the INS needs %.1f s, more than the timeout %.0f s",
+            notes.push_back(label + fmt(": the INS needs %.1f s, more than the timeout %.0f s: "
+                                        "the step fails",
                                         wait, s.timeout.count()));
+            tl.failed = true;
             return s.timeout.count();
           }
           detail =
@@ -162,7 +166,14 @@ double advance(Timeline& tl, const Step& step, std::string& detail, std::vector<
           return m.profile_s + o.timing.in_position_s;
         } else if constexpr (std::is_same_v<T, SettleStep>) {
           const double wait = std::max(s.options.window.count(), tl.aligned_at - tl.t);
-          return std::min(wait, s.options.timeout.count());
+          if (wait > s.options.timeout.count()) {
+            notes.push_back(label + fmt(": the INS aligns in %.1f s, after the settle's timeout "
+                                        "%.0f s: the step fails",
+                                        wait, s.options.timeout.count()));
+            tl.failed = true;
+            return s.options.timeout.count();
+          }
+          return wait;
         } else if constexpr (std::is_same_v<T, CaptureStep>) {
           return s.options.duration.count();
         } else if constexpr (std::is_same_v<T, UploadStep> || std::is_same_v<T, PowerCycleStep>) {
@@ -399,7 +410,11 @@ std::vector<std::size_t> best_order(const Run& run, const PlanOptions& o, std::s
   }
   if (run.last_fixed) nn.push_back(n - 1);
   double nn_cost = cost(nn);
-  for (bool improved = true; improved;) {
+  // 2-opt costs O(n^3) a pass: beyond kTwoOptStations the nearest neighbour order stands (the
+  // daemon answers procedure.plan on its event loop).
+  constexpr std::size_t kTwoOptStations = 100;
+  search = free <= kTwoOptStations ? "nearest neighbour + 2-opt" : "nearest neighbour";
+  for (bool improved = free <= kTwoOptStations; improved;) {
     improved = false;
     for (std::size_t a = 0; a + 1 < free; ++a)
       for (std::size_t b = a + 1; b < free; ++b) {
@@ -410,7 +425,6 @@ std::vector<std::size_t> best_order(const Run& run, const PlanOptions& o, std::s
         if (c < nn_cost - 1e-9) nn = std::move(trial), nn_cost = c, improved = true;
       }
   }
-  search = "nearest neighbour + 2-opt";
   return nn_cost < best_cost ? nn : best;
 }
 
@@ -442,6 +456,7 @@ Timing time_of(const Procedure& p, const PlanOptions& o) {
   Timeline tl(o);
   tl.axes = reported(o.start_axes, o.limits);
   if (switches_ins_on_first(p)) tl.powered = false, tl.booted_at = tl.aligned_at = kInf;
+  std::string stopped_at;  // like the engine: a failing step stops setup/main, teardown runs
   for (auto phase : {Phase::setup, Phase::main, Phase::teardown}) {
     const auto& steps = p.steps(phase);
     for (std::size_t i = 0; i < steps.size(); ++i) {
@@ -452,7 +467,16 @@ Timing time_of(const Procedure& p, const PlanOptions& o) {
       ps.kind = std::string(steps[i].kind());
       ps.where = steps[i].where;
       ps.start_s = tl.t;
+      if (!stopped_at.empty() && phase != Phase::teardown) {
+        ps.detail = "skipped: the run stops at " + stopped_at;
+        out.steps.push_back(std::move(ps));
+        continue;
+      }
+      tl.failed = false;
       ps.duration_s = advance(tl, steps[i], ps.detail, out.notes, label_of(phase, i));
+      if (tl.failed && phase != Phase::teardown &&
+          steps[i].stop_on_failure.value_or(p.stop_on_failure))
+        stopped_at = label_of(phase, i);
       tl.t += ps.duration_s;
       const auto& a = steps[i].action;
       (std::holds_alternative<MoveStep>(a) ? out.move
@@ -513,8 +537,15 @@ Result<Plan> plan_procedure(const Procedure& procedure, const PlanOptions& optio
   else if (f.is_string())
     plan.best = f.get<std::string>();
 
+  constexpr std::size_t kMostPoses = 64;  // each one recomputes every result
+  std::size_t poses = 0;
   for (const auto& capture : used_captures(procedure)) {
     if (!synth.captures.count(capture)) continue;
+    if (++poses > kMostPoses) {
+      plan.notes.push_back("what each pose contributes: the first " + std::to_string(kMostPoses) +
+                           " captures (by name) only");
+      break;
+    }
     auto captures = synth.captures;
     captures.erase(capture);
     auto again = recompute_results(without(procedure, capture), captures, run);
@@ -661,7 +692,12 @@ std::string to_text(const Plan& plan) {
          fmt("in position %.2f s", plan.timing.in_position_s) + " (" + source("in_position_s") +
          ")\n\n";
   out += "Duration (predicted)          start      time  step\n";
+  std::size_t skipped = 0;
   for (const auto& s : plan.steps) {
+    if (s.detail.rfind("skipped: ", 0) == 0) {
+      if (skipped++ == 0) out += "  ... " + s.detail + '\n';
+      continue;
+    }
     if (s.duration_s < 0.005 && s.detail.empty()) continue;
     char line[256];
     std::snprintf(line, sizeof line, "  %-26s %7.1f s %7.2f s  %s",
