@@ -292,3 +292,19 @@ TEST(PlanHostile, AnInvalidProcedureGivesTheValidatorsErrors) {
     EXPECT_FALSE(p.diagnostics.empty()) << junk;
   }
 }
+
+TEST(PlanShipped, EveryShippedProcedurePlans) {
+  for (const auto& entry :
+       std::filesystem::directory_iterator(std::string(RIG_SOURCE_DIR) + "/procedures")) {
+    if (entry.path().extension() != ".yaml") continue;
+    SCOPED_TRACE(entry.path().string());
+    auto o = sim_options();
+    o.order = true;
+    auto planned = rp::plan_file(entry.path().string(), {}, o);
+    ASSERT_TRUE(planned.plan) << rp::to_string(planned.diagnostics);
+    EXPECT_GT(planned.plan->total_s, 5);
+    EXPECT_TRUE(planned.plan->notes.empty()) << planned.plan->notes.front();
+    EXPECT_LE(planned.plan->ordered_total_s, planned.plan->total_s + 1e-9);
+    EXPECT_FALSE(rp::to_json(*planned.plan).dump().empty());
+  }
+}
