@@ -3,6 +3,7 @@ add_library(rig_math STATIC
   attitude.cpp
   table_kinematics.cpp
   capture_stats.cpp
+  batch_means.cpp
   methods.cpp
   compensation.cpp
   multipose.cpp

@@ -66,8 +66,10 @@ rig::Result<CaptureStats> summarize(const std::vector<Eigen::Quaterniond>& sampl
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   Eigen::Matrix3d sum_outer = Eigen::Matrix3d::Zero();
   double max_angle = 0;
+  BatchMeans batches;
   for (const auto& q : samples) {
     const Eigen::Vector3d d = rotation_vector(stats.mean.conjugate() * q.normalized());
+    batches.add(d);
     sum += d;
     sum_outer += d * d.transpose();
     max_angle = std::max(max_angle, d.norm());
@@ -77,6 +79,7 @@ rig::Result<CaptureStats> summarize(const std::vector<Eigen::Quaterniond>& sampl
   const Eigen::Matrix3d cov = sum_outer / n - mean_d * mean_d.transpose();
   stats.std_deg = cov.diagonal().cwiseMax(0.0).cwiseSqrt() * kDegPerRad;
   stats.max_deviation_deg = max_angle * kDegPerRad;
+  if (auto se = batches.standard_error()) stats.mean_sigma_deg = *se * kDegPerRad;
   return stats;
 }
 
@@ -109,6 +112,7 @@ void CaptureAccumulator::accumulate(const Eigen::Quaterniond& n) {
   const bool first = !seeded_;
   sum_ += d;
   sum_outer_ += d * d.transpose();
+  batches_.add(d);
   const auto& dirs = directions();
   for (int k = 0; k < kDirections; ++k) {
     const double p = dirs[k].dot(d);
@@ -131,6 +135,9 @@ rig::Result<CaptureStats> CaptureAccumulator::finish() const {
   const Eigen::Matrix3d r = (stats.mean.conjugate() * reference_).toRotationMatrix();
   const Eigen::Matrix3d cov = r * cov_ref * r.transpose();
   stats.std_deg = cov.diagonal().cwiseMax(0.0).cwiseSqrt() * kDegPerRad;
+  if (auto mean_cov = batches_.mean_covariance())
+    stats.mean_sigma_deg = Eigen::Vector3d(
+        (r * *mean_cov * r.transpose()).diagonal().cwiseMax(0.0).cwiseSqrt() * kDegPerRad);
   double max_angle = 0;
   for (int k = 0; k < kDirections; ++k) {
     for (const auto* d : {&low_[k], &high_[k]}) {

@@ -10,6 +10,12 @@
 // the mean's body axes, degrees. `std_deg` is the per-axis standard deviation of those vectors
 // (population, divided by N), `max_deviation_deg` the largest deviation angle.
 //
+// Precision of the mean: `mean_sigma_deg` is the per-axis standard error of the mean (1 sigma,
+// same axes as std_deg), estimated by batch means (batch_means.hpp) over the deviation vectors in
+// sample order, because the INS's samples are correlated and std_deg / sqrt(N) would claim too
+// much. Unset with fewer than 16 samples. Deviations are rotation vectors, so a capture across
+// heading 0/360 or roll +-180 has no jump in them.
+//
 // Two ways to get them:
 // - summarize(samples): two passes over stored samples; exact.
 // - CaptureAccumulator: O(1) memory and O(1) per add(), for 10,000+ samples. It keeps the 4x4
@@ -19,13 +25,14 @@
 //   of the first 64 samples (kept until then; fewer than 64 samples are summarised exactly), so
 //   one odd first sample does not become the reference. finish() corrects the sums to the
 //   mean: covariance about the mean = S2/N - dbar dbar^T, rotated from the reference's axes into
-//   the mean's axes. This is exact to first order in the spread; the error is of order
-//   |spread| * |q_ref - q_mean| (BCH), a few 1e-8 deg for a 0.01 deg capture.
-//   max_deviation_deg is evaluated on 26 kept "extreme" samples: for each of 13 directions u
-//   (the cube's 3 face, 6 edge and 4 corner directions) the samples with the largest and the
-//   smallest u . d_i. Every direction lies within 27.6 deg of one of those 26, so the streaming
-//   value is between cos(27.6 deg) = 0.88x and 1x the exact one (for noise clouds it is usually
-//   within a few percent). Use summarize() where the exact value matters.
+//   the mean's axes (and so is the batch-means covariance of the mean, fed the same d_i). This is
+//   exact to first order in the spread; the error is of order |spread| * |q_ref - q_mean| (BCH), a
+//   few 1e-8 deg for a 0.01 deg capture. max_deviation_deg is evaluated on 26 kept "extreme"
+//   samples: for each of 13 directions u (the cube's 3 face, 6 edge and 4 corner directions) the
+//   samples with the largest and the smallest u . d_i. Every direction lies within 27.6 deg of one
+//   of those 26, so the streaming value is between cos(27.6 deg) = 0.88x and 1x the exact one (for
+//   noise clouds it is usually within a few percent). Use summarize() where the exact value
+//   matters.
 //
 // Worked example:
 //
@@ -34,13 +41,16 @@
 //   auto stats = acc.finish();         // Errc::invalid_argument if no samples were added
 //   if (!stats) return stats.error();
 //   Euler mean = euler_from_quaternion(stats->mean);   // averaged C_b^N for method 1
-//   // stats->std_deg.x() is the roll-axis noise, stats->count the sample count
+//   // stats->std_deg.x() is the roll-axis noise, stats->count the sample count,
+//   // stats->mean_sigma_deg->x() how well the roll axis of the mean is known
 #include <Eigen/Geometry>
 #include <array>
 #include <cstddef>
+#include <optional>
 #include <vector>
 
 #include "rig/base/result.hpp"
+#include "rig/math/batch_means.hpp"
 
 namespace rig::math {
 
@@ -49,12 +59,15 @@ struct CaptureStats {
   double max_deviation_deg = 0;  ///< largest angle between a sample and the mean
   Eigen::Vector3d std_deg = Eigen::Vector3d::Zero();  ///< per body axis (x, y, z) of the mean
   std::size_t count = 0;
+  /// Standard error of the mean per body axis (batch means); unset below 16 samples.
+  std::optional<Eigen::Vector3d> mean_sigma_deg;
 };
 
 /// Exact two-pass statistics. Errc::invalid_argument for an empty vector or a sample with a
 /// zero or non-finite norm (the message gives its index). Samples need not be normalised.
 ///   summarize({quaternion_from_euler({179.99, 0, 0}), quaternion_from_euler({-179.99, 0, 0})})
-///   -> mean = roll 180, max_deviation_deg = 0.01, std_deg = (0.01, 0, 0), count = 2
+///   -> mean = roll 180, max_deviation_deg = 0.01, std_deg = (0.01, 0, 0), count = 2,
+///      mean_sigma_deg unset (fewer than 16 samples)
 rig::Result<CaptureStats> summarize(const std::vector<Eigen::Quaterniond>& samples);
 
 /// Streaming statistics (see above for the method and its accuracy).
@@ -82,6 +95,7 @@ class CaptureAccumulator {
   Eigen::Matrix3d sum_outer_ = Eigen::Matrix3d::Zero();
   std::array<Eigen::Vector3d, kDirections> low_{}, high_{};  ///< extreme d_i per direction
   std::array<double, kDirections> low_value_{}, high_value_{};
+  BatchMeans batches_;  ///< of d_i, in the reference's axes
   std::size_t count_ = 0;
 };
 

@@ -2,6 +2,7 @@ add_executable(test_math
   test_attitude.cpp
   test_table_kinematics.cpp
   test_capture_stats.cpp
+  test_batch_means.cpp
   test_methods.cpp
   test_independent.cpp
   test_multipose.cpp
