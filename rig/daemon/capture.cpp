@@ -48,6 +48,7 @@ void Capture::start(std::function<void(Result<Outcome>)> done) {
   done_ = std::move(done);
   counters_at_start_ = ins_.counters();
   last_sample_ = std::chrono::steady_clock::now();
+  started_ = last_sample_;
   outcome_.started = std::chrono::system_clock::now();
   if (session_) {
     samples_log_ = &session_->log("captures/" + options_.name + ".csv");
@@ -109,6 +110,19 @@ void Capture::add(const ins::AttitudeSample& sample) {
     if (acc_.count() == 1) outcome_.first_sample = sample.time;
     outcome_.last_sample = sample.time;
   }
+  if (precise_enough()) complete();
+}
+
+bool Capture::precise_enough() {
+  if (!options_.until_sigma_deg) return false;
+  const auto now = std::chrono::steady_clock::now();
+  if (now - started_ < options_.min_duration) return false;
+  // The batch-means estimate changes slowly: look ten times a second, not at every sample.
+  if (now - last_precision_check_ < std::chrono::milliseconds(100)) return false;
+  last_precision_check_ = now;
+  auto stats = acc_.finish();
+  if (!stats || !stats->mean_sigma_deg) return false;
+  return stats->mean_sigma_deg->maxCoeff() <= *options_.until_sigma_deg;
 }
 
 void Capture::ins_event(const ins::InsEvent& event) {

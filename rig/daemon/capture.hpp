@@ -2,6 +2,11 @@
 // A capture: the INS's attitude samples over a time window, averaged on SO(3) with
 // rig::math's CaptureAccumulator, each sample written to the session.
 //
+// It lasts options.duration; with options.until_sigma_deg it ends earlier, once past
+// min_duration and the standard error of the mean (CaptureStats::mean_sigma_deg, batch means) is
+// at most until_sigma_deg on every axis; at `duration` it ends with the sigma it reached (the
+// engine judges it).
+//
 // It fails (and says why) when a sample is not aligned (if required), when no sample arrived
 // for `stale_after`, when the INS's heartbeat is lost, or when more than `max_lost_fraction` of
 // the samples were lost (the INS's counter gaps plus dropped incomplete samples, from the
@@ -88,6 +93,8 @@ class Capture : public std::enable_shared_from_this<Capture> {
   void fail(Error error, bool trip);
   void complete();
   void check_stale();
+  /// With until_sigma_deg: past min_duration and the mean's standard error is small enough.
+  bool precise_enough();
 
   boost::asio::any_io_executor loop_;
   ins::Ins& ins_;
@@ -98,7 +105,7 @@ class Capture : public std::enable_shared_from_this<Capture> {
   math::CaptureAccumulator acc_;
   FrozenWatch frozen_;
   ins::InsCounters counters_at_start_;
-  std::chrono::steady_clock::time_point last_sample_;
+  std::chrono::steady_clock::time_point last_sample_, started_, last_precision_check_{};
   Outcome outcome_;
   AppendLog* samples_log_ = nullptr;
 };

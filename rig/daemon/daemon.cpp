@@ -707,6 +707,7 @@ void Daemon::capture(const procedure::CaptureOptions& options,
     c.mean = r->stats.mean;
     c.spread_deg = r->stats.max_deviation_deg;
     c.std_deg = r->stats.std_deg;
+    c.mean_sigma_deg = r->stats.mean_sigma_deg;
     c.samples = r->stats.count;
     c.lost = r->lost;
     c.compensated = r->compensated;
@@ -714,6 +715,8 @@ void Daemon::capture(const procedure::CaptureOptions& options,
     c.pose = math::housing_attitude(geometry_, c.axes);
     c.started = r->started;
     c.finished = r->finished;
+    c.first_sample = r->first_sample;
+    c.last_sample = r->last_sample;
     if (supervisor_->status()) {
       auto end = axes_of(*supervisor_->status());
       double moved = std::max({std::abs(math::angle_difference(end.inner_deg, c.axes.inner_deg)),
@@ -726,26 +729,24 @@ void Daemon::capture(const procedure::CaptureOptions& options,
         return;
       }
     }
+    // One summary, procedure::to_json, for the session file, result.json, the API's answer and
+    // the captures stream: the same fields everywhere.
+    const json summary = procedure::to_json(c);
     if (session) {
-      json j = procedure::to_json(c);
-      auto us = [](std::chrono::system_clock::time_point t) {
-        return std::chrono::duration_cast<std::chrono::microseconds>(t.time_since_epoch()).count();
-      };
-      j["window"] = {{"started", iso_time(c.started)},
-                     {"finished", iso_time(c.finished)},
-                     {"first_sample_us", us(r->first_sample)},
-                     {"last_sample_us", us(r->last_sample)},
-                     {"started_us", us(c.started)},
-                     {"finished_us", us(c.finished)}};
-      if (auto w = session->write_json("captures/" + options.name + ".json", j); !w) {
+      if (auto w = session->write_json("captures/" + options.name + ".json", summary); !w) {
         done(w.error().context("writing the capture to the session"));
         return;
       }
     }
-    event("capture", fmt::format("capture {} done: {} samples, spread {:.4f} deg", c.name,
-                                 c.samples, c.spread_deg));
-    if (server_ && server_->has_subscribers("captures"))
-      server_->publish("captures", procedure::to_json(c));
+    event("capture",
+          fmt::format(
+              "capture {} done: {} samples in {:.1f} s, spread {:.4f} deg{}", c.name, c.samples,
+              std::chrono::duration<double>(c.finished - c.started).count(), c.spread_deg,
+              c.mean_sigma_deg
+                  ? fmt::format(", sigma of the mean {:.5f} / {:.5f} / {:.5f} deg",
+                                c.mean_sigma_deg->x(), c.mean_sigma_deg->y(), c.mean_sigma_deg->z())
+                  : std::string()));
+    if (server_ && server_->has_subscribers("captures")) server_->publish("captures", summary);
     done(std::move(c));
   });
 }

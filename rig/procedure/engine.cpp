@@ -277,7 +277,42 @@ class Runner {
         "lost_fraction", total > 0 ? capture.lost / total : 1.0, s.options.max_lost_fraction, ""));
     rec.measurements.push_back(
         Measurement::at_most("spread_deg", capture.spread_deg, s.max_spread_deg, "deg"));
+    if (s.options.until_sigma_deg) judge_precision(s.options, capture, rec);
     record_.captures.push_back(std::move(capture));
+  }
+  /// An until-sigma capture ended at max_s, or with a mean less precise than asked: it fails
+  /// with the sigma it reached on each axis and what to do.
+  void judge_precision(const CaptureOptions& o, const CaptureResult& capture, StepRecord& rec) {
+    const double limit = *o.until_sigma_deg;
+    static constexpr const char* kAxes[] = {"roll", "pitch", "yaw"};
+    bool reached = capture.mean_sigma_deg.has_value();
+    for (int k = 0; k < 3; ++k) {
+      const double v = capture.mean_sigma_deg ? (*capture.mean_sigma_deg)[k] : 0;
+      if (capture.mean_sigma_deg)
+        rec.measurements.push_back(
+            Measurement::at_most(std::string("mean_sigma_") + kAxes[k] + "_deg", v, limit, "deg"));
+      reached = reached && v <= limit;
+    }
+    const double took = std::chrono::duration<double>(capture.finished - capture.started).count();
+    rec.measurements.push_back(Measurement::at_most("duration_s", took, o.duration.count(), "s"));
+    if (reached || !rec.message.empty()) return;
+    if (!capture.mean_sigma_deg) {
+      rec.message = "capture " + capture.name + ": " + std::to_string(capture.samples) +
+                    " samples in " + num(took, 3) +
+                    " s are too few to estimate the standard error of the mean (16 needed); "
+                    "raise max_s";
+      rec.outcome = StepOutcome::fail;
+      return;
+    }
+    const auto& se = *capture.mean_sigma_deg;
+    rec.message = "capture " + capture.name + ": the standard error of the mean reached roll " +
+                  num(se.x(), 3) + " / pitch " + num(se.y(), 3) + " / yaw " + num(se.z(), 3) +
+                  " deg in " + num(took, 3) + " s (" + std::to_string(capture.samples) +
+                  " samples), not until_sigma_deg " + num(limit) +
+                  " on every axis; raise max_s, or check the rig for vibration (sample std " +
+                  num(capture.std_deg.x(), 3) + " / " + num(capture.std_deg.y(), 3) + " / " +
+                  num(capture.std_deg.z(), 3) + " deg)";
+    rec.outcome = StepOutcome::fail;
   }
   void act(const ComputeStep& s, StepRecord& rec) { calc_.compute(s, rec); }
   void act(const EstimateStep& s, StepRecord& rec) { calc_.estimate(s, rec); }

@@ -340,6 +340,56 @@ class Parser {
     return Seconds(*v);
   }
 
+  // A capture's length: `duration_s`, or `until_sigma_deg` with `max_s` (and `min_s`).
+  void parse_capture_length(const YAML::Node& body, const std::string& w, CaptureOptions& o) {
+    const bool fixed = optional(body, "duration_s").IsDefined();
+    const bool until = optional(body, "until_sigma_deg").IsDefined();
+    if (fixed && until) {
+      error(body["until_sigma_deg"],
+            w + ": give duration_s (a fixed length) or until_sigma_deg with max_s (until the "
+                "mean is that precise), not both");
+      return;
+    }
+    if (!until) {
+      for (const char* key : {"max_s", "min_s"})
+        if (optional(body, key).IsDefined())
+          error(body[key], w + ": " + key + " applies only with until_sigma_deg (give " +
+                               "until_sigma_deg: S, max_s: T, min_s: M, or duration_s alone)");
+      if (!fixed) {
+        error(body, w + ": missing required key 'duration_s' (or until_sigma_deg with max_s)");
+        return;
+      }
+      if (auto t = opt_seconds(body, "duration_s", w)) o.duration = *t;
+      return;
+    }
+    if (auto v = opt_number(body, "until_sigma_deg", w)) {
+      if (*v <= 0 || *v > 1)
+        error(body["until_sigma_deg"], w +
+                                           ": until_sigma_deg must be above 0 and at most 1 deg "
+                                           "(the 1-sigma of the mean), got " +
+                                           format_number(*v));
+      else
+        o.until_sigma_deg = *v;
+    }
+    if (!optional(body, "max_s").IsDefined()) {
+      error(body, w + ": until_sigma_deg needs max_s, the longest the capture may take (it " +
+                      "fails then with the sigma it reached)");
+      return;
+    }
+    auto max = opt_seconds(body, "max_s", w);
+    if (max) o.duration = *max;
+    if (auto m = optional(body, "min_s"); m.IsDefined()) {
+      auto min = opt_seconds_or_off(body, "min_s", w);
+      if (min && max && *min > *max)
+        error(m, w + ": min_s " + format_number(min->count()) + " s is above max_s " +
+                     format_number(max->count()) + " s");
+      else if (min)
+        o.min_duration = *min;
+    } else {
+      o.min_duration = std::min(kDefaultMinCapture, o.duration);
+    }
+  }
+
   void parse_parameters(const YAML::Node& node, const Overrides& overrides, Procedure& out);
   std::vector<Step> parse_steps(const YAML::Node& node, const std::string& where);
   void parse_step(const YAML::Node& node, const std::string& where, std::vector<Step>& out);
@@ -590,9 +640,23 @@ void Parser::add_step(std::string kind, const YAML::Node& given, const YAML::Nod
 YAML::Node Parser::with_defaults(const std::string& kind, const YAML::Node& body) const {
   const auto d = defaults_.find(kind);
   if (d == defaults_.end() || !body.IsMap()) return body;
+  // Keys that are one choice of several (a capture's fixed length or its until-sigma form):
+  // a step that makes the choice takes none of the defaults' other choice.
+  static const std::map<std::string, std::vector<std::vector<std::string>>> kChoices = {
+      {"capture", {{"duration_s"}, {"until_sigma_deg", "max_s", "min_s"}}}};
+  std::set<std::string> excluded;
+  if (auto c = kChoices.find(kind); c != kChoices.end())
+    for (const auto& group : c->second) {
+      const bool chosen = std::any_of(group.begin(), group.end(),
+                                      [&](const std::string& k) { return body[k].IsDefined(); });
+      if (!chosen) continue;
+      for (const auto& other : c->second)
+        if (&other != &group) excluded.insert(other.begin(), other.end());
+    }
   YAML::Node merged(YAML::NodeType::Map);
   for (auto it = d->second.begin(); it != d->second.end(); ++it)
-    if (!body[it->first.Scalar()].IsDefined()) merged[it->first.Scalar()] = it->second;
+    if (!body[it->first.Scalar()].IsDefined() && !excluded.count(it->first.Scalar()))
+      merged[it->first.Scalar()] = it->second;
   for (auto it = body.begin(); it != body.end(); ++it)
     merged[it->first.Scalar()] = it->second;
   return merged;
@@ -873,16 +937,15 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
   }
   if (kind == "capture") {
     check_keys(body, w,
-               {"name", "duration_s", "max_lost_fraction", "max_spread_deg", "stale_after_s",
-                "frozen_after_s", "require_aligned"});
+               {"name", "duration_s", "until_sigma_deg", "max_s", "min_s", "max_lost_fraction",
+                "max_spread_deg", "stale_after_s", "frozen_after_s", "require_aligned"});
     CaptureStep s;
     if (auto n = need_string(body, "name", w)) {
       s.options.name = *n;
       if (auto named = check_capture_name(*n); !named)
         error(body["name"], w + ": " + named.error().message());
     }
-    if (auto n = need(body, "duration_s", w); n.IsDefined())
-      if (auto t = opt_seconds(body, "duration_s", w)) s.options.duration = *t;
+    parse_capture_length(body, w, s.options);
     if (auto v = opt_number(body, "max_lost_fraction", w)) s.options.max_lost_fraction = *v;
     if (auto v = opt_number(body, "max_spread_deg", w)) s.max_spread_deg = *v;
     if (auto t = opt_seconds(body, "stale_after_s", w)) s.options.stale_after = *t;

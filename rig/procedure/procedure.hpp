@@ -122,6 +122,13 @@ struct SettleStep {
 ///   check_capture_name("../x");      // Errc::invalid_argument "capture name '../x' ..."
 Result<void> check_capture_name(std::string_view name);
 
+/// A capture's length is `duration_s: T`, or `until_sigma_deg: S, max_s: T, min_s: M`: it ends
+/// once the standard error of its mean is at most S deg on every axis, not before M s (default
+/// kDefaultMinCapture, so that an early estimate from a few batches cannot end it), and fails at
+/// T with the sigma it reached (options.duration = T, options.min_duration = M). A step's own
+/// form replaces the other form given in `defaults: capture:`.
+inline constexpr Seconds kDefaultMinCapture{1};
+
 struct CaptureStep {
   CaptureOptions options;
   double max_spread_deg = 0.05;  ///< measurement limit on the capture's spread

@@ -140,12 +140,18 @@ std::string cell(std::string text) {
 }  // namespace
 
 json to_json(const CaptureResult& c) {
+  auto us = [](Clock::time_point t) -> json {
+    if (t == Clock::time_point{}) return nullptr;
+    return std::chrono::duration_cast<std::chrono::microseconds>(t.time_since_epoch()).count();
+  };
   return {
       {"name", c.name},
       {"mean_deg", euler_json(math::euler_from_quaternion(c.mean))},
       {"quaternion", quat_json(c.mean)},
       {"spread_deg", c.spread_deg},
       {"std_deg", vec_json(c.std_deg)},
+      {"mean_sigma_deg", c.mean_sigma_deg ? vec_json(*c.mean_sigma_deg) : json(nullptr)},
+      {"duration_s", std::chrono::duration<double>(c.finished - c.started).count()},
       {"samples", c.samples},
       {"lost", c.lost},
       {"compensated", c.compensated},
@@ -154,7 +160,14 @@ json to_json(const CaptureResult& c) {
       {"pose_deg", euler_json(math::euler_from_dcm(c.pose))},
       {"pose_quaternion", quat_json(math::quaternion_from_dcm(c.pose))},
       {"started", iso_time(c.started)},
-      {"finished", iso_time(c.finished)}};
+      {"finished", iso_time(c.finished)},
+      {"window",
+       {{"started", iso_time(c.started)},
+        {"finished", iso_time(c.finished)},
+        {"first_sample_us", us(c.first_sample)},
+        {"last_sample_us", us(c.last_sample)},
+        {"started_us", us(c.started)},
+        {"finished_us", us(c.finished)}}}};
 }
 
 Result<CaptureResult> capture_from_json(const json& j) {
@@ -193,6 +206,21 @@ Result<CaptureResult> capture_from_json(const json& j) {
     if (!v) return v.error();
     c.std_deg[k] = *v;
   }
+  // Sessions recorded before the standard error of the mean was kept have none (null, absent).
+  auto sigma = c_fields.optional_object("mean_sigma_deg");
+  if (!sigma) return sigma.error();
+  if (*sigma) {
+    Eigen::Vector3d v;
+    for (int k = 0; k < 3; ++k) {
+      auto axis = (*sigma)->number(k == 0   ? "roll"
+                                   : k == 1 ? "pitch"
+                                            : "yaw",
+                                   {.min = 0, .max = 360});
+      if (!axis) return axis.error();
+      v[k] = *axis;
+    }
+    c.mean_sigma_deg = v;
+  }
   auto samples = c_fields.integer("samples", 0, 1'000'000'000);
   if (!samples) return samples.error();
   c.samples = static_cast<std::size_t>(*samples);
@@ -222,6 +250,23 @@ Result<CaptureResult> capture_from_json(const json& j) {
                                              "ISO 8601 times (2026-01-31T12:00:00.000Z)");
   c.started = *started;
   c.finished = *finished;
+  auto window = c_fields.optional_object("window");
+  if (!window) return window.error();
+  if (*window) {
+    constexpr std::int64_t kMaxUs = std::int64_t{1} << 62;
+    // The microsecond times where recorded (started/finished above are to the millisecond).
+    struct Time {
+      const char* key;
+      Clock::time_point* into;
+    };
+    for (const Time t :
+         {Time{"first_sample_us", &c.first_sample}, Time{"last_sample_us", &c.last_sample},
+          Time{"started_us", &c.started}, Time{"finished_us", &c.finished}}) {
+      auto us = (*window)->optional_integer(t.key, 0, kMaxUs);
+      if (!us) return us.error();
+      if (*us) *t.into = Clock::time_point(std::chrono::microseconds(**us));
+    }
+  }
   return c;
 }
 

@@ -54,9 +54,15 @@ struct SettleResult {
   double spread_deg = 0;
 };
 
+/// A capture lasts `duration`; with `until_sigma_deg` it ends as soon as the standard error of
+/// its mean (batch means, rig/math/batch_means.hpp) is at most that on every axis, but not
+/// before `min_duration`, and `duration` is then the longest it may take (max_s: it ends there
+/// with the sigma it reached, and the engine fails the step).
 struct CaptureOptions {
   std::string name;  ///< unique within the run; names the capture file in the session
   Seconds duration{10};
+  std::optional<double> until_sigma_deg;  ///< end once the mean is this precise (1 sigma)
+  Seconds min_duration{0};                ///< with until_sigma_deg: never end before this
   double max_lost_fraction = 0.01;  ///< samples lost (counter gaps, dropped) beyond this fails
   Seconds stale_after{0.5};         ///< no sample for this long fails the capture
   Seconds frozen_after{0.5};        ///< identical attitude values for this long fail it (0 = off)
@@ -68,12 +74,18 @@ struct CaptureResult {
   Eigen::Quaterniond mean;           ///< SO(3) mean of C_out^N
   double spread_deg = 0;             ///< max angular deviation from the mean
   Eigen::Vector3d std_deg{0, 0, 0};  ///< per-axis std deviation
+  /// Standard error of the mean per axis (roll, pitch, yaw body axes; batch means); unset when
+  /// the capture had too few samples (16) to estimate it.
+  std::optional<Eigen::Vector3d> mean_sigma_deg;
   std::size_t samples = 0;
   std::size_t lost = 0;
   bool compensated = false;  ///< every sample had compensation active
   math::AxisAngles axes;     ///< table axes (reported) during the capture
   Eigen::Matrix3d pose;      ///< housing pose C_box^N from the nominal kinematics
   std::chrono::system_clock::time_point started, finished;
+  /// Times of the first and last sample averaged (what `rigctl replay` selects from can.log);
+  /// unset (epoch) when not known.
+  std::chrono::system_clock::time_point first_sample{}, last_sample{};
 };
 
 /// Progress for `rigctl watch` and the control API's progress stream.

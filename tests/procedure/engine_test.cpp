@@ -405,3 +405,66 @@ TEST(Engine, MovesNeedTheDrivesSwitchedOn) {
   EXPECT_EQ(record.outcome, rp::Outcome::pass) << record.reason;
   EXPECT_EQ(rig.calls.front(), "drives on");
 }
+
+// Until precise enough: the fake INS (std 0.002 deg on yaw, variance factor 4 from correlation)
+// reaches 0.0002 deg after 400 samples, 4 s; the record keeps the sigma and the length.
+TEST(Engine, CaptureUntilPreciseEnoughEndsWhenTheMeanIsKnownWellEnough) {
+  FakeRig rig;
+  std::string text = kCalibration;
+  const std::string from = "  - capture: {name: roll180, duration_s: \"${capture_s}\"}";
+  text.replace(text.find(from), from.size(),
+               "  - capture: {name: roll180, until_sigma_deg: 0.0002, max_s: 30, min_s: 1}");
+  const auto record = rp::run_procedure(load(text), rig, {});
+  ASSERT_EQ(record.outcome, rp::Outcome::pass) << record.reason;
+  const auto* c = record.capture("roll180");
+  ASSERT_NE(c, nullptr);
+  EXPECT_EQ(c->samples, 400u);
+  ASSERT_TRUE(c->mean_sigma_deg);
+  EXPECT_LE(c->mean_sigma_deg->maxCoeff(), 0.0002);
+  const auto* step = step_named(record, "capture roll180");
+  ASSERT_NE(step, nullptr);
+  EXPECT_EQ(step->outcome, rp::StepOutcome::pass);
+  std::vector<std::string> names;
+  for (const auto& m : step->measurements)
+    names.push_back(m.name);
+  EXPECT_EQ(names, (std::vector<std::string>{"samples", "lost_fraction", "spread_deg",
+                                             "mean_sigma_roll_deg", "mean_sigma_pitch_deg",
+                                             "mean_sigma_yaw_deg", "duration_s"}));
+  // The capture summary carries sigma and length, in result.json as in the API and the session.
+  const auto j = rp::to_json(*c);
+  EXPECT_NEAR(j["mean_sigma_deg"]["yaw"].get<double>(), 0.0002, 1e-12);
+  EXPECT_NEAR(j["duration_s"].get<double>(), 4.0, 1e-6);
+  EXPECT_EQ(j["samples"], 400);
+  auto again = rp::capture_from_json(j);
+  ASSERT_TRUE(again) << again.error().message();
+  EXPECT_EQ(rp::to_json(*again), j);
+  // A fixed-length capture records its sigma too.
+  const auto* fixed = record.capture("h0");
+  ASSERT_TRUE(fixed && fixed->mean_sigma_deg);
+  EXPECT_NEAR(fixed->mean_sigma_deg->z(), 0.002 * std::sqrt(4.0 / 300), 1e-12);
+}
+
+TEST(Engine, CaptureUntilPreciseEnoughFailsAtMaxWithTheSigmaItReached) {
+  FakeRig rig;
+  rig.correlation_factor = 100;  // a vibrating rig: the mean converges 5x slower
+  std::string text = kCalibration;
+  const std::string from = "  - capture: {name: roll180, duration_s: \"${capture_s}\"}";
+  text.replace(text.find(from), from.size(),
+               "  - capture: {name: roll180, until_sigma_deg: 0.0002, max_s: 5}");
+  const auto record = rp::run_procedure(load(text), rig, {});
+  EXPECT_EQ(record.outcome, rp::Outcome::fail);
+  const auto* step = step_named(record, "capture roll180");
+  ASSERT_NE(step, nullptr);
+  EXPECT_EQ(step->outcome, rp::StepOutcome::fail);
+  // 500 samples: yaw 0.002 * sqrt(100 / 500) = 0.000894, roll and pitch half that.
+  EXPECT_NE(step->message.find("capture roll180: the standard error of the mean reached roll "
+                               "0.000447 / pitch 0.000447 / yaw 0.000894 deg in 5 s (500 "
+                               "samples), not until_sigma_deg 0.0002 on every axis; raise max_s, "
+                               "or check the rig for vibration"),
+            std::string::npos)
+      << step->message;
+  EXPECT_NE(record.reason.find("raise max_s"), std::string::npos) << record.reason;
+  // The capture is kept (its sigma is in the record) and nothing is computed from it.
+  ASSERT_NE(record.capture("roll180"), nullptr);
+  EXPECT_EQ(step_named(record, "compute m1")->outcome, rp::StepOutcome::skipped);
+}

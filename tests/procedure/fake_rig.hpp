@@ -5,6 +5,8 @@
 // is enabled it reports compensate(C_b^N, active). Parameters live in pending / stored / active
 // like the real INS: a store copies pending to NV memory, a power cycle loads NV into active.
 // Knobs inject the failures the engine must handle.
+#include <algorithm>
+#include <cmath>
 #include <map>
 #include <string>
 #include <vector>
@@ -34,6 +36,12 @@ class FakeRig : public RigOps {
   /// Extra sensor rotation (Euler of a right-multiplied DCM) in the named capture only: an INS
   /// reading that disagrees with the others.
   std::map<std::string, math::Euler> capture_offset;
+  /// The INS's sample noise (1 sigma per axis) at 100 Hz, and how much its correlation inflates
+  /// the standard error of the mean over sigma / sqrt(n) (variance factor): an until-sigma
+  /// capture lasts until std * sqrt(factor / n) <= until_sigma_deg, within [min_s, max_s]
+  /// (the clock is not waited for: `finished` is `started` + that time).
+  Eigen::Vector3d capture_std_deg{0.001, 0.001, 0.002};
+  double correlation_factor = 4;
 
   // What happened.
   std::vector<std::string> calls;
@@ -96,13 +104,24 @@ class FakeRig : public RigOps {
     c.name = o.name;
     c.mean = math::quaternion_from_dcm(out);
     c.spread_deg = 0.002;
-    c.std_deg = {0.001, 0.001, 0.001};
-    c.samples = static_cast<std::size_t>(o.duration.count() * 100);
+    c.std_deg = capture_std_deg;
+    double seconds = o.duration.count();
+    if (o.until_sigma_deg) {
+      const double needed =
+          correlation_factor * std::pow(capture_std_deg.maxCoeff() / *o.until_sigma_deg, 2);
+      seconds = std::clamp(std::ceil(needed) / 100, o.min_duration.count(), o.duration.count());
+    }
+    c.samples = static_cast<std::size_t>(std::llround(seconds * 100));
+    if (c.samples >= 16)
+      c.mean_sigma_deg = capture_std_deg * std::sqrt(correlation_factor / double(c.samples));
     c.compensated = active.enabled;
     c.axes = axes;
     c.pose = c_box_n;
     c.started = std::chrono::system_clock::now();
-    c.finished = c.started;
+    c.finished = c.started + std::chrono::duration_cast<std::chrono::system_clock::duration>(
+                                 std::chrono::duration<double>(seconds));
+    c.first_sample = c.started;
+    c.last_sample = c.finished;
     return c;
   }
   Result<void> stop_table() override {

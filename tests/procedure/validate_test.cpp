@@ -393,3 +393,88 @@ TEST(ProcedureLoad, RepeatOverRecordsNeedsMaps) {
       "true}\n");
   EXPECT_TRUE(has(v, 4, "each record is a map of variables"));
 }
+
+TEST(ProcedureLoad, CaptureUntilPreciseEnough) {
+  auto v = check(
+      "name: x\nmain:\n"
+      "  - capture: {name: a, until_sigma_deg: 0.0002, max_s: 30, min_s: 2}\n"
+      "  - capture: {name: b, until_sigma_deg: 0.0002, max_s: 20}\n"
+      "  - capture: {name: c, duration_s: 4}\n");
+  ASSERT_TRUE(v.ok()) << v.message();
+  const auto& a = std::get<rp::CaptureStep>(v.procedure->main[0].action).options;
+  EXPECT_EQ(a.until_sigma_deg, 0.0002);
+  EXPECT_EQ(a.duration.count(), 30.0);
+  EXPECT_EQ(a.min_duration.count(), 2.0);
+  const auto& b = std::get<rp::CaptureStep>(v.procedure->main[1].action).options;
+  EXPECT_EQ(b.min_duration, rp::kDefaultMinCapture);
+  const auto& c = std::get<rp::CaptureStep>(v.procedure->main[2].action).options;
+  EXPECT_FALSE(c.until_sigma_deg);
+  EXPECT_EQ(c.duration.count(), 4.0);
+}
+
+TEST(ProcedureLoad, CaptureUntilHostileValuesAndCombinations) {
+  auto v = check(
+      "name: x\nmain:\n"
+      "  - capture: {name: a, until_sigma_deg: -0.001, max_s: 10}\n"
+      "  - capture: {name: b, until_sigma_deg: nan, max_s: 10}\n"
+      "  - capture: {name: c, until_sigma_deg: \"NaN\", max_s: 10}\n"
+      "  - capture: {name: d, until_sigma_deg: 0.001, max_s: 5, min_s: 10}\n"
+      "  - capture: {name: e, until_sigma_deg: 0.001}\n"
+      "  - capture: {name: f, duration_s: 3, until_sigma_deg: 0.001, max_s: 10}\n"
+      "  - capture: {name: g, duration_s: 3, max_s: 10}\n"
+      "  - capture: {name: h, min_s: 1}\n"
+      "  - capture: {name: i, until_sigma_deg: 0.001, max_s: -1}\n"
+      "  - capture: {name: j, until_sigma_deg: 0.001, max_s: .inf}\n"
+      "  - capture: {name: k, until_sigma_deg: 0.001, max_s: 10, min_s: -2}\n"
+      "  - capture: {name: l, until_sigma_deg: 0, max_s: 10}\n"
+      "  - capture: {name: m, until_sigma_deg: 5, max_s: 10}\n");
+  EXPECT_TRUE(has(v, 3, "until_sigma_deg must be above 0 and at most 1 deg"));
+  EXPECT_TRUE(has(v, 4, "until_sigma_deg: expected a number"));
+  EXPECT_TRUE(has(v, 5, "until_sigma_deg: expected a number"));
+  EXPECT_TRUE(has(v, 6, "min_s 10 s is above max_s 5 s"));
+  EXPECT_TRUE(has(v, 7, "until_sigma_deg needs max_s"));
+  EXPECT_TRUE(has(v, 8, "give duration_s (a fixed length) or until_sigma_deg"));
+  EXPECT_TRUE(has(v, 9, "max_s applies only with until_sigma_deg"));
+  EXPECT_TRUE(has(v, 10, "min_s applies only with until_sigma_deg"));
+  EXPECT_TRUE(has(v, 10, "missing required key 'duration_s'"));
+  EXPECT_TRUE(has(v, 11, "max_s must be above 0 s, got -1"));
+  EXPECT_TRUE(has(v, 12, "max_s: expected a number"));
+  EXPECT_TRUE(has(v, 13, "min_s must be 0 s (off) or more, got -2"));
+  EXPECT_TRUE(has(v, 14, "until_sigma_deg must be above 0"));
+  EXPECT_TRUE(has(v, 15, "until_sigma_deg must be above 0 and at most 1 deg"));
+  EXPECT_EQ(v.diagnostics.size(), 14u) << v.message();
+}
+
+TEST(ProcedureLoad, CaptureUntilFromDefaultsAndStationOverrides) {
+  auto v = check(
+      "name: x\n"
+      "parameters:\n  sigma: {default: 0.0003, type: number, unit: deg}\n"
+      "defaults:\n  capture: {until_sigma_deg: \"${sigma}\", max_s: 20, min_s: 1.5}\n"
+      "setup:\n  - drives: {on: true}\n"
+      "main:\n"
+      "  - station: {name: s0, pose: {roll: 0, pitch: 0, heading: 0}}\n"
+      "  - station: {name: s1, capture: {duration_s: 4}}\n"
+      "  - station: {name: s2, capture: {max_s: 40}}\n"
+      "  - capture: {name: s3, until_sigma_deg: 0.001, max_s: 3}\n"
+      "  - station: {name: s4, capture: {min_s: 30}}\n");
+  EXPECT_TRUE(has(v, 13, "min_s 30 s is above max_s 20 s"));
+  ASSERT_EQ(v.diagnostics.size(), 1u) << v.message();
+  auto capture = [&](const std::string& name) {
+    for (const auto& s : v.procedure->main)
+      if (const auto* c = std::get_if<rp::CaptureStep>(&s.action); c && c->options.name == name)
+        return c->options;
+    ADD_FAILURE() << name;
+    return rp::CaptureOptions{};
+  };
+  EXPECT_EQ(capture("s0").until_sigma_deg, 0.0003);
+  EXPECT_EQ(capture("s0").duration.count(), 20.0);
+  EXPECT_EQ(capture("s0").min_duration.count(), 1.5);
+  // The station's fixed length replaces the defaults' until form, not conflicts with it.
+  EXPECT_FALSE(capture("s1").until_sigma_deg);
+  EXPECT_EQ(capture("s1").duration.count(), 4.0);
+  EXPECT_EQ(capture("s2").until_sigma_deg, 0.0003);
+  EXPECT_EQ(capture("s2").duration.count(), 40.0);
+  EXPECT_EQ(capture("s3").until_sigma_deg, 0.001);
+  EXPECT_EQ(capture("s3").duration.count(), 3.0);
+  EXPECT_EQ(capture("s3").min_duration.count(), 1.5);  // min_s from the defaults, same form
+}
