@@ -171,14 +171,28 @@ class ProcedureProblem(TypedDict):
     message: str
 
 
+class CaptureWindow(TypedDict):
+    """A capture's times in microseconds since the epoch (first/last sample: None if unknown)."""
+
+    started: str
+    finished: str
+    first_sample_us: int | None
+    last_sample_us: int | None
+    started_us: int | None
+    finished_us: int | None
+
+
 class Capture(TypedDict):
-    """A capture as a session stores it (``capture``, result.json ``captures``)."""
+    """A capture's summary: the same object in the ``capture`` answer, the ``captures`` stream,
+    result.json ``captures`` and the session's ``captures/<name>.json`` (docs/sessions.md)."""
 
     name: str
     mean_deg: Attitude
     quaternion: list[float]
     spread_deg: float
     std_deg: Misalignment
+    mean_sigma_deg: Misalignment | None
+    duration_s: float
     samples: int
     lost: int
     compensated: bool
@@ -187,6 +201,7 @@ class Capture(TypedDict):
     pose_quaternion: Any
     started: str
     finished: str
+    window: CaptureWindow
 
 
 VerifyCheck = TypedDict(

@@ -851,8 +851,12 @@ void add_daemon_commands(CLI::App& app, CommandStatus& status) {
         std::cout << fmt::format("  spread {} deg, std roll {} pitch {} yaw {} deg\n",
                                  num(field(r, "spread_deg"), 4), num(field(sd, "roll"), 4),
                                  num(field(sd, "pitch"), 4), num(field(sd, "yaw"), 4));
-        std::cout << fmt::format("  {} samples, {} lost\n", text(field(r, "samples")),
-                                 text(field(r, "lost")));
+        std::cout << fmt::format("  {} samples in {} s, {} lost\n", text(field(r, "samples")),
+                                 num(field(r, "duration_s"), 1), text(field(r, "lost")));
+        if (const json& se = field(r, "mean_sigma_deg"); se.is_object())
+          std::cout << fmt::format("  standard error of the mean roll {} pitch {} yaw {} deg\n",
+                                   num(field(se, "roll"), 5), num(field(se, "pitch"), 5),
+                                   num(field(se, "yaw"), 5));
       });
     });
   }

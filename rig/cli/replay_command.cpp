@@ -162,6 +162,7 @@ int replay(const fs::path& session) {
     c->mean = stats->mean;
     c->spread_deg = stats->max_deviation_deg;
     c->std_deg = stats->std_deg;
+    c->mean_sigma_deg = stats->mean_sigma_deg;
     c->samples = stats->count;
     diff(recorded["quaternion"], procedure::to_json(*c)["quaternion"],
          "captures." + c->name + ".quaternion", differences);

@@ -672,15 +672,19 @@ Result<std::string> certificate_html(const fs::path& session, CertificateOptions
                       number(at(c, {"mean_deg", "heading"})).value_or(0));
     h += "<div class=\"capture\">\n<h3>" + escape(name) + "</h3>\n<p class=\"note\">";
     h += fmt::format(
-        "mean roll {} / pitch {} / heading {} deg; 1-sigma {} / {} / {} deg; spread (largest "
-        "deviation from the mean) {} deg; {} samples, {} lost; table pose roll {} / pitch {} / "
-        "heading {} deg; {} &ndash; {}{}",
+        "mean roll {} / pitch {} / heading {} deg; 1-sigma {} / {} / {} deg; standard error of "
+        "the mean {} / {} / {} deg; spread (largest deviation from the mean) {} deg; {} samples "
+        "in {} s, {} lost; table pose roll {} / pitch {} / heading {} deg; {} &ndash; {}{}",
         degrees(number(at(c, {"mean_deg", "roll"}))), degrees(number(at(c, {"mean_deg", "pitch"}))),
         degrees(number(at(c, {"mean_deg", "heading"}))),
         degrees(number(at(c, {"std_deg", "roll"})), 5),
         degrees(number(at(c, {"std_deg", "pitch"})), 5),
-        degrees(number(at(c, {"std_deg", "yaw"})), 5), degrees(number(at(c, {"spread_deg"})), 5),
-        text(at(c, {"samples"})), text(at(c, {"lost"})),
+        degrees(number(at(c, {"std_deg", "yaw"})), 5),
+        degrees(number(at(c, {"mean_sigma_deg", "roll"})), 6),
+        degrees(number(at(c, {"mean_sigma_deg", "pitch"})), 6),
+        degrees(number(at(c, {"mean_sigma_deg", "yaw"})), 6),
+        degrees(number(at(c, {"spread_deg"})), 5), text(at(c, {"samples"})),
+        degrees(number(at(c, {"duration_s"})), 1), text(at(c, {"lost"})),
         degrees(number(at(c, {"pose_deg", "roll"})), 3),
         degrees(number(at(c, {"pose_deg", "pitch"})), 3),
         degrees(number(at(c, {"pose_deg", "heading"})), 3), text(at(c, {"started"})),

@@ -195,13 +195,16 @@ class FakeRig {
           serve(s, "capture", sync([](const json& p, const ClientInfo&) -> Result<json> {
                   auto d = require_number(p, "duration_s", {.min = 0.1, .max = 3600});
                   if (!d) return d.error();
-                  return json{{"name", p.value("name", "capture-1")},
-                              {"mean_deg", {{"roll", 0.5}, {"pitch", -0.25}, {"heading", 10.0}}},
-                              {"quaternion", {1, 0, 0, 0}},
-                              {"spread_deg", 0.002},
-                              {"std_deg", {{"roll", 0.001}, {"pitch", 0.001}, {"yaw", 0.003}}},
-                              {"samples", static_cast<int>(*d * 100)},
-                              {"lost", 0}};
+                  return json{
+                      {"name", p.value("name", "capture-1")},
+                      {"mean_deg", {{"roll", 0.5}, {"pitch", -0.25}, {"heading", 10.0}}},
+                      {"quaternion", {1, 0, 0, 0}},
+                      {"spread_deg", 0.002},
+                      {"std_deg", {{"roll", 0.001}, {"pitch", 0.001}, {"yaw", 0.003}}},
+                      {"mean_sigma_deg", {{"roll", 0.0001}, {"pitch", 0.0001}, {"yaw", 0.0003}}},
+                      {"duration_s", *d},
+                      {"samples", static_cast<int>(*d * 100)},
+                      {"lost", 0}};
                 }));
           serve(s, "table.move", sync([this](const json& p, const ClientInfo&) -> Result<json> {
                   if (!p.contains("pose") && !p.contains("axes"))
@@ -397,7 +400,10 @@ TEST(Rigctl, CaptureHumanJsonAndBadInput) {
   EXPECT_NE(human.out.find("capture level: mean roll 0.500  pitch -0.250  heading 10.000 deg"),
             std::string::npos)
       << human.out;
-  EXPECT_NE(human.out.find("200 samples, 0 lost"), std::string::npos) << human.out;
+  EXPECT_NE(human.out.find("200 samples in 2.0 s, 0 lost"), std::string::npos) << human.out;
+  EXPECT_NE(human.out.find("standard error of the mean roll 0.00010 pitch 0.00010 yaw 0.00030 deg"),
+            std::string::npos)
+      << human.out;
 
   auto js = rigctl({"capture", "--duration", "2", "--json", "--socket", rig.socket()});
   EXPECT_EQ(js.code, 0);

@@ -4,6 +4,7 @@
 
 #include <boost/asio/executor_work_guard.hpp>
 #include <boost/asio/io_context.hpp>
+#include <random>
 
 #include "rig/daemon/capture.hpp"
 #include "rig/math/attitude.hpp"
@@ -123,6 +124,35 @@ TEST_F(CaptureTest, FrozenAttitudeFailsAndStopsTheTable) {
   EXPECT_NE(r->error().message().find("attitude frozen"), std::string::npos)
       << r->error().message();
   ASSERT_EQ(trips_.size(), 1u);
+}
+
+// Until precise enough: white noise of 0.001 deg reaches a standard error of 0.0004 deg within
+// a few samples, so the capture ends at min_duration, long before its 5 s; one asked for more
+// than it can reach ends at its max with the sigma it reached (the engine fails the step).
+TEST_F(CaptureTest, UntilSigmaEndsAtMinWhenPreciseAndAtMaxWhenNot) {
+  std::mt19937_64 rng(13);
+  std::normal_distribution<double> noise(0, 0.001);
+  auto noisy = [&](int) { return std::optional(sample(noise(rng))); };
+  rig::procedure::CaptureOptions o{.name = "c",
+                                   .duration = seconds(5),
+                                   .until_sigma_deg = 0.0004,
+                                   .min_duration = milliseconds(300)};
+  const auto t0 = steady_clock::now();
+  auto r = run(o, noisy);
+  ASSERT_TRUE(r && r->ok()) << (r ? r->error().message() : "no result");
+  EXPECT_LT(steady_clock::now() - t0, seconds(2));
+  ASSERT_TRUE((*r)->stats.mean_sigma_deg);
+  EXPECT_LE((*r)->stats.mean_sigma_deg->maxCoeff(), 0.0004);
+  EXPECT_GE((*r)->stats.count, 16u);
+
+  o.until_sigma_deg = 1e-7;
+  o.duration = milliseconds(400);
+  o.min_duration = milliseconds(100);
+  r = run(o, noisy);
+  ASSERT_TRUE(r && r->ok()) << (r ? r->error().message() : "no result");
+  ASSERT_TRUE((*r)->stats.mean_sigma_deg);
+  EXPECT_GT((*r)->stats.mean_sigma_deg->x(), 1e-7);
+  EXPECT_GE((*r)->finished - (*r)->started, milliseconds(390));
 }
 
 // A safety stop ends the capture as the supervisor's error (the run ends "error"), an abort as

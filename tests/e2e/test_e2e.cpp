@@ -7,6 +7,7 @@
 
 #include <cstdlib>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <thread>
 
@@ -124,6 +125,18 @@ TEST(EndToEnd, FullCalibrationRecoversTheTruthAndVerifiesAfterRepower) {
   EXPECT_TRUE(upload["stored"].get<bool>()) << upload.dump();
   EXPECT_EQ(upload["crc"], upload["expected_crc"]);
   EXPECT_EQ(upload["active"], upload["written"]);
+  // Every capture records the precision of its mean and its length, in the same summary as
+  // its session file.
+  for (const auto& c : result["captures"]) {
+    const std::string name = c["name"];
+    ASSERT_TRUE(c["mean_sigma_deg"].is_object()) << c.dump();
+    for (const char* axis : {"roll", "pitch", "yaw"})
+      EXPECT_GT(c["mean_sigma_deg"][axis].get<double>(), 0) << name;
+    EXPECT_NEAR(c["duration_s"].get<double>(), 3.0, 0.5) << name;
+    EXPECT_EQ(
+        read_json(fs::path((*end)["path"].get<std::string>()) / "captures" / (name + ".json")), c)
+        << name;
+  }
 
   // Reproducible from the session alone: rigctl replay recomputes the same result from can.log,
   // and notices when the raw data is not what was measured.
@@ -146,6 +159,68 @@ TEST(EndToEnd, FullCalibrationRecoversTheTruthAndVerifiesAfterRepower) {
   int tampered =
       std::system((std::string(RIGCTL_BIN) + " replay " + copy.string() + " >/dev/null").c_str());
   EXPECT_EQ(WEXITSTATUS(tampered), 1);
+}
+
+// Until precise enough on the simulator (white noise, 0.002 deg on heading at 100 Hz): a capture
+// that asks for 0.0003 deg ends at its min_s; one that asks for the impossible fails at its max_s
+// with the sigma it reached. Each capture's summary is the same in the captures stream, the
+// session file and result.json.
+TEST(EndToEnd, CaptureUntilPreciseEnoughEndsEarlyOrFailsAtMax) {
+  RigHarness rig;
+  ASSERT_TRUE(rig.ok()) << rig.failure();
+  ASSERT_TRUE(rig.api().call("subscribe", {{"streams", {"captures"}}}).ok());
+  const std::string text = "name: e2e-until\n" + kSetup + R"(main:
+  - wait_ins: {until: aligned, timeout_s: 120}
+  - capture: {name: precise, until_sigma_deg: 0.0003, max_s: 20, min_s: 1}
+  - capture: {name: fixed, duration_s: 1}
+  - capture: {name: too_precise, until_sigma_deg: 0.000001, max_s: 1.5}
+)";
+  auto run = rig.api().call("procedure.run", {{"path", rig.write_procedure("until.yaml", text)}});
+  ASSERT_TRUE(run.ok()) << run.error().message();
+  std::map<std::string, json> streamed;
+  std::optional<json> end;
+  auto drain = [&] {
+    for (;;) {
+      auto n = rig.api().next_notification(milliseconds(100));
+      if (!n || !*n) return;
+      if ((*n)->method == "captures") streamed[(*n)->params.value("name", "")] = (*n)->params;
+    }
+  };
+  for (auto deadline = steady_clock::now() + seconds(120);
+       !end && steady_clock::now() < deadline;) {
+    drain();
+    auto s = rig.api().call("procedure.status");
+    if (s && s->value("running", true) == false) end = *s;
+  }
+  drain();
+  ASSERT_TRUE(end.has_value());
+  EXPECT_EQ(end->value("outcome", ""), "fail") << end->dump();
+  EXPECT_NE(end->value("reason", "")
+                .find("capture too_precise: the standard error of the mean "
+                      "reached roll "),
+            std::string::npos)
+      << end->dump();
+  EXPECT_NE(end->value("reason", "").find("raise max_s, or check the rig for vibration"),
+            std::string::npos)
+      << end->dump();
+  const fs::path session = end->value("path", "");
+  auto result = read_json(session / "result.json");
+  std::map<std::string, json> recorded;
+  for (const auto& c : result["captures"])
+    recorded[c["name"]] = c;
+  ASSERT_EQ(recorded.size(), 3u) << result["captures"].dump();
+  const json& precise = recorded["precise"];
+  EXPECT_LE(precise["mean_sigma_deg"]["yaw"].get<double>(), 0.0003) << precise.dump();
+  EXPECT_GE(precise["duration_s"].get<double>(), 1.0) << precise.dump();
+  EXPECT_LT(precise["duration_s"].get<double>(), 5.0) << precise.dump();
+  EXPECT_GE(precise["samples"].get<int>(), 90) << precise.dump();
+  EXPECT_TRUE(recorded["fixed"]["mean_sigma_deg"].is_object());
+  EXPECT_NEAR(recorded["too_precise"]["duration_s"].get<double>(), 1.5, 0.2);
+  EXPECT_GT(recorded["too_precise"]["mean_sigma_deg"]["yaw"].get<double>(), 0.000001);
+  for (const auto& [name, c] : recorded) {
+    EXPECT_EQ(read_json(session / "captures" / (name + ".json")), c) << name;
+    EXPECT_EQ(streamed[name], c) << name;
+  }
 }
 
 // rigctl replay's output and exit code.

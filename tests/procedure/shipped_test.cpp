@@ -91,7 +91,7 @@ INSTANTIATE_TEST_SUITE_P(Methods, ShippedRun,
                          ::testing::Values("method1-rate-table.yaml", "method2-level-reversal.yaml",
                                            "method3-standing-reversal.yaml",
                                            "method4-roll-reversal.yaml", "multi-pose.yaml",
-                                           "full-calibration.yaml"));
+                                           "full-calibration.yaml", "until-precise.yaml"));
 
 TEST(ShippedRun, FullCalibrationUploadsTheBestResultAndVerifies) {
   auto v = rp::validate_file(path("full-calibration.yaml"), {}, sim_limits());

@@ -125,7 +125,10 @@ function addEvent(e) {
 function addCapture(c) {
   const tr = document.createElement("tr");
   const m = c.mean_deg || {};
-  for (const v of [(c.finished || "").slice(11, 19), c.name, c.samples, fixed(c.spread_deg, 4),
+  const s = c.mean_sigma_deg;  // null below 16 samples
+  const sigma = s ? Math.max(s.roll, s.pitch, s.yaw) : null;
+  for (const v of [(c.finished || "").slice(11, 19), c.name, c.samples, fixed(c.duration_s, 1),
+                   fixed(c.spread_deg, 4), fixed(sigma, 5),
                    `${fixed(m.roll, 4)} / ${fixed(m.pitch, 4)} / ${fixed(m.heading, 4)}`]) {
     const td = document.createElement("td");
     td.textContent = v;
