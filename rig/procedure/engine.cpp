@@ -294,7 +294,8 @@ class Runner {
       reached = reached && v <= limit;
     }
     const double took = std::chrono::duration<double>(capture.finished - capture.started).count();
-    rec.measurements.push_back(Measurement::at_most("duration_s", took, o.duration.count(), "s"));
+    // Recorded, not limited: a capture the max_s timer ended may run a few ms over it.
+    rec.measurements.push_back(Measurement{.name = "duration_s", .value = took, .unit = "s"});
     if (reached || !rec.message.empty()) return;
     if (!capture.mean_sigma_deg) {
       rec.message = "capture " + capture.name + ": " + std::to_string(capture.samples) +
