@@ -67,6 +67,14 @@ std::string without_upload() {
   return text;
 }
 
+// kCalibration with its roll180 capture written as `line`.
+std::string with_roll180_capture(const std::string& line) {
+  std::string text = kCalibration;
+  const std::string from = "  - capture: {name: roll180, duration_s: \"${capture_s}\"}";
+  text.replace(text.find(from), from.size(), line);
+  return text;
+}
+
 const rp::StepRecord* step_named(const rp::RunRecord& r, const std::string& name) {
   for (const auto& s : r.steps)
     if (s.name == name) return &s;
@@ -292,10 +300,8 @@ TEST(Engine, StopOnFailureFalseKeepsGoing) {
 
 TEST(Engine, MeasurementOutOfLimitsFailsTheStep) {
   FakeRig rig;
-  std::string text = kCalibration;
-  const std::string from = "  - capture: {name: roll180, duration_s: \"${capture_s}\"}";
-  text.replace(text.find(from), from.size(),
-               "  - capture: {name: roll180, duration_s: 2, max_spread_deg: 0.001}");
+  const std::string text =
+      with_roll180_capture("  - capture: {name: roll180, duration_s: 2, max_spread_deg: 0.001}");
   const auto record = rp::run_procedure(load(text), rig, {});
   EXPECT_EQ(record.outcome, rp::Outcome::fail);
   EXPECT_NE(record.reason.find("capture roll180: spread_deg 0.002 deg is above the limit 0.001"),
@@ -410,10 +416,8 @@ TEST(Engine, MovesNeedTheDrivesSwitchedOn) {
 // reaches 0.0002 deg after 400 samples, 4 s; the record keeps the sigma and the length.
 TEST(Engine, CaptureUntilPreciseEnoughEndsWhenTheMeanIsKnownWellEnough) {
   FakeRig rig;
-  std::string text = kCalibration;
-  const std::string from = "  - capture: {name: roll180, duration_s: \"${capture_s}\"}";
-  text.replace(text.find(from), from.size(),
-               "  - capture: {name: roll180, until_sigma_deg: 0.0002, max_s: 30, min_s: 1}");
+  const std::string text = with_roll180_capture(
+      "  - capture: {name: roll180, until_sigma_deg: 0.0002, max_s: 30, min_s: 1}");
   const auto record = rp::run_procedure(load(text), rig, {});
   ASSERT_EQ(record.outcome, rp::Outcome::pass) << record.reason;
   const auto* c = record.capture("roll180");
@@ -447,10 +451,8 @@ TEST(Engine, CaptureUntilPreciseEnoughEndsWhenTheMeanIsKnownWellEnough) {
 TEST(Engine, CaptureUntilPreciseEnoughFailsAtMaxWithTheSigmaItReached) {
   FakeRig rig;
   rig.correlation_factor = 100;  // a vibrating rig: the mean converges 5x slower
-  std::string text = kCalibration;
-  const std::string from = "  - capture: {name: roll180, duration_s: \"${capture_s}\"}";
-  text.replace(text.find(from), from.size(),
-               "  - capture: {name: roll180, until_sigma_deg: 0.0002, max_s: 5}");
+  const std::string text =
+      with_roll180_capture("  - capture: {name: roll180, until_sigma_deg: 0.0002, max_s: 5}");
   const auto record = rp::run_procedure(load(text), rig, {});
   EXPECT_EQ(record.outcome, rp::Outcome::fail);
   const auto* step = step_named(record, "capture roll180");
