@@ -146,13 +146,13 @@ TEST_F(CaptureTest, UntilSigmaEndsAtMinWhenPreciseAndAtMaxWhenNot) {
   EXPECT_GE((*r)->stats.count, 16u);
 
   o.until_sigma_deg = 1e-7;
-  o.duration = milliseconds(400);
+  o.duration = seconds(1);  // at least 16 samples even on a loaded machine
   o.min_duration = milliseconds(100);
   r = run(o, noisy);
   ASSERT_TRUE(r && r->ok()) << (r ? r->error().message() : "no result");
   ASSERT_TRUE((*r)->stats.mean_sigma_deg);
   EXPECT_GT((*r)->stats.mean_sigma_deg->x(), 1e-7);
-  EXPECT_GE((*r)->finished - (*r)->started, milliseconds(390));
+  EXPECT_GE((*r)->finished - (*r)->started, milliseconds(990));
 }
 
 // A safety stop ends the capture as the supervisor's error (the run ends "error"), an abort as
