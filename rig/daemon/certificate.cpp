@@ -530,15 +530,16 @@ Result<std::string> certificate_html(const fs::path& session, CertificateOptions
        "are weighted by the same spec, approximately).</p>\n";
   if (const json* bm = at(budget, {"methods"}); bm && bm->is_object()) {
     h += "<table><thead><tr><th>result</th><th>axis</th><th>accelerometer bias</th><th>gyro "
-         "bias</th><th>noise</th><th>table pose</th><th>u<sub>c</sub></th><th>U (k = 2)</th>"
+         "bias</th><th>noise</th><th>table pose</th><th>second order</th><th>u<sub>c</sub></th>"
+         "<th>U (k = 2)</th>"
          "</tr></thead>\n";
     for (auto m = bm->begin(); m != bm->end(); ++m)
       for (const char* a : kAxes) {
         const json* e = at(m.value(), {a});
         if (!e) continue;
         h += "<tr><td>" + escape(m.key()) + "</td><td>" + a + "</td>";
-        for (const char* k :
-             {"accel_bias", "gyro_bias", "noise", "table_pose", "combined", "expanded"})
+        for (const char* k : {"accel_bias", "gyro_bias", "noise", "table_pose", "second_order",
+                              "combined", "expanded"})
           h += "<td class=\"n\">" + degrees(number(at(*e, {k})), 5) + "</td>";
         h += "</tr>\n";
       }

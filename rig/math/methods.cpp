@@ -25,6 +25,12 @@ double sq(double v) {
   return v * v;
 }
 
+// 1-sigma of the second-order term value * yaw (rad * deg) that the level reversal neglects, with
+// the yaw uniform inside +-limit (header, "second order").
+double unobserved_coupling_deg(double value_deg, double limit_deg) {
+  return std::abs(deg_to_rad(wrap_180(value_deg))) * limit_deg / std::sqrt(3.0);
+}
+
 struct SpecField {
   const char* key;
   double SensorSpec::*member;
@@ -148,7 +154,8 @@ MethodResult method1_rate_table(const Eigen::Matrix3d& c_box_n, const Eigen::Mat
   return r;
 }
 
-MethodResult method2_level_reversal(const Euler& a, const Euler& b, const SensorSpec& spec) {
+MethodResult method2_level_reversal(const Euler& a, const Euler& b, const SensorSpec& spec,
+                                    double unobserved_limit_deg) {
   const ReadingUncertainty u = reading_uncertainty(spec);
   MethodResult r;
   r.method = "level-reversal";
@@ -156,8 +163,11 @@ MethodResult method2_level_reversal(const Euler& a, const Euler& b, const Sensor
   const double raw_pitch = (a.pitch_deg + b.pitch_deg) / 2;
   r.raw_deg = {raw_roll, raw_pitch, std::nullopt};
   r.misalignment_deg = {-raw_roll, -raw_pitch, std::nullopt};
-  const double sigma = std::sqrt(sq(u.level_bias_deg) + sq(u.level_noise_deg) / 2);
-  r.uncertainty_deg = {sigma, sigma, std::nullopt};
+  const double sigma =
+      std::sqrt(sq(u.level_bias_deg) + sq(u.level_noise_deg) / 2 + sq(spec.table_pose_sigma_deg));
+  r.uncertainty_deg = {std::hypot(sigma, unobserved_coupling_deg(raw_pitch, unobserved_limit_deg)),
+                       std::hypot(sigma, unobserved_coupling_deg(raw_roll, unobserved_limit_deg)),
+                       std::nullopt};
   const double tilt_sigma = u.level_noise_deg / std::sqrt(2.0);
   r.extra = {{"plate_tilt_roll_deg", angle_difference(a.roll_deg, b.roll_deg) / 2, tilt_sigma},
              {"plate_tilt_pitch_deg", (a.pitch_deg - b.pitch_deg) / 2, tilt_sigma}};
@@ -179,8 +189,9 @@ MethodResult method3_standing_reversal(const Eigen::Quaterniond& before,
   r.method = "standing-reversal";
   r.misalignment_deg = {std::nullopt, std::nullopt, yaw};
   r.raw_deg = {std::nullopt, std::nullopt, -yaw};
-  r.uncertainty_deg = {std::nullopt, std::nullopt,
-                       std::sqrt(sq(u.level_bias_deg) + sq(u.level_noise_deg) / 2)};
+  r.uncertainty_deg = {
+      std::nullopt, std::nullopt,
+      std::sqrt(sq(u.level_bias_deg) + sq(u.level_noise_deg) / 2 + sq(spec.table_pose_sigma_deg))};
   r.extra = {{"plate_tilt_deg", sign * (ea - eb) / 2, u.level_noise_deg / std::sqrt(2.0)}};
   return r;
 }
@@ -203,8 +214,9 @@ MethodResult method4_roll_reversal(const Euler& a, const Euler& b, const SensorS
   const double yaw_sigma = std::sqrt(sq(u.heading_bias_deg) * std::max(0.0, 1 - sq(x_east)) +
                                      sq(u.heading_noise_deg) / 2);
   const double c = std::abs(std::cos(r0)), s = std::abs(std::sin(r0));
-  r.uncertainty_deg = {std::nullopt, std::hypot(c * pitch_sigma, s * yaw_sigma),
-                       std::hypot(s * pitch_sigma, c * yaw_sigma)};
+  const double table = spec.table_pose_sigma_deg;
+  r.uncertainty_deg = {std::nullopt, std::sqrt(sq(c * pitch_sigma) + sq(s * yaw_sigma) + sq(table)),
+                       std::sqrt(sq(s * pitch_sigma) + sq(c * yaw_sigma) + sq(table))};
   r.extra = {{"carrier_pitch_deg", carrier_pitch, u.level_deg() / std::sqrt(2.0)},
              {"carrier_heading_deg", wrap_360(circular_mean_deg(a.heading_deg, b.heading_deg)),
               u.heading_deg() / std::sqrt(2.0)}};

@@ -36,6 +36,16 @@
 //     bias components across x, so the part of the heading bias due to them does not cancel,
 //     the part along x does: yaw: sqrt(heading_bias^2 (1 - (x.E)^2) + heading_noise^2/2), with
 //     x.E = sin(heading) cos(pitch) of the first reading.
+//   table pose (methods 2, 3, 4): a reversal cancels the base survey, but not what turns with
+//     the housing (the fixture, the encoder zero and non-orthogonality of the axes between the
+//     turn and the housing): table_pose_sigma^2 is added to every axis, as for method 1.
+//   second order (method 2): the canonical angles are those of C_box^b, the reversal reads
+//     C_b^box; their roll and pitch differ by products with the yaw it does not observe (rad *
+//     deg): roll by -pitch*yaw, pitch by +roll*yaw (0.014 deg for two 0.9 deg angles). The yaw
+//     is taken as uniform inside +-unobserved_limit_deg (the rig's misalignment limit, default
+//     1 deg): 1-sigma |other axis, rad| * limit / sqrt(3) is added. Method 4 has no such term
+//     (rotating by the first reading's roll r removes it, to 2e-4 deg at the limit), nor has
+//     method 3 (pitch*yaw*small, below 2e-4 deg).
 //
 // Worked example:
 //
@@ -132,9 +142,10 @@ MethodResult method1_rate_table(const Eigen::Matrix3d& c_box_n_pose,
 /// Method 2: level, read, turned 180 deg about the vertical, read again (Euler of C_b^N).
 /// raw = ((roll_a + roll_b)/2, (pitch_a + pitch_b)/2) (roll averaged on the circle), canonical
 /// = -raw, yaw absent. extra: plate_tilt_roll_deg, plate_tilt_pitch_deg = (x_a - x_b)/2, the
-/// plate's tilt seen in the housing axes of the first reading.
+/// plate's tilt seen in the housing axes of the first reading. `unobserved_limit_deg`: the
+/// bound of the yaw it cannot see, for its second-order term (above).
 MethodResult method2_level_reversal(const Euler& before, const Euler& after,
-                                    const SensorSpec& spec = {});
+                                    const SensorSpec& spec = {}, double unobserved_limit_deg = 1.0);
 
 /// Method 3: standing with x vertical (x_up = true: on its rear face, pitch = +90), read
 /// (quaternion of C_b^N), turned 180 deg about the vertical, read again.
@@ -147,9 +158,9 @@ MethodResult method3_standing_reversal(const Eigen::Quaterniond& before,
 
 /// Method 4: on a roll axis along the housing x, read, rolled 180 deg, read again (Euler).
 /// P = (pitch_a - pitch_b)/2, H = wrap(heading_a - heading_b)/2 * cos(carrier pitch); with the
-/// first reading at roll ~ 0: raw pitch = P, raw yaw = H (docs/methods.md §3). In general the housing
-/// roll of the first reading, r = roll_a, rotates them: raw pitch = P cos r + H sin r, raw yaw
-/// = -P sin r + H cos r (so starting at roll 180 and rolling to 0 gives the same result as the
+/// first reading at roll ~ 0: raw pitch = P, raw yaw = H (docs/methods.md §3). In general the
+/// housing roll of the first reading, r = roll_a, rotates them: raw pitch = P cos r + H sin r, raw
+/// yaw = -P sin r + H cos r (so starting at roll 180 and rolling to 0 gives the same result as the
 /// other way round). canonical = -raw, roll absent. extra: carrier_pitch_deg = (pitch_a +
 /// pitch_b)/2, carrier_heading_deg (circular mean of the headings).
 MethodResult method4_roll_reversal(const Euler& before, const Euler& after,

@@ -19,6 +19,10 @@ Eigen::Matrix3d exp_so3(const Eigen::Vector3d& rv) {
   return quaternion_from_rotation_vector(rv).toRotationMatrix();
 }
 
+double sq(double v) {
+  return v * v;
+}
+
 Eigen::Matrix3d tilt_dcm(const Vector8& x) {
   return exp_so3(Eigen::Vector3d(x(6), x(7), 0));
 }
@@ -92,6 +96,9 @@ rig::Result<MultiPoseResult> estimate_multipose(const std::vector<PoseObservatio
                       "multi-pose needs at least 2 poses, got " + std::to_string(poses.size()));
   if (!(options.level_sigma_deg > 0) || !std::isfinite(options.level_sigma_deg))
     return rig::Error(rig::Errc::invalid_argument, "level sigma must be > 0 deg");
+  if (!(options.common_rotation_sigma_deg >= 0) ||
+      !std::isfinite(options.common_rotation_sigma_deg))
+    return rig::Error(rig::Errc::invalid_argument, "common rotation sigma must be >= 0 deg");
   Problem problem{poses, {}, {}, {}, {}};
   for (std::size_t k = 0; k < poses.size(); ++k) {
     const PoseObservation& p = poses[k];
@@ -194,6 +201,9 @@ rig::Result<MultiPoseResult> estimate_multipose(const std::vector<PoseObservatio
       for (std::size_t b = 0; b < free.size(); ++b)
         result.covariance(free[a], free[b]) =
             cov_free(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(b));
+    for (int axis : free)
+      if (axis < 3)
+        result.covariance(axis, axis) += sq(deg_to_rad(options.common_rotation_sigma_deg));
   }
   double sum_sq_deg = 0;
   for (std::size_t i = 0; i < n_rows; ++i)

@@ -20,7 +20,9 @@
 //            C_b^N,measured * (exp([tau x]) C_k C_box^b(m)^T)^T, 1-sigma heading_sigma_deg.
 // Gauss-Newton from zero (numerical Jacobian, iterated to convergence; the model is nonlinear
 // only at second order), covariance = (H^T W H)^-1 with W = diag(1/sigma^2): a priori, from the
-// given sigmas. `sigma0` reports the a posteriori factor sqrt(chi^2 / dof) for checking them.
+// given sigmas, plus common_rotation_sigma^2 on each misalignment axis (a fixed rotation of the
+// housing on the table is indistinguishable from the misalignment and enters it 1:1). `sigma0`
+// reports the a posteriori factor sqrt(chi^2 / dof) for checking them.
 //
 // Observability: the information matrix of the estimated parameters is normalised to unit
 // diagonal (D^-1/2 J D^-1/2) and eigen-decomposed. Every eigenvalue below
@@ -84,7 +86,11 @@ struct PoseObservation {
 };
 
 struct MultiPoseOptions {
-  double level_sigma_deg = 0.001;        ///< 1-sigma of each level component per pose
+  double level_sigma_deg = 0.001;  ///< 1-sigma of each level component per pose
+  /// 1-sigma per axis of a rotation of the housing common to every pose (the fixture, the inner
+  /// axis' encoder zero: rotations that ride with the housing). No pose set separates it from
+  /// the misalignment, so it is not averaged: its variance is added to the misalignment's.
+  double common_rotation_sigma_deg = 0;
   double unobservable_threshold = 1e-6;  ///< see above
   bool estimate_accel_bias = true;       ///< false: bias fixed at 0 (and absent in the result)
   bool estimate_base_tilt = true;        ///< false: the nominal poses are taken as exact

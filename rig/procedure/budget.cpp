@@ -28,13 +28,19 @@ math::SensorSpec only(const math::SensorSpec& full, const std::string& source) {
 Result<json> uncertainty_budget(const Procedure& procedure,
                                 const std::map<std::string, CaptureResult>& captures,
                                 const RunOptions& options) {
-  const std::vector<std::string> sources = {"accel_bias", "gyro_bias", "noise", "table_pose"};
+  const std::vector<std::string> sources = {"accel_bias", "gyro_bias", "noise", "table_pose",
+                                            "second_order"};
   auto full = recompute_results(procedure, captures, options);
   if (!full) return full.error();
   std::vector<json> shares;
   for (const auto& source : sources) {
     RunOptions o = options;
     o.sensor = only(options.sensor, source);
+    // The reversals' second-order term scales with the bound of the axis they cannot see.
+    o.reversal_unobserved_limit_deg =
+        source == "second_order"
+            ? options.reversal_unobserved_limit_deg.value_or(options.misalignment_limit_deg)
+            : 0;
     // The verify tolerance does not enter the budget; fixing it keeps the run's value.
     if (!o.verify_tolerance_deg) o.verify_tolerance_deg = default_verify_tolerance(options.sensor);
     auto part = recompute_results(procedure, captures, o);
@@ -78,7 +84,10 @@ Result<json> uncertainty_budget(const Procedure& procedure,
                   {"gyro_arw_deg_rthr", s.gyro_arw_deg_rthr},
                   {"sample_rate_hz", s.sample_rate_hz},
                   {"alignment_s", s.alignment_s}}},
-                {"table_pose", {{"table_pose_sigma_deg", s.table_pose_sigma_deg}}}}},
+                {"table_pose", {{"table_pose_sigma_deg", s.table_pose_sigma_deg}}},
+                {"second_order",
+                 {{"unobserved_limit_deg", options.reversal_unobserved_limit_deg.value_or(
+                                               options.misalignment_limit_deg)}}}}},
               {"methods", std::move(methods)}};
 }
 

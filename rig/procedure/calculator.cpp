@@ -40,6 +40,8 @@ void Calculator::compute(const ComputeStep& s, StepRecord& rec) {
   r.step_kind = "compute";
   r.details = nlohmann::json::object();
   const auto& spec = options_.sensor;
+  const double unobserved =
+      options_.reversal_unobserved_limit_deg.value_or(options_.misalignment_limit_deg);
   auto uncompensated = [&](const CaptureResult& c) {
     rec.measurements.push_back(
         Measurement::equals("capture " + c.name + " uncompensated", !c.compensated, true));
@@ -66,8 +68,8 @@ void Calculator::compute(const ComputeStep& s, StepRecord& rec) {
                                                     options_.reversal_refuse_deg, "deg"));
     switch (s.method) {
       case Method::level_reversal:
-        r.result =
-            math::method2_level_reversal(math::euler_from_dcm(ca), math::euler_from_dcm(cb), spec);
+        r.result = math::method2_level_reversal(math::euler_from_dcm(ca), math::euler_from_dcm(cb),
+                                                spec, unobserved);
         break;
       case Method::standing_reversal:
         rec.measurements.push_back(

@@ -37,6 +37,9 @@ void Calculator::estimate(const EstimateStep& s, StepRecord& rec) {
   // The bias is estimated; what is left per pose is the noise and the table's pose knowledge.
   mp.level_sigma_deg =
       std::max(std::hypot(reading.level_noise_deg, options_.sensor.table_pose_sigma_deg), 1e-4);
+  // The pose error is also counted once as a rotation common to all poses (fixture, inner
+  // encoder zero): it enters the misalignment 1:1 and no pose set averages it (methods.md).
+  mp.common_rotation_sigma_deg = options_.sensor.table_pose_sigma_deg;
   auto estimated = math::estimate_multipose(poses, mp);
   if (!estimated) {
     rec.outcome = StepOutcome::error;

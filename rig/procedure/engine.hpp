@@ -168,7 +168,7 @@ struct RunRecord {
   std::optional<Eigen::Vector3d> misalignment_deg;  ///< the final canonical value, all 3 axes
   /// When no result has all three axes: the final result's observable axes (m2: roll, pitch).
   std::optional<math::AxisValues> partial_misalignment_deg;
-  std::string final_source;  ///< the result the final value came from
+  std::string final_source;        ///< the result the final value came from
   std::optional<BestChoice> best;  ///< set when a step asked for `best`
   bool stop_table_called = false;
 
@@ -184,6 +184,9 @@ struct RunOptions {
   double comparison_sigma = 3;          ///< pairs agree within k * combined 1-sigma
   double comparison_floor_deg = 0.005;  ///< ... or this, whichever is larger
   double reversal_refuse_deg = 10;      ///< a reversal pair further off errors the step
+  /// Bound of the axis a reversal cannot see, for the second-order term of method 2
+  /// (rig/math/methods.hpp); default misalignment_limit_deg. 0 leaves the term out.
+  std::optional<double> reversal_unobserved_limit_deg;
   /// Called after every step (the daemon logs it and sends progress).
   std::function<void(const StepRecord&)> on_step;
 };

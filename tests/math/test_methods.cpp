@@ -180,6 +180,42 @@ TEST(Method4RollReversal, RecoversPitchYawWithinSecondOrderBound) {
   }
 }
 
+// The level reversal reads C_b^box; the canonical angles are those of C_box^b. Their roll and
+// pitch differ by products with the unseen yaw: the reported sigma carries it with the yaw
+// uniform inside the limit, so |error| <= sqrt(3) * that term (+ third order), and at the limit
+// the term is needed. Method 4 needs none: its roll rotation removes the product.
+TEST(ReversalSecondOrder, UncertaintyCoversTheUnseenAxis) {
+  rm::SensorSpec quiet;
+  quiet.accel_bias_ug = quiet.gyro_bias_dph = quiet.attitude_noise_deg = 0;
+  quiet.accel_noise_ug_rthz = quiet.gyro_arw_deg_rthr = 0;
+  const double third = 2e-4;
+  std::mt19937_64 rng(51);
+  for (int i = 0; i < 500; ++i) {
+    const Truth t = random_truth(rng, 0.95);
+    const auto r2 = rm::method2_level_reversal(
+        rm::euler_from_dcm(t.measured(rm::dcm_from_euler({0, 0, 0}))),
+        rm::euler_from_dcm(t.measured(rm::dcm_from_euler({0, 0, 180}))), quiet, 1.0);
+    EXPECT_LE(std::abs(*r2.misalignment_deg.roll - t.m.roll_deg),
+              std::sqrt(3.0) * *r2.uncertainty_deg.roll + third);
+    EXPECT_LE(std::abs(*r2.misalignment_deg.pitch - t.m.pitch_deg),
+              std::sqrt(3.0) * *r2.uncertainty_deg.pitch + third);
+    const auto r4 = rm::method4_roll_reversal(
+        rm::euler_from_dcm(t.measured(rm::dcm_from_euler({0, 0, 0}))),
+        rm::euler_from_dcm(t.measured(rm::dcm_from_euler({180, 0, 0}))), quiet);
+    EXPECT_NEAR(*r4.misalignment_deg.pitch, t.m.pitch_deg, third);
+    EXPECT_NEAR(*r4.misalignment_deg.yaw, t.m.heading_deg, third);
+  }
+  const Truth corner{{0.9, 0.9, 0.9}};
+  auto level = [&](double limit) {
+    return rm::method2_level_reversal(
+        rm::euler_from_dcm(corner.measured(rm::dcm_from_euler({0, 0, 0}))),
+        rm::euler_from_dcm(corner.measured(rm::dcm_from_euler({0, 0, 180}))), quiet, limit);
+  };
+  EXPECT_GT(std::abs(*level(1.0).misalignment_deg.roll - 0.9), 0.01);  // 0.9 deg * 0.9 deg in rad
+  EXPECT_GT(*level(1.0).uncertainty_deg.roll, 0.008);
+  EXPECT_EQ(*level(0.0).uncertainty_deg.roll, 0.0);
+}
+
 TEST(Method4RollReversal, HeadingBiasCancelsOnlyAlongTheRollAxis) {
   rm::SensorSpec spec;
   const auto north = rm::method4_roll_reversal({0, 0, 0}, {180, 0, 0}, spec);

@@ -55,13 +55,20 @@ main:
       const json& e = axis.value();
       const double rss = std::sqrt(
           std::pow(e["accel_bias"].get<double>(), 2) + std::pow(e["gyro_bias"].get<double>(), 2) +
-          std::pow(e["noise"].get<double>(), 2) + std::pow(e["table_pose"].get<double>(), 2));
+          std::pow(e["noise"].get<double>(), 2) + std::pow(e["table_pose"].get<double>(), 2) +
+          std::pow(e["second_order"].get<double>(), 2));
       EXPECT_NEAR(rss, e["combined"].get<double>(), 1e-12) << name << " " << axis.key();
       EXPECT_DOUBLE_EQ(e["expanded"].get<double>(), 2 * e["combined"].get<double>());
     }
-  // Method 1 trusts the table's pose 1:1; the level reversal does not use it.
+  // Method 1 trusts the table's pose 1:1; the level reversal cancels the survey but not the
+  // fixture, which turns with the housing.
   EXPECT_NEAR(m["m1"]["roll"]["table_pose"].get<double>(), 0.003, 1e-12);
-  EXPECT_EQ(m["m2"]["roll"]["table_pose"].get<double>(), 0.0);
+  EXPECT_NEAR(m["m2"]["roll"]["table_pose"].get<double>(), 0.003, 1e-12);
+  // The level reversal cannot see yaw: its roll carries pitch * yaw, with yaw inside the 1 deg
+  // limit (uniform: 1/sqrt(3)); the pitch of 0.045 deg gives 0.045 * pi/180 / sqrt(3) deg.
+  EXPECT_NEAR(m["m2"]["roll"]["second_order"].get<double>(),
+              0.045 * 3.14159265358979 / 180 / std::sqrt(3.0), 2e-6);
+  EXPECT_EQ(m["m1"]["roll"]["second_order"].get<double>(), 0.0);
   EXPECT_GT(m["m1"]["yaw"]["gyro_bias"].get<double>(), 0.04);  // 0.01 deg/h at 35 deg latitude
   EXPECT_FALSE(m["m2"].contains("yaw"));                       // not observed by method 2
 }
