@@ -34,6 +34,7 @@ add_library(rig_daemon STATIC
   daemon.cpp
   daemon_api.cpp
   daemon_rig_ops.cpp
+  run_control.cpp
   service_notify.cpp
   journal_log.cpp
   recorder.cpp

@@ -13,12 +13,9 @@
 #include "drivers/can/candump_log.hpp"
 #include "rig/api/server.hpp"
 #include "rig/base/version.hpp"
-#include "rig/daemon/certificate.hpp"
 #include "rig/daemon/devices.hpp"
-#include "rig/daemon/embedded_files.hpp"
 #include "rig/math/attitude.hpp"
 #include "rig/math/capture_stats.hpp"
-#include "rig/procedure/budget.hpp"
 
 namespace rig::daemon {
 
@@ -65,14 +62,28 @@ Daemon::Daemon(boost::asio::io_context& io, RigConfig config)
       table_stream_timer_(io) {
   geometry_ = config_.geometry();
   sensor_ = config_.sensor;
+  runs_ = std::make_unique<RunControl>(
+      io_, config_,
+      RunControl::Rig{
+          .make_ops = [this] { return std::make_unique<DaemonRigOps>(*this); },
+          .run_options = run_options(),
+          .ins_serial = [this] { return identity_ ? identity_->serial : std::uint32_t{0}; },
+          .stop_count = [this] { return supervisor_->stop_count(); },
+          .record_into = [this](std::shared_ptr<Session> s) { set_recording(std::move(s)); },
+          .event = [this](const std::string& kind,
+                          const std::string& message) { event(kind, message); },
+          .publish_progress =
+              [this](const json& p) {
+                if (server_) server_->publish("progress", p);
+              },
+          .record_session = [this](const std::filesystem::path& dir) -> Result<void> {
+            if (!recorder_) return ok();
+            return recorder_->submit(dir);
+          }});
 }
 
 Daemon::~Daemon() {
-  if (run_ && run_->thread.joinable()) {
-    abort_requested_ = true;
-    wake_run();
-    run_->thread.join();
-  }
+  runs_.reset();  // a run's thread ends (aborted) before the devices it uses go
 }
 
 procedure::RigLimits Daemon::rig_limits() const {
@@ -102,19 +113,6 @@ void Daemon::event(const std::string& kind, const std::string& message, Severity
     s = recording_;
   }
   if (s) s->append_event(e);
-}
-
-void Daemon::progress(const procedure::Progress& p) {
-  if (!run_) return;
-  run_->step = p.step;
-  run_->fraction = p.fraction;
-  if (p.fraction >= 1 && run_->steps_done < run_->steps_total) ++run_->steps_done;
-  if (server_)
-    server_->publish("progress", {{"session", run_->session->id()},
-                                  {"step", p.step},
-                                  {"fraction", p.fraction},
-                                  {"overall", overall_progress()},
-                                  {"message", p.message}});
 }
 
 void Daemon::device_failed(Unreachable& d, const std::string& kind, const std::string& device,
@@ -201,15 +199,11 @@ Result<void> Daemon::start() {
       }
       return;
     }
-    if (run_ && !safety_stopped_ &&
-        (e.kind == SupervisorEvent::Kind::fault || e.kind == SupervisorEvent::Kind::link_lost)) {
-      safety_stop_reason_ = e.message;
-      safety_stopped_ = true;
-      wake_run();
-      // The run's step returns at once with this reason; the measurement it waited for ends
-      // here too, so that nothing more is written to the session after the run has finished.
-      if (capture_) capture_->safety_stop(e.message);
-    }
+    // The run's step returns at once with this reason; the measurement it waited for ends
+    // here too, so that nothing more is written to the session after the run has finished.
+    if ((e.kind == SupervisorEvent::Kind::fault || e.kind == SupervisorEvent::Kind::link_lost) &&
+        runs_->safety_stop(e.message) && capture_)
+      capture_->safety_stop(e.message);
     // The table's link: status says since when it is down; the events keep their kinds.
     if (e.kind == SupervisorEvent::Kind::link_lost) {
       if (!table_down_.since) table_down_.since = std::chrono::system_clock::now();
@@ -439,8 +433,8 @@ void Daemon::wait_ins(procedure::InsCondition condition, Seconds timeout, Done<v
       w->done(ok());
       return;
     }
-    if (abort_requested_) {
-      w->done(Error(Errc::aborted, abort_reason_.empty() ? "aborted" : abort_reason_));
+    if (runs_->abort_requested()) {
+      w->done(Error(Errc::aborted, runs_->abort_reason()));
       return;
     }
     if (now >= w->deadline) {
@@ -559,8 +553,8 @@ void Daemon::move_axes(const math::AxisAngles& axes, const procedure::MoveOption
   }
   table::MoveProfile profile{options.speed_dps.value_or(config_.table.speed_dps),
                              options.accel_dps2.value_or(config_.table.accel_dps2)};
-  if (abort_requested_) {
-    done(Error(Errc::aborted, abort_reason_));
+  if (runs_->abort_requested()) {
+    done(Error(Errc::aborted, runs_->abort_reason()));
     return;
   }
   // Never switches the drives on: the supervisor refuses with "drives disabled" and says how.
@@ -630,12 +624,12 @@ void Daemon::settle(const procedure::SettleOptions& options, Done<procedure::Set
     if (!st->done) {
       return;
     }
-    if (abort_requested_) {
-      finish(Error(Errc::aborted, abort_reason_));
+    if (runs_->abort_requested()) {
+      finish(Error(Errc::aborted, runs_->abort_reason()));
       return;
     }
-    if (safety_stopped_) {
-      finish(Error(Errc::unsafe, safety_stop_reason_));
+    if (runs_->safety_stopped()) {
+      finish(Error(Errc::unsafe, runs_->safety_stop_reason()));
       return;
     }
     // Like a capture: stale data or a lost INS ends the settle at once and stops the table,
@@ -763,8 +757,8 @@ void Daemon::stop_table(std::string reason, Done<void> done) {
     return;
   }
   // The end-of-run stop keeps the reason of a safety stop made during the run.
-  if (run_ && supervisor_->stop_count() > run_->stops_at_start &&
-      !supervisor_->last_stop_reason().empty())
+  if (auto since = runs_->stops_at_start();
+      since && supervisor_->stop_count() > *since && !supervisor_->last_stop_reason().empty())
     reason = supervisor_->last_stop_reason();
   supervisor_->stop(std::move(reason), std::move(done));
 }
@@ -807,28 +801,6 @@ void Daemon::power_cycle(Seconds off, Seconds boot_timeout, Done<void> done) {
       });
     });
   });
-}
-
-double Daemon::overall_progress() const {
-  if (!run_ || run_->steps_total == 0) return 0;
-  return std::min(1.0,
-                  static_cast<double>(run_->steps_done) / static_cast<double>(run_->steps_total));
-}
-
-json Daemon::run_timing() const {
-  if (!run_) return json::object();
-  const double elapsed_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - run_->started).count();
-  // From the pace so far: the steps left take as long as the steps done did, on average.
-  json time_left = nullptr;
-  if (run_->steps_done > 0)
-    time_left = elapsed_s * static_cast<double>(run_->steps_total - run_->steps_done) /
-                static_cast<double>(run_->steps_done);
-  return {{"overall", overall_progress()},
-          {"steps_done", run_->steps_done},
-          {"steps", run_->steps_total},
-          {"elapsed_s", elapsed_s},
-          {"time_left_s", time_left}};
 }
 
 json Daemon::status_json() const {
@@ -893,14 +865,7 @@ json Daemon::status_json() const {
                      {"last_stop_reason", supervisor_ && !supervisor_->last_stop_reason().empty()
                                               ? json(supervisor_->last_stop_reason())
                                               : json(nullptr)}};
-  json proc = nullptr;
-  if (run_)
-    proc = {{"running", true},
-            {"name", run_->procedure.name},
-            {"session", run_->session->path().string()},
-            {"step", run_->step},
-            {"progress", run_->fraction}};
-  if (run_) proc.update(run_timing());
+  json proc = runs_->status_summary();
   json owner = nullptr;
   if (server_ && server_->ownership().owner()) owner = server_->ownership().to_json();
   return {{"version", std::string(rig::version())},
@@ -912,151 +877,16 @@ json Daemon::status_json() const {
           {"owner", owner}};
 }
 
-Result<json> Daemon::start_run(procedure::Procedure procedure, procedure::Overrides overrides,
-                               json annotations) {
-  if (run_) return Error(Errc::busy, "procedure " + run_->procedure.name + " is running");
-  if (shutting_down_) return Error(Errc::busy, "the daemon is shutting down");
-  std::string tag;
-  if (identity_ && identity_->serial != 0)
-    tag = std::to_string(identity_->serial);
-  else
-    tag = fmt::format("{:03d}", list_sessions(config_.sessions_dir).size() + 1);
-  auto created =
-      Session::create(config_.sessions_dir, procedure.name, tag, std::chrono::system_clock::now());
-  if (!created) return created.error();
-  std::shared_ptr<Session> session = std::move(*created);
-  json set = json::object();
-  for (const auto& [k, v] : overrides)
-    set[k] = v;
-  for (auto r : {session->write_file("procedure.yaml", procedure.source_text),
-                 session->write_file("config.yaml", config_.text),
-                 session->write_file("version.txt", std::string(rig::version()) + "\n"),
-                 session->write_file("ins.dbc", ins_dbc(config_.ins.node_id)),
-                 session->write_file("ins.eds", embedded::ins_eds()),
-                 session->write_json("parameters.json", {{"overrides", set},
-                                                         {"values", procedure.parameter_values()},
-                                                         {"procedure_file", procedure.file},
-                                                         {"config_file", config_.file.string()}})})
-    if (!r) return r.error().context("writing session " + session->path().string());
-
-  abort_requested_ = false;
-  abort_reason_.clear();
-  safety_stopped_ = false;
-  safety_stop_reason_.clear();
-  run_ = std::make_unique<Run>();
-  run_->procedure = std::move(procedure);
-  run_->overrides = std::move(overrides);
-  run_->annotations = std::move(annotations);
-  run_->session = session;
-  run_->stops_at_start = supervisor_->stop_count();
-  run_->started = std::chrono::steady_clock::now();
-  run_->steps_total =
-      run_->procedure.setup.size() + run_->procedure.main.size() + run_->procedure.teardown.size();
-  run_->ops = std::make_unique<DaemonRigOps>(*this);
-  set_recording(session);
-  event("procedure_started", run_->procedure.name + " in session " + session->id());
-
-  auto options = run_options();
-  options.on_step = [this](const procedure::StepRecord& step) {
-    std::string text = fmt::format("{} {}: {}{}", procedure::to_string(step.phase), step.name,
-                                   procedure::to_string(step.outcome),
-                                   step.message.empty() ? "" : " (" + step.message + ")");
-    boost::asio::post(io_, [this, text] { event("step", text); });
-  };
-  Run* run = run_.get();
-  run_->thread = std::thread([this, run, options] {
-    auto record = procedure::run_procedure(run->procedure, *run->ops, options);
-    boost::asio::post(
-        io_, [this, record = std::move(record)]() mutable { on_run_finished(std::move(record)); });
-  });
-  return json{{"session", session->id()}, {"path", session->path().string()}};
-}
-
-void Daemon::on_run_finished(procedure::RunRecord record) {
-  if (!run_) return;
-  if (run_->thread.joinable()) run_->thread.join();
-  if (record.outcome == procedure::Outcome::aborted && !abort_reason_.empty())
-    record.reason = abort_reason_;
-  auto session = run_->session;
-  json result = procedure::to_result_json(record);
-  result["session"] = session->id();
-  if (run_->annotations.is_object())
-    for (auto it = run_->annotations.begin(); it != run_->annotations.end(); ++it)
-      result[it.key()] = it.value();
-  {
-    std::map<std::string, procedure::CaptureResult> captures;
-    for (const auto& c : record.captures)
-      captures[c.name] = c;
-    auto budget = procedure::uncertainty_budget(run_->procedure, captures, run_options());
-    result["uncertainty_budget"] = budget ? *budget : json(nullptr);
-  }
-  auto w1 = session->write_json("result.json", result);
-  auto w2 = session->write_file("report.md", procedure::to_report_markdown(record));
-  // The certificate reads the session's files (result.json above); the manifest comes last.
-  auto html = certificate_html(session->path(), {.manifest_written = false});
-  Result<void> w3 = html ? session->write_file("report.html", *html)
-                         : Result<void>(html.error().context("writing report.html"));
-  std::string outcome(procedure::to_string(record.outcome));
-  event("procedure_finished", run_->procedure.name + ": " + outcome +
-                                  (record.reason.empty() ? "" : " (" + record.reason + ")"));
-  set_recording(nullptr);
-  auto finished = session->finish();
-  if (!w1 || !w2 || !w3 || !finished) {
-    std::string why = !w1   ? w1.error().message()
-                      : !w2 ? w2.error().message()
-                      : !w3 ? w3.error().message()
-                            : finished.error().message();
-    spdlog::error("session {} is incomplete: {}", session->path().string(), why);
-    event("session_error", why);
-  }
-  if (recorder_)
-    if (auto queued = recorder_->submit(session->path()); !queued)
-      event("session_error", queued.error().message());
-  last_run_ = {{"running", false},         {"name", run_->procedure.name},
-               {"session", session->id()}, {"path", session->path().string()},
-               {"step", run_->step},       {"outcome", outcome},
-               {"reason", record.reason}};
-  auto callbacks = std::move(run_->on_finished);
-  run_.reset();
-  for (auto& c : callbacks)
-    c(result);
-}
-
-void Daemon::wake_run() {
-  { const std::lock_guard lock(run_wait_->mutex); }  // a waiter is checking or asleep, not between
-  run_wait_->woken.notify_all();
-}
-
 void Daemon::abort_procedure(std::string reason) {
-  if (!run_) return;
-  if (!abort_requested_) {
-    abort_reason_ = reason;
-    abort_requested_ = true;
-    wake_run();
-  }
-  event("abort", "procedure " + run_->procedure.name + " aborted: " + reason);
+  if (!runs_->abort(reason)) return;
   if (capture_) capture_->abort(reason);
   if (supervisor_) supervisor_->stop(reason, [](Result<void>) {});
-}
-
-json Daemon::procedure_status() const {
-  if (run_) {
-    json out = {{"running", true},
-                {"name", run_->procedure.name},
-                {"session", run_->session->id()},
-                {"path", run_->session->path().string()},
-                {"step", run_->step},
-                {"progress", run_->fraction}};
-    out.update(run_timing());
-    return out;
-  }
-  if (!last_run_.is_null()) return last_run_;
-  return {{"running", false}};
 }
 
 void Daemon::shutdown(std::string reason, std::function<void()> done) {
   if (shutting_down_) return;
   shutting_down_ = true;
+  runs_->refuse_runs("the daemon is shutting down");
   event("shutdown", "daemon stopping: " + reason);
   auto close_all = [this, reason, done]() {
     retry_timer_.cancel();
@@ -1078,10 +908,10 @@ void Daemon::shutdown(std::string reason, std::function<void()> done) {
     else
       rest();
   };
-  if (run_) {
+  if (runs_->running()) {
     // An upload in progress (a run's or an ins.restore's) finishes first: it is uninterruptible
     // from its first write and bounded by its calls' deadlines.
-    run_->on_finished.push_back([close_all](const json&) { close_all(); });
+    runs_->when_finished([close_all](const json&) { close_all(); });
     abort_procedure(reason);
   } else {
     close_all();

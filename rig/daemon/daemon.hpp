@@ -1,12 +1,13 @@
 #pragma once
 // The daemon: owns the devices (table behind the safety supervisor, the INS power relay, the
-// CAN bus and the INS), the sessions, procedure runs and the control API (docs/icd.md §E; every
-// method of the API list). docs/daemon.md describes how it runs.
+// CAN bus and the INS) and the control API (docs/icd.md §E; every method of the API list), and
+// wires them to the runs (RunControl: a run's session, thread, abort, progress and finish).
+// docs/daemon.md describes how it runs.
 //
 // Threading: one io_context thread (the loop) owns all of this state. The table and the relay
-// each have a ModbusWorker thread; a procedure runs on its own thread and reaches the rig through
-// `DaemonRigOps`, which posts to the loop and waits. Nothing here blocks the loop except short
-// file writes of the session.
+// each have a ModbusWorker thread; a procedure runs on its own thread (RunControl) and reaches
+// the rig through `DaemonRigOps`, which posts to the loop and waits. Nothing here blocks the
+// loop except short file writes of the session.
 //
 // Worked example (what rigd's main does):
 //
@@ -17,10 +18,8 @@
 //   // SIGTERM/SIGINT: daemon.shutdown("SIGTERM") aborts a run, stops the table, finishes the
 //   // session (outcome aborted, reason SIGTERM), closes the devices; then io.run() returns.
 //   io.run();
-#include <atomic>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/steady_timer.hpp>
-#include <condition_variable>
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -28,7 +27,6 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
-#include <thread>
 
 #include "drivers/can/can_bus.hpp"
 #include "drivers/ins/ins.hpp"
@@ -40,6 +38,7 @@
 #include "rig/daemon/config.hpp"
 #include "rig/daemon/modbus_worker.hpp"
 #include "rig/daemon/recorder.hpp"
+#include "rig/daemon/run_control.hpp"
 #include "rig/daemon/session.hpp"
 #include "rig/daemon/supervisor.hpp"
 #include "rig/math/methods.hpp"
@@ -90,25 +89,12 @@ class Daemon {
 
   /// The `status` method's answer.
   nlohmann::json status_json() const;
-  /// The running procedure's steps done / steps (0 without a run).
-  double overall_progress() const;
-  /// {overall, steps_done, steps, elapsed_s, time_left_s} of the running procedure ({} without).
-  nlohmann::json run_timing() const;
-
-  /// Starts a run of a validated procedure on its own thread: creates the session, records
-  /// from now on, returns {session, path}. Errc::busy while another run is going.
-  /// `annotations` (an object) are added to the session's result.json (ins.restore records
-  /// where its values came from and who asked).
-  Result<nlohmann::json> start_run(procedure::Procedure procedure, procedure::Overrides overrides,
-                                   nlohmann::json annotations = nlohmann::json::object());
+  /// The runs: starting one (procedure.run, ins.restore), its state, waiting and finishing.
+  RunControl& runs() { return *runs_; }
+  const RunControl& runs() const { return *runs_; }
+  /// Aborts the running procedure with `reason` (its teardown still runs) and stops the table
+  /// and a capture in progress. Nothing without a run.
   void abort_procedure(std::string reason);
-  /// The `procedure.status` method's answer.
-  nlohmann::json procedure_status() const;
-  bool procedure_running() const { return run_ != nullptr; }
-  /// The procedure being run, nullptr when none (its step count for systemd's STATUS=).
-  const procedure::Procedure* running_procedure() const {
-    return run_ ? &run_->procedure : nullptr;
-  }
 
   /// How much an event matters to whoever reads rigd's log (the API stream carries them all).
   enum class Severity { info, warn, error };
@@ -134,23 +120,6 @@ class Daemon {
 
   // For DaemonRigOps.
   boost::asio::io_context& io() { return io_; }
-  bool abort_requested() const { return abort_requested_.load(); }
-  /// Why the run was aborted (set before `abort_requested()` turns true, not changed after).
-  std::string abort_reason() const { return abort_reason_.empty() ? "aborted" : abort_reason_; }
-  /// True once the supervisor stopped the table for a fault or a lost link during the run
-  /// (interlock, e-stop, remote off, axis fault, Modbus link): the run's motion and measurement
-  /// steps then fail with `safety_stop_reason()`, parked or not. Set before it turns true.
-  bool safety_stopped() const { return safety_stopped_.load(); }
-  std::string safety_stop_reason() const { return safety_stop_reason_; }
-  /// What the run's thread sleeps on while it waits for an operation (DaemonRigOps::call): it
-  /// is woken by the answer, an abort or a safety stop, not by polling. Shared, because an
-  /// answer may still come while the daemon's devices are being destroyed.
-  struct RunWait {
-    std::mutex mutex;
-    std::condition_variable woken;
-  };
-  std::shared_ptr<RunWait> run_wait() const { return run_wait_; }
-  void progress(const procedure::Progress& progress);
 
   /// The control API's method table: name, summary, access rule and param schema of every
   /// method rigd serves (handlers left empty). register_api() registers exactly these; the
@@ -186,21 +155,6 @@ class Daemon {
   void api_sessions_list(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
   void api_sessions_show(ApiArgs p, const api::ClientInfo& c, api::Reply reply);
 
-  struct Run {
-    procedure::Procedure procedure;
-    procedure::Overrides overrides;
-    std::shared_ptr<Session> session;
-    std::unique_ptr<DaemonRigOps> ops;
-    std::thread thread;
-    std::string step;
-    double fraction = 0;
-    std::uint64_t stops_at_start = 0;  ///< supervisor stop count when the run began
-    std::chrono::steady_clock::time_point started{};
-    std::size_t steps_total = 0, steps_done = 0;  ///< for the overall progress and time left
-    nlohmann::json annotations;
-    /// Called on the loop with the session's result.json once the run has ended.
-    std::vector<std::function<void(const nlohmann::json& result)>> on_finished;
-  };
   void register_api();
   /// What every run's result.json records about who ran it where: {operator, rig}.
   nlohmann::json run_annotations(const api::ClientInfo& c,
@@ -209,7 +163,6 @@ class Daemon {
   void connect_relay();
   void on_sample(const ins::AttitudeSample& sample);
   void on_ins_event(const ins::InsEvent& event);
-  void on_run_finished(procedure::RunRecord record);
   void record_can(const can::Frame& frame, can::TimePoint t, can::Direction d);
   void set_recording(std::shared_ptr<Session> session);
 
@@ -251,14 +204,7 @@ class Daemon {
   std::function<void(const ins::AttitudeSample&)> settle_listener_;
   std::uint64_t boot_ups_ = 0;
 
-  std::unique_ptr<Run> run_;
-  std::atomic<bool> abort_requested_{false};
-  std::string abort_reason_;
-  std::atomic<bool> safety_stopped_{false};
-  std::shared_ptr<RunWait> run_wait_ = std::make_shared<RunWait>();
-  void wake_run();  ///< after abort_requested_ or safety_stopped_ turned true
-  std::string safety_stop_reason_;
-  nlohmann::json last_run_ = nullptr;  ///< procedure.status after a run ended
+  std::unique_ptr<RunControl> runs_;
 
   std::mutex recording_mutex_;  ///< guards recording_ and can_* (Modbus observers run on workers)
   std::shared_ptr<Session> recording_;
@@ -293,7 +239,7 @@ class DaemonRigOps final : public procedure::RigOps {
   Result<void> write_misalignment(const ins::ParameterSet& set) override;
   Result<void> store_parameters() override;
   Result<void> power_cycle(procedure::Seconds off_time, procedure::Seconds boot_timeout) override;
-  bool abort_requested() const override { return daemon_.abort_requested(); }
+  bool abort_requested() const override { return daemon_.runs().abort_requested(); }
   void report_progress(const procedure::Progress& progress) override;
 
  private:

@@ -299,15 +299,14 @@ void Daemon::register_api() {
     // looked at: the run's own client owns motion, and "busy" would hide why.
     if (entry.manual)
       spec.gate = [this]() -> Result<void> {
-        if (run_)
+        if (const auto* running = runs_->procedure())
           return Error(api::Code::procedure_running,
-                       "procedure " + run_->procedure.name +
+                       "procedure " + running->name +
                            " is running: abort it first (rigctl abort) to command the rig by hand");
         if (shutting_down_) return Error(Errc::busy, "the daemon is shutting down");
         return ok();
       };
-    spec.handler = [this, handle = entry.handle](const json& p, const ClientInfo& c,
-                                                 Reply reply) {
+    spec.handler = [this, handle = entry.handle](const json& p, const ClientInfo& c, Reply reply) {
       (this->*handle)(p, c, std::move(reply));
     };
     server_->add_method(std::move(spec));
@@ -372,7 +371,7 @@ void Daemon::api_table_hold(ApiArgs p, const ClientInfo&, Reply reply) {
 void Daemon::api_table_stop(ApiArgs, const ClientInfo& c, Reply reply) {
   // Safety first: every client may stop the table, and a stop also aborts a running procedure.
   std::string reason = "table.stop by " + c.describe();
-  if (run_) abort_procedure(reason);
+  if (runs_->running()) abort_procedure(reason);
   supervisor_->stop(reason, done_reply(reply));
 }
 
@@ -503,10 +502,10 @@ void Daemon::api_ins_restore(ApiArgs p, const ClientInfo& c, Reply reply) {
     event("limit_override", fmt::format("ins.restore of session {} by {} overrides the "
                                         "misalignment limit: {}",
                                         id, c.describe(), override_reason));
-  auto started = start_run(std::move(*checked.procedure), {}, annotations);
+  auto started = runs_->start(std::move(*checked.procedure), {}, annotations);
   if (!started) return reply.fail(started.error());
   // Answered when the restore's run has ended, with what it left in the INS.
-  run_->on_finished.push_back([reply, started = *started](const json& result) mutable {
+  runs_->when_finished([reply, started = *started](const json& result) mutable {
     // Restored when the upload passed, whatever came after it (a SIGTERM during the upload
     // lets it finish and marks the run aborted).
     const json* upload = nullptr;
@@ -553,9 +552,9 @@ void Daemon::api_procedure_validate(ApiArgs p, const ClientInfo&, Reply reply) {
 }
 
 void Daemon::api_procedure_run(ApiArgs p, const ClientInfo& c, Reply reply) {
-  if (run_)
+  if (const auto* running = runs_->procedure())
     return reply.fail(Error(api::Code::procedure_running,
-                            "procedure " + run_->procedure.name +
+                            "procedure " + running->name +
                                 " is already running: wait for it or abort it (rigctl abort)"));
   auto overrides = overrides_of(p);
   auto v = procedure::validate_file(p["path"].get<std::string>(), overrides, rig_limits());
@@ -576,17 +575,18 @@ void Daemon::api_procedure_run(ApiArgs p, const ClientInfo& c, Reply reply) {
   } else {
     override_reason.clear();  // nothing was overridden
   }
-  reply.finish(start_run(std::move(*v.procedure), overrides, run_annotations(c, override_reason)));
+  reply.finish(
+      runs_->start(std::move(*v.procedure), overrides, run_annotations(c, override_reason)));
 }
 
 void Daemon::api_procedure_abort(ApiArgs, const ClientInfo& c, Reply reply) {
-  if (!run_) return reply.fail(Error(Errc::not_found, "no procedure is running"));
+  if (!runs_->running()) return reply.fail(Error(Errc::not_found, "no procedure is running"));
   abort_procedure("procedure.abort by " + c.describe());
   reply.result(json::object());
 }
 
 void Daemon::api_procedure_status(ApiArgs, const ClientInfo&, Reply reply) {
-  reply.result(procedure_status());
+  reply.result(runs_->status_json());
 }
 
 void Daemon::api_sessions_list(ApiArgs, const ClientInfo&, Reply reply) {

@@ -14,10 +14,10 @@ using procedure::Seconds;
 template <class T>
 Result<T> DaemonRigOps::call(std::function<void(Done<T>)> start, Seconds deadline, bool abortable,
                              bool safety_gated) {
-  // The answer is handed over under the daemon's run-wait mutex, which an abort or a safety
+  // The answer is handed over under the daemon's runs' wait mutex, which an abort or a safety
   // stop also takes before waking this thread: it sleeps until one of them, never polls.
   auto answer = std::make_shared<std::optional<Result<T>>>();
-  auto wait = daemon_.run_wait();
+  auto wait = daemon_.runs().wait();
   boost::asio::post(daemon_.io(), [start = std::move(start), answer, wait] {
     start([answer, wait](Result<T> r) {
       {
@@ -36,14 +36,14 @@ Result<T> DaemonRigOps::call(std::function<void(Done<T>)> start, Seconds deadlin
   for (;;) {
     if (*answer) return std::move(**answer);
     auto now = clock::now();
-    if (safety_gated && daemon_.safety_stopped())
-      return Error(Errc::unsafe, daemon_.safety_stop_reason());
+    if (safety_gated && daemon_.runs().safety_stopped())
+      return Error(Errc::unsafe, daemon_.runs().safety_stop_reason());
     auto wake_at = limit;
-    if (abortable && interruptible() && daemon_.abort_requested()) {
+    if (abortable && interruptible() && daemon_.runs().abort_requested()) {
       // Give the loop a moment to end the operation with its own reason (the supervisor's).
       if (!aborted_at) aborted_at = now;
       if (now - *aborted_at > std::chrono::seconds(2))
-        return Error(Errc::aborted, daemon_.abort_reason());
+        return Error(Errc::aborted, daemon_.runs().abort_reason());
       wake_at =
           std::min(wake_at, *aborted_at + std::chrono::seconds(2) + std::chrono::milliseconds(1));
     }
@@ -56,12 +56,13 @@ Result<T> DaemonRigOps::call(std::function<void(Done<T>)> start, Seconds deadlin
 
 template <class T>
 Result<T> DaemonRigOps::safety_gated_call(std::function<void(Done<T>)> start, Seconds deadline) {
-  if (daemon_.safety_stopped()) return Error(Errc::unsafe, daemon_.safety_stop_reason());
+  if (daemon_.runs().safety_stopped())
+    return Error(Errc::unsafe, daemon_.runs().safety_stop_reason());
   // A step waiting (settle, capture) when the supervisor stops the table ends at once with the
   // supervisor's reason, not later with a pass on data taken from a table that is not safe.
   auto result = call<T>(std::move(start), deadline, true, true);
-  if (result.ok() && daemon_.safety_stopped())
-    return Error(Errc::unsafe, daemon_.safety_stop_reason());
+  if (result.ok() && daemon_.runs().safety_stopped())
+    return Error(Errc::unsafe, daemon_.runs().safety_stop_reason());
   return result;
 }
 
@@ -92,7 +93,7 @@ Result<void> DaemonRigOps::move_pose(const math::Euler& pose,
 
 Result<void> DaemonRigOps::move_axes(const math::AxisAngles& axes,
                                      const procedure::MoveOptions& options) {
-  if (daemon_.abort_requested()) return Error(Errc::aborted, daemon_.abort_reason());
+  if (daemon_.runs().abort_requested()) return Error(Errc::aborted, daemon_.runs().abort_reason());
   return safety_gated_call<void>(
       [this, axes, options](Done<void> d) { daemon_.move_axes(axes, options, d); },
       options.timeout);
@@ -105,14 +106,15 @@ Result<procedure::SettleResult> DaemonRigOps::settle(const procedure::SettleOpti
 }
 
 Result<procedure::CaptureResult> DaemonRigOps::capture(const procedure::CaptureOptions& options) {
-  if (daemon_.abort_requested()) return Error(Errc::aborted, daemon_.abort_reason());
+  if (daemon_.runs().abort_requested()) return Error(Errc::aborted, daemon_.runs().abort_reason());
   return safety_gated_call<procedure::CaptureResult>(
       [this, options](Done<procedure::CaptureResult> d) { daemon_.capture(options, d); },
       options.duration + options.stale_after);
 }
 
 Result<void> DaemonRigOps::stop_table() {
-  std::string reason = daemon_.abort_requested() ? daemon_.abort_reason() : "end of procedure";
+  std::string reason =
+      daemon_.runs().abort_requested() ? daemon_.runs().abort_reason() : "end of procedure";
   return call<void>([this, reason](Done<void> d) { daemon_.stop_table(reason, d); }, Seconds(10),
                     false);
 }
@@ -153,7 +155,7 @@ Result<void> DaemonRigOps::power_cycle(Seconds off_time, Seconds boot_timeout) {
 }
 
 void DaemonRigOps::report_progress(const procedure::Progress& progress) {
-  boost::asio::post(daemon_.io(), [this, progress] { daemon_.progress(progress); });
+  boost::asio::post(daemon_.io(), [this, progress] { daemon_.runs().progress(progress); });
 }
 
 }  // namespace rig::daemon

@@ -92,9 +92,9 @@ void ServiceNotifier::stopping(const std::string& why) {
 
 void ServiceNotifier::tick() {
   if (stopping_) return;
-  json procedure = daemon_.procedure_status();
+  json procedure = daemon_.runs().status_json();
   std::size_t steps = 0;
-  if (const auto* p = daemon_.running_procedure()) {
+  if (const auto* p = daemon_.runs().procedure()) {
     steps = p->setup.size() + p->main.size() + p->teardown.size();
     procedure["index"] = overall_index(text(procedure, "step"), *p);
   }

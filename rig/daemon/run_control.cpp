@@ -1,0 +1,246 @@
+#include "rig/daemon/run_control.hpp"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <boost/asio/post.hpp>
+#include <map>
+
+#include "rig/base/version.hpp"
+#include "rig/daemon/certificate.hpp"
+#include "rig/daemon/embedded_files.hpp"
+#include "rig/procedure/budget.hpp"
+
+namespace rig::daemon {
+
+using json = nlohmann::json;
+
+RunControl::RunControl(boost::asio::io_context& io, const RigConfig& config, Rig rig)
+    : io_(io), config_(config), rig_(std::move(rig)) {}
+
+RunControl::~RunControl() {
+  if (run_ && run_->thread.joinable()) {
+    abort_requested_ = true;
+    wake();
+    run_->thread.join();
+  }
+}
+
+std::optional<std::uint64_t> RunControl::stops_at_start() const {
+  if (!run_) return std::nullopt;
+  return run_->stops_at_start;
+}
+
+Result<std::shared_ptr<Session>> RunControl::create_session(const procedure::Procedure& procedure,
+                                                            const procedure::Overrides& overrides) {
+  std::string tag;
+  if (const auto serial = rig_.ins_serial(); serial != 0)
+    tag = std::to_string(serial);
+  else
+    tag = fmt::format("{:03d}", list_sessions(config_.sessions_dir).size() + 1);
+  auto created =
+      Session::create(config_.sessions_dir, procedure.name, tag, std::chrono::system_clock::now());
+  if (!created) return created.error();
+  std::shared_ptr<Session> session = std::move(*created);
+  json set = json::object();
+  for (const auto& [k, v] : overrides)
+    set[k] = v;
+  for (auto r : {session->write_file("procedure.yaml", procedure.source_text),
+                 session->write_file("config.yaml", config_.text),
+                 session->write_file("version.txt", std::string(rig::version()) + "\n"),
+                 session->write_file("ins.dbc", ins_dbc(config_.ins.node_id)),
+                 session->write_file("ins.eds", embedded::ins_eds()),
+                 session->write_json("parameters.json", {{"overrides", set},
+                                                         {"values", procedure.parameter_values()},
+                                                         {"procedure_file", procedure.file},
+                                                         {"config_file", config_.file.string()}})})
+    if (!r) return r.error().context("writing session " + session->path().string());
+  return session;
+}
+
+Result<json> RunControl::start(procedure::Procedure procedure, procedure::Overrides overrides,
+                               json annotations) {
+  if (run_) return Error(Errc::busy, "procedure " + run_->procedure.name + " is running");
+  if (!refused_.empty()) return Error(Errc::busy, refused_);
+  auto session = create_session(procedure, overrides);
+  if (!session) return session.error();
+
+  abort_requested_ = false;
+  abort_reason_.clear();
+  safety_stopped_ = false;
+  safety_stop_reason_.clear();
+  run_ = std::make_unique<Run>();
+  run_->procedure = std::move(procedure);
+  run_->overrides = std::move(overrides);
+  run_->annotations = std::move(annotations);
+  run_->session = *session;
+  run_->stops_at_start = rig_.stop_count();
+  run_->started = std::chrono::steady_clock::now();
+  run_->steps_total =
+      run_->procedure.setup.size() + run_->procedure.main.size() + run_->procedure.teardown.size();
+  run_->ops = rig_.make_ops();
+  rig_.record_into(*session);
+  rig_.event("procedure_started", run_->procedure.name + " in session " + (*session)->id());
+
+  auto options = rig_.run_options;
+  options.on_step = [this](const procedure::StepRecord& step) {
+    std::string text = fmt::format("{} {}: {}{}", procedure::to_string(step.phase), step.name,
+                                   procedure::to_string(step.outcome),
+                                   step.message.empty() ? "" : " (" + step.message + ")");
+    boost::asio::post(io_, [this, text] { rig_.event("step", text); });
+  };
+  Run* run = run_.get();
+  run_->thread = std::thread([this, run, options] {
+    auto record = procedure::run_procedure(run->procedure, *run->ops, options);
+    boost::asio::post(
+        io_, [this, record = std::move(record)]() mutable { finished(std::move(record)); });
+  });
+  return json{{"session", (*session)->id()}, {"path", (*session)->path().string()}};
+}
+
+json RunControl::write_result(procedure::RunRecord& record) {
+  auto session = run_->session;
+  json result = procedure::to_result_json(record);
+  result["session"] = session->id();
+  if (run_->annotations.is_object())
+    for (auto it = run_->annotations.begin(); it != run_->annotations.end(); ++it)
+      result[it.key()] = it.value();
+  {
+    std::map<std::string, procedure::CaptureResult> captures;
+    for (const auto& c : record.captures)
+      captures[c.name] = c;
+    auto budget = procedure::uncertainty_budget(run_->procedure, captures, rig_.run_options);
+    result["uncertainty_budget"] = budget ? *budget : json(nullptr);
+  }
+  auto w1 = session->write_json("result.json", result);
+  auto w2 = session->write_file("report.md", procedure::to_report_markdown(record));
+  // The certificate reads the session's files (result.json above); the manifest comes last.
+  auto html = certificate_html(session->path(), {.manifest_written = false});
+  Result<void> w3 = html ? session->write_file("report.html", *html)
+                         : Result<void>(html.error().context("writing report.html"));
+  std::string outcome(procedure::to_string(record.outcome));
+  rig_.event("procedure_finished", run_->procedure.name + ": " + outcome +
+                                       (record.reason.empty() ? "" : " (" + record.reason + ")"));
+  rig_.record_into(nullptr);
+  auto finished = session->finish();
+  if (!w1 || !w2 || !w3 || !finished) {
+    std::string why = !w1   ? w1.error().message()
+                      : !w2 ? w2.error().message()
+                      : !w3 ? w3.error().message()
+                            : finished.error().message();
+    spdlog::error("session {} is incomplete: {}", session->path().string(), why);
+    rig_.event("session_error", why);
+  }
+  return result;
+}
+
+void RunControl::finished(procedure::RunRecord record) {
+  if (!run_) return;
+  if (run_->thread.joinable()) run_->thread.join();
+  if (record.outcome == procedure::Outcome::aborted && !abort_reason_.empty())
+    record.reason = abort_reason_;
+  json result = write_result(record);
+  auto session = run_->session;
+  if (rig_.record_session)
+    if (auto queued = rig_.record_session(session->path()); !queued)
+      rig_.event("session_error", queued.error().message());
+  last_run_ = {
+      {"running", false},         {"name", run_->procedure.name},
+      {"session", session->id()}, {"path", session->path().string()},
+      {"step", run_->step},       {"outcome", std::string(procedure::to_string(record.outcome))},
+      {"reason", record.reason}};
+  auto callbacks = std::move(run_->on_finished);
+  run_.reset();
+  for (auto& c : callbacks)
+    c(result);
+}
+
+void RunControl::wake() {
+  { const std::lock_guard lock(wait_->mutex); }  // a waiter is checking or asleep, not between
+  wait_->woken.notify_all();
+}
+
+bool RunControl::abort(const std::string& reason) {
+  if (!run_) return false;
+  if (!abort_requested_) {
+    abort_reason_ = reason;
+    abort_requested_ = true;
+    wake();
+  }
+  rig_.event("abort", "procedure " + run_->procedure.name + " aborted: " + reason);
+  return true;
+}
+
+bool RunControl::safety_stop(const std::string& reason) {
+  if (!run_ || safety_stopped_) return false;
+  safety_stop_reason_ = reason;
+  safety_stopped_ = true;
+  wake();
+  return true;
+}
+
+void RunControl::when_finished(std::function<void(const json& result)> callback) {
+  if (run_) run_->on_finished.push_back(std::move(callback));
+}
+
+void RunControl::progress(const procedure::Progress& p) {
+  if (!run_) return;
+  run_->step = p.step;
+  run_->fraction = p.fraction;
+  if (p.fraction >= 1 && run_->steps_done < run_->steps_total) ++run_->steps_done;
+  rig_.publish_progress({{"session", run_->session->id()},
+                         {"step", p.step},
+                         {"fraction", p.fraction},
+                         {"overall", overall_progress()},
+                         {"message", p.message}});
+}
+
+double RunControl::overall_progress() const {
+  if (!run_ || run_->steps_total == 0) return 0;
+  return std::min(1.0,
+                  static_cast<double>(run_->steps_done) / static_cast<double>(run_->steps_total));
+}
+
+json RunControl::timing() const {
+  if (!run_) return json::object();
+  const double elapsed_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - run_->started).count();
+  // From the pace so far: the steps left take as long as the steps done did, on average.
+  json time_left = nullptr;
+  if (run_->steps_done > 0)
+    time_left = elapsed_s * static_cast<double>(run_->steps_total - run_->steps_done) /
+                static_cast<double>(run_->steps_done);
+  return {{"overall", overall_progress()},
+          {"steps_done", run_->steps_done},
+          {"steps", run_->steps_total},
+          {"elapsed_s", elapsed_s},
+          {"time_left_s", time_left}};
+}
+
+json RunControl::status_summary() const {
+  if (!run_) return nullptr;
+  json out = {{"running", true},
+              {"name", run_->procedure.name},
+              {"session", run_->session->path().string()},
+              {"step", run_->step},
+              {"progress", run_->fraction}};
+  out.update(timing());
+  return out;
+}
+
+json RunControl::status_json() const {
+  if (run_) {
+    json out = {{"running", true},
+                {"name", run_->procedure.name},
+                {"session", run_->session->id()},
+                {"path", run_->session->path().string()},
+                {"step", run_->step},
+                {"progress", run_->fraction}};
+    out.update(timing());
+    return out;
+  }
+  if (!last_run_.is_null()) return last_run_;
+  return {{"running", false}};
+}
+
+}  // namespace rig::daemon
