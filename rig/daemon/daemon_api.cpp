@@ -91,6 +91,29 @@ std::function<void(Result<void>)> done_reply(Reply reply) {
   };
 }
 
+/// What ins.parameters reads from the INS, filled in as the reads arrive.
+struct ParameterReads {
+  int left = 4;  ///< reads still to arrive
+  std::optional<Error> error;
+  ins::Identity identity;
+  ins::ParameterSet pending, active;
+  std::uint32_t stored_crc = 0;
+};
+
+/// The ins.parameters answer: identity, both sets and the CRCs (stored, and of each set).
+json parameters_json(const ParameterReads& r) {
+  return {{"identity",
+           {{"vendor_id", r.identity.vendor_id},
+            {"product_code", r.identity.product_code},
+            {"revision", r.identity.revision},
+            {"serial", r.identity.serial}}},
+          {"pending", set_json(r.pending)},
+          {"active", set_json(r.active)},
+          {"stored_crc", crc_text(r.stored_crc)},
+          {"expected_crc", crc_text(ins::expected_crc(r.pending))},
+          {"active_crc", crc_text(ins::expected_crc(r.active))}};
+}
+
 /// The parameter set a session found in the INS before its first upload (its as-found set):
 /// uploads[0].previous.active of its result.json, read as outside input.
 Result<ins::ParameterSet> as_found_set(const std::filesystem::path& dir, const std::string& id) {
@@ -401,49 +424,28 @@ void Daemon::api_ins_stop(ApiArgs, const ClientInfo&, Reply reply) {
 }
 
 void Daemon::api_ins_parameters(ApiArgs, const ClientInfo&, Reply reply) {
+  auto reads = std::make_shared<ParameterReads>();
+  // The last read to arrive answers; the INS's identity is kept (the session name uses it).
+  auto answer = [this, reads, reply]() mutable {
+    if (reads->error) return reply.fail(*reads->error);
+    identity_ = reads->identity;
+    reply.result(parameters_json(*reads));
+  };
+  // Each read keeps its value in its slot, or the first error, and counts down.
+  auto into = [reads, answer](auto slot) {
+    return [reads, answer, slot](auto r) mutable {
+      if (r)
+        (*reads).*slot = *r;
+      else if (!reads->error)
+        reads->error = r.error().context("reading the INS parameters");
+      if (--reads->left == 0) answer();
+    };
+  };
   // Four reads queued on the INS at once (its SDO client runs them in turn); one answer.
-  struct Reads {
-    Reply reply;
-    int left = 4;
-    std::optional<Error> error;
-    ins::Identity identity;
-    ins::ParameterSet pending, active;
-    std::uint32_t stored_crc = 0;
-  };
-  auto st = std::make_shared<Reads>();
-  st->reply = reply;
-  auto arrived = [this, st](std::optional<Error> e) {
-    if (e && !st->error) st->error = e->context("reading the INS parameters");
-    if (--st->left > 0) return;
-    if (st->error) return st->reply.fail(*st->error);
-    identity_ = st->identity;
-    st->reply.result({{"identity",
-                       {{"vendor_id", st->identity.vendor_id},
-                        {"product_code", st->identity.product_code},
-                        {"revision", st->identity.revision},
-                        {"serial", st->identity.serial}}},
-                      {"pending", set_json(st->pending)},
-                      {"active", set_json(st->active)},
-                      {"stored_crc", crc_text(st->stored_crc)},
-                      {"expected_crc", crc_text(ins::expected_crc(st->pending))},
-                      {"active_crc", crc_text(ins::expected_crc(st->active))}});
-  };
-  ins_->read_identity([st, arrived](Result<ins::Identity> r) {
-    if (r) st->identity = *r;
-    arrived(r ? std::nullopt : std::optional(r.error()));
-  });
-  ins_->read_pending([st, arrived](Result<ins::ParameterSet> r) {
-    if (r) st->pending = *r;
-    arrived(r ? std::nullopt : std::optional(r.error()));
-  });
-  ins_->read_active([st, arrived](Result<ins::ParameterSet> r) {
-    if (r) st->active = *r;
-    arrived(r ? std::nullopt : std::optional(r.error()));
-  });
-  ins_->read_stored_crc([st, arrived](Result<std::uint32_t> r) {
-    if (r) st->stored_crc = *r;
-    arrived(r ? std::nullopt : std::optional(r.error()));
-  });
+  ins_->read_identity(into(&ParameterReads::identity));
+  ins_->read_pending(into(&ParameterReads::pending));
+  ins_->read_active(into(&ParameterReads::active));
+  ins_->read_stored_crc(into(&ParameterReads::stored_crc));
 }
 
 void Daemon::api_ins_restore(ApiArgs p, const ClientInfo& c, Reply reply) {
