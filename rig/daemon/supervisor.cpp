@@ -338,31 +338,45 @@ std::string Supervisor::motion_refusal() const {
   return r ? "" : r.error().message();
 }
 
-void Supervisor::enable_drives(bool on, std::function<void(Result<void>)> done) {
+void Supervisor::command(std::function<Result<void>(table::RateTable&)> send,
+                         std::function<void(Result<void>)> done,
+                         std::function<Result<void>(const TableStatus&)> check,
+                         std::function<void(const Result<void>&)> answered) {
   auto* t = table_.get();
   std::weak_ptr<bool> alive = alive_;
   auto seen = std::make_shared<std::optional<TableStatus>>();
   worker_->run(
-      [t, on, seen]() -> Result<void> {
-        if (on) {
+      [t, seen, send = std::move(send), check = std::move(check)]() -> Result<void> {
+        if (check) {
           auto s = t->read_status();
           if (!s) return s.error();
           *seen = *s;
-          if (!s->estop_ok) return unsafe("emergency stop is pressed: release it first");
-          if (!s->interlock_closed) return unsafe("interlock open: close the enclosure door");
-          if (!s->remote)
-            return unsafe("table controller is in local mode: set its switch to remote");
+          if (auto r = check(*s); !r) return r;
         }
-        auto r = t->enable_drives(on);
+        auto r = send(*t);
         // The answer carries the state the command left: status read right after it is true.
         if (auto after = t->read_status()) *seen = *after;
         return r;
       },
-      [this, alive, seen, done = std::move(done)](Result<void> r) {
+      [this, alive, seen, done = std::move(done), answered = std::move(answered)](Result<void> r) {
         if (alive.expired()) return;
+        if (answered) answered(r);
         if (*seen) on_status(std::move(**seen));
         done(std::move(r));
       });
+}
+
+void Supervisor::enable_drives(bool on, std::function<void(Result<void>)> done) {
+  std::function<Result<void>(const TableStatus&)> check;
+  if (on)
+    check = [](const TableStatus& s) -> Result<void> {
+      if (!s.estop_ok) return unsafe("emergency stop is pressed: release it first");
+      if (!s.interlock_closed) return unsafe("interlock open: close the enclosure door");
+      if (!s.remote) return unsafe("table controller is in local mode: set its switch to remote");
+      return ok();
+    };
+  command([on](table::RateTable& t) { return t.enable_drives(on); }, std::move(done),
+          std::move(check));
 }
 
 void Supervisor::move_axes(const math::AxisAngles& target, table::MoveProfile profile,
@@ -466,46 +480,21 @@ void Supervisor::set_rate(Axis axis, double rate_dps, double accel_dps2,
 }
 
 void Supervisor::hold(std::optional<Axis> axis, std::function<void(Result<void>)> done) {
-  auto* t = table_.get();
-  int count = axis_count_;
-  std::weak_ptr<bool> alive = alive_;
-  auto seen = std::make_shared<std::optional<TableStatus>>();
-  worker_->run(
-      [t, axis, count, seen]() -> Result<void> {
-        auto r = [&]() -> Result<void> {
-          if (axis) return t->hold(*axis);
-          for (Axis a : table::table_axes(count))
-            if (auto h = t->hold(a); !h) return h;
-          return ok();
-        }();
-        if (auto after = t->read_status()) *seen = *after;
-        return r;
+  command(
+      [axis, count = axis_count_](table::RateTable& t) -> Result<void> {
+        if (axis) return t.hold(*axis);
+        for (Axis a : table::table_axes(count))
+          if (auto h = t.hold(a); !h) return h;
+        return ok();
       },
-      [this, alive, seen, done = std::move(done)](Result<void> r) {
-        if (alive.expired()) return;
-        if (*seen) on_status(std::move(**seen));
-        done(std::move(r));
-      });
+      std::move(done));
 }
 
 void Supervisor::command_stop(std::string reason, std::function<void(Result<void>)> done) {
   last_stop_reason_ = reason;
   ++stop_count_;
   emit(SupervisorEvent::Kind::stop, "controlled stop: " + reason);
-  auto* t = table_.get();
-  std::weak_ptr<bool> alive = alive_;
-  auto seen = std::make_shared<std::optional<TableStatus>>();
-  worker_->run(
-      [t, seen]() -> Result<void> {
-        auto r = t->stop();
-        if (auto after = t->read_status()) *seen = *after;
-        return r;
-      },
-      [this, alive, seen, done = std::move(done)](Result<void> r) {
-        if (alive.expired()) return;
-        if (*seen) on_status(std::move(**seen));
-        done(std::move(r));
-      });
+  command([](table::RateTable& t) { return t.stop(); }, std::move(done));
 }
 
 void Supervisor::stop(std::string reason, std::function<void(Result<void>)> done) {
@@ -519,21 +508,10 @@ void Supervisor::trip(std::string reason) {
 }
 
 void Supervisor::fault_reset(std::function<void(Result<void>)> done) {
-  auto* t = table_.get();
-  std::weak_ptr<bool> alive = alive_;
-  auto seen = std::make_shared<std::optional<TableStatus>>();
-  worker_->run(
-      [t, seen]() -> Result<void> {
-        auto r = t->reset_faults();
-        if (auto after = t->read_status()) *seen = *after;
-        return r;
-      },
-      [this, alive, seen, done = std::move(done)](Result<void> r) {
-        if (alive.expired()) return;
-        if (r) last_fault_text_.clear();
-        if (*seen) on_status(std::move(**seen));
-        done(std::move(r));
-      });
+  command([](table::RateTable& t) { return t.reset_faults(); }, std::move(done), {},
+          [this](const Result<void>& r) {
+            if (r) last_fault_text_.clear();
+          });
 }
 
 }  // namespace rig::daemon

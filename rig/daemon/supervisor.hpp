@@ -124,6 +124,16 @@ class Supervisor {
   void fail_waiters(const Error& error);
   void check_waiters();
   void command_stop(std::string reason, std::function<void(Result<void>)> done);
+  /// Sends `send` to the table on the worker and reads back the status it left (the answer
+  /// carries the state the command made); on the loop `answered` sees the result, the status
+  /// is acted on (on_status: a fault it shows is handled now, not at the next poll) and `done`
+  /// gets the result. With `check`, the status is read first and nothing is sent unless
+  /// `check` passes it (that status is the one acted on then).
+  ///   command([](table::RateTable& t) { return t.stop(); }, std::move(done));
+  void command(std::function<Result<void>(table::RateTable&)> send,
+               std::function<void(Result<void>)> done,
+               std::function<Result<void>(const table::TableStatus&)> check = {},
+               std::function<void(const Result<void>&)> answered = {});
 
   boost::asio::any_io_executor loop_;
   std::unique_ptr<table::RateTable> table_;
