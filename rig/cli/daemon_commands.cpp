@@ -623,7 +623,531 @@ int validate(const Options& o, const std::string& file, const std::vector<std::s
   return checked.ok() ? kOk : kBadInput;
 }
 
-// --- wiring ----------------------------------------------------------------------------------
+// --- the commands' handlers: one each, with the options it reads -----------------------------
+
+/// The options of a command that has none of its own (beyond --socket, --json, --timeout).
+struct NoArgs {};
+
+/// Calls a method without params and prints `done_text` (stop, fault-reset, abort, release).
+int call_simple(const Options& o, const char* method, const char* done_text) {
+  return call_and_print(o, method, json::object(), 10,
+                        [&](const json&) { std::cout << done_text << '\n'; });
+}
+
+int status_command(const Options& o, const NoArgs&) {
+  return call_and_print(o, "status", json::object(), 10, print_status);
+}
+
+struct MoveArgs {
+  std::string pose, axes;
+  double speed = 0, accel = 0;
+  bool no_wait = false;
+};
+
+void move_options(CLI::App& sub, MoveArgs& a) {
+  auto* p = sub.add_option("--pose", a.pose, "housing pose ROLL,PITCH,HEADING in degrees");
+  auto* x = sub.add_option("--axes", a.axes,
+                           "axis angles INNER,MIDDLE,OUTER (or INNER,OUTER) "
+                           "in degrees");
+  p->excludes(x);
+  sub.add_option("--speed", a.speed, "axis speed in deg/s (default: the rig's)")
+      ->check(CLI::PositiveNumber);
+  sub.add_option("--accel", a.accel, "axis acceleration in deg/s^2 (default: the rig's)")
+      ->check(CLI::PositiveNumber);
+  sub.add_flag("--no-wait", a.no_wait, "return when the move started, not when in position");
+}
+
+int move_command(const Options& o, const MoveArgs& a) {
+  json params;
+  if (a.pose.empty() == a.axes.empty())
+    return report(o, Error(Errc::invalid_argument,
+                           "move needs --pose ROLL,PITCH,HEADING or --axes "
+                           "INNER,MIDDLE,OUTER (INNER,OUTER on a 2-axis table)"));
+  const bool is_pose = !a.pose.empty();
+  auto target = table::target_from_text(is_pose ? table::TargetKind::pose : table::TargetKind::axes,
+                                        is_pose ? a.pose : a.axes);
+  if (!target) return report(o, target.error().context(is_pose ? "--pose" : "--axes"));
+  if (target->pose)
+    params["pose"] = {{"roll", target->pose->roll_deg},
+                      {"pitch", target->pose->pitch_deg},
+                      {"heading", target->pose->heading_deg}};
+  else if (std::count(a.axes.begin(), a.axes.end(), ',') == 1)
+    params["axes"] = {{"inner", target->axes->inner_deg}, {"outer", target->axes->outer_deg}};
+  else
+    params["axes"] = {{"inner", target->axes->inner_deg},
+                      {"middle", target->axes->middle_deg},
+                      {"outer", target->axes->outer_deg}};
+  if (a.speed > 0) params["speed_dps"] = a.speed;
+  if (a.accel > 0) params["accel_dps2"] = a.accel;
+  params["wait"] = !a.no_wait;
+  Options call = o;
+  if (o.timeout_s > 0 && !a.no_wait) {
+    // The move's own limit: rigd stops the table and answers the error, which is awaited a
+    // little longer than the limit so that it arrives (and the table is not left moving).
+    params["timeout_s"] = o.timeout_s;
+    call.timeout_s = o.timeout_s + 10;
+  }
+  return call_and_print(call, "table.move", params, a.no_wait ? 10 : 600, [&](const json& r) {
+    if (a.no_wait)
+      std::cout << "moving to " << axes_line(field(r, "target")) << '\n';
+    else
+      std::cout << "in position: " << axes_line(field(r, "position")) << '\n';
+  });
+}
+
+struct SwitchArgs {
+  std::string state;
+};
+
+void switch_options(CLI::App& sub, SwitchArgs& a) {
+  sub.add_option("state", a.state, "on or off")->required()->check(CLI::IsMember({"on", "off"}));
+}
+
+int switch_state(const Options& o, const SwitchArgs& a, const std::string& method,
+                 const std::string& what) {
+  return call_and_print(o, method, {{"on", a.state == "on"}}, 30, [&](const json&) {
+    std::cout << what << ' ' << a.state << '\n';
+    if (method == "ins.power" && a.state == "on")
+      std::cout << "the INS boots into pre-operational (no attitude yet); start it with "
+                   "`rigctl ins start --until aligned`\n";
+  });
+}
+
+int enable_command(const Options& o, const SwitchArgs& a) {
+  return switch_state(o, a, "table.enable", "table drives");
+}
+
+int power_command(const Options& o, const SwitchArgs& a) {
+  return switch_state(o, a, "ins.power", "INS power");
+}
+
+struct RateArgs {
+  std::string axis;
+  double dps = 0, accel = 0;
+};
+
+void rate_options(CLI::App& sub, RateArgs& a) {
+  sub.add_option("axis", a.axis, "inner, middle or outer")
+      ->required()
+      ->check(CLI::IsMember({"inner", "middle", "outer"}));
+  sub.add_option("dps", a.dps, "rate in deg/s (signed)")->required();
+  sub.add_option("--accel", a.accel, "acceleration in deg/s^2")->check(CLI::PositiveNumber);
+}
+
+int rate_command(const Options& o, const RateArgs& a) {
+  json params{{"axis", a.axis}, {"rate_dps", a.dps}};
+  if (a.accel > 0) params["accel_dps2"] = a.accel;
+  return call_and_print(o, "table.rate", params, 30, [&](const json&) {
+    std::cout << fmt::format("{} axis at {} deg/s\n", a.axis, a.dps);
+  });
+}
+
+struct HoldArgs {
+  std::string axis;
+};
+
+void hold_options(CLI::App& sub, HoldArgs& a) {
+  sub.add_option("axis", a.axis, "inner, middle or outer (default: all)")
+      ->check(CLI::IsMember({"inner", "middle", "outer"}));
+}
+
+int hold_command(const Options& o, const HoldArgs& a) {
+  json params = json::object();
+  if (!a.axis.empty()) params["axis"] = a.axis;
+  return call_and_print(o, "table.hold", params, 30, [&](const json&) {
+    std::cout << (a.axis.empty() ? std::string("holding") : "holding " + a.axis) << '\n';
+  });
+}
+
+int stop_command(const Options& o, const NoArgs&) {
+  return call_simple(o, "table.stop", "stopped");
+}
+
+int fault_reset_command(const Options& o, const NoArgs&) {
+  return call_simple(o, "table.fault_reset", "faults reset");
+}
+
+int abort_command(const Options& o, const NoArgs&) {
+  return call_simple(o, "procedure.abort", "abort requested");
+}
+
+int release_command(const Options& o, const NoArgs&) {
+  return call_simple(o, "release", "released");
+}
+
+struct CaptureArgs {
+  double duration = 0;
+  std::string name;
+};
+
+void capture_options(CLI::App& sub, CaptureArgs& a) {
+  sub.add_option("--duration", a.duration, "seconds to average")
+      ->required()
+      ->check(CLI::PositiveNumber);
+  sub.add_option("--name", a.name, "the capture's name");
+}
+
+int capture_command(const Options& o, const CaptureArgs& a) {
+  json params{{"duration_s", a.duration}};
+  if (!a.name.empty()) params["name"] = a.name;
+  return call_and_print(o, "capture", params, a.duration + 60, [](const json& r) {
+    std::cout << fmt::format("capture {}: mean {}\n", text(field(r, "name")),
+                             rpy(field(r, "mean_deg")));
+    const json& sd = field(r, "std_deg");
+    std::cout << fmt::format("  spread {} deg, std roll {} pitch {} yaw {} deg\n",
+                             num(field(r, "spread_deg"), 4), num(field(sd, "roll"), 4),
+                             num(field(sd, "pitch"), 4), num(field(sd, "yaw"), 4));
+    std::cout << fmt::format("  {} samples, {} lost\n", text(field(r, "samples")),
+                             text(field(r, "lost")));
+  });
+}
+
+struct RunArgs {
+  std::string file;
+  std::vector<std::string> sets;
+  bool no_wait = false;
+  std::string overdue;
+};
+
+void run_options(CLI::App& sub, RunArgs& a) {
+  sub.add_option("file", a.file, "the procedure (YAML)")->required();
+  sub.add_option("--set", a.sets, "override a parameter: name=value (repeatable)");
+  sub.add_flag("--no-wait", a.no_wait, "print the session and return at once");
+  sub.add_option("--override-calibration-due", a.overdue,
+                 "REASON: run under supervision although the reference equipment is past its "
+                 "calibration due date (recorded in the session and the results database)");
+}
+
+int run_command(const Options& o, const RunArgs& a) {
+  return run_procedure(o, a.file, a.sets, a.no_wait, a.overdue);
+}
+
+struct ValidateArgs {
+  std::string file;
+  std::vector<std::string> sets;
+  std::string config;
+  bool ask = false;
+};
+
+void validate_options(CLI::App& sub, ValidateArgs& a) {
+  sub.add_option("file", a.file, "the procedure (YAML)")->required();
+  sub.add_option("--set", a.sets, "override a parameter: name=value (repeatable)");
+  sub.add_option("--config", a.config,
+                 "the rig configuration whose limits apply (default: "
+                 "built-in limits)");
+  sub.add_flag("--daemon", a.ask, "ask the running rigd (procedure.validate) instead");
+}
+
+int validate_command(const Options& o, const ValidateArgs& a) {
+  return validate(o, a.file, a.sets, a.config, a.ask);
+}
+
+void print_sessions(const json& r) {
+  const json& list = field(r, "sessions");
+  if (!list.is_array() || list.empty()) {
+    std::cout << "no sessions\n";
+    return;
+  }
+  // Each column as wide as its widest cell, so that the columns line up.
+  const char* keys[] = {"id", "started", "procedure", "outcome"};
+  std::size_t width[] = {2, 7, 9, 7};
+  for (const auto& s : list)
+    for (int k = 0; k < 4; ++k)
+      width[k] = std::max(width[k], text(field(s, keys[k])).size());
+  auto row = [&](const std::string& a, const std::string& b, const std::string& c,
+                 const std::string& d, const std::string& e) {
+    std::cout << fmt::format("{:<{}}  {:<{}}  {:<{}}  {:<{}}  {}\n", a, width[0], b, width[1], c,
+                             width[2], d, width[3], e);
+  };
+  row("ID", "STARTED", "PROCEDURE", "OUTCOME", "PATH");
+  for (const auto& s : list)
+    row(text(field(s, "id")), text(field(s, "started")), text(field(s, "procedure")),
+        text(field(s, "outcome")), text(field(s, "path")));
+}
+
+/// `rigctl sessions` alone and `rigctl sessions list`.
+int sessions_list_command(const Options& o, const NoArgs&) {
+  return call_and_print(o, "sessions.list", json::object(), 30, print_sessions);
+}
+
+struct SessionArgs {
+  std::string id;
+};
+
+void sessions_show_options(CLI::App& sub, SessionArgs& a) {
+  sub.add_option("id", a.id, "the session id (from `rigctl sessions`)")->required();
+}
+
+int sessions_show_command(const Options& o, const SessionArgs& a) {
+  return call_and_print(o, "sessions.show", {{"id", a.id}}, 30, [&](const json& r) {
+    std::cout << fmt::format("session    {}\nprocedure  {}\noutcome    {}{}\n", a.id,
+                             text(field(r, "procedure")), text(field(r, "outcome")),
+                             field(r, "reason").is_string() && field(r, "reason") != ""
+                                 ? " (" + text(field(r, "reason")) + ")"
+                                 : "");
+    if (field(r, "started").is_string())
+      std::cout << "started    " << text(field(r, "started")) << '\n';
+    if (field(r, "finished").is_string())
+      std::cout << "finished   " << text(field(r, "finished")) << '\n';
+    if (const json& note = field(r, "interrupted"); note.is_object())
+      std::cout << "interrupted " << text(field(note, "time")) << ": "
+                << text(field(note, "reason")) << '\n';
+    if (field(r, "methods").is_object()) print_results(r);
+    if (field(r, "path").is_string()) std::cout << "path       " << text(field(r, "path")) << '\n';
+  });
+}
+
+struct WatchArgs {
+  std::string streams = "attitude,table,events,progress";
+};
+
+void watch_options(CLI::App& sub, WatchArgs& a) {
+  sub.add_option("--streams", a.streams, "comma-separated: attitude, table, events, progress")
+      ->capture_default_str();
+}
+
+int watch_command(const Options& o, const WatchArgs& a) {
+  return watch(o, a.streams);
+}
+
+void print_ins_state(const json& r) {
+  std::cout << "INS " << text(field(r, "state")) << " (node " << text(field(r, "node_state"))
+            << ")\n";
+}
+
+struct InsStartArgs {
+  std::string until = "operational";
+};
+
+void ins_start_options(CLI::App& sub, InsStartArgs& a) {
+  sub.add_option("--until", a.until, "operational or aligned")
+      ->check(CLI::IsMember({"operational", "aligned"}))
+      ->capture_default_str();
+}
+
+int ins_start_command(const Options& o, const InsStartArgs& a) {
+  json params{{"until", a.until}};
+  if (o.timeout_s > 0) params["timeout_s"] = o.timeout_s;
+  Options call = o;
+  call.timeout_s = (o.timeout_s > 0 ? o.timeout_s : 60) + 10;
+  return call_and_print(call, "ins.start", params, 70, print_ins_state);
+}
+
+int ins_stop_command(const Options& o, const NoArgs&) {
+  return call_and_print(o, "ins.stop", json::object(), 10, print_ins_state);
+}
+
+int ins_parameters_command(const Options& o, const NoArgs&) {
+  return call_and_print(o, "ins.parameters", json::object(), 30, [](const json& r) {
+    const json& id = field(r, "identity");
+    std::cout << fmt::format("identity  vendor {} product {} revision {} serial {}\n",
+                             text(field(id, "vendor_id")), text(field(id, "product_code")),
+                             text(field(id, "revision")), text(field(id, "serial")));
+    for (const char* set : {"pending", "active"}) {
+      const json& s = field(r, set);
+      std::cout << fmt::format("{:<9} roll {}  pitch {}  yaw {} deg, {}\n", set,
+                               num(field(s, "roll"), 4), num(field(s, "pitch"), 4),
+                               num(field(s, "yaw"), 4),
+                               yes_no(field(s, "enabled"), "enabled", "disabled"));
+    }
+    std::cout << fmt::format(
+        "crc       stored {} expected {}{}\n", text(field(r, "stored_crc")),
+        text(field(r, "expected_crc")),
+        field(r, "stored_crc") == field(r, "expected_crc") ? " (match)" : " (MISMATCH)");
+  });
+}
+
+struct InsRestoreArgs {
+  std::string session, override_limit;
+};
+
+void ins_restore_options(CLI::App& sub, InsRestoreArgs& a) {
+  sub.add_option("session", a.session,
+                 "the id of the session whose as-found set to restore (rigctl sessions)")
+      ->required();
+  sub.add_option("--override-limit", a.override_limit,
+                 "REASON: restore a set beyond the misalignment limit anyway (supervised; "
+                 "the reason is recorded)");
+}
+
+int ins_restore_command(const Options& o, const InsRestoreArgs& a) {
+  json params = {{"session", a.session}};
+  if (!a.override_limit.empty()) params["override_limit"] = a.override_limit;
+  return call_and_print(o, "ins.restore", params, 180, [](const json& r) {
+    const json& s = field(r, "restored");
+    std::cout << fmt::format(
+        "restored roll {}  pitch {}  yaw {} deg ({}), stored CRC {}\n", num(field(s, "roll"), 6),
+        num(field(s, "pitch"), 6), num(field(s, "yaw"), 6),
+        field(s, "enabled") == true ? "enabled" : "disabled", text(field(r, "stored_crc")));
+    std::cout << "session " << text(field(r, "session")) << '\n';
+  });
+}
+
+// --- the command table -----------------------------------------------------------------------
+
+/// Adds a command's options to its subcommand and returns what runs it with their values.
+using Bind = std::function<std::function<int()>(CLI::App& sub, const std::shared_ptr<Options>& o)>;
+
+/// A handler and the options it reads: the options live as long as the subcommand.
+template <class Args>
+Bind bind(void (*options)(CLI::App&, Args&), int (*handler)(const Options&, const Args&)) {
+  return [options, handler](CLI::App& sub, const std::shared_ptr<Options>& o) {
+    auto args = std::make_shared<Args>();
+    if (options) options(sub, *args);
+    return std::function<int()>([o, args, handler] { return handler(*o, *args); });
+  };
+}
+
+Bind bind(int (*handler)(const Options&, const NoArgs&)) {
+  return bind<NoArgs>(nullptr, handler);
+}
+
+/// A subcommand: its name, help and footer (examples), its options and handler. A group (ins,
+/// sessions) has subcommands of its own, of which it needs `min`..`max`; its handler, if it has
+/// one, runs when none is given. Every command with a handler takes --socket, --json, --timeout.
+struct Command {
+  std::string name;
+  std::string help;
+  std::string footer;
+  Bind run;
+  std::vector<Command> subcommands = {};
+  int min = 0, max = 0;
+};
+
+/// Every daemon command, in the order `rigctl --help` lists them.
+const std::vector<Command>& commands() {
+  static const std::vector<Command> table = {
+      {"status",
+       "Show the table, INS, power, supervisor, procedure "
+       "and who owns motion",
+       "Examples:\n  rigctl status\n  rigctl status --json | jq .table.axes\n"
+       "  RIGD_SOCKET=/tmp/rigd.sock rigctl status",
+       bind(status_command)},
+      {"move",
+       "Move the table to a housing pose or to axis angles "
+       "(takes motion ownership)",
+       "--timeout S: the table must be in position within S seconds (default 120), else rigd\n"
+       "stops it and the move fails. The drives must be on (rigctl enable on): a move never\n"
+       "switches them on. A continuous axis takes the shortest way to its target and reads in\n"
+       "(-180, 180]: --axes 0,0,350 turns the outer axis -10 deg and ends at -10; to turn the\n"
+       "long way, move in steps (e.g. 0,0,120 then 0,0,240 then 0,0,350). The answer prints\n"
+       "where the axes are.\n"
+       "Examples:\n  rigctl move --pose 180,0,0\n  rigctl move --axes 0,90,0 --speed 10"
+       "\n  rigctl move --axes 0,0,350 --speed 1 --timeout 400"
+       "\n  rigctl move --pose 0,0,90 --no-wait && rigctl watch --streams table",
+       bind(move_options, move_command)},
+      {"enable", "Switch the table drives on or off (takes motion ownership)",
+       "Examples:\n  rigctl enable on\n  rigctl enable off", bind(switch_options, enable_command)},
+      {"power", "Switch the INS power on or off (takes motion ownership)",
+       "Examples:\n  rigctl power on\n  rigctl power off", bind(switch_options, power_command)},
+      {"rate",
+       "Spin one axis at a constant rate (takes motion "
+       "ownership)",
+       "Examples:\n  rigctl rate inner 10\n  rigctl rate outer -5 --accel 2\n"
+       "  rigctl hold inner      # back to holding position",
+       bind(rate_options, rate_command)},
+      {"hold",
+       "Hold position (one axis or all; takes motion "
+       "ownership)",
+       "Examples:\n  rigctl hold\n  rigctl hold inner", bind(hold_options, hold_command)},
+      {"stop", "Controlled stop of the table (allowed to every client)", "Example:\n  rigctl stop",
+       bind(stop_command)},
+      {"fault-reset", "Reset the table's faults (takes motion ownership)",
+       "Example:\n  rigctl fault-reset && rigctl status", bind(fault_reset_command)},
+      {"abort",
+       "Abort the running procedure; its teardown still runs (allowed to "
+       "every client)",
+       "Example:\n  rigctl abort", bind(abort_command)},
+      {"release", "Give up motion ownership so another client may move the table",
+       "Example:\n  rigctl release", bind(release_command)},
+      {"capture",
+       "Average the INS attitude for a while at the "
+       "current pose (takes motion ownership)",
+       "Examples:\n  rigctl capture --duration 10\n"
+       "  rigctl capture --duration 30 --name level --json > level.json",
+       bind(capture_options, capture_command)},
+      {"run",
+       "Run a procedure on the rig, showing its progress, and "
+       "print the outcome and the session",
+       "Prints the progress, then the outcome, every compute and estimate (the final one\n"
+       "marked), the misalignment, the uploads and the session. With --json stdout is one\n"
+       "object {session, path, outcome, reason?, misalignment_deg, misalignment_complete,\n"
+       "final, methods, comparison_deg, verify, uploads} and the progress goes to stderr.\n"
+       "Ctrl-C aborts the run (teardown still runs); Ctrl-C again stops waiting.\n"
+       "Exit status: 0 pass, 1 fail/aborted/error, 2 invalid procedure, 3 rig error.\n"
+       "Examples:\n  rigctl run procedures/full-calibration.yaml\n"
+       "  rigctl run procedures/method2-level-reversal.yaml --set capture_s=3 --set "
+       "settle_spread_deg=0.02\n"
+       "  rigctl run procedures/method2-level-reversal.yaml --json | jq .misalignment_deg\n"
+       "  rigctl run procedures/verify-only.yaml --no-wait --json | jq -r .session",
+       bind(run_options, run_command)},
+      {"validate",
+       "Check a procedure completely without running it "
+       "(offline: no daemon needed)",
+       "Exit status: 0 valid, 2 invalid (every problem printed as file:line).\n"
+       "Examples:\n  rigctl validate procedures/full-calibration.yaml\n"
+       "  rigctl validate procedures/method1-rate-table.yaml --config config/rig-sim.yaml "
+       "--set capture_s=3\n"
+       "  rigctl validate procedures/verify-only.yaml --daemon --json",
+       bind(validate_options, validate_command)},
+      {"sessions",
+       "List the recorded sessions, or show one",
+       "Examples:\n  rigctl sessions\n"
+       "  rigctl sessions show 20261213T004725Z-full-calibration-12345678",
+       bind(sessions_list_command),
+       {{"list", "List the sessions (the default)",
+         "Examples:\n  rigctl sessions\n  rigctl sessions list --json | jq '.sessions[].id'",
+         bind(sessions_list_command)},
+        {"show", "Print one session's result",
+         "--json prints the session's result.json (for a run that did not finish, what it "
+         "left).\n"
+         "Example:\n  rigctl sessions show 20261213T004725Z-full-calibration-12345678",
+         bind(sessions_show_options, sessions_show_command)}},
+       0,
+       1},
+      {"watch", "Print the daemon's streams live until Ctrl-C",
+       "--timeout S: stop after S seconds (exit 0). With --json: one JSON object per line\n"
+       "({method, params}).\n"
+       "Examples:\n  rigctl watch\n  rigctl watch --streams attitude --timeout 2\n"
+       "  rigctl watch --streams events --json | jq -c .params",
+       bind(watch_options, watch_command)},
+      {"ins",
+       "The INS: start or stop its attitude stream, its "
+       "compensation parameters, restore a session's set",
+       "",
+       nullptr,
+       {{"start",
+         "Start the INS's attitude stream (NMT start) and wait "
+         "until it is operational, or aligned (takes motion "
+         "ownership)",
+         "After `rigctl power on` the INS boots into pre-operational and sends no attitude; a\n"
+         "capture needs it started and aligned. --timeout S: how long to wait (default 60).\n"
+         "Examples:\n  rigctl power on && rigctl ins start --until aligned\n"
+         "  rigctl ins start --json",
+         bind(ins_start_options, ins_start_command)},
+        {"stop",
+         "Stop the INS's attitude stream (NMT pre-operational; "
+         "parameters stay readable; takes motion ownership)",
+         "Example:\n  rigctl ins stop && rigctl status", bind(ins_stop_command)},
+        {"parameters",
+         "Show the INS's identity and its pending, "
+         "active and stored compensation",
+         "Example:\n  rigctl ins parameters", bind(ins_parameters_command)},
+        {"restore",
+         "Write back the compensation a session "
+         "replaced (all-or-nothing, verified)",
+         "The restore runs as a session of its own (listed by rigctl sessions): it powers the\n"
+         "INS, writes the as-found set the session recorded before its first upload, reads it\n"
+         "back, stores it, re-powers the INS and checks the active set and its CRC.\n"
+         "Example:\n  rigctl ins restore 20261213T004725Z-full-calibration-12345678",
+         bind(ins_restore_options, ins_restore_command)}},
+       1,
+       1},
+  };
+  return table;
+}
+
+// --- registering the table -------------------------------------------------------------------
 
 /// Adds --socket, --json and --timeout to a subcommand.
 void common(CLI::App* sub, const std::shared_ptr<Options>& o) {
@@ -635,30 +1159,29 @@ void common(CLI::App* sub, const std::shared_ptr<Options>& o) {
       ->check(CLI::PositiveNumber);
 }
 
-std::shared_ptr<Options> g_options;  // the one Options the callbacks share
-
-void on_run(CLI::App* sub, std::function<int()> fn) {
-  sub->callback([fn = std::move(fn)] { g_options->status->exit_code = fn(); });
-}
-
-void simple(CLI::App& app, const std::shared_ptr<Options>& o, const char* name,
-            const char* description, const char* method, const char* done_text,
-            const char* example) {
-  auto* sub = app.add_subcommand(name, description);
-  common(sub, o);
-  sub->footer(std::string("Example:\n  ") + example);
-  on_run(sub, [o, method, done_text] {
-    return call_and_print(*o, method, json::object(), 10,
-                          [&](const json&) { std::cout << done_text << '\n'; });
+void add_command(CLI::App& parent, const Command& command, const std::shared_ptr<Options>& o) {
+  auto* sub = parent.add_subcommand(command.name, command.help);
+  std::function<int()> run;
+  if (command.run) {
+    common(sub, o);
+    run = command.run(*sub, o);
+  }
+  if (!command.footer.empty()) sub->footer(command.footer);
+  if (!command.subcommands.empty()) sub->require_subcommand(command.min, command.max);
+  for (const auto& s : command.subcommands)
+    add_command(*sub, s, o);
+  if (!run) return;
+  // A group's own handler runs only when none of its subcommands was given.
+  sub->callback([sub, o, run = std::move(run), group = !command.subcommands.empty()] {
+    if (!group || sub->get_subcommands().empty()) o->status->exit_code = run();
   });
 }
 
 }  // namespace
 
 void add_daemon_commands(CLI::App& app, CommandStatus& status) {
-  auto o = std::make_shared<Options>();
+  auto o = std::make_shared<Options>();  // the one Options the commands share
   o->status = &status;
-  g_options = o;
   if (const char* env = std::getenv("RIGD_SOCKET"); env && *env) o->socket = env;
   app.add_option("--socket", o->socket,
                  "rigd's control socket for the daemon commands (default /run/rig/rigd.sock; "
@@ -667,432 +1190,8 @@ void add_daemon_commands(CLI::App& app, CommandStatus& status) {
                  "seconds to wait for the daemon's answer (each command has its own default; "
                  "watch: how long to watch)")
       ->check(CLI::PositiveNumber);
-
-  // status
-  {
-    auto* sub = app.add_subcommand("status",
-                                   "Show the table, INS, power, supervisor, procedure "
-                                   "and who owns motion");
-    common(sub, o);
-    sub->footer(
-        "Examples:\n  rigctl status\n  rigctl status --json | jq .table.axes\n"
-        "  RIGD_SOCKET=/tmp/rigd.sock rigctl status");
-    on_run(sub, [o] { return call_and_print(*o, "status", json::object(), 10, print_status); });
-  }
-
-  // move
-  {
-    auto* sub = app.add_subcommand("move",
-                                   "Move the table to a housing pose or to axis angles "
-                                   "(takes motion ownership)");
-    common(sub, o);
-    auto pose = std::make_shared<std::string>();
-    auto axes = std::make_shared<std::string>();
-    auto speed = std::make_shared<double>(0);
-    auto accel = std::make_shared<double>(0);
-    auto no_wait = std::make_shared<bool>(false);
-    auto* p = sub->add_option("--pose", *pose, "housing pose ROLL,PITCH,HEADING in degrees");
-    auto* a = sub->add_option("--axes", *axes,
-                              "axis angles INNER,MIDDLE,OUTER (or INNER,OUTER) "
-                              "in degrees");
-    p->excludes(a);
-    sub->add_option("--speed", *speed, "axis speed in deg/s (default: the rig's)")
-        ->check(CLI::PositiveNumber);
-    sub->add_option("--accel", *accel, "axis acceleration in deg/s^2 (default: the rig's)")
-        ->check(CLI::PositiveNumber);
-    sub->add_flag("--no-wait", *no_wait, "return when the move started, not when in position");
-    sub->footer(
-        "--timeout S: the table must be in position within S seconds (default 120), else rigd\n"
-        "stops it and the move fails. The drives must be on (rigctl enable on): a move never\n"
-        "switches them on. A continuous axis takes the shortest way to its target and reads in\n"
-        "(-180, 180]: --axes 0,0,350 turns the outer axis -10 deg and ends at -10; to turn the\n"
-        "long way, move in steps (e.g. 0,0,120 then 0,0,240 then 0,0,350). The answer prints\n"
-        "where the axes are.\n"
-        "Examples:\n  rigctl move --pose 180,0,0\n  rigctl move --axes 0,90,0 --speed 10"
-        "\n  rigctl move --axes 0,0,350 --speed 1 --timeout 400"
-        "\n  rigctl move --pose 0,0,90 --no-wait && rigctl watch --streams table");
-    on_run(sub, [=] {
-      json params;
-      if (pose->empty() == axes->empty())
-        return report(*o, Error(Errc::invalid_argument,
-                                "move needs --pose ROLL,PITCH,HEADING or --axes "
-                                "INNER,MIDDLE,OUTER (INNER,OUTER on a 2-axis table)"));
-      const bool is_pose = !pose->empty();
-      auto target = table::target_from_text(
-          is_pose ? table::TargetKind::pose : table::TargetKind::axes, is_pose ? *pose : *axes);
-      if (!target) return report(*o, target.error().context(is_pose ? "--pose" : "--axes"));
-      if (target->pose)
-        params["pose"] = {{"roll", target->pose->roll_deg},
-                          {"pitch", target->pose->pitch_deg},
-                          {"heading", target->pose->heading_deg}};
-      else if (std::count(axes->begin(), axes->end(), ',') == 1)
-        params["axes"] = {{"inner", target->axes->inner_deg}, {"outer", target->axes->outer_deg}};
-      else
-        params["axes"] = {{"inner", target->axes->inner_deg},
-                          {"middle", target->axes->middle_deg},
-                          {"outer", target->axes->outer_deg}};
-      if (*speed > 0) params["speed_dps"] = *speed;
-      if (*accel > 0) params["accel_dps2"] = *accel;
-      params["wait"] = !*no_wait;
-      Options call = *o;
-      if (o->timeout_s > 0 && !*no_wait) {
-        // The move's own limit: rigd stops the table and answers the error, which is awaited a
-        // little longer than the limit so that it arrives (and the table is not left moving).
-        params["timeout_s"] = o->timeout_s;
-        call.timeout_s = o->timeout_s + 10;
-      }
-      return call_and_print(call, "table.move", params, *no_wait ? 10 : 600, [&](const json& r) {
-        if (*no_wait)
-          std::cout << "moving to " << axes_line(field(r, "target")) << '\n';
-        else
-          std::cout << "in position: " << axes_line(field(r, "position")) << '\n';
-      });
-    });
-  }
-
-  // enable / power
-  for (auto [name, method, what] : {std::tuple{"enable", "table.enable", "table drives"},
-                                    std::tuple{"power", "ins.power", "INS power"}}) {
-    auto* sub = app.add_subcommand(name, fmt::format("Switch the {} on or off (takes motion "
-                                                     "ownership)",
-                                                     what));
-    common(sub, o);
-    auto state = std::make_shared<std::string>();
-    sub->add_option("state", *state, "on or off")->required()->check(CLI::IsMember({"on", "off"}));
-    sub->footer(fmt::format("Examples:\n  rigctl {} on\n  rigctl {} off", name, name));
-    on_run(sub, [o, state, method = std::string(method), what = std::string(what)] {
-      return call_and_print(*o, method, {{"on", *state == "on"}}, 30, [&](const json&) {
-        std::cout << what << ' ' << *state << '\n';
-        if (method == "ins.power" && *state == "on")
-          std::cout << "the INS boots into pre-operational (no attitude yet); start it with "
-                       "`rigctl ins start --until aligned`\n";
-      });
-    });
-  }
-
-  // rate
-  {
-    auto* sub = app.add_subcommand("rate",
-                                   "Spin one axis at a constant rate (takes motion "
-                                   "ownership)");
-    common(sub, o);
-    auto axis = std::make_shared<std::string>();
-    auto dps = std::make_shared<double>(0);
-    auto accel = std::make_shared<double>(0);
-    sub->add_option("axis", *axis, "inner, middle or outer")
-        ->required()
-        ->check(CLI::IsMember({"inner", "middle", "outer"}));
-    sub->add_option("dps", *dps, "rate in deg/s (signed)")->required();
-    sub->add_option("--accel", *accel, "acceleration in deg/s^2")->check(CLI::PositiveNumber);
-    sub->footer(
-        "Examples:\n  rigctl rate inner 10\n  rigctl rate outer -5 --accel 2\n"
-        "  rigctl hold inner      # back to holding position");
-    on_run(sub, [=] {
-      json params{{"axis", *axis}, {"rate_dps", *dps}};
-      if (*accel > 0) params["accel_dps2"] = *accel;
-      return call_and_print(*o, "table.rate", params, 30, [&](const json&) {
-        std::cout << fmt::format("{} axis at {} deg/s\n", *axis, *dps);
-      });
-    });
-  }
-
-  // hold
-  {
-    auto* sub = app.add_subcommand("hold",
-                                   "Hold position (one axis or all; takes motion "
-                                   "ownership)");
-    common(sub, o);
-    auto axis = std::make_shared<std::string>();
-    sub->add_option("axis", *axis, "inner, middle or outer (default: all)")
-        ->check(CLI::IsMember({"inner", "middle", "outer"}));
-    sub->footer("Examples:\n  rigctl hold\n  rigctl hold inner");
-    on_run(sub, [=] {
-      json params = json::object();
-      if (!axis->empty()) params["axis"] = *axis;
-      return call_and_print(*o, "table.hold", params, 30, [&](const json&) {
-        std::cout << (axis->empty() ? std::string("holding") : "holding " + *axis) << '\n';
-      });
-    });
-  }
-
-  simple(app, o, "stop", "Controlled stop of the table (allowed to every client)", "table.stop",
-         "stopped", "rigctl stop");
-  simple(app, o, "fault-reset", "Reset the table's faults (takes motion ownership)",
-         "table.fault_reset", "faults reset", "rigctl fault-reset && rigctl status");
-  simple(app, o, "abort",
-         "Abort the running procedure; its teardown still runs (allowed to "
-         "every client)",
-         "procedure.abort", "abort requested", "rigctl abort");
-  simple(app, o, "release", "Give up motion ownership so another client may move the table",
-         "release", "released", "rigctl release");
-
-  // capture
-  {
-    auto* sub = app.add_subcommand("capture",
-                                   "Average the INS attitude for a while at the "
-                                   "current pose (takes motion ownership)");
-    common(sub, o);
-    auto duration = std::make_shared<double>(0);
-    auto name = std::make_shared<std::string>();
-    sub->add_option("--duration", *duration, "seconds to average")
-        ->required()
-        ->check(CLI::PositiveNumber);
-    sub->add_option("--name", *name, "the capture's name");
-    sub->footer(
-        "Examples:\n  rigctl capture --duration 10\n"
-        "  rigctl capture --duration 30 --name level --json > level.json");
-    on_run(sub, [=] {
-      json params{{"duration_s", *duration}};
-      if (!name->empty()) params["name"] = *name;
-      return call_and_print(*o, "capture", params, *duration + 60, [](const json& r) {
-        std::cout << fmt::format("capture {}: mean {}\n", text(field(r, "name")),
-                                 rpy(field(r, "mean_deg")));
-        const json& sd = field(r, "std_deg");
-        std::cout << fmt::format("  spread {} deg, std roll {} pitch {} yaw {} deg\n",
-                                 num(field(r, "spread_deg"), 4), num(field(sd, "roll"), 4),
-                                 num(field(sd, "pitch"), 4), num(field(sd, "yaw"), 4));
-        std::cout << fmt::format("  {} samples, {} lost\n", text(field(r, "samples")),
-                                 text(field(r, "lost")));
-      });
-    });
-  }
-
-  // run
-  {
-    auto* sub = app.add_subcommand("run",
-                                   "Run a procedure on the rig, showing its progress, and "
-                                   "print the outcome and the session");
-    common(sub, o);
-    auto file = std::make_shared<std::string>();
-    auto sets = std::make_shared<std::vector<std::string>>();
-    auto no_wait = std::make_shared<bool>(false);
-    sub->add_option("file", *file, "the procedure (YAML)")->required();
-    sub->add_option("--set", *sets, "override a parameter: name=value (repeatable)");
-    sub->add_flag("--no-wait", *no_wait, "print the session and return at once");
-    auto overdue = std::make_shared<std::string>();
-    sub->add_option("--override-calibration-due", *overdue,
-                    "REASON: run under supervision although the reference equipment is past its "
-                    "calibration due date (recorded in the session and the results database)");
-    sub->footer(
-        "Prints the progress, then the outcome, every compute and estimate (the final one\n"
-        "marked), the misalignment, the uploads and the session. With --json stdout is one\n"
-        "object {session, path, outcome, reason?, misalignment_deg, misalignment_complete,\n"
-        "final, methods, comparison_deg, verify, uploads} and the progress goes to stderr.\n"
-        "Ctrl-C aborts the run (teardown still runs); Ctrl-C again stops waiting.\n"
-        "Exit status: 0 pass, 1 fail/aborted/error, 2 invalid procedure, 3 rig error.\n"
-        "Examples:\n  rigctl run procedures/full-calibration.yaml\n"
-        "  rigctl run procedures/method2-level-reversal.yaml --set capture_s=3 --set "
-        "settle_spread_deg=0.02\n"
-        "  rigctl run procedures/method2-level-reversal.yaml --json | jq .misalignment_deg\n"
-        "  rigctl run procedures/verify-only.yaml --no-wait --json | jq -r .session");
-    on_run(sub, [=] { return run_procedure(*o, *file, *sets, *no_wait, *overdue); });
-  }
-
-  // validate
-  {
-    auto* sub = app.add_subcommand("validate",
-                                   "Check a procedure completely without running it "
-                                   "(offline: no daemon needed)");
-    common(sub, o);
-    auto file = std::make_shared<std::string>();
-    auto sets = std::make_shared<std::vector<std::string>>();
-    auto config = std::make_shared<std::string>();
-    auto ask = std::make_shared<bool>(false);
-    sub->add_option("file", *file, "the procedure (YAML)")->required();
-    sub->add_option("--set", *sets, "override a parameter: name=value (repeatable)");
-    sub->add_option("--config", *config,
-                    "the rig configuration whose limits apply (default: "
-                    "built-in limits)");
-    sub->add_flag("--daemon", *ask, "ask the running rigd (procedure.validate) instead");
-    sub->footer(
-        "Exit status: 0 valid, 2 invalid (every problem printed as file:line).\n"
-        "Examples:\n  rigctl validate procedures/full-calibration.yaml\n"
-        "  rigctl validate procedures/method1-rate-table.yaml --config config/rig-sim.yaml "
-        "--set capture_s=3\n"
-        "  rigctl validate procedures/verify-only.yaml --daemon --json");
-    on_run(sub, [=] { return validate(*o, *file, *sets, *config, *ask); });
-  }
-
-  // sessions
-  {
-    auto* sub = app.add_subcommand("sessions", "List the recorded sessions, or show one");
-    common(sub, o);
-    sub->require_subcommand(0, 1);
-    auto print_list = [](const json& r) {
-      const json& list = field(r, "sessions");
-      if (!list.is_array() || list.empty()) {
-        std::cout << "no sessions\n";
-        return;
-      }
-      // Each column as wide as its widest cell, so that the columns line up.
-      const char* keys[] = {"id", "started", "procedure", "outcome"};
-      std::size_t width[] = {2, 7, 9, 7};
-      for (const auto& s : list)
-        for (int k = 0; k < 4; ++k)
-          width[k] = std::max(width[k], text(field(s, keys[k])).size());
-      auto row = [&](const std::string& a, const std::string& b, const std::string& c,
-                     const std::string& d, const std::string& e) {
-        std::cout << fmt::format("{:<{}}  {:<{}}  {:<{}}  {:<{}}  {}\n", a, width[0], b, width[1],
-                                 c, width[2], d, width[3], e);
-      };
-      row("ID", "STARTED", "PROCEDURE", "OUTCOME", "PATH");
-      for (const auto& s : list)
-        row(text(field(s, "id")), text(field(s, "started")), text(field(s, "procedure")),
-            text(field(s, "outcome")), text(field(s, "path")));
-    };
-    auto* list = sub->add_subcommand("list", "List the sessions (the default)");
-    common(list, o);
-    list->footer(
-        "Examples:\n  rigctl sessions\n  rigctl sessions list --json | jq '.sessions[].id'");
-    on_run(list, [o, print_list] {
-      return call_and_print(*o, "sessions.list", json::object(), 30, print_list);
-    });
-    auto* show = sub->add_subcommand("show", "Print one session's result");
-    common(show, o);
-    auto id = std::make_shared<std::string>();
-    show->add_option("id", *id, "the session id (from `rigctl sessions`)")->required();
-    show->footer(
-        "--json prints the session's result.json (for a run that did not finish, what it left).\n"
-        "Example:\n  rigctl sessions show 20261213T004725Z-full-calibration-12345678");
-    on_run(show, [o, id] {
-      return call_and_print(*o, "sessions.show", {{"id", *id}}, 30, [id](const json& r) {
-        std::cout << fmt::format("session    {}\nprocedure  {}\noutcome    {}{}\n", *id,
-                                 text(field(r, "procedure")), text(field(r, "outcome")),
-                                 field(r, "reason").is_string() && field(r, "reason") != ""
-                                     ? " (" + text(field(r, "reason")) + ")"
-                                     : "");
-        if (field(r, "started").is_string())
-          std::cout << "started    " << text(field(r, "started")) << '\n';
-        if (field(r, "finished").is_string())
-          std::cout << "finished   " << text(field(r, "finished")) << '\n';
-        if (const json& note = field(r, "interrupted"); note.is_object())
-          std::cout << "interrupted " << text(field(note, "time")) << ": "
-                    << text(field(note, "reason")) << '\n';
-        if (field(r, "methods").is_object()) print_results(r);
-        if (field(r, "path").is_string())
-          std::cout << "path       " << text(field(r, "path")) << '\n';
-      });
-    });
-    sub->footer(
-        "Examples:\n  rigctl sessions\n"
-        "  rigctl sessions show 20261213T004725Z-full-calibration-12345678");
-    sub->callback([sub, o, print_list] {  // `rigctl sessions` alone lists them
-      if (sub->get_subcommands().empty())
-        o->status->exit_code = call_and_print(*o, "sessions.list", json::object(), 30, print_list);
-    });
-  }
-
-  // watch
-  {
-    auto* sub = app.add_subcommand("watch", "Print the daemon's streams live until Ctrl-C");
-    common(sub, o);
-    auto streams = std::make_shared<std::string>("attitude,table,events,progress");
-    sub->add_option("--streams", *streams, "comma-separated: attitude, table, events, progress")
-        ->capture_default_str();
-    sub->footer(
-        "--timeout S: stop after S seconds (exit 0). With --json: one JSON object per line\n"
-        "({method, params}).\n"
-        "Examples:\n  rigctl watch\n  rigctl watch --streams attitude --timeout 2\n"
-        "  rigctl watch --streams events --json | jq -c .params");
-    on_run(sub, [o, streams] { return watch(*o, *streams); });
-  }
-
-  // ins
-  {
-    auto* sub = app.add_subcommand("ins",
-                                   "The INS: start or stop its attitude stream, its "
-                                   "compensation parameters, restore a session's set");
-    sub->require_subcommand(1);
-    auto* start = sub->add_subcommand("start",
-                                      "Start the INS's attitude stream (NMT start) and wait "
-                                      "until it is operational, or aligned (takes motion "
-                                      "ownership)");
-    common(start, o);
-    auto until = std::make_shared<std::string>("operational");
-    start->add_option("--until", *until, "operational or aligned")
-        ->check(CLI::IsMember({"operational", "aligned"}))
-        ->capture_default_str();
-    start->footer(
-        "After `rigctl power on` the INS boots into pre-operational and sends no attitude; a\n"
-        "capture needs it started and aligned. --timeout S: how long to wait (default 60).\n"
-        "Examples:\n  rigctl power on && rigctl ins start --until aligned\n"
-        "  rigctl ins start --json");
-    on_run(start, [o, until] {
-      json params{{"until", *until}};
-      if (o->timeout_s > 0) params["timeout_s"] = o->timeout_s;
-      Options call = *o;
-      call.timeout_s = (o->timeout_s > 0 ? o->timeout_s : 60) + 10;
-      return call_and_print(call, "ins.start", params, 70, [](const json& r) {
-        std::cout << "INS " << text(field(r, "state")) << " (node " << text(field(r, "node_state"))
-                  << ")\n";
-      });
-    });
-    auto* stop = sub->add_subcommand("stop",
-                                     "Stop the INS's attitude stream (NMT pre-operational; "
-                                     "parameters stay readable; takes motion ownership)");
-    common(stop, o);
-    stop->footer("Example:\n  rigctl ins stop && rigctl status");
-    on_run(stop, [o] {
-      return call_and_print(*o, "ins.stop", json::object(), 10, [](const json& r) {
-        std::cout << "INS " << text(field(r, "state")) << " (node " << text(field(r, "node_state"))
-                  << ")\n";
-      });
-    });
-    auto* params = sub->add_subcommand("parameters",
-                                       "Show the INS's identity and its pending, "
-                                       "active and stored compensation");
-    common(params, o);
-    params->footer("Example:\n  rigctl ins parameters");
-    on_run(params, [o] {
-      return call_and_print(*o, "ins.parameters", json::object(), 30, [](const json& r) {
-        const json& id = field(r, "identity");
-        std::cout << fmt::format("identity  vendor {} product {} revision {} serial {}\n",
-                                 text(field(id, "vendor_id")), text(field(id, "product_code")),
-                                 text(field(id, "revision")), text(field(id, "serial")));
-        for (const char* set : {"pending", "active"}) {
-          const json& s = field(r, set);
-          std::cout << fmt::format("{:<9} roll {}  pitch {}  yaw {} deg, {}\n", set,
-                                   num(field(s, "roll"), 4), num(field(s, "pitch"), 4),
-                                   num(field(s, "yaw"), 4),
-                                   yes_no(field(s, "enabled"), "enabled", "disabled"));
-        }
-        std::cout << fmt::format(
-            "crc       stored {} expected {}{}\n", text(field(r, "stored_crc")),
-            text(field(r, "expected_crc")),
-            field(r, "stored_crc") == field(r, "expected_crc") ? " (match)" : " (MISMATCH)");
-      });
-    });
-    auto* restore = sub->add_subcommand("restore",
-                                        "Write back the compensation a session "
-                                        "replaced (all-or-nothing, verified)");
-    common(restore, o);
-    auto session = std::make_shared<std::string>();
-    auto override_limit = std::make_shared<std::string>();
-    restore
-        ->add_option("session", *session,
-                     "the id of the session whose as-found set to restore (rigctl sessions)")
-        ->required();
-    restore->add_option("--override-limit", *override_limit,
-                        "REASON: restore a set beyond the misalignment limit anyway (supervised; "
-                        "the reason is recorded)");
-    restore->footer(
-        "The restore runs as a session of its own (listed by rigctl sessions): it powers the\n"
-        "INS, writes the as-found set the session recorded before its first upload, reads it\n"
-        "back, stores it, re-powers the INS and checks the active set and its CRC.\n"
-        "Example:\n  rigctl ins restore 20261213T004725Z-full-calibration-12345678");
-    on_run(restore, [o, session, override_limit] {
-      json params = {{"session", *session}};
-      if (!override_limit->empty()) params["override_limit"] = *override_limit;
-      return call_and_print(*o, "ins.restore", params, 180, [](const json& r) {
-        const json& s = field(r, "restored");
-        std::cout << fmt::format(
-            "restored roll {}  pitch {}  yaw {} deg ({}), stored CRC {}\n",
-            num(field(s, "roll"), 6), num(field(s, "pitch"), 6), num(field(s, "yaw"), 6),
-            field(s, "enabled") == true ? "enabled" : "disabled", text(field(r, "stored_crc")));
-        std::cout << "session " << text(field(r, "session")) << '\n';
-      });
-    });
-  }
+  for (const auto& command : commands())
+    add_command(app, command, o);
 }
 
 }  // namespace rig::cli

@@ -1,10 +1,15 @@
 #pragma once
 // rigctl's daemon commands: each control-API method (docs/api.md) as a subcommand, with human
-// output by default and `--json` (the method's result object) for scripts.
+// output by default and `--json` (the method's result object) for scripts. Every subcommand is
+// a named handler with the options it reads, registered from one table (daemon_commands.cpp,
+// `commands()`: name, help, footer with examples, options, handler).
 //
-//   rigctl status                         rigctl run procedures/full-calibration.yaml --set
-//   capture_s=3 rigctl move --pose 180,0,0            rigctl watch --streams attitude,events rigctl
-//   capture --duration 10          rigctl validate procedures/x.yaml --config config/rig-sim.yaml
+//   rigctl status
+//   rigctl run procedures/full-calibration.yaml --set capture_s=3
+//   rigctl move --pose 180,0,0
+//   rigctl watch --streams attitude,events
+//   rigctl capture --duration 10
+//   rigctl validate procedures/x.yaml --config config/rig-sim.yaml
 //
 // Where the daemon is: `--socket PATH` (on rigctl or on the subcommand), else $RIGD_SOCKET, else
 // /run/rig/rigd.sock.
