@@ -83,7 +83,7 @@ Daemon::Daemon(boost::asio::io_context& io, RigConfig config)
 }
 
 Daemon::~Daemon() {
-  runs_.reset();  // a run's thread ends (aborted) before the devices it uses go
+  runs_->join_aborted();  // a run's thread ends before the devices it uses go
 }
 
 procedure::RigLimits Daemon::rig_limits() const {

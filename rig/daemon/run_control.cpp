@@ -19,6 +19,10 @@ RunControl::RunControl(boost::asio::io_context& io, const RigConfig& config, Rig
     : io_(io), config_(config), rig_(std::move(rig)) {}
 
 RunControl::~RunControl() {
+  join_aborted();
+}
+
+void RunControl::join_aborted() {
   if (run_ && run_->thread.joinable()) {
     abort_requested_ = true;
     wake();

@@ -66,7 +66,7 @@ class RunControl {
   };
 
   RunControl(boost::asio::io_context& io, const RigConfig& config, Rig rig);
-  /// Aborts a run still going and waits for its thread.
+  /// Aborts a run still going and waits for its thread (join_aborted).
   ~RunControl();
   RunControl(const RunControl&) = delete;
   RunControl& operator=(const RunControl&) = delete;
@@ -78,6 +78,10 @@ class RunControl {
   /// (ins.restore records where its values came from and who asked).
   Result<nlohmann::json> start(procedure::Procedure procedure, procedure::Overrides overrides,
                                nlohmann::json annotations = nlohmann::json::object());
+  /// Aborts a run still going (no reason given) and waits for its thread without finishing its
+  /// session, which stays `running` and is marked interrupted at the next start. For the
+  /// daemon's destructor, before the devices the run uses go.
+  void join_aborted();
   /// Every later start is refused with Errc::busy and `why` (rigd is shutting down).
   void refuse_runs(std::string why) { refused_ = std::move(why); }
   /// Asks the running procedure to abort with `reason` (the first reason stays) and publishes
