@@ -3,7 +3,7 @@ target_link_libraries(test_daemon_config PRIVATE rig::daemon GTest::gtest_main)
 target_compile_definitions(test_daemon_config PRIVATE RIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(test_daemon_config DISCOVERY_TIMEOUT 30)
 
-add_executable(test_daemon_session test_session.cpp)
+add_executable(test_daemon_session test_session.cpp test_run_control.cpp)
 target_link_libraries(test_daemon_session PRIVATE rig::daemon GTest::gtest_main)
 gtest_discover_tests(test_daemon_session DISCOVERY_TIMEOUT 30)
 
