@@ -92,6 +92,29 @@ std::function<void(Result<void>)> done_reply(Reply reply) {
   };
 }
 
+/// What ins.parameters reads from the INS, filled in as the reads arrive.
+struct ParameterReads {
+  int left = 4;  ///< reads still to arrive
+  std::optional<Error> error;
+  ins::Identity identity;
+  ins::ParameterSet pending, active;
+  std::uint32_t stored_crc = 0;
+};
+
+/// The ins.parameters answer: identity, both sets and the CRCs (stored, and of each set).
+json parameters_json(const ParameterReads& r) {
+  return {{"identity",
+           {{"vendor_id", r.identity.vendor_id},
+            {"product_code", r.identity.product_code},
+            {"revision", r.identity.revision},
+            {"serial", r.identity.serial}}},
+          {"pending", set_json(r.pending)},
+          {"active", set_json(r.active)},
+          {"stored_crc", crc_text(r.stored_crc)},
+          {"expected_crc", crc_text(ins::expected_crc(r.pending))},
+          {"active_crc", crc_text(ins::expected_crc(r.active))}};
+}
+
 /// The parameter set a session found in the INS before its first upload (its as-found set):
 /// uploads[0].previous.active of its result.json, read as outside input.
 Result<ins::ParameterSet> as_found_set(const std::filesystem::path& dir, const std::string& id) {
@@ -308,15 +331,14 @@ void Daemon::register_api() {
     // looked at: the run's own client owns motion, and "busy" would hide why.
     if (entry.manual)
       spec.gate = [this]() -> Result<void> {
-        if (run_)
+        if (const auto* running = runs_->procedure())
           return Error(api::Code::procedure_running,
-                       "procedure " + run_->procedure.name +
+                       "procedure " + running->name +
                            " is running: abort it first (rigctl abort) to command the rig by hand");
         if (shutting_down_) return Error(Errc::busy, "the daemon is shutting down");
         return ok();
       };
-    spec.handler = [this, handle = entry.handle](const json& p, const ClientInfo& c,
-                                                 Reply reply) {
+    spec.handler = [this, handle = entry.handle](const json& p, const ClientInfo& c, Reply reply) {
       (this->*handle)(p, c, std::move(reply));
     };
     server_->add_method(std::move(spec));
@@ -381,7 +403,7 @@ void Daemon::api_table_hold(ApiArgs p, const ClientInfo&, Reply reply) {
 void Daemon::api_table_stop(ApiArgs, const ClientInfo& c, Reply reply) {
   // Safety first: every client may stop the table, and a stop also aborts a running procedure.
   std::string reason = "table.stop by " + c.describe();
-  if (run_) abort_procedure(reason);
+  if (runs_->running()) abort_procedure(reason);
   supervisor_->stop(reason, done_reply(reply));
 }
 
@@ -411,49 +433,28 @@ void Daemon::api_ins_stop(ApiArgs, const ClientInfo&, Reply reply) {
 }
 
 void Daemon::api_ins_parameters(ApiArgs, const ClientInfo&, Reply reply) {
+  auto reads = std::make_shared<ParameterReads>();
+  // The last read to arrive answers; the INS's identity is kept (the session name uses it).
+  auto answer = [this, reads, reply]() mutable {
+    if (reads->error) return reply.fail(*reads->error);
+    identity_ = reads->identity;
+    reply.result(parameters_json(*reads));
+  };
+  // Each read keeps its value in its slot, or the first error, and counts down.
+  auto into = [reads, answer](auto slot) {
+    return [reads, answer, slot](auto r) mutable {
+      if (r)
+        (*reads).*slot = *r;
+      else if (!reads->error)
+        reads->error = r.error().context("reading the INS parameters");
+      if (--reads->left == 0) answer();
+    };
+  };
   // Four reads queued on the INS at once (its SDO client runs them in turn); one answer.
-  struct Reads {
-    Reply reply;
-    int left = 4;
-    std::optional<Error> error;
-    ins::Identity identity;
-    ins::ParameterSet pending, active;
-    std::uint32_t stored_crc = 0;
-  };
-  auto st = std::make_shared<Reads>();
-  st->reply = reply;
-  auto arrived = [this, st](std::optional<Error> e) {
-    if (e && !st->error) st->error = e->context("reading the INS parameters");
-    if (--st->left > 0) return;
-    if (st->error) return st->reply.fail(*st->error);
-    identity_ = st->identity;
-    st->reply.result({{"identity",
-                       {{"vendor_id", st->identity.vendor_id},
-                        {"product_code", st->identity.product_code},
-                        {"revision", st->identity.revision},
-                        {"serial", st->identity.serial}}},
-                      {"pending", set_json(st->pending)},
-                      {"active", set_json(st->active)},
-                      {"stored_crc", crc_text(st->stored_crc)},
-                      {"expected_crc", crc_text(ins::expected_crc(st->pending))},
-                      {"active_crc", crc_text(ins::expected_crc(st->active))}});
-  };
-  ins_->read_identity([st, arrived](Result<ins::Identity> r) {
-    if (r) st->identity = *r;
-    arrived(r ? std::nullopt : std::optional(r.error()));
-  });
-  ins_->read_pending([st, arrived](Result<ins::ParameterSet> r) {
-    if (r) st->pending = *r;
-    arrived(r ? std::nullopt : std::optional(r.error()));
-  });
-  ins_->read_active([st, arrived](Result<ins::ParameterSet> r) {
-    if (r) st->active = *r;
-    arrived(r ? std::nullopt : std::optional(r.error()));
-  });
-  ins_->read_stored_crc([st, arrived](Result<std::uint32_t> r) {
-    if (r) st->stored_crc = *r;
-    arrived(r ? std::nullopt : std::optional(r.error()));
-  });
+  ins_->read_identity(into(&ParameterReads::identity));
+  ins_->read_pending(into(&ParameterReads::pending));
+  ins_->read_active(into(&ParameterReads::active));
+  ins_->read_stored_crc(into(&ParameterReads::stored_crc));
 }
 
 void Daemon::api_ins_restore(ApiArgs p, const ClientInfo& c, Reply reply) {
@@ -512,10 +513,10 @@ void Daemon::api_ins_restore(ApiArgs p, const ClientInfo& c, Reply reply) {
     event("limit_override", fmt::format("ins.restore of session {} by {} overrides the "
                                         "misalignment limit: {}",
                                         id, c.describe(), override_reason));
-  auto started = start_run(std::move(*checked.procedure), {}, annotations);
+  auto started = runs_->start(std::move(*checked.procedure), {}, annotations);
   if (!started) return reply.fail(started.error());
   // Answered when the restore's run has ended, with what it left in the INS.
-  run_->on_finished.push_back([reply, started = *started](const json& result) mutable {
+  runs_->when_finished([reply, started = *started](const json& result) mutable {
     // Restored when the upload passed, whatever came after it (a SIGTERM during the upload
     // lets it finish and marks the run aborted).
     const json* upload = nullptr;
@@ -576,9 +577,9 @@ void Daemon::api_procedure_plan(ApiArgs p, const ClientInfo&, Reply reply) {
 }
 
 void Daemon::api_procedure_run(ApiArgs p, const ClientInfo& c, Reply reply) {
-  if (run_)
+  if (const auto* running = runs_->procedure())
     return reply.fail(Error(api::Code::procedure_running,
-                            "procedure " + run_->procedure.name +
+                            "procedure " + running->name +
                                 " is already running: wait for it or abort it (rigctl abort)"));
   auto overrides = overrides_of(p);
   auto v = procedure::validate_file(p["path"].get<std::string>(), overrides, rig_limits());
@@ -599,17 +600,18 @@ void Daemon::api_procedure_run(ApiArgs p, const ClientInfo& c, Reply reply) {
   } else {
     override_reason.clear();  // nothing was overridden
   }
-  reply.finish(start_run(std::move(*v.procedure), overrides, run_annotations(c, override_reason)));
+  reply.finish(
+      runs_->start(std::move(*v.procedure), overrides, run_annotations(c, override_reason)));
 }
 
 void Daemon::api_procedure_abort(ApiArgs, const ClientInfo& c, Reply reply) {
-  if (!run_) return reply.fail(Error(Errc::not_found, "no procedure is running"));
+  if (!runs_->running()) return reply.fail(Error(Errc::not_found, "no procedure is running"));
   abort_procedure("procedure.abort by " + c.describe());
   reply.result(json::object());
 }
 
 void Daemon::api_procedure_status(ApiArgs, const ClientInfo&, Reply reply) {
-  reply.result(procedure_status());
+  reply.result(runs_->status_json());
 }
 
 void Daemon::api_sessions_list(ApiArgs, const ClientInfo&, Reply reply) {
