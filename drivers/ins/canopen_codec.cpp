@@ -1,7 +1,6 @@
 #include "drivers/ins/canopen_codec.hpp"
 
 #include <fmt/format.h>
-#include <zlib.h>
 
 #include <algorithm>
 #include <cmath>
@@ -66,13 +65,6 @@ can::Frame frame8(std::uint32_t id) {
   return f;
 }
 
-std::int32_t saturate(double v) {
-  if (std::isnan(v)) return 0;
-  constexpr double lo = std::numeric_limits<std::int32_t>::min();
-  constexpr double hi = std::numeric_limits<std::int32_t>::max();
-  return static_cast<std::int32_t>(std::clamp(std::round(v), lo, hi));
-}
-
 can::Frame sdo_frame(std::uint32_t id, std::uint8_t cs, std::uint16_t index, std::uint8_t sub) {
   auto f = frame8(id);
   f.data[0] = cs;
@@ -89,19 +81,6 @@ std::uint32_t mask_to(std::uint32_t value, std::uint8_t size) {
 
 bool valid_node_id(std::uint8_t node) {
   return node >= 1 && node <= 127;
-}
-
-std::int32_t to_micro_deg(double deg) {
-  return saturate(deg * 1e6);
-}
-double from_micro_deg(std::int32_t micro_deg) {
-  return micro_deg / 1e6;  // division: the double nearest the decimal value
-}
-std::int32_t quaternion_to_wire(double component) {
-  return saturate(component * 1073741824.0);
-}
-double quaternion_from_wire(std::int32_t wire) {
-  return wire / 1073741824.0;
 }
 
 Eigen::Vector3d euler321_deg(const Eigen::Quaterniond& c_out_n) {
@@ -458,17 +437,6 @@ std::string describe_abort(std::uint32_t code) {
 
 std::string object_name(std::uint16_t index, std::uint8_t sub) {
   return fmt::format("0x{:04X}/{:02X}", index, sub);
-}
-
-std::uint32_t parameter_crc(std::int32_t roll, std::int32_t pitch, std::int32_t yaw,
-                            std::uint8_t enable) {
-  unsigned char bytes[13];
-  const std::int32_t v[3] = {roll, pitch, yaw};
-  for (int k = 0; k < 3; ++k)
-    for (int i = 0; i < 4; ++i)
-      bytes[4 * k + i] = static_cast<unsigned char>(static_cast<std::uint32_t>(v[k]) >> (8 * i));
-  bytes[12] = enable;
-  return static_cast<std::uint32_t>(crc32(crc32(0L, Z_NULL, 0), bytes, sizeof bytes));
 }
 
 }  // namespace rig::ins::canopen

@@ -33,7 +33,7 @@
 #include <string>
 
 #include "drivers/can/can_bus.hpp"
-#include "drivers/ins/ins.hpp"
+#include "drivers/ins/ins_types.hpp"
 #include "rig/base/result.hpp"
 
 namespace rig::ins::canopen {
@@ -49,16 +49,8 @@ inline constexpr std::uint32_t heartbeat_base = 0x700;
 /// A valid CANopen node id is 1..127.
 bool valid_node_id(std::uint8_t node);
 
-// ---- units ---------------------------------------------------------------------------------
-/// Degrees to the wire's i32 micro-degrees, rounded to nearest, saturated to the i32 range.
-///   to_micro_deg(-0.05) == -50000;  to_micro_deg(1e9) == INT32_MAX
-std::int32_t to_micro_deg(double deg);
-///   from_micro_deg(120000) == 0.12
-double from_micro_deg(std::int32_t micro_deg);
-/// A quaternion component times 2^30, rounded, saturated:  quaternion_to_wire(1.0) == 1073741824
-std::int32_t quaternion_to_wire(double component);
-///   quaternion_from_wire(1 << 29) == 0.5
-double quaternion_from_wire(std::int32_t wire);
+// The wire's units (to_micro_deg, quaternion_to_wire, ...) and the parameter set CRC are in
+// ins_types.hpp, with the parameter set they belong to.
 
 /// Euler 3-2-1 angles of `C_out^N` (docs/methods.md §1): roll in (-180, 180], pitch in [-90, 90],
 /// heading in [0, 360), degrees. At pitch +-90 (singular) roll is 0 and heading carries the
@@ -245,11 +237,5 @@ std::string describe_abort(std::uint32_t code);
 
 /// "0x2100/01": how the driver's messages name an object.
 std::string object_name(std::uint16_t index, std::uint8_t sub);
-
-// ---- parameter set CRC ---------------------------------------------------------------------
-/// zlib crc32 over roll, pitch, yaw (i32 little-endian, 1e-6 deg) then enable (one byte): the
-/// value docs/icd.md §B puts in 0x2100/5.  parameter_crc(0, 0, 0, 0) == crc32 of 13 zero bytes.
-std::uint32_t parameter_crc(std::int32_t roll, std::int32_t pitch, std::int32_t yaw,
-                            std::uint8_t enable);
 
 }  // namespace rig::ins::canopen

@@ -1,11 +1,12 @@
 # rigctl: the offline calculator (and, later, the daemon client).
 add_library(rig_cli_offline STATIC offline_commands.cpp)
-target_link_libraries(rig_cli_offline PUBLIC rig::math CLI11::CLI11 nlohmann_json::nlohmann_json
-                                             yaml-cpp)
+target_link_libraries(rig_cli_offline PUBLIC rig::math rig::config CLI11::CLI11
+                                             nlohmann_json::nlohmann_json)
 
 add_executable(rigctl rigctl_main.cpp)
 target_link_libraries(rigctl PRIVATE rig_cli_offline rig::version CLI11::CLI11
                                      nlohmann_json::nlohmann_json yaml-cpp)
 target_sources(rigctl PRIVATE daemon_commands.cpp replay_command.cpp report_command.cpp
                               history_command.cpp)
-target_link_libraries(rigctl PRIVATE rig::api rig::procedure rig::records rig::daemon fmt::fmt)
+target_link_libraries(rigctl PRIVATE rig::api rig::procedure rig::records rig::config
+                                     rig::sessions rig::ins fmt::fmt)

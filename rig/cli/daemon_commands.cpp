@@ -19,7 +19,7 @@
 #include "rig/api/client.hpp"
 #include "rig/base/install_paths.hpp"
 #include "rig/base/json_input.hpp"
-#include "rig/daemon/config.hpp"
+#include "rig/config/config.hpp"
 #include "rig/procedure/procedure.hpp"
 
 namespace rig::cli {
@@ -590,7 +590,7 @@ int validate(const Options& o, const std::string& file, const std::vector<std::s
   procedure::RigLimits limits;
   std::string against = "the default limits (pass --config RIG.yaml for a rig's own)";
   if (!config.empty()) {
-    auto cfg = daemon::load_config(config);
+    auto cfg = config::load_config(config);
     if (!cfg) return report(o, cfg.error().context("reading --config " + config));
     limits = cfg->rig_limits();
     against = config;

@@ -5,7 +5,7 @@
 #include <iostream>
 #include <memory>
 
-#include "rig/daemon/config.hpp"
+#include "rig/config/config.hpp"
 #include "rig/daemon/recorder.hpp"
 #include "rig/daemon/session.hpp"
 #include "rig/records/store.hpp"
@@ -50,7 +50,7 @@ json axes_json(const Axes& a) {
 Result<records::Target> target_of(const HistoryOptions& o) {
   if (!o.db.empty()) return records::parse_target(o.db);
   if (!o.config.empty()) {
-    auto cfg = daemon::load_config(o.config);
+    auto cfg = config::load_config(o.config);
     if (!cfg) return cfg.error();
     return cfg->results_target();
   }

@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "rig/config/multipose_input.hpp"
+#include "rig/config/sensor_spec.hpp"
 #include "rig/math/compensation.hpp"
 #include "rig/math/methods.hpp"
 #include "rig/math/multipose.hpp"
@@ -161,7 +163,7 @@ std::optional<rm::SensorSpec> prepare(const CommonOptions& o, CommandStatus& sta
     return std::nullopt;
   }
   if (o.sensor.empty()) return rm::SensorSpec{};
-  auto spec = rm::load_sensor_spec(o.sensor);
+  auto spec = config::load_sensor_spec(o.sensor);
   if (!spec) {
     status.usage_error("--sensor: " + spec.error().message());
     return std::nullopt;
@@ -345,7 +347,7 @@ void add_multi_pose(CLI::App* compute, CommandStatus& status) {
                                   std::pair{"--heading-sigma-deg", o->heading_sigma_deg}})
       if (!std::isfinite(v) || v < 0)
         return status.usage_error(std::string(name) + ": must be a positive number of degrees");
-    auto input = rm::load_multipose_input(o->input);
+    auto input = config::load_multipose_input(o->input);
     if (!input) return status.usage_error("--input: " + input.error().message());
     rm::MultiPoseOptions options;
     options.level_sigma_deg =

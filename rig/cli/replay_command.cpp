@@ -13,10 +13,10 @@
 #include "drivers/ins/canopen_codec.hpp"
 #include "drivers/ins/sample_assembler.hpp"
 #include "rig/base/json_input.hpp"
+#include "rig/config/session_inputs.hpp"
 #include "rig/math/capture_stats.hpp"
 #include "rig/math/methods.hpp"
 #include "rig/procedure/engine.hpp"
-#include "rig/procedure/session_inputs.hpp"
 
 namespace rig::cli {
 
@@ -90,7 +90,7 @@ int replay(const fs::path& session) {
   if (!result_doc->is_object())
     return fail((session / "result.json").string() + " is not an object");
   const json& result = *result_doc;
-  auto inputs = procedure::load_session_inputs(session);
+  auto inputs = config::load_session_inputs(session);
   if (!inputs) return fail(inputs.error().message());
   const int node_id = inputs->node_id;
   const procedure::RunOptions& options = inputs->options;

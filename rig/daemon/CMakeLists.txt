@@ -22,12 +22,18 @@ configure_file(embedded_files.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/embedded_files.
 set_source_files_properties(${CMAKE_CURRENT_BINARY_DIR}/embedded_files.cpp PROPERTIES
                             COMPILE_OPTIONS -Wno-overlength-strings)
 
+# rig::sessions: the session directory's files (session.hpp), the certificate drawn from them and
+# the record loader/recorder of the results database. rigctl's offline commands (report, history,
+# sessions) need these and nothing else of the daemon, so they are a library of their own.
+add_library(rig_sessions STATIC ${CMAKE_CURRENT_BINARY_DIR}/embedded_files.cpp embedded.cpp
+                                certificate.cpp session.cpp recorder.cpp)
+add_library(rig::sessions ALIAS rig_sessions)
+target_include_directories(rig_sessions PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(rig_sessions PUBLIC
+  rig::base rig::procedure rig::records rig::config
+  fmt::fmt spdlog::spdlog nlohmann_json::nlohmann_json yaml-cpp OpenSSL::Crypto Threads::Threads)
+
 add_library(rig_daemon STATIC
-  ${CMAKE_CURRENT_BINARY_DIR}/embedded_files.cpp
-  embedded.cpp
-  certificate.cpp
-  config.cpp
-  session.cpp
   supervisor.cpp
   capture.cpp
   devices.cpp
@@ -36,13 +42,12 @@ add_library(rig_daemon STATIC
   daemon_rig_ops.cpp
   service_notify.cpp
   journal_log.cpp
-  recorder.cpp
 )
 add_library(rig::daemon ALIAS rig_daemon)
 target_include_directories(rig_daemon PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(rig_daemon PUBLIC
   rig::base rig::version rig::math rig::modbus rig::table rig::power rig::can rig::ins
-  rig::procedure rig::records rig::api rig::web
+  rig::procedure rig::records rig::config rig::sessions rig::api rig::web
   fmt::fmt spdlog::spdlog Boost::headers nlohmann_json::nlohmann_json yaml-cpp OpenSSL::Crypto
   Threads::Threads PkgConfig::SYSTEMD)
 

@@ -15,11 +15,11 @@
 #include "rig/base/json_input.hpp"
 #include "rig/base/text_file.hpp"
 #include "rig/base/yaml_input.hpp"
+#include "rig/config/session_inputs.hpp"
 #include "rig/daemon/embedded_files.hpp"
 #include "rig/daemon/session.hpp"
 #include "rig/procedure/budget.hpp"
 #include "rig/procedure/procedure.hpp"
-#include "rig/procedure/session_inputs.hpp"
 
 namespace rig::daemon {
 
@@ -359,7 +359,7 @@ Result<std::string> certificate_html(const fs::path& session, CertificateOptions
   json budget;
   std::string budget_source = "result.json (uncertainty_budget)";
   std::optional<procedure::RunOptions> run_options;
-  auto inputs = procedure::load_session_inputs(session);
+  auto inputs = config::load_session_inputs(session);
   if (inputs) run_options = inputs->options;
   if (const json* b = at(result, {"uncertainty_budget"}); b && b->is_object()) {
     budget = *b;

@@ -11,7 +11,7 @@
 // Worked example (what rigd's main does):
 //
 //   boost::asio::io_context io;
-//   auto cfg = rig::daemon::load_config("config/rig-sim.yaml");
+//   auto cfg = rig::config::load_config("config/rig-sim.yaml");
 //   rig::daemon::Daemon daemon(io, *cfg);
 //   if (auto r = daemon.start(); !r) { std::cerr << r.error().message(); return 3; }
 //   // SIGTERM/SIGINT: daemon.shutdown("SIGTERM") aborts a run, stops the table, finishes the
@@ -36,8 +36,8 @@
 #include "drivers/table/rate_table.hpp"
 #include "rig/api/server.hpp"
 #include "rig/base/result.hpp"
+#include "rig/config/config.hpp"
 #include "rig/daemon/capture.hpp"
-#include "rig/daemon/config.hpp"
 #include "rig/daemon/modbus_worker.hpp"
 #include "rig/daemon/recorder.hpp"
 #include "rig/daemon/session.hpp"
@@ -48,6 +48,11 @@
 #include "rig/web/web_server.hpp"
 
 namespace rig::daemon {
+
+using config::CanConfig;  // the configuration's words (rig/config)
+using config::reference_in_date;
+using config::RigConfig;
+using config::utc_date_today;
 
 template <class T>
 using Done = std::function<void(Result<T>)>;

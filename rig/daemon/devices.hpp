@@ -16,9 +16,14 @@
 #include "drivers/modbus/modbus_client.hpp"
 #include "drivers/power/power_switch.hpp"
 #include "drivers/table/rate_table.hpp"
-#include "rig/daemon/config.hpp"
+#include "rig/config/config.hpp"
 
 namespace rig::daemon {
+
+using config::CanConfig;  // the configuration's words (rig/config)
+using config::InsConfig;
+using config::RelayConfig;
+using config::TableConfig;
 
 /// One modbus.log line: "2026-12-13T00:47:25.123Z table unit=1 fc=4 addr=0 count=48
 /// values=[...] ok 812us" (or "error: <text>").

@@ -8,7 +8,7 @@
 #include <iostream>
 
 #include "rig/base/version.hpp"
-#include "rig/daemon/config.hpp"
+#include "rig/config/config.hpp"
 #include "rig/daemon/daemon.hpp"
 #include "rig/daemon/journal_log.hpp"
 #include "rig/daemon/service_notify.hpp"
@@ -44,7 +44,7 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (!check_path.empty()) {
-    auto checked = rig::daemon::load_config(check_path);
+    auto checked = rig::config::load_config(check_path);
     if (!checked) {
       std::cerr << "rigd: " << checked.error().message() << '\n';
       return 2;
@@ -60,7 +60,7 @@ int main(int argc, char** argv) {
   }
   rig::daemon::setup_logging(spdlog::level::from_str(log_level));
 
-  auto config = rig::daemon::load_config(config_path);
+  auto config = rig::config::load_config(config_path);
   if (!config) {
     std::cerr << "rigd: " << config.error().message() << '\n';
     return 2;

@@ -38,11 +38,15 @@
 
 #include "drivers/table/rate_table.hpp"
 #include "rig/base/result.hpp"
-#include "rig/daemon/config.hpp"
+#include "rig/config/config.hpp"
 #include "rig/daemon/modbus_worker.hpp"
 #include "rig/math/table_kinematics.hpp"
 
 namespace rig::daemon {
+
+using config::AxisLimits;  // the configuration's words (rig/config)
+using config::LimitsConfig;
+using std::chrono::milliseconds;
 
 /// The pure checks, usable on any thread (the supervisor runs them on the table's worker right
 /// before the command they guard).

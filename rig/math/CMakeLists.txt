@@ -9,5 +9,5 @@ add_library(rig_math STATIC
   comparison.cpp
 )
 add_library(rig::math ALIAS rig_math)
-target_link_libraries(rig_math PUBLIC Eigen3::Eigen rig::base yaml-cpp)
-target_link_libraries(rig_math PRIVATE nlohmann_json::nlohmann_json)
+# Pure: plain structs in, results out, no files and no parsers (rig/config reads the inputs).
+target_link_libraries(rig_math PUBLIC Eigen3::Eigen rig::base)

@@ -1,11 +1,7 @@
 #include "rig/math/methods.hpp"
 
-#include <yaml-cpp/yaml.h>
-
 #include <cmath>
 #include <cstdio>
-#include <fstream>
-#include <sstream>
 #include <utility>
 
 namespace rig::math {
@@ -25,89 +21,7 @@ double sq(double v) {
   return v * v;
 }
 
-struct SpecField {
-  const char* key;
-  double SensorSpec::*member;
-  bool positive;  // must be > 0 (else >= 0)
-};
-
-constexpr SpecField kSpecFields[] = {
-    {"accel_bias_ug", &SensorSpec::accel_bias_ug, false},
-    {"gyro_bias_dph", &SensorSpec::gyro_bias_dph, false},
-    {"accel_noise_ug_rthz", &SensorSpec::accel_noise_ug_rthz, false},
-    {"gyro_arw_deg_rthr", &SensorSpec::gyro_arw_deg_rthr, false},
-    {"attitude_noise_deg", &SensorSpec::attitude_noise_deg, false},
-    {"latitude_deg", &SensorSpec::latitude_deg, false},
-    {"sample_rate_hz", &SensorSpec::sample_rate_hz, true},
-    {"capture_s", &SensorSpec::capture_s, true},
-    {"alignment_s", &SensorSpec::alignment_s, true},
-    {"table_pose_sigma_deg", &SensorSpec::table_pose_sigma_deg, false},
-};
-
-std::string known_keys() {
-  std::string out;
-  for (const auto& f : kSpecFields)
-    out += (out.empty() ? "" : ", ") + std::string(f.key);
-  return out;
-}
-
 }  // namespace
-
-rig::Result<SensorSpec> parse_sensor_spec(const std::string& yaml_text, const std::string& source) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::Exception& e) {
-    return rig::Error(rig::Errc::invalid_argument,
-                      source + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
-  }
-  SensorSpec spec;
-  if (root.IsNull()) return spec;
-  if (!root.IsMap())
-    return rig::Error(
-        rig::Errc::invalid_argument,
-        source + ":" + std::to_string(root.Mark().line + 1) +
-            ": a sensor spec is a mapping of key: value; known keys: " + known_keys());
-  for (const auto& item : root) {
-    const std::string where = source + ":" + std::to_string(item.first.Mark().line + 1) + ": ";
-    const std::string key = item.first.Scalar();
-    const SpecField* field = nullptr;
-    for (const auto& f : kSpecFields)
-      if (key == f.key) field = &f;
-    if (!field)
-      return rig::Error(rig::Errc::invalid_argument,
-                        where + "unknown key '" + key + "'; known keys: " + known_keys());
-    double value = 0;
-    try {
-      if (!item.second.IsScalar()) throw YAML::Exception(item.second.Mark(), "not a scalar");
-      value = item.second.as<double>();
-    } catch (const YAML::Exception&) {
-      return rig::Error(rig::Errc::invalid_argument,
-                        where + key + " must be a number, got '" +
-                            (item.second.IsScalar() ? item.second.Scalar() : "a non-scalar") + "'");
-    }
-    if (!std::isfinite(value))
-      return rig::Error(rig::Errc::invalid_argument, where + key + " must be finite");
-    if (field->positive ? !(value > 0) : (value < 0 && key != "latitude_deg"))
-      return rig::Error(rig::Errc::invalid_argument, where + key + " must be " +
-                                                         (field->positive ? "> 0" : ">= 0") +
-                                                         ", got " + item.second.Scalar());
-    if (key == "latitude_deg" && !(std::abs(value) < 90))
-      return rig::Error(
-          rig::Errc::invalid_argument,
-          where + "latitude_deg must be inside (-90, 90), got " + item.second.Scalar());
-    spec.*(field->member) = value;
-  }
-  return spec;
-}
-
-rig::Result<SensorSpec> load_sensor_spec(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return rig::Error(rig::Errc::io, "cannot read sensor spec '" + path + "'");
-  std::stringstream text;
-  text << in.rdbuf();
-  return parse_sensor_spec(text.str(), path);
-}
 
 double ReadingUncertainty::level_deg() const {
   return std::hypot(level_bias_deg, level_noise_deg);

@@ -60,7 +60,9 @@ namespace rig::math {
 inline constexpr double kGravity = 9.80665;                ///< m/s^2 (1 g for the bias terms)
 inline constexpr double kEarthRateDegPerHour = 15.041067;  ///< Omega_ie
 
-/// What limits the accuracy: the INS's sensors and the capture. Units in the names.
+/// What limits the accuracy: the INS's sensors and the capture. Units in the names; the same
+/// names are the keys of a sensor spec file and of a configuration's `sensor` section
+/// (rig/config/sensor_spec.hpp reads them).
 struct SensorSpec {
   double accel_bias_ug = 100;         ///< accelerometer bias, micro-g, 1-sigma per axis
   double gyro_bias_dph = 0.01;        ///< gyro bias, deg/h, 1-sigma per axis
@@ -76,23 +78,6 @@ struct SensorSpec {
   /// trusts the table's pose (method 1, the multi-pose estimate). 0 = a perfect table.
   double table_pose_sigma_deg = 0;
 };
-
-/// Loads a sensor spec from a YAML mapping of the keys above (any subset; the rest keep their
-/// defaults). Example file:
-///
-///   # sensor.yaml
-///   accel_bias_ug: 50
-///   gyro_bias_dph: 0.005
-///   latitude_deg: 48.1
-///
-/// Errors (Errc::invalid_argument, message starts with "file:line:"): an unknown key
-/// ("sensor.yaml:3: unknown key 'gyro_bias'; known keys: accel_bias_ug, ..."), a value that is
-/// not a number, negative, or NaN/inf, sample_rate_hz/capture_s/alignment_s not > 0,
-/// |latitude_deg| >= 90. Errc::io if the file cannot be read.
-rig::Result<SensorSpec> load_sensor_spec(const std::string& path);
-/// Same from YAML text; `source` names it in messages.
-rig::Result<SensorSpec> parse_sensor_spec(const std::string& yaml_text,
-                                          const std::string& source = "<sensor spec>");
 
 /// The per-reading terms of the model above, degrees (1-sigma).
 struct ReadingUncertainty {
@@ -147,9 +132,9 @@ MethodResult method3_standing_reversal(const Eigen::Quaterniond& before,
 
 /// Method 4: on a roll axis along the housing x, read, rolled 180 deg, read again (Euler).
 /// P = (pitch_a - pitch_b)/2, H = wrap(heading_a - heading_b)/2 * cos(carrier pitch); with the
-/// first reading at roll ~ 0: raw pitch = P, raw yaw = H (docs/methods.md §3). In general the housing
-/// roll of the first reading, r = roll_a, rotates them: raw pitch = P cos r + H sin r, raw yaw
-/// = -P sin r + H cos r (so starting at roll 180 and rolling to 0 gives the same result as the
+/// first reading at roll ~ 0: raw pitch = P, raw yaw = H (docs/methods.md §3). In general the
+/// housing roll of the first reading, r = roll_a, rotates them: raw pitch = P cos r + H sin r, raw
+/// yaw = -P sin r + H cos r (so starting at roll 180 and rolling to 0 gives the same result as the
 /// other way round). canonical = -raw, roll absent. extra: carrier_pitch_deg = (pitch_a +
 /// pitch_b)/2, carrier_heading_deg (circular mean of the headings).
 MethodResult method4_roll_reversal(const Euler& before, const Euler& after,

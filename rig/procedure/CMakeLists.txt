@@ -8,9 +8,10 @@ add_library(rig_procedure STATIC
   record.cpp
   upload.cpp
   budget.cpp
-  session_inputs.cpp
 )
 add_library(rig::procedure ALIAS rig_procedure)
 target_include_directories(rig_procedure PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(rig_procedure PUBLIC rig::base rig::math rig::ins rig::table Eigen3::Eigen yaml-cpp
-                                           nlohmann_json::nlohmann_json)
+# Of the drivers only their plain types: the INS's (ins_types) and the table's axes, not the CAN,
+# INS or Modbus stacks.
+target_link_libraries(rig_procedure PUBLIC rig::base rig::math rig::ins_types rig::table_axes
+                                           Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json)

@@ -46,7 +46,7 @@
 #include <string>
 #include <vector>
 
-#include "drivers/ins/ins.hpp"
+#include "drivers/ins/ins_types.hpp"
 #include "rig/math/methods.hpp"
 #include "rig/procedure/procedure.hpp"
 #include "rig/procedure/rig_ops.hpp"
@@ -168,7 +168,7 @@ struct RunRecord {
   std::optional<Eigen::Vector3d> misalignment_deg;  ///< the final canonical value, all 3 axes
   /// When no result has all three axes: the final result's observable axes (m2: roll, pitch).
   std::optional<math::AxisValues> partial_misalignment_deg;
-  std::string final_source;  ///< the result the final value came from
+  std::string final_source;        ///< the result the final value came from
   std::optional<BestChoice> best;  ///< set when a step asked for `best`
   bool stop_table_called = false;
 

@@ -24,7 +24,7 @@
 #include <string>
 #include <vector>
 
-#include "drivers/ins/ins.hpp"
+#include "drivers/ins/ins_types.hpp"
 #include "rig/base/result.hpp"
 #include "rig/math/attitude.hpp"
 #include "rig/math/table_kinematics.hpp"

@@ -29,7 +29,7 @@
 #include <string>
 #include <vector>
 
-#include "drivers/ins/ins.hpp"
+#include "drivers/ins/ins_types.hpp"
 #include "rig/procedure/engine.hpp"
 #include "rig/procedure/rig_ops.hpp"
 

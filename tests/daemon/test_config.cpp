@@ -6,12 +6,12 @@
 #include <fstream>
 #include <regex>
 
-#include "rig/daemon/config.hpp"
+#include "rig/config/config.hpp"
 #include "rig/daemon/daemon.hpp"
 
 namespace fs = std::filesystem;
-using rig::daemon::load_config;
-using rig::daemon::parse_config;
+using rig::config::load_config;
+using rig::config::parse_config;
 
 namespace {
 
@@ -64,7 +64,7 @@ sessions:
 )";
   }
 
-  rig::Result<rig::daemon::RigConfig> parse(const std::string& text) {
+  rig::Result<rig::config::RigConfig> parse(const std::string& text) {
     return parse_config(text, dir_ / "rig.yaml");
   }
 
@@ -175,7 +175,7 @@ TEST(ShippedConfig, SimulatorConfigLoadsWithTheSimulatorDefaults) {
 TEST(ShippedConfig, LabExampleLoads) {
   auto cfg = load_config(RIG_SOURCE_DIR "/config/rig-lab.example.yaml");
   ASSERT_TRUE(cfg.ok()) << cfg.error().message();
-  EXPECT_EQ(cfg->can.transport, rig::daemon::CanConfig::Transport::socketcan);
+  EXPECT_EQ(cfg->can.transport, rig::config::CanConfig::Transport::socketcan);
   EXPECT_EQ(cfg->can.interface, "can0");
   EXPECT_TRUE(std::holds_alternative<rig::modbus::RtuLink>(cfg->relay.endpoint.link));
   EXPECT_NE(cfg->table.base_azimuth_deg, 0);

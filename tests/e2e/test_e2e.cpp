@@ -11,7 +11,7 @@
 #include <thread>
 
 #include "rig/api/rpc.hpp"
-#include "rig/daemon/config.hpp"
+#include "rig/config/config.hpp"
 #include "rig/daemon/session.hpp"
 #include "rig/math/table_kinematics.hpp"
 #include "rig/procedure/engine.hpp"
@@ -86,7 +86,7 @@ TEST(EndToEnd, FullCalibrationRecoversTheTruthAndVerifiesAfterRepower) {
   expect_clean_end(rig, *end, "pass", "");
   auto result = read_json(fs::path((*end)["path"].get<std::string>()) / "result.json");
   auto truth = rig.sim({{"cmd", "truth"}});
-  auto cfg = rig::daemon::load_config(RIG_SOURCE_DIR "/config/rig-sim.yaml");
+  auto cfg = rig::config::load_config(RIG_SOURCE_DIR "/config/rig-sim.yaml");
   ASSERT_TRUE(cfg.ok());
   // The bound: the sensor-limited verification bound, plus the error of the table's pose that the
   // rig cannot know (the simulator's survey, encoder, axis and fixture errors at the roll = 180

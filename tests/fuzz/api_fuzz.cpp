@@ -33,7 +33,7 @@
 #include <string>
 
 #include "rig/api/server.hpp"
-#include "rig/daemon/config.hpp"
+#include "rig/config/config.hpp"
 #include "rig/daemon/daemon.hpp"
 #include "tests/fuzz/fuzz_check.hpp"
 
@@ -131,7 +131,7 @@ struct Rig {
     std::string tmpl = (std::filesystem::temp_directory_path() / "rig-api-fuzz-XXXXXX").string();
     FUZZ_CHECK(::mkdtemp(tmpl.data()) != nullptr);
     dir = tmpl;
-    auto config = rig::daemon::parse_config(daemon_config(dir), dir + "/rig.yaml");
+    auto config = rig::config::parse_config(daemon_config(dir), dir + "/rig.yaml");
     FUZZ_CHECK(config.ok(), config ? std::string() : config.error().message());
     daemon = std::make_unique<rig::daemon::Daemon>(io, std::move(*config));
     auto up = daemon->start();

@@ -1,7 +1,6 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <fstream>
 #include <random>
 
 #include "rig/math/compensation.hpp"
@@ -92,9 +91,6 @@ TEST(Method1RateTable, TablePoseKnowledgeAddsOnEveryAxis) {
               std::hypot(*sensor_only.uncertainty_deg.roll, 0.003), 1e-12);
   EXPECT_NEAR(*with_table.uncertainty_deg.yaw, std::hypot(*sensor_only.uncertainty_deg.yaw, 0.003),
               1e-12);
-  auto parsed = rm::parse_sensor_spec("table_pose_sigma_deg: 0.002\n");
-  ASSERT_TRUE(parsed) << parsed.error().message();
-  EXPECT_DOUBLE_EQ(parsed->table_pose_sigma_deg, 0.002);
 }
 
 TEST(Method2LevelReversal, RecoversRollPitchWithinSecondOrderBound) {
@@ -276,41 +272,4 @@ TEST(MisalignmentLimit, RefusesAMountingFault) {
   EXPECT_TRUE(r.error() == rig::Errc::out_of_range);
   EXPECT_NE(r.error().message().find("pitch misalignment -1.300"), std::string::npos);
   EXPECT_FALSE(rm::check_misalignment_limit({std::nullopt, std::nullopt, 0.3}, 0.2));
-}
-
-TEST(SensorSpecYaml, LoadsAndRejectsWithFileLine) {
-  auto ok = rm::parse_sensor_spec("accel_bias_ug: 50\nlatitude_deg: -48.1\n", "s.yaml");
-  ASSERT_TRUE(ok) << ok.error().message();
-  EXPECT_EQ(ok->accel_bias_ug, 50);
-  EXPECT_EQ(ok->latitude_deg, -48.1);
-  EXPECT_EQ(ok->gyro_bias_dph, 0.01);  // default kept
-  auto empty = rm::parse_sensor_spec("", "s.yaml");
-  ASSERT_TRUE(empty);
-
-  auto unknown = rm::parse_sensor_spec("accel_bias_ug: 50\n\ngyro_bias: 1\n", "s.yaml");
-  ASSERT_FALSE(unknown);
-  EXPECT_EQ(unknown.error().message().rfind("s.yaml:3: unknown key 'gyro_bias'", 0), 0u)
-      << unknown.error().message();
-  auto text = rm::parse_sensor_spec("capture_s: ten\n", "s.yaml");
-  ASSERT_FALSE(text);
-  EXPECT_NE(text.error().message().find("s.yaml:1: capture_s must be a number"), std::string::npos);
-  EXPECT_FALSE(rm::parse_sensor_spec("capture_s: 0\n", "s.yaml"));
-  EXPECT_FALSE(rm::parse_sensor_spec("accel_bias_ug: -1\n", "s.yaml"));
-  EXPECT_FALSE(rm::parse_sensor_spec("accel_bias_ug: .nan\n", "s.yaml"));
-  EXPECT_FALSE(rm::parse_sensor_spec("latitude_deg: 90\n", "s.yaml"));
-  EXPECT_FALSE(rm::parse_sensor_spec("[1, 2]\n", "s.yaml"));
-  EXPECT_FALSE(rm::parse_sensor_spec("accel_bias_ug: [1]\n", "s.yaml"));
-  EXPECT_FALSE(rm::parse_sensor_spec("a: b: c\n", "s.yaml"));
-
-  const std::string path = testing::TempDir() + "rig_sensor_spec_test.yaml";
-  {
-    std::ofstream out(path);
-    out << "# comment\ngyro_bias_dph: 0.005\nbogus: 1\n";
-  }
-  auto file = rm::load_sensor_spec(path);
-  ASSERT_FALSE(file);
-  EXPECT_EQ(file.error().message().rfind(path + ":3:", 0), 0u) << file.error().message();
-  auto missing = rm::load_sensor_spec(path + ".missing");
-  ASSERT_FALSE(missing);
-  EXPECT_TRUE(missing.error() == rig::Errc::io);
 }

@@ -9,7 +9,7 @@
 #include <thread>
 
 #include "pg_server.hpp"
-#include "rig/daemon/config.hpp"
+#include "rig/config/config.hpp"
 #include "rig/daemon/recorder.hpp"
 #include "rig/daemon/session.hpp"
 #include "rig/records/store.hpp"
@@ -61,7 +61,7 @@ fs::path make_session(const fs::path& sessions, const std::string& started, std:
       {"uploads", json::array({{{"from", "multi"},
                                 {"written", as_left},
                                 {"active", as_left},
-                                {"crc", "0xdeadbeef"},  // as rigd writes it
+                                {"crc", "0xdeadbeef"},           // as rigd writes it
                                 {"expected_crc", 0xdeadbeefLL},  // as older sessions hold it
                                 {"previous", {{"pending", as_found}, {"active", as_found}}},
                                 {"stored", true},
@@ -295,26 +295,26 @@ TEST_F(Records, ARecorderKeepsSessionsQueuedWhileTheDatabaseIsAwayAndRecordsThem
 TEST(RecordsConfig, RigAndResultsKeysAreReadAndAnOverdueReferenceRefuses) {
   std::ifstream in(RIG_SOURCE_DIR "/config/rig-sim.yaml");
   std::string text((std::istreambuf_iterator<char>(in)), {});
-  auto plain = rig::daemon::parse_config(text, RIG_SOURCE_DIR "/config/rig-sim.yaml");
+  auto plain = rig::config::parse_config(text, RIG_SOURCE_DIR "/config/rig-sim.yaml");
   ASSERT_TRUE(plain.ok()) << plain.error().message();
   EXPECT_EQ(plain->results_target().where, (plain->sessions_dir / "results.sqlite").string());
   text +=
       "rig:\n  id: rig-7\n  reference: {model: AC3350, serial: T-42, calibration_due: "
       "2026-06-30}\nresults: {postgresql: \"host=db dbname=rig\"}\n";
-  auto cfg = rig::daemon::parse_config(text, RIG_SOURCE_DIR "/config/rig-sim.yaml");
+  auto cfg = rig::config::parse_config(text, RIG_SOURCE_DIR "/config/rig-sim.yaml");
   ASSERT_TRUE(cfg.ok()) << cfg.error().message();
   EXPECT_EQ(cfg->rig.id, "rig-7");
   EXPECT_EQ(cfg->results_target().kind, Target::Kind::postgresql);
-  EXPECT_TRUE(rig::daemon::reference_in_date(cfg->rig, "2026-06-30").ok());
-  auto late = rig::daemon::reference_in_date(cfg->rig, "2026-07-01");
+  EXPECT_TRUE(rig::config::reference_in_date(cfg->rig, "2026-06-30").ok());
+  auto late = rig::config::reference_in_date(cfg->rig, "2026-07-01");
   ASSERT_FALSE(late.ok());
   EXPECT_NE(late.error().message().find("--override-calibration-due"), std::string::npos);
-  auto bad = rig::daemon::parse_config(
+  auto bad = rig::config::parse_config(
       text + "", RIG_SOURCE_DIR "/config/rig-sim.yaml");  // the same text parses again
   EXPECT_TRUE(bad.ok());
   std::string wrong = text;
   wrong.replace(wrong.find("2026-06-30"), 10, "30.06.2026");
-  auto refused = rig::daemon::parse_config(wrong, RIG_SOURCE_DIR "/config/rig-sim.yaml");
+  auto refused = rig::config::parse_config(wrong, RIG_SOURCE_DIR "/config/rig-sim.yaml");
   ASSERT_FALSE(refused.ok());
   EXPECT_NE(refused.error().message().find("calibration_due"), std::string::npos);
 }

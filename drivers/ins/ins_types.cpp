@@ -1,12 +1,51 @@
-#include "drivers/ins/ins.hpp"
+#include "drivers/ins/ins_types.hpp"
 
 #include <fmt/format.h>
+#include <zlib.h>
 
+#include <algorithm>
 #include <cmath>
-
-#include "drivers/ins/canopen_codec.hpp"
+#include <limits>
 
 namespace rig::ins {
+
+namespace canopen {
+namespace {
+
+std::int32_t saturate(double v) {
+  if (std::isnan(v)) return 0;
+  constexpr double lo = std::numeric_limits<std::int32_t>::min();
+  constexpr double hi = std::numeric_limits<std::int32_t>::max();
+  return static_cast<std::int32_t>(std::clamp(std::round(v), lo, hi));
+}
+
+}  // namespace
+
+std::int32_t to_micro_deg(double deg) {
+  return saturate(deg * 1e6);
+}
+double from_micro_deg(std::int32_t micro_deg) {
+  return micro_deg / 1e6;  // division: the double nearest the decimal value
+}
+std::int32_t quaternion_to_wire(double component) {
+  return saturate(component * 1073741824.0);
+}
+double quaternion_from_wire(std::int32_t wire) {
+  return wire / 1073741824.0;
+}
+
+std::uint32_t parameter_crc(std::int32_t roll, std::int32_t pitch, std::int32_t yaw,
+                            std::uint8_t enable) {
+  unsigned char bytes[13];
+  const std::int32_t v[3] = {roll, pitch, yaw};
+  for (int k = 0; k < 3; ++k)
+    for (int i = 0; i < 4; ++i)
+      bytes[4 * k + i] = static_cast<unsigned char>(static_cast<std::uint32_t>(v[k]) >> (8 * i));
+  bytes[12] = enable;
+  return static_cast<std::uint32_t>(crc32(crc32(0L, Z_NULL, 0), bytes, sizeof bytes));
+}
+
+}  // namespace canopen
 
 std::string describe(NodeState state) {
   switch (state) {

@@ -7,7 +7,7 @@
 //
 // Worked example:
 //
-//   auto in = rig::procedure::load_session_inputs("/var/lib/rig/sessions/20261213T013734Z-x-001");
+//   auto in = rig::config::load_session_inputs("/var/lib/rig/sessions/20261213T013734Z-x-001");
 //   if (!in) return fail(in.error().message());  // "…/config.yaml:31: sensor: unknown key ..."
 //   auto again = rig::procedure::recompute_results(in->procedure, captures, in->options);
 //   in->node_id;                                  // 0x10 unless config.yaml says otherwise
@@ -17,11 +17,11 @@
 #include "rig/procedure/engine.hpp"
 #include "rig/procedure/procedure.hpp"
 
-namespace rig::procedure {
+namespace rig::config {
 
 struct SessionInputs {
-  Procedure procedure;
-  RunOptions options;
+  procedure::Procedure procedure;
+  procedure::RunOptions options;
   int node_id = 0x10;
 };
 
@@ -29,4 +29,4 @@ struct SessionInputs {
 /// `sensor` and `limits.misalignment_limit_deg`, each optional) of `session`.
 Result<SessionInputs> load_session_inputs(const std::filesystem::path& session);
 
-}  // namespace rig::procedure
+}  // namespace rig::config

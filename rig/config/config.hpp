@@ -37,7 +37,7 @@
 //
 // Worked example:
 //
-//   auto cfg = rig::daemon::load_config("config/rig-sim.yaml");
+//   auto cfg = rig::config::load_config("config/rig-sim.yaml");
 //   if (!cfg) { std::cerr << cfg.error().message() << '\n'; return 2; }
 //   // e.g. "config/rig-sim.yaml:12: table: unknown key 'watchdog' (known: profile, endpoint, ...)"
 //   cfg->table.heartbeat;            // 200 ms
@@ -58,7 +58,7 @@
 #include "rig/records/database.hpp"
 #include "rig/records/session_record.hpp"
 
-namespace rig::daemon {
+namespace rig::config {
 
 using std::chrono::milliseconds;
 
@@ -174,4 +174,4 @@ Result<RigConfig> load_config(const std::filesystem::path& path);
 /// The same from text; `file` names it in messages and anchors relative paths.
 Result<RigConfig> parse_config(const std::string& text, const std::filesystem::path& file);
 
-}  // namespace rig::daemon
+}  // namespace rig::config

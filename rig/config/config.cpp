@@ -1,4 +1,4 @@
-#include "rig/daemon/config.hpp"
+#include "rig/config/config.hpp"
 
 #include <yaml-cpp/yaml.h>
 
@@ -10,8 +10,9 @@
 #include "drivers/table/table_profile.hpp"
 #include "rig/base/install_paths.hpp"
 #include "rig/base/yaml_input.hpp"
+#include "rig/config/sensor_spec.hpp"
 
-namespace rig::daemon {
+namespace rig::config {
 
 namespace {
 
@@ -215,34 +216,6 @@ Result<void> load_api(const Section& root, const std::filesystem::path& file, Ap
   return ok();
 }
 
-// The math library parses the section from text; its "<source>:N:" positions are lines of that
-// text, which are mapped back to the key's line in this file.
-Result<math::SensorSpec> load_sensor(const Section& s, const std::filesystem::path& file) {
-  std::string text;
-  std::vector<YAML::Node> keys;
-  for (const auto& kv : s.node()) {
-    YAML::Emitter e;
-    e << YAML::BeginMap << YAML::Key << kv.first << YAML::Value << kv.second << YAML::EndMap;
-    text += std::string(e.c_str()) + "\n";
-    keys.push_back(kv.first);
-  }
-  const std::string source = "sensor-section";
-  auto spec = math::parse_sensor_spec(text, source);
-  if (spec) return spec;
-  std::string msg = spec.error().message();
-  std::string where = file.string();
-  if (msg.rfind(source + ":", 0) == 0) {
-    std::size_t end = msg.find(':', source.size() + 1);
-    int line = std::atoi(msg.substr(source.size() + 1, end - source.size() - 1).c_str());
-    if (line >= 1 && line <= static_cast<int>(keys.size()))
-      where = yamlcfg::position(keys[line - 1], file.string());
-    msg = end == std::string::npos ? msg : msg.substr(end + 1);
-    while (!msg.empty() && msg[0] == ' ')
-      msg.erase(0, 1);
-  }
-  return Error(Errc::invalid_argument, where + ": sensor: " + msg);
-}
-
 bool is_date(const std::string& t) {
   static const std::regex date(R"(\d{4}-(0[1-9]|1[0-2])-(0[1-9]|[12]\d|3[01]))");
   return std::regex_match(t, date);
@@ -348,7 +321,7 @@ Result<RigConfig> parse_config(const std::string& text, const std::filesystem::p
   cfg.text = text;
   Section top(root, file.string(), "config");
   RIG_TRY(top.only({"table", "relay", "can", "ins", "limits", "sensor", "api", "sessions", "web",
-                     "rig", "results"}));
+                    "rig", "results"}));
   RIG_TRY(load_table(top, file, cfg.table));
   {
     auto relay = section(top, "relay");
@@ -366,7 +339,7 @@ Result<RigConfig> parse_config(const std::string& text, const std::filesystem::p
   {
     auto sensor = section(top, "sensor");
     if (!sensor) return sensor.error();
-    auto spec = load_sensor(*sensor, file);
+    auto spec = parse_sensor_spec(sensor->node(), file.string(), "sensor");
     if (!spec) return spec.error();
     cfg.sensor = *spec;
   }
@@ -406,4 +379,4 @@ Result<RigConfig> load_config(const std::filesystem::path& path) {
   return parse_config(ss.str(), path);
 }
 
-}  // namespace rig::daemon
+}  // namespace rig::config

@@ -1,16 +1,16 @@
-#include "rig/procedure/session_inputs.hpp"
+#include "rig/config/session_inputs.hpp"
 
 #include <yaml-cpp/yaml.h>
 
 #include "rig/base/json_input.hpp"
 #include "rig/base/text_file.hpp"
 #include "rig/base/yaml_input.hpp"
-#include "rig/math/methods.hpp"
+#include "rig/config/sensor_spec.hpp"
 
-namespace rig::procedure {
+namespace rig::config {
 
 Result<SessionInputs> load_session_inputs(const std::filesystem::path& session) {
-  Overrides overrides;
+  procedure::Overrides overrides;
   if (auto parameters = json_input::read_file(session / "parameters.json");
       parameters && parameters->is_object())
     if (auto it = parameters->find("overrides"); it != parameters->end() && it->is_object())
@@ -18,8 +18,9 @@ Result<SessionInputs> load_session_inputs(const std::filesystem::path& session) 
         overrides[o.key()] = o->is_string() ? o->get<std::string>() : json_input::dump(*o);
   auto procedure_text = read_text_file(session / "procedure.yaml");
   if (!procedure_text) return procedure_text.error();
-  auto loaded = parse_procedure(*procedure_text, (session / "procedure.yaml").string(), overrides);
-  if (!loaded.ok()) return Error(Errc::invalid_argument, to_string(loaded.diagnostics));
+  auto loaded =
+      procedure::parse_procedure(*procedure_text, (session / "procedure.yaml").string(), overrides);
+  if (!loaded.ok()) return Error(Errc::invalid_argument, procedure::to_string(loaded.diagnostics));
 
   SessionInputs in;
   in.procedure = std::move(loaded.procedure);
@@ -34,9 +35,7 @@ Result<SessionInputs> load_session_inputs(const std::filesystem::path& session) 
     in.node_id = *id;
   }
   if (top.has("sensor")) {
-    YAML::Emitter e;
-    e << (*config)["sensor"];
-    auto spec = math::parse_sensor_spec(e.c_str(), config_file.string());
+    auto spec = parse_sensor_spec(top["sensor"], config_file.string(), "sensor");
     if (!spec) return spec.error();
     in.options.sensor = *spec;
   }
@@ -50,4 +49,4 @@ Result<SessionInputs> load_session_inputs(const std::filesystem::path& session) 
   return in;
 }
 
-}  // namespace rig::procedure
+}  // namespace rig::config

@@ -1,0 +1,90 @@
+#include "rig/config/sensor_spec.hpp"
+
+#include <cmath>
+
+#include "rig/base/text_file.hpp"
+#include "rig/base/yaml_input.hpp"
+
+namespace rig::config {
+namespace {
+
+using math::SensorSpec;
+
+struct SpecField {
+  const char* key;
+  double SensorSpec::*member;
+  bool positive;  // must be > 0 (else >= 0)
+};
+
+constexpr SpecField kSpecFields[] = {
+    {"accel_bias_ug", &SensorSpec::accel_bias_ug, false},
+    {"gyro_bias_dph", &SensorSpec::gyro_bias_dph, false},
+    {"accel_noise_ug_rthz", &SensorSpec::accel_noise_ug_rthz, false},
+    {"gyro_arw_deg_rthr", &SensorSpec::gyro_arw_deg_rthr, false},
+    {"attitude_noise_deg", &SensorSpec::attitude_noise_deg, false},
+    {"latitude_deg", &SensorSpec::latitude_deg, false},
+    {"sample_rate_hz", &SensorSpec::sample_rate_hz, true},
+    {"capture_s", &SensorSpec::capture_s, true},
+    {"alignment_s", &SensorSpec::alignment_s, true},
+    {"table_pose_sigma_deg", &SensorSpec::table_pose_sigma_deg, false},
+};
+
+std::string known_keys() {
+  std::string out;
+  for (const auto& f : kSpecFields)
+    out += (out.empty() ? "" : ", ") + std::string(f.key);
+  return out;
+}
+
+}  // namespace
+
+Result<SensorSpec> parse_sensor_spec(const YAML::Node& node, const std::string& file,
+                                     const std::string& section) {
+  auto error = [&](const YAML::Node& at, const std::string& what) {
+    return Error(Errc::invalid_argument, yamlcfg::position(at, file) + ": " +
+                                             (section.empty() ? "" : section + ": ") + what);
+  };
+  SensorSpec spec;
+  if (!node || node.IsNull()) return spec;
+  if (!node.IsMap())
+    return error(node, "a sensor spec is a mapping of key: value; known keys: " + known_keys());
+  for (const auto& item : node) {
+    const std::string key = item.first.IsScalar() ? item.first.Scalar() : "";
+    const SpecField* field = nullptr;
+    for (const auto& f : kSpecFields)
+      if (key == f.key) field = &f;
+    if (!field) return error(item.first, "unknown key '" + key + "'; known keys: " + known_keys());
+    double value = 0;
+    try {
+      if (!item.second.IsScalar()) throw YAML::Exception(item.second.Mark(), "not a scalar");
+      value = item.second.as<double>();
+    } catch (const YAML::Exception&) {
+      return error(item.first,
+                   key + " must be a number, got '" +
+                       (item.second.IsScalar() ? item.second.Scalar() : "a non-scalar") + "'");
+    }
+    if (!std::isfinite(value)) return error(item.first, key + " must be finite");
+    if (field->positive ? !(value > 0) : (value < 0 && key != "latitude_deg"))
+      return error(item.first, key + " must be " + (field->positive ? "> 0" : ">= 0") + ", got " +
+                                   item.second.Scalar());
+    if (key == "latitude_deg" && !(std::abs(value) < 90))
+      return error(item.first,
+                   "latitude_deg must be inside (-90, 90), got " + item.second.Scalar());
+    spec.*(field->member) = value;
+  }
+  return spec;
+}
+
+Result<SensorSpec> parse_sensor_spec(const std::string& yaml_text, const std::string& source) {
+  auto root = yamlcfg::parse(yaml_text, source);
+  if (!root) return root.error();
+  return parse_sensor_spec(*root, source);
+}
+
+Result<SensorSpec> load_sensor_spec(const std::filesystem::path& path) {
+  auto text = read_text_file(path);
+  if (!text) return Error(Errc::io, "cannot read sensor spec: " + text.error().message());
+  return parse_sensor_spec(*text, path.string());
+}
+
+}  // namespace rig::config
