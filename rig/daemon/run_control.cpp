@@ -15,7 +15,7 @@ namespace rig::daemon {
 
 using json = nlohmann::json;
 
-RunControl::RunControl(boost::asio::io_context& io, const RigConfig& config, Rig rig)
+RunControl::RunControl(boost::asio::io_context& io, const config::RigConfig& config, Rig rig)
     : io_(io), config_(config), rig_(std::move(rig)) {}
 
 RunControl::~RunControl() {

@@ -37,7 +37,7 @@
 #include <vector>
 
 #include "rig/base/result.hpp"
-#include "rig/daemon/config.hpp"
+#include "rig/config/config.hpp"
 #include "rig/daemon/session.hpp"
 #include "rig/procedure/engine.hpp"
 #include "rig/procedure/rig_ops.hpp"
@@ -65,7 +65,7 @@ class RunControl {
     std::function<Result<void>(const std::filesystem::path&)> record_session;
   };
 
-  RunControl(boost::asio::io_context& io, const RigConfig& config, Rig rig);
+  RunControl(boost::asio::io_context& io, const config::RigConfig& config, Rig rig);
   /// Aborts a run still going and waits for its thread (join_aborted).
   ~RunControl();
   RunControl(const RunControl&) = delete;
@@ -151,7 +151,7 @@ class RunControl {
   void wake();  ///< after abort_requested_ or safety_stopped_ turned true
 
   boost::asio::io_context& io_;
-  const RigConfig& config_;
+  const config::RigConfig& config_;
   Rig rig_;
   std::unique_ptr<Run> run_;
   std::string refused_;

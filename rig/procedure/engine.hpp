@@ -46,7 +46,7 @@
 #include <string>
 #include <vector>
 
-#include "drivers/ins/ins.hpp"
+#include "drivers/ins/ins_types.hpp"
 #include "rig/math/methods.hpp"
 #include "rig/procedure/procedure.hpp"
 #include "rig/procedure/rig_ops.hpp"

@@ -33,7 +33,7 @@
 // Worked example (what `rigctl plan procedures/full-calibration.yaml --config
 // config/rig-sim.yaml` prints, shortened):
 //
-//   auto cfg = rig::daemon::load_config("config/rig-sim.yaml");
+//   auto cfg = rig::config::load_config("config/rig-sim.yaml");
 //   auto planned = rig::procedure::plan_file("procedures/full-calibration.yaml", {},
 //                                            cfg->plan_options());
 //   if (!planned.plan) { for (auto& d : planned.diagnostics) std::cerr << d.to_string() << '\n'; }

@@ -101,7 +101,7 @@ class RunControlTest : public ::testing::Test {
   }
 
   fs::path dir_;
-  RigConfig config_;
+  config::RigConfig config_;
   boost::asio::io_context io_;
   std::unique_ptr<RunControl> runs_;
   std::vector<std::string> events_;
