@@ -24,6 +24,16 @@
 //   auto moved = table.move_to(...);
 //   if (!moved) return moved.error().context("moving to the roll = 180 pose");
 //   // message: "moving to the roll = 180 pose: target outside travel (reject code 2)"
+//
+//   // Passing an error up unchanged, the one shorthand for it (RIG_TRY / RIG_ASSIGN below):
+//   rig::Result<Limits> read_limits(const yamlcfg::Section& s) {
+//     Limits l;
+//     RIG_TRY(s.only({"min_deg", "max_deg"}));              // Result<void>, or any Result
+//     RIG_ASSIGN(l.min_deg, s.get<double>("min_deg", -90));  // into an existing variable
+//     RIG_ASSIGN(auto max, s.get<double>("max_deg", 90));     // or a new one
+//     l.max_deg = max;
+//     return l;
+//   }
 #include <cassert>
 #include <string>
 #include <system_error>
@@ -201,3 +211,26 @@ inline Result<void> ok() {
 }
 
 }  // namespace rig
+
+/// RIG_TRY(expr): evaluates `expr` (a Result of any type) and returns its error from the
+/// enclosing function, which must return a Result; the value, if any, is dropped.
+///   RIG_TRY(section.only({"axes", "limits"}));
+#define RIG_TRY(...)                                      \
+  do {                                                    \
+    auto&& rig_try_result_ = (__VA_ARGS__);               \
+    if (!rig_try_result_) return rig_try_result_.error(); \
+  } while (0)
+
+/// RIG_ASSIGN(lhs, expr): evaluates `expr` (a Result<T>), returns its error from the enclosing
+/// function, or moves its value into `lhs`: a new variable (`auto v`) or an existing one
+/// (`c.axes`). It is several statements: use it inside a block, at most once a line.
+///   RIG_ASSIGN(auto doc, json_input::parse(text, "result.json"));
+///   RIG_ASSIGN(config.watchdog_ms, s.get<int>("watchdog_ms", 500));
+#define RIG_ASSIGN(lhs, ...) \
+  RIG_ASSIGN_IMPL_(RIG_RESULT_CONCAT_(rig_assign_result_, __LINE__), lhs, __VA_ARGS__)
+#define RIG_ASSIGN_IMPL_(result, lhs, ...) \
+  auto result = (__VA_ARGS__);             \
+  if (!result) return result.error();      \
+  lhs = std::move(*result)
+#define RIG_RESULT_CONCAT_(a, b) RIG_RESULT_CONCAT_INNER_(a, b)
+#define RIG_RESULT_CONCAT_INNER_(a, b) a##b

@@ -42,12 +42,6 @@ Result<Section> section(const Section& parent, std::string_view key) {
   return s;
 }
 
-#define RIG_TRY(expr)                         \
-  do {                                        \
-    auto rig_try_r = (expr);                  \
-    if (!rig_try_r) return rig_try_r.error(); \
-  } while (0)
-
 std::filesystem::path resolve(const std::filesystem::path& p, const std::filesystem::path& file) {
   if (p.is_absolute()) return p;
   return (file.parent_path().empty() ? std::filesystem::path(".") : file.parent_path()) / p;

@@ -14,17 +14,12 @@ using json_input::Fields;
 
 namespace {
 
-#define RIG_TAKE(var, expr)             \
-  auto var##_r = (expr);                \
-  if (!var##_r) return var##_r.error(); \
-  auto var = std::move(*var##_r)
-
 Result<Axes> axes_of(const Fields& parent, std::string_view key, const char* const names[3]) {
   Axes a;
-  RIG_TAKE(o, parent.optional_object(key));
+  RIG_ASSIGN(auto o, parent.optional_object(key));
   if (!o) return a;
   for (int k = 0; k < 3; ++k) {
-    RIG_TAKE(v, o->optional_number(names[k]));
+    RIG_ASSIGN(auto v, o->optional_number(names[k]));
     a[k] = v;
   }
   return a;
@@ -51,12 +46,12 @@ Result<std::optional<std::int64_t>> crc_of(const Fields& upload, std::string_vie
 }
 
 Result<std::optional<ParameterSet>> set_of(const Fields& parent, std::string_view key) {
-  RIG_TAKE(o, parent.optional_object(key));
+  RIG_ASSIGN(auto o, parent.optional_object(key));
   if (!o) return std::optional<ParameterSet>();
   ParameterSet s;
-  RIG_TAKE(deg, axes_of(parent, key, kAxes));
+  RIG_ASSIGN(auto deg, axes_of(parent, key, kAxes));
   s.deg = deg;
-  RIG_TAKE(enabled, o->optional_boolean("enabled"));
+  RIG_ASSIGN(auto enabled, o->optional_boolean("enabled"));
   s.enabled = enabled;
   return std::optional<ParameterSet>(s);
 }
@@ -98,118 +93,118 @@ Result<SessionRecord> parse_session(const std::string& id, const std::string& pa
     r.outcome = "interrupted";
     return r;
   }
-  RIG_TAKE(doc, json_input::parse(result_json, "result.json"));
+  RIG_ASSIGN(auto doc, json_input::parse(result_json, "result.json"));
   Fields f(doc, "result.json");
   if (!f.is_object()) return f.error("", "expected an object");
-  RIG_TAKE(procedure, f.string_or("procedure", ""));
+  RIG_ASSIGN(auto procedure, f.string_or("procedure", ""));
   r.procedure = procedure;
-  RIG_TAKE(outcome, f.string("outcome"));
+  RIG_ASSIGN(auto outcome, f.string("outcome"));
   r.outcome = outcome;
-  RIG_TAKE(reason, f.string_or("reason", ""));
+  RIG_ASSIGN(auto reason, f.string_or("reason", ""));
   r.reason = reason;
-  RIG_TAKE(started, f.string_or("started", ""));
+  RIG_ASSIGN(auto started, f.string_or("started", ""));
   r.started = started;
-  RIG_TAKE(finished, f.string_or("finished", ""));
+  RIG_ASSIGN(auto finished, f.string_or("finished", ""));
   r.finished = finished;
   constexpr std::int64_t u32 = 0xffffffffLL;
-  RIG_TAKE(ins, f.optional_object("ins"));
+  RIG_ASSIGN(auto ins, f.optional_object("ins"));
   if (ins) {
-    RIG_TAKE(serial, ins->optional_integer("serial", 0, u32));
-    RIG_TAKE(vendor, ins->optional_integer("vendor_id", 0, u32));
-    RIG_TAKE(product, ins->optional_integer("product_code", 0, u32));
-    RIG_TAKE(revision, ins->optional_integer("revision", 0, u32));
+    RIG_ASSIGN(auto serial, ins->optional_integer("serial", 0, u32));
+    RIG_ASSIGN(auto vendor, ins->optional_integer("vendor_id", 0, u32));
+    RIG_ASSIGN(auto product, ins->optional_integer("product_code", 0, u32));
+    RIG_ASSIGN(auto revision, ins->optional_integer("revision", 0, u32));
     r.ins_serial = serial;
     r.ins_vendor = vendor;
     r.ins_product = product;
     r.ins_revision = revision;
   }
-  RIG_TAKE(rig, f.optional_object("rig"));
+  RIG_ASSIGN(auto rig, f.optional_object("rig"));
   if (rig) {
-    RIG_TAKE(rig_id, rig->string_or("id", ""));
+    RIG_ASSIGN(auto rig_id, rig->string_or("id", ""));
     r.rig.id = rig_id;
-    RIG_TAKE(reference, rig->optional_object("reference"));
+    RIG_ASSIGN(auto reference, rig->optional_object("reference"));
     if (reference) {
-      RIG_TAKE(model, reference->string_or("model", ""));
-      RIG_TAKE(serial, reference->string_or("serial", ""));
-      RIG_TAKE(due, reference->string_or("calibration_due", ""));
+      RIG_ASSIGN(auto model, reference->string_or("model", ""));
+      RIG_ASSIGN(auto serial, reference->string_or("serial", ""));
+      RIG_ASSIGN(auto due, reference->string_or("calibration_due", ""));
       r.rig.reference_model = model;
       r.rig.reference_serial = serial;
       r.rig.calibration_due = due;
     }
-    RIG_TAKE(override_reason, rig->string_or("reference_override", ""));
+    RIG_ASSIGN(auto override_reason, rig->string_or("reference_override", ""));
     r.reference_override = override_reason;
   }
-  RIG_TAKE(op, f.optional_object("operator"));
+  RIG_ASSIGN(auto op, f.optional_object("operator"));
   if (op) {
-    RIG_TAKE(user, op->string_or("user", ""));
+    RIG_ASSIGN(auto user, op->string_or("user", ""));
     r.operator_name = user;
   }
-  RIG_TAKE(final_method, f.string_or("final", ""));
+  RIG_ASSIGN(auto final_method, f.string_or("final", ""));
   r.final_method = final_method;
-  RIG_TAKE(misalignment, axes_of(f, "misalignment_deg", kAxes));
+  RIG_ASSIGN(auto misalignment, axes_of(f, "misalignment_deg", kAxes));
   r.misalignment_deg = misalignment;
 
-  RIG_TAKE(methods, f.optional_object("methods"));
+  RIG_ASSIGN(auto methods, f.optional_object("methods"));
   if (methods)
     for (auto it = methods->value().begin(); it != methods->value().end(); ++it) {
-      RIG_TAKE(m, methods->object(it.key()));
+      RIG_ASSIGN(auto m, methods->object(it.key()));
       MethodResult mr;
       mr.name = it.key();
-      RIG_TAKE(method, m.string_or("method", ""));
+      RIG_ASSIGN(auto method, m.string_or("method", ""));
       mr.method = method;
-      RIG_TAKE(value, axes_of(m, "misalignment_deg", kAxes));
-      RIG_TAKE(sigma, axes_of(m, "uncertainty_deg", kAxes));
+      RIG_ASSIGN(auto value, axes_of(m, "misalignment_deg", kAxes));
+      RIG_ASSIGN(auto sigma, axes_of(m, "uncertainty_deg", kAxes));
       mr.misalignment_deg = value;
       mr.uncertainty_deg = sigma;
       if (mr.name == r.final_method) r.uncertainty_deg = sigma;
       r.methods.push_back(std::move(mr));
     }
 
-  RIG_TAKE(uploads, f.optional_array("uploads"));
+  RIG_ASSIGN(auto uploads, f.optional_array("uploads"));
   if (uploads)
     for (const auto& u : *uploads) {
       UploadResult up;
-      RIG_TAKE(from, u.string_or("from", ""));
+      RIG_ASSIGN(auto from, u.string_or("from", ""));
       up.from = from;
-      RIG_TAKE(previous, u.optional_object("previous"));
+      RIG_ASSIGN(auto previous, u.optional_object("previous"));
       if (previous) {
-        RIG_TAKE(before, set_of(*previous, "active"));
+        RIG_ASSIGN(auto before, set_of(*previous, "active"));
         up.before = before;
       }
-      RIG_TAKE(written, set_of(u, "written"));
-      RIG_TAKE(after, set_of(u, "active"));
+      RIG_ASSIGN(auto written, set_of(u, "written"));
+      RIG_ASSIGN(auto after, set_of(u, "active"));
       up.written = written;
       up.after = after;
-      RIG_TAKE(crc, crc_of(u, "crc"));
-      RIG_TAKE(expected, crc_of(u, "expected_crc"));
+      RIG_ASSIGN(auto crc, crc_of(u, "crc"));
+      RIG_ASSIGN(auto expected, crc_of(u, "expected_crc"));
       up.crc = crc;
       up.expected_crc = expected;
-      RIG_TAKE(stored, u.boolean_or("stored", false));
-      RIG_TAKE(pass, u.boolean_or("pass", false));
-      RIG_TAKE(message, u.string_or("message", ""));
+      RIG_ASSIGN(auto stored, u.boolean_or("stored", false));
+      RIG_ASSIGN(auto pass, u.boolean_or("pass", false));
+      RIG_ASSIGN(auto message, u.string_or("message", ""));
       up.stored = stored;
       up.pass = pass;
       up.message = message;
       r.uploads.push_back(std::move(up));
     }
 
-  RIG_TAKE(verify, f.optional_object("verify"));
+  RIG_ASSIGN(auto verify, f.optional_object("verify"));
   if (verify) {
-    RIG_TAKE(pass, verify->optional_boolean("pass"));
+    RIG_ASSIGN(auto pass, verify->optional_boolean("pass"));
     r.verify_pass = pass;
-    RIG_TAKE(checks, verify->optional_array("checks"));
+    RIG_ASSIGN(auto checks, verify->optional_array("checks"));
     if (checks)
       for (const auto& c : *checks) {
         VerifyResult v;
-        RIG_TAKE(name, c.string_or("name", ""));
-        RIG_TAKE(capture, c.string_or("capture", ""));
+        RIG_ASSIGN(auto name, c.string_or("name", ""));
+        RIG_ASSIGN(auto capture, c.string_or("capture", ""));
         v.name = name;
         v.capture = capture;
-        RIG_TAKE(residual, axes_of(c, "residual_deg", kAxes));
-        RIG_TAKE(tolerance, axes_of(c, "tolerance_deg", kAxes));
+        RIG_ASSIGN(auto residual, axes_of(c, "residual_deg", kAxes));
+        RIG_ASSIGN(auto tolerance, axes_of(c, "tolerance_deg", kAxes));
         v.residual_deg = residual;
         v.tolerance_deg = tolerance;
-        RIG_TAKE(check_pass, c.boolean_or("pass", false));
+        RIG_ASSIGN(auto check_pass, c.boolean_or("pass", false));
         v.pass = check_pass;
         r.verifications.push_back(std::move(v));
       }

@@ -16,9 +16,7 @@ Result<Eigen::Vector3d> vector3(const Section& s, const char* key, double limit)
   if (!n.IsSequence() || n.size() != 3) return s.error(n, key, "give three numbers, [x, y, z]");
   Eigen::Vector3d v;
   for (int i = 0; i < 3; ++i) {
-    auto x = s.within<double>(n[i], fmt::format("{}[{}]", key, i), -limit, limit);
-    if (!x) return x.error();
-    v[i] = *x;
+    RIG_ASSIGN(v[i], s.within<double>(n[i], fmt::format("{}[{}]", key, i), -limit, limit));
   }
   return v;
 }
@@ -29,17 +27,10 @@ Result<SimInsConfig> load_sim_ins_config(const YAML::Node& section, std::string_
   SimInsConfig c;
   if (!section.IsDefined() || section.IsNull()) return c;
   const Section s(section, file, "ins");
-  if (auto r =
-          s.only({"node_id", "boot_delay_s", "align_time_s", "period_ms", "heartbeat_ms", "tick_ms",
+  RIG_TRY(s.only({"node_id", "boot_delay_s", "align_time_s", "period_ms", "heartbeat_ms", "tick_ms",
                   "identity", "misalignment_deg", "accel_bias_ug", "accel_bias_repeatability_ug",
                   "gyro_bias_dph", "gyro_bias_repeatability_dph", "noise", "heading_drift_dph",
-                  "heading_accel_term", "latitude_deg", "seed", "state_file"});
-      !r)
-    return r.error();
-
-#define RIG_TRY(var, expr) \
-  auto var = (expr);       \
-  if (!var) return var.error();
+                  "heading_accel_term", "latitude_deg", "seed", "state_file"}));
 
   auto number = [&](const char* key, double lo, double hi) {
     return s.within<double>(s[key], key, lo, hi);
@@ -51,90 +42,78 @@ Result<SimInsConfig> load_sim_ins_config(const YAML::Node& section, std::string_
     return std::chrono::milliseconds(static_cast<std::int64_t>(std::llround(v * 1000.0)));
   };
   if (s.has("node_id")) {
-    RIG_TRY(v, integer("node_id", 1, 127));
-    c.node_id = static_cast<std::uint8_t>(*v);
+    RIG_ASSIGN(auto v, integer("node_id", 1, 127));
+    c.node_id = static_cast<std::uint8_t>(v);
   }
   if (s.has("boot_delay_s")) {
-    RIG_TRY(v, number("boot_delay_s", 0, 600));
-    c.boot_delay = seconds(*v);
+    RIG_ASSIGN(auto v, number("boot_delay_s", 0, 600));
+    c.boot_delay = seconds(v);
   }
   if (s.has("align_time_s")) {
-    RIG_TRY(v, number("align_time_s", 0, 3600));
-    c.align_time = seconds(*v);
+    RIG_ASSIGN(auto v, number("align_time_s", 0, 3600));
+    c.align_time = seconds(v);
   }
   if (s.has("period_ms")) {
-    RIG_TRY(v, integer("period_ms", 1, 1000));
-    c.period_ms = static_cast<std::uint16_t>(*v);
+    RIG_ASSIGN(auto v, integer("period_ms", 1, 1000));
+    c.period_ms = static_cast<std::uint16_t>(v);
   }
   if (s.has("heartbeat_ms")) {
-    RIG_TRY(v, integer("heartbeat_ms", 0, 65535));
-    c.heartbeat_ms = static_cast<std::uint16_t>(*v);
+    RIG_ASSIGN(auto v, integer("heartbeat_ms", 0, 65535));
+    c.heartbeat_ms = static_cast<std::uint16_t>(v);
   }
   if (s.has("tick_ms")) {
-    RIG_TRY(v, integer("tick_ms", 1, 100));
-    c.tick = std::chrono::milliseconds(*v);
+    RIG_ASSIGN(auto v, integer("tick_ms", 1, 100));
+    c.tick = std::chrono::milliseconds(v);
   }
   if (s.has("identity")) {
     const Section id = s.child("identity");
-    RIG_TRY(keys, id.only({"vendor_id", "product_code", "revision", "serial"}));
+    RIG_TRY(id.only({"vendor_id", "product_code", "revision", "serial"}));
     std::uint32_t* fields[] = {&c.identity.vendor_id, &c.identity.product_code,
                                &c.identity.revision, &c.identity.serial};
     const char* names[] = {"vendor_id", "product_code", "revision", "serial"};
     for (int i = 0; i < 4; ++i) {
       if (!id.has(names[i])) continue;
-      RIG_TRY(v, id.within<std::uint64_t>(id[names[i]], names[i], 0, 0xFFFFFFFFu));
-      *fields[i] = static_cast<std::uint32_t>(*v);
+      RIG_ASSIGN(auto v, id.within<std::uint64_t>(id[names[i]], names[i], 0, 0xFFFFFFFFu));
+      *fields[i] = static_cast<std::uint32_t>(v);
     }
   }
   if (s.has("misalignment_deg")) {
-    RIG_TRY(v, vector3(s, "misalignment_deg", 5.0));
-    c.misalignment_deg = *v;
+    RIG_ASSIGN(c.misalignment_deg, vector3(s, "misalignment_deg", 5.0));
   }
   if (s.has("accel_bias_ug")) {
-    RIG_TRY(v, vector3(s, "accel_bias_ug", 1e5));
-    c.accel_bias_ug = *v;
+    RIG_ASSIGN(c.accel_bias_ug, vector3(s, "accel_bias_ug", 1e5));
   }
   if (s.has("accel_bias_repeatability_ug")) {
-    RIG_TRY(v, number("accel_bias_repeatability_ug", 0, 1e5));
-    c.accel_bias_repeatability_ug = *v;
+    RIG_ASSIGN(c.accel_bias_repeatability_ug, number("accel_bias_repeatability_ug", 0, 1e5));
   }
   if (s.has("gyro_bias_dph")) {
-    RIG_TRY(v, vector3(s, "gyro_bias_dph", 1000));
-    c.gyro_bias_dph = *v;
+    RIG_ASSIGN(c.gyro_bias_dph, vector3(s, "gyro_bias_dph", 1000));
   }
   if (s.has("gyro_bias_repeatability_dph")) {
-    RIG_TRY(v, number("gyro_bias_repeatability_dph", 0, 1000));
-    c.gyro_bias_repeatability_dph = *v;
+    RIG_ASSIGN(c.gyro_bias_repeatability_dph, number("gyro_bias_repeatability_dph", 0, 1000));
   }
   if (s.has("noise")) {
     const Section noise = s.child("noise");
-    RIG_TRY(keys, noise.only({"level_deg", "heading_deg"}));
-    RIG_TRY(level, noise.has("level_deg")
-                       ? noise.within<double>(noise["level_deg"], "level_deg", 0, 10)
-                       : Result<double>(c.level_noise_deg));
-    RIG_TRY(heading, noise.has("heading_deg")
-                         ? noise.within<double>(noise["heading_deg"], "heading_deg", 0, 10)
-                         : Result<double>(c.heading_noise_deg));
-    c.level_noise_deg = *level;
-    c.heading_noise_deg = *heading;
+    RIG_TRY(noise.only({"level_deg", "heading_deg"}));
+    if (noise.has("level_deg")) {
+      RIG_ASSIGN(c.level_noise_deg, noise.within<double>(noise["level_deg"], "level_deg", 0, 10));
+    }
+    if (noise.has("heading_deg")) {
+      RIG_ASSIGN(c.heading_noise_deg,
+                 noise.within<double>(noise["heading_deg"], "heading_deg", 0, 10));
+    }
   }
   if (s.has("heading_drift_dph")) {
-    RIG_TRY(v, number("heading_drift_dph", -1000, 1000));
-    c.heading_drift_dph = *v;
+    RIG_ASSIGN(c.heading_drift_dph, number("heading_drift_dph", -1000, 1000));
   }
-  RIG_TRY(accel_term, s.get<bool>("heading_accel_term", c.heading_accel_term));
-  c.heading_accel_term = *accel_term;
+  RIG_ASSIGN(c.heading_accel_term, s.get<bool>("heading_accel_term", c.heading_accel_term));
   if (s.has("latitude_deg")) {
-    RIG_TRY(v, number("latitude_deg", -90, 90));
-    c.latitude_deg = *v;
+    RIG_ASSIGN(c.latitude_deg, number("latitude_deg", -90, 90));
   }
   if (s.has("seed")) {
-    RIG_TRY(v, integer("seed", 0, UINT64_MAX));
-    c.seed = *v;
+    RIG_ASSIGN(c.seed, integer("seed", 0, UINT64_MAX));
   }
-  RIG_TRY(state_file, s.get<std::string>("state_file", c.state_file));
-  c.state_file = *state_file;
-#undef RIG_TRY
+  RIG_ASSIGN(c.state_file, s.get<std::string>("state_file", c.state_file));
   return c;
 }
 

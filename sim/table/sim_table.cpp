@@ -420,111 +420,87 @@ Result<SimTableConfig> load_sim_table_config(const YAML::Node& node, std::string
   SimTableConfig c;
   if (!node) return c;
   yamlcfg::Section s(node, file, "table");
-  if (auto r = s.only({"axes", "word_order", "watchdog_ms", "in_position_window_deg",
-                       "settle_time_ms", "interlock_closed", "estop_ok", "remote",
-                       "initial_position_deg", "limits", "geometry"});
-      !r)
-    return r.error();
-#define RIG_GET(var, type, key, fallback)  \
-  auto var = sec.get<type>(key, fallback); \
-  if (!var) return var.error();
+  RIG_TRY(s.only({"axes", "word_order", "watchdog_ms", "in_position_window_deg", "settle_time_ms",
+                  "interlock_closed", "estop_ok", "remote", "initial_position_deg", "limits",
+                  "geometry"}));
   {
-    auto& sec = s;
-    RIG_GET(axes, int, "axes", c.axes)
-    RIG_GET(order, std::string, "word_order", "abcd")
-    RIG_GET(wd, int, "watchdog_ms", c.watchdog_ms)
-    RIG_GET(window, double, "in_position_window_deg", c.in_position_window_deg)
-    RIG_GET(settle, int, "settle_time_ms", int(c.settle_time.count()))
-    RIG_GET(door, bool, "interlock_closed", c.interlock_closed)
-    RIG_GET(estop, bool, "estop_ok", c.estop_ok)
-    RIG_GET(remote, bool, "remote", c.remote)
-    if (*axes != 2 && *axes != 3) return s.error(s["axes"], "axes must be 2 or 3");
-    auto wo = rig::modbus::parse_word_order(*order);
+    RIG_ASSIGN(auto axes, s.get<int>("axes", c.axes));
+    RIG_ASSIGN(auto order, s.get<std::string>("word_order", "abcd"));
+    RIG_ASSIGN(auto wd, s.get<int>("watchdog_ms", c.watchdog_ms));
+    RIG_ASSIGN(auto window, s.get<double>("in_position_window_deg", c.in_position_window_deg));
+    RIG_ASSIGN(auto settle, s.get<int>("settle_time_ms", int(c.settle_time.count())));
+    RIG_ASSIGN(c.interlock_closed, s.get<bool>("interlock_closed", c.interlock_closed));
+    RIG_ASSIGN(c.estop_ok, s.get<bool>("estop_ok", c.estop_ok));
+    RIG_ASSIGN(c.remote, s.get<bool>("remote", c.remote));
+    if (axes != 2 && axes != 3) return s.error(s["axes"], "axes must be 2 or 3");
+    auto wo = rig::modbus::parse_word_order(order);
     if (!wo) return s.error(s["word_order"], wo.error().message());
-    if (*wd < 0 || *wd > 65535) return s.error(s["watchdog_ms"], "watchdog_ms must be 0..65535");
-    if (*window <= 0) return s.error(s["in_position_window_deg"], "must be positive");
-    if (*settle < 0) return s.error(s["settle_time_ms"], "must not be negative");
-    c.axes = *axes;
+    if (wd < 0 || wd > 65535) return s.error(s["watchdog_ms"], "watchdog_ms must be 0..65535");
+    if (window <= 0) return s.error(s["in_position_window_deg"], "must be positive");
+    if (settle < 0) return s.error(s["settle_time_ms"], "must not be negative");
+    c.axes = axes;
     c.word_order = *wo;
-    c.watchdog_ms = std::uint16_t(*wd);
-    c.in_position_window_deg = *window;
-    c.settle_time = std::chrono::milliseconds(*settle);
-    c.interlock_closed = *door;
-    c.estop_ok = *estop;
-    c.remote = *remote;
+    c.watchdog_ms = std::uint16_t(wd);
+    c.in_position_window_deg = window;
+    c.settle_time = std::chrono::milliseconds(settle);
   }
   if (s.has("initial_position_deg")) {
     auto sec = s.child("initial_position_deg");
-    if (auto r = sec.only({"inner", "middle", "outer"}); !r) return r.error();
+    RIG_TRY(sec.only({"inner", "middle", "outer"}));
     for (int k = 0; k < 3; ++k) {
-      RIG_GET(v, double, axis_key(k), c.initial_position_deg[std::size_t(k)])
-      c.initial_position_deg[std::size_t(k)] = *v;
+      auto& position = c.initial_position_deg[std::size_t(k)];
+      RIG_ASSIGN(position, sec.get<double>(axis_key(k), position));
     }
   }
   if (s.has("limits")) {
     auto limits = s.child("limits");
-    if (auto r = limits.only({"inner", "middle", "outer"}); !r) return r.error();
+    RIG_TRY(limits.only({"inner", "middle", "outer"}));
     for (int k = 0; k < 3; ++k) {
       if (!limits.has(axis_key(k))) continue;
       auto sec = limits.child(axis_key(k));
-      if (auto r = sec.only({"unlimited", "min_deg", "max_deg", "max_rate_dps", "max_accel_dps2"});
-          !r)
-        return r.error();
+      RIG_TRY(sec.only({"unlimited", "min_deg", "max_deg", "max_rate_dps", "max_accel_dps2"}));
       auto& l = c.limits[std::size_t(k)];
-      RIG_GET(unlimited, bool, "unlimited", !(sec.has("min_deg") || sec.has("max_deg")))
-      RIG_GET(lo, double, "min_deg", l.min_deg)
-      RIG_GET(hi, double, "max_deg", l.max_deg)
-      RIG_GET(rate, double, "max_rate_dps", l.max_rate_dps)
-      RIG_GET(acc, double, "max_accel_dps2", l.max_accel_dps2)
-      if (!*unlimited && !(*lo < *hi)) return sec.error("min_deg must be below max_deg");
-      if (*rate <= 0 || *acc <= 0) return sec.error("max_rate_dps and max_accel_dps2 must be > 0");
-      l = {*unlimited, *lo, *hi, *rate, *acc};
+      RIG_ASSIGN(auto unlimited,
+                 sec.get<bool>("unlimited", !(sec.has("min_deg") || sec.has("max_deg"))));
+      RIG_ASSIGN(auto lo, sec.get<double>("min_deg", l.min_deg));
+      RIG_ASSIGN(auto hi, sec.get<double>("max_deg", l.max_deg));
+      RIG_ASSIGN(auto rate, sec.get<double>("max_rate_dps", l.max_rate_dps));
+      RIG_ASSIGN(auto acc, sec.get<double>("max_accel_dps2", l.max_accel_dps2));
+      if (!unlimited && !(lo < hi)) return sec.error("min_deg must be below max_deg");
+      if (rate <= 0 || acc <= 0) return sec.error("max_rate_dps and max_accel_dps2 must be > 0");
+      l = {unlimited, lo, hi, rate, acc};
     }
   }
   if (s.has("geometry")) {
     auto sec = s.child("geometry");
-    if (auto r = sec.only({"base_azimuth_deg", "base_tilt_roll_deg", "base_tilt_pitch_deg",
-                           "encoder_offset_deg", "inner_middle_nonorthogonality_deg",
-                           "middle_outer_nonorthogonality_deg", "fixture_error_deg"});
-        !r)
-      return r.error();
+    RIG_TRY(sec.only({"base_azimuth_deg", "base_tilt_roll_deg", "base_tilt_pitch_deg",
+                      "encoder_offset_deg", "inner_middle_nonorthogonality_deg",
+                      "middle_outer_nonorthogonality_deg", "fixture_error_deg"}));
     auto& g = c.geometry;
-    RIG_GET(az, double, "base_azimuth_deg", 0.0)
-    RIG_GET(tr, double, "base_tilt_roll_deg", 0.0)
-    RIG_GET(tp, double, "base_tilt_pitch_deg", 0.0)
-    RIG_GET(im, double, "inner_middle_nonorthogonality_deg", 0.0)
-    RIG_GET(mo, double, "middle_outer_nonorthogonality_deg", 0.0)
-    g.base_azimuth_deg = *az;
-    g.base_tilt_roll_deg = *tr;
-    g.base_tilt_pitch_deg = *tp;
-    g.inner_middle_nonorthogonality_deg = *im;
-    g.middle_outer_nonorthogonality_deg = *mo;
+    RIG_ASSIGN(g.base_azimuth_deg, sec.get<double>("base_azimuth_deg", 0.0));
+    RIG_ASSIGN(g.base_tilt_roll_deg, sec.get<double>("base_tilt_roll_deg", 0.0));
+    RIG_ASSIGN(g.base_tilt_pitch_deg, sec.get<double>("base_tilt_pitch_deg", 0.0));
+    RIG_ASSIGN(g.inner_middle_nonorthogonality_deg,
+               sec.get<double>("inner_middle_nonorthogonality_deg", 0.0));
+    RIG_ASSIGN(g.middle_outer_nonorthogonality_deg,
+               sec.get<double>("middle_outer_nonorthogonality_deg", 0.0));
     if (sec.has("encoder_offset_deg")) {
       auto enc = sec.child("encoder_offset_deg");
-      if (auto r = enc.only({"inner", "middle", "outer"}); !r) return r.error();
-      auto& sec2 = enc;
-      {
-        auto& sec = sec2;
-        RIG_GET(i, double, "inner", 0.0)
-        RIG_GET(m, double, "middle", 0.0)
-        RIG_GET(o, double, "outer", 0.0)
-        g.encoder_offset_deg = {*i, *m, *o};
-      }
+      RIG_TRY(enc.only({"inner", "middle", "outer"}));
+      RIG_ASSIGN(auto i, enc.get<double>("inner", 0.0));
+      RIG_ASSIGN(auto m, enc.get<double>("middle", 0.0));
+      RIG_ASSIGN(auto o, enc.get<double>("outer", 0.0));
+      g.encoder_offset_deg = {i, m, o};
     }
     if (sec.has("fixture_error_deg")) {
       auto fix = sec.child("fixture_error_deg");
-      if (auto r = fix.only({"roll", "pitch", "heading"}); !r) return r.error();
-      auto& sec2 = fix;
-      {
-        auto& sec = sec2;
-        RIG_GET(r, double, "roll", 0.0)
-        RIG_GET(p, double, "pitch", 0.0)
-        RIG_GET(h, double, "heading", 0.0)
-        g.fixture_error = {*r, *p, *h};
-      }
+      RIG_TRY(fix.only({"roll", "pitch", "heading"}));
+      RIG_ASSIGN(auto r, fix.get<double>("roll", 0.0));
+      RIG_ASSIGN(auto p, fix.get<double>("pitch", 0.0));
+      RIG_ASSIGN(auto h, fix.get<double>("heading", 0.0));
+      g.fixture_error = {r, p, h};
     }
   }
-#undef RIG_GET
   c.geometry.axes = c.axes;
   return c;
 }
