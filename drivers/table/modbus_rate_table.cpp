@@ -5,15 +5,11 @@
 #include <cstdio>
 #include <thread>
 
+#include "rig/base/number_text.hpp"
+
 namespace rig::table {
 
 namespace {
-
-std::string deg(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.3f", v);
-  return buf;
-}
 
 rig::modbus::ModbusEndpoint with_order(rig::modbus::ModbusEndpoint ep,
                                        rig::modbus::WordOrder order) {
@@ -257,8 +253,9 @@ Result<void> ModbusRateTable::command(const AxisProfile& a, std::uint16_t mode, 
 }
 
 Result<void> ModbusRateTable::move_to(Axis axis, double target_deg, MoveProfile mp) {
-  const std::string what = "move " + std::string(to_string(axis)) + " to " + deg(target_deg) +
-                           " deg at " + deg(mp.speed_dps) + " deg/s";
+  const std::string what = "move " + std::string(to_string(axis)) + " to " +
+                           rig::number_text::fixed(target_deg, 3) + " deg at " +
+                           rig::number_text::fixed(mp.speed_dps, 3) + " deg/s";
   auto a = axis_or_error(axis, what);
   if (!a) return a.error();
   const AxisProfile& ap = **a;
@@ -272,35 +269,38 @@ Result<void> ModbusRateTable::move_to(Axis axis, double target_deg, MoveProfile 
     if (target > 180) target -= 360;
   } else if (target < ap.min_deg || target > ap.max_deg) {
     return fail(Errc::out_of_range, what,
-                "target " + deg(target_deg) + " deg is outside the " + name + " axis travel " +
-                    deg(ap.min_deg) + ".." + deg(ap.max_deg) + " deg");
+                "target " + rig::number_text::fixed(target_deg, 3) + " deg is outside the " + name +
+                    " axis travel " + rig::number_text::fixed(ap.min_deg, 3) + ".." +
+                    rig::number_text::fixed(ap.max_deg, 3) + " deg");
   }
   if (!(mp.speed_dps > 0 && mp.speed_dps <= ap.max_rate_dps))
     return fail(Errc::out_of_range, what,
-                "speed must be above 0 and at most " + deg(ap.max_rate_dps) + " deg/s on the " +
-                    name + " axis");
+                "speed must be above 0 and at most " + rig::number_text::fixed(ap.max_rate_dps, 3) +
+                    " deg/s on the " + name + " axis");
   if (!(mp.accel_dps2 > 0 && mp.accel_dps2 <= ap.max_accel_dps2))
     return fail(Errc::out_of_range, what,
-                "acceleration must be above 0 and at most " + deg(ap.max_accel_dps2) +
-                    " deg/s^2 on the " + name + " axis");
+                "acceleration must be above 0 and at most " +
+                    rig::number_text::fixed(ap.max_accel_dps2, 3) + " deg/s^2 on the " + name +
+                    " axis");
   return command(ap, 1, target, mp.speed_dps, mp.accel_dps2, what);
 }
 
 Result<void> ModbusRateTable::set_rate(Axis axis, double rate_dps, double accel_dps2) {
-  const std::string what =
-      "rate " + std::string(to_string(axis)) + " at " + deg(rate_dps) + " deg/s";
+  const std::string what = "rate " + std::string(to_string(axis)) + " at " +
+                           rig::number_text::fixed(rate_dps, 3) + " deg/s";
   auto a = axis_or_error(axis, what);
   if (!a) return a.error();
   const AxisProfile& ap = **a;
   const std::string name = std::string(to_string(axis));
   if (!std::isfinite(rate_dps) || std::abs(rate_dps) > ap.max_rate_dps)
-    return fail(
-        Errc::out_of_range, what,
-        "rate must be within +-" + deg(ap.max_rate_dps) + " deg/s on the " + name + " axis");
+    return fail(Errc::out_of_range, what,
+                "rate must be within +-" + rig::number_text::fixed(ap.max_rate_dps, 3) +
+                    " deg/s on the " + name + " axis");
   if (!(accel_dps2 > 0 && accel_dps2 <= ap.max_accel_dps2))
     return fail(Errc::out_of_range, what,
-                "acceleration must be above 0 and at most " + deg(ap.max_accel_dps2) +
-                    " deg/s^2 on the " + name + " axis");
+                "acceleration must be above 0 and at most " +
+                    rig::number_text::fixed(ap.max_accel_dps2, 3) + " deg/s^2 on the " + name +
+                    " axis");
   return command(ap, 2, 0, rate_dps, accel_dps2, what);
 }
 

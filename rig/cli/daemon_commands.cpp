@@ -19,6 +19,7 @@
 #include "rig/api/client.hpp"
 #include "rig/base/install_paths.hpp"
 #include "rig/base/json_input.hpp"
+#include "rig/base/number_text.hpp"
 #include "rig/daemon/config.hpp"
 #include "rig/procedure/procedure.hpp"
 
@@ -133,9 +134,7 @@ const json& field(const json& j, const char* key) {
 
 std::string num(const json& v, int decimals = 3) {
   if (!v.is_number()) return v.is_null() ? "-" : v.dump();
-  double x = v.get<double>();
-  if (std::abs(x) < 0.5 * std::pow(10.0, -decimals)) x = 0;  // no "-0.000"
-  return fmt::format("{:.{}f}", x, decimals);
+  return number_text::fixed(v.get<double>(), decimals);
 }
 
 std::string text(const json& v) {

@@ -5,6 +5,7 @@
 #include <iostream>
 #include <memory>
 
+#include "rig/base/number_text.hpp"
 #include "rig/daemon/config.hpp"
 #include "rig/daemon/recorder.hpp"
 #include "rig/daemon/session.hpp"
@@ -23,13 +24,15 @@ struct HistoryOptions {
 };
 
 std::string num(const std::optional<double>& v, int digits = 4) {
-  return v ? fmt::format("{:.{}f}", *v, digits) : "-";
+  return number_text::fixed_or(v, digits, "-");
 }
 std::string axes_text(const Axes& a, int digits = 4) {
   return num(a.roll, digits) + " " + num(a.pitch, digits) + " " + num(a.yaw, digits);
 }
 std::string axes_csv(const Axes& a) {
-  auto one = [](const std::optional<double>& v) { return v ? fmt::format("{}", *v) : ""; };
+  auto one = [](const std::optional<double>& v) {
+    return v ? number_text::shortest(*v) : std::string();
+  };
   return one(a.roll) + "," + one(a.pitch) + "," + one(a.yaw);
 }
 std::string csv_cell(const std::string& s) {

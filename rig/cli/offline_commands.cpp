@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "rig/base/number_text.hpp"
 #include "rig/math/compensation.hpp"
 #include "rig/math/methods.hpp"
 #include "rig/math/multipose.hpp"
@@ -36,16 +37,6 @@ std::string trim(const std::string& s) {
   if (b == std::string::npos) return {};
   const auto e = s.find_last_not_of(" \t");
   return s.substr(b, e - b + 1);
-}
-
-std::string fmt(double v, const char* spec = "%.6f") {
-  char text[64];
-  std::snprintf(text, sizeof text, spec, v);
-  std::string out = text;
-  // A value that rounds to zero is printed as zero, not "-0.000000".
-  if (out.size() > 1 && out[0] == '-' && out.find_first_not_of("-0.") == std::string::npos)
-    out.erase(0, 1);
-  return out;
 }
 
 rig::Result<std::vector<double>> parse_numbers(const std::string& option, const std::string& text,
@@ -83,8 +74,9 @@ rig::Result<rm::Euler> parse_attitude(const std::string& option, const std::stri
   if (!v) return v.error();
   const auto& n = *v;
   if (std::abs(n[1]) > 90)
-    return rig::Error(rig::Errc::invalid_argument,
-                      option + ": pitch " + fmt(n[1], "%g") + " is outside [-90, 90]");
+    return rig::Error(
+        rig::Errc::invalid_argument,
+        option + ": pitch " + number_text::significant(n[1], 6) + " is outside [-90, 90]");
   return rm::Euler{n[0], n[1], n[2]};
 }
 
@@ -101,7 +93,7 @@ rig::Result<Eigen::Quaterniond> parse_quaternion(const std::string& option,
   const Eigen::Quaterniond q((*v)[0], (*v)[1], (*v)[2], (*v)[3]);
   if (std::abs(q.norm() - 1.0) > 0.01)
     return rig::Error(rig::Errc::invalid_argument, option + ": not a unit quaternion (norm " +
-                                                       fmt(q.norm(), "%g") +
+                                                       number_text::significant(q.norm(), 6) +
                                                        "); give W,X,Y,Z with norm 1");
   return q.normalized();
 }
@@ -120,7 +112,9 @@ void print_method(const rm::MethodResult& r, bool as_json) {
     std::cout << out.dump() << '\n';
     return;
   }
-  auto cell = [](const std::optional<double>& v) { return v ? fmt(*v) : std::string("-"); };
+  auto cell = [](const std::optional<double>& v) {
+    return v ? number_text::fixed(*v, 6) : std::string("-");
+  };
   std::printf("method: %s (canonical sign: C_box^N = C_b^N * C_box^b; '-' = unobservable)\n",
               r.method.c_str());
   std::printf("%-6s %18s %12s %18s\n", "axis", "misalignment_deg", "raw_deg", "uncertainty_deg");
@@ -133,8 +127,8 @@ void print_method(const rm::MethodResult& r, bool as_json) {
                 cell(r.raw_deg.*member).c_str(), cell(r.uncertainty_deg.*member).c_str());
   if (!r.extra.empty()) std::printf("%-26s %12s %18s\n", "extra", "value_deg", "uncertainty_deg");
   for (const auto& e : r.extra)
-    std::printf("%-26s %12s %18s\n", e.name.c_str(), fmt(e.value_deg).c_str(),
-                fmt(e.uncertainty_deg).c_str());
+    std::printf("%-26s %12s %18s\n", e.name.c_str(), number_text::fixed(e.value_deg, 6).c_str(),
+                number_text::fixed(e.uncertainty_deg, 6).c_str());
   std::fflush(stdout);
 }
 
@@ -157,7 +151,7 @@ void add_reversal(CLI::App* sub, ReversalOptions& o) {
 std::optional<rm::SensorSpec> prepare(const CommonOptions& o, CommandStatus& status) {
   if (!std::isfinite(o.limit_deg) || o.limit_deg <= 0) {
     status.usage_error("--limit-deg: must be a positive number of degrees, got " +
-                       fmt(o.limit_deg, "%g"));
+                       number_text::significant(o.limit_deg, 6));
     return std::nullopt;
   }
   if (o.sensor.empty()) return rm::SensorSpec{};
@@ -172,12 +166,13 @@ std::optional<rm::SensorSpec> prepare(const CommonOptions& o, CommandStatus& sta
 bool valid_thresholds(const ReversalOptions& r, CommandStatus& status) {
   if (!std::isfinite(r.warn_deg) || r.warn_deg < 0) {
     status.usage_error("--warn-deg: must be a non-negative number of degrees, got " +
-                       fmt(r.warn_deg, "%g"));
+                       number_text::significant(r.warn_deg, 6));
     return false;
   }
   if (!std::isfinite(r.refuse_deg) || r.refuse_deg < r.warn_deg) {
     status.usage_error("--refuse-deg: must be a number of degrees >= --warn-deg (" +
-                       fmt(r.warn_deg, "%g") + "), got " + fmt(r.refuse_deg, "%g"));
+                       number_text::significant(r.warn_deg, 6) + "), got " +
+                       number_text::significant(r.refuse_deg, 6));
     return false;
   }
   return true;
@@ -193,11 +188,11 @@ bool accept_reversal(rm::ReversalAxis axis, const Eigen::Matrix3d& before,
       return true;
     case rm::ReversalVerdict::warn:
       std::cerr << "rigctl: warning: " << option << ": " << check.description << "; beyond "
-                << fmt(r.warn_deg, "%g") << " deg (--warn-deg)\n";
+                << number_text::significant(r.warn_deg, 6) << " deg (--warn-deg)\n";
       return true;
     case rm::ReversalVerdict::refuse:
       status.usage_error(option + ": " + check.description + "; refusing beyond " +
-                         fmt(r.refuse_deg, "%g") + " deg (--refuse-deg)");
+                         number_text::significant(r.refuse_deg, 6) + " deg (--refuse-deg)");
       return false;
   }
   return false;
@@ -308,10 +303,11 @@ void add_standing_reversal(CLI::App* compute, CommandStatus& status) {
     for (const auto& [option, c] : {std::pair{"--before-quat", a}, std::pair{"--after-quat", b}}) {
       const double off = rm::x_off_vertical_deg(c);
       if (off > o->reversal.refuse_deg)
-        return status.usage_error(std::string(option) + ": the x axis is " + fmt(off, "%.3f") +
-                                  " deg from the vertical; a standing reversal needs it vertical "
-                                  "(refusing beyond " +
-                                  fmt(o->reversal.refuse_deg, "%g") + " deg, --refuse-deg)");
+        return status.usage_error(
+            std::string(option) + ": the x axis is " + number_text::fixed(off, 3) +
+            " deg from the vertical; a standing reversal needs it vertical "
+            "(refusing beyond " +
+            number_text::significant(o->reversal.refuse_deg, 6) + " deg, --refuse-deg)");
     }
     if (!accept_reversal(rm::ReversalAxis::vertical, a, b, "--after-quat", o->reversal, status))
       return;
@@ -386,7 +382,7 @@ void add_compensate(CLI::App& app, CommandStatus& status) {
   sub->callback([o, &status] {
     if (!std::isfinite(o->limit_deg) || o->limit_deg <= 0)
       return status.usage_error("--limit-deg: must be a positive number of degrees, got " +
-                                fmt(o->limit_deg, "%g"));
+                                number_text::significant(o->limit_deg, 6));
     auto m = parse_misalignment("--misalignment", o->misalignment);
     if (!m) return status.usage_error(m.error().message());
     auto measured = parse_attitude("--measured", o->measured);
@@ -395,7 +391,7 @@ void add_compensate(CLI::App& app, CommandStatus& status) {
         rm::check_misalignment_limit({m->roll_deg, m->pitch_deg, m->heading_deg}, o->limit_deg);
     if (!limit)
       return status.usage_error("--misalignment: " + limit.error().message() + " (--limit-deg " +
-                                fmt(o->limit_deg, "%g") + ")");
+                                number_text::significant(o->limit_deg, 6) + ")");
     const rm::Euler out = rm::compensate(*measured, *m);
     if (o->json) {
       const json j{
@@ -406,9 +402,9 @@ void add_compensate(CLI::App& app, CommandStatus& status) {
     }
     std::printf("compensated attitude (C_box^N = C_b^N * C_box^b)\n");
     std::printf("%-8s %14s\n", "axis", "attitude_deg");
-    std::printf("%-8s %14s\n", "roll", fmt(out.roll_deg).c_str());
-    std::printf("%-8s %14s\n", "pitch", fmt(out.pitch_deg).c_str());
-    std::printf("%-8s %14s\n", "heading", fmt(out.heading_deg).c_str());
+    std::printf("%-8s %14s\n", "roll", number_text::fixed(out.roll_deg, 6).c_str());
+    std::printf("%-8s %14s\n", "pitch", number_text::fixed(out.pitch_deg, 6).c_str());
+    std::printf("%-8s %14s\n", "heading", number_text::fixed(out.heading_deg, 6).c_str());
     std::fflush(stdout);
   });
 }

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "rig/base/json_input.hpp"
+#include "rig/base/number_text.hpp"
 #include "rig/base/text_file.hpp"
 #include "rig/base/yaml_input.hpp"
 #include "rig/daemon/embedded_files.hpp"
@@ -90,7 +91,7 @@ std::string text(const json* v) {
 }
 
 std::string degrees(std::optional<double> v, int decimals = 6) {
-  return v ? fmt::format("{:.{}f}", *v, decimals) : std::string("&mdash;");
+  return number_text::fixed_or(v, decimals, "&mdash;");
 }
 
 std::string hex32(const json* v) {

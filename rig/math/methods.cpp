@@ -8,14 +8,10 @@
 #include <sstream>
 #include <utility>
 
+#include "rig/base/number_text.hpp"
+
 namespace rig::math {
 namespace {
-
-std::string fmt3(double v) {
-  char text[64];
-  std::snprintf(text, sizeof text, "%.3f", v);
-  return text;
-}
 
 double circular_mean_deg(double a, double b) {
   return wrap_180(b + angle_difference(a, b) / 2);
@@ -232,8 +228,9 @@ ReversalCheck check_reversal(ReversalAxis axis, const Eigen::Matrix3d& before,
           ? rad_to_deg(std::acos(std::min(1.0, std::abs(rv.normalized().dot(reference)))))
           : 90.0;
   const std::string about = axis == ReversalAxis::vertical ? "the vertical" : "the housing x axis";
-  check.description = "readings are " + fmt3(angle) + " deg apart about an axis " + fmt3(axis_off) +
-                      " deg from " + about + " (" + fmt3(check.deviation_deg) +
+  check.description = "readings are " + number_text::fixed(angle, 3) + " deg apart about an axis " +
+                      number_text::fixed(axis_off, 3) + " deg from " + about + " (" +
+                      number_text::fixed(check.deviation_deg, 3) +
                       " deg from a 180 deg turn about " + about + ")";
   return check;
 }

@@ -1,7 +1,7 @@
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 
+#include "rig/base/number_text.hpp"
 #include "rig/math/comparison.hpp"
 #include "rig/math/multipose.hpp"
 #include "rig/procedure/calculator.hpp"
@@ -102,11 +102,9 @@ void Calculator::compare(const std::vector<std::string>& names) {
 
 namespace {
 
-std::string fixed4(const std::optional<double>& v) {
-  if (!v) return "-";
-  char text[32];
-  std::snprintf(text, sizeof text, "%+.4f", *v);
-  return text;
+// A comparison value with its sign, "-" for an axis a result does not give.
+std::string signed4(const std::optional<double>& v) {
+  return v ? number_text::fixed_signed(*v, 4) : "-";
 }
 
 }  // namespace
@@ -145,24 +143,24 @@ const ResultRecord* Calculator::best(StepRecord& rec) {
   const double sigma = choice.candidates.front().sigma_rss_deg;
   if (!disagree.empty()) {
     std::string table =
-        "best: '" + first->name + "' has the smallest uncertainty (" + fixed4(sigma) +
+        "best: '" + first->name + "' has the smallest uncertainty (" + signed4(sigma) +
         " deg rss 1-sigma) but disagrees with " + join_names(disagree) +
         "; nothing is uploaded. Check the setup (survey, fixture, INS) and the pose set, or "
         "upload a named result after review. Comparison (a - b, deg; bound):";
     for (const auto& c : choice.checks)
-      table += "\n  " + c.a + " - " + c.b + ": roll " + fixed4(c.difference_deg.roll) + " (" +
-               fixed4(c.bound_deg.roll) + "), pitch " + fixed4(c.difference_deg.pitch) + " (" +
-               fixed4(c.bound_deg.pitch) + "), yaw " + fixed4(c.difference_deg.yaw) + " (" +
-               fixed4(c.bound_deg.yaw) + ") " + (c.agree ? "agree" : "DISAGREE");
+      table += "\n  " + c.a + " - " + c.b + ": roll " + signed4(c.difference_deg.roll) + " (" +
+               signed4(c.bound_deg.roll) + "), pitch " + signed4(c.difference_deg.pitch) + " (" +
+               signed4(c.bound_deg.pitch) + "), yaw " + signed4(c.difference_deg.yaw) + " (" +
+               signed4(c.bound_deg.yaw) + ") " + (c.agree ? "agree" : "DISAGREE");
     return fail(table);
   }
   choice.chosen = first->name;
   choice.why = "'" + first->name + "' (" + first->result.method +
                "): the smallest uncertainty among the results with all three axes (" +
-               fixed4(sigma).substr(1) + " deg rss 1-sigma";
+               number_text::fixed(sigma, 4) + " deg rss 1-sigma";
   for (std::size_t i = 1; i < choice.candidates.size(); ++i)
     choice.why += std::string(i == 1 ? "; next: " : ", ") + choice.candidates[i].name + " " +
-                  fixed4(choice.candidates[i].sigma_rss_deg).substr(1);
+                  number_text::fixed(choice.candidates[i].sigma_rss_deg, 4);
   choice.why += ")" + std::string(others.empty() ? ", the only result of the run"
                                                  : ", agreeing with " + join_names(others) +
                                                        " within the comparison bound");

@@ -2,8 +2,8 @@
 
 #include <cmath>
 #include <limits>
-#include <sstream>
 
+#include "rig/base/number_text.hpp"
 #include "rig/procedure/calculator.hpp"
 #include "rig/procedure/upload.hpp"
 
@@ -85,13 +85,6 @@ Eigen::Vector3d default_verify_tolerance(const math::SensorSpec& sensor) {
 }
 
 namespace {
-
-std::string num(double v, int precision = 6) {
-  std::ostringstream out;
-  out.precision(precision);
-  out << v;
-  return out.str();
-}
 
 class Runner {
  public:
@@ -211,14 +204,18 @@ class Runner {
     return record_.steps.back();
   }
   static std::string describe_failure(const Measurement& m) {
-    std::string value = m.value.is_number() ? num(m.value.get<double>()) : m.value.dump();
+    std::string value =
+        m.value.is_number() ? number_text::significant(m.value.get<double>(), 6) : m.value.dump();
     if (!m.expected.is_null())
       return m.name + " " + value + " differs from the expected " +
-             (m.expected.is_number() ? num(m.expected.get<double>()) : m.expected.dump());
+             (m.expected.is_number() ? number_text::significant(m.expected.get<double>(), 6)
+                                     : m.expected.dump());
     std::string out = m.name + " " + value + (m.unit.empty() ? "" : " " + m.unit);
-    if (m.low && m.high) return out + " is outside [" + num(*m.low) + ", " + num(*m.high) + "]";
-    if (m.high) return out + " is above the limit " + num(*m.high);
-    if (m.low) return out + " is below the limit " + num(*m.low);
+    if (m.low && m.high)
+      return out + " is outside [" + number_text::significant(*m.low, 6) + ", " +
+             number_text::significant(*m.high, 6) + "]";
+    if (m.high) return out + " is above the limit " + number_text::significant(*m.high, 6);
+    if (m.low) return out + " is below the limit " + number_text::significant(*m.low, 6);
     return out;
   }
   /// Fills the step from a failed rig call.

@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "drivers/table/axes.hpp"
+#include "rig/base/number_text.hpp"
 #include "rig/base/yaml_input.hpp"
 #include "rig/procedure/procedure.hpp"
 
@@ -125,13 +126,6 @@ std::string Validation::message() const {
 }
 
 namespace {
-
-std::string format_number(double v) {
-  std::ostringstream out;
-  out.precision(12);
-  out << v;
-  return out.str();
-}
 
 std::string join(const std::vector<std::string>& items, std::string_view sep = ", ") {
   std::string out;
@@ -322,7 +316,8 @@ class Parser {
     auto v = opt_number(map, key, what);
     if (!v) return std::nullopt;
     if (*v <= 0) {
-      error(map[key], what + ": " + key + " must be above 0 s, got " + format_number(*v));
+      error(map[key],
+            what + ": " + key + " must be above 0 s, got " + number_text::significant(*v, 12));
       return std::nullopt;
     }
     return Seconds(*v);
@@ -334,7 +329,8 @@ class Parser {
     auto v = opt_number(map, key, what);
     if (!v) return std::nullopt;
     if (*v < 0) {
-      error(map[key], what + ": " + key + " must be 0 s (off) or more, got " + format_number(*v));
+      error(map[key], what + ": " + key + " must be 0 s (off) or more, got " +
+                          number_text::significant(*v, 12));
       return std::nullopt;
     }
     return Seconds(*v);
@@ -476,13 +472,13 @@ void Parser::parse_parameters(const YAML::Node& node, const Overrides& overrides
       if (p.type == ParameterType::number) {
         const double v = p.value.get<double>();
         if (p.min && v < *p.min)
-          error(p.overridden ? it->first : value, what + ": " + origin + " value " +
-                                                      format_number(v) + " is below min " +
-                                                      format_number(*p.min));
+          error(p.overridden ? it->first : value,
+                what + ": " + origin + " value " + number_text::significant(v, 12) +
+                    " is below min " + number_text::significant(*p.min, 12));
         if (p.max && v > *p.max)
-          error(p.overridden ? it->first : value, what + ": " + origin + " value " +
-                                                      format_number(v) + " is above max " +
-                                                      format_number(*p.max));
+          error(p.overridden ? it->first : value,
+                what + ": " + origin + " value " + number_text::significant(v, 12) +
+                    " is above max " + number_text::significant(*p.max, 12));
       }
       scope_.erase(p.name);
       scope_.emplace(p.name, value);
@@ -512,8 +508,9 @@ std::vector<Step> Parser::parse_steps(const YAML::Node& node, const std::string&
 }
 
 std::string pose_text(const math::Euler& e) {
-  return "roll " + format_number(e.roll_deg) + " pitch " + format_number(e.pitch_deg) +
-         " heading " + format_number(e.heading_deg);
+  return "roll " + number_text::significant(e.roll_deg, 12) + " pitch " +
+         number_text::significant(e.pitch_deg, 12) + " heading " +
+         number_text::significant(e.heading_deg, 12);
 }
 
 void Parser::parse_step(const YAML::Node& item, const std::string& where, std::vector<Step>& out) {
@@ -848,8 +845,9 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
             error(target, what + ": " + a.error().message());
           } else {
             s.axes = *a;
-            label = "move axes inner " + format_number(a->inner_deg) + " middle " +
-                    format_number(a->middle_deg) + " outer " + format_number(a->outer_deg);
+            label = "move axes inner " + number_text::significant(a->inner_deg, 12) + " middle " +
+                    number_text::significant(a->middle_deg, 12) + " outer " +
+                    number_text::significant(a->outer_deg, 12);
           }
         }
       }

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "rig/base/json_input.hpp"
+#include "rig/base/number_text.hpp"
 #include "rig/math/attitude.hpp"
 #include "rig/procedure/engine.hpp"
 
@@ -108,19 +109,15 @@ json verify_json(const std::vector<VerifyRecord>& verifies) {
           {"checks", checks}};
 }
 
+// The report's numbers: 4 decimals unless said, "—" where a method gives no value.
 std::string fixed(double v, int digits = 4) {
-  std::ostringstream out;
-  out << std::fixed << std::setprecision(digits) << v;
-  return out.str();
+  return number_text::fixed(v, digits);
 }
 std::string fixed(const std::optional<double>& v, int digits = 4) {
-  return v ? fixed(*v, digits) : "—";
+  return number_text::fixed_or(v, digits, "—");
 }
 std::string value_text(const json& v) {
-  if (v.is_number_float()) {
-    const double x = v.get<double>();
-    return fixed(std::abs(x) < 5e-7 ? 0.0 : x, 6);  // no "-0.000000"
-  }
+  if (v.is_number_float()) return fixed(v.get<double>(), 6);
   if (v.is_string()) return v.get<std::string>();
   return v.dump();
 }

@@ -1,19 +1,17 @@
 #include <algorithm>
 #include <cmath>
 #include <set>
-#include <sstream>
 
 #include "drivers/table/axes.hpp"
+#include "rig/base/number_text.hpp"
 #include "rig/procedure/procedure.hpp"
 
 namespace rig::procedure {
 namespace {
 
+// Values in messages: up to 10 significant digits.
 std::string num(double v) {
-  std::ostringstream out;
-  out.precision(10);
-  out << v;
-  return out.str();
+  return number_text::significant(v, 10);
 }
 
 std::string range_text(const AxisTravel& t) {

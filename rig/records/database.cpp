@@ -1,10 +1,11 @@
 #include "rig/records/database.hpp"
 
-#include <fmt/format.h>
 #include <libpq-fe.h>
 #include <sqlite3.h>
 
 #include <regex>
+
+#include "rig/base/number_text.hpp"
 
 namespace rig::records {
 
@@ -32,10 +33,6 @@ std::string one_line(std::string why) {
   while (!why.empty() && why.back() == ' ')
     why.pop_back();
   return why;
-}
-
-std::string number_text(double v) {
-  return fmt::format("{}", v);  // shortest text that reads back to the same double
 }
 
 class SqliteDatabase final : public Database {
@@ -104,7 +101,7 @@ class SqliteDatabase final : public Database {
             row.emplace_back(std::nullopt);
             break;
           case SQLITE_FLOAT:
-            row.emplace_back(number_text(sqlite3_column_double(st, c)));
+            row.emplace_back(number_text::shortest(sqlite3_column_double(st, c)));
             break;
           default: {
             auto* text = reinterpret_cast<const char*>(sqlite3_column_text(st, c));
@@ -172,7 +169,7 @@ class PgDatabase final : public Database {
       else if (auto* n = std::get_if<std::int64_t>(&v))
         texts.emplace_back(std::to_string(*n));
       else if (auto* d = std::get_if<double>(&v))
-        texts.emplace_back(number_text(*d));
+        texts.emplace_back(number_text::shortest(*d));
       else
         texts.emplace_back(std::get<std::string>(v));
     }
