@@ -127,6 +127,18 @@ std::string Validation::message() const {
 
 namespace {
 
+bool is_step_kind(std::string_view kind) {
+  return std::find(kStepKinds.begin(), kStepKinds.end(), kind) != kStepKinds.end();
+}
+
+/// "power, drives, ..., report": the step kinds for messages.
+std::string step_kinds_text() {
+  std::string list;
+  for (auto k : kStepKinds)
+    list += (list.empty() ? "" : ", ") + std::string(k);
+  return list;
+}
+
 std::string join(const std::vector<std::string>& items, std::string_view sep = ", ") {
   std::string out;
   for (const auto& i : items) {
@@ -600,12 +612,9 @@ void Parser::parse_defaults(const YAML::Node& node) {
   if (!check_map(node, "defaults")) return;
   for (auto it = node.begin(); it != node.end(); ++it) {
     const std::string kind = it->first.IsScalar() ? it->first.Scalar() : std::string("?");
-    if (std::find(kStepKinds.begin(), kStepKinds.end(), kind) == kStepKinds.end()) {
-      std::string list;
-      for (auto k : kStepKinds)
-        list += (list.empty() ? "" : ", ") + std::string(k);
+    if (!is_step_kind(kind)) {
       error(it->first, "defaults: '" + kind + "' is not a step kind; defaults are given per " +
-                           "step kind: " + list);
+                           "step kind: " + step_kinds_text());
       continue;
     }
     if (!check_map(it->second, "defaults: " + kind)) continue;
@@ -774,17 +783,14 @@ std::optional<Method> method_named(const std::string& text) {
 std::optional<StepAction> Parser::parse_action(const std::string& kind, const YAML::Node& body,
                                                const YAML::Node& item, std::string& label) {
   const std::string& w = kind;
-  if (std::find(kStepKinds.begin(), kStepKinds.end(), kind) == kStepKinds.end()) {
-    std::string list;
-    for (auto k : kStepKinds)
-      list += std::string(k) + ", ";
-    error(item, "unknown step '" + kind + "'; steps: " + list + "repeat");
+  if (!is_step_kind(kind)) {
+    error(item, "unknown step '" + kind + "'; steps: " + step_kinds_text() + ", repeat");
     return std::nullopt;
   }
   if (!check_map(body, w)) return std::nullopt;
   label = kind;
 
-  if (kind == "power") {
+  if (kind == kStepKindOf<PowerStep>) {
     check_keys(body, w, {"on"});
     PowerStep s;
     if (auto n = need(body, "on", w); n.IsDefined())
@@ -792,7 +798,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     label = s.on ? "power on" : "power off";
     return s;
   }
-  if (kind == "drives") {
+  if (kind == kStepKindOf<DrivesStep>) {
     check_keys(body, w, {"on"});
     DrivesStep s;
     if (auto n = need(body, "on", w); n.IsDefined())
@@ -800,7 +806,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     label = s.on ? "drives on" : "drives off";
     return s;
   }
-  if (kind == "wait_ins") {
+  if (kind == kStepKindOf<WaitInsStep>) {
     check_keys(body, w, {"until", "timeout_s"});
     WaitInsStep s;
     if (auto u = need_string(body, "until", w)) {
@@ -813,7 +819,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     if (auto t = opt_seconds(body, "timeout_s", w)) s.timeout = *t;
     return s;
   }
-  if (kind == "move") {
+  if (kind == kStepKindOf<MoveStep>) {
     check_keys(body, w, {"pose", "axes", "speed_dps", "accel_dps2", "timeout_s"});
     MoveStep s;
     const auto pose = optional(body, "pose");
@@ -859,7 +865,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     if (auto t = opt_seconds(body, "timeout_s", w)) s.options.timeout = *t;
     return s;
   }
-  if (kind == "settle") {
+  if (kind == kStepKindOf<SettleStep>) {
     check_keys(body, w, {"spread_deg", "window_s", "timeout_s", "stale_after_s", "frozen_after_s"});
     SettleStep s;
     if (auto v = opt_number(body, "spread_deg", w)) s.options.spread_deg = *v;
@@ -869,7 +875,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     if (auto t = opt_seconds_or_off(body, "frozen_after_s", w)) s.options.frozen_after = *t;
     return s;
   }
-  if (kind == "capture") {
+  if (kind == kStepKindOf<CaptureStep>) {
     check_keys(body, w,
                {"name", "duration_s", "max_lost_fraction", "max_spread_deg", "stale_after_s",
                 "frozen_after_s", "require_aligned"});
@@ -890,7 +896,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     label = "capture " + s.options.name;
     return s;
   }
-  if (kind == "compute") {
+  if (kind == kStepKindOf<ComputeStep>) {
     check_keys(body, w, {"method", "name", "capture", "before", "after", "x_up"});
     ComputeStep s;
     if (auto n = need_string(body, "name", w)) s.name = *n;
@@ -924,7 +930,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     label = "compute " + s.name;
     return s;
   }
-  if (kind == "estimate") {
+  if (kind == kStepKindOf<EstimateStep>) {
     check_keys(body, w, {"name", "captures"});
     EstimateStep s;
     if (auto n = need_string(body, "name", w)) s.name = *n;
@@ -933,7 +939,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     label = "estimate " + s.name;
     return s;
   }
-  if (kind == "upload") {
+  if (kind == kStepKindOf<UploadStep>) {
     check_keys(body, w, {"from", "disable", "set", "off_s", "boot_timeout_s", "limit_deg"});
     UploadStep s;
     if (auto d = optional(body, "disable"); d.IsDefined())
@@ -970,7 +976,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     label = s.disable ? "upload disable" : s.set ? "upload set" : "upload " + s.from;
     return s;
   }
-  if (kind == "power_cycle") {
+  if (kind == kStepKindOf<PowerCycleStep>) {
     check_keys(body, w, {"off_s", "boot_timeout_s"});
     PowerCycleStep s;
     if (auto t = opt_seconds(body, "off_s", w)) s.off = *t;
@@ -978,7 +984,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     label = "power_cycle";
     return s;
   }
-  if (kind == "verify") {
+  if (kind == kStepKindOf<VerifyStep>) {
     check_keys(body, w, {"name", "capture", "tolerance_deg"});
     VerifyStep s;
     if (auto n = need_string(body, "name", w)) s.name = *n;
@@ -999,7 +1005,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     label = "verify " + s.name;
     return s;
   }
-  // report
+  // report (kStepKindOf<ReportStep>), the one kind left
   check_keys(body, w, {"compare", "final"});
   ReportStep s;
   if (auto c = optional(body, "compare"); c.IsDefined())

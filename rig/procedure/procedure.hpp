@@ -181,6 +181,21 @@ constexpr std::string_view step_kind(const StepAction& action) {
   return kStepKinds[action.index()];
 }
 
+namespace detail {
+template <class S, class... Kinds>
+constexpr std::size_t alternative_index(const std::variant<Kinds...>*) {
+  constexpr bool same[] = {std::is_same_v<S, Kinds>...};
+  for (std::size_t i = 0; i < sizeof...(Kinds); ++i)
+    if (same[i]) return i;
+  return sizeof...(Kinds);  // not a step type: kStepKinds[] below does not compile
+}
+}  // namespace detail
+
+/// The YAML key of the step type S, from kStepKinds: kStepKindOf<CaptureStep> == "capture".
+template <class S>
+inline constexpr std::string_view kStepKindOf =
+    kStepKinds[detail::alternative_index<S>(static_cast<const StepAction*>(nullptr))];
+
 struct Step {
   std::string name;  ///< the step's `name:` or one made from what it does ("capture roll180")
   std::optional<bool> stop_on_failure;  ///< unset: the procedure's

@@ -108,6 +108,38 @@ TEST(ProcedureLoad, UnknownStep) {
   EXPECT_TRUE(has(v, 4, "unknown step 'rotate'; steps: power, drives, wait_ins"));
 }
 
+TEST(ProcedureLoad, EveryStepKindParsesToTheTypeKStepKindsNames) {
+  // kStepKinds is the one list of kinds; a step of each kind must come back as that kind.
+  static_assert(rp::kStepKindOf<rp::CaptureStep> == "capture");
+  static_assert(rp::kStepKindOf<rp::ReportStep> == "report");
+  const std::string bodies[] = {"power: {on: true}",
+                                "drives: {on: true}",
+                                "wait_ins: {until: aligned}",
+                                "move: {pose: {roll: 0, pitch: 0, heading: 0}}",
+                                "settle: {}",
+                                "capture: {name: a, duration_s: 1}",
+                                "compute: {method: rate-table, name: c, capture: a}",
+                                "estimate: {name: e, captures: [a]}",
+                                "upload: {from: c}",
+                                "power_cycle: {}",
+                                "verify: {name: v, capture: a}",
+                                "report: {}"};
+  std::string text = "name: x\nmain:\n";
+  for (const auto& b : bodies)
+    text += "  - " + b + "\n";
+  auto loaded = rp::parse_procedure(text, "x.yaml", {});
+  ASSERT_TRUE(loaded.ok()) << loaded.diagnostics.front().message;
+  ASSERT_EQ(loaded.procedure.main.size(), rp::kStepKinds.size());
+  for (std::size_t i = 0; i < rp::kStepKinds.size(); ++i) {
+    EXPECT_EQ(loaded.procedure.main[i].kind(), rp::kStepKinds[i]);
+    EXPECT_EQ(loaded.procedure.main[i].action.index(), i);
+  }
+  auto unknown = check("name: x\nmain:\n  - rotate: {by: 90}\n");
+  EXPECT_TRUE(has(unknown, 3,
+                  "steps: power, drives, wait_ins, move, settle, capture, compute, estimate, "
+                  "upload, power_cycle, verify, report, repeat"));
+}
+
 TEST(ProcedureLoad, UnknownKeysAtEveryLevel) {
   auto v = check(
       "name: x\nauthor: me\nmain:\n"
