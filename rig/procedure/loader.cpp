@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "drivers/table/axes.hpp"
+#include "rig/base/number_text.hpp"
 #include "rig/base/yaml_input.hpp"
 #include "rig/procedure/procedure.hpp"
 
@@ -126,11 +127,16 @@ std::string Validation::message() const {
 
 namespace {
 
-std::string format_number(double v) {
-  std::ostringstream out;
-  out.precision(12);
-  out << v;
-  return out.str();
+bool is_step_kind(std::string_view kind) {
+  return std::find(kStepKinds.begin(), kStepKinds.end(), kind) != kStepKinds.end();
+}
+
+/// "power, drives, ..., report": the step kinds for messages.
+std::string step_kinds_text() {
+  std::string list;
+  for (auto k : kStepKinds)
+    list += (list.empty() ? "" : ", ") + std::string(k);
+  return list;
 }
 
 std::string join(const std::vector<std::string>& items, std::string_view sep = ", ") {
@@ -322,7 +328,8 @@ class Parser {
     auto v = opt_number(map, key, what);
     if (!v) return std::nullopt;
     if (*v <= 0) {
-      error(map[key], what + ": " + key + " must be above 0 s, got " + format_number(*v));
+      error(map[key],
+            what + ": " + key + " must be above 0 s, got " + number_text::significant(*v, 12));
       return std::nullopt;
     }
     return Seconds(*v);
@@ -334,7 +341,8 @@ class Parser {
     auto v = opt_number(map, key, what);
     if (!v) return std::nullopt;
     if (*v < 0) {
-      error(map[key], what + ": " + key + " must be 0 s (off) or more, got " + format_number(*v));
+      error(map[key], what + ": " + key + " must be 0 s (off) or more, got " +
+                          number_text::significant(*v, 12));
       return std::nullopt;
     }
     return Seconds(*v);
@@ -526,13 +534,13 @@ void Parser::parse_parameters(const YAML::Node& node, const Overrides& overrides
       if (p.type == ParameterType::number) {
         const double v = p.value.get<double>();
         if (p.min && v < *p.min)
-          error(p.overridden ? it->first : value, what + ": " + origin + " value " +
-                                                      format_number(v) + " is below min " +
-                                                      format_number(*p.min));
+          error(p.overridden ? it->first : value,
+                what + ": " + origin + " value " + number_text::significant(v, 12) +
+                    " is below min " + number_text::significant(*p.min, 12));
         if (p.max && v > *p.max)
-          error(p.overridden ? it->first : value, what + ": " + origin + " value " +
-                                                      format_number(v) + " is above max " +
-                                                      format_number(*p.max));
+          error(p.overridden ? it->first : value,
+                what + ": " + origin + " value " + number_text::significant(v, 12) +
+                    " is above max " + number_text::significant(*p.max, 12));
       }
       scope_.erase(p.name);
       scope_.emplace(p.name, value);
@@ -562,8 +570,9 @@ std::vector<Step> Parser::parse_steps(const YAML::Node& node, const std::string&
 }
 
 std::string pose_text(const math::Euler& e) {
-  return "roll " + format_number(e.roll_deg) + " pitch " + format_number(e.pitch_deg) +
-         " heading " + format_number(e.heading_deg);
+  return "roll " + number_text::significant(e.roll_deg, 12) + " pitch " +
+         number_text::significant(e.pitch_deg, 12) + " heading " +
+         number_text::significant(e.heading_deg, 12);
 }
 
 void Parser::parse_step(const YAML::Node& item, const std::string& where, std::vector<Step>& out) {
@@ -667,12 +676,9 @@ void Parser::parse_defaults(const YAML::Node& node) {
   if (!check_map(node, "defaults")) return;
   for (auto it = node.begin(); it != node.end(); ++it) {
     const std::string kind = it->first.IsScalar() ? it->first.Scalar() : std::string("?");
-    if (std::find(kStepKinds.begin(), kStepKinds.end(), kind) == kStepKinds.end()) {
-      std::string list;
-      for (auto k : kStepKinds)
-        list += (list.empty() ? "" : ", ") + std::string(k);
+    if (!is_step_kind(kind)) {
       error(it->first, "defaults: '" + kind + "' is not a step kind; defaults are given per " +
-                           "step kind: " + list);
+                           "step kind: " + step_kinds_text());
       continue;
     }
     if (!check_map(it->second, "defaults: " + kind)) continue;
@@ -841,17 +847,14 @@ std::optional<Method> method_named(const std::string& text) {
 std::optional<StepAction> Parser::parse_action(const std::string& kind, const YAML::Node& body,
                                                const YAML::Node& item, std::string& label) {
   const std::string& w = kind;
-  if (std::find(kStepKinds.begin(), kStepKinds.end(), kind) == kStepKinds.end()) {
-    std::string list;
-    for (auto k : kStepKinds)
-      list += std::string(k) + ", ";
-    error(item, "unknown step '" + kind + "'; steps: " + list + "repeat");
+  if (!is_step_kind(kind)) {
+    error(item, "unknown step '" + kind + "'; steps: " + step_kinds_text() + ", repeat");
     return std::nullopt;
   }
   if (!check_map(body, w)) return std::nullopt;
   label = kind;
 
-  if (kind == "power") {
+  if (kind == kStepKindOf<PowerStep>) {
     check_keys(body, w, {"on"});
     PowerStep s;
     if (auto n = need(body, "on", w); n.IsDefined())
@@ -859,7 +862,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     label = s.on ? "power on" : "power off";
     return s;
   }
-  if (kind == "drives") {
+  if (kind == kStepKindOf<DrivesStep>) {
     check_keys(body, w, {"on"});
     DrivesStep s;
     if (auto n = need(body, "on", w); n.IsDefined())
@@ -867,7 +870,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     label = s.on ? "drives on" : "drives off";
     return s;
   }
-  if (kind == "wait_ins") {
+  if (kind == kStepKindOf<WaitInsStep>) {
     check_keys(body, w, {"until", "timeout_s"});
     WaitInsStep s;
     if (auto u = need_string(body, "until", w)) {
@@ -880,7 +883,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     if (auto t = opt_seconds(body, "timeout_s", w)) s.timeout = *t;
     return s;
   }
-  if (kind == "move") {
+  if (kind == kStepKindOf<MoveStep>) {
     check_keys(body, w, {"pose", "axes", "speed_dps", "accel_dps2", "timeout_s"});
     MoveStep s;
     const auto pose = optional(body, "pose");
@@ -912,8 +915,9 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
             error(target, what + ": " + a.error().message());
           } else {
             s.axes = *a;
-            label = "move axes inner " + format_number(a->inner_deg) + " middle " +
-                    format_number(a->middle_deg) + " outer " + format_number(a->outer_deg);
+            label = "move axes inner " + number_text::significant(a->inner_deg, 12) + " middle " +
+                    number_text::significant(a->middle_deg, 12) + " outer " +
+                    number_text::significant(a->outer_deg, 12);
           }
         }
       }
@@ -925,7 +929,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     if (auto t = opt_seconds(body, "timeout_s", w)) s.options.timeout = *t;
     return s;
   }
-  if (kind == "settle") {
+  if (kind == kStepKindOf<SettleStep>) {
     check_keys(body, w, {"spread_deg", "window_s", "timeout_s", "stale_after_s", "frozen_after_s"});
     SettleStep s;
     if (auto v = opt_number(body, "spread_deg", w)) s.options.spread_deg = *v;
@@ -935,7 +939,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     if (auto t = opt_seconds_or_off(body, "frozen_after_s", w)) s.options.frozen_after = *t;
     return s;
   }
-  if (kind == "capture") {
+  if (kind == kStepKindOf<CaptureStep>) {
     check_keys(body, w,
                {"name", "duration_s", "until_sigma_deg", "max_s", "min_s", "max_lost_fraction",
                 "max_spread_deg", "stale_after_s", "frozen_after_s", "require_aligned"});
@@ -955,7 +959,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     label = "capture " + s.options.name;
     return s;
   }
-  if (kind == "compute") {
+  if (kind == kStepKindOf<ComputeStep>) {
     check_keys(body, w, {"method", "name", "capture", "before", "after", "x_up"});
     ComputeStep s;
     if (auto n = need_string(body, "name", w)) s.name = *n;
@@ -989,7 +993,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     label = "compute " + s.name;
     return s;
   }
-  if (kind == "estimate") {
+  if (kind == kStepKindOf<EstimateStep>) {
     check_keys(body, w, {"name", "captures"});
     EstimateStep s;
     if (auto n = need_string(body, "name", w)) s.name = *n;
@@ -998,7 +1002,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     label = "estimate " + s.name;
     return s;
   }
-  if (kind == "upload") {
+  if (kind == kStepKindOf<UploadStep>) {
     check_keys(body, w, {"from", "disable", "set", "off_s", "boot_timeout_s", "limit_deg"});
     UploadStep s;
     if (auto d = optional(body, "disable"); d.IsDefined())
@@ -1035,7 +1039,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     label = s.disable ? "upload disable" : s.set ? "upload set" : "upload " + s.from;
     return s;
   }
-  if (kind == "power_cycle") {
+  if (kind == kStepKindOf<PowerCycleStep>) {
     check_keys(body, w, {"off_s", "boot_timeout_s"});
     PowerCycleStep s;
     if (auto t = opt_seconds(body, "off_s", w)) s.off = *t;
@@ -1043,7 +1047,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     label = "power_cycle";
     return s;
   }
-  if (kind == "verify") {
+  if (kind == kStepKindOf<VerifyStep>) {
     check_keys(body, w, {"name", "capture", "tolerance_deg"});
     VerifyStep s;
     if (auto n = need_string(body, "name", w)) s.name = *n;
@@ -1064,7 +1068,7 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const YA
     label = "verify " + s.name;
     return s;
   }
-  // report
+  // report (kStepKindOf<ReportStep>), the one kind left
   check_keys(body, w, {"compare", "final"});
   ReportStep s;
   if (auto c = optional(body, "compare"); c.IsDefined())
