@@ -12,8 +12,10 @@
 #include <string_view>
 #include <vector>
 
+#include "rig/base/crc_text.hpp"
 #include "rig/base/json_input.hpp"
 #include "rig/base/text_file.hpp"
+#include "rig/base/version.hpp"
 #include "rig/base/yaml_input.hpp"
 #include "rig/daemon/embedded_files.hpp"
 #include "rig/daemon/session.hpp"
@@ -96,6 +98,16 @@ std::string degrees(std::optional<double> v, int decimals = 6) {
 std::string hex32(const json* v) {
   if (!v || !v->is_number_integer()) return text(v);
   return fmt::format("0x{:08X} ({})", v->get<std::int64_t>(), v->get<std::int64_t>());
+}
+
+// A CRC in its one text form, as result.json writes it (or as the integer older sessions hold).
+std::string crc_text(const json* v) {
+  if (v && v->is_number_integer() && v->get<std::int64_t>() >= 0 &&
+      v->get<std::int64_t>() <= 0xffffffffLL)
+    return format_crc(static_cast<std::uint32_t>(v->get<std::int64_t>()));
+  if (v && v->is_string())
+    if (auto crc = parse_crc(v->get_ref<const std::string&>())) return format_crc(*crc);
+  return text(v);
 }
 
 // A scalar of the rig configuration (config.yaml in the session), or nullopt.
@@ -561,7 +573,7 @@ Result<std::string> certificate_html(const fs::path& session, CertificateOptions
     h += kv_row("As left (active set read after the last re-power)",
                 last ? set_text(at(*last, {"active"})) : not_recorded());
     h += kv_row("As-left stored CRC / expected",
-                last ? hex32(at(*last, {"crc"})) + " / " + hex32(at(*last, {"expected_crc"}))
+                last ? crc_text(at(*last, {"crc"})) + " / " + crc_text(at(*last, {"expected_crc"}))
                      : not_recorded());
     h += kv_row("Last upload from", last ? text(at(*last, {"from"})) : not_recorded());
     h += kv_row("Last upload", last ? pass_text(at(*last, {"pass"})) : not_recorded());

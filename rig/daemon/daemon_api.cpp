@@ -9,6 +9,7 @@
 
 #include "drivers/table/axes.hpp"
 #include "rig/api/server.hpp"
+#include "rig/base/crc_text.hpp"
 #include "rig/base/json_input.hpp"
 #include "rig/base/session_id.hpp"
 #include "rig/daemon/daemon.hpp"
@@ -77,10 +78,6 @@ json axes_json(const math::AxisAngles& a) {
 
 json set_json(const ins::ParameterSet& s) {
   return {{"roll", s.roll_deg}, {"pitch", s.pitch_deg}, {"yaw", s.yaw_deg}, {"enabled", s.enabled}};
-}
-
-std::string crc_text(std::uint32_t crc) {
-  return fmt::format("0x{:08x}", crc);
 }
 
 /// Passes a Result<void> on to the reply as {} or the error.
@@ -425,9 +422,9 @@ void Daemon::api_ins_parameters(ApiArgs, const ClientInfo&, Reply reply) {
                         {"serial", st->identity.serial}}},
                       {"pending", set_json(st->pending)},
                       {"active", set_json(st->active)},
-                      {"stored_crc", crc_text(st->stored_crc)},
-                      {"expected_crc", crc_text(ins::expected_crc(st->pending))},
-                      {"active_crc", crc_text(ins::expected_crc(st->active))}});
+                      {"stored_crc", format_crc(st->stored_crc)},
+                      {"expected_crc", format_crc(ins::expected_crc(st->pending))},
+                      {"active_crc", format_crc(ins::expected_crc(st->active))}});
   };
   ins_->read_identity([st, arrived](Result<ins::Identity> r) {
     if (r) st->identity = *r;

@@ -5,6 +5,7 @@
 #include <iomanip>
 #include <sstream>
 
+#include "rig/base/crc_text.hpp"
 #include "rig/base/json_input.hpp"
 #include "rig/math/attitude.hpp"
 #include "rig/procedure/engine.hpp"
@@ -76,9 +77,9 @@ json upload_json(const UploadRecord& u) {
           {"written", set_json(u.written)},
           {"read_back", set_json(u.read_back)},
           {"active", set_json(u.active)},
-          // CRCs as the INS documents them, "0x%08x", like every other place that shows one.
-          {"crc", u.stored_crc ? json(fmt::format("0x{:08x}", *u.stored_crc)) : json(nullptr)},
-          {"expected_crc", fmt::format("0x{:08x}", u.expected_crc)},
+          // CRCs in their one text form (rig/base/crc_text.hpp), as the INS documents them.
+          {"crc", u.stored_crc ? json(format_crc(*u.stored_crc)) : json(nullptr)},
+          {"expected_crc", format_crc(u.expected_crc)},
           {"previous",
            {{"pending", set_json(u.previous_pending)}, {"active", set_json(u.previous_active)}}},
           {"stored", u.stored},

@@ -1,21 +1,12 @@
 #include "rig/procedure/upload.hpp"
 
-#include <fmt/format.h>
-
 #include <algorithm>
 #include <cmath>
 
+#include "rig/base/crc_text.hpp"
 #include "rig/math/methods.hpp"
 
 namespace rig::procedure {
-
-namespace {
-
-std::string hex(std::uint32_t v) {
-  return fmt::format("0x{:08x}", v);
-}
-
-}  // namespace
 
 UploadOutcome upload_parameter_set(RigOps& ops, const UploadPlan& plan,
                                    std::vector<Measurement>& measurements) {
@@ -81,14 +72,15 @@ UploadOutcome upload_parameter_set(RigOps& ops, const UploadPlan& plan,
   up.stored_crc = *crc;
   const bool active_ok = *after == up.written;
   measurements.push_back(Measurement::equals("active_equal", active_ok, true));
-  measurements.push_back(Measurement::equals("stored_crc", hex(*crc), hex(up.expected_crc)));
+  measurements.push_back(
+      Measurement::equals("stored_crc", format_crc(*crc), format_crc(up.expected_crc)));
   if (!active_ok)
     return finish(StepOutcome::fail, "after the re-power the active set " + after->text() +
                                          " differs from the written " + up.written.text());
   if (*crc != up.expected_crc)
-    return finish(StepOutcome::fail, "after the re-power the stored CRC " + hex(*crc) +
-                                         " differs from the expected " + hex(up.expected_crc) +
-                                         " of " + up.written.text());
+    return finish(StepOutcome::fail, "after the re-power the stored CRC " + format_crc(*crc) +
+                                         " differs from the expected " +
+                                         format_crc(up.expected_crc) + " of " + up.written.text());
   return finish(StepOutcome::pass, "");
 }
 

@@ -5,6 +5,7 @@
 #include <sstream>
 #include <string>
 
+#include "rig/base/crc_text.hpp"
 #include "rig/base/json_input.hpp"
 
 namespace rig::records {
@@ -39,15 +40,11 @@ Result<std::optional<std::int64_t>> crc_of(const Fields& upload, std::string_vie
   auto text = upload.optional_string(key);
   if (!text) return number.error();
   if (!*text) return std::optional<std::int64_t>();
-  const std::string& t = **text;
-  const bool hex = t.size() > 2 && t.size() <= 10 && t[0] == '0' && (t[1] == 'x' || t[1] == 'X') &&
-                   std::all_of(t.begin() + 2, t.end(),
-                               [](char c) { return std::isxdigit(static_cast<unsigned char>(c)); });
-  if (!hex)
+  auto crc = parse_crc(**text);
+  if (!crc)
     return Error(Errc::invalid_argument,
-                 std::string(key) + ": expected a CRC like \"0x0f744682\", got \"" + t + "\"");
-  const auto v = std::stoull(t.substr(2), nullptr, 16);  // 1-8 hex digits: cannot throw
-  return std::optional<std::int64_t>(static_cast<std::int64_t>(v));
+                 std::string(key) + ": expected a CRC like \"0x0f744682\", got \"" + **text + "\"");
+  return std::optional<std::int64_t>(*crc);
 }
 
 Result<std::optional<ParameterSet>> set_of(const Fields& parent, std::string_view key) {
