@@ -928,9 +928,19 @@ Result<json> Daemon::start_run(procedure::Procedure procedure, procedure::Overri
   json set = json::object();
   for (const auto& [k, v] : overrides)
     set[k] = v;
+  // What the results database records of the session should rigd die before result.json.
+  json run_start = {{"procedure", procedure.name},
+                    {"started", iso_time(std::chrono::system_clock::now())}};
+  if (annotations.is_object()) run_start.update(annotations);
+  if (identity_)
+    run_start["ins"] = {{"vendor_id", identity_->vendor_id},
+                        {"product_code", identity_->product_code},
+                        {"revision", identity_->revision},
+                        {"serial", identity_->serial}};
   for (auto r : {session->write_file("procedure.yaml", procedure.source_text),
                  session->write_file("config.yaml", config_.text),
                  session->write_file("version.txt", std::string(rig::version()) + "\n"),
+                 session->write_json("run.json", run_start),
                  session->write_file("ins.dbc", ins_dbc(config_.ins.node_id)),
                  session->write_file("ins.eds", embedded::ins_eds()),
                  session->write_json("parameters.json", {{"overrides", set},

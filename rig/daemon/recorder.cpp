@@ -35,15 +35,22 @@ Result<records::SessionRecord> load_session_record(const fs::path& dir) {
     if (!text) return text.error();
     result = *text;
   }
+  std::string run_start;  // run.json: what the run started with (rigd writes it at start)
+  if (result.empty() && fs::exists(dir / "run.json")) {
+    auto text = read_text_file(dir / "run.json");
+    if (!text) return text.error();
+    run_start = *text;
+  }
   auto rec = records::parse_session(id, fs::absolute(dir).lexically_normal().string(), result,
-                                    *manifest, version ? *version : "", *digest);
+                                    *manifest, version ? *version : "", *digest, run_start);
   if (!rec) return rec.error().context(dir.string());
   if (result.empty()) {
-    // Interrupted: what the directory name and the `interrupted` note say.
+    // Interrupted: what the directory name (sessions without run.json) and the `interrupted`
+    // note say.
     for (const auto& info : list_sessions(dir.parent_path()))
       if (info.id == id) {
-        rec->procedure = info.procedure;
-        rec->started = info.started;
+        if (rec->procedure.empty()) rec->procedure = info.procedure;
+        if (rec->started.empty()) rec->started = info.started;
       }
     if (auto note = json_input::read_file(dir / "interrupted"); note && note->is_object()) {
       json_input::Fields f(*note, "interrupted");

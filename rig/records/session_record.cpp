@@ -77,37 +77,9 @@ std::string first_line(const std::string& text) {
   return text.substr(0, end);
 }
 
-}  // namespace
-
-Result<SessionRecord> parse_session(const std::string& id, const std::string& path,
-                                    const std::string& result_json, const std::string& manifest,
-                                    const std::string& version, const std::string& digest) {
-  SessionRecord r;
-  r.session_id = id;
-  r.path = path;
-  r.software_version = first_line(version);
-  r.manifest_sha256 = digest;
-  std::istringstream lines(manifest);
-  for (std::string line; std::getline(lines, line);)
-    if (line.size() > 66 && line.compare(66, std::string::npos, "procedure.yaml") == 0)
-      r.procedure_sha256 = line.substr(0, 64);
-  if (result_json.empty()) {
-    r.outcome = "interrupted";
-    return r;
-  }
-  RIG_TAKE(doc, json_input::parse(result_json, "result.json"));
-  Fields f(doc, "result.json");
-  if (!f.is_object()) return f.error("", "expected an object");
-  RIG_TAKE(procedure, f.string_or("procedure", ""));
-  r.procedure = procedure;
-  RIG_TAKE(outcome, f.string("outcome"));
-  r.outcome = outcome;
-  RIG_TAKE(reason, f.string_or("reason", ""));
-  r.reason = reason;
-  RIG_TAKE(started, f.string_or("started", ""));
-  r.started = started;
-  RIG_TAKE(finished, f.string_or("finished", ""));
-  r.finished = finished;
+// The INS, the rig and its reference equipment, the operator: from result.json, or from run.json
+// (what rigd wrote when the run started) for a session that ended without a result.
+Result<void> read_identity(const Fields& f, SessionRecord& r) {
   constexpr std::int64_t u32 = 0xffffffffLL;
   RIG_TAKE(ins, f.optional_object("ins"));
   if (ins) {
@@ -141,6 +113,51 @@ Result<SessionRecord> parse_session(const std::string& id, const std::string& pa
     RIG_TAKE(user, op->string_or("user", ""));
     r.operator_name = user;
   }
+  return ok();
+}
+
+}  // namespace
+
+Result<SessionRecord> parse_session(const std::string& id, const std::string& path,
+                                    const std::string& result_json, const std::string& manifest,
+                                    const std::string& version, const std::string& digest,
+                                    const std::string& run_json) {
+  SessionRecord r;
+  r.session_id = id;
+  r.path = path;
+  r.software_version = first_line(version);
+  r.manifest_sha256 = digest;
+  std::istringstream lines(manifest);
+  for (std::string line; std::getline(lines, line);)
+    if (line.size() > 66 && line.compare(66, std::string::npos, "procedure.yaml") == 0)
+      r.procedure_sha256 = line.substr(0, 64);
+  if (result_json.empty()) {
+    r.outcome = "interrupted";
+    if (run_json.empty()) return r;
+    RIG_TAKE(start, json_input::parse(run_json, "run.json"));
+    Fields run(start, "run.json");
+    if (!run.is_object()) return run.error("", "expected an object");
+    RIG_TAKE(procedure, run.string_or("procedure", ""));
+    RIG_TAKE(started, run.string_or("started", ""));
+    r.procedure = procedure;
+    r.started = started;
+    if (auto who = read_identity(run, r); !who) return who.error();
+    return r;
+  }
+  RIG_TAKE(doc, json_input::parse(result_json, "result.json"));
+  Fields f(doc, "result.json");
+  if (!f.is_object()) return f.error("", "expected an object");
+  RIG_TAKE(procedure, f.string_or("procedure", ""));
+  r.procedure = procedure;
+  RIG_TAKE(outcome, f.string("outcome"));
+  r.outcome = outcome;
+  RIG_TAKE(reason, f.string_or("reason", ""));
+  r.reason = reason;
+  RIG_TAKE(started, f.string_or("started", ""));
+  r.started = started;
+  RIG_TAKE(finished, f.string_or("finished", ""));
+  r.finished = finished;
+  if (auto who = read_identity(f, r); !who) return who.error();
   RIG_TAKE(final_method, f.string_or("final", ""));
   r.final_method = final_method;
   RIG_TAKE(misalignment, axes_of(f, "misalignment_deg", kAxes));

@@ -2,8 +2,9 @@
 // What the results database keeps of one finished session, read from the session's own files
 // (they stay the source of truth): result.json for the INS, the rig and its reference equipment,
 // the operator, the outcome, every method's result with its uncertainty, the uploads and the
-// verification; MANIFEST.sha256 for the procedure's SHA-256 and the manifest's digest;
-// version.txt for the software version. docs/records.md lists every column.
+// verification (run.json for a session that ended without result.json); MANIFEST.sha256 for the
+// procedure's SHA-256 and the manifest's digest; version.txt for the software version.
+// docs/records.md lists every column.
 //
 // Worked example:
 //
@@ -97,10 +98,14 @@ struct SessionRecord {
 };
 
 /// Reads a record from the texts of a session's files. `manifest_digest` is the SHA-256 of
-/// MANIFEST.sha256. Errors name the file and key.
+/// MANIFEST.sha256. An empty `result_json` is a session that ended without a result
+/// (outcome "interrupted"): its procedure, start, INS, rig, reference equipment and operator
+/// then come from `run_json` (run.json, written when the run started; empty for sessions of
+/// older daemons). Errors name the file and key.
 Result<SessionRecord> parse_session(const std::string& id, const std::string& path,
                                     const std::string& result_json, const std::string& manifest,
-                                    const std::string& version, const std::string& manifest_digest);
+                                    const std::string& version, const std::string& manifest_digest,
+                                    const std::string& run_json = "");
 
 /// The record as JSON (`rigctl history --json`).
 nlohmann::json to_json(const SessionRecord& r);

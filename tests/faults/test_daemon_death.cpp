@@ -1,5 +1,7 @@
 // rigd killed with SIGKILL mid-move: the table's watchdog stops the table within its period; the
-// next rigd marks the unfinished session interrupted and never moves the table by itself.
+// next rigd marks the unfinished session interrupted and never moves the table by itself, and
+// records it in the results database (SQLite) with the rig, reference equipment and operator the
+// run started with (run.json), as `rigctl history --reindex` does from the directory.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -8,7 +10,9 @@
 #include <fstream>
 #include <thread>
 
+#include "rig/daemon/recorder.hpp"
 #include "rig/daemon/session.hpp"
+#include "rig/records/store.hpp"
 #include "rig_harness.hpp"
 
 namespace {
@@ -31,7 +35,9 @@ teardown:
 )";
 
 TEST(DaemonDeath, KillMidMoveWatchdogStopsTableAndRestartMarksInterrupted) {
-  RigHarness rig;
+  RigHarness rig(
+      "rig:\n  id: rig-death\n  reference: {model: AC3350, serial: T-99, calibration_due: "
+      "2099-12-31}\n");
   ASSERT_TRUE(rig.ok()) << rig.failure();
   ASSERT_TRUE(rig.api().call("subscribe", {{"streams", {"progress"}}}).ok());
   auto run = rig.api().call("procedure.run", {{"path", rig.write_procedure("d.yaml", kLongMove)}});
@@ -109,6 +115,33 @@ TEST(DaemonDeath, KillMidMoveWatchdogStopsTableAndRestartMarksInterrupted) {
   std::string said((std::istreambuf_iterator<char>(err)), {});
   EXPECT_NE(said.find("did not finish (interrupted: "), std::string::npos) << said;
   EXPECT_NE(said.find("no result.json to recompute"), std::string::npos) << said;
+
+  // Recorded from the session alone: the rig and its reference equipment from run.json.
+  const auto id = session.filename().string();
+  auto queued = rig.sessions() / ".records-queue" / id;
+  for (auto until = steady_clock::now() + seconds(20);
+       fs::exists(queued) && steady_clock::now() < until;)
+    std::this_thread::sleep_for(milliseconds(20));  // the recorder's queue
+  EXPECT_FALSE(fs::exists(queued));
+  auto store = rig::records::Store::open(
+      {rig::records::Target::Kind::sqlite, (rig.sessions() / "results.sqlite").string()});
+  ASSERT_TRUE(store.ok()) << store.error().message();
+  auto rows = store->history(std::nullopt);
+  ASSERT_TRUE(rows.ok()) << rows.error().message();
+  ASSERT_EQ(rows->size(), 1u);
+  const auto& rec = rows->front();
+  EXPECT_EQ(rec.session_id, id);
+  EXPECT_EQ(rec.outcome, "interrupted");
+  EXPECT_EQ(rec.procedure, "death");
+  EXPECT_EQ(rec.rig.id, "rig-death");
+  EXPECT_EQ(rec.rig.reference_model, "AC3350");
+  EXPECT_EQ(rec.rig.reference_serial, "T-99");
+  EXPECT_EQ(rec.rig.calibration_due, "2099-12-31");
+  EXPECT_FALSE(rec.operator_name.empty());
+  EXPECT_NE(rec.started.find('T'), std::string::npos) << rec.started;
+  auto again = rig::daemon::load_session_record(session);  // what --reindex records
+  ASSERT_TRUE(again.ok()) << again.error().message();
+  EXPECT_EQ(rig::records::to_json(*again), rig::records::to_json(rec));
 
   // Never resumed: over a few watchdog periods no procedure runs, the table stays where it
   // stopped, still latched (nobody reset its faults), no axis was commanded.

@@ -61,7 +61,7 @@ fs::path make_session(const fs::path& sessions, const std::string& started, std:
       {"uploads", json::array({{{"from", "multi"},
                                 {"written", as_left},
                                 {"active", as_left},
-                                {"crc", "0xdeadbeef"},  // as rigd writes it
+                                {"crc", "0xdeadbeef"},           // as rigd writes it
                                 {"expected_crc", 0xdeadbeefLL},  // as older sessions hold it
                                 {"previous", {{"pending", as_found}, {"active", as_found}}},
                                 {"stored", true},
@@ -243,6 +243,20 @@ TEST_F(Records, AnInterruptedSessionIsRecordedAsInterrupted) {
                                         std::chrono::system_clock::now());
   ASSERT_TRUE(s.ok());
   ASSERT_TRUE((*s)->write_file("procedure.yaml", "name: full-calibration\n").ok());
+  // What rigd writes at the start of a run (run.json): the rig and operator it started with.
+  ASSERT_TRUE(
+      (*s)->write_json(
+              "run.json",
+              {{"procedure", "full-calibration"},
+               {"started", "2026-03-01T10:00:00.000Z"},
+               {"operator", {{"user", "alice"}, {"uid", 1000}}},
+               {"ins", {{"serial", 12345}, {"vendor_id", 0x1234}}},
+               {"rig",
+                {{"id", "rig-7"},
+                 {"reference",
+                  {{"model", "AC3350"}, {"serial", "T-42"}, {"calibration_due", "2030-01-31"}}},
+                 {"reference_override", nullptr}}}})
+          .ok());
   auto path = (*s)->path();
   s->reset();  // the daemon died: the session keeps its `running` marker
   ASSERT_EQ(rig::daemon::mark_interrupted_sessions(dir_ / "sessions").size(), 1u);
@@ -250,6 +264,13 @@ TEST_F(Records, AnInterruptedSessionIsRecordedAsInterrupted) {
   ASSERT_TRUE(rec.ok()) << rec.error().message();
   EXPECT_EQ(rec->outcome, "interrupted");
   EXPECT_EQ(rec->procedure, "full-calibration");
+  EXPECT_EQ(rec->started, "2026-03-01T10:00:00.000Z");
+  EXPECT_EQ(rec->rig.id, "rig-7");
+  EXPECT_EQ(rec->rig.reference_model, "AC3350");
+  EXPECT_EQ(rec->rig.reference_serial, "T-42");
+  EXPECT_EQ(rec->rig.calibration_due, "2030-01-31");
+  EXPECT_EQ(rec->operator_name, "alice");
+  EXPECT_EQ(rec->ins_serial, 12345);
   EXPECT_FALSE(rec->reason.empty());
   auto store = Store::open(target_);
   ASSERT_TRUE(store.ok());
