@@ -125,6 +125,17 @@ class Owner(TypedDict):
     since: str
 
 
+class ResultsStatus(TypedDict):
+    """``status.results``: the results database, as of rigd's last attempt (``checked``)."""
+
+    backend: Literal["sqlite", "postgresql"]
+    database: str  # the file, or the connection string without its password
+    reachable: bool | None  # None before rigd's first attempt
+    last_error: str | None  # None while reachable
+    checked: str | None
+    queued: int  # sessions waiting to be recorded
+
+
 class Status(TypedDict):
     """``status``: the whole rig at a glance."""
 
@@ -135,6 +146,7 @@ class Status(TypedDict):
     supervisor: SupervisorStatus
     procedure: RunningProcedure | None
     owner: Owner | None
+    results: ResultsStatus | None
 
 
 class ProcedureStatus(TypedDict):

@@ -271,6 +271,16 @@ void print_status(const json& s) {
                              text(field(proc, "name")));
   else
     std::cout << "motion     free\n";
+  if (const json& r = field(s, "results"); r.is_object()) {
+    const json& reachable = field(r, "reachable");
+    const std::string state = reachable == true ? "reachable"
+                              : reachable == false
+                                  ? "NOT reachable (" + text(field(r, "last_error")) + ")"
+                                  : "not tried yet";
+    std::cout << fmt::format("results    {} {}, {}; {} session(s) queued to record\n",
+                             text(field(r, "backend")), text(field(r, "database")), state,
+                             text(field(r, "queued")));
+  }
 }
 
 std::string clock_now() {

@@ -909,7 +909,8 @@ json Daemon::status_json() const {
           {"power", power},
           {"supervisor", supervisor},
           {"procedure", proc},
-          {"owner", owner}};
+          {"owner", owner},
+          {"results", recorder_ ? recorder_->status_json() : json(nullptr)}};
 }
 
 Result<json> Daemon::start_run(procedure::Procedure procedure, procedure::Overrides overrides,

@@ -100,9 +100,30 @@ std::size_t Recorder::queued() const {
   return n;
 }
 
+nlohmann::json Recorder::status_json() const {
+  const auto& t = options_.target;
+  nlohmann::json out = {
+      {"backend", t.kind == records::Target::Kind::sqlite ? "sqlite" : "postgresql"},
+      {"database", t.shown()},
+      {"queued", queued()}};
+  std::lock_guard lock(mutex_);
+  out["reachable"] = reachable_ ? nlohmann::json(*reachable_) : nlohmann::json(nullptr);
+  out["last_error"] = last_error_.empty() ? nlohmann::json(nullptr) : nlohmann::json(last_error_);
+  out["checked"] = checked_.empty() ? nlohmann::json(nullptr) : nlohmann::json(checked_);
+  return out;
+}
+
+void Recorder::note_attempt(const Result<void>& outcome) {
+  std::lock_guard lock(mutex_);
+  reachable_ = outcome.ok();
+  last_error_ = outcome.ok() ? std::string() : outcome.error().message();
+  checked_ = iso_time(std::chrono::system_clock::now());
+}
+
 void Recorder::work() {
   std::optional<records::Store> store;
-  bool away = false;  // the database was unreachable at the last attempt
+  bool away = false;   // the database was unreachable at the last attempt
+  bool tried = false;  // one attempt at start, so that status knows the database at once
   for (;;) {
     std::vector<fs::path> entries;
     std::error_code ec;
@@ -111,8 +132,10 @@ void Recorder::work() {
       if (check_session_id(it->path().filename().string())) entries.push_back(it->path());
     std::sort(entries.begin(), entries.end());
     bool retry_later = false;
-    if (!entries.empty() && !store) {
+    if ((!entries.empty() || !tried) && !store) {
+      tried = true;
       auto opened = records::Store::open(options_.target);
+      note_attempt(opened ? ok() : Result<void>(opened.error()));
       if (opened) {
         store.emplace(std::move(*opened));
         if (away)
@@ -124,7 +147,7 @@ void Recorder::work() {
           spdlog::warn("{}; {} session(s) stay queued in {} and are recorded when it is back",
                        opened.error().message(), entries.size(), options_.queue_dir.string());
         away = true;
-        retry_later = true;
+        retry_later = !entries.empty();
       }
     }
     for (const auto& entry : store ? entries : std::vector<fs::path>{}) {
@@ -146,6 +169,7 @@ void Recorder::work() {
         continue;
       }
       auto recorded = store->record(*rec);
+      note_attempt(recorded);
       if (!recorded) {
         spdlog::warn("{}; the session stays queued and is recorded when the database is back",
                      recorded.error().message());

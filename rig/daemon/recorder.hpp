@@ -16,6 +16,8 @@
 #include <condition_variable>
 #include <filesystem>
 #include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <thread>
 
@@ -46,6 +48,14 @@ class Recorder {
   Result<void> submit(const std::filesystem::path& session_dir);
   /// Sessions waiting to be recorded.
   std::size_t queued() const;
+  /// The results database as `status` reports it, as of the recorder's last attempt (one at
+  /// start, then one per queued session):
+  ///   {"backend": "sqlite", "database": "/var/lib/rig/sessions/results.sqlite",
+  ///    "reachable": false, "last_error": "results database ...: unable to open ...",
+  ///    "checked": "2026-12-19T23:01:02.345Z", "queued": 1}
+  /// `database` never holds a password; `reachable` and `checked` are null before the first
+  /// attempt, `last_error` is null while the database is reachable.
+  nlohmann::json status_json() const;
 
  private:
   void work();
@@ -54,6 +64,9 @@ class Recorder {
   std::condition_variable wake_;
   bool stop_ = false;
   bool kick_ = false;
+  std::optional<bool> reachable_;  ///< at the last attempt
+  std::string last_error_, checked_;
+  void note_attempt(const Result<void>& outcome);
   std::thread worker_;
 };
 

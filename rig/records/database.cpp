@@ -8,10 +8,20 @@
 
 namespace rig::records {
 
+std::string Target::shown() const {
+  if (kind == Kind::sqlite) return where;
+  // key=value: "password=..." (quoted or not) goes; URI: the ":password" of "user:password@".
+  static const std::regex keyword(R"(\s*\bpassword\s*=\s*('([^'\\]|\\.)*'|\S*))");
+  static const std::regex uri(R"(^(postgres(ql)?://[^:/@?]*):[^@/?]*@)");
+  std::string out = std::regex_replace(where, keyword, "");
+  out = std::regex_replace(out, uri, "$1@");
+  while (!out.empty() && out.front() == ' ')
+    out.erase(out.begin());
+  return out;
+}
+
 std::string Target::describe() const {
-  if (kind == Kind::sqlite) return "sqlite " + where;
-  static const std::regex password(R"((password\s*=\s*)(\S+)|(://[^:/@]*:)([^@]*)@)");
-  return "postgresql " + std::regex_replace(where, password, "$1$3***@");
+  return (kind == Kind::sqlite ? "sqlite " : "postgresql ") + shown();
 }
 
 Result<Target> parse_target(const std::string& text) {

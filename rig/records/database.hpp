@@ -31,8 +31,10 @@ struct Target {
   Kind kind = Kind::sqlite;
   std::string where;  ///< the SQLite file, or the libpq connection string / URI
 
-  /// "sqlite /path/results.sqlite", "postgresql host=db dbname=rig" (for messages; a password
-  /// in the connection string is shown as ***).
+  /// The file, or the connection string without its password ("host=db dbname=rig user=lab",
+  /// "postgresql://lab@db/rig"): what status and messages show.
+  std::string shown() const;
+  /// "sqlite /path/results.sqlite", "postgresql host=db dbname=rig" (for messages).
   std::string describe() const;
 };
 

@@ -148,7 +148,14 @@ json status_answer() {
               {"power", {{"on", true}, {"power_good", true}, {"load_current_ma", 420}}},
               {"supervisor", {{"motion_allowed", true}, {"last_stop_reason", nullptr}}},
               {"procedure", nullptr},
-              {"owner", nullptr}};
+              {"owner", nullptr},
+              {"results",
+               {{"backend", "sqlite"},
+                {"database", "/var/lib/rig/sessions/results.sqlite"},
+                {"reachable", true},
+                {"last_error", nullptr},
+                {"checked", "2026-12-19T18:00:00.000Z"},
+                {"queued", 0}}}};
 }
 
 /// Serves the daemon's method `name` (its real schema and access rule) with a stand-in handler.
@@ -363,6 +370,10 @@ TEST(Rigctl, StatusHumanAndJson) {
             std::string::npos)
       << human.out;
   EXPECT_NE(human.out.find("motion     free"), std::string::npos) << human.out;
+  EXPECT_NE(human.out.find("results    sqlite /var/lib/rig/sessions/results.sqlite, reachable; 0 "
+                           "session(s) queued to record"),
+            std::string::npos)
+      << human.out;
 
   auto js = rigctl({"--socket", rig.socket(), "status", "--json"});
   EXPECT_EQ(js.code, 0) << js.err;
@@ -655,7 +666,13 @@ TEST(Rigctl, StatusSaysUnknownRatherThanGuessing) {
                       {"name", "full-calibration"},
                       {"session", "S1"},
                       {"step", "main/2"},
-                      {"progress", 0.5}}}});
+                      {"progress", 0.5}}},
+                    {"results",
+                     {{"backend", "postgresql"},
+                      {"database", "host=db.lab dbname=rig"},
+                      {"reachable", false},
+                      {"last_error", "could not connect to server"},
+                      {"queued", 2}}}});
   auto r = rigctl({"status", "--socket", rig.socket()});
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.out.find("OPEN?"), std::string::npos) << r.out;
@@ -674,6 +691,10 @@ TEST(Rigctl, StatusSaysUnknownRatherThanGuessing) {
   EXPECT_EQ(r.out.find("()"), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("motion     free"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("motion     held by procedure full-calibration"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("results    postgresql host=db.lab dbname=rig, NOT reachable (could not "
+                       "connect to server); 2 session(s) queued to record"),
+            std::string::npos)
       << r.out;
 }
 

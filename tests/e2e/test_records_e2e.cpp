@@ -191,6 +191,22 @@ TEST(RecordsEndToEndPostgresql, KillingTheDatabaseMidRunLosesNothing) {
        !fs::exists(queued) && steady_clock::now() < deadline;)
     std::this_thread::sleep_for(milliseconds(50));
   EXPECT_TRUE(fs::exists(queued));
+  // `status` says so: the database, unreachable with why, one session queued.
+  auto results_status = [&](bool reachable) {
+    json r;
+    for (auto deadline = steady_clock::now() + seconds(30); steady_clock::now() < deadline;) {
+      auto st = rig.api().call("status");
+      if (st.ok()) r = (*st)["results"];
+      if (r.is_object() && r["reachable"] == reachable) break;
+      std::this_thread::sleep_for(milliseconds(100));  // the recorder retries every 2 s
+    }
+    return r;
+  };
+  const json away = results_status(false);
+  EXPECT_EQ(away["reachable"], false) << away.dump();
+  EXPECT_EQ(away["backend"], "postgresql") << away.dump();
+  EXPECT_EQ(away["queued"], 1) << away.dump();
+  EXPECT_TRUE(away["last_error"].is_string()) << away.dump();
   EXPECT_NE(rigctl(rig, "history 12345 --db '" + db + "'").first, 0);
   ASSERT_TRUE(pg.start());
   auto rows = history_with(rig, db, 2);
@@ -198,6 +214,10 @@ TEST(RecordsEndToEndPostgresql, KillingTheDatabaseMidRunLosesNothing) {
   expect_calibration_record(rows[0], *second);
   expect_calibration_record(rows[1], first);
   EXPECT_FALSE(fs::exists(queued));
+  const json back = results_status(true);
+  EXPECT_EQ(back["reachable"], true) << back.dump();
+  EXPECT_EQ(back["queued"], 0) << back.dump();
+  EXPECT_TRUE(back["last_error"].is_null()) << back.dump();
   expect_drift(rig, db, *second);
 }
 #endif

@@ -295,6 +295,19 @@ TEST_F(Records, ARecorderKeepsSessionsQueuedWhileTheDatabaseIsAwayAndRecordsThem
     ASSERT_TRUE(recorder.submit(a).ok());
     std::this_thread::sleep_for(300ms);  // a few attempts against the missing database
     EXPECT_EQ(recorder.queued(), 1u);
+    // What `status` says: this database, unreachable with why, one session waiting.
+    const json st = recorder.status_json();
+    EXPECT_EQ(st["queued"], 1) << st.dump();
+    EXPECT_EQ(st["reachable"], false) << st.dump();
+    EXPECT_TRUE(st["last_error"].is_string() && !st["last_error"].get<std::string>().empty())
+        << st.dump();
+    EXPECT_TRUE(st["checked"].is_string()) << st.dump();
+#ifdef RIG_RECORDS_POSTGRESQL
+    EXPECT_EQ(st["backend"], "postgresql");
+#else
+    EXPECT_EQ(st["backend"], "sqlite");
+    EXPECT_EQ(st["database"], target_.where);
+#endif
   }  // rigd stops with the session still queued
   bring_back();
   rig::daemon::Recorder recorder({.target = target_,
@@ -306,11 +319,26 @@ TEST_F(Records, ARecorderKeepsSessionsQueuedWhileTheDatabaseIsAwayAndRecordsThem
   while (recorder.queued() > 0 && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(20ms);
   EXPECT_EQ(recorder.queued(), 0u);
+  const json st = recorder.status_json();
+  EXPECT_EQ(st["queued"], 0) << st.dump();
+  EXPECT_EQ(st["reachable"], true) << st.dump();
+  EXPECT_TRUE(st["last_error"].is_null()) << st.dump();
   auto store = Store::open(target_);
   ASSERT_TRUE(store.ok()) << store.error().message();
   auto rows = store->history(12345);
   ASSERT_TRUE(rows.ok());
   EXPECT_EQ(rows->size(), 2u);
+}
+
+TEST(RecordsTarget, ThePasswordOfAConnectionStringIsNeverShown) {
+  auto shown = [](const std::string& text) { return rig::records::parse_target(text)->shown(); };
+  EXPECT_EQ(shown("host=db dbname=rig user=lab password=s3cret"), "host=db dbname=rig user=lab");
+  EXPECT_EQ(shown("password='a b\\' c' host=db dbname=rig"), "host=db dbname=rig");
+  EXPECT_EQ(shown("host=db password = x dbname=rig"), "host=db dbname=rig");
+  EXPECT_EQ(shown("postgresql://lab:s3cret@db:5432/rig"), "postgresql://lab@db:5432/rig");
+  EXPECT_EQ(shown("postgres://lab@db/rig"), "postgres://lab@db/rig");
+  EXPECT_EQ(shown("/var/lib/rig/sessions/results.sqlite"), "/var/lib/rig/sessions/results.sqlite");
+  EXPECT_EQ(rig::records::parse_target("host=db password=x")->describe(), "postgresql host=db");
 }
 
 TEST(RecordsConfig, RigAndResultsKeysAreReadAndAnOverdueReferenceRefuses) {
