@@ -5,6 +5,8 @@
 #include <iostream>
 #include <memory>
 
+#include "rig/base/crc_text.hpp"
+#include "rig/daemon/certificate.hpp"
 #include "rig/daemon/config.hpp"
 #include "rig/daemon/recorder.hpp"
 #include "rig/daemon/session.hpp"
@@ -18,7 +20,7 @@ using nlohmann::json;
 using records::Axes;
 
 struct HistoryOptions {
-  std::string serial, db, config, reindex;
+  std::string serial, db, config, reindex, html;
   bool as_json = false, as_csv = false, drift = false;
 };
 
@@ -109,8 +111,9 @@ void print_history(const std::vector<records::SessionRecord>& rows, const Histor
                 << (r.ins_serial ? std::to_string(*r.ins_serial) : "") << ','
                 << csv_cell(r.procedure) << ',' << csv_cell(r.outcome) << ',' << csv_cell(r.reason)
                 << ',' << axes_csv(set_axes(r.as_found())) << ',' << axes_csv(set_axes(r.as_left()))
-                << ',' << (r.as_left_crc() ? fmt::format("0x{:08x}", *r.as_left_crc()) : "") << ','
-                << axes_csv(r.misalignment_deg) << ',' << axes_csv(r.uncertainty_deg) << ','
+                << ','
+                << (r.as_left_crc() ? format_crc(static_cast<std::uint32_t>(*r.as_left_crc())) : "")
+                << ',' << axes_csv(r.misalignment_deg) << ',' << axes_csv(r.uncertainty_deg) << ','
                 << csv_cell(r.rig.id) << ',' << csv_cell(r.operator_name) << '\n';
     return;
   }
@@ -122,21 +125,32 @@ void print_history(const std::vector<records::SessionRecord>& rows, const Histor
                            "date", "serial", "procedure", "outcome", "as-found r/p/y deg",
                            "as-left r/p/y deg", "crc", "result r/p/y deg", "1σ r/p/y deg", "rig");
   for (const auto& r : rows)
-    std::cout << fmt::format("{:<24} {:>10} {:<18} {:<11} {:<26} {:<26} {:<10} {:<26} {:<22} {}\n",
-                             r.started, r.ins_serial ? std::to_string(*r.ins_serial) : "-",
-                             r.procedure, r.outcome,
-                             r.as_found() ? axes_text(r.as_found()->deg) : "-",
-                             r.as_left() ? axes_text(r.as_left()->deg) : "-",
-                             r.as_left_crc() ? fmt::format("0x{:08x}", *r.as_left_crc()) : "-",
-                             axes_text(r.misalignment_deg), axes_text(r.uncertainty_deg),
-                             r.rig.id.empty() ? "-" : r.rig.id);
+    std::cout << fmt::format(
+        "{:<24} {:>10} {:<18} {:<11} {:<26} {:<26} {:<10} {:<26} {:<22} {}\n", r.started,
+        r.ins_serial ? std::to_string(*r.ins_serial) : "-", r.procedure, r.outcome,
+        r.as_found() ? axes_text(r.as_found()->deg) : "-",
+        r.as_left() ? axes_text(r.as_left()->deg) : "-",
+        r.as_left_crc() ? format_crc(static_cast<std::uint32_t>(*r.as_left_crc())) : "-",
+        axes_text(r.misalignment_deg), axes_text(r.uncertainty_deg),
+        r.rig.id.empty() ? "-" : r.rig.id);
 }
 
-int print_drift(const std::vector<records::SessionRecord>& rows, const HistoryOptions& o) {
+int print_drift(const std::vector<records::SessionRecord>& rows, const HistoryOptions& o,
+                std::int64_t serial, const records::Target& target) {
   auto drifts = records::drift(rows);
   bool flagged = false;
   for (const auto& d : drifts)
     flagged = flagged || d.flagged;
+  if (!o.html.empty()) {
+    if (auto w = daemon::write_file_atomic(std::filesystem::absolute(o.html),
+                                           daemon::drift_html(serial, rows, target.describe()));
+        !w) {
+      std::cerr << "rigctl: history --drift --html: " << w.error().message() << '\n';
+      return 2;
+    }
+    std::cerr << "wrote " << o.html << " (" << rows.size() << " calibration(s), " << drifts.size()
+              << " compared)\n";
+  }
   if (o.as_json) {
     json out = json::array();
     for (const auto& d : drifts)
@@ -188,6 +202,7 @@ void add_history_command(CLI::App& app, CommandStatus& status) {
       "Examples:\n"
       "  rigctl history 12345 --config config/rig-sim.yaml\n"
       "  rigctl history 12345 --drift --db /var/lib/rig/sessions/results.sqlite\n"
+      "  rigctl history 12345 --drift --html drift-12345.html --config /etc/rig/rig.yaml\n"
       "  rigctl history --db \"host=db.lab dbname=rig\" --csv > all.csv\n"
       "  rigctl history --reindex /var/lib/rig/sessions   # rebuild the records from the sessions");
   sub->add_option("serial", o->serial, "the INS serial number (all units when left out)");
@@ -199,6 +214,9 @@ void add_history_command(CLI::App& app, CommandStatus& status) {
   sub->add_flag("--drift", o->drift,
                 "per axis: this calibration's result against the previous as-left, flagged "
                 "beyond 2 x their combined uncertainty (exit 1 when flagged)");
+  sub->add_option("--html", o->html,
+                  "with --drift: also write the unit's history per axis as a self-contained "
+                  "HTML page with plots (as-found, as-left, drift bound, flagged points)");
   sub->add_option("--reindex", o->reindex,
                   "record every finished session under DIR again (manifests are checked)");
   sub->callback([o, &status] {
@@ -215,6 +233,8 @@ void add_history_command(CLI::App& app, CommandStatus& status) {
       }
     }
     if (o->drift && !serial) return status.usage_error("history --drift: give the unit's SERIAL");
+    if (!o->html.empty() && !o->drift)
+      return status.usage_error("history --html: the page is the drift's: add --drift");
     auto target = target_of(*o);
     if (!target) return status.usage_error(target.error().message());
     auto store = records::Store::open(*target);
@@ -226,7 +246,7 @@ void add_history_command(CLI::App& app, CommandStatus& status) {
     auto rows = store->history(serial);
     if (!rows) return status.usage_error(rows.error().message());
     if (o->drift) {
-      status.exit_code = print_drift(*rows, *o);
+      status.exit_code = print_drift(*rows, *o, *serial, store->target());
       return;
     }
     print_history(*rows, *o);

@@ -3,10 +3,12 @@
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <charconv>
 #include <chrono>
 #include <cmath>
 #include <initializer_list>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string_view>
@@ -22,6 +24,7 @@
 #include "rig/procedure/budget.hpp"
 #include "rig/procedure/procedure.hpp"
 #include "rig/procedure/session_inputs.hpp"
+#include "rig/records/store.hpp"
 
 namespace rig::daemon {
 
@@ -236,6 +239,8 @@ thead th { background: #e8e8e8; }
 .capture { break-inside: avoid; margin-bottom: 3mm; }
 .sign { margin-top: 8mm; display: flex; gap: 10mm; }
 .sign div { flex: 1; border-top: 1px solid #333; padding-top: 1mm; font-size: 8.5pt; }
+table.compact { font-size: 8pt; }
+table.compact .mono { font-size: 7pt; }
 )css";
 
 // Draws every plot from the data block (#rig-data). Each plot is a div with data-kind and the
@@ -251,7 +256,7 @@ constexpr std::string_view kScript = R"js(
     div.append(svg);
     host.append(div);
   };
-  for (const c of data.captures) {
+  for (const c of data.captures || []) {
     const host = document.getElementById("capture-plots-" + c.index);
     if (!host || c.t.length === 0) continue;
     const tmax = c.t[c.t.length - 1];
@@ -284,7 +289,7 @@ constexpr std::string_view kScript = R"js(
   ];
   for (const axis of ["roll", "pitch", "yaw"]) {
     const host = document.getElementById("method-plot-" + axis);
-    const rows = data.methods.filter((m) => m.axis === axis);
+    const rows = (data.methods || []).filter((m) => m.axis === axis);
     if (!host || rows.length === 0) continue;
     const svg = Plot.plot({
       width: 220, height: 220, marginLeft: 62, marginBottom: 44, style: {fontSize: "9px"},
@@ -296,7 +301,7 @@ constexpr std::string_view kScript = R"js(
   }
   for (const axis of ["roll", "pitch", "yaw"]) {
     const host = document.getElementById("verify-plot-" + axis);
-    const rows = data.verify.filter((v) => v.axis === axis);
+    const rows = (data.verify || []).filter((v) => v.axis === axis);
     if (!host || rows.length === 0) continue;
     const svg = Plot.plot({
       width: 220, height: 220, marginLeft: 62, marginBottom: 44, style: {fontSize: "9px"},
@@ -309,6 +314,40 @@ constexpr std::string_view kScript = R"js(
       ]
     });
     place(host, svg, {kind: "verify", axis, points: rows.length});
+  }
+  // The drift page: per axis, each calibration's as-found (its result +- U) and as-left (the set
+  // it left, +- the U of the result written, drawn beside it), the drift bound about the
+  // previous as-left (shaded), flagged calibrations ringed in red.
+  for (const axis of ["roll", "pitch", "yaw"]) {
+    const host = document.getElementById("drift-plot-" + axis);
+    const rows = (data.drift || []).filter((d) => d.axis === axis)
+                                   .map((d) => Object.assign({date: new Date(d.started)}, d));
+    if (!host || rows.length === 0) continue;
+    const found = rows.filter((d) => d.found !== null);
+    const left = rows.filter((d) => d.left !== null);
+    const bound = rows.filter((d) => d.blo !== null);
+    const flagged = found.filter((d) => d.flagged);
+    const svg = Plot.plot({
+      width: 680, height: 210, marginLeft: 78, marginRight: 20, marginTop: 14, marginBottom: 30,
+      style: {fontSize: "9px"},
+      x: {type: "utc", label: "date of the calibration (UTC)", inset: 20},
+      y: {label: axis + " misalignment (deg)", grid: true, ticks: 5, tickFormat: ".4f"},
+      marks: [
+        Plot.ruleX(bound, {x: "date", y1: "blo", y2: "bhi", stroke: "#9ecae1", strokeWidth: 12,
+                           strokeOpacity: 0.7, className: "drift-bound"}),
+        Plot.line(left, {x: "date", y: "left", curve: "step-after", stroke: "#2ca02c",
+                         strokeDasharray: "3,2", dx: 5}),
+        Plot.ruleX(left, {x: "date", y1: "llo", y2: "lhi", stroke: "#2ca02c", dx: 5}),
+        Plot.dot(left, {x: "date", y: "left", fill: "#2ca02c", r: 3, dx: 5, className: "as-left"}),
+        Plot.ruleX(found, {x: "date", y1: "lo", y2: "hi", stroke: "#333"}),
+        Plot.dot(found, {x: "date", y: "found", fill: "#1f4e9c", r: 3.5, stroke: "white",
+                         className: "as-found"}),
+        Plot.dot(flagged, {x: "date", y: "found", r: 8, stroke: "#d62728", strokeWidth: 1.5,
+                           fill: "none", className: "flagged"})
+      ]
+    });
+    place(host, svg, {kind: "drift", axis, points: found.length, left: left.length,
+                      flagged: flagged.length});
   }
   // cert.html#only=method-plot-yaw shows that element alone (for a picture of one plot:
   // chromium --headless --screenshot=plot.png 'file:///.../cert.html#only=capture-plots-0').
@@ -330,6 +369,37 @@ std::string script_json(const json& value) {
     else
       out += c;
   return out;
+}
+
+// The page around a body: head (title, styles) and, at the end, the plot data (#rig-data), the
+// vendored libraries and kScript, which draws every plot host the body holds. The certificate
+// and the drift page are both made of these.
+std::string page_head(const std::string& title) {
+  std::string h = "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n";
+  h += "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n";
+  h += "<link rel=\"icon\" href=\"data:,\">\n";
+  h += "<title>" + escape(title) + "</title>\n";
+  h += "<style>" + std::string(kStyle) + "</style>\n</head>\n<body>\n";
+  return h;
+}
+
+std::string page_tail(const json& plot_data) {
+  std::string h =
+      "<script type=\"application/json\" id=\"rig-data\">" + script_json(plot_data) + "</script>\n";
+  h += "<!-- d3 7.9.2 (ISC licence, below) and @observablehq/plot 0.6.19 (ISC licence, below), "
+       "vendored from the npm registry in third_party/ -->\n";
+  auto license_comment = [](std::string_view license) {
+    std::string l(license);
+    for (auto at = l.find("*/"); at != std::string::npos; at = l.find("*/", at))
+      l.replace(at, 2, "* /");
+    return "/*\n" + l + "\n*/\n";
+  };
+  h += "<script>" + license_comment(embedded::d3_license()) + std::string(embedded::d3_js()) +
+       "\n</script>\n";
+  h += "<script>" + license_comment(embedded::plot_license()) + std::string(embedded::plot_js()) +
+       "\n</script>\n";
+  h += "<script>" + std::string(kScript) + "</script>\n</body>\n</html>\n";
+  return h;
 }
 
 std::string kv_row(std::string_view label, const std::string& value_html) {
@@ -394,11 +464,7 @@ Result<std::string> certificate_html(const fs::path& session, CertificateOptions
   h.reserve(1 << 20);
   const std::string cert_id = "CAL-" + session_id;
   const std::string issued = iso_time(std::chrono::system_clock::now());
-  h += "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n";
-  h += "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n";
-  h += "<link rel=\"icon\" href=\"data:,\">\n";
-  h += fmt::format("<title>Calibration certificate {}</title>\n", escape(cert_id));
-  h += "<style>" + std::string(kStyle) + "</style>\n</head>\n<body>\n";
+  h += page_head("Calibration certificate " + cert_id);
 
   // Sheet 1: identity, rig, procedure, dates, the result.
   h += "<section class=\"sheet\" id=\"identity\">\n";
@@ -723,21 +789,140 @@ Result<std::string> certificate_html(const fs::path& session, CertificateOptions
            "mean); red: the mean; shaded: mean &plusmn; 1-sigma.</p>\n</section>\n";
   }
 
-  h +=
-      "<script type=\"application/json\" id=\"rig-data\">" + script_json(plot_data) + "</script>\n";
-  h += "<!-- d3 7.9.2 (ISC licence, below) and @observablehq/plot 0.6.19 (ISC licence, below), "
-       "vendored from the npm registry in third_party/ -->\n";
-  auto license_comment = [](std::string_view license) {
-    std::string l(license);
-    for (auto at = l.find("*/"); at != std::string::npos; at = l.find("*/", at))
-      l.replace(at, 2, "* /");
-    return "/*\n" + l + "\n*/\n";
+  h += page_tail(plot_data);
+  return h;
+}
+
+std::string drift_html(std::int64_t serial, std::vector<records::SessionRecord> history,
+                       std::string_view database) {
+  std::sort(history.begin(), history.end(), [](const auto& a, const auto& b) {
+    return a.started != b.started ? a.started < b.started : a.session_id < b.session_id;
+  });
+  const auto drifts = records::drift(history);
+  std::map<std::string, const records::Drift*> drift_of;
+  for (const auto& d : drifts)
+    drift_of[d.session] = &d;
+  auto axes_cells = [](const records::Axes& v, const records::Axes* u) {
+    std::string h;
+    for (int k = 0; k < 3; ++k)
+      h += "<td class=\"n\">" + degrees(v[k], 4) +
+           (u && v[k] && (*u)[k] ? " &plusmn; " + degrees(2 * *(*u)[k], 4) : "") + "</td>";
+    return h;
   };
-  h += "<script>" + license_comment(embedded::d3_license()) + std::string(embedded::d3_js()) +
-       "\n</script>\n";
-  h += "<script>" + license_comment(embedded::plot_license()) + std::string(embedded::plot_js()) +
-       "\n</script>\n";
-  h += "<script>" + std::string(kScript) + "</script>\n</body>\n</html>\n";
+  auto opt = [](std::optional<double> v) { return v ? json(*v) : json(); };
+
+  json plot_data = {{"drift", json::array()}};
+  std::size_t flagged = 0, undated = 0;
+  for (const auto& d : drifts)
+    flagged += d.flagged ? 1 : 0;
+  std::string calibrations;
+  for (const auto& r : history) {
+    const records::ParameterSet* left = r.as_left();
+    calibrations +=
+        "<tr><td>" + (r.started.empty() ? not_recorded() : escape(r.started)) +
+        "</td><td class=\"mono\">" + escape(r.session_id) + "</td><td>" + escape(r.outcome) +
+        "</td>" + axes_cells(r.misalignment_deg, &r.uncertainty_deg) +
+        (left ? axes_cells(left->deg, nullptr) : "<td colspan=\"3\">&mdash;</td>") + "<td>" +
+        (r.rig.id.empty() ? not_recorded() : escape(r.rig.id)) + "</td></tr>\n";
+    if (r.started.empty()) {
+      ++undated;
+      continue;
+    }
+    const records::Drift* d = drift_of.count(r.session_id) ? drift_of[r.session_id] : nullptr;
+    for (int k = 0; k < 3; ++k) {
+      const auto found = r.misalignment_deg[k];
+      const auto u = r.uncertainty_deg[k];
+      const auto left_k = left ? left->deg[k] : std::nullopt;
+      if (!found && !left_k) continue;
+      // The U of the as-left is that of the result written: the session's own when it wrote it.
+      json row = {{"axis", kAxes[k]},
+                  {"started", r.started},
+                  {"session", r.session_id},
+                  {"found", opt(found)},
+                  {"lo", opt(found ? std::optional(*found - 2 * u.value_or(0)) : std::nullopt)},
+                  {"hi", opt(found ? std::optional(*found + 2 * u.value_or(0)) : std::nullopt)},
+                  {"left", opt(left_k)},
+                  {"llo", opt(left_k ? std::optional(*left_k - 2 * u.value_or(0)) : std::nullopt)},
+                  {"lhi", opt(left_k ? std::optional(*left_k + 2 * u.value_or(0)) : std::nullopt)},
+                  {"blo", nullptr},
+                  {"bhi", nullptr},
+                  {"flagged", false}};
+      if (d && d->bound_deg[k] && d->previous_left_deg[k] && d->drift_deg[k]) {
+        row["blo"] = *d->previous_left_deg[k] - *d->bound_deg[k];
+        row["bhi"] = *d->previous_left_deg[k] + *d->bound_deg[k];
+        row["flagged"] = std::abs(*d->drift_deg[k]) > *d->bound_deg[k];
+      }
+      plot_data["drift"].push_back(std::move(row));
+    }
+  }
+
+  const std::string title = fmt::format("Drift of INS serial {}", serial);
+  std::string h = page_head(title);
+  h += "<section class=\"sheet\" id=\"drift\">\n<h1>" + escape(title) + "</h1>\n";
+  h += "<table class=\"kv\">\n";
+  h += kv_row("Serial number (0x1018/4)", std::to_string(serial));
+  if (!history.empty()) {
+    const auto& last = history.back();
+    auto hex = [](const std::optional<std::int64_t>& v) {
+      return v ? fmt::format("0x{:08X}", *v) : not_recorded();
+    };
+    h += kv_row(
+        "Vendor id / product code / revision (latest)",
+        hex(last.ins_vendor) + " / " + hex(last.ins_product) + " / " + hex(last.ins_revision));
+  }
+  h += kv_row("Calibrations recorded",
+              std::to_string(history.size()) + (undated ? fmt::format(" ({} without a start time, "
+                                                                      "not plotted)",
+                                                                      undated)
+                                                        : ""));
+  h += kv_row(
+      "Drift beyond its bound",
+      drifts.empty() ? std::string("no drift to show: the unit needs a calibration after "
+                                   "one that left a set in the INS")
+      : flagged
+          ? fmt::format("<span class=\"fail\">{} of {} calibrations</span>", flagged, drifts.size())
+          : fmt::format("<span class=\"pass\">none</span> ({} compared)", drifts.size()));
+  h += kv_row("Results database", database.empty() ? not_recorded() : escape(database));
+  h += kv_row("Issued", escape(iso_time(std::chrono::system_clock::now())) + " by rigctl " +
+                            escape(rig::version()));
+  h += "</table>\n";
+  h += "<p class=\"note\">Drift = a calibration's result (as found) &minus; the set the previous "
+       "calibration left in the INS (as left); bound = 2 &radic;(u<sub>now</sub><sup>2</sup> + "
+       "u<sub>previous</sub><sup>2</sup>) (k = 2, the combined standard uncertainties of the two "
+       "results). A drift beyond its bound on any axis flags the calibration.</p>\n";
+  h += "<h2>Misalignment over time (value &plusmn; U, k = 2)</h2>\n<div id=\"drift-plots\">";
+  for (const char* a : kAxes)
+    h += fmt::format("<div id=\"drift-plot-{}\"></div>", a);
+  h += "</div>\n<p class=\"note\">Blue: as found (the calibration's result &plusmn; U); green, "
+       "beside it: as left (the set written, &plusmn; the U of that result; dashed: what the INS "
+       "held until the next calibration); shaded: the drift bound about the previous as-left; "
+       "red ring: drift beyond the bound.</p>\n</section>\n";
+
+  h += "<section class=\"sheet\" id=\"history\">\n<h2>Calibrations (oldest first)</h2>\n";
+  h += "<table class=\"compact\"><thead><tr><th>started "
+       "(UTC)</th><th>session</th><th>outcome</th><th>as found "
+       "roll</th><th>pitch</th><th>yaw (deg, &plusmn; U)</th><th>as left roll</th><th>pitch</th>"
+       "<th>yaw (deg)</th><th>rig</th></tr></thead>\n" +
+       calibrations + "</table>\n";
+  h += "<h2>Drift against the previous as-left</h2>\n";
+  if (drifts.empty()) {
+    h += "<p>No drift to show.</p>\n";
+  } else {
+    h += "<table class=\"compact\"><thead><tr><th>started (UTC)</th><th>session (previous)</th>"
+         "<th>drift roll</th>"
+         "<th>pitch</th><th>yaw (deg)</th><th>bound roll</th><th>pitch</th><th>yaw (deg)</th>"
+         "<th>decision</th></tr></thead>\n";
+    for (const auto& d : drifts)
+      h += "<tr><td>" + escape(d.started) + "</td><td class=\"mono\">" + escape(d.session) + " (" +
+           escape(d.previous_session) + ")</td>" + axes_cells(d.drift_deg, nullptr) +
+           axes_cells(d.bound_deg, nullptr) + "<td>" +
+           (d.flagged ? "<span class=\"fail\">drifted</span>" : "<span class=\"pass\">ok</span>") +
+           (d.set_changed ? " (the INS's set was changed since that as-left)" : "") +
+           "</td></tr>\n";
+    h += "</table>\n";
+  }
+  h += "</section>\n";
+  h += page_tail(plot_data);
   return h;
 }
 

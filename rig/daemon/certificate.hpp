@@ -1,5 +1,6 @@
 #pragma once
-// The calibration certificate of a session: one self-contained HTML page (styles, data, the
+// The calibration certificate of a session, and the drift page of a unit: self-contained HTML
+// pages made by one page generator. The certificate is one page (styles, data, the
 // vendored plotting libraries and the script that draws the plots are inline; nothing is
 // fetched), read from the session's files alone, so `rigctl report` gives the same page offline
 // that rigd writes into the session (report.html, beside report.md).
@@ -20,10 +21,14 @@
 //   if (!html) return fail(html.error().message());  // "…/result.json: no such file"
 //   write_file_atomic("cert.html", *html);
 //   // rigd, before the manifest exists: certificate_html(dir, {.manifest_written = false})
+#include <cstdint>
 #include <filesystem>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include "rig/base/result.hpp"
+#include "rig/records/session_record.hpp"
 
 namespace rig::daemon {
 
@@ -37,5 +42,16 @@ struct CertificateOptions {
 /// (what is missing is "not recorded"). Never throws.
 Result<std::string> certificate_html(const std::filesystem::path& session,
                                      CertificateOptions options = {});
+
+/// The drift page of one unit (`rigctl history SERIAL --drift --html FILE`), from its records
+/// in the results database (any order): per axis, a plot of every calibration's as-found (its
+/// result) and as-left (the set it left in the INS) over time with error bars (U, k = 2), the
+/// drift bound (records::drift) about the previous as-left, flagged calibrations ringed; then
+/// the calibrations and the drift as tables. The same page, styles and plotting script as the
+/// certificate; `database` says where the records came from. Never throws.
+///   auto rows = store->history(12345);
+///   write_file_atomic("drift.html", drift_html(12345, *rows, store->target().describe()));
+std::string drift_html(std::int64_t serial, std::vector<records::SessionRecord> history,
+                       std::string_view database);
 
 }  // namespace rig::daemon

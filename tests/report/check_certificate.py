@@ -9,6 +9,14 @@ samples (counted in the rendered SVG path, not in the page's data); the method a
 plots hold one point per method or check observing the axis; the page has every item of the
 certificate; the PDF has one page per sheet of the page (pdfinfo). Exit 0 when all hold; each
 failure is printed.
+
+  /usr/bin/python3 check_certificate.py --drift DRIFT.html HISTORY.json DRIFT.json
+
+The drift page of `rigctl history SERIAL --drift --html` (HISTORY.json: `rigctl history SERIAL
+--json`, DRIFT.json: `rigctl history SERIAL --drift --json`): loads with no console error, one
+plot per axis holding one as-found point per record with a result on that axis, one as-left
+point per record that left a set, and a red ring per calibration whose drift on that axis is
+beyond its bound (counted in the rendered SVG).
 """
 import csv
 import json
@@ -20,7 +28,6 @@ import sys
 from selenium import webdriver
 from selenium.webdriver.chrome.service import Service
 
-html, pdf, session = sys.argv[1:4]
 failures = []
 
 
@@ -29,19 +36,63 @@ def check(cond, what):
         failures.append(what)
 
 
-options = webdriver.ChromeOptions()
-options.binary_location = os.environ.get("RIG_CHROMIUM", "/usr/bin/chromium")
-for arg in ["--headless", "--disable-gpu", "--no-first-run"] + (
-        ["--no-sandbox"] if os.geteuid() == 0 else []):
-    options.add_argument(arg)
-options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-driver = webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=options)
-try:
+def open_page(html):
+    """Chromium with the page loaded, its console checked and its plots drawn."""
+    options = webdriver.ChromeOptions()
+    options.binary_location = os.environ.get("RIG_CHROMIUM", "/usr/bin/chromium")
+    for arg in ["--headless", "--disable-gpu", "--no-first-run"] + (
+            ["--no-sandbox"] if os.geteuid() == 0 else []):
+        options.add_argument(arg)
+    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    driver = webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=options)
     driver.get("file://" + os.path.abspath(html))
     errors = [e for e in driver.get_log("browser") if e["level"] == "SEVERE"]
     check(not errors, "console errors: %s" % errors)
     check(driver.execute_script("return document.body.dataset.plotted") == "true",
           "the plotting script did not finish")
+    return driver
+
+
+def check_drift(html, history_json, drift_json):
+    with open(history_json) as f:
+        history = json.load(f)
+    with open(drift_json) as f:
+        drifts = json.load(f)
+    driver = open_page(html)
+    try:
+        plots = driver.execute_script("""
+          return [...document.querySelectorAll('div.plot[data-kind="drift"]')].map(div => ({
+            axis: div.dataset.axis,
+            found: div.querySelectorAll('g.as-found circle').length,
+            left: div.querySelectorAll('g.as-left circle').length,
+            flagged: div.querySelectorAll('g.flagged circle').length,
+            bound: div.querySelectorAll('g.drift-bound line').length}));""")
+    finally:
+        driver.quit()
+    for axis in ["roll", "pitch", "yaw"]:
+        found = sum(1 for r in history if r["misalignment_deg"].get(axis) is not None)
+        left = sum(1 for r in history if (r["as_left"] or {}).get(axis) is not None)
+        compared = [d for d in drifts if d["drift_deg"].get(axis) is not None]
+        flagged = sum(1 for d in compared if abs(d["drift_deg"][axis]) > d["bound_deg"][axis])
+        mine = [p for p in plots if p["axis"] == axis]
+        want = {"axis": axis, "found": found, "left": left, "flagged": flagged,
+                "bound": len(compared)}
+        check(mine == ([want] if found or left else []),
+              "drift plot %s: %s, expected %s" % (axis, mine, want))
+    check(len(history) > 0 and any(d["flagged"] for d in drifts) == any(
+        p["flagged"] for p in plots), "flagged points: %s against %s" % (plots, drifts))
+    for f in failures:
+        print("FAIL:", f)
+    print("%d drift plots, %d records, %d failures" % (len(plots), len(history), len(failures)))
+    sys.exit(1 if failures else 0)
+
+
+if sys.argv[1] == "--drift":
+    check_drift(*sys.argv[2:5])
+
+html, pdf, session = sys.argv[1:4]
+driver = open_page(html)
+try:
     # Points of every plot, from the rendered SVG: the vertices of the line path, or the dots.
     plots = driver.execute_script("""
       return [...document.querySelectorAll('div.plot')].map(div => {

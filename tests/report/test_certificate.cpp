@@ -1,5 +1,6 @@
 // The certificate's parts that need no rig: the uncertainty budget, the page built from a
-// session's files (hostile ones included), the DBC for another node id.
+// session's files (hostile ones included), the drift page of a unit's records, the DBC for
+// another node id.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -66,6 +67,13 @@ main:
   EXPECT_FALSE(m["m2"].contains("yaw"));                       // not observed by method 2
 }
 
+// The page's data block, as the script reads it.
+json CertificatePageData(const std::string& html) {
+  const std::string open = "<script type=\"application/json\" id=\"rig-data\">";
+  const auto from = html.find(open) + open.size();
+  return json::parse(html.substr(from, html.find("</script>", from) - from));
+}
+
 class CertificatePage : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -77,12 +85,7 @@ class CertificatePage : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(dir_); }
   void write(const fs::path& rel, const std::string& text) { std::ofstream(dir_ / rel) << text; }
-  // The page's data block, as the script reads it.
-  static json data(const std::string& html) {
-    const std::string open = "<script type=\"application/json\" id=\"rig-data\">";
-    const auto from = html.find(open) + open.size();
-    return json::parse(html.substr(from, html.find("</script>", from) - from));
-  }
+  static json data(const std::string& html) { return CertificatePageData(html); }
   fs::path dir_;
 };
 
@@ -149,6 +152,97 @@ TEST_F(CertificatePage, ADamagedOrMissingRunRecordIsAnErrorThatSaysSo) {
   EXPECT_NE(array.error().message().find("not a JSON object"), std::string::npos);
   write("result.json", "{\"a\": 1e999}");
   EXPECT_FALSE(rig::daemon::certificate_html(dir_).ok());
+}
+
+// A unit's record as the results database gives it back: its result (1 sigma u) and the set it
+// left in the INS.
+rig::records::SessionRecord calibration(const std::string& id, const std::string& started,
+                                        double roll, double pitch, double u, bool left = true) {
+  rig::records::SessionRecord r;
+  r.session_id = id;
+  r.started = started;
+  r.outcome = "pass";
+  r.ins_serial = 777;
+  r.rig.id = "rig-7";
+  r.misalignment_deg = {roll, pitch, std::nullopt};  // yaw not observed
+  r.uncertainty_deg = {u, u, std::nullopt};
+  if (left) {
+    rig::records::UploadResult up;
+    up.after = rig::records::ParameterSet{{roll, pitch, 0.0}, true};
+    r.uploads.push_back(up);
+  }
+  return r;
+}
+
+TEST(DriftPage, HoldsEachCalibrationPerAxisWithItsUncertaintyBoundAndFlag) {
+  // Newest first, as history() returns them; the third moved 0.05 deg in roll.
+  std::vector<rig::records::SessionRecord> rows = {
+      calibration("S3", "2026-03-01T10:00:00.000Z", 0.251, 0.099, 0.002),
+      calibration("S2", "2026-02-01T10:00:00.000Z", 0.201, 0.099, 0.002),
+      calibration("S1", "2026-01-01T10:00:00.000Z", 0.2, 0.1, 0.002)};
+  rig::records::SessionRecord interrupted;
+  interrupted.session_id = "S4";
+  interrupted.started = "2026-03-05T10:00:00.000Z";
+  interrupted.outcome = "interrupted";
+  rows.push_back(interrupted);
+  const std::string html = rig::daemon::drift_html(777, rows, "sqlite /tmp/r.sqlite");
+  EXPECT_NE(html.find("Drift of INS serial 777"), std::string::npos);
+  EXPECT_NE(html.find("1 of 2 calibrations"), std::string::npos);
+  EXPECT_NE(html.find("sqlite /tmp/r.sqlite"), std::string::npos);
+  for (const char* host :
+       {"id=\"drift-plot-roll\"", "id=\"drift-plot-pitch\"", "id=\"drift-plot-yaw\""})
+    EXPECT_NE(html.find(host), std::string::npos) << host;
+  for (const char* fetch :
+       {"<script src", "<link rel=\"stylesheet", "href=\"http", "url(http", "@import"})
+    EXPECT_EQ(html.find(fetch), std::string::npos) << fetch;
+  // The same page and script as the certificate: the libraries are inline.
+  EXPECT_NE(html.find("@observablehq/plot 0.6.19"), std::string::npos);
+
+  const json d = CertificatePageData(html);
+  ASSERT_TRUE(d["drift"].is_array());
+  auto of = [&](const char* axis) {
+    std::vector<json> out;
+    for (const auto& r : d["drift"])
+      if (r["axis"] == axis) out.push_back(r);
+    return out;
+  };
+  // One point per record per axis with a value, oldest first; the interrupted one has none.
+  const auto roll = of("roll"), pitch = of("pitch"), yaw = of("yaw");
+  ASSERT_EQ(roll.size(), 3u);
+  ASSERT_EQ(pitch.size(), 3u);
+  ASSERT_EQ(yaw.size(), 3u);  // the as-left yaw only
+  EXPECT_EQ(roll[0]["session"], "S1");
+  EXPECT_EQ(roll[2]["session"], "S3");
+  EXPECT_TRUE(yaw[0]["found"].is_null());
+  EXPECT_EQ(yaw[0]["left"], 0.0);
+  EXPECT_DOUBLE_EQ(roll[2]["found"].get<double>(), 0.251);
+  EXPECT_NEAR(roll[2]["lo"].get<double>(), 0.251 - 0.004, 1e-12);  // U = 2 u
+  EXPECT_NEAR(roll[2]["hi"].get<double>(), 0.251 + 0.004, 1e-12);
+  EXPECT_DOUBLE_EQ(roll[2]["left"].get<double>(), 0.251);
+  // The bound about the previous as-left: 2 sqrt(u^2 + u^2).
+  const double bound = 2 * std::sqrt(2.0) * 0.002;
+  EXPECT_TRUE(roll[0]["blo"].is_null());  // nothing before the first
+  EXPECT_NEAR(roll[2]["blo"].get<double>(), 0.201 - bound, 1e-12);
+  EXPECT_NEAR(roll[2]["bhi"].get<double>(), 0.201 + bound, 1e-12);
+  EXPECT_EQ(roll[2]["flagged"], true);
+  EXPECT_EQ(roll[1]["flagged"], false);
+  EXPECT_EQ(pitch[2]["flagged"], false);
+  EXPECT_NEAR(pitch[1]["blo"].get<double>(), 0.1 - bound, 1e-12);
+}
+
+TEST(DriftPage, HostileTextIsEscapedAndAUnitWithoutHistorySaysSo) {
+  auto r = calibration("</script><script>alert(1)</script>", "2026-01-01T10:00:00.000Z", 0.1, 0.1,
+                       0.001);
+  r.rig.id = "<img src=x onerror=alert(2)>";
+  const std::string html = rig::daemon::drift_html(5, {r}, "");
+  EXPECT_EQ(html.find("<script>alert"), std::string::npos);
+  EXPECT_EQ(html.find("<img src=x"), std::string::npos);
+  EXPECT_NE(html.find("&lt;img src=x"), std::string::npos);
+  EXPECT_EQ(CertificatePageData(html)["drift"][0]["session"], "</script><script>alert(1)</script>");
+  EXPECT_NE(html.find("no drift to show"), std::string::npos);
+  const std::string empty = rig::daemon::drift_html(6, {}, "");
+  EXPECT_NE(empty.find("Calibrations recorded</th><td>0"), std::string::npos);
+  EXPECT_TRUE(CertificatePageData(empty)["drift"].empty());
 }
 
 TEST(InsDbc, AnotherNodeIdMovesEveryIdentifier) {

@@ -5,7 +5,11 @@
 //   per sheet (check_certificate.py);
 // - the session's can.log decoded with its ins.dbc by canmatrix gives the attitude of the
 //   capture CSVs (decode_can_log.py), and its ins.eds read as an INI file has the objects of
-//   ICD B with their types (check_eds.py).
+//   ICD B with their types (check_eds.py);
+// - `rigctl history SERIAL --drift --html` of the unit (this session as rigd recorded it, and
+//   two earlier calibrations of the same unit, one of them before a 0.05 deg shift of the mount)
+//   loads in Chromium with no console error and one point per record per axis
+//   (check_certificate.py --drift).
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -13,7 +17,9 @@
 #include <fstream>
 #include <string>
 
+#include "rig/daemon/recorder.hpp"
 #include "rig/daemon/session.hpp"
+#include "rig/records/store.hpp"
 #include "rig_harness.hpp"
 
 namespace {
@@ -95,6 +101,38 @@ TEST(CertificateInChromium, ASessionsCertificateAndCanLogReadByOutsideTools) {
   EXPECT_EQ(
       run("/usr/bin/python3 " RIG_REPORT_TESTS "/check_eds.py " + (session / "ins.eds").string()),
       0);
+  // The unit's drift page: the session as rigd recorded it, after two earlier calibrations of
+  // the same unit, the first of which left a set 0.05 deg away in roll (the second's drift is
+  // flagged).
+  auto recorded = rig::daemon::load_session_record(session);
+  ASSERT_TRUE(recorded.ok()) << recorded.error().message();
+  ASSERT_TRUE(recorded->ins_serial.has_value());
+  const fs::path db = rig.dir() / "drift.sqlite";
+  auto store = rig::records::Store::open({rig::records::Target::Kind::sqlite, db.string()});
+  ASSERT_TRUE(store.ok()) << store.error().message();
+  ASSERT_TRUE(store->record(*recorded).ok());
+  for (int months = 1; months <= 2; ++months) {
+    auto earlier = *recorded;
+    earlier.session_id = recorded->session_id + "-earlier-" + std::to_string(months);
+    earlier.started = "2026-0" + std::to_string(3 - months) + "-01T10:00:00.000Z";
+    const double shift = months == 2 ? 0.05 : 0.0;
+    if (earlier.misalignment_deg.roll) *earlier.misalignment_deg.roll += shift;
+    for (auto& up : earlier.uploads)
+      if (up.after && up.after->deg.roll) *up.after->deg.roll += shift;
+    ASSERT_TRUE(store->record(earlier).ok());
+  }
+  const std::string serial = std::to_string(*recorded->ins_serial);
+  const fs::path page = rig.dir() / "drift.html", history = rig.dir() / "history.json",
+                 drift = rig.dir() / "drift.json";
+  const std::string history_cmd =
+      std::string(RIGCTL_BIN) + " history " + serial + " --db " + db.string();
+  ASSERT_EQ(run(history_cmd + " --json > " + history.string()), 0);
+  EXPECT_EQ(run(history_cmd + " --drift --json > " + drift.string()), 1);  // 1: flagged
+  EXPECT_EQ(run(history_cmd + " --drift --html " + page.string() + " > /dev/null"), 1);
+  EXPECT_EQ(run("/usr/bin/python3 " RIG_REPORT_TESTS "/check_certificate.py --drift " +
+                page.string() + " " + history.string() + " " + drift.string()),
+            0);
+
   // A session that is not one: one line, exit 2.
   EXPECT_EQ(run(std::string(RIGCTL_BIN) + " report " + rig.dir().string() + " --html " +
                 html.string() + " 2>/dev/null"),
