@@ -67,7 +67,7 @@ Daemon::Daemon(boost::asio::io_context& io, RigConfig config)
       RunControl::Rig{
           .make_ops = [this] { return std::make_unique<DaemonRigOps>(*this); },
           .run_options = run_options(),
-          .ins_serial = [this] { return identity_ ? identity_->serial : std::uint32_t{0}; },
+          .ins_identity = [this] { return identity_; },
           .stop_count = [this] { return supervisor_->stop_count(); },
           .record_into = [this](std::shared_ptr<Session> s) { set_recording(std::move(s)); },
           .event = [this](const std::string& kind,
@@ -875,7 +875,8 @@ json Daemon::status_json() const {
           {"power", power},
           {"supervisor", supervisor},
           {"procedure", proc},
-          {"owner", owner}};
+          {"owner", owner},
+          {"results", recorder_ ? recorder_->status_json() : json(nullptr)}};
 }
 
 void Daemon::abort_procedure(std::string reason) {

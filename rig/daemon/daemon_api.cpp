@@ -9,6 +9,7 @@
 
 #include "drivers/table/axes.hpp"
 #include "rig/api/server.hpp"
+#include "rig/base/crc_text.hpp"
 #include "rig/base/json_input.hpp"
 #include "rig/base/session_id.hpp"
 #include "rig/daemon/daemon.hpp"
@@ -80,10 +81,6 @@ json set_json(const ins::ParameterSet& s) {
   return {{"roll", s.roll_deg}, {"pitch", s.pitch_deg}, {"yaw", s.yaw_deg}, {"enabled", s.enabled}};
 }
 
-std::string crc_text(std::uint32_t crc) {
-  return fmt::format("0x{:08x}", crc);
-}
-
 /// Passes a Result<void> on to the reply as {} or the error.
 std::function<void(Result<void>)> done_reply(Reply reply) {
   return [reply](Result<void> r) mutable {
@@ -110,9 +107,9 @@ json parameters_json(const ParameterReads& r) {
             {"serial", r.identity.serial}}},
           {"pending", set_json(r.pending)},
           {"active", set_json(r.active)},
-          {"stored_crc", crc_text(r.stored_crc)},
-          {"expected_crc", crc_text(ins::expected_crc(r.pending))},
-          {"active_crc", crc_text(ins::expected_crc(r.active))}};
+          {"stored_crc", format_crc(r.stored_crc)},
+          {"expected_crc", format_crc(ins::expected_crc(r.pending))},
+          {"active_crc", format_crc(ins::expected_crc(r.active))}};
 }
 
 /// The parameter set a session found in the INS before its first upload (its as-found set):

@@ -36,10 +36,12 @@ std::optional<std::uint64_t> RunControl::stops_at_start() const {
 }
 
 Result<std::shared_ptr<Session>> RunControl::create_session(const procedure::Procedure& procedure,
-                                                            const procedure::Overrides& overrides) {
+                                                            const procedure::Overrides& overrides,
+                                                            const json& annotations) {
+  const auto identity = rig_.ins_identity();
   std::string tag;
-  if (const auto serial = rig_.ins_serial(); serial != 0)
-    tag = std::to_string(serial);
+  if (identity && identity->serial != 0)
+    tag = std::to_string(identity->serial);
   else
     tag = fmt::format("{:03d}", list_sessions(config_.sessions_dir).size() + 1);
   auto created =
@@ -49,9 +51,19 @@ Result<std::shared_ptr<Session>> RunControl::create_session(const procedure::Pro
   json set = json::object();
   for (const auto& [k, v] : overrides)
     set[k] = v;
+  // What the results database records of the session should rigd die before result.json.
+  json run_start = {{"procedure", procedure.name},
+                    {"started", iso_time(std::chrono::system_clock::now())}};
+  if (annotations.is_object()) run_start.update(annotations);
+  if (identity)
+    run_start["ins"] = {{"vendor_id", identity->vendor_id},
+                        {"product_code", identity->product_code},
+                        {"revision", identity->revision},
+                        {"serial", identity->serial}};
   for (auto r : {session->write_file("procedure.yaml", procedure.source_text),
                  session->write_file("config.yaml", config_.text),
                  session->write_file("version.txt", std::string(rig::version()) + "\n"),
+                 session->write_json("run.json", run_start),
                  session->write_file("ins.dbc", ins_dbc(config_.ins.node_id)),
                  session->write_file("ins.eds", embedded::ins_eds()),
                  session->write_json("parameters.json", {{"overrides", set},
@@ -66,7 +78,7 @@ Result<json> RunControl::start(procedure::Procedure procedure, procedure::Overri
                                json annotations) {
   if (run_) return Error(Errc::busy, "procedure " + run_->procedure.name + " is running");
   if (!refused_.empty()) return Error(Errc::busy, refused_);
-  auto session = create_session(procedure, overrides);
+  auto session = create_session(procedure, overrides, annotations);
   if (!session) return session.error();
 
   abort_requested_ = false;

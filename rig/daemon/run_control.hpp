@@ -36,6 +36,7 @@
 #include <thread>
 #include <vector>
 
+#include "drivers/ins/ins_types.hpp"
 #include "rig/base/result.hpp"
 #include "rig/config/config.hpp"
 #include "rig/daemon/session.hpp"
@@ -51,8 +52,8 @@ class RunControl {
     /// The operations the engine's thread calls (they post to the loop and wait).
     std::function<std::unique_ptr<procedure::RigOps>()> make_ops;
     procedure::RunOptions run_options;
-    /// The INS's serial number, 0 while unknown (the session's name carries it).
-    std::function<std::uint32_t()> ins_serial;
+    /// The INS's identity while known (the session's name carries its serial; run.json all).
+    std::function<std::optional<ins::Identity>()> ins_identity;
     /// How many controlled stops the supervisor made so far.
     std::function<std::uint64_t()> stop_count;
     /// Sends what the devices log into this session from now on (nullptr: nowhere).
@@ -144,7 +145,8 @@ class RunControl {
     std::vector<std::function<void(const nlohmann::json& result)>> on_finished;
   };
   Result<std::shared_ptr<Session>> create_session(const procedure::Procedure& procedure,
-                                                  const procedure::Overrides& overrides);
+                                                  const procedure::Overrides& overrides,
+                                                  const nlohmann::json& annotations);
   void finished(procedure::RunRecord record);
   /// Writes result.json, report.md and report.html and finishes the session (its manifest).
   nlohmann::json write_result(procedure::RunRecord& record);

@@ -5,6 +5,7 @@
 #include <sstream>
 #include <string>
 
+#include "rig/base/crc_text.hpp"
 #include "rig/base/json_input.hpp"
 
 namespace rig::records {
@@ -34,15 +35,11 @@ Result<std::optional<std::int64_t>> crc_of(const Fields& upload, std::string_vie
   auto text = upload.optional_string(key);
   if (!text) return number.error();
   if (!*text) return std::optional<std::int64_t>();
-  const std::string& t = **text;
-  const bool hex = t.size() > 2 && t.size() <= 10 && t[0] == '0' && (t[1] == 'x' || t[1] == 'X') &&
-                   std::all_of(t.begin() + 2, t.end(),
-                               [](char c) { return std::isxdigit(static_cast<unsigned char>(c)); });
-  if (!hex)
+  auto crc = parse_crc(**text);
+  if (!crc)
     return Error(Errc::invalid_argument,
-                 std::string(key) + ": expected a CRC like \"0x0f744682\", got \"" + t + "\"");
-  const auto v = std::stoull(t.substr(2), nullptr, 16);  // 1-8 hex digits: cannot throw
-  return std::optional<std::int64_t>(static_cast<std::int64_t>(v));
+                 std::string(key) + ": expected a CRC like \"0x0f744682\", got \"" + **text + "\"");
+  return std::optional<std::int64_t>(*crc);
 }
 
 Result<std::optional<ParameterSet>> set_of(const Fields& parent, std::string_view key) {
@@ -75,37 +72,9 @@ std::string first_line(const std::string& text) {
   return text.substr(0, end);
 }
 
-}  // namespace
-
-Result<SessionRecord> parse_session(const std::string& id, const std::string& path,
-                                    const std::string& result_json, const std::string& manifest,
-                                    const std::string& version, const std::string& digest) {
-  SessionRecord r;
-  r.session_id = id;
-  r.path = path;
-  r.software_version = first_line(version);
-  r.manifest_sha256 = digest;
-  std::istringstream lines(manifest);
-  for (std::string line; std::getline(lines, line);)
-    if (line.size() > 66 && line.compare(66, std::string::npos, "procedure.yaml") == 0)
-      r.procedure_sha256 = line.substr(0, 64);
-  if (result_json.empty()) {
-    r.outcome = "interrupted";
-    return r;
-  }
-  RIG_ASSIGN(auto doc, json_input::parse(result_json, "result.json"));
-  Fields f(doc, "result.json");
-  if (!f.is_object()) return f.error("", "expected an object");
-  RIG_ASSIGN(auto procedure, f.string_or("procedure", ""));
-  r.procedure = procedure;
-  RIG_ASSIGN(auto outcome, f.string("outcome"));
-  r.outcome = outcome;
-  RIG_ASSIGN(auto reason, f.string_or("reason", ""));
-  r.reason = reason;
-  RIG_ASSIGN(auto started, f.string_or("started", ""));
-  r.started = started;
-  RIG_ASSIGN(auto finished, f.string_or("finished", ""));
-  r.finished = finished;
+// The INS, the rig and its reference equipment, the operator: from result.json, or from run.json
+// (what rigd wrote when the run started) for a session that ended without a result.
+Result<void> read_identity(const Fields& f, SessionRecord& r) {
   constexpr std::int64_t u32 = 0xffffffffLL;
   RIG_ASSIGN(auto ins, f.optional_object("ins"));
   if (ins) {
@@ -139,6 +108,51 @@ Result<SessionRecord> parse_session(const std::string& id, const std::string& pa
     RIG_ASSIGN(auto user, op->string_or("user", ""));
     r.operator_name = user;
   }
+  return ok();
+}
+
+}  // namespace
+
+Result<SessionRecord> parse_session(const std::string& id, const std::string& path,
+                                    const std::string& result_json, const std::string& manifest,
+                                    const std::string& version, const std::string& digest,
+                                    const std::string& run_json) {
+  SessionRecord r;
+  r.session_id = id;
+  r.path = path;
+  r.software_version = first_line(version);
+  r.manifest_sha256 = digest;
+  std::istringstream lines(manifest);
+  for (std::string line; std::getline(lines, line);)
+    if (line.size() > 66 && line.compare(66, std::string::npos, "procedure.yaml") == 0)
+      r.procedure_sha256 = line.substr(0, 64);
+  if (result_json.empty()) {
+    r.outcome = "interrupted";
+    if (run_json.empty()) return r;
+    RIG_ASSIGN(auto start, json_input::parse(run_json, "run.json"));
+    Fields run(start, "run.json");
+    if (!run.is_object()) return run.error("", "expected an object");
+    RIG_ASSIGN(auto procedure, run.string_or("procedure", ""));
+    RIG_ASSIGN(auto started, run.string_or("started", ""));
+    r.procedure = procedure;
+    r.started = started;
+    if (auto who = read_identity(run, r); !who) return who.error();
+    return r;
+  }
+  RIG_ASSIGN(auto doc, json_input::parse(result_json, "result.json"));
+  Fields f(doc, "result.json");
+  if (!f.is_object()) return f.error("", "expected an object");
+  RIG_ASSIGN(auto procedure, f.string_or("procedure", ""));
+  r.procedure = procedure;
+  RIG_ASSIGN(auto outcome, f.string("outcome"));
+  r.outcome = outcome;
+  RIG_ASSIGN(auto reason, f.string_or("reason", ""));
+  r.reason = reason;
+  RIG_ASSIGN(auto started, f.string_or("started", ""));
+  r.started = started;
+  RIG_ASSIGN(auto finished, f.string_or("finished", ""));
+  r.finished = finished;
+  if (auto who = read_identity(f, r); !who) return who.error();
   RIG_ASSIGN(auto final_method, f.string_or("final", ""));
   r.final_method = final_method;
   RIG_ASSIGN(auto misalignment, axes_of(f, "misalignment_deg", kAxes));

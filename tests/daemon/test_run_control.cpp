@@ -70,7 +70,7 @@ class RunControlTest : public ::testing::Test {
     rig.make_ops = [this, hold]() -> std::unique_ptr<procedure::RigOps> {
       return std::make_unique<HeldRig>(io_, *runs_, hold);
     };
-    rig.ins_serial = [] { return std::uint32_t{987654}; };
+    rig.ins_identity = [] { return std::optional<ins::Identity>(ins::Identity{.serial = 987654}); };
     rig.stop_count = [] { return std::uint64_t{3}; };
     rig.record_into = [this](std::shared_ptr<Session> s) { recording_ = s != nullptr; };
     rig.event = [this](const std::string& kind, const std::string&) { events_.push_back(kind); };
