@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """The dashboard in a real browser (headless Chromium through Selenium) against rigd + rig-sim.
 
-    /usr/bin/python3 tests/web/test_dashboard.py --bin build --screenshot docs/images/dashboard.png
+    /usr/bin/python3 tests/web/test_dashboard.py --bin build --screenshot build/dashboard.png
 
 Checks: the page loads without console errors; the axis positions follow a move on rig-sim;
 the attitude plot gains points; a capture's result appears when it finishes; Stop stops the
