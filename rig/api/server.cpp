@@ -41,6 +41,13 @@ json error_response(const json& id, const RpcError& e) {
   return json{{"jsonrpc", "2.0"}, {"id", id}, {"error", e.to_json()}};
 }
 
+/// True when `name` needs no escaping in a JSON string.
+bool plain(std::string_view name) {
+  return std::none_of(name.begin(), name.end(), [](char c) {
+    return static_cast<unsigned char>(c) < 0x20 || c == '"' || c == '\\';
+  });
+}
+
 RpcError rpc(Code code, std::string message, json data = nullptr) {
   return RpcError{static_cast<int>(code), std::move(message), std::move(data)};
 }
@@ -97,6 +104,12 @@ class SocketTransport final : public Transport {
           done(ec, std::string_view(buffer_.data(), ec ? 0 : n));
         });
   }
+  std::size_t write_now(const std::vector<asio::const_buffer>& chunks) override {
+    boost::system::error_code ec;
+    if (!socket_.non_blocking()) socket_.non_blocking(true, ec);
+    const std::size_t n = ec ? 0 : socket_.write_some(chunks, ec);
+    return ec ? 0 : n;  // an error shows in the asynchronous write that follows
+  }
   void async_write(const std::vector<asio::const_buffer>& chunks, WriteHandler done) override {
     asio::async_write(
         socket_, chunks,
@@ -125,6 +138,7 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   std::vector<std::function<void(const ClientInfo&)>> disconnect_callbacks;
   std::uint64_t next_id = 1;
   std::atomic<bool> running{false};
+  std::shared_ptr<std::string> spare_line;  ///< the last notification's line, for reuse
   ino_t socket_inode = 0;
   dev_t socket_dev = 0;
 
@@ -164,6 +178,15 @@ class Connection : public std::enable_shared_from_this<Connection> {
   bool open() const { return open_; }
 
   void start() { read(); }
+
+  /// True when a notification of `stream` would be due now (subscribed, and its max_rate_hz
+  /// interval has passed); marks nothing.
+  bool would_be_due(std::string_view stream, std::chrono::steady_clock::time_point now) const {
+    auto it = streams_.find(stream);
+    if (it == streams_.end()) return false;
+    const auto& sub = it->second;
+    return sub.min_interval.count() <= 0 || now - sub.last_sent >= sub.min_interval;
+  }
 
   /// True when a notification of `stream` is due for this connection now (subscribed, and its
   /// max_rate_hz interval has passed); marks it sent.
@@ -355,6 +378,20 @@ class Connection : public std::enable_shared_from_this<Connection> {
       bytes += o.text->size();
       ++in_flight_;
     }
+    // A client that keeps up takes the write at once: one system call, and no completion for
+    // the loop to come back for. What the carrier does not take goes the asynchronous way.
+    std::size_t taken = transport_->write_now(buffers_);
+    if (taken == bytes) return written();
+    std::size_t skip = 0;
+    while (taken > 0 && taken >= buffers_[skip].size()) {
+      taken -= buffers_[skip].size();
+      queued_bytes_ -= queue_.front().text->size();
+      queue_.pop_front();
+      --in_flight_;
+      ++skip;
+    }
+    buffers_.erase(buffers_.begin(), buffers_.begin() + static_cast<std::ptrdiff_t>(skip));
+    buffers_.front() += taken;
     transport_->async_write(buffers_, [self = shared_from_this()](boost::system::error_code ec) {
       if (!self->open_) return;
       if (ec) {
@@ -362,23 +399,27 @@ class Connection : public std::enable_shared_from_this<Connection> {
         self->shutdown();
         return;
       }
-      for (; self->in_flight_ > 0; --self->in_flight_) {
-        self->queued_bytes_ -= self->queue_.front().text->size();
-        self->queue_.pop_front();
-      }
-      if (self->queue_.empty() && self->drop_notice_due_ && !self->closing_) {
-        self->drop_notice_due_ = false;
-        self->send_json(
-            {{"jsonrpc", "2.0"}, {"method", "dropped"}, {"params", {{"dropped", self->dropped_}}}},
-            true);
-      }
-      if (self->queue_.empty() && self->closing_) return self->shutdown();
-      self->write();
-      if (self->read_paused_ && self->queued_bytes_ <= self->options_.queue_bytes) {
-        self->read_paused_ = false;
-        self->read();
-      }
+      self->written();
     });
+  }
+
+  /// The messages in flight went out: the next write, the drop notice, a close, reading again.
+  void written() {
+    for (; in_flight_ > 0; --in_flight_) {
+      queued_bytes_ -= queue_.front().text->size();
+      queue_.pop_front();
+    }
+    if (queue_.empty() && drop_notice_due_ && !closing_) {
+      drop_notice_due_ = false;
+      send_json({{"jsonrpc", "2.0"}, {"method", "dropped"}, {"params", {{"dropped", dropped_}}}},
+                true);
+    }
+    if (queue_.empty() && closing_) return shutdown();
+    write();
+    if (read_paused_ && queued_bytes_ <= options_.queue_bytes) {
+      read_paused_ = false;
+      read();
+    }
   }
 
   std::weak_ptr<Server::Impl> server_;
@@ -886,27 +927,39 @@ void Server::add_stream(std::string name) {
 }
 
 std::size_t Server::publish(std::string_view stream_name, const json& params) {
-  if (!has_subscribers(stream_name)) return 0;
+  if (!wants(stream_name)) return 0;
   return publish_text(stream_name, params.dump(-1, ' ', false, json::error_handler_t::replace));
 }
 
 std::size_t Server::publish_text(std::string_view stream_name, std::string_view params_text) {
-  std::shared_ptr<const std::string> text;
+  std::shared_ptr<std::string> text;
   std::size_t count = 0;
   const auto now = std::chrono::steady_clock::now();
   for (auto& [id, c] : impl_->connections) {
     if (!c->due(stream_name, now)) continue;
-    // Built once for every subscriber, shared by their queues. The stream's name is one of
-    // ours (add_stream), so it needs no escaping beyond what dump gives.
+    // Built once for every subscriber, shared by their queues, in the last line's buffer when
+    // no queue holds that any more (no allocation per sample). The stream's name is one of
+    // ours (add_stream), mostly plain characters, written as they are.
     if (!text) {
-      std::string line;
+      auto& spare = impl_->spare_line;
+      if (spare && spare.use_count() == 1)
+        spare->clear();
+      else
+        spare = std::make_shared<std::string>();
+      std::string& line = *spare;
       line.reserve(params_text.size() + stream_name.size() + 48);
       line += R"({"jsonrpc":"2.0","method":)";
-      line += json(stream_name).dump(-1, ' ', false, json::error_handler_t::replace);
+      if (plain(stream_name)) {
+        line += '"';
+        line += stream_name;
+        line += '"';
+      } else {
+        line += json(stream_name).dump(-1, ' ', false, json::error_handler_t::replace);
+      }
       line += R"(,"params":)";
       line += params_text;
       line += "}\n";
-      text = std::make_shared<const std::string>(std::move(line));
+      text = spare;
     }
     c->send(text, true);
     ++count;
@@ -917,6 +970,13 @@ std::size_t Server::publish_text(std::string_view stream_name, std::string_view 
 bool Server::has_subscribers(std::string_view stream_name) const {
   for (const auto& [id, c] : impl_->connections)
     if (c->streams().contains(stream_name)) return true;
+  return false;
+}
+
+bool Server::wants(std::string_view stream_name) const {
+  const auto now = std::chrono::steady_clock::now();
+  for (const auto& [id, c] : impl_->connections)
+    if (c->would_be_due(stream_name, now)) return true;
   return false;
 }
 

@@ -16,7 +16,8 @@
 //   sends can throw past the parser.
 // - Streams: clients `subscribe` to named streams; `publish(stream, params)` sends the
 //   notification {"jsonrpc":"2.0","method":stream,"params":params} to every subscriber (the line
-//   is built once and shared; what waits in a queue goes out in one gathered write). Each
+//   is built once and shared, in a buffer reused once no queue holds it; what waits in a queue
+//   goes out in one gathered write). Each
 //   client has a bounded outgoing queue: when a notification does not fit, the oldest queued
 //   notification is dropped and counted (responses are never dropped), so a slow subscriber
 //   cannot stall the daemon. Once its queue drains, a client that lost notifications gets
@@ -147,6 +148,13 @@ class Transport {
   /// Writes these complete lines (each ends in '\n'); the buffers stay valid until `done`.
   virtual void async_write(const std::vector<boost::asio::const_buffer>& lines,
                            WriteHandler done) = 0;
+  /// Writes what the carrier takes at once, without waiting, and returns how many bytes (the
+  /// server writes the rest with async_write). 0, the default, for a carrier that cannot (a
+  /// WebSocket writes whole messages). An error returns 0: async_write reports it.
+  virtual std::size_t write_now(const std::vector<boost::asio::const_buffer>& lines) {
+    (void)lines;
+    return 0;
+  }
   virtual void close() = 0;
 };
 
@@ -195,10 +203,13 @@ class Server {
   /// building a document, once per sample): the line is built once and shared by every queue.
   ///   server.publish_text("attitude", R"({"roll":1.5,"pitch":0,"heading":90})");
   std::size_t publish_text(std::string_view stream, std::string_view params_json);
-  /// True when a client subscribes to `stream`: a publisher skips building a notification
-  /// nobody reads.
-  ///   if (server.has_subscribers("attitude")) server.publish("attitude", make_attitude(s));
+  /// True when a client subscribes to `stream`.
   bool has_subscribers(std::string_view stream) const;
+  /// True when a notification of `stream` published now would reach a client: one subscribes
+  /// and, with max_rate_hz, its interval has passed. A publisher checks it before building the
+  /// notification, so a sample that every client skips costs nothing more.
+  ///   if (server.wants("attitude")) server.publish("attitude", make_attitude(s));
+  bool wants(std::string_view stream) const;
 
   /// Serves a connection that arrived by another way than the socket (the dashboard's
   /// WebSocket) exactly as a socket client: the same methods, streams and bounded queue, with

@@ -352,6 +352,35 @@ TEST(Server, HasSubscribersFollowsSubscribeUnsubscribeAndDisconnect) {
   EXPECT_FALSE(has("attitude")) << "a client that left no longer counts";
 }
 
+TEST(Server, WantsIsFalseWhileEveryRateLimitedSubscriberWaitsForItsInterval) {
+  TestServer ts({}, register_basics);
+  auto wants = [&] { return ts.loop().on_loop([&] { return ts.server().wants("attitude"); }); };
+  EXPECT_FALSE(wants()) << "nobody subscribes";
+  auto slow = ts.connect();
+  ASSERT_TRUE(slow.call("subscribe", {{"streams", {"attitude"}}, {"max_rate_hz", 0.5}}));
+  EXPECT_TRUE(wants()) << "the first notification is due at once";
+  EXPECT_EQ(ts.loop().on_loop([&] { return ts.server().publish_text("attitude", "{}"); }), 1u);
+  EXPECT_FALSE(wants()) << "the only subscriber takes the next one in 2 s";
+  EXPECT_EQ(ts.loop().on_loop([&] { return ts.server().publish("attitude", {{"i", 1}}); }), 0u);
+  EXPECT_TRUE(ts.loop().on_loop([&] { return ts.server().has_subscribers("attitude"); }));
+
+  auto full = ts.connect();
+  ASSERT_TRUE(full.call("subscribe", {{"streams", {"attitude"}}}));
+  EXPECT_TRUE(wants()) << "a full-rate subscriber wants every one";
+  // Back to back and apart: the line of one sample is reused for the next only once no queue
+  // holds it, so every client reads what was published.
+  for (int i = 0; i < 50; ++i) {
+    ts.loop().on_loop(
+        [&] { return ts.server().publish_text("attitude", "{\"n\":" + std::to_string(i) + "}"); });
+    if (i % 10 == 0) std::this_thread::sleep_for(5ms);
+  }
+  for (int i = 0; i < 50; ++i) {
+    auto got = full.next_notification(5s);
+    ASSERT_TRUE(got && *got);
+    EXPECT_EQ((*got)->params["n"], i);
+  }
+}
+
 TEST(Server, SlowSubscriberDoesNotStallTheServerAndLosesOldestNotifications) {
   ServerOptions opt;
   opt.queue_messages = 64;
