@@ -348,17 +348,43 @@ void Daemon::on_sample(const ins::AttitudeSample& s) {
   // Copies: a capture or settle that ends here clears the member it is called through.
   if (auto c = capture_) c->add(s);
   if (auto l = settle_listener_) l(s);
-  if (server_ && server_->has_subscribers("attitude")) {
-    // Written straight into text, once per sample (not a document per sample): the same
-    // fields and values as before, non-finite angles as null.
-    auto number = [](double v) { return std::isfinite(v) ? fmt::format("{}", v) : "null"; };
-    attitude_text_.clear();
-    fmt::format_to(std::back_inserter(attitude_text_),
-                   R"({{"time":"{}","roll":{},"pitch":{},"heading":{},"status":{},"counter":{},)"
-                   R"("aligned":{},"compensated":{}}})",
-                   iso_time(s.time), number(s.roll_deg), number(s.pitch_deg), number(s.heading_deg),
+  // Only when a client takes this sample (a client at max_rate_hz skips most): written
+  // straight into a reused buffer, the same fields and values as iso_time and fmt's "{}" give,
+  // non-finite angles as null, with no allocation per sample.
+  if (server_ && server_->wants("attitude")) {
+    auto& out = attitude_text_;
+    auto number = [&out](double v) {
+      if (std::isfinite(v))
+        fmt::format_to(std::back_inserter(out), "{}", v);
+      else
+        out += "null";
+    };
+    const auto ms =
+        std::chrono::floor<std::chrono::milliseconds>(s.time.time_since_epoch()).count();
+    const auto second = ms >= 0 ? ms / 1000 : (ms - 999) / 1000;
+    if (second != attitude_second_ || attitude_second_text_.empty()) {
+      // "2026-12-19T22:40:41" once a second; the milliseconds are appended per sample.
+      const std::string full = iso_time(std::chrono::system_clock::time_point(
+          std::chrono::duration_cast<std::chrono::system_clock::duration>(
+              std::chrono::seconds(second))));
+      attitude_second_ = second;
+      attitude_second_text_ = full.substr(0, full.find('.'));
+    }
+    out.clear();
+    out += R"({"time":")";
+    out += attitude_second_text_;
+    fmt::format_to(std::back_inserter(out),
+                   ".{:03d}Z\",\"roll\":", static_cast<int>(ms - second * 1000));
+    number(s.roll_deg);
+    out += R"(,"pitch":)";
+    number(s.pitch_deg);
+    out += R"(,"heading":)";
+    number(s.heading_deg);
+    fmt::format_to(std::back_inserter(out),
+                   R"(,"status":{},"counter":{},"aligned":{},)"
+                   R"("compensated":{}}})",
                    s.status, s.counter, s.aligned(), s.compensated());
-    server_->publish_text("attitude", attitude_text_);
+    server_->publish_text("attitude", out);
   }
 }
 
@@ -744,8 +770,7 @@ void Daemon::capture(const procedure::CaptureOptions& options,
     }
     event("capture", fmt::format("capture {} done: {} samples, spread {:.4f} deg", c.name,
                                  c.samples, c.spread_deg));
-    if (server_ && server_->has_subscribers("captures"))
-      server_->publish("captures", procedure::to_json(c));
+    if (server_ && server_->wants("captures")) server_->publish("captures", procedure::to_json(c));
     done(std::move(c));
   });
 }

@@ -69,7 +69,10 @@ int main(int argc, char** argv) {
   if (!sessions.empty()) config->sessions_dir = sessions;
 
   std::signal(SIGPIPE, SIG_IGN);
-  boost::asio::io_context io;
+  // One thread runs the loop (the workers post to it): with that hint, what a handler starts
+  // and completes at once (a write to a client, a timer) is queued for the same thread without
+  // waking the reactor a second time through its eventfd.
+  boost::asio::io_context io{1};
   rig::daemon::Daemon daemon(io, std::move(*config));
   if (auto started = daemon.start(); !started) {
     std::cerr << "rigd: " << started.error().message() << '\n';

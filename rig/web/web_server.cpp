@@ -227,6 +227,9 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
   HttpConnection(std::shared_ptr<WebServer::Impl> server, tcp::socket socket, std::uint64_t id)
       : server_(std::move(server)), stream_(std::move(socket)), id_(id) {
     boost::system::error_code ec;
+    // Small messages at once (a notification every 10 ms): Nagle's algorithm would hold one
+    // back until the browser acknowledged the last, up to its delayed ACK of 40 ms.
+    stream_.socket().set_option(tcp::no_delay(true), ec);
     auto ep = stream_.socket().remote_endpoint(ec);
     peer_ = ec ? std::string("unknown peer") : peer_text(ep);
   }
