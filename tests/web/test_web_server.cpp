@@ -1,0 +1,363 @@
+// rig/web without a browser (fast, in the sanitizer stages): HTTP and the WebSocket through
+// Beast's client side against a WebServer over a real api::Server on a background loop.
+#define BOOST_BEAST_USE_STD_STRING_VIEW 1
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+
+#include <boost/asio/connect.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "api_test_support.hpp"
+#include "rig/web/static_files.hpp"
+#include "rig/web/web_server.hpp"
+
+namespace rig::web {
+namespace {
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+using tcp = asio::ip::tcp;
+using api::json;
+using api::test::TestServer;
+using namespace std::chrono_literals;
+
+constexpr const char* kToken = "0123456789abcdef0123";
+
+void register_rig(api::Server& s) {
+  s.add_method({.name = "status",
+                .handler = api::sync([](const json&, const api::ClientInfo& c) -> Result<json> {
+                  return json{{"client", c.id}, {"name", c.name}};
+                })});
+  s.add_method({.name = "table.stop",
+                .access = api::Access::safety,
+                .handler = api::sync([](const json&, const api::ClientInfo& c) -> Result<json> {
+                  return json{{"stopped_by", c.describe()}};
+                })});
+  s.add_method({.name = "table.move",
+                .access = api::Access::motion,
+                .handler = api::sync([](const json&, const api::ClientInfo&) -> Result<json> {
+                  return json{{"moved", true}};
+                })});
+  s.add_stream("attitude");
+}
+
+/// An api::Server with the dashboard in front of it, both on the test loop.
+class Dashboard {
+ public:
+  explicit Dashboard(WebOptions options = {}, api::ServerOptions api_options = {})
+      : api_(api_options, register_rig) {
+    if (options.listen == WebOptions{}.listen) options.listen = "127.0.0.1:0";
+    started_ = api_.loop().on_loop([&] {
+      web_ = std::make_unique<WebServer>(api_.loop().io().get_executor(), api_.server(), options);
+      return web_->start();
+    });
+  }
+  ~Dashboard() {
+    api_.loop().on_loop([&] {
+      web_->stop();
+      web_.reset();
+    });
+  }
+  const Result<void>& started() const { return started_; }
+  std::uint16_t port() {
+    return api_.loop().on_loop([&] { return web_->port(); });
+  }
+  std::string host() { return "127.0.0.1:" + std::to_string(port()); }
+  TestServer& api() { return api_; }
+  std::size_t publish(std::string_view text) {
+    return api_.loop().on_loop([&] { return api_.server().publish_text("attitude", text); });
+  }
+
+ private:
+  TestServer api_;
+  std::unique_ptr<WebServer> web_;
+  Result<void> started_;
+};
+
+using Headers = std::vector<std::pair<std::string, std::string>>;
+
+http::response<http::string_body> get(Dashboard& d, std::string_view target,
+                                      const Headers& headers = {},
+                                      http::verb verb = http::verb::get, std::string body = {}) {
+  asio::io_context io;
+  beast::tcp_stream stream(io);
+  stream.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), d.port()));
+  http::request<http::string_body> req{verb, target, 11};
+  req.set(http::field::host, d.host());
+  for (const auto& [k, v] : headers)
+    req.set(k, v);
+  if (!body.empty()) {
+    req.set(http::field::content_type, "application/x-www-form-urlencoded");
+    req.body() = std::move(body);
+  }
+  req.prepare_payload();
+  http::write(stream, req);
+  beast::flat_buffer buffer;
+  http::response<http::string_body> res;
+  http::read(stream, buffer, res);
+  return res;
+}
+
+/// A WebSocket upgrade request as a browser sends it, for the status of a refusal.
+http::status upgrade_status(Dashboard& d, Headers headers) {
+  headers.insert(headers.end(), {{"Connection", "Upgrade"},
+                                 {"Upgrade", "websocket"},
+                                 {"Sec-WebSocket-Version", "13"},
+                                 {"Sec-WebSocket-Key", "dGhlIHNhbXBsZSBub25jZQ=="}});
+  return get(d, "/ws", headers).result();
+}
+
+/// A dashboard client on the WebSocket, every wait bounded.
+class WsClient {
+ public:
+  /// Connects and upgrades; `accepted()` says whether the server took the upgrade.
+  WsClient(Dashboard& d, const Headers& headers = {}) : ws_(io_) {
+    beast::get_lowest_layer(ws_).connect(
+        tcp::endpoint(asio::ip::make_address("127.0.0.1"), d.port()));
+    ws_.set_option(websocket::stream_base::decorator([headers](websocket::request_type& req) {
+      for (const auto& [k, v] : headers)
+        req.set(k, v);
+    }));
+    beast::error_code ec;
+    ws_.handshake(d.host(), "/ws", ec);
+    accepted_ = !ec;
+  }
+  bool accepted() const { return accepted_; }
+  /// Attitude notifications read so far by `call`.
+  std::uint64_t notifications() const { return notifications_; }
+
+  void send(const json& message) { ws_.write(asio::buffer(message.dump())); }
+
+  /// The next message's lines, or nothing after `timeout`.
+  std::optional<std::vector<json>> next(std::chrono::milliseconds timeout = 5s) {
+    buffer_.consume(buffer_.size());
+    std::optional<beast::error_code> result;
+    ws_.async_read(buffer_, [&](beast::error_code ec, std::size_t) { result = ec; });
+    io_.restart();
+    io_.run_for(timeout);
+    if (!result) {
+      beast::get_lowest_layer(ws_).cancel();  // the read ends with operation_aborted
+      io_.restart();
+      io_.run_for(1s);
+      return std::nullopt;
+    }
+    if (*result) return std::nullopt;
+    std::vector<json> lines;
+    std::string_view text(static_cast<const char*>(buffer_.cdata().data()), buffer_.size());
+    while (!text.empty()) {
+      auto nl = text.find('\n');
+      auto line = text.substr(0, nl);
+      text = nl == std::string_view::npos ? std::string_view() : text.substr(nl + 1);
+      if (!line.empty()) lines.push_back(json::parse(line, nullptr, false));
+    }
+    return lines;
+  }
+
+  /// Sends a request and returns its answer (notifications before it are skipped).
+  json call(const std::string& method, json params = json::object()) {
+    const int id = ++id_;
+    send({{"jsonrpc", "2.0"}, {"id", id}, {"method", method}, {"params", std::move(params)}});
+    for (int i = 0; i < 1000; ++i) {
+      auto lines = next();
+      if (!lines) return json{{"no_answer", method}};
+      for (auto& l : *lines) {
+        if (l.contains("id") && l["id"] == id) return l;
+        if (l.value("method", "") == "attitude") ++notifications_;
+      }
+    }
+    return json{{"no_answer", method}};
+  }
+
+ private:
+  asio::io_context io_;
+  websocket::stream<beast::tcp_stream> ws_;
+  beast::flat_buffer buffer_;
+  bool accepted_ = false;
+  int id_ = 0;
+  std::uint64_t notifications_ = 0;
+};
+
+TEST(WebServer, ServesThePageItsAssetsAndNothingElse) {
+  Dashboard d;
+  ASSERT_TRUE(d.started()) << d.started().error().message();
+
+  auto page = get(d, "/");
+  EXPECT_EQ(page.result(), http::status::ok);
+  EXPECT_EQ(page[http::field::content_type], "text/html; charset=utf-8");
+  EXPECT_NE(page.body().find("<title>rig dashboard</title>"), std::string::npos);
+  EXPECT_NE(page.body().find("/dashboard.js"), std::string::npos);
+  EXPECT_EQ(page["X-Frame-Options"], "DENY");
+
+  for (const char* asset : {"/dashboard.js", "/dashboard.css", "/index.html"}) {
+    auto res = get(d, asset);
+    EXPECT_EQ(res.result(), http::status::ok) << asset;
+    const StaticFile* f = find_static_file(asset);
+    ASSERT_NE(f, nullptr) << asset;
+    EXPECT_EQ(res.body(), f->content) << asset;
+    EXPECT_EQ(res[http::field::content_type], f->content_type) << asset;
+  }
+
+  auto missing = get(d, "/etc/passwd");
+  EXPECT_EQ(missing.result(), http::status::not_found);
+  EXPECT_NE(missing.body().find("the dashboard is at /"), std::string::npos);
+  auto traversal = get(d, "/sessions/..%2F..%2Fetc/report");
+  EXPECT_NE(traversal.result(), http::status::ok);
+  EXPECT_EQ(get(d, "/", {}, http::verb::post, "x=1").result(), http::status::method_not_allowed);
+}
+
+TEST(WebServer, ANonLoopbackAddressNeedsAToken) {
+  {
+    Dashboard refused({.listen = "0.0.0.0:0"});
+    ASSERT_FALSE(refused.started());
+    EXPECT_NE(refused.started().error().message().find("a token is required"), std::string::npos)
+        << refused.started().error().message();
+  }
+  Dashboard d({.listen = "0.0.0.0:0", .token = kToken});
+  ASSERT_TRUE(d.started()) << d.started().error().message();
+  const std::string token = kToken;
+
+  EXPECT_EQ(get(d, "/").result(), http::status::unauthorized);
+  EXPECT_EQ(get(d, "/dashboard.js").result(), http::status::unauthorized);
+  EXPECT_EQ(get(d, "/", {{"Authorization", "Bearer wrong-token-0123456789"}}).result(),
+            http::status::unauthorized);
+  EXPECT_EQ(get(d, "/", {{"Cookie", "rig_token=" + token + "x"}}).result(),
+            http::status::unauthorized);
+
+  EXPECT_EQ(get(d, "/", {{"Authorization", "Bearer " + token}}).result(), http::status::ok);
+  EXPECT_EQ(get(d, "/", {{"X-Rig-Token", token}}).result(), http::status::ok);
+  EXPECT_EQ(get(d, "/dashboard.js", {{"Cookie", "theme=dark; rig_token=" + token}}).result(),
+            http::status::ok);
+
+  // The login form sets the cookie only for the right token.
+  auto wrong = get(d, "/login", {}, http::verb::post, "token=nope");
+  EXPECT_EQ(wrong.result(), http::status::unauthorized);
+  EXPECT_EQ(wrong.count(http::field::set_cookie), 0u);
+  auto login = get(d, "/login", {}, http::verb::post, "token=" + token);
+  EXPECT_EQ(login.result(), http::status::see_other);
+  EXPECT_NE(login[http::field::set_cookie].find("rig_token=" + token), std::string_view::npos);
+
+  // The WebSocket likewise.
+  EXPECT_EQ(upgrade_status(d, {}), http::status::unauthorized);
+  EXPECT_FALSE(WsClient(d).accepted());
+  WsClient with_cookie(d, {{"Cookie", "rig_token=" + token}});
+  ASSERT_TRUE(with_cookie.accepted());
+  EXPECT_TRUE(with_cookie.call("status").contains("result"));
+  WsClient with_header(d, {{"Authorization", "Bearer " + token}});
+  EXPECT_TRUE(with_header.accepted());
+}
+
+TEST(WebServer, WebSocketSubscribesAndReceivesNotifications) {
+  Dashboard d;
+  ASSERT_TRUE(d.started());
+  WsClient ws(d);
+  ASSERT_TRUE(ws.accepted());
+  auto status = ws.call("status");
+  ASSERT_TRUE(status.contains("result")) << status.dump();
+  EXPECT_EQ(status["result"]["name"], "dashboard");
+
+  auto sub = ws.call("subscribe", {{"streams", {"attitude"}}});
+  ASSERT_TRUE(sub.contains("result")) << sub.dump();
+  EXPECT_EQ(sub["result"]["subscribed"], json({"attitude"}));
+
+  for (int i = 0; i < 5; ++i)
+    EXPECT_EQ(d.publish(R"({"roll":)" + std::to_string(i) + "}"), 1u);
+  std::vector<int> rolls;
+  while (rolls.size() < 5) {
+    auto lines = ws.next();
+    ASSERT_TRUE(lines) << "got " << rolls.size() << " of 5 notifications";
+    for (const auto& l : *lines) {
+      ASSERT_EQ(l["jsonrpc"], "2.0");
+      ASSERT_EQ(l["method"], "attitude");
+      rolls.push_back(l["params"]["roll"].get<int>());
+    }
+  }
+  EXPECT_EQ(rolls, (std::vector<int>{0, 1, 2, 3, 4}));
+
+  auto clients = d.api().loop().on_loop([&] { return d.api().server().clients(); });
+  ASSERT_EQ(clients.size(), 1u);
+  EXPECT_EQ(clients[0].info.name, "dashboard");
+  EXPECT_EQ(clients[0].info.address.rfind("web 127.0.0.1:", 0), 0u) << clients[0].info.address;
+}
+
+TEST(WebServer, StopIsOpenToTheDashboardAndMotionIsRefused) {
+  Dashboard d;
+  ASSERT_TRUE(d.started());
+  WsClient ws(d);
+  ASSERT_TRUE(ws.accepted());
+
+  auto stop = ws.call("table.stop");
+  ASSERT_TRUE(stop.contains("result")) << stop.dump();
+  EXPECT_NE(stop["result"]["stopped_by"].get<std::string>().find("web 127.0.0.1:"),
+            std::string::npos)
+      << "the stop is recorded with the browser's address";
+
+  auto move = ws.call("table.move");
+  ASSERT_TRUE(move.contains("error")) << move.dump();
+  EXPECT_EQ(move["error"]["code"], static_cast<int>(api::Code::rig_error));
+  const std::string message = move["error"]["message"];
+  EXPECT_NE(message.find("'table.move' moves the rig"), std::string::npos) << message;
+  EXPECT_NE(message.find("read-only (the web dashboard)"), std::string::npos) << message;
+  EXPECT_EQ(move["error"]["data"]["errc"], "rejected");
+  EXPECT_FALSE(d.api().loop().on_loop([&] {
+    return d.api().server().ownership().owner().has_value();
+  })) << "a refused motion call does not claim motion";
+}
+
+TEST(WebServer, AWebSocketFromAnotherOriginIsRefused) {
+  Dashboard d;
+  ASSERT_TRUE(d.started());
+  EXPECT_EQ(upgrade_status(d, {{"Origin", "http://evil.example"}}), http::status::forbidden);
+  EXPECT_EQ(upgrade_status(d, {{"Origin", "http://127.0.0.1:1"}}), http::status::forbidden);
+  EXPECT_FALSE(WsClient(d, {{"Origin", "http://evil.example"}}).accepted());
+  WsClient own(d, {{"Origin", "http://" + d.host()}});
+  EXPECT_TRUE(own.accepted());
+  EXPECT_EQ(get(d, "/ws").result(), http::status::bad_request) << "/ws without an upgrade";
+}
+
+TEST(WebServer, AStalledWebSocketLosesOldNotificationsAndDoesNotBlockOthers) {
+  api::ServerOptions api_options;
+  api_options.queue_messages = 64;
+  api_options.queue_bytes = 256 * 1024;
+  Dashboard d({}, api_options);
+  ASSERT_TRUE(d.started());
+  WsClient stalled(d), reader(d);
+  ASSERT_TRUE(stalled.accepted());
+  ASSERT_TRUE(reader.accepted());
+  ASSERT_TRUE(stalled.call("subscribe", {{"streams", {"attitude"}}}).contains("result"));
+  ASSERT_TRUE(reader.call("subscribe", {{"streams", {"attitude"}}}).contains("result"));
+
+  // `stalled` never reads again while far more than the socket buffers hold is published, in
+  // batches below the queue's bound; `reader` reads everything between them.
+  const std::string padding(1000, 'x');
+  constexpr int kBatches = 300, kPerBatch = 32;
+  for (int batch = 0; batch < kBatches; ++batch) {
+    d.api().loop().on_loop([&] {
+      for (int i = 0; i < kPerBatch; ++i)
+        d.api().server().publish_text(
+            "attitude", fmt::format(R"({{"seq":{},"pad":"{}"}})", batch * kPerBatch + i, padding));
+    });
+    auto answer = reader.call("status");
+    ASSERT_TRUE(answer.contains("result")) << "batch " << batch << ": " << answer.dump();
+  }
+  EXPECT_EQ(reader.notifications(), std::uint64_t{kBatches * kPerBatch});
+  auto clients = d.api().loop().on_loop([&] { return d.api().server().clients(); });
+  ASSERT_EQ(clients.size(), 2u);
+  std::uint64_t dropped = 0;
+  for (const auto& c : clients) {
+    EXPECT_LE(c.queued_messages, 64u);
+    EXPECT_LE(c.queued_bytes, 256u * 1024);
+    dropped += c.dropped;
+  }
+  EXPECT_GT(dropped, 2000u) << "the stalled client's queue stayed bounded by dropping";
+}
+
+}  // namespace
+}  // namespace rig::web
