@@ -32,6 +32,7 @@ TARGETS = {
     "idle_cpu_pct": 2.0,
     "ratio": 10.0,
     "client_cpu_pct": 0.5,
+    "rate_cost_ratio": 0.1,
 }
 
 
@@ -772,7 +773,7 @@ def build_table(r):
                  if cost else "  CPU per frame ratio python / rig at a common rate",
                  fmt(cr_ing, "{:.1f}x"), "(reported)", ""))
     st = r.get("stream", {})
-    rounds = len(st.get("lib", {}).get("cpu_rounds") or [])
+    rounds = len(st.get("lib", st.get("rigd", {})).get("cpu_rounds") or [])
     best_of = f", best of {rounds}" if rounds > 1 else ""
 
     def spread(values, spec):
@@ -842,6 +843,18 @@ def build_table(r):
         each = cpu - base
         rows.append((f"CPU per connected client, {label} (% of a core)", f"{each:.2f}",
                      f"<= {T['client_cpu_pct']}", verdict(each <= T["client_cpu_pct"])))
+    full, tenth = st.get("rigd_sub", {}).get("cpu_pct"), st.get("rigd_sub10", {}).get("cpu_pct")
+    if full is not None and tenth is not None and base is not None:
+        # A client at max_rate_hz 10 gets a tenth of the notifications: it should cost a tenth.
+        # Both are differences of best rounds, so noise of the host shows in the ratio first.
+        cost_full, cost_tenth = full - base, tenth - base
+        # A 10 Hz round below the round without a client: its cost is within the noise (0).
+        ratio = max(0.0, cost_tenth) / cost_full if cost_full > 0 else None
+        rows.append(("  cost of the 10 Hz client / the 100 Hz client",
+                     fmt(ratio, "{:.2f}") + f" ({cost_tenth:.2f} / {cost_full:.2f}"
+                     + (", below the noise" if cost_tenth <= 0 else "") + ")",
+                     f"<= {T['rate_cost_ratio']}",
+                     verdict(None if ratio is None else ratio <= T["rate_cost_ratio"])))
     fl = st.get("floor")
     floor_cpu = fl.get("cpu_pct") if fl else None
     if fl:
@@ -875,6 +888,8 @@ def build_table(r):
                          verdict(m["flat"])))
     for name, t in (r.get("micro") or {}).items():
         rows.append((f"micro {name}", f"{t / 1e3:.3f} us" if t >= 1e3 else f"{t:.0f} ns", "", ""))
+    if r.get("streams_only"):  # only what was measured
+        rows = [row for row in rows if not row[1].startswith(("n/a", "not measured"))]
     return rows
 
 
@@ -919,6 +934,7 @@ def main():
     try:
         if args.streams_only:
             rounds = args.rounds or (1 if quick else 3)
+            r["streams_only"] = True
             r["ingest"], r["stream"], r["memory"] = {}, {}, {}
             sim = b.start_sim("rigd")
             rigd = b.start_rigd(sim, "rigd")
