@@ -262,12 +262,15 @@ class Daemon {
 
   std::mutex recording_mutex_;  ///< guards recording_ and can_* (Modbus observers run on workers)
   std::shared_ptr<Session> recording_;
-  AppendLog* can_log_ = nullptr;      ///< recording_'s can.log (every frame goes there)
-  std::string can_interface_;         ///< the bus's name, as can.log lines carry it
-  std::string can_line_;              ///< reused for each can.log line
-  std::string attitude_text_;         ///< reused for each attitude notification
-  std::int64_t attitude_second_ = 0;  ///< the second attitude_second_text_ names
-  std::string attitude_second_text_;  ///< "2026-12-19T22:40:41", redone once a second
+  AppendLog* can_log_ = nullptr;  ///< recording_'s can.log (every frame goes there)
+  std::string can_interface_;     ///< the bus's name, as can.log lines carry it
+  std::string can_line_;          ///< reused for each can.log line
+  std::string attitude_text_;     ///< reused for each attitude notification
+
+  // The attitude's time stamp up to the second, formatted once a second.
+  std::int64_t attitude_second_ = 0;
+  std::string attitude_second_text_;  ///< "2026-12-19T22:40:41"
+
   bool shutting_down_ = false;
   std::unique_ptr<Recorder> recorder_;  ///< finished sessions into the results database
 };
