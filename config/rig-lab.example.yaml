@@ -51,6 +51,8 @@ api:
   allowed_groups: [rig]
 sessions:
   dir: /var/lib/rig/sessions
+# procedure_dirs: [/usr/share/rig/procedures, /srv/rig/procedures]   # what API clients may run;
+#                                         # default: the installed procedures (docs/daemon.md)
 rig:                                      # recorded with every session (docs/records.md)
   id: lab-rig-1
   reference: {model: "Acutronic AC3350", serial: "T-0042", calibration_due: 2027-06-30}

@@ -215,6 +215,35 @@ Result<void> load_api(const Section& root, const std::filesystem::path& file, Ap
   return ok();
 }
 
+Result<void> load_procedure_dirs(const Section& root, const std::filesystem::path& file,
+                                 std::vector<std::filesystem::path>& dirs) {
+  std::error_code ec;
+  if (!root.has("procedure_dirs")) {
+    std::vector<std::filesystem::path> defaults;
+    if (auto share = installed_data_dir()) defaults.push_back(*share / "procedures");
+    defaults.push_back(resolve("..", file) / "procedures");
+    for (auto& d : defaults)
+      if (std::filesystem::is_directory(d, ec))
+        dirs.push_back(std::filesystem::absolute(d, ec).lexically_normal());
+    return ok();
+  }
+  YAML::Node list = root["procedure_dirs"];
+  if (!list.IsSequence() || list.size() == 0)
+    return root.error(list,
+                      "procedure_dirs: expected a list of directories, such as "
+                      "[/srv/rig/procedures]");
+  for (const auto& item : list) {
+    auto dir = root.as<std::string>(item, "procedure_dirs");
+    if (!dir) return dir.error();
+    auto path = std::filesystem::absolute(resolve(*dir, file), ec).lexically_normal();
+    if (!std::filesystem::is_directory(path, ec))
+      return root.error(item, "procedure_dirs: '" + *dir + "' is not a directory (" +
+                                  path.string() + "): create it or correct the path");
+    dirs.push_back(path);
+  }
+  return ok();
+}
+
 // The math library parses the section from text; its "<source>:N:" positions are lines of that
 // text, which are mapped back to the key's line in this file.
 Result<math::SensorSpec> load_sensor(const Section& s, const std::filesystem::path& file) {
@@ -348,7 +377,7 @@ Result<RigConfig> parse_config(const std::string& text, const std::filesystem::p
   cfg.text = text;
   Section top(root, file.string(), "config");
   RIG_TRY(top.only({"table", "relay", "can", "ins", "limits", "sensor", "api", "sessions", "web",
-                     "rig", "results"}));
+                    "rig", "results", "procedure_dirs"}));
   RIG_TRY(load_table(top, file, cfg.table));
   {
     auto relay = section(top, "relay");
@@ -391,6 +420,7 @@ Result<RigConfig> parse_config(const std::string& text, const std::filesystem::p
     RIG_TRY(read(*sessions, "dir", dir));
     cfg.sessions_dir = resolve(dir, file);
   }
+  RIG_TRY(load_procedure_dirs(top, file, cfg.procedure_dirs));
   RIG_TRY(load_rig(top, cfg.rig));
   RIG_TRY(load_results(top, file, cfg.results));
   return cfg;

@@ -29,6 +29,8 @@
 //   sensor: {accel_bias_ug: 100, gyro_bias_dph: 0.01, latitude_deg: 35}   # math::SensorSpec
 //   api: {socket: /run/rig/rigd.sock, mode: "0660", group: rig, allowed_users: [], allowed_groups:
 //   []} sessions: {dir: /var/lib/rig/sessions}
+//   procedure_dirs: [/usr/share/rig/procedures, /srv/rig/procedures]   # optional; API clients
+//                                          # may run only the procedures inside these
 //   web: {listen: 127.0.0.1:8080, token_file: /etc/rig/web-token}   # optional: the dashboard
 //   rig:                                   # optional: who measured (recorded in every session)
 //     id: lab-rig-1
@@ -144,6 +146,10 @@ struct RigConfig {
   ApiConfig api;
   WebConfig web;
   std::filesystem::path sessions_dir;
+  /// Where the procedures API clients name must lie (rig/base/procedure_path.hpp); relative
+  /// names are taken in the first. Unset in the file: share/rig/procedures of an installed rig
+  /// and <configuration's directory>/../procedures, those of them that exist.
+  std::vector<std::filesystem::path> procedure_dirs;
   /// The `rig` section: the rig's id and its reference equipment (all empty when absent).
   records::RigInfo rig;
   /// The `results` section; unset: `results.sqlite` in the sessions directory.

@@ -10,6 +10,7 @@
 #include "drivers/table/axes.hpp"
 #include "rig/api/server.hpp"
 #include "rig/base/json_input.hpp"
+#include "rig/base/procedure_path.hpp"
 #include "rig/base/session_id.hpp"
 #include "rig/daemon/daemon.hpp"
 #include "rig/math/table_kinematics.hpp"
@@ -52,6 +53,15 @@ api::RpcError invalid(const std::vector<procedure::Diagnostic>& diagnostics) {
     errors.push_back({{"file", d.file}, {"line", d.line}, {"message", d.message}});
   e.data = {{"errors", errors}};
   return e;
+}
+
+/// The procedure file a request's `path` names, canonical, inside the configured procedure
+/// directories (rig/base/procedure_path.hpp), else a -32602 error that says what to do. Every
+/// method with a procedure `path` parameter calls this before anything reads the file.
+Result<std::string> procedure_file(const json& p, const RigConfig& config) {
+  auto file = resolve_procedure_path(config.procedure_dirs, p["path"].get<std::string>());
+  if (!file) return api::bad_params(file.error().message());
+  return file->string();
 }
 
 /// `set` {name: value} as the loader's overrides: strings as they are, other values as JSON text.
@@ -306,8 +316,7 @@ void Daemon::register_api() {
         if (shutting_down_) return Error(Errc::busy, "the daemon is shutting down");
         return ok();
       };
-    spec.handler = [this, handle = entry.handle](const json& p, const ClientInfo& c,
-                                                 Reply reply) {
+    spec.handler = [this, handle = entry.handle](const json& p, const ClientInfo& c, Reply reply) {
       (this->*handle)(p, c, std::move(reply));
     };
     server_->add_method(std::move(spec));
@@ -545,7 +554,9 @@ void Daemon::api_capture(ApiArgs p, const ClientInfo&, Reply reply) {
 }
 
 void Daemon::api_procedure_validate(ApiArgs p, const ClientInfo&, Reply reply) {
-  auto v = procedure::validate_file(p["path"].get<std::string>(), overrides_of(p), rig_limits());
+  auto file = procedure_file(p, config_);
+  if (!file) return reply.fail(file.error());
+  auto v = procedure::validate_file(*file, overrides_of(p), rig_limits());
   if (!v.ok()) return reply.fail(invalid(v.diagnostics));
   std::size_t steps =
       v.procedure->setup.size() + v.procedure->main.size() + v.procedure->teardown.size();
@@ -557,8 +568,10 @@ void Daemon::api_procedure_run(ApiArgs p, const ClientInfo& c, Reply reply) {
     return reply.fail(Error(api::Code::procedure_running,
                             "procedure " + run_->procedure.name +
                                 " is already running: wait for it or abort it (rigctl abort)"));
+  auto file = procedure_file(p, config_);
+  if (!file) return reply.fail(file.error());
   auto overrides = overrides_of(p);
-  auto v = procedure::validate_file(p["path"].get<std::string>(), overrides, rig_limits());
+  auto v = procedure::validate_file(*file, overrides, rig_limits());
   if (!v.ok()) return reply.fail(invalid(v.diagnostics));
   // Measured against reference equipment out of calibration, a result is not traceable:
   // refused before anything moves, unless a supervisor says why it goes ahead.

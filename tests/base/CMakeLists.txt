@@ -1,3 +1,4 @@
-add_executable(test_base test_json_input.cpp test_yaml_input.cpp test_session_id.cpp)
+add_executable(test_base test_json_input.cpp test_yaml_input.cpp test_session_id.cpp
+                         test_procedure_path.cpp)
 target_link_libraries(test_base PRIVATE rig::base GTest::gtest_main)
 gtest_discover_tests(test_base DISCOVERY_TIMEOUT 30)

@@ -122,6 +122,25 @@ TEST_F(ConfigTest, WebSectionIsOptionalAndResolvesTheTokenFile) {
   expect_error(good() + "web: {listen: 127.0.0.1:80, tokn: x}\n", 34, "unknown key 'tokn'");
 }
 
+TEST_F(ConfigTest, ProcedureDirsDefaultBesideTheConfigurationAndMustExistWhenGiven) {
+  // config/rig.yaml finds the procedures/ beside config/, as the source tree's rig-sim.yaml does.
+  fs::create_directories(dir_ / "config");
+  fs::create_directories(dir_ / "procedures");
+  fs::create_directories(dir_ / "mine");
+  auto beside = parse_config(replace(good(), "tables/t.yaml", "../tables/t.yaml"),
+                             dir_ / "config" / "rig.yaml");
+  ASSERT_TRUE(beside.ok()) << beside.error().message();
+  ASSERT_EQ(beside->procedure_dirs.size(), 1u);
+  EXPECT_EQ(beside->procedure_dirs[0], dir_ / "procedures");
+  auto given = parse(good() + "procedure_dirs: [mine, " + (dir_ / "procedures").string() + "]\n");
+  ASSERT_TRUE(given.ok()) << given.error().message();
+  EXPECT_EQ(given->procedure_dirs, (std::vector<fs::path>{dir_ / "mine", dir_ / "procedures"}));
+  expect_error(good() + "procedure_dirs: [mine, nowhere]\n", 34,
+               "procedure_dirs: 'nowhere' is not a directory");
+  expect_error(good() + "procedure_dirs: []\n", 34, "expected a list of directories");
+  expect_error(good() + "procedure_dirs: mine\n", 34, "expected a list of directories");
+}
+
 TEST_F(ConfigTest, UnknownKeyNamesItsLine) {
   expect_error(replace(good(), "  poll_ms: 100\n", "  poll_ms: 100\n  pol_ms: 100\n"), 7,
                "unknown key 'pol_ms'");
