@@ -124,6 +124,10 @@ RigHarness::RigHarness(const std::string& extra_config) {
   cfg = std::regex_replace(cfg, std::regex("port: 29536"), "port: " + m[2].str());
   cfg = std::regex_replace(cfg, std::regex("profile: tables/"),
                            std::string("profile: ") + RIG_SOURCE_DIR + "/config/tables/");
+  // API clients may run the procedures written by write_procedure and the repository's.
+  fs::create_directories(dir_ / "procedures");
+  cfg +=
+      "procedure_dirs: [" + (dir_ / "procedures").string() + ", " RIG_SOURCE_DIR "/procedures]\n";
   std::ofstream(dir_ / "rig.yaml") << cfg << extra_config;
   start_rigd();
 }
@@ -200,8 +204,8 @@ json RigHarness::sim(const json& request) {
 }
 
 std::string RigHarness::write_procedure(const std::string& name, const std::string& text) {
-  std::ofstream(dir_ / name) << text;
-  return (dir_ / name).string();
+  std::ofstream(procedures() / name) << text;
+  return (procedures() / name).string();
 }
 
 std::optional<json> RigHarness::wait_procedure_end(std::chrono::seconds timeout) {

@@ -47,6 +47,8 @@ class RigHarness {
   api::Client& api() { return client_; }
   const fs::path& dir() const { return dir_; }
   fs::path sessions() const { return dir_ / "sessions"; }
+  /// The first of rigd's procedure directories (then the repository's procedures/).
+  fs::path procedures() const { return dir_ / "procedures"; }
 
   /// One request on the simulator's control socket; returns its "result" (throws nothing:
   /// a failed request gives {"error": ...}).

@@ -3,7 +3,8 @@
 // every wrong type, out-of-range and over-long values, deep nesting, invalid UTF-8 and numbers
 // beyond a double; then batches of thousands of requests and hundreds of idle connections.
 // Each request must get an error answer, the daemon must stay up, the table must not move and
-// the INS's stored set must not change. And the three findings of issue #11 as regressions.
+// the INS's stored set must not change. And the three findings of issue #11 as regressions, and
+// procedure paths that reach outside the procedure directories.
 #include <gtest/gtest.h>
 #include <sys/socket.h>
 #include <sys/un.h>
@@ -298,6 +299,55 @@ TEST_F(Hostile, RestoreRefusesIdsOutsideTheSessionsAndSetsOverTheLimit) {
     EXPECT_EQ(rig::api::rpc_code(shown.error()), -32602) << id;
   }
   expect_unchanged(before, snapshot(rig));
+}
+
+// procedure.validate and procedure.run read only procedure files inside the procedure
+// directories: no client can have rigd (a service user) open /etc/passwd and echo its first
+// line in a diagnostic.
+TEST_F(Hostile, ProcedurePathsOutsideTheProcedureDirectoriesAreRefusedUnread) {
+  const Snapshot before = snapshot(rig);
+  const fs::path outside = rig.dir() / "outside";
+  fs::create_directories(outside);
+  const std::string secret = "SECRET-CONTENT-4711: not a procedure";
+  std::ofstream(outside / "secret.yaml") << secret << '\n';
+  fs::create_symlink(outside / "secret.yaml", rig.procedures() / "linked.yaml");
+  fs::create_directory(rig.procedures() / "dir.yaml");
+  std::ofstream(rig.procedures() / "notes.txt") << secret << '\n';
+  std::ofstream(rig.procedures() / "big.yaml") << "# " << secret << '\n'
+                                               << std::string(1024 * 1024, '#') << '\n';
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"/etc/passwd", "is outside the procedure directories"},
+      {"../outside/secret.yaml", "is outside the procedure directories"},
+      {(outside / "secret.yaml").string(), "is outside the procedure directories"},
+      {"linked.yaml", "is outside the procedure directories"},
+      {"dir.yaml", "not a regular file"},
+      {"notes.txt", "must end in .yaml or .yml"},
+      {"big.yaml", "more than the 1048576"},
+  };
+  for (const auto& [path, why] : cases)
+    for (const std::string method : {"procedure.validate", "procedure.run"}) {
+      auto r = rig.api().call(method, {{"path", path}}, seconds(10));
+      ASSERT_FALSE(r.ok()) << method << " " << path;
+      EXPECT_EQ(rig::api::rpc_code(r.error()), -32602) << path << ": " << r.error().message();
+      EXPECT_NE(r.error().message().find(why), std::string::npos) << r.error().message();
+      EXPECT_EQ(r.error().message().find("SECRET"), std::string::npos) << r.error().message();
+      EXPECT_EQ(r.error().message().find("root:"), std::string::npos) << r.error().message();
+      EXPECT_EQ(rig.api().last_error_data().dump().find("SECRET"), std::string::npos);
+    }
+  auto outside_said = rig.api().call("procedure.validate", {{"path", "/etc/passwd"}});
+  ASSERT_FALSE(outside_said.ok());
+  EXPECT_NE(outside_said.error().message().find(
+                "copy it into one of them or add its directory to `procedure_dirs` in the rig "
+                "configuration"),
+            std::string::npos)
+      << outside_said.error().message();
+  // A good relative name is taken in the first procedure directory.
+  rig.write_procedure("good.yaml", "name: good\nmain:\n  - power: {on: true}\n");
+  auto good = rig.api().call("procedure.validate", {{"path", "good.yaml"}}, seconds(10));
+  ASSERT_TRUE(good.ok()) << good.error().message();
+  EXPECT_EQ((*good)["name"], "good");
+  expect_unchanged(before, snapshot(rig));
+  EXPECT_TRUE(rig.api().call("status").ok()) << "rigd is gone";
 }
 
 // Finding 3 of #11: after `enable off` the next move switched the drives on again.
