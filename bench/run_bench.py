@@ -171,6 +171,9 @@ class Bench:
                 s.bind(("127.0.0.1", 0))
                 web = f"127.0.0.1:{s.getsockname()[1]}"
             text += f"web: {{listen: {web}}}\n"
+        # bench/procedures/record.yaml and the repository's procedures/full-calibration.yaml
+        text += (f"procedure_dirs: [{os.path.join(HERE, 'procedures')}, "
+                 f"{os.path.join(ROOT, 'procedures')}]\n")
         cfg = self.path(f"rigd-{tag}.yaml")
         with open(cfg, "w") as f:
             f.write(text)

@@ -388,7 +388,8 @@ json to_json(const procedure::Overrides& o) {
 }
 
 // A procedure file as given, else the installed one of that name (share/rig/procedures/), so
-// `rigctl run procedures/full-calibration.yaml` works from any directory on an installed rig.
+// `rigctl run procedures/full-calibration.yaml` works from any directory on an installed rig;
+// else the name as given, which rigd takes in its first procedure directory.
 std::string absolute(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) {
@@ -396,6 +397,7 @@ std::string absolute(const std::string& path) {
     if (auto installed = find_installed(name)) return installed->string();
     if (auto installed = find_installed(std::filesystem::path("procedures") / name.filename()))
       return installed->string();
+    return path;
   }
   auto p = std::filesystem::absolute(path, ec);
   return ec ? path : p.lexically_normal().string();

@@ -55,6 +55,7 @@ class RigUnderTest:
         self.dir = Path(tempfile.mkdtemp(prefix="rig-python."))
         self.socket = self.dir / "rigd.sock"
         self.sessions = self.dir / "sessions"
+        self.procedures = self.dir / "procedures"  # rigd's first procedure directory
         self.control = ""
         self._sim: subprocess.Popen[bytes] | None = None
         self._rigd: subprocess.Popen[bytes] | None = None
@@ -85,6 +86,8 @@ class RigUnderTest:
         config = config.replace("port: 1502", f"port: {m.group(1)}")
         config = config.replace("port: 29536", f"port: {m.group(2)}")
         config = config.replace("profile: tables/", f"profile: {SOURCE_DIR}/config/tables/")
+        self.procedures.mkdir(exist_ok=True)
+        config += f"procedure_dirs: [{self.procedures}, {SOURCE_DIR}/procedures]\n"
         (self.dir / "rig.yaml").write_text(config)
         with open(self.dir / "rigd.log", "wb") as log:
             self._rigd = subprocess.Popen(
@@ -124,7 +127,7 @@ class RigUnderTest:
     def compensate_ins(self) -> None:
         """Stores the simulated INS's true misalignment in it, through the one upload."""
         roll, pitch, yaw = self.sim("truth")["ins"]["misalignment_deg"]
-        procedure = self.dir / "compensate.yaml"
+        procedure = self.procedures / "compensate.yaml"
         procedure.write_text(
             "name: compensate-sim-ins\n"
             "description: test set-up, the simulated INS gets its true misalignment\n"

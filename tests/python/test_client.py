@@ -104,8 +104,10 @@ def test_a_second_client_is_busy_while_the_first_owns_motion(rig: rigclient.Rig)
         other.enable(True)  # motion is free again
 
 
-def test_invalid_procedure_lists_its_problems(rig: rigclient.Rig, tmp_path: Path) -> None:
-    bad = tmp_path / "no-drives.yaml"
+def test_invalid_procedure_lists_its_problems(
+    rig: rigclient.Rig, rig_under_test: RigUnderTest
+) -> None:
+    bad = rig_under_test.procedures / "no-drives.yaml"
     bad.write_text("name: no-drives\nmain:\n  - move: {pose: {roll: 0, pitch: 0, heading: 0}}\n")
     with pytest.raises(rigclient.ProcedureInvalid) as invalid:
         rig.run(bad)

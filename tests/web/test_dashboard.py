@@ -126,6 +126,7 @@ class Rig:
         text = text.replace("port: 29536", f"port: {self.can}")
         text = text.replace("dir: ../sessions", "dir: " + os.path.join(self.tmp, "sessions"))
         text += "web: " + web + "\n"
+        text += "procedure_dirs: [" + self.tmp + "]\n"  # the test writes its procedure there
         cfg = os.path.join(self.tmp, "rigd.yaml")
         with open(cfg, "w") as f:
             f.write(text)
