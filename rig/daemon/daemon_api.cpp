@@ -11,6 +11,7 @@
 #include "rig/api/server.hpp"
 #include "rig/base/crc_text.hpp"
 #include "rig/base/json_input.hpp"
+#include "rig/base/procedure_path.hpp"
 #include "rig/base/session_id.hpp"
 #include "rig/daemon/daemon.hpp"
 #include "rig/math/table_kinematics.hpp"
@@ -54,6 +55,15 @@ api::RpcError invalid(const std::vector<procedure::Diagnostic>& diagnostics) {
     errors.push_back({{"file", d.file}, {"line", d.line}, {"message", d.message}});
   e.data = {{"errors", errors}};
   return e;
+}
+
+/// The procedure file a request's `path` names, canonical, inside the configured procedure
+/// directories (rig/base/procedure_path.hpp), else a -32602 error that says what to do. Every
+/// method with a procedure `path` parameter calls this before anything reads the file.
+Result<std::string> procedure_file(const json& p, const RigConfig& config) {
+  auto file = resolve_procedure_path(config.procedure_dirs, p["path"].get<std::string>());
+  if (!file) return api::bad_params(file.error().message());
+  return file->string();
 }
 
 /// `set` {name: value} as the loader's overrides: strings as they are, other values as JSON text.
@@ -552,7 +562,9 @@ void Daemon::api_capture(ApiArgs p, const ClientInfo&, Reply reply) {
 }
 
 void Daemon::api_procedure_validate(ApiArgs p, const ClientInfo&, Reply reply) {
-  auto v = procedure::validate_file(p["path"].get<std::string>(), overrides_of(p), rig_limits());
+  auto file = procedure_file(p, config_);
+  if (!file) return reply.fail(file.error());
+  auto v = procedure::validate_file(*file, overrides_of(p), rig_limits());
   if (!v.ok()) return reply.fail(invalid(v.diagnostics));
   std::size_t steps =
       v.procedure->setup.size() + v.procedure->main.size() + v.procedure->teardown.size();
@@ -560,6 +572,8 @@ void Daemon::api_procedure_validate(ApiArgs p, const ClientInfo&, Reply reply) {
 }
 
 void Daemon::api_procedure_plan(ApiArgs p, const ClientInfo&, Reply reply) {
+  auto file = procedure_file(p, config_);
+  if (!file) return reply.fail(file.error());
   auto options = config_.plan_options();
   options.order = api::fields(p).boolean_or("order", false).value_or(false);
   // From where the table stands now, when the daemon knows it.
@@ -568,7 +582,7 @@ void Daemon::api_procedure_plan(ApiArgs p, const ClientInfo&, Reply reply) {
       (a.axis == table::Axis::inner    ? options.start_axes.inner_deg
        : a.axis == table::Axis::middle ? options.start_axes.middle_deg
                                        : options.start_axes.outer_deg) = a.position_deg;
-  auto planned = procedure::plan_file(p["path"].get<std::string>(), overrides_of(p), options);
+  auto planned = procedure::plan_file(*file, overrides_of(p), options);
   if (!planned.plan) return reply.fail(invalid(planned.diagnostics));
   reply.result(procedure::to_json(*planned.plan));
 }
@@ -578,8 +592,10 @@ void Daemon::api_procedure_run(ApiArgs p, const ClientInfo& c, Reply reply) {
     return reply.fail(Error(api::Code::procedure_running,
                             "procedure " + running->name +
                                 " is already running: wait for it or abort it (rigctl abort)"));
+  auto file = procedure_file(p, config_);
+  if (!file) return reply.fail(file.error());
   auto overrides = overrides_of(p);
-  auto v = procedure::validate_file(p["path"].get<std::string>(), overrides, rig_limits());
+  auto v = procedure::validate_file(*file, overrides, rig_limits());
   if (!v.ok()) return reply.fail(invalid(v.diagnostics));
   // Measured against reference equipment out of calibration, a result is not traceable:
   // refused before anything moves, unless a supervisor says why it goes ahead.
