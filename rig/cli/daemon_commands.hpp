@@ -34,7 +34,8 @@
 namespace rig::cli {
 
 /// Adds status, move, enable, rate, hold, stop, fault-reset, power, capture, run, abort,
-/// validate, plan (offline), sessions, watch, ins and release to `app` (and `--socket` to `app` itself).
+/// validate, plan (offline), sessions, watch, ins and release to `app` (and `--socket` to `app`
+/// itself).
 void add_daemon_commands(CLI::App& app, CommandStatus& status);
 
 }  // namespace rig::cli

@@ -301,9 +301,9 @@ TEST_F(Hostile, RestoreRefusesIdsOutsideTheSessionsAndSetsOverTheLimit) {
   expect_unchanged(before, snapshot(rig));
 }
 
-// procedure.validate, procedure.plan and procedure.run read only procedure files inside the procedure
-// directories: no client can have rigd (a service user) open /etc/passwd and echo its first
-// line in a diagnostic.
+// procedure.validate, procedure.plan and procedure.run read only procedure files inside the
+// procedure directories: no client can have rigd (a service user) open /etc/passwd and echo its
+// first line in a diagnostic.
 TEST_F(Hostile, ProcedurePathsOutsideTheProcedureDirectoriesAreRefusedUnread) {
   const Snapshot before = snapshot(rig);
   const fs::path outside = rig.dir() / "outside";

@@ -112,7 +112,7 @@ TEST(BatchMeans, CorrelatedSeriesAr1MatchesTheTrueStandardError) {
     const double truth = true_standard_error(phi[k], s[k], n);
     const double batch = std::sqrt(sum_se2[k] / runs), naive = std::sqrt(sum_naive2[k] / runs);
     const double observed = std::sqrt(sum_mean2[k] / runs);  // how far the means really scatter
-    EXPECT_NEAR(observed / truth, 1, 0.2) << "axis " << k;  // the formula is the truth
+    EXPECT_NEAR(observed / truth, 1, 0.2) << "axis " << k;   // the formula is the truth
     EXPECT_NEAR(batch / truth, 1, 0.10) << "axis " << k;
     const double naive_ratio = std::sqrt((1 - phi[k]) / (1 + phi[k]));
     EXPECT_NEAR(naive / truth, naive_ratio, 0.02) << "axis " << k;
