@@ -30,7 +30,7 @@ add_library(rig_sessions STATIC ${CMAKE_CURRENT_BINARY_DIR}/embedded_files.cpp e
 add_library(rig::sessions ALIAS rig_sessions)
 target_include_directories(rig_sessions PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(rig_sessions PUBLIC
-  rig::base rig::procedure rig::records rig::config
+  rig::base rig::version rig::procedure rig::records rig::config
   fmt::fmt spdlog::spdlog nlohmann_json::nlohmann_json yaml-cpp OpenSSL::Crypto Threads::Threads)
 
 add_library(rig_daemon STATIC

@@ -292,11 +292,16 @@ class Runner {
     }
     const double took = std::chrono::duration<double>(capture.finished - capture.started).count();
     // Recorded, not limited: a capture the max_s timer ended may run a few ms over it.
-    rec.measurements.push_back(Measurement{.name = "duration_s", .value = took, .unit = "s"});
+    rec.measurements.push_back(Measurement{.name = "duration_s",
+                                           .value = took,
+                                           .unit = "s",
+                                           .low = {},
+                                           .high = {},
+                                           .expected = nullptr});
     if (reached || !rec.message.empty()) return;
     if (!capture.mean_sigma_deg) {
       rec.message = "capture " + capture.name + ": " + std::to_string(capture.samples) +
-                    " samples in " + num(took, 3) +
+                    " samples in " + number_text::significant(took, 3) +
                     " s are too few to estimate the standard error of the mean (16 needed); "
                     "raise max_s";
       rec.outcome = StepOutcome::fail;
@@ -304,12 +309,15 @@ class Runner {
     }
     const auto& se = *capture.mean_sigma_deg;
     rec.message = "capture " + capture.name + ": the standard error of the mean reached roll " +
-                  num(se.x(), 3) + " / pitch " + num(se.y(), 3) + " / yaw " + num(se.z(), 3) +
-                  " deg in " + num(took, 3) + " s (" + std::to_string(capture.samples) +
-                  " samples), not until_sigma_deg " + num(limit) +
+                  number_text::significant(se.x(), 3) + " / pitch " +
+                  number_text::significant(se.y(), 3) + " / yaw " +
+                  number_text::significant(se.z(), 3) + " deg in " +
+                  number_text::significant(took, 3) + " s (" + std::to_string(capture.samples) +
+                  " samples), not until_sigma_deg " + number_text::significant(limit, 6) +
                   " on every axis; raise max_s, or check the rig for vibration (sample std " +
-                  num(capture.std_deg.x(), 3) + " / " + num(capture.std_deg.y(), 3) + " / " +
-                  num(capture.std_deg.z(), 3) + " deg)";
+                  number_text::significant(capture.std_deg.x(), 3) + " / " +
+                  number_text::significant(capture.std_deg.y(), 3) + " / " +
+                  number_text::significant(capture.std_deg.z(), 3) + " deg)";
     rec.outcome = StepOutcome::fail;
   }
   void act(const ComputeStep& s, StepRecord& rec) { calc_.compute(s, rec); }

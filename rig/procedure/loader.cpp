@@ -375,7 +375,7 @@ class Parser {
         error(body["until_sigma_deg"], w +
                                            ": until_sigma_deg must be above 0 and at most 1 deg "
                                            "(the 1-sigma of the mean), got " +
-                                           format_number(*v));
+                                           number_text::significant(*v, 12));
       else
         o.until_sigma_deg = *v;
     }
@@ -389,8 +389,8 @@ class Parser {
     if (auto m = optional(body, "min_s"); m.IsDefined()) {
       auto min = opt_seconds_or_off(body, "min_s", w);
       if (min && max && *min > *max)
-        error(m, w + ": min_s " + format_number(min->count()) + " s is above max_s " +
-                     format_number(max->count()) + " s");
+        error(m, w + ": min_s " + number_text::significant(min->count(), 12) +
+                     " s is above max_s " + number_text::significant(max->count(), 12) + " s");
       else if (min)
         o.min_duration = *min;
     } else {

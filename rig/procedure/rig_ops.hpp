@@ -61,7 +61,7 @@ struct SettleResult {
 struct CaptureOptions {
   std::string name;  ///< unique within the run; names the capture file in the session
   Seconds duration{10};
-  std::optional<double> until_sigma_deg;  ///< end once the mean is this precise (1 sigma)
+  std::optional<double> until_sigma_deg{};  ///< end once the mean is this precise (1 sigma)
   Seconds min_duration{0};                ///< with until_sigma_deg: never end before this
   double max_lost_fraction = 0.01;  ///< samples lost (counter gaps, dropped) beyond this fails
   Seconds stale_after{0.5};         ///< no sample for this long fails the capture
