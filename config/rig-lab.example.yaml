@@ -44,6 +44,9 @@ sensor:
   latitude_deg: 35
   sample_rate_hz: 100
   table_pose_sigma_deg: 0.003             # the table's pose knowledge (survey, axes, fixture)
+  # The part of it that rides with the housing in every pose (fixture angles, inner encoder
+  # zero); unset = all of table_pose_sigma_deg (conservative). docs/methods.md, section 6.
+  # table_mount_sigma_deg: 0.002
 api:
   socket: /run/rig/rigd.sock
   mode: "0660"

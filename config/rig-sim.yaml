@@ -47,6 +47,10 @@ sensor:
   latitude_deg: 35
   sample_rate_hz: 100
   table_pose_sigma_deg: 0.003             # the table's pose knowledge (survey, axes, fixture)
+  # The part of it that rides with the housing in every pose (fixture angles, inner encoder
+  # zero): no pose set averages it, no roll reversal cancels it. scripts/campaign draws those
+  # terms uniform inside +-0.003 deg: 0.0017-0.0025 deg per axis, 0.002 as their RMS.
+  table_mount_sigma_deg: 0.002
 api:
   socket: /tmp/rigd-sim.sock
   mode: "0660"

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "rig/base/number_text.hpp"
 #include "rig/base/text_file.hpp"
 #include "rig/base/yaml_input.hpp"
 
@@ -28,12 +29,14 @@ constexpr SpecField kSpecFields[] = {
     {"alignment_s", &SensorSpec::alignment_s, true},
     {"table_pose_sigma_deg", &SensorSpec::table_pose_sigma_deg, false},
 };
+// Optional: unset means "all of table_pose_sigma_deg".
+constexpr const char* kMountKey = "table_mount_sigma_deg";
 
 std::string known_keys() {
   std::string out;
   for (const auto& f : kSpecFields)
     out += (out.empty() ? "" : ", ") + std::string(f.key);
-  return out;
+  return out + ", " + kMountKey;
 }
 
 }  // namespace
@@ -48,12 +51,15 @@ Result<SensorSpec> parse_sensor_spec(const YAML::Node& node, const std::string& 
   if (!node || node.IsNull()) return spec;
   if (!node.IsMap())
     return error(node, "a sensor spec is a mapping of key: value; known keys: " + known_keys());
+  YAML::Node mount_key;
   for (const auto& item : node) {
     const std::string key = item.first.IsScalar() ? item.first.Scalar() : "";
     const SpecField* field = nullptr;
     for (const auto& f : kSpecFields)
       if (key == f.key) field = &f;
-    if (!field) return error(item.first, "unknown key '" + key + "'; known keys: " + known_keys());
+    const bool mount = key == kMountKey;
+    if (!field && !mount)
+      return error(item.first, "unknown key '" + key + "'; known keys: " + known_keys());
     double value = 0;
     try {
       if (!item.second.IsScalar()) throw YAML::Exception(item.second.Mark(), "not a scalar");
@@ -64,14 +70,27 @@ Result<SensorSpec> parse_sensor_spec(const YAML::Node& node, const std::string& 
                        (item.second.IsScalar() ? item.second.Scalar() : "a non-scalar") + "'");
     }
     if (!std::isfinite(value)) return error(item.first, key + " must be finite");
-    if (field->positive ? !(value > 0) : (value < 0 && key != "latitude_deg"))
-      return error(item.first, key + " must be " + (field->positive ? "> 0" : ">= 0") + ", got " +
+    const bool positive = field && field->positive;
+    if (positive ? !(value > 0) : (value < 0 && key != "latitude_deg"))
+      return error(item.first, key + " must be " + (positive ? "> 0" : ">= 0") + ", got " +
                                    item.second.Scalar());
     if (key == "latitude_deg" && !(std::abs(value) < 90))
       return error(item.first,
                    "latitude_deg must be inside (-90, 90), got " + item.second.Scalar());
+    if (mount) {
+      spec.table_mount_sigma_deg = value;
+      mount_key = item.first;
+      continue;
+    }
     spec.*(field->member) = value;
   }
+  if (spec.table_mount_sigma_deg && *spec.table_mount_sigma_deg > spec.table_pose_sigma_deg)
+    return error(mount_key, std::string(kMountKey) + " (" +
+                                number_text::shortest(*spec.table_mount_sigma_deg) +
+                                ") is the part of table_pose_sigma_deg (" +
+                                number_text::shortest(spec.table_pose_sigma_deg) +
+                                ") that rides with the housing: it cannot be larger; raise "
+                                "table_pose_sigma_deg or lower it");
   return spec;
 }
 

@@ -1,5 +1,6 @@
 #include "rig/math/methods.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <utility>
@@ -47,6 +48,14 @@ ReadingUncertainty reading_uncertainty(const SensorSpec& s) {
   const double rate_noise_dph = s.gyro_arw_deg_rthr / std::sqrt(s.alignment_s / 3600.0);
   u.heading_noise_deg = std::hypot(output_noise, rad_to_deg(rate_noise_dph / horizontal_rate_dph));
   return u;
+}
+
+double SensorSpec::table_mount_deg() const {
+  return std::min(table_mount_sigma_deg.value_or(table_pose_sigma_deg), table_pose_sigma_deg);
+}
+
+double SensorSpec::table_per_pose_deg() const {
+  return std::sqrt(std::max(0.0, sq(table_pose_sigma_deg) - sq(table_mount_deg())));
 }
 
 MethodResult method1_rate_table(const Eigen::Matrix3d& c_box_n, const Eigen::Matrix3d& c_b_n,
@@ -124,7 +133,8 @@ MethodResult method4_roll_reversal(const Euler& a, const Euler& b, const SensorS
   const double yaw_sigma = std::sqrt(sq(u.heading_bias_deg) * std::max(0.0, 1 - sq(x_east)) +
                                      sq(u.heading_noise_deg) / 2);
   const double c = std::abs(std::cos(r0)), s = std::abs(std::sin(r0));
-  const double table = spec.table_pose_sigma_deg;
+  // Rolling about the inner axis cancels everything below it; the mount rides along.
+  const double table = spec.table_mount_deg();
   r.uncertainty_deg = {std::nullopt, std::sqrt(sq(c * pitch_sigma) + sq(s * yaw_sigma) + sq(table)),
                        std::sqrt(sq(s * pitch_sigma) + sq(c * yaw_sigma) + sq(table))};
   r.extra = {{"carrier_pitch_deg", carrier_pitch, u.level_deg() / std::sqrt(2.0)},

@@ -37,8 +37,10 @@
 //     the part along x does: yaw: sqrt(heading_bias^2 (1 - (x.E)^2) + heading_noise^2/2), with
 //     x.E = sin(heading) cos(pitch) of the first reading.
 //   table pose (methods 2, 3, 4): a reversal cancels the base survey, but not what turns with
-//     the housing (the fixture, the encoder zero and non-orthogonality of the axes between the
-//     turn and the housing): table_pose_sigma^2 is added to every axis, as for method 1.
+//     the housing. Methods 2 and 3 turn with the outer axis: the middle and inner axes' encoder
+//     zeros and non-orthogonality and the mount turn along, so table_pose_sigma^2 is added to
+//     every axis, as for method 1. Method 4 turns with the inner axis: only the mount (fixture,
+//     inner encoder zero) rides along, table_mount_sigma^2 (SensorSpec::table_mount_deg()).
 //   second order (method 2): the canonical angles are those of C_box^b, the reversal reads
 //     C_b^box; their roll and pitch differ by products with the yaw it does not observe (rad *
 //     deg): roll by -pitch*yaw, pitch by +roll*yaw (0.014 deg for two 0.9 deg angles). The yaw
@@ -87,6 +89,17 @@ struct SensorSpec {
   /// encoder zero, fixture), per axis. Not a sensor property, but it bounds every method that
   /// trusts the table's pose (method 1, the multi-pose estimate). 0 = a perfect table.
   double table_pose_sigma_deg = 0;
+  /// The part of table_pose_sigma_deg that rides with the housing in every pose: the mount
+  /// (fixture angles) and the inner axis' encoder zero, 1-sigma per axis. No pose set averages
+  /// it and no reversal cancels it. Unset: all of table_pose_sigma_deg (the conservative
+  /// reading); never more than it (table_mount_deg() clamps).
+  std::optional<double> table_mount_sigma_deg{};
+
+  /// table_mount_sigma_deg, or table_pose_sigma_deg when unset, at most table_pose_sigma_deg.
+  double table_mount_deg() const;
+  /// The rest of the pose error, which changes from pose to pose (encoder zeros of the outer
+  /// axes, non-orthogonality, base survey): sqrt(table_pose^2 - table_mount^2).
+  double table_per_pose_deg() const;
 };
 
 /// The per-reading terms of the model above, degrees (1-sigma).

@@ -20,6 +20,7 @@ math::SensorSpec only(const math::SensorSpec& full, const std::string& source) {
   s.gyro_arw_deg_rthr = noise ? full.gyro_arw_deg_rthr : 0;
   s.attitude_noise_deg = noise ? full.attitude_noise_deg : 0;
   s.table_pose_sigma_deg = source == "table_pose" ? full.table_pose_sigma_deg : 0;
+  s.table_mount_sigma_deg = source == "table_pose" ? full.table_mount_sigma_deg : 0.0;
   return s;
 }
 
@@ -84,7 +85,9 @@ Result<json> uncertainty_budget(const Procedure& procedure,
                   {"gyro_arw_deg_rthr", s.gyro_arw_deg_rthr},
                   {"sample_rate_hz", s.sample_rate_hz},
                   {"alignment_s", s.alignment_s}}},
-                {"table_pose", {{"table_pose_sigma_deg", s.table_pose_sigma_deg}}},
+                {"table_pose",
+                 {{"table_pose_sigma_deg", s.table_pose_sigma_deg},
+                  {"table_mount_sigma_deg", s.table_mount_deg()}}},
                 {"second_order",
                  {{"unobserved_limit_deg", options.reversal_unobserved_limit_deg.value_or(
                                                options.misalignment_limit_deg)}}}}},

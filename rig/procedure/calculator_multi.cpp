@@ -30,16 +30,17 @@ void Calculator::estimate(const EstimateStep& s, StepRecord& rec) {
     pose.c_box_n = c->pose;
     pose.c_b_n_measured = c->mean.toRotationMatrix();
     pose.heading_sigma_deg =
-        std::max(std::hypot(reading.heading_deg(), options_.sensor.table_pose_sigma_deg), 1e-4);
+        std::max(std::hypot(reading.heading_deg(), options_.sensor.table_per_pose_deg()), 1e-4);
     poses.push_back(pose);
   }
   math::MultiPoseOptions mp;
-  // The bias is estimated; what is left per pose is the noise and the table's pose knowledge.
+  // The bias is estimated; what is left per pose is the noise and the part of the table's pose
+  // error that changes from pose to pose.
   mp.level_sigma_deg =
-      std::max(std::hypot(reading.level_noise_deg, options_.sensor.table_pose_sigma_deg), 1e-4);
-  // The pose error is also counted once as a rotation common to all poses (fixture, inner
-  // encoder zero): it enters the misalignment 1:1 and no pose set averages it (methods.md).
-  mp.common_rotation_sigma_deg = options_.sensor.table_pose_sigma_deg;
+      std::max(std::hypot(reading.level_noise_deg, options_.sensor.table_per_pose_deg()), 1e-4);
+  // The mount (fixture, inner encoder zero) is a rotation common to all poses: it enters the
+  // misalignment 1:1 and no pose set averages it (methods.md).
+  mp.common_rotation_sigma_deg = options_.sensor.table_mount_deg();
   auto estimated = math::estimate_multipose(poses, mp);
   if (!estimated) {
     rec.outcome = StepOutcome::error;

@@ -53,6 +53,32 @@ TEST(SensorSpecYaml, TablePoseSigmaIsAKey) {
   EXPECT_DOUBLE_EQ(parsed->table_pose_sigma_deg, 0.002);
 }
 
+// The mount is a part of the pose error: unset it is all of it, it may not exceed it, and it
+// may be given in either order.
+TEST(SensorSpecYaml, TableMountSigmaIsAPartOfThePoseSigma) {
+  auto unset = rc::parse_sensor_spec("table_pose_sigma_deg: 0.003\n");
+  ASSERT_TRUE(unset) << unset.error().message();
+  EXPECT_FALSE(unset->table_mount_sigma_deg);
+  EXPECT_DOUBLE_EQ(unset->table_mount_deg(), 0.003);
+  EXPECT_DOUBLE_EQ(unset->table_per_pose_deg(), 0);
+  auto split =
+      rc::parse_sensor_spec("table_mount_sigma_deg: 0.0018\ntable_pose_sigma_deg: 0.003\n");
+  ASSERT_TRUE(split) << split.error().message();
+  EXPECT_DOUBLE_EQ(split->table_mount_deg(), 0.0018);
+  EXPECT_NEAR(split->table_per_pose_deg(), 0.0024, 1e-12);
+  auto larger = rc::parse_sensor_spec("table_pose_sigma_deg: 0.001\ntable_mount_sigma_deg: 0.002\n",
+                                      "spec.yaml");
+  ASSERT_FALSE(larger);
+  EXPECT_EQ(larger.error().message().rfind("spec.yaml:2: table_mount_sigma_deg (0.002) is the part "
+                                           "of table_pose_sigma_deg (0.001)",
+                                           0),
+            0u)
+      << larger.error().message();
+  for (const char* bad : {"table_mount_sigma_deg: -0.001\n", "table_mount_sigma_deg: .nan\n",
+                          "table_mount_sigma_deg: [1]\n", "table_mount_sigma_deg: x\n"})
+    EXPECT_FALSE(rc::parse_sensor_spec(bad)) << bad;
+}
+
 // A section of a larger file: the message names that file, the line of the key and the section.
 TEST(SensorSpecYaml, SectionErrorsNameTheLineInTheFile) {
   auto root = rig::yamlcfg::parse(

@@ -93,6 +93,32 @@ TEST(Method1RateTable, TablePoseKnowledgeAddsOnEveryAxis) {
               1e-12);
 }
 
+// Rolling about the inner axis leaves only the mount riding with the housing; a turn about the
+// vertical (method 2) carries the middle and inner axes along: the whole pose error.
+TEST(Reversals, TablePoseTermIsWhatTurnsWithTheHousing) {
+  rm::SensorSpec spec;
+  const auto m4 = [&] { return rm::method4_roll_reversal({0, 0.02, 10}, {180, 0.0, 10.04}, spec); };
+  const auto m2 = [&] {
+    return rm::method2_level_reversal({0.1, -0.05, 10}, {0.08, -0.01, 190}, spec);
+  };
+  const auto sensor_only_4 = m4(), sensor_only_2 = m2();
+  spec.table_pose_sigma_deg = 0.003;
+  spec.table_mount_sigma_deg = 0.002;
+  const auto split_4 = m4(), split_2 = m2();
+  EXPECT_NEAR(*split_4.uncertainty_deg.pitch,
+              std::hypot(*sensor_only_4.uncertainty_deg.pitch, 0.002), 1e-12);
+  EXPECT_NEAR(*split_4.uncertainty_deg.yaw, std::hypot(*sensor_only_4.uncertainty_deg.yaw, 0.002),
+              1e-12);
+  EXPECT_NEAR(*split_2.uncertainty_deg.roll, std::hypot(*sensor_only_2.uncertainty_deg.roll, 0.003),
+              1e-9);
+  spec.table_mount_sigma_deg.reset();  // unset: all of the pose error
+  EXPECT_NEAR(*m4().uncertainty_deg.pitch, std::hypot(*sensor_only_4.uncertainty_deg.pitch, 0.003),
+              1e-12);
+  spec.table_mount_sigma_deg = 0.01;  // more than the whole: clamped to it
+  EXPECT_NEAR(*m4().uncertainty_deg.pitch, std::hypot(*sensor_only_4.uncertainty_deg.pitch, 0.003),
+              1e-12);
+}
+
 TEST(Method2LevelReversal, RecoversRollPitchWithinSecondOrderBound) {
   std::mt19937_64 rng(21);
   std::uniform_real_distribution<double> tilt(-0.2, 0.2), heading(0, 360);
