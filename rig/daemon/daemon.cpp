@@ -79,11 +79,23 @@ Daemon::Daemon(boost::asio::io_context& io, RigConfig config)
           .record_session = [this](const std::filesystem::path& dir) -> Result<void> {
             if (!recorder_) return ok();
             return recorder_->submit(dir);
-          }});
+          },
+          .plan_options = [this] { return plan_options(); }});
 }
 
 Daemon::~Daemon() {
   runs_->join_aborted();  // a run's thread ends before the devices it uses go
+}
+
+procedure::PlanOptions Daemon::plan_options() const {
+  auto options = config_.plan_options();
+  // From where the table stands now, when the daemon knows it.
+  if (const auto& status = supervisor_->status())
+    for (const auto& a : status->axes)
+      (a.axis == table::Axis::inner    ? options.start_axes.inner_deg
+       : a.axis == table::Axis::middle ? options.start_axes.middle_deg
+                                       : options.start_axes.outer_deg) = a.position_deg;
+  return options;
 }
 
 procedure::RigLimits Daemon::rig_limits() const {

@@ -90,6 +90,9 @@ class Daemon {
   const math::TableGeometry& geometry() const { return geometry_; }
   const RigConfig& config() const { return config_; }
   procedure::RigLimits rig_limits() const;
+  /// The configuration's plan options from where the table stands now (procedure.plan, and
+  /// the time left of a run).
+  procedure::PlanOptions plan_options() const;
   procedure::RunOptions run_options() const;
 
   /// The `status` method's answer.

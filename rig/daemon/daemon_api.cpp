@@ -574,14 +574,8 @@ void Daemon::api_procedure_validate(ApiArgs p, const ClientInfo&, Reply reply) {
 void Daemon::api_procedure_plan(ApiArgs p, const ClientInfo&, Reply reply) {
   auto file = procedure_file(p, config_);
   if (!file) return reply.fail(file.error());
-  auto options = config_.plan_options();
+  auto options = plan_options();
   options.order = api::fields(p).boolean_or("order", false).value_or(false);
-  // From where the table stands now, when the daemon knows it.
-  if (const auto& status = supervisor_->status())
-    for (const auto& a : status->axes)
-      (a.axis == table::Axis::inner    ? options.start_axes.inner_deg
-       : a.axis == table::Axis::middle ? options.start_axes.middle_deg
-                                       : options.start_axes.outer_deg) = a.position_deg;
   auto planned = procedure::plan_file(*file, overrides_of(p), options);
   if (!planned.plan) return reply.fail(invalid(planned.diagnostics));
   reply.result(procedure::to_json(*planned.plan));

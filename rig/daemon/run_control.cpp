@@ -94,6 +94,18 @@ Result<json> RunControl::start(procedure::Procedure procedure, procedure::Overri
   run_->started = std::chrono::steady_clock::now();
   run_->steps_total =
       run_->procedure.setup.size() + run_->procedure.main.size() + run_->procedure.teardown.size();
+  run_->last_step_finished = run_->started;
+  if (rig_.plan_options) {
+    // The plan only times the run here; a procedure it cannot plan still runs, paced.
+    if (auto plan = procedure::plan_procedure(run_->procedure, rig_.plan_options()); plan) {
+      for (const auto& step : plan->steps)
+        run_->planned_end_s[{step.phase, step.index}] = step.start_s + step.duration_s;
+      run_->planned_total_s = plan->total_s;
+    } else {
+      spdlog::info("procedure {}: no plan for the time left ({}); it follows the pace",
+                   run_->procedure.name, plan.error().message());
+    }
+  }
   run_->ops = rig_.make_ops();
   rig_.record_into(*session);
   rig_.event("procedure_started", run_->procedure.name + " in session " + (*session)->id());
@@ -103,7 +115,16 @@ Result<json> RunControl::start(procedure::Procedure procedure, procedure::Overri
     std::string text = fmt::format("{} {}: {}{}", procedure::to_string(step.phase), step.name,
                                    procedure::to_string(step.outcome),
                                    step.message.empty() ? "" : " (" + step.message + ")");
-    boost::asio::post(io_, [this, text] { rig_.event("step", text); });
+    const auto key = std::make_pair(step.phase, step.index);
+    boost::asio::post(io_, [this, text, key] {
+      rig_.event("step", text);
+      if (!run_) return;
+      run_->last_step_finished = std::chrono::steady_clock::now();
+      // A step the plan does not time (it takes no time) ends where the one before it did.
+      auto it = run_->planned_end_s.upper_bound(key);
+      if (it != run_->planned_end_s.begin())
+        run_->done_planned_end_s = std::max(run_->done_planned_end_s, std::prev(it)->second);
+    });
   };
   Run* run = run_.get();
   run_->thread = std::thread([this, run, options] {
@@ -221,16 +242,31 @@ json RunControl::timing() const {
   if (!run_) return json::object();
   const double elapsed_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - run_->started).count();
-  // From the pace so far: the steps left take as long as the steps done did, on average.
   json time_left = nullptr;
-  if (run_->steps_done > 0)
+  const bool planned = !run_->planned_end_s.empty();
+  if (planned) {
+    // The plan's time of what is left, the current step less the time it has run so far; a
+    // step that overruns its plan counts as ending now.
+    const double in_step_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - run_->last_step_finished)
+            .count();
+    auto next = run_->planned_end_s.begin();
+    while (next != run_->planned_end_s.end() && next->second <= run_->done_planned_end_s)
+      ++next;
+    const double current_s =
+        next == run_->planned_end_s.end() ? 0 : next->second - run_->done_planned_end_s;
+    const double after_current_s = run_->planned_total_s - run_->done_planned_end_s - current_s;
+    time_left = std::max(0.0, after_current_s) + std::max(0.0, current_s - in_step_s);
+  } else if (run_->steps_done > 0) {
+    // From the pace so far: the steps left take as long as the steps done did, on average.
     time_left = elapsed_s * static_cast<double>(run_->steps_total - run_->steps_done) /
                 static_cast<double>(run_->steps_done);
-  return {{"overall", overall_progress()},
-          {"steps_done", run_->steps_done},
-          {"steps", run_->steps_total},
-          {"elapsed_s", elapsed_s},
-          {"time_left_s", time_left}};
+  }
+  json out = {{"overall", overall_progress()}, {"steps_done", run_->steps_done},
+              {"steps", run_->steps_total},    {"elapsed_s", elapsed_s},
+              {"time_left_s", time_left},      {"time_left_from", planned ? "plan" : "pace"}};
+  if (planned) out["planned_s"] = run_->planned_total_s;
+  return out;
 }
 
 json RunControl::status_summary() const {

@@ -28,6 +28,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -41,6 +42,7 @@
 #include "rig/config/config.hpp"
 #include "rig/daemon/session.hpp"
 #include "rig/procedure/engine.hpp"
+#include "rig/procedure/plan.hpp"
 #include "rig/procedure/rig_ops.hpp"
 
 namespace rig::daemon {
@@ -64,6 +66,9 @@ class RunControl {
     std::function<void(const nlohmann::json&)> publish_progress;
     /// Hands a finished session to the results database (queued on disk first).
     std::function<Result<void>(const std::filesystem::path&)> record_session;
+    /// How to plan a run from where the rig stands now (the time left follows the plan);
+    /// unset: the time left follows the pace of the steps done.
+    std::function<procedure::PlanOptions()> plan_options;
   };
 
   RunControl(boost::asio::io_context& io, const config::RigConfig& config, Rig rig);
@@ -109,7 +114,11 @@ class RunControl {
   nlohmann::json status_summary() const;
   /// The running procedure's steps done / steps (0 without a run).
   double overall_progress() const;
-  /// {overall, steps_done, steps, elapsed_s, time_left_s} of the running procedure ({} without).
+  /// {overall, steps_done, steps, elapsed_s, time_left_s, time_left_from, planned_s} of the
+  /// running procedure ({} without). With a plan (Rig::plan_options) the time left is the
+  /// plan's time of the steps not yet done, the current one less the time it has run (never
+  /// below 0): `time_left_from` "plan", `planned_s` the plan's total. Without one it is the
+  /// pace of the steps done so far ("pace"; null before the first step ends).
   nlohmann::json timing() const;
 
   // ---- For the run's thread (and the loop's waits for it). ----
@@ -141,6 +150,11 @@ class RunControl {
     std::uint64_t stops_at_start = 0;  ///< supervisor stop count when the run began
     std::chrono::steady_clock::time_point started{};
     std::size_t steps_total = 0, steps_done = 0;  ///< for the overall progress and time left
+    /// The plan's end time of each step (by phase and index), its total; empty without a plan.
+    std::map<std::pair<procedure::Phase, std::size_t>, double> planned_end_s;
+    double planned_total_s = 0;
+    double done_planned_end_s = 0;  ///< the plan's end of the last step that finished
+    std::chrono::steady_clock::time_point last_step_finished{};
     nlohmann::json annotations;
     std::vector<std::function<void(const nlohmann::json& result)>> on_finished;
   };

@@ -65,8 +65,9 @@ class RunControlTest : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(dir_); }
 
-  std::unique_ptr<RunControl> make(bool hold) {
+  std::unique_ptr<RunControl> make(bool hold, bool planned = false) {
     RunControl::Rig rig;
+    if (planned) rig.plan_options = [] { return procedure::PlanOptions{}; };
     rig.make_ops = [this, hold]() -> std::unique_ptr<procedure::RigOps> {
       return std::make_unique<HeldRig>(io_, *runs_, hold);
     };
@@ -143,6 +144,35 @@ TEST_F(RunControlTest, RunsToTheEndAndRecordsTheSession) {
   EXPECT_TRUE(runs_->status_summary().is_null());
   EXPECT_EQ(events_.front(), "procedure_started");
   EXPECT_EQ(events_.back(), "procedure_finished");
+}
+
+// The time left follows the plan: the plan's time of the steps not done, the current one less
+// the time it has run; never more than the plan, never below 0.
+TEST_F(RunControlTest, TheTimeLeftFollowsThePlan) {
+  for (const bool planned : {true, false}) {
+    runs_ = make(true, planned);
+    ASSERT_TRUE(runs_->start(procedure(), {}).ok());
+    io_.restart();
+    {
+      auto busy = boost::asio::make_work_guard(io_);
+      io_.run_for(std::chrono::milliseconds(300));  // the setup's first steps end; the wait holds
+    }
+    io_.restart();
+    const json t = runs_->timing();
+    if (planned) {
+      EXPECT_EQ(t["time_left_from"], "plan") << t.dump();
+      // Booting 1 s, the move and the 1 s capture are left of the default plan.
+      ASSERT_TRUE(t["planned_s"].is_number()) << t.dump();
+      ASSERT_TRUE(t["time_left_s"].is_number()) << t.dump();
+      EXPECT_GT(t["time_left_s"].get<double>(), 1.0) << t.dump();
+      EXPECT_LT(t["time_left_s"].get<double>(), t["planned_s"].get<double>()) << t.dump();
+    } else {
+      EXPECT_EQ(t["time_left_from"], "pace") << t.dump();
+      EXPECT_FALSE(t.contains("planned_s")) << t.dump();
+    }
+    runs_->abort("test");
+    EXPECT_EQ(run_to_end()["outcome"], "aborted");
+  }
 }
 
 TEST_F(RunControlTest, AnAbortEndsTheRunWithItsReason) {
