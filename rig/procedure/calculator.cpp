@@ -3,17 +3,24 @@
 #include <cmath>
 
 #include "rig/math/attitude.hpp"
+#include "rig/procedure/budget.hpp"
 
 namespace rig::procedure {
 namespace {
 
-void axis_measurements(const math::AxisValues& m, double limit, StepRecord& rec) {
-  if (m.roll)
-    rec.measurements.push_back(Measurement::within("roll_deg", *m.roll, -limit, limit, "deg"));
-  if (m.pitch)
-    rec.measurements.push_back(Measurement::within("pitch_deg", *m.pitch, -limit, limit, "deg"));
-  if (m.yaw)
-    rec.measurements.push_back(Measurement::within("yaw_deg", *m.yaw, -limit, limit, "deg"));
+// A result is outside the misalignment limit only when it is so beyond its own expanded
+// uncertainty (k = 2): a reference method with a 0.06 deg yaw sigma may read 1.001 deg of a unit
+// whose misalignment is 0.95. What is uploaded must be inside the limit itself (upload step).
+void axis_measurements(const math::MethodResult& r, double limit, StepRecord& rec) {
+  auto check = [&](const char* name, const std::optional<double>& value,
+                   const std::optional<double>& sigma) {
+    if (!value) return;
+    const double bound = limit + kCoverageFactor * sigma.value_or(0);
+    rec.measurements.push_back(Measurement::within(name, *value, -bound, bound, "deg"));
+  };
+  check("roll_deg", r.misalignment_deg.roll, r.uncertainty_deg.roll);
+  check("pitch_deg", r.misalignment_deg.pitch, r.uncertainty_deg.pitch);
+  check("yaw_deg", r.misalignment_deg.yaw, r.uncertainty_deg.yaw);
 }
 
 bool full(const math::AxisValues& m) {
@@ -30,7 +37,7 @@ const CaptureResult* Calculator::need(const std::string& name, StepRecord& rec) 
 }
 
 void Calculator::add_result(ResultRecord result, StepRecord& rec) {
-  axis_measurements(result.result.misalignment_deg, options_.misalignment_limit_deg, rec);
+  axis_measurements(result.result, options_.misalignment_limit_deg, rec);
   record_.results.push_back(std::move(result));
 }
 

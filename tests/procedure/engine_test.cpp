@@ -253,10 +253,26 @@ TEST(Engine, MisalignmentOverTheLimitIsNotWritten) {
   const auto record = rp::run_procedure(load(kCalibration), rig, {});
   EXPECT_EQ(record.outcome, rp::Outcome::fail);
   EXPECT_EQ(rig.writes, 0);
-  // The compute already flags it (its measurement), and stops the run before the upload.
-  EXPECT_NE(record.reason.find("compute m1: roll_deg 1.5 deg is outside [-1, 1]"),
+  // The compute already flags it (its measurement: the limit widened by the result's 2 sigma),
+  // and stops the run before the upload.
+  EXPECT_NE(record.reason.find("compute m1: roll_deg 1.5 deg is outside [-1.0"), std::string::npos)
+      << record.reason;
+}
+
+// A result just over the limit, but inside it within its own 2 sigma, does not fail its compute;
+// the upload's own check is the limit itself, so nothing is written.
+TEST(Engine, AComputeJustOverTheLimitPassesTheUploadDoesNot) {
+  FakeRig rig;
+  rig.true_misalignment = {1.004, 0, 0};
+  const auto record = rp::run_procedure(load(kCalibration), rig, {});
+  EXPECT_EQ(record.outcome, rp::Outcome::fail);
+  EXPECT_EQ(rig.writes, 0);
+  EXPECT_EQ(record.reason.find("compute"), std::string::npos) << record.reason;
+  EXPECT_NE(record.reason.find("upload m1: nothing written: roll misalignment 1.004 deg exceeds"),
             std::string::npos)
       << record.reason;
+  for (const auto& step : record.steps)
+    if (step.kind == "compute") EXPECT_EQ(step.outcome, rp::StepOutcome::pass) << step.name;
 }
 
 TEST(Engine, AbortMidRunRunsTeardownAndStopsTheTable) {
