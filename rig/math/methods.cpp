@@ -40,6 +40,7 @@ ReadingUncertainty reading_uncertainty(const SensorSpec& s) {
   ReadingUncertainty u;
   u.level_bias_deg = rad_to_deg(s.accel_bias_ug * 1e-6);
   const double accel_noise_rad = s.accel_noise_ug_rthz * 1e-6 / std::sqrt(s.alignment_s);
+  u.averaging_noise_deg = output_noise;
   u.level_noise_deg = std::hypot(output_noise, rad_to_deg(accel_noise_rad));
   u.heading_bias_deg = std::hypot(rad_to_deg(s.gyro_bias_dph / horizontal_rate_dph),
                                   rad_to_deg(s.accel_bias_ug * 1e-6 * std::tan(lat)));
@@ -106,7 +107,8 @@ MethodResult method3_standing_reversal(const Eigen::Quaterniond& before,
   return r;
 }
 
-MethodResult method4_roll_reversal(const Euler& a, const Euler& b, const SensorSpec& spec) {
+MethodResult method4_roll_reversal(const Euler& a, const Euler& b, const SensorSpec& spec,
+                                   const Method4Readings& readings) {
   const double carrier_pitch = (a.pitch_deg + b.pitch_deg) / 2;
   const double p = (a.pitch_deg - b.pitch_deg) / 2;
   const double h =
@@ -120,9 +122,16 @@ MethodResult method4_roll_reversal(const Euler& a, const Euler& b, const SensorS
   r.method = "roll-reversal";
   r.raw_deg = {std::nullopt, raw_pitch, raw_yaw};
   r.misalignment_deg = {std::nullopt, -raw_pitch, -raw_yaw};
-  const double pitch_sigma = u.level_noise_deg / std::sqrt(2.0);
-  const double yaw_sigma = std::sqrt(sq(u.heading_bias_deg) * std::max(0.0, 1 - sq(x_east)) +
-                                     sq(u.heading_noise_deg) / 2);
+  double pitch_sigma = u.level_noise_deg / std::sqrt(2.0);
+  double yaw_sigma = std::sqrt(sq(u.heading_bias_deg) * std::max(0.0, 1 - sq(x_east)) +
+                               sq(u.heading_noise_deg) / 2);
+  if (readings.same_alignment && std::isfinite(readings.seconds_apart)) {
+    // One alignment: its attitude error is common and cancels; each reading keeps its averaging
+    // noise, and the INS drifts between them (half of the difference enters (a-b)/2).
+    const double hours = std::abs(readings.seconds_apart) / 3600;
+    const double drift_sq = sq(spec.gyro_bias_dph * hours) + sq(spec.gyro_arw_deg_rthr) * hours;
+    pitch_sigma = yaw_sigma = std::sqrt(sq(u.averaging_noise_deg) / 2 + drift_sq / 4);
+  }
   const double c = std::abs(std::cos(r0)), s = std::abs(std::sin(r0));
   const double table = spec.table_pose_sigma_deg;
   r.uncertainty_deg = {std::nullopt, std::sqrt(sq(c * pitch_sigma) + sq(s * yaw_sigma) + sq(table)),

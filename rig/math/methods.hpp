@@ -30,12 +30,23 @@
 //     (a-b)/2 is bias-free: level_noise/sqrt(2).
 //   method 3 (standing, turn about the vertical): the sensor-y accelerometer bias tilts the y
 //     elevation the same way in both readings: yaw: sqrt(level_bias^2 + level_noise^2/2).
-//   method 4 (roll 180 about the housing x axis): the x accelerometer bias gives the same pitch
-//     error in both readings and cancels in (a-b)/2: pitch: level_noise/sqrt(2). The heading
-//     error comes from the east gyro (and east accelerometer) bias; rolling about x flips the
-//     bias components across x, so the part of the heading bias due to them does not cancel,
-//     the part along x does: yaw: sqrt(heading_bias^2 (1 - (x.E)^2) + heading_noise^2/2), with
-//     x.E = sin(heading) cos(pitch) of the first reading.
+//   method 4 (roll 180 about the housing x axis), by what the rig knows of the INS's alignments
+//     (Method4Readings):
+//     - not known, or two alignments (an INS that aligns again before the second reading; the
+//       default, conservative): the x accelerometer bias gives the same pitch error in both
+//       readings and cancels in (a-b)/2: pitch: level_noise/sqrt(2). The heading error comes
+//       from the east gyro (and east accelerometer) bias; rolling about x flips the bias
+//       components across x, so the part of the heading bias due to them does not cancel, the
+//       part along x does: yaw: sqrt(heading_bias^2 (1 - (x.E)^2) + heading_noise^2/2), with
+//       x.E = sin(heading) cos(pitch) of the first reading.
+//     - one alignment (a navigating INS aligns once per power-on and keeps the attitude error
+//       it fixed then, level and heading in the nav frame, through the moves): that error is
+//       common to both readings and cancels in (a-b)/2. What remains is each reading's
+//       averaging noise n = attitude_noise/sqrt(N) and the drift between the readings over
+//       dt = seconds_apart (hours), per axis d^2 = (gyro_bias dt)^2 + ARW^2 dt, of which half
+//       enters (a-b)/2: pitch = yaw = sqrt(n^2/2 + d^2/4) (0.002 deg at 100 Hz over 3 s, 0.01
+//       deg/h, 0.002 deg/sqrt(h), 50 s apart: 0.00016 deg).
+//     The pitch and yaw terms are mixed by the first reading's roll, as the values are.
 //   table pose (methods 2, 3, 4): a reversal cancels the base survey, but not what turns with
 //     the housing (the fixture, the encoder zero and non-orthogonality of the axes between the
 //     turn and the housing): table_pose_sigma^2 is added to every axis, as for method 1.
@@ -92,6 +103,8 @@ struct SensorSpec {
 /// The per-reading terms of the model above, degrees (1-sigma).
 struct ReadingUncertainty {
   double level_bias_deg = 0, level_noise_deg = 0, heading_bias_deg = 0, heading_noise_deg = 0;
+  /// The capture's own part of the noise terms: attitude_noise / sqrt(N).
+  double averaging_noise_deg = 0;
   double level_deg() const;    ///< root-sum-square of the level terms
   double heading_deg() const;  ///< root-sum-square of the heading terms
 };
@@ -141,6 +154,16 @@ MethodResult method3_standing_reversal(const Eigen::Quaterniond& before,
                                        const Eigen::Quaterniond& after, bool x_up = true,
                                        const SensorSpec& spec = {});
 
+/// What method 4 knows about where its two readings come from.
+struct Method4Readings {
+  /// Both readings come from one alignment of the INS, which navigated through the roll between
+  /// them (the rig counted no realignment, power cycle or gap in the samples). false: not known,
+  /// the INS may have aligned again in between.
+  bool same_alignment = false;
+  /// Between the two readings' mid times (their drift), with same_alignment.
+  double seconds_apart = 0;
+};
+
 /// Method 4: on a roll axis along the housing x, read, rolled 180 deg, read again (Euler).
 /// P = (pitch_a - pitch_b)/2, H = wrap(heading_a - heading_b)/2 * cos(carrier pitch); with the
 /// first reading at roll ~ 0: raw pitch = P, raw yaw = H (docs/methods.md §3). In general the
@@ -148,8 +171,12 @@ MethodResult method3_standing_reversal(const Eigen::Quaterniond& before,
 /// yaw = -P sin r + H cos r (so starting at roll 180 and rolling to 0 gives the same result as the
 /// other way round). canonical = -raw, roll absent. extra: carrier_pitch_deg = (pitch_a +
 /// pitch_b)/2, carrier_heading_deg (circular mean of the headings).
+/// `readings` says whether the INS aligned once for both readings (see the model above); the
+/// default, not known, takes the conservative model of an INS that aligns again in between.
+///   method4_roll_reversal(a, b, spec, {.same_alignment = true, .seconds_apart = 45})
 MethodResult method4_roll_reversal(const Euler& before, const Euler& after,
-                                   const SensorSpec& spec = {});
+                                   const SensorSpec& spec = {},
+                                   const Method4Readings& readings = {});
 
 /// Which 180-degree turn a reversal pair should show.
 enum class ReversalAxis {

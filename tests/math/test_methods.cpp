@@ -222,6 +222,55 @@ TEST(Method4RollReversal, HeadingBiasCancelsOnlyAlongTheRollAxis) {
   EXPECT_NEAR(*north.uncertainty_deg.pitch, u.level_noise_deg / std::sqrt(2.0), 1e-12);
 }
 
+// One alignment for both readings (a navigating INS): the alignment's errors cancel, what is
+// left is each capture's averaging noise and the drift between the readings. Two alignments (or
+// not known, the default) keep the model of an INS that aligns again in between.
+TEST(Method4RollReversal, OneAlignmentLeavesTheAveragingNoiseAndTheDrift) {
+  rm::SensorSpec spec;
+  spec.capture_s = 3;
+  spec.table_pose_sigma_deg = 0;
+  const rm::Euler a{0, 0.05, 30}, b{180, -0.05, 30.1};
+  const auto unknown = rm::method4_roll_reversal(a, b, spec);
+  const auto two = rm::method4_roll_reversal(a, b, spec, {.same_alignment = false});
+  const auto one =
+      rm::method4_roll_reversal(a, b, spec, {.same_alignment = true, .seconds_apart = 50});
+  // The values do not depend on the model.
+  EXPECT_EQ(*one.misalignment_deg.pitch, *unknown.misalignment_deg.pitch);
+  EXPECT_EQ(*one.misalignment_deg.yaw, *unknown.misalignment_deg.yaw);
+  EXPECT_EQ(*two.uncertainty_deg.yaw, *unknown.uncertainty_deg.yaw);
+  EXPECT_EQ(*two.uncertainty_deg.pitch, *unknown.uncertainty_deg.pitch);
+  // By hand: n = 0.002 / sqrt(100 * 3); d^2 = (0.01 * 50/3600)^2 + 0.002^2 * 50/3600.
+  const double n = 0.002 / std::sqrt(300.0);
+  const double h = 50.0 / 3600;
+  const double d2 = std::pow(0.01 * h, 2) + std::pow(0.002, 2) * h;
+  const double expected = std::sqrt(n * n / 2 + d2 / 4);
+  EXPECT_NEAR(expected, 1.593e-4, 1e-7);
+  EXPECT_NEAR(*one.uncertainty_deg.pitch, expected, 1e-12);
+  EXPECT_NEAR(*one.uncertainty_deg.yaw, expected, 1e-12);
+  // The conservative model, by hand: heading bias (gyro and east accel) over 1 - (x.E)^2 plus
+  // the heading noise (averaging and ARW over the 300 s alignment) halved.
+  const double rate = 15.041067 * std::cos(35 * rm::kPi / 180);
+  const double bias2 = std::pow(0.01 / rate * 180 / rm::kPi, 2) +
+                       std::pow(100e-6 * std::tan(35 * rm::kPi / 180) * 180 / rm::kPi, 2);
+  const double noise2 = n * n + std::pow(0.002 / std::sqrt(300.0 / 3600) / rate * 180 / rm::kPi, 2);
+  const double x_east = std::sin(30 * rm::kPi / 180) * std::cos(0.05 * rm::kPi / 180);
+  EXPECT_NEAR(*unknown.uncertainty_deg.yaw, std::sqrt(bias2 * (1 - x_east * x_east) + noise2 / 2),
+              1e-9);
+  EXPECT_GT(*unknown.uncertainty_deg.yaw, 0.03);
+  EXPECT_LT(*one.uncertainty_deg.yaw, *unknown.uncertainty_deg.yaw / 100);
+  // Readings taken together drift nothing; the table term adds as before.
+  const auto together = rm::method4_roll_reversal(a, b, spec, {.same_alignment = true});
+  EXPECT_NEAR(*together.uncertainty_deg.yaw, n / std::sqrt(2.0), 1e-12);
+  spec.table_pose_sigma_deg = 0.003;
+  const auto table =
+      rm::method4_roll_reversal(a, b, spec, {.same_alignment = true, .seconds_apart = 50});
+  EXPECT_NEAR(*table.uncertainty_deg.yaw, std::hypot(expected, 0.003), 1e-12);
+  // A time that is not a number cannot narrow anything: the conservative model.
+  const auto nan = rm::method4_roll_reversal(
+      a, b, spec, {.same_alignment = true, .seconds_apart = std::nan("")});
+  EXPECT_GT(*nan.uncertainty_deg.yaw, 0.03);
+}
+
 // Applying each method's result as compensation drives the residual to ~0; applying it with the
 // wrong sign doubles it.
 TEST(SignConvention, CompensationWithEachMethodRemovesTheMisalignment) {
