@@ -3,6 +3,7 @@
 #include <cmath>
 #include <ctime>
 #include <iomanip>
+#include <limits>
 #include <sstream>
 
 #include "rig/base/crc_text.hpp"
@@ -153,6 +154,7 @@ json to_json(const CaptureResult& c) {
       {"samples", c.samples},
       {"lost", c.lost},
       {"compensated", c.compensated},
+      {"alignment", c.alignment != 0 ? json(c.alignment) : json(nullptr)},
       {"axes_deg",
        {{"inner", c.axes.inner_deg}, {"middle", c.axes.middle_deg}, {"outer", c.axes.outer_deg}}},
       {"pose_deg", euler_json(math::euler_from_dcm(c.pose))},
@@ -228,6 +230,11 @@ Result<CaptureResult> capture_from_json(const json& j) {
   auto compensated = c_fields.boolean("compensated");
   if (!compensated) return compensated.error();
   c.compensated = *compensated;
+  // Sessions recorded before the daemon counted alignments have none (null, absent: unknown).
+  auto alignment =
+      c_fields.optional_integer("alignment", 0, std::numeric_limits<std::int64_t>::max());
+  if (!alignment) return alignment.error();
+  c.alignment = static_cast<std::uint64_t>(alignment->value_or(0));
   auto a = c_fields.object("axes_deg");
   if (!a) return a.error();
   auto inner = a->number("inner", {.min = -360, .max = 360});

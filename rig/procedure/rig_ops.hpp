@@ -62,7 +62,7 @@ struct CaptureOptions {
   std::string name;  ///< unique within the run; names the capture file in the session
   Seconds duration{10};
   std::optional<double> until_sigma_deg{};  ///< end once the mean is this precise (1 sigma)
-  Seconds min_duration{0};                ///< with until_sigma_deg: never end before this
+  Seconds min_duration{0};                  ///< with until_sigma_deg: never end before this
   double max_lost_fraction = 0.01;  ///< samples lost (counter gaps, dropped) beyond this fails
   Seconds stale_after{0.5};         ///< no sample for this long fails the capture
   Seconds frozen_after{0.5};        ///< identical attitude values for this long fail it (0 = off)
@@ -86,6 +86,11 @@ struct CaptureResult {
   /// Times of the first and last sample averaged (what `rigctl replay` selects from can.log);
   /// unset (epoch) when not known.
   std::chrono::system_clock::time_point first_sample{}, last_sample{};
+  /// Which alignment of the INS every sample came from: the daemon counts them (a new one each
+  /// time aligned samples start again after unaligned ones, a power cycle or a gap); 0 = not
+  /// known (sessions recorded before it was kept). Two captures with the same nonzero id saw
+  /// one attitude error of the INS (method 4 relies on it).
+  std::uint64_t alignment = 0;
 };
 
 /// Progress for `rigctl watch` and the control API's progress stream.
