@@ -34,6 +34,15 @@ std::optional<std::string> FrozenWatch::add(const ins::AttitudeSample& s) {
       repeats_ + 1, held.count(), after_.count());
 }
 
+std::uint64_t AlignmentCounter::add(const ins::AttitudeSample& sample) {
+  const bool continues = last_ && last_->aligned() && sample.time - last_->time <= gap_ &&
+                         last_->time - sample.time <= gap_;
+  last_ = sample;
+  if (!sample.aligned()) return 0;
+  if (!continues) ++count_;
+  return count_;
+}
+
 Capture::Capture(boost::asio::any_io_executor loop, ins::Ins& ins, Session* session,
                  procedure::CaptureOptions options)
     : loop_(loop),
@@ -84,7 +93,7 @@ void Capture::check_stale() {
   });
 }
 
-void Capture::add(const ins::AttitudeSample& sample) {
+void Capture::add(const ins::AttitudeSample& sample, std::uint64_t alignment) {
   if (!done_) return;
   last_sample_ = std::chrono::steady_clock::now();
   if (samples_log_) samples_log_->append(sample_csv_line(sample));
@@ -107,7 +116,12 @@ void Capture::add(const ins::AttitudeSample& sample) {
   }
   if (!sample.compensated()) outcome_.compensated = false;
   if (acc_.add(sample.attitude)) {
-    if (acc_.count() == 1) outcome_.first_sample = sample.time;
+    if (acc_.count() == 1) {
+      outcome_.first_sample = sample.time;
+      outcome_.alignment = alignment;
+    } else if (alignment != outcome_.alignment) {
+      mixed_alignments_ = true;
+    }
     outcome_.last_sample = sample.time;
   }
   if (precise_enough()) complete();
@@ -164,6 +178,7 @@ void Capture::complete() {
     return;
   }
   outcome_.stats = *stats;
+  if (mixed_alignments_) outcome_.alignment = 0;
   double total = static_cast<double>(stats->count + outcome_.lost);
   double lost_fraction = total > 0 ? outcome_.lost / total : 0;
   if (lost_fraction > options_.max_lost_fraction) {

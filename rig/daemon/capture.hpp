@@ -13,6 +13,11 @@
 // driver's counters), or when the attitude is frozen (FrozenWatch). A stale or frozen stream or
 // a lost heartbeat also asks the supervisor to stop the table (the `on_trip` callback).
 //
+// Each sample comes with the alignment it belongs to (AlignmentCounter, below); the outcome
+// names the one all its samples share. A realignment inside a capture cannot go unseen: the INS
+// reports unaligned samples meanwhile, and a capture that requires alignment (the default)
+// fails on the first one.
+//
 // Threading: lives on the daemon's loop, like the Ins it reads.
 //
 // Worked example (on the loop):
@@ -20,7 +25,8 @@
 //   auto cap = std::make_shared<Capture>(io.get_executor(), ins, session, options);
 //   cap->on_trip = [&](const std::string& why) { supervisor.trip(why); };
 //   cap->start([](rig::Result<Capture::Outcome> r) { ... r->stats.mean ... });
-//   // the daemon forwards samples and INS events: cap->add(sample); cap->ins_event(event);
+//   // the daemon forwards samples and INS events: cap->add(sample, alignments.add(sample));
+//   // cap->ins_event(event);
 #include <boost/asio/any_io_executor.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <chrono>
@@ -62,6 +68,41 @@ class FrozenWatch {
   std::size_t repeats_ = 0;
 };
 
+/// Counts the INS's alignments from its samples, so that a capture can say which alignment it
+/// belongs to (procedure::CaptureResult::alignment; method 4 needs to know whether its two
+/// readings share one). A new alignment begins with an aligned sample when the previous sample
+/// was not aligned, when there was none (rigd started, or the INS booted: `restart`), or when
+/// the previous one is more than `gap` older (either way: a clock step back counts too). A
+/// power cycle or a silence can hide a realignment, so it is counted as one (conservative:
+/// method 4 then takes the model of two alignments). A re-power shows as the INS's boot-up and
+/// its unaligned samples while it aligns again; the gap is the backstop for what the rig did
+/// not see (a lost boot-up, an INS that reports aligned from its first sample). It is 1 s:
+/// twice a capture's default stale limit (so a capture fails as stale before a gap inside it
+/// counts), 100 samples at 100 Hz, far more than the losses a capture accepts.
+///
+///   AlignmentCounter alignments;
+///   alignments.add(aligned_sample_at_0s);    // 1
+///   alignments.add(aligned_sample_at_0_01s); // 1
+///   alignments.add(unaligned_sample);        // 0 (none)
+///   alignments.add(aligned_sample);          // 2
+///   alignments.add(aligned_sample_2s_later); // 3 (a gap)
+class AlignmentCounter {
+ public:
+  static constexpr procedure::Seconds kGap{1.0};
+  explicit AlignmentCounter(procedure::Seconds gap = kGap) : gap_(gap) {}
+  /// The alignment `sample` belongs to (1, 2, ...); 0 for a sample that is not aligned.
+  std::uint64_t add(const ins::AttitudeSample& sample);
+  /// The INS booted: its next aligned sample begins a new alignment.
+  void restart() { last_.reset(); }
+  /// Alignments seen so far.
+  std::uint64_t count() const { return count_; }
+
+ private:
+  procedure::Seconds gap_;
+  std::optional<ins::AttitudeSample> last_;
+  std::uint64_t count_ = 0;
+};
+
 class Capture : public std::enable_shared_from_this<Capture> {
  public:
   struct Outcome {
@@ -71,6 +112,9 @@ class Capture : public std::enable_shared_from_this<Capture> {
     std::chrono::system_clock::time_point started, finished;
     /// Times of the first and last sample averaged (what `rigctl replay` selects from can.log).
     std::chrono::system_clock::time_point first_sample, last_sample;
+    /// The alignment of every sample averaged (AlignmentCounter); 0 when not known or when
+    /// they came from more than one (a gap shorter than the stale limit can count as a new one).
+    std::uint64_t alignment = 0;
   };
 
   Capture(boost::asio::any_io_executor loop, ins::Ins& ins, Session* session,
@@ -78,7 +122,8 @@ class Capture : public std::enable_shared_from_this<Capture> {
 
   /// Starts the window now; `done` runs once, on the loop.
   void start(std::function<void(Result<Outcome>)> done);
-  void add(const ins::AttitudeSample& sample);
+  /// `alignment`: the sample's, from the daemon's AlignmentCounter (0 = not known).
+  void add(const ins::AttitudeSample& sample, std::uint64_t alignment = 0);
   void ins_event(const ins::InsEvent& event);
   /// Ends the capture early with `Errc::aborted` + reason (the operator's abort, SIGTERM).
   void abort(const std::string& reason);
@@ -107,6 +152,7 @@ class Capture : public std::enable_shared_from_this<Capture> {
   ins::InsCounters counters_at_start_;
   std::chrono::steady_clock::time_point last_sample_, started_, last_precision_check_{};
   Outcome outcome_;
+  bool mixed_alignments_ = false;
   AppendLog* samples_log_ = nullptr;
 };
 

@@ -339,8 +339,9 @@ void Daemon::connect_relay() {
 }
 
 void Daemon::on_sample(const ins::AttitudeSample& s) {
+  const std::uint64_t alignment = alignments_.add(s);
   // Copies: a capture or settle that ends here clears the member it is called through.
-  if (auto c = capture_) c->add(s);
+  if (auto c = capture_) c->add(s, alignment);
   if (auto l = settle_listener_) l(s);
   // Only when a client takes this sample (a client at max_rate_hz skips most): written
   // straight into a reused buffer, the same fields and values as iso_time and fmt's "{}" give,
@@ -383,7 +384,10 @@ void Daemon::on_sample(const ins::AttitudeSample& s) {
 }
 
 void Daemon::on_ins_event(const ins::InsEvent& e) {
-  if (e.kind == ins::InsEvent::Kind::boot_up) ++boot_ups_;
+  if (e.kind == ins::InsEvent::Kind::boot_up) {
+    ++boot_ups_;
+    alignments_.restart();
+  }
   const bool known_off = power_status_ && relay_connected_ && !power_status_->on;
   if (e.kind == ins::InsEvent::Kind::heartbeat_lost && power_off_intended_)
     event("ins", "the INS fell silent after rigd switched its power off (expected)");
@@ -737,6 +741,7 @@ void Daemon::capture(const procedure::CaptureOptions& options,
     c.finished = r->finished;
     c.first_sample = r->first_sample;
     c.last_sample = r->last_sample;
+    c.alignment = r->alignment;
     if (supervisor_->status()) {
       auto end = axes_of(*supervisor_->status());
       double moved = std::max({std::abs(math::angle_difference(end.inner_deg, c.axes.inner_deg)),

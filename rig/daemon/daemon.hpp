@@ -207,6 +207,7 @@ class Daemon {
   std::optional<ins::Identity> identity_;
 
   std::shared_ptr<Capture> capture_;
+  AlignmentCounter alignments_;  ///< every sample's alignment, for the captures
   std::function<void(const ins::AttitudeSample&)> settle_listener_;
   std::uint64_t boot_ups_ = 0;
 

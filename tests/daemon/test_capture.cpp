@@ -62,7 +62,7 @@ class CaptureTest : public ::testing::Test {
     int n = 0;
     while (!out && steady_clock::now() < deadline) {
       io_.run_for(milliseconds(10));
-      if (auto s = make(n++)) cap->add(*s);
+      if (auto s = make(n++)) cap->add(*s, alignments_ ? alignments_->add(*s) : 0);
     }
     return out;
   }
@@ -71,6 +71,7 @@ class CaptureTest : public ::testing::Test {
       boost::asio::make_work_guard(io_);
   ScriptedIns ins_;
   std::vector<std::string> trips_;
+  rig::daemon::AlignmentCounter* alignments_ = nullptr;  ///< gives each sample its alignment
 };
 
 TEST_F(CaptureTest, MeanIsOnSo3AcrossTheRoll180Wrap) {
@@ -175,6 +176,80 @@ TEST_F(CaptureTest, SafetyStopIsUnsafeAndAbortIsAborted) {
                                              : "capture c aborted: procedure.abort by client 2");
   }
   EXPECT_TRUE(trips_.empty());
+}
+
+// A new alignment: aligned after unaligned, after none (start, boot-up), after a gap over 1 s
+// (either way on the clock); aligned samples 10 ms or 0.9 s apart stay in one.
+TEST(AlignmentCounter, CountsRealignmentsBootsAndGaps) {
+  rig::daemon::AlignmentCounter alignments;
+  const auto aligned = rig::ins::status_bit::aligned;
+  rig::ins::AttitudeSample s;
+  s.time = system_clock::now();
+  auto at = [&](milliseconds later, std::uint8_t status) {
+    s.time += later;
+    s.status = status;
+    return alignments.add(s);
+  };
+  EXPECT_EQ(at(milliseconds(0), 0), 0u);  // aligning: no alignment yet
+  EXPECT_EQ(alignments.count(), 0u);
+  EXPECT_EQ(at(milliseconds(10), aligned), 1u);
+  EXPECT_EQ(at(milliseconds(10), aligned), 1u);
+  EXPECT_EQ(at(milliseconds(900), aligned), 1u);  // a short silence: the same alignment
+  EXPECT_EQ(at(milliseconds(10), 0), 0u);         // the INS lost its alignment
+  EXPECT_EQ(at(milliseconds(10), aligned), 2u);
+  EXPECT_EQ(at(milliseconds(1500), aligned), 3u);  // a gap may hide a re-power
+  EXPECT_EQ(at(milliseconds(10), aligned), 3u);
+  EXPECT_EQ(at(milliseconds(-2000), aligned), 4u);  // the clock stepped back
+  alignments.restart();                             // a boot-up
+  EXPECT_EQ(at(milliseconds(10), aligned), 5u);
+  EXPECT_EQ(alignments.count(), 5u);
+  // The gap is configurable (the daemon uses the default, 1 s).
+  rig::daemon::AlignmentCounter tight(milliseconds(100));
+  s.status = aligned;
+  EXPECT_EQ(tight.add(s), 1u);
+  s.time += milliseconds(200);
+  EXPECT_EQ(tight.add(s), 2u);
+}
+
+// A capture names the alignment all its samples belong to; samples of two alignments (a gap
+// shorter than its stale limit, counted as a realignment) leave it unknown; a realignment the
+// INS reports (unaligned samples meanwhile) fails the capture.
+TEST_F(CaptureTest, RecordsTheAlignmentOfItsSamples) {
+  rig::daemon::AlignmentCounter alignments;
+  alignments_ = &alignments;
+  // Constant values: the frozen check would take the 2 s jump below for a stuck output.
+  rig::procedure::CaptureOptions o{
+      .name = "c", .duration = milliseconds(300), .frozen_after = seconds(0)};
+  auto r = run(o, [&](int) { return std::optional(sample(0)); });
+  ASSERT_TRUE(r && r->ok()) << (r ? r->error().message() : "no result");
+  EXPECT_EQ((*r)->alignment, 1u);
+  r = run(o, [&](int) { return std::optional(sample(0)); });  // the INS stayed aligned
+  ASSERT_TRUE(r && r->ok());
+  EXPECT_EQ((*r)->alignment, 1u);
+
+  o.stale_after = seconds(3);
+  r = run(o, [&](int n) {
+    auto s = sample(0);
+    if (n >= 3) s.time += seconds(2);  // as if 2 s passed after the third sample
+    return std::optional(s);
+  });
+  ASSERT_TRUE(r && r->ok()) << (r ? r->error().message() : "no result");
+  EXPECT_EQ((*r)->alignment, 0u);
+  EXPECT_EQ(alignments.count(), 2u);  // one more at the gap
+
+  o.stale_after = milliseconds(500);
+  r = run(o, [&](int n) {
+    return std::optional(sample(0, n == 3 ? 0 : rig::ins::status_bit::aligned));
+  });
+  ASSERT_TRUE(r && !r->ok());
+  EXPECT_NE(r->error().message().find("not aligned"), std::string::npos) << r->error().message();
+  o.require_aligned = false;
+  r = run(o, [&](int n) {
+    return std::optional(sample(0, n == 3 ? 0 : rig::ins::status_bit::aligned));
+  });
+  ASSERT_TRUE(r && r->ok()) << (r ? r->error().message() : "no result");
+  EXPECT_EQ((*r)->alignment, 0u);
+  alignments_ = nullptr;
 }
 
 TEST(FrozenWatch, CountsOnlyExactRepeatsAndCanBeTurnedOff) {
