@@ -16,6 +16,23 @@ void axis_measurements(const math::AxisValues& m, double limit, StepRecord& rec)
     rec.measurements.push_back(Measurement::within("yaw_deg", *m.yaw, -limit, limit, "deg"));
 }
 
+// The mid time of a capture in microseconds, as its record keeps it: a run and its replay see
+// the same value.
+double mid_us(const CaptureResult& c) {
+  auto us = [](std::chrono::system_clock::time_point t) {
+    return static_cast<double>(
+        std::chrono::duration_cast<std::chrono::microseconds>(t.time_since_epoch()).count());
+  };
+  return (us(c.started) + us(c.finished)) / 2;
+}
+
+math::Method4Readings method4_readings(const CaptureResult& a, const CaptureResult& b) {
+  math::Method4Readings r;
+  r.same_alignment = a.alignment != 0 && a.alignment == b.alignment;
+  r.seconds_apart = std::abs(mid_us(b) - mid_us(a)) / 1e6;
+  return r;
+}
+
 bool full(const math::AxisValues& m) {
   return m.roll && m.pitch && m.yaw;
 }
@@ -76,10 +93,16 @@ void Calculator::compute(const ComputeStep& s, StepRecord& rec) {
             Measurement::at_most("x_off_vertical_deg", math::x_off_vertical_deg(ca), 5, "deg"));
         r.result = math::method3_standing_reversal(a->mean, b->mean, s.x_up, spec);
         break;
-      case Method::roll_reversal:
-        r.result =
-            math::method4_roll_reversal(math::euler_from_dcm(ca), math::euler_from_dcm(cb), spec);
+      case Method::roll_reversal: {
+        const auto readings = method4_readings(*a, *b);
+        r.result = math::method4_roll_reversal(math::euler_from_dcm(ca), math::euler_from_dcm(cb),
+                                               spec, readings);
+        // Only then: the results of sessions recorded before alignments were counted replay as
+        // they were.
+        if (readings.same_alignment)
+          r.details["alignment"] = {{"same", true}, {"seconds_apart", readings.seconds_apart}};
         break;
+      }
       case Method::rate_table:
         break;
     }

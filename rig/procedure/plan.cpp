@@ -87,12 +87,16 @@ struct Timeline {
   bool powered = true;
   bool failed = false;  // the last step would fail (a wait or settle past its timeout)
   double booted_at = -kInf, aligned_at = -kInf;
+  std::uint64_t alignment = 1;  // as the daemon counts them: one per boot
 
   void boot_at(double when) {
     powered = true;
     booted_at = when;
     aligned_at = when + options.timing.ins_align_s;
+    ++alignment;
   }
+  // The alignment a capture starting now belongs to; 0 if the INS is not aligned then.
+  std::uint64_t alignment_now() const { return powered && aligned_at <= t + 1e-9 ? alignment : 0; }
 };
 
 bool switches_ins_on_first(const Procedure& p) {
@@ -199,19 +203,26 @@ struct Synthesis {
   std::map<std::string, CaptureResult> captures;
 };
 
+// Every capture of the procedure (also after a step the timeline says fails), on the timeline
+// of time_of: its time and the alignment it belongs to, as the run's would be.
 Synthesis synthesise(const Procedure& p, const PlanOptions& o) {
   Synthesis out;
   Timeline tl(o);
   tl.axes = reported(o.start_axes, o.limits);
+  if (switches_ins_on_first(p)) tl.powered = false, tl.booted_at = tl.aligned_at = kInf;
   bool compensated = false;
   std::vector<std::string> notes;
-  for (auto phase : {Phase::setup, Phase::main, Phase::teardown})
-    for (const auto& step : p.steps(phase)) {
-      if (const auto* m = std::get_if<MoveStep>(&step.action)) {
-        if (auto target = move_target(*m, o.limits)) tl.axes = reported(*target, o.limits);
-      } else if (const auto* u = std::get_if<UploadStep>(&step.action)) {
+  auto at = [](double t) {
+    return std::chrono::system_clock::time_point(
+        std::chrono::duration_cast<std::chrono::system_clock::duration>(Seconds(t)));
+  };
+  for (auto phase : {Phase::setup, Phase::main, Phase::teardown}) {
+    const auto& steps = p.steps(phase);
+    for (std::size_t i = 0; i < steps.size(); ++i) {
+      const auto& step = steps[i];
+      if (const auto* u = std::get_if<UploadStep>(&step.action))
         compensated = !u->disable && !(u->set && !u->set->enabled);
-      } else if (const auto* c = std::get_if<CaptureStep>(&step.action)) {
+      if (const auto* c = std::get_if<CaptureStep>(&step.action)) {
         CaptureResult r;
         r.name = c->options.name;
         r.axes = tl.axes;
@@ -221,9 +232,15 @@ Synthesis synthesise(const Procedure& p, const PlanOptions& o) {
             std::max(1.0, c->options.duration.count() * o.sensor.sample_rate_hz));
         r.std_deg = Eigen::Vector3d::Constant(o.sensor.attitude_noise_deg);
         r.compensated = compensated;
+        r.alignment = tl.alignment_now();
+        r.started = at(tl.t);
+        r.finished = at(tl.t + c->options.duration.count());
         out.captures[r.name] = r;
       }
+      std::string detail;
+      tl.t += advance(tl, step, detail, notes, label_of(phase, i));
     }
+  }
   return out;
 }
 

@@ -19,7 +19,9 @@
 // - settle: its window (or until aligned, if later); capture: its duration; compute, estimate,
 //   verify, report, drives: no time.
 // Sigmas: every capture is synthesised at its planned pose (the nominal kinematics, a perfect
-// INS, the spec's noise), and the compute and estimate steps are evaluated on them with
+// INS, the spec's noise), time and INS alignment (one per boot, as rigd counts them: captures
+// between two re-powers share one, which method 4 uses), and the compute and estimate steps
+// are evaluated on them with
 // `recompute_results`, the code the run and `rigctl replay` use: the predicted 1-sigma is what
 // the run will report (the a-priori model depends on the spec and the poses, not on the values
 // measured). A pose's contribution: the same with that capture gone (estimates without it,

@@ -195,6 +195,84 @@ TEST(Engine, RecomputeFromCapturesGivesTheSameResults) {
   EXPECT_EQ((*shorter)["stopped_before_capture"], "h180");
 }
 
+// Method 4 learns from its captures whether the INS aligned once for both readings: then only
+// the averaging noise and the drift between them remain (default spec: 0.002 deg over 1000
+// samples, 0.01 deg/h, 0.002 deg/sqrt(h)); a power cycle between them (a new alignment) keeps
+// the model of two alignments.
+TEST(Engine, RollReversalKnowsWhetherItsReadingsShareAnAlignment) {
+  FakeRig rig;
+  const auto record = rp::run_procedure(load(kCalibration), rig, {});
+  ASSERT_EQ(record.outcome, rp::Outcome::pass) << record.reason;
+  const auto* h0 = record.capture("h0");
+  const auto* r180 = record.capture("r180");
+  ASSERT_TRUE(h0 && r180);
+  EXPECT_EQ(h0->alignment, 1u);
+  EXPECT_EQ(r180->alignment, 1u);
+  EXPECT_EQ(record.capture("v_level")->alignment, 2u);  // after the upload's re-power
+  const auto* m4 = record.result("m4");
+  ASSERT_NE(m4, nullptr);
+  auto mid = [](const rp::CaptureResult& c) { return c.started + (c.finished - c.started) / 2; };
+  const double apart = std::chrono::duration<double>(mid(*r180) - mid(*h0)).count();
+  EXPECT_GT(apart, 10);  // moves, settles, captures on the fake rig's clock
+  ASSERT_TRUE(m4->details.contains("alignment")) << m4->details.dump();
+  EXPECT_EQ(m4->details["alignment"]["same"], true);
+  EXPECT_NEAR(m4->details["alignment"]["seconds_apart"].get<double>(), apart, 1e-6);
+  const double hours = apart / 3600;
+  const double n = 0.002 / std::sqrt(1000.0);
+  const double drift2 = std::pow(0.01 * hours, 2) + std::pow(0.002, 2) * hours;
+  const double expected = std::sqrt(n * n / 2 + drift2 / 4);
+  EXPECT_NEAR(*m4->result.uncertainty_deg.yaw, expected, 1e-9);
+  EXPECT_NEAR(*m4->result.uncertainty_deg.pitch, expected, 1e-9);
+
+  std::string text = kCalibration;
+  const std::string at = "  - capture: {name: r180,";
+  text.insert(text.find(at), "  - power_cycle: {off_s: 1}\n  - wait_ins: {until: aligned}\n");
+  FakeRig repowered;
+  const auto again = rp::run_procedure(load(text), repowered, {});
+  ASSERT_EQ(again.outcome, rp::Outcome::pass) << again.reason;
+  EXPECT_EQ(again.capture("r180")->alignment, 2u);
+  const auto* m4b = again.result("m4");
+  ASSERT_NE(m4b, nullptr);
+  EXPECT_FALSE(m4b->details.contains("alignment"));
+  EXPECT_GT(*m4b->result.uncertainty_deg.yaw, 0.03);  // the heading bias of two gyrocompassings
+}
+
+// The capture's alignment in its record: a count, or null when not known; read back from a
+// session as outside input (absent and null: not known; anything else but an integer >= 0 is
+// refused with the key's name).
+TEST(Record, CaptureAlignmentRoundTripsAndIsCheckedWhenReadBack) {
+  FakeRig rig;
+  const auto record = rp::run_procedure(load(kCalibration), rig, {});
+  ASSERT_FALSE(record.captures.empty());
+  rp::CaptureResult c = record.captures.front();
+  c.alignment = 7;
+  auto j = rp::to_json(c);
+  EXPECT_EQ(j["alignment"], 7);
+  auto back = rp::capture_from_json(j);
+  ASSERT_TRUE(back) << back.error().message();
+  EXPECT_EQ(back->alignment, 7u);
+  EXPECT_EQ(rp::to_json(*back), j);
+  c.alignment = 0;
+  j = rp::to_json(c);
+  EXPECT_TRUE(j["alignment"].is_null());
+  back = rp::capture_from_json(j);
+  ASSERT_TRUE(back) << back.error().message();
+  EXPECT_EQ(back->alignment, 0u);
+  j.erase("alignment");  // a session recorded before alignments were counted
+  back = rp::capture_from_json(j);
+  ASSERT_TRUE(back) << back.error().message();
+  EXPECT_EQ(back->alignment, 0u);
+  for (const nlohmann::json& bad :
+       {nlohmann::json("1"), nlohmann::json(-1), nlohmann::json(1.5), nlohmann::json(1e30),
+        nlohmann::json(true), nlohmann::json::array({1}), nlohmann::json::object()}) {
+    j["alignment"] = bad;
+    auto refused = rp::capture_from_json(j);
+    ASSERT_FALSE(refused) << bad.dump();
+    EXPECT_NE(refused.error().message().find("alignment"), std::string::npos)
+        << refused.error().message();
+  }
+}
+
 TEST(Engine, ActiveSetMismatchAfterRepowerFailsAndNothingPasses) {
   FakeRig rig;
   rig.corrupt_active_deg = 1e-3;

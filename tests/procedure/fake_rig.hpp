@@ -4,7 +4,11 @@
 // misalignment m (C_b^N = C_box^N * C_box^b^T, C_box^b = dcm(m)), and when the INS's active set
 // is enabled it reports compensate(C_b^N, active). Parameters live in pending / stored / active
 // like the real INS: a store copies pending to NV memory, a power cycle loads NV into active.
-// Knobs inject the failures the engine must handle.
+// Knobs inject the failures the engine must handle. Its clock advances as the plan's model
+// (plan.hpp) says a rig's would: each move by the trapezoid of its slowest axis plus
+// in_position_s, each settle by its window, each capture by its length (boots and alignments
+// take no time); each power on and power cycle starts a new alignment of the INS. Its captures
+// therefore carry the times and alignments a run's would.
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -12,6 +16,7 @@
 #include <vector>
 
 #include "rig/math/compensation.hpp"
+#include "rig/procedure/plan.hpp"
 #include "rig/procedure/rig_ops.hpp"
 
 namespace rig::procedure::testing {
@@ -25,6 +30,9 @@ class FakeRig : public RigOps {
   bool drives = false;
   ins::ParameterSet pending{}, stored{}, active{};
   std::uint32_t stored_crc = ins::expected_crc({});
+  std::chrono::system_clock::time_point clock = std::chrono::system_clock::now();
+  double move_speed_dps = 60, move_accel_dps2 = 60, in_position_s = 0.1;
+  std::uint64_t alignment = 0;  ///< the INS's current one (0 before its first power on)
 
   // Knobs.
   double corrupt_read_back_deg = 0;  ///< added to pending roll when read back
@@ -52,9 +60,25 @@ class FakeRig : public RigOps {
 
   const math::TableGeometry& table_geometry() const override { return geometry; }
 
+  void advance(double seconds) {
+    clock += std::chrono::duration_cast<std::chrono::system_clock::duration>(Seconds(seconds));
+  }
+  void move_to(const math::AxisAngles& to, const MoveOptions& o) {
+    const double speed = o.speed_dps.value_or(move_speed_dps);
+    const double accel = o.accel_dps2.value_or(move_accel_dps2);
+    double slowest = 0;
+    for (auto [from_deg, to_deg] : {std::pair{axes.inner_deg, to.inner_deg},
+                                    {axes.middle_deg, to.middle_deg},
+                                    {axes.outer_deg, to.outer_deg}})
+      slowest =
+          std::max(slowest, move_time_s(axis_travel_deg(from_deg, to_deg, true), speed, accel));
+    advance(slowest + in_position_s);
+    axes = to;
+  }
+
   Result<void> set_ins_power(bool on) override {
     calls.push_back(on ? "power on" : "power off");
-    if (on && !powered) active = stored;
+    if (on && !powered) active = stored, ++alignment;
     powered = on;
     return ok();
   }
@@ -68,23 +92,24 @@ class FakeRig : public RigOps {
     drives = on;
     return ok();
   }
-  Result<void> move_pose(const math::Euler& pose, const MoveOptions&) override {
+  Result<void> move_pose(const math::Euler& pose, const MoveOptions& o) override {
     calls.push_back("move_pose");
     if (!drives) return Error(Errc::unsafe, "drives disabled");
     auto a = math::axes_for_housing_attitude(geometry, math::dcm_from_euler(pose));
     if (!a) return a.error();
-    axes = *a;
+    move_to(*a, o);
     return ok();
   }
-  Result<void> move_axes(const math::AxisAngles& a, const MoveOptions&) override {
+  Result<void> move_axes(const math::AxisAngles& a, const MoveOptions& o) override {
     calls.push_back("move_axes");
     if (!drives) return Error(Errc::unsafe, "drives disabled");
-    axes = a;
+    move_to(a, o);
     return ok();
   }
-  Result<SettleResult> settle(const SettleOptions&) override {
+  Result<SettleResult> settle(const SettleOptions& o) override {
     calls.push_back("settle");
-    return SettleResult{Seconds(0.5), 0.001};
+    advance(o.window.count());
+    return SettleResult{o.window, 0.001};
   }
   Result<CaptureResult> capture(const CaptureOptions& o) override {
     calls.push_back("capture " + o.name);
@@ -117,9 +142,10 @@ class FakeRig : public RigOps {
     c.compensated = active.enabled;
     c.axes = axes;
     c.pose = c_box_n;
-    c.started = std::chrono::system_clock::now();
-    c.finished = c.started + std::chrono::duration_cast<std::chrono::system_clock::duration>(
-                                 std::chrono::duration<double>(seconds));
+    c.started = clock;
+    advance(seconds);
+    c.finished = clock;
+    c.alignment = alignment;
     c.first_sample = c.started;
     c.last_sample = c.finished;
     return c;
@@ -163,6 +189,7 @@ class FakeRig : public RigOps {
     active.roll_deg += corrupt_active_deg;
     pending = stored;
     powered = true;
+    ++alignment;
     return ok();
   }
   bool abort_requested() const override { return abort_flag; }

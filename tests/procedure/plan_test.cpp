@@ -121,7 +121,10 @@ TEST(PlanMotion, UploadRepowersAndTheNextCaptureWaitsForTheAlignment) {
   EXPECT_LT(planned.plan->total_s, 80);
 }
 
-// The predicted sigmas are what the run reports for the same poses (the a-priori model).
+// The predicted sigmas are what the run reports for the same poses (the a-priori model), method
+// 4's too: the fake rig's clock and alignments follow the plan's model, and with one alignment
+// for both readings its pitch and yaw terms are equal, so the roll of its first reading that
+// mixes them does not matter.
 TEST(PlanSigma, EqualsWhatARunOnTheSamePosesReports) {
   auto o = sim_options();
   auto planned = rp::plan_file(path("full-calibration.yaml"), {}, o);
@@ -129,7 +132,7 @@ TEST(PlanSigma, EqualsWhatARunOnTheSamePosesReports) {
   auto v = rp::validate_file(path("full-calibration.yaml"), {}, o.limits);
   ASSERT_TRUE(v.ok()) << v.message();
   rp::testing::FakeRig rig;
-  // Small: method 4's pitch sigma mixes in its yaw sigma by the roll of its first reading.
+  // Small: method 2's second-order term grows with the angles it measures.
   rig.true_misalignment = {0.01, -0.02, 0.03};
   rp::RunOptions run;
   run.sensor = o.sensor;
@@ -151,6 +154,39 @@ TEST(PlanSigma, EqualsWhatARunOnTheSamePosesReports) {
   }
   EXPECT_EQ(compared, 3u + 2 + 1 + 2 + 3);  // m1, m2, m3, m4, multipose
   EXPECT_EQ(planned.plan->best, "multipose");
+  const auto* m4 = sigma(*planned.plan, "m4");
+  ASSERT_NE(m4, nullptr);
+  EXPECT_LT(*m4->sigma_deg.yaw, 0.001);  // one alignment: no gyrocompass error
+}
+
+// The plan gives its captures the alignments the run would have: a power cycle between method
+// 4's readings means two alignments, and the conservative model.
+TEST(PlanSigma, APowerCycleBetweenTheRollReversalsReadingsKeepsTheConservativeModel) {
+  auto o = sim_options();
+  auto text = [](const std::string& between) {
+    return "name: t\nmain:\n"
+           "  - drives: {on: true}\n"
+           "  - power: {on: true}\n"
+           "  - wait_ins: {until: aligned, timeout_s: 30}\n"
+           "  - capture: {name: a, duration_s: 3}\n"
+           "  - move: {axes: {inner: 180, middle: 0, outer: 0}}\n" +
+           between +
+           "  - wait_ins: {until: aligned, timeout_s: 30}\n"
+           "  - capture: {name: b, duration_s: 3}\n"
+           "  - compute: {method: roll-reversal, name: m4, before: a, after: b}\n";
+  };
+  auto one = rp::plan_procedure(load(text(""), o), o);
+  auto two = rp::plan_procedure(load(text("  - power_cycle: {off_s: 1}\n"), o), o);
+  ASSERT_TRUE(one && two);
+  const auto* s1 = sigma(*one, "m4");
+  const auto* s2 = sigma(*two, "m4");
+  ASSERT_TRUE(s1 && s2);
+  // One alignment: 3 s captures (the spec's 10 s: N = 1000) 4.1 + 3 s apart (mid to mid).
+  const double n = 0.002 / std::sqrt(1000.0), hours = 7.1 / 3600;
+  const double drift2 = std::pow(0.01 * hours, 2) + std::pow(0.002, 2) * hours;
+  EXPECT_NEAR(*s1->sigma_deg.yaw, std::sqrt(n * n / 2 + drift2 / 4), 1e-9);
+  EXPECT_GT(*s2->sigma_deg.yaw, 0.03);
+  EXPECT_GT(*s2->sigma_deg.pitch, *s1->sigma_deg.pitch);
 }
 
 TEST(PlanPoses, DroppingRoll180LosesMethod1AndRaisesTheEstimate) {
