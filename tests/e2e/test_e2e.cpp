@@ -125,10 +125,14 @@ TEST(EndToEnd, FullCalibrationRecoversTheTruthAndVerifiesAfterRepower) {
   EXPECT_TRUE(upload["stored"].get<bool>()) << upload.dump();
   EXPECT_EQ(upload["crc"], upload["expected_crc"]);
   EXPECT_EQ(upload["active"], upload["written"]);
-  // Every capture records the precision of its mean and its length, in the same summary as
-  // its session file.
+  // Every capture records the precision of its mean, its length and the INS alignment it
+  // belongs to, in the same summary as its session file.
+  std::map<std::string, std::uint64_t> alignment;
   for (const auto& c : result["captures"]) {
     const std::string name = c["name"];
+    ASSERT_TRUE(c["alignment"].is_number_unsigned()) << c.dump();
+    alignment[name] = c["alignment"].get<std::uint64_t>();
+    EXPECT_GE(alignment[name], 1u) << name;
     ASSERT_TRUE(c["mean_sigma_deg"].is_object()) << c.dump();
     for (const char* axis : {"roll", "pitch", "yaw"})
       EXPECT_GT(c["mean_sigma_deg"][axis].get<double>(), 0) << name;
@@ -137,6 +141,21 @@ TEST(EndToEnd, FullCalibrationRecoversTheTruthAndVerifiesAfterRepower) {
         read_json(fs::path((*end)["path"].get<std::string>()) / "captures" / (name + ".json")), c)
         << name;
   }
+
+  // The INS aligned once for the main stations and once more after the upload's re-power:
+  // method 4 (h0, roll180) knows its readings share an alignment, and its sigma is the table's
+  // and the captures' own, not the two gyrocompassings' (0.05 deg in yaw).
+  EXPECT_EQ(alignment["h0"], alignment["roll180"]);
+  EXPECT_EQ(alignment["h0"], alignment["x_down"]);
+  EXPECT_GT(alignment["verify_roll180"], alignment["roll180"]);
+  EXPECT_EQ(alignment["verify_roll180"], alignment["verify_level_h90"]);
+  const json& m4 = result["methods"]["m4"];
+  EXPECT_EQ(m4["details"]["alignment"]["same"], true) << m4.dump();
+  EXPECT_GT(m4["details"]["alignment"]["seconds_apart"].get<double>(), 10) << m4.dump();
+  EXPECT_LT(m4["uncertainty_deg"]["yaw"].get<double>(), 0.005) << m4.dump();
+  EXPECT_LT(m4["uncertainty_deg"]["pitch"].get<double>(), 0.005) << m4.dump();
+  EXPECT_GT(m4["uncertainty_deg"]["yaw"].get<double>(), cfg->sensor.table_pose_sigma_deg)
+      << m4.dump();
 
   // Reproducible from the session alone: rigctl replay recomputes the same result from can.log,
   // and notices when the raw data is not what was measured.
