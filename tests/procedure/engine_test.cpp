@@ -349,8 +349,11 @@ TEST(Engine, AComputeJustOverTheLimitPassesTheUploadDoesNot) {
   EXPECT_NE(record.reason.find("upload m1: nothing written: roll misalignment 1.004 deg exceeds"),
             std::string::npos)
       << record.reason;
-  for (const auto& step : record.steps)
-    if (step.kind == "compute") EXPECT_EQ(step.outcome, rp::StepOutcome::pass) << step.name;
+  for (const auto& step : record.steps) {
+    if (step.kind == "compute") {
+      EXPECT_EQ(step.outcome, rp::StepOutcome::pass) << step.name;
+    }
+  }
 }
 
 TEST(Engine, AbortMidRunRunsTeardownAndStopsTheTable) {
