@@ -1,10 +1,12 @@
 #include "rig/daemon/journal_log.hpp"
 
+#include <fmt/format.h>
 #include <spdlog/pattern_formatter.h>
 #include <spdlog/spdlog.h>
 #include <sys/stat.h>
 
 #include <cstdlib>
+#include <iterator>
 #include <memory>
 #include <string>
 
@@ -22,8 +24,9 @@ class PriorityFlag final : public spdlog::custom_flag_formatter {
  public:
   void format(const spdlog::details::log_msg& msg, const std::tm&,
               spdlog::memory_buf_t& dest) override {
-    std::string p = "<" + std::to_string(syslog_priority(msg.level)) + ">";
-    dest.append(p.data(), p.data() + p.size());
+    // Straight into the buffer: a temporary "<" + std::string, inlined, made GCC 12 warn
+    // -Wrestrict (a false positive) in Release builds.
+    fmt::format_to(std::back_inserter(dest), "<{}>", syslog_priority(msg.level));
   }
   std::unique_ptr<custom_flag_formatter> clone() const override {
     return std::make_unique<PriorityFlag>();
