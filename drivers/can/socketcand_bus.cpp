@@ -12,6 +12,7 @@
 
 #include "drivers/can/bus_core.hpp"
 #include "drivers/can/socketcand_codec.hpp"
+#include "rig/base/shown_text.hpp"
 
 namespace rig::can {
 
@@ -213,18 +214,17 @@ struct SocketcandBus::Impl : std::enable_shared_from_this<SocketcandBus::Impl> {
       } else {
         ++core.counters().error_frames;
         core.emit(BusEvent::Kind::error_frame,
-                  where() + ": server reports '< error " + m.text + " >'");
+                  where() + ": server reports error " + shown_text(m.text, 120));
       }
     } else {
       ++core.counters().rx_dropped;
       core.emit(BusEvent::Kind::protocol_error,
-                where() + ": unexpected element '" + std::string(text) + "' in raw mode");
+                where() + ": unexpected element " + shown_text(text, 120) + " in raw mode");
     }
   }
 
   void handshake_unexpected(const std::string& wanted, std::string_view got) {
-    link_failed("handshake: expected " + wanted + ", got '" + std::string(got.substr(0, 120)) + "'",
-                Errc::protocol);
+    link_failed("handshake: expected " + wanted + ", got " + shown_text(got, 120), Errc::protocol);
   }
 
   void link_established() {

@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <cstring>
 
+#include "rig/base/shown_text.hpp"
+
 namespace rig::can::socketcand {
 
 namespace {
@@ -35,11 +37,7 @@ int hex_value(char c) {
 }
 
 Error protocol_error(std::string what, std::string_view element) {
-  std::string shown(element.substr(0, 80));
-  if (element.size() > 80) shown += "...";
-  for (auto& c : shown)
-    if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) > 0x7E) c = '?';
-  return Error(Errc::protocol, "socketcand: " + what + " in '" + shown + "'");
+  return Error(Errc::protocol, "socketcand: " + what + " in " + shown_text(element, 80));
 }
 
 // The whitespace-separated tokens of a string, one at a time, without allocating.

@@ -5,6 +5,8 @@
 #include <charconv>
 #include <cmath>
 
+#include "rig/base/shown_text.hpp"
+
 namespace rig::table {
 
 std::string_view to_string(Axis axis) {
@@ -116,8 +118,7 @@ Result<MoveTarget> target_from_text(TargetKind kind, std::string_view text) {
     auto [end, ec] = std::from_chars(part.data(), part.data() + part.size(), value);
     if (part.empty() || ec != std::errc() || end != part.data() + part.size() ||
         !std::isfinite(value))
-      return Error(Errc::invalid_argument,
-                   fmt::format("'{}' is not a number", std::string(part.substr(0, 40))));
+      return Error(Errc::invalid_argument, shown_text(part, 40) + " is not a number");
     numbers.push_back(value);
     if (numbers.size() > 3) break;
     start = comma + 1;

@@ -3,21 +3,13 @@
 #include <algorithm>
 #include <system_error>
 
+#include "rig/base/shown_text.hpp"
+
 namespace rig {
 
 namespace fs = std::filesystem;
 
 namespace {
-
-std::string shown(std::string_view path) {
-  std::string out;
-  for (char c : path.substr(0, 200)) {
-    const auto u = static_cast<unsigned char>(c);
-    out += (u >= 0x20 && u < 0x7f) ? c : '?';
-  }
-  if (path.size() > 200) out += "...";
-  return "'" + out + "'";
-}
 
 std::string listed(const std::vector<fs::path>& dirs) {
   std::string out;
@@ -27,7 +19,7 @@ std::string listed(const std::vector<fs::path>& dirs) {
 }
 
 Error refused(std::string_view path, const std::string& why) {
-  return Error(Errc::invalid_argument, "procedure " + shown(path) + " " + why);
+  return Error(Errc::invalid_argument, "procedure " + shown_text(path, 200) + " " + why);
 }
 
 // `inner` equals `root` or lies below it (both canonical).

@@ -3,25 +3,17 @@
 #include <cctype>
 #include <system_error>
 
+#include "rig/base/shown_text.hpp"
+
 namespace rig {
 
 namespace fs = std::filesystem;
 
 namespace {
 
-std::string shown(std::string_view id) {
-  std::string out;
-  for (char c : id.substr(0, 60)) {
-    const auto u = static_cast<unsigned char>(c);
-    out += (u >= 0x20 && u < 0x7f) ? c : '?';
-  }
-  if (id.size() > 60) out += "...";
-  return "'" + out + "'";
-}
-
 Error not_an_id(std::string_view id, const std::string& why) {
   return Error(Errc::invalid_argument,
-               shown(id) + " is not a session id: " + why + " (a session id looks like " +
+               shown_text(id, 60) + " is not a session id: " + why + " (a session id looks like " +
                    std::string(kSessionIdExample) + "; `rigctl sessions` lists them)");
 }
 

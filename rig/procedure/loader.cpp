@@ -12,6 +12,7 @@
 
 #include "drivers/table/axes.hpp"
 #include "rig/base/number_text.hpp"
+#include "rig/base/shown_text.hpp"
 #include "rig/base/yaml_input.hpp"
 #include "rig/procedure/procedure.hpp"
 
@@ -91,13 +92,9 @@ Result<void> check_capture_name(std::string_view name) {
     fine =
         fine && (std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.');
   if (fine) return ok();
-  std::string shown;
-  for (char c : name.substr(0, 64))
-    shown +=
-        (static_cast<unsigned char>(c) >= 0x20 && static_cast<unsigned char>(c) < 0x7f) ? c : '?';
   return Error(Errc::invalid_argument,
-               "capture name '" + shown +
-                   "' is not allowed: it names the capture's files in the session, so use 1 to 64 "
+               "capture name " + shown_text(name, 64) +
+                   " is not allowed: it names the capture's files in the session, so use 1 to 64 "
                    "letters, digits, '_', '-' or '.' (not first), e.g. roll180 or h${heading}");
 }
 
@@ -1145,10 +1142,9 @@ Loaded parse_procedure(std::string_view text, const std::string& file, const Ove
   }
   for (const auto& [name, value] : overrides)
     if (first_invalid_utf8(name) || first_invalid_utf8(value)) {
-      loaded.diagnostics.push_back({file, 0,
-                                    "--set " +
-                                        std::string(name.size() > 40 ? name.substr(0, 40) : name) +
-                                        ": not UTF-8 text; give names and values as UTF-8"});
+      loaded.diagnostics.push_back(
+          {file, 0,
+           "--set " + shown_text(name, 40) + ": not UTF-8 text; give names and values as UTF-8"});
       return loaded;
     }
   yamlcfg::ParseFailure failure;

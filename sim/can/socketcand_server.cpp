@@ -9,6 +9,7 @@
 #include <list>
 
 #include "drivers/can/socketcand_codec.hpp"
+#include "rig/base/shown_text.hpp"
 
 namespace rig::sim {
 
@@ -86,8 +87,8 @@ class Connection : public std::enable_shared_from_this<Connection> {
       case K::open:
         if (port_) return reject("bus already open");
         if (m.text != config_.bus)
-          return reject("could not open bus '" + m.text + "': this server serves '" + config_.bus +
-                        "'");
+          return reject("could not open bus " + shown_text(m.text, 60) + ": this server serves '" +
+                        config_.bus + "'");
         open_port();
         return enqueue(sc::format_ok());
       case K::rawmode:
@@ -100,8 +101,8 @@ class Connection : public std::enable_shared_from_this<Connection> {
         port_->send(m.frame);
         return;
       default:
-        return reject("unsupported command '" + std::string(text.substr(0, 60)) +
-                      "' (this server speaks rawmode only)");
+        return reject("unsupported command " + shown_text(text, 60) +
+                      " (this server speaks rawmode only)");
     }
   }
 
