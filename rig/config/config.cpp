@@ -222,12 +222,8 @@ Result<void> load_procedure_dirs(const Section& root, const std::filesystem::pat
                                  std::vector<std::filesystem::path>& dirs) {
   std::error_code ec;
   if (!root.has("procedure_dirs")) {
-    std::vector<std::filesystem::path> defaults;
-    if (auto share = installed_data_dir()) defaults.push_back(*share / "procedures");
-    defaults.push_back(resolve("..", file) / "procedures");
-    for (auto& d : defaults)
-      if (std::filesystem::is_directory(d, ec))
-        dirs.push_back(std::filesystem::absolute(d, ec).lexically_normal());
+    for (auto& d : default_procedure_dirs(file))
+      if (std::filesystem::is_directory(d, ec)) dirs.push_back(d);
     return ok();
   }
   YAML::Node list = root["procedure_dirs"];
@@ -415,6 +411,36 @@ Result<RigConfig> parse_config(const std::string& text, const std::filesystem::p
   RIG_TRY(load_rig(top, cfg.rig));
   RIG_TRY(load_results(top, file, cfg.results));
   return cfg;
+}
+
+std::vector<std::filesystem::path> default_procedure_dirs(const std::filesystem::path& file) {
+  std::vector<std::filesystem::path> dirs;
+  if (auto share = installed_data_dir()) dirs.push_back(*share / "procedures");
+  dirs.push_back(resolve("..", file) / "procedures");
+  std::error_code ec;
+  for (auto& d : dirs)
+    d = std::filesystem::absolute(d, ec).lexically_normal();
+  return dirs;
+}
+
+std::string check_summary(const std::filesystem::path& file, const RigConfig& cfg) {
+  std::string out = file.string() + ": valid (table profile " + cfg.table.profile.string() + ", " +
+                    std::to_string(cfg.table.axis_count) + " axes; socket " +
+                    cfg.api.socket.string() + "; sessions " + cfg.sessions_dir.string() + ")\n";
+  std::string dirs;
+  for (const auto& d : cfg.procedure_dirs)
+    dirs += (dirs.empty() ? "" : ", ") + d.string();
+  if (!dirs.empty()) return out + "procedure directories: " + dirs + "\n";
+  // An empty list in the file is an error, so none means none of the defaults exists.
+  const auto defaults = default_procedure_dirs(file);
+  std::string looked;
+  for (const auto& d : defaults)
+    looked += (looked.empty() ? "" : " nor ") + d.string();
+  looked = defaults.size() == 1 ? looked + " does not exist" : "neither " + looked + " exists";
+  return out + "procedure directories: none: procedure_dirs is not set and " + looked +
+         ", so rigd refuses every procedure a client names (procedure.run, "
+         "procedure.validate, procedure.plan); add procedure_dirs: [DIR, ...] to " +
+         file.string() + "\n";
 }
 
 Result<RigConfig> load_config(const std::filesystem::path& path) {

@@ -184,6 +184,21 @@ Result<void> reference_in_date(const records::RigInfo& rig, const std::string& t
 /// Today's date in UTC, YYYY-MM-DD.
 std::string utc_date_today();
 
+/// Where procedures are looked for when `procedure_dirs` is not set, whether or not they exist:
+/// share/rig/procedures of an installed rig (when share/rig exists), then
+/// <configuration's directory>/../procedures. load_config keeps those of them that exist.
+///   default_procedure_dirs("/etc/rig/rigd.yaml")  // {/usr/share/rig/procedures, /etc/procedures}
+std::vector<std::filesystem::path> default_procedure_dirs(const std::filesystem::path& file);
+
+/// What `rigd --check-config FILE` prints for a valid configuration: what it names, and the
+/// procedure directories API clients may name procedures in, or that there are none (then rigd
+/// refuses every procedure path, and the line says what to add).
+///   check_summary("/etc/rig/rigd.yaml", *cfg)
+///   // "/etc/rig/rigd.yaml: valid (table profile /usr/share/rig/tables/generic-3axis.yaml,
+///   //  3 axes; socket /run/rig/rigd.sock; sessions /var/lib/rig/sessions)\n"
+///   // "procedure directories: /usr/share/rig/procedures\n"
+std::string check_summary(const std::filesystem::path& file, const RigConfig& cfg);
+
 /// Loads and checks a configuration file (see the form above). Relative paths (profile,
 /// sessions dir, socket) are resolved against the file's directory first, then the working
 /// directory for the profile.

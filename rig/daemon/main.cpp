@@ -35,8 +35,8 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   app.add_option("--check-config", check_path,
-                 "load and validate FILE (and its table profile), print what it names, exit "
-                 "(0 valid, 2 not)");
+                 "load and validate FILE (and its table profile), print what it names and the "
+                 "procedure directories clients may run procedures from, exit (0 valid, 2 not)");
   app.add_flag("--version", version, "print the version and exit");
   CLI11_PARSE(app, argc, argv);
   if (version) {
@@ -49,9 +49,7 @@ int main(int argc, char** argv) {
       std::cerr << "rigd: " << checked.error().message() << '\n';
       return 2;
     }
-    std::cout << check_path << ": valid (table profile " << checked->table.profile.string() << ", "
-              << checked->table.axis_count << " axes; socket " << checked->api.socket.string()
-              << "; sessions " << checked->sessions_dir.string() << ")\n";
+    std::cout << rig::config::check_summary(check_path, *checked);
     return 0;
   }
   if (config_path.empty()) {

@@ -1,6 +1,8 @@
 add_executable(test_daemon_config test_config.cpp test_api_table.cpp)
 target_link_libraries(test_daemon_config PRIVATE rig::daemon GTest::gtest_main)
-target_compile_definitions(test_daemon_config PRIVATE RIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(test_daemon_config PRIVATE RIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                     RIGD_BIN="$<TARGET_FILE:rigd>")
+add_dependencies(test_daemon_config rigd)
 gtest_discover_tests(test_daemon_config DISCOVERY_TIMEOUT 30)
 
 add_executable(test_daemon_session test_session.cpp test_run_control.cpp)

@@ -1,7 +1,9 @@
 // The daemon's configuration: every error names file:line; the shipped configurations load.
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <regex>
@@ -139,6 +141,62 @@ TEST_F(ConfigTest, ProcedureDirsDefaultBesideTheConfigurationAndMustExistWhenGiv
                "procedure_dirs: 'nowhere' is not a directory");
   expect_error(good() + "procedure_dirs: []\n", 34, "expected a list of directories");
   expect_error(good() + "procedure_dirs: mine\n", 34, "expected a list of directories");
+}
+
+// What `rigd --check-config` prints names the procedure directories, or says there are none.
+TEST_F(ConfigTest, CheckSummaryNamesTheProcedureDirectoriesOrSaysThereAreNone) {
+  fs::create_directories(dir_ / "mine");
+  const fs::path file = dir_ / "rig.yaml";
+  auto given = parse(good() + "procedure_dirs: [mine]\n");
+  ASSERT_TRUE(given.ok()) << given.error().message();
+  EXPECT_EQ(rig::config::check_summary(file, *given),
+            file.string() + ": valid (table profile " + (dir_ / "tables/t.yaml").string() +
+                ", 3 axes; socket " + (dir_ / "rigd.sock").string() + "; sessions " +
+                (dir_ / "sessions").string() +
+                ")\nprocedure directories: " + (dir_ / "mine").string() + "\n");
+
+  // No procedure_dirs and no procedures/ beside config/ (the test binary has no installed
+  // share/rig): none, and every procedure path would be refused.
+  fs::create_directories(dir_ / "config");
+  const fs::path inside = dir_ / "config" / "rig.yaml";
+  auto none = parse_config(replace(good(), "tables/t.yaml", "../tables/t.yaml"), inside);
+  ASSERT_TRUE(none.ok()) << none.error().message();
+  ASSERT_TRUE(none->procedure_dirs.empty());
+  const std::string said = rig::config::check_summary(inside, *none);
+  EXPECT_NE(said.find("\nprocedure directories: none: procedure_dirs is not set and " +
+                      (dir_ / "procedures").string() +
+                      " does not exist, so rigd refuses every procedure a client names"),
+            std::string::npos)
+      << said;
+  EXPECT_NE(said.find("add procedure_dirs: [DIR, ...] to " + inside.string()), std::string::npos)
+      << said;
+}
+
+// rigd --check-config prints that summary (and exits 0), and a bad file's error (exit 2).
+TEST_F(ConfigTest, RigdCheckConfigPrintsTheSummary) {
+  fs::create_directories(dir_ / "mine");
+  const fs::path file = dir_ / "rig.yaml";
+  std::ofstream(file) << good() << "procedure_dirs: [mine]\n";
+  auto run = [](const std::string& command, std::string& out) {
+    out.clear();
+    FILE* pipe = ::popen(command.c_str(), "r");
+    if (pipe == nullptr) return -1;
+    char buf[4096];
+    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, pipe)) > 0;)
+      out.append(buf, n);
+    const int status = ::pclose(pipe);
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  };
+  std::string out;
+  ASSERT_EQ(run(std::string(RIGD_BIN) + " --check-config '" + file.string() + "' 2>&1", out), 0)
+      << out;
+  auto cfg = load_config(file);
+  ASSERT_TRUE(cfg.ok()) << cfg.error().message();
+  EXPECT_EQ(out, rig::config::check_summary(file, *cfg));
+  EXPECT_NE(out.find("procedure directories: " + (dir_ / "mine").string()), std::string::npos);
+  std::ofstream(file) << good() << "procedure_dirs: [nowhere]\n";
+  EXPECT_EQ(run(std::string(RIGD_BIN) + " --check-config '" + file.string() + "' 2>&1", out), 2);
+  EXPECT_NE(out.find("procedure_dirs: 'nowhere' is not a directory"), std::string::npos) << out;
 }
 
 TEST_F(ConfigTest, UnknownKeyNamesItsLine) {
