@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <csignal>
@@ -112,11 +113,13 @@ Result<api::Client> connect(const Options& o) {
 
 /// Connects, calls one method, and prints the result (JSON or `human`). Returns the exit code.
 int call_and_print(const Options& o, const std::string& method, const json& params,
-                   double default_timeout_s, const std::function<void(const json&)>& human) {
+                   double default_timeout_s, const std::function<void(const json&)>& human,
+                   const std::function<void(const json&)>& also = nullptr) {
   auto c = connect(o);
   if (!c) return report(o, c.error());
   auto r = c->call(method, params, timeout_or(o, default_timeout_s));
   if (!r) return report(o, r.error(), c->last_error_data());
+  if (also) also(*r);
   if (o.json)
     std::cout << r->dump() << std::endl;
   else
@@ -824,33 +827,70 @@ int release_command(const Options& o, const NoArgs&) {
 
 struct CaptureArgs {
   double duration = 0;
+  double until_sigma = 0, max = 0;
+  double min = -1;  ///< below 0: not given
   std::string name;
 };
 
 void capture_options(CLI::App& sub, CaptureArgs& a) {
-  sub.add_option("--duration", a.duration, "seconds to average")
-      ->required()
-      ->check(CLI::PositiveNumber);
+  auto* duration =
+      sub.add_option("--duration", a.duration, "seconds to average")->check(CLI::PositiveNumber);
+  auto* until = sub.add_option("--until-sigma", a.until_sigma,
+                               "average until the standard error of the mean is at most DEG on "
+                               "every axis (above 0, at most 1; needs --max)")
+                    ->check(CLI::PositiveNumber)
+                    ->excludes(duration);
+  sub.add_option("--max", a.max, "with --until-sigma: the longest it may take, seconds")
+      ->check(CLI::PositiveNumber)
+      ->needs(until);
+  sub.add_option("--min", a.min, "with --until-sigma: never end before, seconds (default 1)")
+      ->check(CLI::NonNegativeNumber)
+      ->needs(until);
   sub.add_option("--name", a.name, "the capture's name");
 }
 
 int capture_command(const Options& o, const CaptureArgs& a) {
-  json params{{"duration_s", a.duration}};
+  json params = json::object();
+  if (a.until_sigma > 0) {
+    if (a.max <= 0) {
+      std::cerr << "rigctl capture: --until-sigma needs --max S, the longest the capture may "
+                   "take (e.g. --until-sigma 0.002 --max 60)\n";
+      return kBadInput;
+    }
+    params = {{"until_sigma_deg", a.until_sigma}, {"max_s", a.max}};
+    if (a.min >= 0) params["min_s"] = a.min;
+  } else if (a.duration > 0) {
+    params["duration_s"] = a.duration;
+  } else {
+    std::cerr << "rigctl capture: give --duration S, or --until-sigma DEG with --max S (see "
+                 "rigctl capture --help)\n";
+    return kBadInput;
+  }
   if (!a.name.empty()) params["name"] = a.name;
-  return call_and_print(o, "capture", params, a.duration + 60, [](const json& r) {
-    std::cout << fmt::format("capture {}: mean {}\n", text(field(r, "name")),
-                             rpy(field(r, "mean_deg")));
-    const json& sd = field(r, "std_deg");
-    std::cout << fmt::format("  spread {} deg, std roll {} pitch {} yaw {} deg\n",
-                             num(field(r, "spread_deg"), 4), num(field(sd, "roll"), 4),
-                             num(field(sd, "pitch"), 4), num(field(sd, "yaw"), 4));
-    std::cout << fmt::format("  {} samples in {} s, {} lost\n", text(field(r, "samples")),
-                             num(field(r, "duration_s"), 1), text(field(r, "lost")));
-    if (const json& se = field(r, "mean_sigma_deg"); se.is_object())
-      std::cout << fmt::format("  standard error of the mean roll {} pitch {} yaw {} deg\n",
-                               num(field(se, "roll"), 5), num(field(se, "pitch"), 5),
-                               num(field(se, "yaw"), 5));
-  });
+  bool reached = true;
+  const int code = call_and_print(
+      o, "capture", params, std::max(a.duration, a.max) + 60,
+      [&](const json& r) {
+        std::cout << fmt::format("capture {}: mean {}\n", text(field(r, "name")),
+                                 rpy(field(r, "mean_deg")));
+        const json& sd = field(r, "std_deg");
+        std::cout << fmt::format("  spread {} deg, std roll {} pitch {} yaw {} deg\n",
+                                 num(field(r, "spread_deg"), 4), num(field(sd, "roll"), 4),
+                                 num(field(sd, "pitch"), 4), num(field(sd, "yaw"), 4));
+        std::cout << fmt::format("  {} samples in {} s, {} lost\n", text(field(r, "samples")),
+                                 num(field(r, "duration_s"), 1), text(field(r, "lost")));
+        if (const json& se = field(r, "mean_sigma_deg"); se.is_object())
+          std::cout << fmt::format("  standard error of the mean roll {} pitch {} yaw {} deg\n",
+                                   num(field(se, "roll"), 5), num(field(se, "pitch"), 5),
+                                   num(field(se, "yaw"), 5));
+      },
+      [&](const json& r) { reached = field(r, "sigma_reached") != json(false); });
+  if (code != kOk || reached) return code;
+  std::cerr << "rigctl capture: the standard error of the mean did not reach "
+            << number_text::significant(a.until_sigma, 6) << " deg on every axis within --max "
+            << number_text::significant(a.max, 6)
+            << " s: raise --max, or check the rig for vibration\n";
+  return kRunFailed;
 }
 
 struct RunArgs {
@@ -1136,8 +1176,12 @@ const std::vector<Command>& commands() {
       {"capture",
        "Average the INS attitude for a while at the "
        "current pose (takes motion ownership)",
+       "Give its length as a procedure's capture step does: --duration S, or --until-sigma\n"
+       "DEG with --max S (and --min S): it ends once the standard error of the mean is at\n"
+       "most DEG on every axis; when --max comes first it exits 1 (not precise enough).\n"
        "Examples:\n  rigctl capture --duration 10\n"
-       "  rigctl capture --duration 30 --name level --json > level.json",
+       "  rigctl capture --duration 30 --name level --json > level.json\n"
+       "  rigctl capture --until-sigma 0.002 --max 60 --min 5 --name level",
        bind(capture_options, capture_command)},
       {"run",
        "Run a procedure on the rig, showing its progress, and "

@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 #include <pwd.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "drivers/table/axes.hpp"
@@ -41,6 +42,7 @@ constexpr api::NumberRange kSpeed{.min = 0.001, .max = 1000};
 constexpr api::NumberRange kAccel{.min = 0.001, .max = 1000};
 constexpr api::NumberRange kAngle{.min = table::kTargetMinDeg, .max = table::kTargetMaxDeg};
 constexpr api::NumberRange kPitch{.min = table::kPitchMinDeg, .max = table::kPitchMaxDeg};
+constexpr api::NumberRange kCaptureSeconds{.min = 0.1, .max = 3600};
 
 Param axis_param() {
   return Param::choice("axis", {"inner", "middle", "outer"});
@@ -176,6 +178,38 @@ std::string restore_procedure_text(const std::string& id, const ins::ParameterSe
   return text;
 }
 
+/// A manual capture's length from `duration_s`, or `until_sigma_deg` with `max_s` (and `min_s`),
+/// checked as a procedure's capture step is (the schema has checked types and ranges, and that
+/// exactly one of duration_s and until_sigma_deg is given).
+Result<void> capture_length(const json& p, procedure::CaptureOptions& o) {
+  if (p.contains("duration_s")) {
+    for (const char* key : {"max_s", "min_s"})
+      if (p.contains(key))
+        return api::bad_params(std::string("parameter '") + key +
+                               "' applies only with until_sigma_deg (give until_sigma_deg, "
+                               "max_s and min_s, or duration_s alone)");
+    o.duration = procedure::Seconds(p["duration_s"].get<double>());
+    return ok();
+  }
+  const double sigma = p["until_sigma_deg"].get<double>();
+  if (auto fine = procedure::check_until_sigma_deg(sigma); !fine)
+    return api::bad_params("parameter 'until_sigma_deg': " + fine.error().message());
+  if (!p.contains("max_s"))
+    return api::bad_params(
+        "parameter 'until_sigma_deg' needs max_s, the longest the capture may take (it ends "
+        "then with the sigma it reached)");
+  o.until_sigma_deg = sigma;
+  o.duration = procedure::Seconds(p["max_s"].get<double>());
+  o.min_duration = std::min(procedure::kDefaultMinCapture, o.duration);
+  if (p.contains("min_s")) {
+    const procedure::Seconds min(p["min_s"].get<double>());
+    if (auto fine = procedure::check_capture_min_max(min, o.duration); !fine)
+      return api::bad_params("parameter 'min_s': " + fine.error().message());
+    o.min_duration = min;
+  }
+  return ok();
+}
+
 }  // namespace
 
 json Daemon::run_annotations(const ClientInfo& c, const std::string& reference_override) const {
@@ -280,10 +314,19 @@ const std::vector<Daemon::ApiEntry>& Daemon::api_table() {
        &Daemon::api_ins_restore,
        true},
       {{.name = "capture",
-        .summary = "averages the INS's attitude for a while (a manual capture)",
+        .summary = "averages the INS's attitude for a while (a manual capture): for duration_s, "
+                   "or until the mean is until_sigma_deg precise, within max_s",
         .access = Access::motion,
-        .params = {Param::number("duration_s", {.min = 0.1, .max = 3600}).required(),
-                   Param::string("name", 64)}},
+        .params = {Param::number("duration_s", kCaptureSeconds).doc("a fixed length"),
+                   Param::number("until_sigma_deg", {.min = 0, .max = procedure::kMaxUntilSigmaDeg})
+                       .doc("end once the standard error of the mean is at most this on every "
+                            "axis (above 0); needs max_s"),
+                   Param::number("max_s", kCaptureSeconds)
+                       .doc("with until_sigma_deg: the longest it may take"),
+                   Param::number("min_s", {.min = 0, .max = kCaptureSeconds.max})
+                       .doc("with until_sigma_deg: never end before (default 1 s)"),
+                   Param::string("name", 64)},
+        .exactly_one_of = {{"duration_s", "until_sigma_deg"}}},
        &Daemon::api_capture,
        true},
       {{.name = "procedure.validate",
@@ -550,14 +593,17 @@ void Daemon::api_capture(ApiArgs p, const ClientInfo&, Reply reply) {
   o.name = f.string_or("name", "manual").value_or("manual");
   if (auto named = procedure::check_capture_name(o.name); !named)
     return reply.fail(api::bad_params("parameter 'name': " + named.error().message()));
-  o.duration = procedure::Seconds(p["duration_s"].get<double>());
+  if (auto length = capture_length(p, o); !length) return reply.fail(length.error());
   // Refused with what the INS really is doing (off, booting, pre-operational, not aligned,
   // silent), not later with a stale-attitude timeout that blames the CAN link.
   if (auto state = ins_state(); !state.ready)
     return reply.fail(Error(Errc::failed, "capture refused: " + state.detail));
-  capture(o, [reply](Result<procedure::CaptureResult> r) mutable {
+  capture(o, [reply, until = o.until_sigma_deg](Result<procedure::CaptureResult> r) mutable {
     if (!r) return reply.fail(r.error());
-    reply.result(procedure::to_json(*r));
+    json out = procedure::to_json(*r);
+    // The caller judges an until-sigma capture that ended at max_s (a procedure's step fails).
+    if (until) out["sigma_reached"] = r->mean_sigma_deg && r->mean_sigma_deg->maxCoeff() <= *until;
+    reply.result(out);
   });
 }
 

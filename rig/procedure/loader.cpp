@@ -98,6 +98,21 @@ Result<void> check_capture_name(std::string_view name) {
                    "letters, digits, '_', '-' or '.' (not first), e.g. roll180 or h${heading}");
 }
 
+Result<void> check_until_sigma_deg(double sigma_deg) {
+  if (sigma_deg > 0 && sigma_deg <= kMaxUntilSigmaDeg) return ok();
+  return Error(Errc::invalid_argument, "until_sigma_deg must be above 0 and at most " +
+                                           number_text::significant(kMaxUntilSigmaDeg, 6) +
+                                           " deg (the 1-sigma of the mean), got " +
+                                           number_text::significant(sigma_deg, 12));
+}
+
+Result<void> check_capture_min_max(Seconds min, Seconds max) {
+  if (min <= max) return ok();
+  return Error(Errc::invalid_argument, "min_s " + number_text::significant(min.count(), 12) +
+                                           " s is above max_s " +
+                                           number_text::significant(max.count(), 12) + " s");
+}
+
 const std::vector<Step>& Procedure::steps(Phase phase) const {
   switch (phase) {
     case Phase::setup:
@@ -368,11 +383,8 @@ class Parser {
       return;
     }
     if (auto v = opt_number(body, "until_sigma_deg", w)) {
-      if (*v <= 0 || *v > 1)
-        error(body["until_sigma_deg"], w +
-                                           ": until_sigma_deg must be above 0 and at most 1 deg "
-                                           "(the 1-sigma of the mean), got " +
-                                           number_text::significant(*v, 12));
+      if (auto fine = check_until_sigma_deg(*v); !fine)
+        error(body["until_sigma_deg"], w + ": " + fine.error().message());
       else
         o.until_sigma_deg = *v;
     }
@@ -385,9 +397,8 @@ class Parser {
     if (max) o.duration = *max;
     if (auto m = optional(body, "min_s"); m.IsDefined()) {
       auto min = opt_seconds_or_off(body, "min_s", w);
-      if (min && max && *min > *max)
-        error(m, w + ": min_s " + number_text::significant(min->count(), 12) +
-                     " s is above max_s " + number_text::significant(max->count(), 12) + " s");
+      if (auto fine = min && max ? check_capture_min_max(*min, *max) : ok(); !fine)
+        error(m, w + ": " + fine.error().message());
       else if (min)
         o.min_duration = *min;
     } else {

@@ -128,6 +128,18 @@ Result<void> check_capture_name(std::string_view name);
 /// T with the sigma it reached (options.duration = T, options.min_duration = M). A step's own
 /// form replaces the other form given in `defaults: capture:`.
 inline constexpr Seconds kDefaultMinCapture{1};
+/// The largest until_sigma_deg (the 1-sigma of the mean, deg) a capture may ask for.
+inline constexpr double kMaxUntilSigmaDeg = 1;
+
+/// The checks of the until-sigma form, shared by the loader and the API's `capture`, so a
+/// procedure's capture step and a manual capture accept the same values:
+///   check_until_sigma_deg(0.002);                    // ok
+///   check_until_sigma_deg(0);                        // Errc::invalid_argument "until_sigma_deg
+///                                                    //  must be above 0 and at most 1 deg ..."
+///   check_capture_min_max(Seconds(5), Seconds(60));  // ok
+///   check_capture_min_max(Seconds(90), Seconds(60)); // "min_s 90 s is above max_s 60 s"
+Result<void> check_until_sigma_deg(double sigma_deg);
+Result<void> check_capture_min_max(Seconds min, Seconds max);
 
 struct CaptureStep {
   CaptureOptions options;

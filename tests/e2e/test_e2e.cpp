@@ -579,6 +579,50 @@ TEST(EndToEnd, ManualSessionStartsTheInsAndStatusSaysWhatIsTrue) {
   auto capture = rig.api().call("capture", {{"duration_s", 0.5}, {"name", "manual"}}, seconds(20));
   ASSERT_TRUE(capture.ok()) << capture.error().message();
   EXPECT_GT((*capture)["samples"].get<int>(), 10);
+  EXPECT_FALSE(capture->contains("sigma_reached")) << "only for until_sigma_deg";
+
+  // Until precise enough, as a procedure's capture step (the simulator's heading noise is about
+  // 0.002 deg at 100 Hz): 0.0003 deg ends soon after min_s; the impossible ends at max_s.
+  auto precise = rig.api().call(
+      "capture", {{"until_sigma_deg", 0.0003}, {"max_s", 10}, {"min_s", 1}, {"name", "precise"}},
+      seconds(30));
+  ASSERT_TRUE(precise.ok()) << precise.error().message();
+  EXPECT_EQ((*precise)["sigma_reached"], true) << precise->dump();
+  EXPECT_LE((*precise)["mean_sigma_deg"]["yaw"].get<double>(), 0.0003) << precise->dump();
+  EXPECT_GE((*precise)["duration_s"].get<double>(), 1.0) << precise->dump();
+  EXPECT_LT((*precise)["duration_s"].get<double>(), 5.0) << precise->dump();
+  auto too_precise =
+      rig.api().call("capture", {{"until_sigma_deg", 0.000001}, {"max_s", 1.2}}, seconds(30));
+  ASSERT_TRUE(too_precise.ok()) << too_precise.error().message();
+  EXPECT_EQ((*too_precise)["sigma_reached"], false) << too_precise->dump();
+  EXPECT_NEAR((*too_precise)["duration_s"].get<double>(), 1.2, 0.2) << too_precise->dump();
+  // The length is checked as the loader checks a capture step's, before anything is captured.
+  for (const auto& [params, says] : std::vector<std::pair<json, std::string>>{
+           {{{"until_sigma_deg", 0.001}}, "'until_sigma_deg' needs max_s"},
+           {{{"until_sigma_deg", 0}, {"max_s", 1}}, "until_sigma_deg must be above 0"},
+           {{{"until_sigma_deg", 1.5}, {"max_s", 1}}, "'until_sigma_deg' must be <= 1"},
+           {{{"until_sigma_deg", 0.001}, {"max_s", 1}, {"min_s", 2}},
+            "min_s 2 s is above max_s 1 s"},
+           {{{"duration_s", 1}, {"max_s", 2}}, "'max_s' applies only with until_sigma_deg"},
+           {{{"duration_s", 1}, {"until_sigma_deg", 0.001}, {"max_s", 2}},
+            "give exactly one of duration_s and until_sigma_deg"},
+           {{{"name", "x"}}, "give exactly one of duration_s and until_sigma_deg"}}) {
+    auto refused = rig.api().call("capture", params, seconds(10));
+    ASSERT_FALSE(refused.ok()) << params.dump() << " was taken";
+    EXPECT_NE(refused.error().message().find(says), std::string::npos)
+        << params.dump() << ": " << refused.error().message();
+  }
+  // rigctl capture --until-sigma: exit 0 when reached, 1 when it ended at --max.
+  ASSERT_TRUE(rig.api().call("release").ok());
+  const std::string rigctl =
+      std::string(RIGCTL_BIN) + " --socket " + (rig.dir() / "rigd.sock").string() + " capture ";
+  EXPECT_EQ(WEXITSTATUS(std::system(
+                (rigctl + "--until-sigma 0.0003 --max 10 --min 1 >/dev/null 2>&1").c_str())),
+            0);
+  EXPECT_EQ(
+      WEXITSTATUS(std::system((rigctl + "--until-sigma 0.000001 --max 1 >/dev/null 2>&1").c_str())),
+      1);
+  EXPECT_EQ(WEXITSTATUS(std::system((rigctl + "--until-sigma 0.001 >/dev/null 2>&1").c_str())), 2);
 
   auto stopped = rig.api().call("ins.stop", json::object(), seconds(10));
   ASSERT_TRUE(stopped.ok()) << stopped.error().message();
