@@ -42,6 +42,7 @@ from .types import (
     MethodInfo,
     MoveResult,
     ParamValue,
+    Plan,
     Pose,
     ProcedureStatus,
     RunResult,
@@ -386,6 +387,19 @@ class Rig:
         """Checks a procedure file against this rig (nothing moves); raises
         :class:`~rigclient.ProcedureInvalid` with ``errors`` when it is not valid."""
         return cast(Validated, self.call("procedure.validate", _run_params(procedure, params)))
+
+    def plan(
+        self, procedure: str | os.PathLike[str], *, order: bool = False, **params: ParamValue
+    ) -> Plan:
+        """Predicts a procedure's run with rigd's configuration, from where the table stands:
+        its timeline and duration, the result sigmas and what each pose contributes (nothing
+        moves). With ``order`` it also looks for the station order with the least travel (the
+        file is not rewritten). Keyword arguments are the procedure's parameters, as for
+        :meth:`run`; raises :class:`~rigclient.ProcedureInvalid` when the file is not valid."""
+        request = _run_params(procedure, params)
+        if order:
+            request["order"] = True
+        return cast(Plan, self.call("procedure.plan", request, timeout=max(self.timeout, 60)))
 
     def start(self, procedure: str | os.PathLike[str], **params: ParamValue) -> Started:
         """Starts a procedure with its parameters (``capture_s=2``) and returns {session, path}

@@ -175,6 +175,91 @@ class Validated(TypedDict):
     steps: int
 
 
+class PlanStep(TypedDict):
+    """One step of a plan's timeline (``detail``: "outer 180.0 deg: 4.00 s + 0.15 s in
+    position", "INS aligning", ...)."""
+
+    phase: str
+    index: int
+    name: str
+    kind: str
+    line: int
+    start_s: float
+    duration_s: float
+    detail: str
+
+
+class PlanByKind(TypedDict):
+    move_s: float
+    ins_s: float
+    settle_s: float
+    capture_s: float
+    other_s: float
+
+
+class PredictedSigma(TypedDict):
+    """The predicted 1-sigma of one compute or estimate; ``None`` for an axis it cannot observe."""
+
+    method: str
+    roll: float | None
+    pitch: float | None
+    yaw: float | None
+
+
+class PoseChange(TypedDict):
+    result: str
+    axis: str
+    sigma_deg: float
+    without_deg: float | None
+    result_lost: bool
+
+
+class PoseContribution(TypedDict):
+    """What dropping one capture does to the results (only what changes)."""
+
+    capture: str
+    changes: list[PoseChange]
+
+
+class OrderSuggestion(TypedDict):
+    """A station order with less travel, for one run of stations (``plan(order=True)``)."""
+
+    before: list[str]
+    after: list[str]
+    travel_before_s: float
+    travel_after_s: float
+    saving_s: float
+    search: str
+
+
+class PlanTiming(TypedDict):
+    """The rig's own action times the plan used, and where each came from."""
+
+    ins_boot_s: float
+    ins_align_s: float
+    in_position_s: float
+    source: dict[str, str]
+
+
+class Plan(TypedDict):
+    """``procedure.plan``: what ``rigctl plan --json`` prints (docs/procedures.md, Planning), with
+    rigd's configuration and from where the table stands; nothing moved."""
+
+    procedure: str
+    file: str
+    against: str
+    total_s: float
+    by_kind: PlanByKind
+    steps: list[PlanStep]
+    sigma_deg: dict[str, PredictedSigma]
+    best: str | None
+    poses: list[PoseContribution]
+    order: list[OrderSuggestion]
+    ordered_total_s: float
+    timing: PlanTiming
+    notes: list[str]
+
+
 class ProcedureProblem(TypedDict):
     """One entry of a 1005 error's ``data.errors``."""
 

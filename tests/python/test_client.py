@@ -117,6 +117,29 @@ def test_invalid_procedure_lists_its_problems(
     assert rig.validate(VERIFY_ONLY, capture_s=1)["name"] == "verify-only"
 
 
+def test_plan_predicts_a_run_without_moving(
+    rig: rigclient.Rig, rig_under_test: RigUnderTest
+) -> None:
+    before = sim_axes(rig_under_test)
+    plan = rig.plan(VERIFY_ONLY, capture_s=2)
+    assert plan["procedure"] == "verify-only"
+    assert plan["file"] == str(VERIFY_ONLY)
+    captures = [s for s in plan["steps"] if s["kind"] == "capture"]
+    assert captures and all(s["duration_s"] == pytest.approx(2) for s in captures)
+    assert plan["total_s"] >= sum(s["duration_s"] for s in captures)
+    assert plan["total_s"] == pytest.approx(sum(plan["by_kind"].values()), rel=1e-6)
+    assert plan["order"] == []  # only with order=True
+    longer = rig.plan(VERIFY_ONLY, capture_s=4)
+    assert longer["total_s"] == pytest.approx(plan["total_s"] + 2 * len(captures), rel=1e-6)
+    assert isinstance(rig.plan(VERIFY_ONLY, order=True, capture_s=2)["order"], list)
+    assert sim_axes(rig_under_test) == before
+    bad = rig_under_test.procedures / "plan-no-drives.yaml"
+    bad.write_text("name: no-drives\nmain:\n  - move: {pose: {roll: 0, pitch: 0, heading: 0}}\n")
+    with pytest.raises(rigclient.ProcedureInvalid) as invalid:
+        rig.plan(bad)
+    assert any("drives" in e["message"] for e in invalid.value.errors)
+
+
 def test_table_stream_follows_a_move_as_an_iterator(rig: rigclient.Rig) -> None:
     rig.enable(True)
     rig.move(axes={"inner": 0, "outer": 0}, speed_dps=60, accel_dps2=60)
