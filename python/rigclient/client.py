@@ -358,12 +358,30 @@ class Rig:
         """Clears the table's latched faults whose cause is gone."""
         self.call("table.fault_reset")
 
-    def capture(self, duration_s: float, name: str | None = None) -> Capture:
-        """Averages the INS's attitude for ``duration_s`` seconds (a manual capture)."""
-        params: dict[str, Any] = {"duration_s": duration_s}
-        if name is not None:
-            params["name"] = name
-        captured = self.call("capture", params, timeout=max(self.timeout, duration_s + 60))
+    def capture(
+        self,
+        duration_s: float | None = None,
+        name: str | None = None,
+        *,
+        until_sigma_deg: float | None = None,
+        max_s: float | None = None,
+        min_s: float | None = None,
+    ) -> Capture:
+        """Averages the INS's attitude (a manual capture) for ``duration_s`` seconds, or until
+        the standard error of its mean is at most ``until_sigma_deg`` on every axis, within
+        ``max_s`` and not before ``min_s`` (default 1 s): the answer's ``sigma_reached`` says
+        whether it got there. Give exactly one of ``duration_s`` and ``until_sigma_deg``; rigd
+        checks them as a procedure's capture step (:class:`~rigclient.InvalidParams`)."""
+        given = {
+            "duration_s": duration_s,
+            "until_sigma_deg": until_sigma_deg,
+            "max_s": max_s,
+            "min_s": min_s,
+            "name": name,
+        }
+        params: dict[str, Any] = {k: v for k, v in given.items() if v is not None}
+        longest = max(duration_s or 0.0, max_s or 0.0)
+        captured = self.call("capture", params, timeout=max(self.timeout, longest + 60))
         return cast(Capture, captured)
 
     def release(self) -> None:

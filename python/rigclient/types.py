@@ -299,6 +299,9 @@ class Capture(TypedDict):
     started: str
     finished: str
     window: CaptureWindow
+    #: Only in the ``capture`` answer with ``until_sigma_deg``: whether the mean got that precise
+    #: (False: it ended at ``max_s``).
+    sigma_reached: NotRequired[bool]
 
 
 VerifyCheck = TypedDict(

@@ -140,6 +140,17 @@ def test_plan_predicts_a_run_without_moving(
     assert any("drives" in e["message"] for e in invalid.value.errors)
 
 
+def test_capture_passes_the_until_sigma_form_as_rigd_checks_it(rig: rigclient.Rig) -> None:
+    # Refused before the INS is looked at, so these need no aligned INS.
+    with pytest.raises(rigclient.InvalidParams, match="'until_sigma_deg' needs max_s"):
+        rig.capture(until_sigma_deg=0.001)
+    with pytest.raises(rigclient.InvalidParams, match="min_s 5 s is above max_s 2 s"):
+        rig.capture(until_sigma_deg=0.001, max_s=2, min_s=5)
+    with pytest.raises(rigclient.InvalidParams, match="exactly one of duration_s and until_sigma"):
+        rig.capture(1, until_sigma_deg=0.001, max_s=2)
+    rig.release()
+
+
 def test_table_stream_follows_a_move_as_an_iterator(rig: rigclient.Rig) -> None:
     rig.enable(True)
     rig.move(axes={"inner": 0, "outer": 0}, speed_dps=60, accel_dps2=60)
