@@ -15,8 +15,14 @@ std::string num(double v) {
 }
 
 std::string range_text(const AxisTravel& t) {
-  return "[" + (t.min_deg ? num(*t.min_deg) : std::string("-inf")) + ", " +
-         (t.max_deg ? num(*t.max_deg) : std::string("inf")) + "]";
+  // Appended piece by piece: "[" + std::string, inlined, made GCC 12 warn -Wrestrict (a false
+  // positive) in Release builds.
+  std::string out = "[";
+  out += t.min_deg ? num(*t.min_deg) : "-inf";
+  out += ", ";
+  out += t.max_deg ? num(*t.max_deg) : "inf";
+  out += "]";
+  return out;
 }
 
 bool within(const AxisTravel& t, double angle) {

@@ -166,8 +166,16 @@ class PgDatabase final : public Database {
   static std::string numbered(const std::string& sql) {
     std::string out;
     int n = 0;
-    for (char ch : sql)
-      out += ch == '?' ? "$" + std::to_string(++n) : std::string(1, ch);
+    for (char ch : sql) {
+      if (ch != '?') {
+        out += ch;
+        continue;
+      }
+      // Appended piece by piece: "$" + std::to_string(), inlined, made GCC 12 warn -Wrestrict
+      // (a false positive) in Release builds.
+      out += '$';
+      out += std::to_string(++n);
+    }
     return out;
   }
 
