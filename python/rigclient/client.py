@@ -42,6 +42,7 @@ from .types import (
     MethodInfo,
     MoveResult,
     ParamValue,
+    Plan,
     Pose,
     ProcedureStatus,
     RunResult,
@@ -357,12 +358,30 @@ class Rig:
         """Clears the table's latched faults whose cause is gone."""
         self.call("table.fault_reset")
 
-    def capture(self, duration_s: float, name: str | None = None) -> Capture:
-        """Averages the INS's attitude for ``duration_s`` seconds (a manual capture)."""
-        params: dict[str, Any] = {"duration_s": duration_s}
-        if name is not None:
-            params["name"] = name
-        captured = self.call("capture", params, timeout=max(self.timeout, duration_s + 60))
+    def capture(
+        self,
+        duration_s: float | None = None,
+        name: str | None = None,
+        *,
+        until_sigma_deg: float | None = None,
+        max_s: float | None = None,
+        min_s: float | None = None,
+    ) -> Capture:
+        """Averages the INS's attitude (a manual capture) for ``duration_s`` seconds, or until
+        the standard error of its mean is at most ``until_sigma_deg`` on every axis, within
+        ``max_s`` and not before ``min_s`` (default 1 s): the answer's ``sigma_reached`` says
+        whether it got there. Give exactly one of ``duration_s`` and ``until_sigma_deg``; rigd
+        checks them as a procedure's capture step (:class:`~rigclient.InvalidParams`)."""
+        given = {
+            "duration_s": duration_s,
+            "until_sigma_deg": until_sigma_deg,
+            "max_s": max_s,
+            "min_s": min_s,
+            "name": name,
+        }
+        params: dict[str, Any] = {k: v for k, v in given.items() if v is not None}
+        longest = max(duration_s or 0.0, max_s or 0.0)
+        captured = self.call("capture", params, timeout=max(self.timeout, longest + 60))
         return cast(Capture, captured)
 
     def release(self) -> None:
@@ -386,6 +405,19 @@ class Rig:
         """Checks a procedure file against this rig (nothing moves); raises
         :class:`~rigclient.ProcedureInvalid` with ``errors`` when it is not valid."""
         return cast(Validated, self.call("procedure.validate", _run_params(procedure, params)))
+
+    def plan(
+        self, procedure: str | os.PathLike[str], *, order: bool = False, **params: ParamValue
+    ) -> Plan:
+        """Predicts a procedure's run with rigd's configuration, from where the table stands:
+        its timeline and duration, the result sigmas and what each pose contributes (nothing
+        moves). With ``order`` it also looks for the station order with the least travel (the
+        file is not rewritten). Keyword arguments are the procedure's parameters, as for
+        :meth:`run`; raises :class:`~rigclient.ProcedureInvalid` when the file is not valid."""
+        request = _run_params(procedure, params)
+        if order:
+            request["order"] = True
+        return cast(Plan, self.call("procedure.plan", request, timeout=max(self.timeout, 60)))
 
     def start(self, procedure: str | os.PathLike[str], **params: ParamValue) -> Started:
         """Starts a procedure with its parameters (``capture_s=2``) and returns {session, path}

@@ -12,6 +12,7 @@
 
 #include "drivers/table/axes.hpp"
 #include "rig/base/number_text.hpp"
+#include "rig/base/shown_text.hpp"
 #include "rig/base/yaml_input.hpp"
 #include "rig/procedure/procedure.hpp"
 
@@ -91,14 +92,25 @@ Result<void> check_capture_name(std::string_view name) {
     fine =
         fine && (std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.');
   if (fine) return ok();
-  std::string shown;
-  for (char c : name.substr(0, 64))
-    shown +=
-        (static_cast<unsigned char>(c) >= 0x20 && static_cast<unsigned char>(c) < 0x7f) ? c : '?';
   return Error(Errc::invalid_argument,
-               "capture name '" + shown +
-                   "' is not allowed: it names the capture's files in the session, so use 1 to 64 "
+               "capture name " + shown_text(name, 64) +
+                   " is not allowed: it names the capture's files in the session, so use 1 to 64 "
                    "letters, digits, '_', '-' or '.' (not first), e.g. roll180 or h${heading}");
+}
+
+Result<void> check_until_sigma_deg(double sigma_deg) {
+  if (sigma_deg > 0 && sigma_deg <= kMaxUntilSigmaDeg) return ok();
+  return Error(Errc::invalid_argument, "until_sigma_deg must be above 0 and at most " +
+                                           number_text::significant(kMaxUntilSigmaDeg, 6) +
+                                           " deg (the 1-sigma of the mean), got " +
+                                           number_text::significant(sigma_deg, 12));
+}
+
+Result<void> check_capture_min_max(Seconds min, Seconds max) {
+  if (min <= max) return ok();
+  return Error(Errc::invalid_argument, "min_s " + number_text::significant(min.count(), 12) +
+                                           " s is above max_s " +
+                                           number_text::significant(max.count(), 12) + " s");
 }
 
 const std::vector<Step>& Procedure::steps(Phase phase) const {
@@ -371,11 +383,8 @@ class Parser {
       return;
     }
     if (auto v = opt_number(body, "until_sigma_deg", w)) {
-      if (*v <= 0 || *v > 1)
-        error(body["until_sigma_deg"], w +
-                                           ": until_sigma_deg must be above 0 and at most 1 deg "
-                                           "(the 1-sigma of the mean), got " +
-                                           number_text::significant(*v, 12));
+      if (auto fine = check_until_sigma_deg(*v); !fine)
+        error(body["until_sigma_deg"], w + ": " + fine.error().message());
       else
         o.until_sigma_deg = *v;
     }
@@ -388,9 +397,8 @@ class Parser {
     if (max) o.duration = *max;
     if (auto m = optional(body, "min_s"); m.IsDefined()) {
       auto min = opt_seconds_or_off(body, "min_s", w);
-      if (min && max && *min > *max)
-        error(m, w + ": min_s " + number_text::significant(min->count(), 12) +
-                     " s is above max_s " + number_text::significant(max->count(), 12) + " s");
+      if (auto fine = min && max ? check_capture_min_max(*min, *max) : ok(); !fine)
+        error(m, w + ": " + fine.error().message());
       else if (min)
         o.min_duration = *min;
     } else {
@@ -1145,10 +1153,9 @@ Loaded parse_procedure(std::string_view text, const std::string& file, const Ove
   }
   for (const auto& [name, value] : overrides)
     if (first_invalid_utf8(name) || first_invalid_utf8(value)) {
-      loaded.diagnostics.push_back({file, 0,
-                                    "--set " +
-                                        std::string(name.size() > 40 ? name.substr(0, 40) : name) +
-                                        ": not UTF-8 text; give names and values as UTF-8"});
+      loaded.diagnostics.push_back(
+          {file, 0,
+           "--set " + shown_text(name, 40) + ": not UTF-8 text; give names and values as UTF-8"});
       return loaded;
     }
   yamlcfg::ParseFailure failure;
