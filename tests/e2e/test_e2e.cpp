@@ -143,7 +143,7 @@ TEST(EndToEnd, FullCalibrationRecoversTheTruthAndVerifiesAfterRepower) {
   }
 
   // The INS aligned once for the main stations and once more after the upload's re-power:
-  // method 4 (h0, roll180) knows its readings share an alignment, and its sigma is the table's
+  // method 4 (h0, roll180) knows its readings share an alignment, and its sigma is the mount's
   // and the captures' own, not the two gyrocompassings' (0.05 deg in yaw).
   EXPECT_EQ(alignment["h0"], alignment["roll180"]);
   EXPECT_EQ(alignment["h0"], alignment["x_down"]);
@@ -154,8 +154,7 @@ TEST(EndToEnd, FullCalibrationRecoversTheTruthAndVerifiesAfterRepower) {
   EXPECT_GT(m4["details"]["alignment"]["seconds_apart"].get<double>(), 10) << m4.dump();
   EXPECT_LT(m4["uncertainty_deg"]["yaw"].get<double>(), 0.005) << m4.dump();
   EXPECT_LT(m4["uncertainty_deg"]["pitch"].get<double>(), 0.005) << m4.dump();
-  EXPECT_GT(m4["uncertainty_deg"]["yaw"].get<double>(), cfg->sensor.table_pose_sigma_deg)
-      << m4.dump();
+  EXPECT_GT(m4["uncertainty_deg"]["yaw"].get<double>(), cfg->sensor.table_mount_deg()) << m4.dump();
 
   // Reproducible from the session alone: rigctl replay recomputes the same result from can.log,
   // and notices when the raw data is not what was measured.
