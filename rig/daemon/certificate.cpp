@@ -34,7 +34,6 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
-constexpr std::string_view kNotRecorded = "not recorded";
 constexpr const char* kAxes[] = {"roll", "pitch", "yaw"};
 
 // --- reading what the session holds, never throwing -------------------------------------------
