@@ -97,7 +97,9 @@ Result<json> RunControl::start(procedure::Procedure procedure, procedure::Overri
   run_->last_step_finished = run_->started;
   if (rig_.plan_options) {
     // The plan only times the run here; a procedure it cannot plan still runs, paced.
-    if (auto plan = procedure::plan_procedure(run_->procedure, rig_.plan_options()); plan) {
+    auto options = rig_.plan_options();
+    options.sigmas = false;  // the timeline is all the time left needs
+    if (auto plan = procedure::plan_procedure(run_->procedure, options); plan) {
       for (const auto& step : plan->steps)
         run_->planned_end_s[{step.phase, step.index}] = step.start_s + step.duration_s;
       run_->planned_total_s = plan->total_s;

@@ -542,6 +542,7 @@ Result<Plan> plan_procedure(const Procedure& procedure, const PlanOptions& optio
   plan.capture_s = timing.capture;
   plan.other_s = timing.other;
   plan.ordered_total_s = plan.total_s;
+  if (!options.sigmas) return plan;
 
   const auto run = run_options(options);
   const auto synth = synthesise(procedure, options);

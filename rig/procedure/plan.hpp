@@ -71,6 +71,10 @@ struct PlanOptions {
   PlanTiming timing{};
   math::AxisAngles start_axes{};  ///< where the table stands when the run starts
   bool order = false;             ///< also look for a station order with less travel
+  /// Predict the sigmas and what each pose contributes (each a recomputation of every result);
+  /// false: the timeline only (no sigmas, pose contributions or order), what a run's time left
+  /// needs.
+  bool sigmas = true;
   std::string against = "the built-in defaults";  ///< names the configuration in the output
 };
 

@@ -125,6 +125,22 @@ TEST(PlanMotion, UploadRepowersAndTheNextCaptureWaitsForTheAlignment) {
 // 4's too: the fake rig's clock and alignments follow the plan's model, and with one alignment
 // for both readings its pitch and yaw terms are equal, so the roll of its first reading that
 // mixes them does not matter.
+// The timeline alone (a run's time left) is the same timeline, without the predictions.
+TEST(PlanMotion, TheTimelineAloneIsTheSameTimeline) {
+  auto o = sim_options();
+  auto full = rp::plan_file(path("full-calibration.yaml"), {}, o);
+  o.sigmas = false;
+  auto timeline = rp::plan_file(path("full-calibration.yaml"), {}, o);
+  ASSERT_TRUE(full.plan && timeline.plan);
+  EXPECT_EQ(timeline.plan->total_s, full.plan->total_s);
+  ASSERT_EQ(timeline.plan->steps.size(), full.plan->steps.size());
+  for (std::size_t i = 0; i < full.plan->steps.size(); ++i)
+    EXPECT_EQ(timeline.plan->steps[i].start_s, full.plan->steps[i].start_s) << i;
+  EXPECT_FALSE(full.plan->sigmas.empty());
+  EXPECT_TRUE(timeline.plan->sigmas.empty());
+  EXPECT_TRUE(timeline.plan->poses.empty());
+}
+
 TEST(PlanSigma, EqualsWhatARunOnTheSamePosesReports) {
   auto o = sim_options();
   auto planned = rp::plan_file(path("full-calibration.yaml"), {}, o);
