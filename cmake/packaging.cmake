@@ -26,6 +26,7 @@ install(DIRECTORY ${PROJECT_SOURCE_DIR}/config/tables/ DESTINATION ${RIG_DATADIR
         FILES_MATCHING PATTERN "*.yaml")
 install(FILES ${PROJECT_SOURCE_DIR}/config/rig-sim.yaml ${PROJECT_SOURCE_DIR}/config/sim.yaml
               ${PROJECT_SOURCE_DIR}/config/rig-lab.example.yaml
+              ${PROJECT_SOURCE_DIR}/config/rig-bench.example.yaml
         DESTINATION ${RIG_DATADIR}/examples)
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/config/ins/ DESTINATION ${RIG_DATADIR}/examples/ins)
 # The rig's configuration: the lab example, to be edited in place (dpkg keeps the edits).

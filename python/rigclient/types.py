@@ -74,6 +74,7 @@ class AxisStatus(TypedDict):
 
 
 class TableStatus(TypedDict):
+    present: bool  # false on a bench without a table (table: none); state is then "none"
     connected: bool
     axes: list[AxisStatus]
     interlock_closed: bool

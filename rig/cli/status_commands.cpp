@@ -21,7 +21,10 @@ bool no_fault(const json& f) {
 void print_status(const json& s) {
   std::cout << "rigd " << text(field(s, "version")) << '\n';
   const json& t = field(s, "table");
-  if (field(t, "connected") == true) {
+  if (field(t, "present") == false) {
+    std::cout << "table      none (table: none in rigd's configuration: a bench without a "
+                 "table; procedures on manual fixtures run)\n";
+  } else if (field(t, "connected") == true) {
     std::cout << fmt::format(
         "table      connected, {}, drives {}, interlock {}, e-stop {}, {}\n",
         yes_no(field(t, "remote"), "remote", "local"),

@@ -217,15 +217,6 @@ void Daemon::record_can(const can::Frame& frame, can::TimePoint t, can::Directio
 }
 
 Result<void> Daemon::start() {
-  // The safety supervisor is built around the table's controller (its watchdog, heartbeat and
-  // polls): a bench without one is a configuration rigd checks but does not run yet.
-  if (!config_.table.present)
-    return Error(Errc::invalid_argument,
-                 config_.file.string() +
-                     ": table: none: rigd does not run without a table yet (its safety "
-                     "supervisor watches the table's controller); rigctl validate and rigctl plan "
-                     "take the configuration with --config. Run the procedures on manual "
-                     "fixtures on a rig with a table: they neither move nor need it");
   recorder_ = std::make_unique<Recorder>(Recorder::Options{
       .target = config_.results_target(), .queue_dir = config_.sessions_dir / ".records-queue"});
   sessions_ = std::make_unique<SessionIndex>(config_.sessions_dir);
@@ -251,16 +242,21 @@ Result<void> Daemon::start() {
     log->bytes += line.size();
     log->lines.push_back(std::move(line));
   };
-  auto table = make_table(config_.table, table_sink);
-  if (!table) return table.error().context("loading the table profile");
-  geometry_.axes = (*table)->axis_count();
+  // A bench without a table (table: none) gives the supervisor none: its "no table" state.
+  std::unique_ptr<table::RateTable> table;
+  if (config_.table.present) {
+    auto made = make_table(config_.table, table_sink);
+    if (!made) return made.error().context("loading the table profile");
+    table = std::move(*made);
+    geometry_.axes = table->axis_count();
+  }
   Supervisor::Options so;
   so.watchdog = config_.table.watchdog;
   so.heartbeat = config_.table.heartbeat;
   so.poll = config_.table.poll;
   so.loop_stall = config_.table.loop_stall;
   so.limits = config_.limits;
-  supervisor_ = std::make_unique<Supervisor>(io_.get_executor(), std::move(*table), so);
+  supervisor_ = std::make_unique<Supervisor>(io_.get_executor(), std::move(table), so);
   supervisor_->add_event_listener([this](const SupervisorEvent& e) {
     if (e.kind == SupervisorEvent::Kind::status) {
       drain_table_log();
@@ -663,10 +659,7 @@ void Daemon::stop_ins(Done<void> done) {
 
 void Daemon::move_axes(const math::AxisAngles& axes, const procedure::MoveOptions& options,
                        Done<void> done) {
-  if (!supervisor_->connected()) {
-    done(Error(Errc::unsafe, "the table is not connected: " + supervisor_->last_stop_reason()));
-    return;
-  }
+  if (auto ready = supervisor_->table_ready(); !ready) return done(ready.error());
   table::MoveProfile profile{options.speed_dps.value_or(config_.table.speed_dps),
                              options.accel_dps2.value_or(config_.table.accel_dps2)};
   if (runs_->abort_requested()) {
@@ -678,10 +671,7 @@ void Daemon::move_axes(const math::AxisAngles& axes, const procedure::MoveOption
 }
 
 void Daemon::set_drives(bool on, Done<void> done) {
-  if (!supervisor_->connected()) {
-    done(Error(Errc::unsafe, "the table is not connected: " + supervisor_->last_stop_reason()));
-    return;
-  }
+  if (auto ready = supervisor_->table_ready(); !ready) return done(ready.error());
   event("drives", on ? "drives switched on" : "drives switched off");
   supervisor_->enable_drives(on, std::move(done));
 }
@@ -790,12 +780,13 @@ void Daemon::capture(const procedure::CaptureOptions& options,
     done(Error(Errc::busy, "a capture is already running"));
     return;
   }
-  const auto status_now = supervisor_->status();
-  if (!status_now) {
+  // On a rig with a table its status is part of the capture (the axes, that it did not move);
+  // a rig without one (table: none) captures on manual fixtures only.
+  const auto status_at_start = supervisor_->status();
+  if (supervisor_->has_table() && !status_at_start) {
     done(Error(Errc::unsafe, "no table status: the table is not connected"));
     return;
   }
-  auto status_at_start = *status_now;
   std::shared_ptr<Session> session;
   {
     std::lock_guard lock(recording_mutex_);
@@ -832,7 +823,7 @@ void Daemon::capture(const procedure::CaptureOptions& options,
 void Daemon::start_capture(const std::shared_ptr<Capture>& cap,
                            const procedure::CaptureOptions& options,
                            const std::shared_ptr<Session>& session,
-                           const table::TableStatus& status_at_start,
+                           const std::optional<table::TableStatus>& status_at_start,
                            Done<procedure::CaptureResult> done) {
   event("capture", "capture " + options.name + " started");
   auto axes_of = [](const table::TableStatus& s) { return s.positions(); };
@@ -862,19 +853,23 @@ void Daemon::start_capture(const std::shared_ptr<Capture>& cap,
     c.samples = r->stats.count;
     c.lost = r->lost;
     c.compensated = r->compensated;
-    c.axes = axes_of(status_at_start);
-    c.pose = math::housing_attitude(geometry_, c.axes);
+    c.pose = Eigen::Matrix3d::Identity();
+    if (status_at_start) {
+      c.axes = axes_of(*status_at_start);
+      c.pose = math::housing_attitude(geometry_, *c.axes);
+    }
     c.started = r->started;
     c.finished = r->finished;
     c.first_sample = r->first_sample;
     c.last_sample = r->last_sample;
     c.alignment = r->alignment;
     c.imu = r->imu;
-    if (const auto status_end = supervisor_->status()) {
+    if (const auto status_end = supervisor_->status(); status_end && c.axes) {
       auto end = axes_of(*status_end);
-      double moved = std::max({std::abs(math::angle_difference(end.inner_deg, c.axes.inner_deg)),
-                               std::abs(math::angle_difference(end.middle_deg, c.axes.middle_deg)),
-                               std::abs(math::angle_difference(end.outer_deg, c.axes.outer_deg))});
+      const auto& start = *c.axes;
+      double moved = std::max({std::abs(math::angle_difference(end.inner_deg, start.inner_deg)),
+                               std::abs(math::angle_difference(end.middle_deg, start.middle_deg)),
+                               std::abs(math::angle_difference(end.outer_deg, start.outer_deg))});
       if (moved > 0.01) {
         ended();
         done(Error(Errc::device_fault,
@@ -978,7 +973,10 @@ void Daemon::power_cycle(Seconds off, Seconds boot_timeout, Done<void> done) {
 json Daemon::status_json() const {
   // One copy of what the supervisor knows, so that every part of the answer agrees.
   const auto known = supervisor_ ? supervisor_->snapshot() : Supervisor::Snapshot{};
-  json table = {{"connected", known.connected}, {"state", to_string(known.state)}};
+  // A rig without a table (table: none) says so: present false, state none; not a fault.
+  json table = {{"present", config_.table.present},
+                {"connected", known.connected},
+                {"state", to_string(known.state)}};
   table["unreachable"] = unreachable_json(table_down_);
   // Without a link the last status read is not the table's state: nothing is guessed.
   if (known.connected && known.status) {

@@ -207,7 +207,7 @@ class Daemon {
   /// The capture's window, once the devices it needs are ready (the raw IMU stream on).
   void start_capture(const std::shared_ptr<Capture>& cap, const procedure::CaptureOptions& options,
                      const std::shared_ptr<Session>& session,
-                     const table::TableStatus& status_at_start,
+                     const std::optional<table::TableStatus>& status_at_start,
                      Done<procedure::CaptureResult> done);
   void on_ins_event(const ins::InsEvent& event);
   void record_can(const can::Frame& frame, can::TimePoint t, can::Direction d);

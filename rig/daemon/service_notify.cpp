@@ -51,6 +51,7 @@ std::string service_status(const json& status, const json& procedure, std::size_
   const json table = status.value("table", json::object());
   const json supervisor = status.value("supervisor", json::object());
   std::string reason = text(supervisor, "last_stop_reason");
+  if (!flag(table, "present", true)) return "idle (no table)";  // table: none
   if (!flag(table, "connected", false))
     return "stopped: the table is not connected" + (reason.empty() ? "" : " (" + reason + ")");
   if (flag(table, "fault", false) || !flag(table, "estop_ok", true) ||

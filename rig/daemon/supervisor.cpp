@@ -51,6 +51,8 @@ const char* to_string(DeviceState state) {
       return "active";
     case DeviceState::inactive:
       return "inactive";
+    case DeviceState::none:
+      return "none";
   }
   return "?";
 }
@@ -170,7 +172,7 @@ Supervisor::Supervisor(boost::asio::any_io_executor loop, std::unique_ptr<table:
     : loop_(std::move(loop)),
       table_(std::move(table)),
       options_(std::move(options)),
-      axis_count_(table_->axis_count()),
+      axis_count_(table_ ? table_->axis_count() : 0),
       alive_(std::make_shared<bool>(true)),
       shared_(std::make_shared<Shared>()),
       heartbeat_timer_(io_),
@@ -232,7 +234,23 @@ bool Supervisor::motion_allowed() const {
   return s.connected && s.status && check_motion_allowed(*s.status).ok();
 }
 
+Error Supervisor::no_table() {
+  return unsafe(
+      "this rig has no table (table: none in its configuration): nothing here moves or switches "
+      "drives. Procedures on manual fixtures run (station: {fixture: ..., pose: ..., prompt: "
+      "...}); for the table, run on a rig with one or give its table section in the "
+      "configuration");
+}
+
+Result<void> Supervisor::table_ready() const {
+  if (!table_) return no_table();
+  auto s = snapshot();
+  if (!s.connected) return unsafe("the table is not connected: " + s.last_stop_reason);
+  return ok();
+}
+
 std::string Supervisor::motion_refusal() const {
+  if (!table_) return no_table().message();
   auto s = snapshot();
   if (!s.connected) return "the table is not connected";
   if (!s.status) return "no table status yet";
@@ -306,6 +324,11 @@ void Supervisor::emit(SupervisorEvent::Kind kind, std::string message) {
 
 void Supervisor::start(std::function<void(Result<void>)> done) {
   on_safety([this, done = std::move(done)]() mutable {
+    if (!table_) {  // the "no table" state: nothing to connect, watch or poll
+      state_ = DeviceState::none;
+      publish();
+      return answer(std::move(done), ok());
+    }
     auto* t = table_.get();
     auto status = [&]() -> Result<TableStatus> {
       if (auto r = t->connect(); !r) return r.error();
@@ -338,9 +361,9 @@ void Supervisor::shutdown(std::string reason, std::function<void()> done) {
     running_ = false;
     heartbeat_timer_.cancel();
     poll_timer_.cancel();
-    table_->disconnect();
+    if (table_) table_->disconnect();
     connected_ = false;
-    state_ = DeviceState::inactive;
+    state_ = table_ ? DeviceState::inactive : DeviceState::none;
     publish();
     boost::asio::post(loop_, [alive = std::weak_ptr<bool>(alive_), done = std::move(done)] {
       if (!alive.expired()) done();
@@ -397,6 +420,7 @@ void Supervisor::check_loop() {
 }
 
 Result<void> Supervisor::refuse_motion() const {
+  if (!table_) return no_table();
   if (!connected_)
     return unsafe("the table is not connected (" + last_stop_reason_ +
                   "): no motion until the link is back");
@@ -493,6 +517,7 @@ void Supervisor::command(std::function<Result<void>(table::RateTable&)> send,
                          std::function<void(Result<void>)> done,
                          std::function<Result<void>(const TableStatus&)> check,
                          std::function<void(const Result<void>&)> answered) {
+  if (!table_) return answer(std::move(done), no_table());
   auto* t = table_.get();
   std::optional<TableStatus> seen;
   auto r = [&]() -> Result<void> {
@@ -620,6 +645,10 @@ void Supervisor::hold(std::optional<Axis> axis, std::function<void(Result<void>)
 void Supervisor::command_stop(std::string reason, std::function<void(Result<void>)> done) {
   last_stop_reason_ = reason;
   ++stop_count_;
+  if (!table_) {  // recorded and counted (a run's safety gate reads them); nothing to command
+    emit(SupervisorEvent::Kind::stop, "stop (no table to stop): " + reason);
+    return answer(std::move(done), ok());
+  }
   emit(SupervisorEvent::Kind::stop, "controlled stop: " + reason);
   command([](table::RateTable& t) { return t.stop(); }, std::move(done));
 }

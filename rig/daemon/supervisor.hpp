@@ -15,6 +15,12 @@
 //     (`last_stop_reason()`, an event);
 //   - never retries motion on its own: a failed or interrupted move is reported, not repeated.
 //
+// A bench without a table (`table: none`) gives no table: the supervisor is then in its "no
+// table" state (`has_table()` false, state `none`): no connect, watchdog, heartbeat or poll;
+// every table command (drives, move, rate, hold, fault reset) is refused with `no_table()`'s
+// error; `stop()` and `trip()` still record the reason and count the stop (a run's safety gate
+// reads them: an INS lost during a capture ends the run the same way), with nothing to command.
+//
 // Threading (docs/daemon.md, "The safety supervisor"): the supervisor has a thread and an
 // io_context of its own, the safety thread. Its timers (heartbeat, poll, move timeouts), the
 // table's Modbus I/O, its judgement of each status and its stops run there and nowhere else,
@@ -80,7 +86,8 @@ struct SupervisorEvent {
   std::string message;
 };
 
-enum class DeviceState { configured, active, inactive };
+/// `none`: the rig has no such device (`table: none`).
+enum class DeviceState { configured, active, inactive, none };
 const char* to_string(DeviceState state);
 
 class Supervisor {
@@ -106,7 +113,9 @@ class Supervisor {
     std::uint64_t stop_count = 0;
   };
 
-  /// `loop` is the daemon's loop: every `done` and every listener runs there.
+  /// `loop` is the daemon's loop: every `done` and every listener runs there. A null `table`
+  /// is a bench without one (`table: none`): the supervisor's "no table" state.
+  ///   Supervisor sup(io.get_executor(), nullptr, options);   // sup.has_table() == false
   Supervisor(boost::asio::any_io_executor loop, std::unique_ptr<table::RateTable> table,
              Options options);
   /// Stops the safety thread (a job in progress finishes first); no `done` runs afterwards.
@@ -115,7 +124,7 @@ class Supervisor {
   Supervisor& operator=(const Supervisor&) = delete;
 
   /// Connects, sets the watchdog, starts the heartbeat and the status poll. The device is
-  /// `active` once this succeeded.
+  /// `active` once this succeeded. Without a table: state `none`, nothing started, ok.
   void start(std::function<void(Result<void>)> done);
   /// Controlled stop, watchdog left armed, link closed, timers cancelled; `done` when finished.
   void shutdown(std::string reason, std::function<void()> done);
@@ -155,6 +164,15 @@ class Supervisor {
   std::string motion_refusal() const;
   int axis_count() const { return axis_count_; }
   const Options& options() const { return options_; }
+  /// False on a bench without a table (`table: none`).
+  bool has_table() const { return table_ != nullptr; }
+  /// Whether table commands can be sent now: the `no_table()` error, "the table is not
+  /// connected: <last stop reason>", or ok.
+  ///   if (auto r = sup.table_ready(); !r) return done(r.error());
+  Result<void> table_ready() const;
+  /// What every table command answers on a bench without a table (Errc::unsafe).
+  ///   no_table().message();   // "this rig has no table (table: none in its configuration): ..."
+  static Error no_table();
 
  private:
   struct MoveWait;

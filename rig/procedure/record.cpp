@@ -255,32 +255,33 @@ json to_json(const CaptureResult& c) {
     if (t == Clock::time_point{}) return nullptr;
     return std::chrono::duration_cast<std::chrono::microseconds>(t.time_since_epoch()).count();
   };
-  json j = {
-      {"name", c.name},
-      {"mean_deg", euler_json(math::euler_from_quaternion(c.mean))},
-      {"quaternion", quat_json(c.mean)},
-      {"spread_deg", c.spread_deg},
-      {"std_deg", vec_json(c.std_deg)},
-      {"mean_sigma_deg", c.mean_sigma_deg ? vec_json(*c.mean_sigma_deg) : json(nullptr)},
-      {"duration_s", std::chrono::duration<double>(c.finished - c.started).count()},
-      {"samples", c.samples},
-      {"lost", c.lost},
-      {"compensated", c.compensated},
-      {"alignment", c.alignment != 0 ? json(c.alignment) : json(nullptr)},
-      {"axes_deg",
-       {{"inner", c.axes.inner_deg}, {"middle", c.axes.middle_deg}, {"outer", c.axes.outer_deg}}},
-      {"pose_deg", euler_json(math::euler_from_dcm(c.pose))},
-      {"pose_quaternion", quat_json(math::quaternion_from_dcm(c.pose))},
-      {"started", iso_time(c.started)},
-      {"finished", iso_time(c.finished)},
-      {"window",
-       {{"started", iso_time(c.started)},
-        {"finished", iso_time(c.finished)},
-        {"first_sample_us", us(c.first_sample)},
-        {"last_sample_us", us(c.last_sample)},
-        {"started_us", us(c.started)},
-        {"finished_us", us(c.finished)}}},
-      {"imu", c.imu ? imu_json(*c.imu) : json(nullptr)}};
+  json j = {{"name", c.name},
+            {"mean_deg", euler_json(math::euler_from_quaternion(c.mean))},
+            {"quaternion", quat_json(c.mean)},
+            {"spread_deg", c.spread_deg},
+            {"std_deg", vec_json(c.std_deg)},
+            {"mean_sigma_deg", c.mean_sigma_deg ? vec_json(*c.mean_sigma_deg) : json(nullptr)},
+            {"duration_s", std::chrono::duration<double>(c.finished - c.started).count()},
+            {"samples", c.samples},
+            {"lost", c.lost},
+            {"compensated", c.compensated},
+            {"alignment", c.alignment != 0 ? json(c.alignment) : json(nullptr)},
+            {"axes_deg", c.axes ? json{{"inner", c.axes->inner_deg},
+                                       {"middle", c.axes->middle_deg},
+                                       {"outer", c.axes->outer_deg}}
+                                : json(nullptr)},
+            {"pose_deg", euler_json(math::euler_from_dcm(c.pose))},
+            {"pose_quaternion", quat_json(math::quaternion_from_dcm(c.pose))},
+            {"started", iso_time(c.started)},
+            {"finished", iso_time(c.finished)},
+            {"window",
+             {{"started", iso_time(c.started)},
+              {"finished", iso_time(c.finished)},
+              {"first_sample_us", us(c.first_sample)},
+              {"last_sample_us", us(c.last_sample)},
+              {"started_us", us(c.started)},
+              {"finished_us", us(c.finished)}}},
+            {"imu", c.imu ? imu_json(*c.imu) : json(nullptr)}};
   if (!c.fixture.empty()) j["fixture"] = c.fixture;  // a capture on a manual fixture
   return j;
 }
@@ -358,15 +359,18 @@ Result<CaptureResult> capture_from_json(const json& j) {
     return Error(Errc::invalid_argument, "capture " + c.name + ": fixture: a name of " +
                                              std::to_string(c.fixture.size()) +
                                              " bytes, more than 64: the file was altered");
-  auto a = c_fields.object("axes_deg");
+  // A capture on a rig without a table (table: none) has no axes (null).
+  auto a = c_fields.optional_object("axes_deg");
   if (!a) return a.error();
-  auto inner = a->number("inner", {.min = -360, .max = 360});
-  auto middle = a->number("middle", {.min = -360, .max = 360});
-  auto outer = a->number("outer", {.min = -360, .max = 360});
-  if (!inner) return inner.error();
-  if (!middle) return middle.error();
-  if (!outer) return outer.error();
-  c.axes = {*inner, *middle, *outer};
+  if (*a) {
+    auto inner = (*a)->number("inner", {.min = -360, .max = 360});
+    auto middle = (*a)->number("middle", {.min = -360, .max = 360});
+    auto outer = (*a)->number("outer", {.min = -360, .max = 360});
+    if (!inner) return inner.error();
+    if (!middle) return middle.error();
+    if (!outer) return outer.error();
+    c.axes = math::AxisAngles{*inner, *middle, *outer};
+  }
   auto pose = quaternion("pose_quaternion");
   if (!pose) return pose.error();
   c.pose = pose->toRotationMatrix();

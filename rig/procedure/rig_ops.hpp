@@ -106,8 +106,11 @@ struct CaptureResult {
   std::size_t samples = 0;
   std::size_t lost = 0;
   bool compensated = false;  ///< every sample had compensation active
-  math::AxisAngles axes;     ///< table axes (reported) during the capture
-  Eigen::Matrix3d pose;      ///< housing pose C_box^N from the nominal kinematics
+  /// Table axes (reported) during the capture; unset on a rig without a table (table: none).
+  std::optional<math::AxisAngles> axes;
+  /// Housing pose C_box^N: from the nominal kinematics, the fixture's pose on a fixture
+  /// (the engine sets it), identity on a rig without a table outside a fixture (unknown).
+  Eigen::Matrix3d pose;
   std::chrono::system_clock::time_point started, finished;
   /// Times of the first and last sample averaged (what `rigctl replay` selects from can.log);
   /// unset (epoch) when not known.

@@ -183,14 +183,36 @@ TEST_F(ConfigTest, TableNoneIsABenchWithoutATable) {
   expect_error(nothing.replace(0, nothing.find("relay:"), "table: nothing\n"), 1,
                "table: 'nothing' is not a table: give its section (profile, endpoint, ...) or "
                "'none' for a bench without a table");
-  // rigd checks it but does not run it yet, and says so.
+  // rigd runs it: status says there is no table (not a fault), table commands say what to do.
+  std::string unreachable = replace(text, "port: 1502}", "port: 1}");
+  auto bench = parse(unreachable + "fixtures:\n  surface-plate: {kind: manual}\n");
+  ASSERT_TRUE(bench.ok()) << bench.error().message();
   boost::asio::io_context io;
-  rig::daemon::Daemon daemon(io, std::move(*cfg));
+  rig::daemon::Daemon daemon(io, std::move(*bench));
   const auto started = daemon.start();
-  ASSERT_FALSE(started.ok());
-  EXPECT_NE(started.error().message().find("table: none: rigd does not run without a table yet"),
-            std::string::npos)
-      << started.error().message();
+  ASSERT_TRUE(started.ok()) << started.error().message();
+  io.run_for(std::chrono::milliseconds(300));
+  const auto s = daemon.status_json();
+  EXPECT_EQ(s["table"]["present"], false) << s.dump();
+  EXPECT_EQ(s["table"]["state"], "none") << s.dump();
+  EXPECT_TRUE(s["table"]["unreachable"].is_null()) << "no table is not an unreachable one";
+  EXPECT_FALSE(s["table"].contains("axes")) << s.dump();
+  EXPECT_EQ(s["supervisor"]["motion_allowed"], false);
+  EXPECT_NE(s["supervisor"]["refusal"].get<std::string>().find("table: none"), std::string::npos)
+      << s.dump();
+  std::optional<rig::Result<void>> moved, drives;
+  daemon.move_axes({10, 0, 0}, {}, [&](rig::Result<void> r) { moved = r; });
+  daemon.set_drives(true, [&](rig::Result<void> r) { drives = r; });
+  ASSERT_TRUE(moved && drives);
+  for (const auto* r : {&*moved, &*drives}) {
+    ASSERT_FALSE(r->ok());
+    EXPECT_EQ(r->error().message(), rig::daemon::Supervisor::no_table().message());
+  }
+  bool closed = false;
+  daemon.shutdown("test", [&] { closed = true; });
+  for (int i = 0; i < 100 && !closed; ++i)
+    io.run_for(std::chrono::milliseconds(50));
+  EXPECT_TRUE(closed);
 }
 
 TEST_F(ConfigTest, WebSectionIsOptionalAndResolvesTheTokenFile) {
@@ -463,6 +485,32 @@ TEST(ShippedConfig, LabExampleLoads) {
   EXPECT_TRUE(std::holds_alternative<rig::modbus::RtuLink>(cfg->relay.endpoint.link));
   EXPECT_NE(cfg->table.base_azimuth_deg, 0);
   EXPECT_DOUBLE_EQ(*cfg->limits.axes[1].max_deg, 92);
+}
+
+// The bench without a table: the methods by hand validate, those on the table are refused.
+TEST(ShippedConfig, BenchExampleHasNoTableAndTakesTheProceduresByHand) {
+  auto cfg = load_config(RIG_SOURCE_DIR "/config/rig-bench.example.yaml");
+  ASSERT_TRUE(cfg.ok()) << cfg.error().message();
+  EXPECT_FALSE(cfg->table.present);
+  EXPECT_EQ(cfg->can.interface, "can0");
+  EXPECT_TRUE(std::holds_alternative<rig::modbus::RtuLink>(cfg->relay.endpoint.link));
+  EXPECT_NE(rig::config::check_summary("rig-bench.example.yaml", *cfg).find("valid (no table;"),
+            std::string::npos);
+  for (const char* name : {"method2-surface-plate.yaml", "method3-standing-reversal-by-hand.yaml",
+                           "method4-airframe.yaml"}) {
+    const auto v = rig::procedure::validate_file(std::string(RIG_SOURCE_DIR "/procedures/") + name,
+                                                 {}, cfg->rig_limits());
+    EXPECT_TRUE(v.ok()) << name << ":\n" << v.message();
+  }
+  for (const char* name : {"method2-level-reversal.yaml", "full-calibration.yaml"}) {
+    const auto v = rig::procedure::validate_file(std::string(RIG_SOURCE_DIR "/procedures/") + name,
+                                                 {}, cfg->rig_limits());
+    EXPECT_NE(v.message().find("this procedure needs the table, and the rig has none (table: "
+                               "none in its configuration)"),
+              std::string::npos)
+        << name << ":\n"
+        << v.message();
+  }
 }
 
 }  // namespace

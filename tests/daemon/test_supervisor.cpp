@@ -3,7 +3,8 @@
 // the reason; faults during a move stop it; the watchdog is armed and fed. The test's thread is
 // the daemon's loop: while it does not run the io_context, the loop is stalled, and the
 // supervisor's own thread must keep the heartbeat, finish the move, and stop the table once the
-// stall outlasts loop_stall while it moves.
+// stall outlasts loop_stall while it moves. Without a table (table: none) the supervisor starts
+// in its "no table" state: every table command refused with what to do, stops still recorded.
 #include <gtest/gtest.h>
 
 #include <boost/asio/executor_work_guard.hpp>
@@ -28,6 +29,16 @@ using rig::table::Axis;
 class SupervisorTest : public ::testing::Test {
  protected:
   void SetUp() override {
+    Supervisor::Options o;
+    o.watchdog = milliseconds(500);
+    o.heartbeat = milliseconds(100);
+    o.poll = poll_;
+    o.loop_stall = loop_stall_;
+    if (!with_table_) {
+      sup_ = std::make_unique<Supervisor>(io_.get_executor(), nullptr, o);
+      ASSERT_TRUE(wait([&](auto done) { sup_->start(done); }).ok());
+      return;
+    }
     server_ = std::make_unique<rig::sim::ModbusSimServer>(
         rig::sim::SimServerConfig{.link = rig::modbus::TcpLink{"127.0.0.1", 0}}, table_, nullptr);
     ASSERT_TRUE(server_->start().ok());
@@ -40,11 +51,6 @@ class SupervisorTest : public ::testing::Test {
     limits_.axes[1].min_deg = -95;
     limits_.axes[1].max_deg = 95;
     limits_.axes[0].max_rate_dps = 40;
-    Supervisor::Options o;
-    o.watchdog = milliseconds(500);
-    o.heartbeat = milliseconds(100);
-    o.poll = poll_;
-    o.loop_stall = loop_stall_;
     o.limits = limits_;
     sup_ = std::make_unique<Supervisor>(
         io_.get_executor(), std::make_unique<rig::table::ModbusRateTable>(*profile, ep), o);
@@ -52,7 +58,7 @@ class SupervisorTest : public ::testing::Test {
   }
   void TearDown() override {
     sup_.reset();
-    server_->stop();
+    if (server_) server_->stop();
   }
 
   // Runs the loop until `start(done)` completed, within 30 s.
@@ -93,7 +99,17 @@ class SupervisorTest : public ::testing::Test {
   LimitsConfig limits_;
   milliseconds poll_{50};
   milliseconds loop_stall_{10000};
+  bool with_table_ = true;
   std::unique_ptr<Supervisor> sup_;
+};
+
+// A bench without a table (table: none): the supervisor is given none.
+class SupervisorWithoutTableTest : public SupervisorTest {
+ protected:
+  void SetUp() override {
+    with_table_ = false;
+    SupervisorTest::SetUp();
+  }
 };
 
 // The loop may stay silent for only 1 s while the table moves.
@@ -309,6 +325,65 @@ TEST_F(SupervisorTest, LostModbusLinkIsAStopReason) {
   // The poll goes on: once the controller answers again the link is back.
   server_->set_no_reply(false);
   EXPECT_TRUE(until([&] { return sup_->connected(); }));
+}
+
+TEST_F(SupervisorWithoutTableTest, StartsInItsNoTableStateWithNothingToWatch) {
+  EXPECT_FALSE(sup_->has_table());
+  EXPECT_EQ(sup_->state(), rig::daemon::DeviceState::none);
+  EXPECT_STREQ(rig::daemon::to_string(sup_->state()), "none");
+  EXPECT_FALSE(sup_->connected());
+  EXPECT_EQ(sup_->axis_count(), 0);
+  EXPECT_FALSE(sup_->status().has_value()) << "no status is made up";
+  EXPECT_FALSE(sup_->motion_allowed());
+  EXPECT_NE(sup_->motion_refusal().find("this rig has no table (table: none in its "
+                                        "configuration)"),
+            std::string::npos)
+      << sup_->motion_refusal();
+  const auto ready = sup_->table_ready();
+  ASSERT_FALSE(ready.ok());
+  EXPECT_EQ(ready.error().message(), Supervisor::no_table().message());
+}
+
+TEST_F(SupervisorWithoutTableTest, RefusesEveryTableCommandSayingWhatToDo) {
+  std::vector<std::string> events;
+  sup_->add_event_listener(
+      [&](const rig::daemon::SupervisorEvent& e) { events.push_back(e.message); });
+  const std::string no_table = Supervisor::no_table().message();
+  EXPECT_NE(no_table.find("Procedures on manual fixtures run"), std::string::npos) << no_table;
+  EXPECT_EQ(refusal(wait([&](auto d) { sup_->enable_drives(true, d); })), no_table);
+  EXPECT_EQ(refusal(wait([&](auto d) { sup_->enable_drives(false, d); })), no_table);
+  EXPECT_EQ(refusal(move({10, 0, 0})), no_table);
+  EXPECT_EQ(refusal(wait([&](auto d) { sup_->set_rate(Axis::inner, 10, 10, d); })), no_table);
+  EXPECT_EQ(refusal(wait([&](auto d) { sup_->hold(std::nullopt, d); })), no_table);
+  EXPECT_EQ(refusal(wait([&](auto d) { sup_->hold(Axis::outer, d); })), no_table);
+  EXPECT_EQ(refusal(wait([&](auto d) { sup_->fault_reset(d); })), no_table);
+  EXPECT_EQ(sup_->stop_count(), 0u) << "a refusal is not a stop";
+  io_.run_for(milliseconds(50));
+  EXPECT_TRUE(events.empty()) << events.front();
+}
+
+TEST_F(SupervisorWithoutTableTest, StopsAndTripsAreRecordedAndCountedForTheRun) {
+  std::vector<std::pair<rig::daemon::SupervisorEvent::Kind, std::string>> events;
+  sup_->add_event_listener(
+      [&](const rig::daemon::SupervisorEvent& e) { events.emplace_back(e.kind, e.message); });
+  // A trip (the INS lost during a capture) is what a run's safety gate reads: reason and count.
+  sup_->trip("INS heartbeat lost during capture h0");
+  ASSERT_TRUE(until([&] { return sup_->stop_count() == 1; }));
+  EXPECT_EQ(sup_->last_stop_reason(), "INS heartbeat lost during capture h0");
+  // The operator's stop and the end of a run's stop answer ok: there is nothing to stop.
+  EXPECT_TRUE(wait([&](auto d) { sup_->stop("procedure.abort by alice", d); }).ok());
+  EXPECT_EQ(sup_->stop_count(), 2u);
+  EXPECT_EQ(sup_->last_stop_reason(), "procedure.abort by alice");
+  ASSERT_TRUE(until([&] { return events.size() == 2; }));
+  EXPECT_EQ(events[0].first, rig::daemon::SupervisorEvent::Kind::stop);
+  EXPECT_EQ(events[0].second, "stop (no table to stop): INS heartbeat lost during capture h0");
+  EXPECT_EQ(events[1].second, "stop (no table to stop): procedure.abort by alice");
+  // Shutdown closes nothing and leaves the state none.
+  bool closed = false;
+  sup_->shutdown("SIGTERM", [&] { closed = true; });
+  ASSERT_TRUE(until([&] { return closed; }));
+  EXPECT_EQ(sup_->state(), rig::daemon::DeviceState::none);
+  EXPECT_EQ(sup_->stop_count(), 2u) << "without a link shutdown commands no stop";
 }
 
 }  // namespace

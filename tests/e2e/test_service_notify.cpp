@@ -206,6 +206,9 @@ TEST(ServiceNotify, StatusTextNamesTheRigState) {
                {"supervisor", {{"last_stop_reason", "Modbus link lost"}}}};
   EXPECT_EQ(daemon::service_status(lost, {{"running", false}}, 0),
             "stopped: the table is not connected (Modbus link lost)");
+  // A bench without a table (table: none) is idle, not stopped for want of one.
+  json bench = {{"table", {{"present", false}, {"connected", false}}}};
+  EXPECT_EQ(daemon::service_status(bench, {{"running", false}}, 0), "idle (no table)");
 }
 
 TEST(ServiceNotify, JournalPrioritiesFollowTheLevels) {

@@ -1,9 +1,10 @@
 # The Python client (python/rigclient) under Debian's Python with pytest, against a real rigd and
 # rig-sim started by rig_under_test.py; and its types under mypy --strict. Both are `slow`; the
 # methods by hand (e2e_by_hand.py) are `e2e` and `slow`: scripts/test runs them once, and under
-# the sanitizers their C++ path runs in tests/procedure/fixture_test.cpp.
+# the sanitizers their C++ path runs in tests/procedure/fixture_test.cpp; the bench without a
+# table (e2e_bench.py) likewise, its supervisor's part in tests/daemon/test_supervisor.cpp.
 set(RIG_SYSTEM_PYTHON /usr/bin/python3 CACHE FILEPATH "Debian's Python, for the Python client's tests")
-if(TARGET rig-sim AND TARGET rigd)
+if(TARGET rig-sim AND TARGET rigd AND TARGET rigctl)
   set(python_env
       "PYTHONPATH=${PROJECT_SOURCE_DIR}/python:${CMAKE_CURRENT_SOURCE_DIR}"
       "PYTHONDONTWRITEBYTECODE=1"
@@ -11,7 +12,8 @@ if(TARGET rig-sim AND TARGET rigd)
       "RIG_BUILD_DIR=${PROJECT_BINARY_DIR}"
       "RIG_CMAKE=${CMAKE_COMMAND}"
       "RIG_SIM_BIN=$<TARGET_FILE:rig-sim>"
-      "RIGD_BIN=$<TARGET_FILE:rigd>")
+      "RIGD_BIN=$<TARGET_FILE:rigd>"
+      "RIGCTL_BIN=$<TARGET_FILE:rigctl>")
   add_test(NAME python.rigclient
            COMMAND ${RIG_SYSTEM_PYTHON} -m pytest -p rig_under_test -p no:cacheprovider -q
                    ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/python/examples
@@ -25,6 +27,13 @@ if(TARGET rig-sim AND TARGET rigd)
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(e2e.by_hand PROPERTIES LABELS "e2e;slow" TIMEOUT 300
                                               ENVIRONMENT "${python_env}")
+  # A bench without a table (table: none): status, the table's refusals, method 2 by hand.
+  add_test(NAME e2e.bench
+           COMMAND ${RIG_SYSTEM_PYTHON} -m pytest -p no:cacheprovider -q
+                   ${CMAKE_CURRENT_SOURCE_DIR}/e2e_bench.py
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(e2e.bench PROPERTIES LABELS "e2e;slow" TIMEOUT 300
+                                            ENVIRONMENT "${python_env}")
 endif()
 add_test(NAME python.mypy
          COMMAND ${RIG_SYSTEM_PYTHON} -m mypy --strict --cache-dir ${CMAKE_CURRENT_BINARY_DIR}/mypy-cache

@@ -12,6 +12,8 @@ socket and sessions directory. ``RIGD_SOCKET`` is set for the whole session, so 
 true misalignment through one upload (a procedure of one ``upload`` step), so it is
 compensated as a unit that left calibration is and ``procedures/verify-only.yaml`` can pass.
 RIG_KEEP=1 keeps the temporary directory (logs, sessions) for a look afterwards.
+``RigUnderTest(table=False)`` is a bench without a table: rigd's configuration says
+``table: none`` (rig-sim still serves its table; rigd does not connect to it).
 """
 
 from __future__ import annotations
@@ -50,7 +52,8 @@ def _wait_for(what: str, seconds: float, check: Any, log: Path | None = None) ->
 class RigUnderTest:
     """rig-sim and rigd as child processes in one temporary directory."""
 
-    def __init__(self) -> None:
+    def __init__(self, *, table: bool = True) -> None:
+        self.table = table
         self.dir = Path(tempfile.mkdtemp(prefix="rig-python."))
         self.socket = self.dir / "rigd.sock"
         self.sessions = self.dir / "sessions"
@@ -85,6 +88,8 @@ class RigUnderTest:
         config = config.replace("port: 1502", f"port: {m.group(1)}")
         config = config.replace("port: 29536", f"port: {m.group(2)}")
         config = config.replace("profile: tables/", f"profile: {SOURCE_DIR}/config/tables/")
+        if not self.table:  # the table's section becomes table: none (the limits may stay)
+            config = re.sub(r"(?ms)^table:\n.*?^(?=relay:)", "table: none\n", config)
         self.procedures.mkdir(exist_ok=True)
         config += f"procedure_dirs: [{self.procedures}, {SOURCE_DIR}/procedures]\n"
         (self.dir / "rig.yaml").write_text(config)
@@ -94,17 +99,19 @@ class RigUnderTest:
                  "--socket", str(self.socket), "--sessions", str(self.sessions)],
                 stdout=log, stderr=subprocess.STDOUT)  # fmt: skip
 
-        def table_connected() -> bool:
+        def table_ready() -> bool:
             if self._rigd is not None and self._rigd.poll() is not None:
                 log = (self.dir / "rigd.log").read_text(errors="replace")
                 raise RuntimeError("rigd exited; its log:\n" + log[-3000:])
             try:
                 with rigclient.connect(self.socket, name="rig-under-test", timeout=2) as rig:
-                    return rig.status()["table"]["connected"]
+                    table = rig.status()["table"]
+                    return table["connected"] or (not self.table and table.get("state") == "none")
             except (rigclient.RigConnectionError, TimeoutError):
                 return False
 
-        _wait_for("rigd did not connect the table", 30, table_connected, self.dir / "rigd.log")
+        what = "rigd did not connect the table" if self.table else "rigd did not start"
+        _wait_for(what, 30, table_ready, self.dir / "rigd.log")
 
     def sim(self, cmd: str, **args: Any) -> Any:
         """A request to the simulator's control socket (docs/rig-sim.md): its ``result``."""

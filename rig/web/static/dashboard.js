@@ -73,17 +73,24 @@ function duration(s) {
 
 function showStatus(st) {
   const t = st.table || {};
+  const sv = st.supervisor || {};
   if (t.axes) showAxes(t.axes);
   if (!t.connected) showAxes([]);
-  text("interlock", yesNo(t.interlock_closed, "closed", "OPEN"), t.interlock_closed);
-  text("estop", yesNo(t.estop_ok, "ok", "PRESSED"), t.estop_ok);
-  text("remote", yesNo(t.remote, "remote", "local"), t.remote);
-  text("drives", yesNo(t.drives_enabled, "on", "off"));
-  text("faults", t.connected ? (t.fault ? "FAULT" : "none") : "table not connected",
-       t.connected ? !t.fault : false);
-  const sv = st.supervisor || {};
-  text("verdict", sv.motion_allowed ? "motion allowed" : "refused: " + (sv.refusal || "?"),
-       !!sv.motion_allowed);
+  if (t.present === false) {
+    // A bench without a table (table: none): nothing to show, and nothing is wrong.
+    for (const id of ["interlock", "estop", "remote", "drives"]) text(id, "no table");
+    text("faults", "none: table: none in rigd's configuration");
+    text("verdict", "no table: procedures on manual fixtures run");
+  } else {
+    text("interlock", yesNo(t.interlock_closed, "closed", "OPEN"), t.interlock_closed);
+    text("estop", yesNo(t.estop_ok, "ok", "PRESSED"), t.estop_ok);
+    text("remote", yesNo(t.remote, "remote", "local"), t.remote);
+    text("drives", yesNo(t.drives_enabled, "on", "off"));
+    text("faults", t.connected ? (t.fault ? "FAULT" : "none") : "table not connected",
+         t.connected ? !t.fault : false);
+    text("verdict", sv.motion_allowed ? "motion allowed" : "refused: " + (sv.refusal || "?"),
+         !!sv.motion_allowed);
+  }
   text("last-stop", sv.last_stop_reason || "none");
   const ins = st.ins || {};
   text("node-state", ins.node_state || "–", ins.node_state === "operational");
