@@ -12,7 +12,7 @@ from __future__ import annotations
 import os
 import subprocess
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 import pytest
 
@@ -63,9 +63,11 @@ def test_status_says_there_is_no_table_not_a_fault(bench: RigUnderTest) -> None:
 
 def test_table_commands_are_refused_naming_the_configuration(bench: RigUnderTest) -> None:
     with rigclient.connect(name="pytest-bench") as rig:
-        for command in (lambda: rig.enable(True), lambda: rig.hold(), lambda: rig.fault_reset(),
-                        lambda: rig.rate("inner", 10),
-                        lambda: rig.move(pose={"roll": 0, "pitch": 0, "heading": 90})):  # fmt: skip
+        commands: list[Callable[[], object]] = [
+            lambda: rig.enable(True), lambda: rig.hold(), lambda: rig.fault_reset(),
+            lambda: rig.rate("inner", 10),
+            lambda: rig.move(pose={"roll": 0, "pitch": 0, "heading": 90})]  # fmt: skip
+        for command in commands:
             with pytest.raises(rigclient.SafetyRefusal) as refused:
                 command()
             assert NO_TABLE in str(refused.value) and "manual fixtures run" in str(refused.value)
