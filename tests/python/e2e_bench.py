@@ -1,7 +1,8 @@
 """A bench without a table, end to end: rigd with ``table: none`` (rig-sim serves its table,
 rigd does not connect to it), the INS on rig-sim's surface plate. Status says there is no
 table, every table command is refused with what to do, a procedure that moves the table is
-refused at validation, and method 2 by hand runs to its result with the scripted operator.
+refused at validation, and methods 2, 3 and 4 by hand run to their results with the scripted
+operator (about 30 s).
 Run by ctest as ``e2e.bench`` (labels e2e, slow):
 
     PYTHONPATH=python:tests/python /usr/bin/python3 -m pytest tests/python/e2e_bench.py
@@ -103,3 +104,36 @@ def test_method2_on_the_surface_plate_runs_to_its_result(bench: RigUnderTest) ->
         assert capture["fixture"] == "surface-plate" and capture["axes_deg"] is None, capture
     assert bench.sim("state")["relay"]["coil"] is False  # teardown powered it off
     bench.sim("fixture.table", seconds=0)
+
+
+AXES = ("roll", "pitch", "yaw")
+
+
+@pytest.mark.parametrize(
+    "procedure, name, script",
+    [("method3-standing-reversal-by-hand.yaml", "m3",
+      [{"do": "place", "fixture": "surface-plate", "pitch": 90, "seconds": 1},
+       {"do": "turn", "heading": 180, "seconds": 1}]),
+     ("method4-airframe.yaml", "m4",
+      [{"do": "place", "fixture": "airframe", "seconds": 1},
+       {"do": "turn", "roll": 180, "seconds": 1}])])  # fmt: skip
+def test_methods_3_and_4_by_hand_run_to_their_results(
+    bench: RigUnderTest, procedure: str, name: str, script: list[dict[str, Any]]
+) -> None:
+    operator = ScriptedOperator(bench.control, script)
+    operator.start()
+    with rigclient.connect(name="pytest-bench-run") as rig:
+        started = rig.start(PROCEDURES / procedure, **FAST)
+        try:
+            result: dict[str, Any] = dict(rig.wait(started["session"], timeout=120))
+        except rigclient.RunFailed as failed:
+            result = dict(failed.result)
+    operator.join()
+    bench.sim("fixture.table", seconds=0)
+    assert result["outcome"] == "pass", result.get("reason")
+    truth = bench.sim("truth")["ins"]["misalignment_deg"]
+    found = result["methods"][name]["misalignment_deg"]
+    observed = [k for k, axis in enumerate(AXES) if found.get(axis) is not None]
+    assert observed, found  # method 3 standing observes yaw, method 4 pitch and yaw
+    for k in observed:
+        assert found[AXES[k]] == pytest.approx(truth[k], abs=0.02), (AXES[k], found, truth)
