@@ -267,6 +267,34 @@ TEST(Record, CaptureAlignmentRoundTripsAndIsCheckedWhenReadBack) {
   }
 }
 
+// A capture on a rig without a table (table: none) has no table axes: null in its record, read
+// back as none; axes given are read back as given, and a half-filled object is refused.
+TEST(Record, CaptureWithoutTableAxesRoundTripsAsNull) {
+  FakeRig rig;
+  const auto record = rp::run_procedure(load(kCalibration), rig, {});
+  ASSERT_FALSE(record.captures.empty());
+  rp::CaptureResult c = record.captures.front();
+  ASSERT_TRUE(c.axes.has_value()) << "the fake rig has a table";
+  auto j = rp::to_json(c);
+  EXPECT_TRUE(j["axes_deg"].is_object());
+  auto back = rp::capture_from_json(j);
+  ASSERT_TRUE(back) << back.error().message();
+  ASSERT_TRUE(back->axes.has_value());
+  EXPECT_DOUBLE_EQ(back->axes->outer_deg, c.axes->outer_deg);
+  c.axes.reset();
+  j = rp::to_json(c);
+  EXPECT_TRUE(j["axes_deg"].is_null()) << j.dump();
+  back = rp::capture_from_json(j);
+  ASSERT_TRUE(back) << back.error().message();
+  EXPECT_FALSE(back->axes.has_value());
+  EXPECT_EQ(rp::to_json(*back), j);
+  j["axes_deg"] = {{"inner", 0}, {"outer", 0}};
+  const auto refused = rp::capture_from_json(j);
+  ASSERT_FALSE(refused);
+  EXPECT_NE(refused.error().message().find("middle"), std::string::npos)
+      << refused.error().message();
+}
+
 TEST(Engine, ActiveSetMismatchAfterRepowerFailsAndNothingPasses) {
   FakeRig rig;
   rig.corrupt_active_deg = 1e-3;

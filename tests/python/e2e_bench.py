@@ -19,7 +19,7 @@ import pytest
 
 import rigclient
 from e2e_by_hand import FAST, PLACE, PROCEDURES, TURN_184, measurement, step
-from rig_under_test import BIN_DIR, RigUnderTest
+from rig_under_test import BIN_DIR, RigUnderTest, running
 from scripted_operator import ScriptedOperator
 
 RIGCTL_BIN = Path(os.environ.get("RIGCTL_BIN", BIN_DIR / "rigctl"))
@@ -28,19 +28,10 @@ NO_TABLE = "this rig has no table (table: none in its configuration)"
 
 @pytest.fixture(scope="module")
 def bench() -> Iterator[RigUnderTest]:
-    """rig-sim and rigd with table: none; RIGD_SOCKET points at this rigd meanwhile."""
-    rig = RigUnderTest(table=False)
-    previous = os.environ.get("RIGD_SOCKET")
-    try:
-        rig.start()
-        os.environ["RIGD_SOCKET"] = str(rig.socket)
+    """rig-sim and rigd with table: none; RIGD_SOCKET points at this rigd meanwhile. The
+    methods by hand upload the neutral set first: the INS needs no compensation before."""
+    with running(RigUnderTest(table=False), compensate=False) as rig:
         yield rig
-    finally:
-        if previous is None:
-            os.environ.pop("RIGD_SOCKET", None)
-        else:
-            os.environ["RIGD_SOCKET"] = previous
-        rig.stop()
 
 
 def rigctl(bench: RigUnderTest, *args: str) -> subprocess.CompletedProcess[str]:

@@ -18,6 +18,7 @@ RIG_KEEP=1 keeps the temporary directory (logs, sessions) for a look afterwards.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import shutil
@@ -144,14 +145,15 @@ class RigUnderTest:
             shutil.rmtree(self.dir, ignore_errors=True)
 
 
-@pytest.fixture(scope="session", autouse=True)
-def rig_under_test() -> Iterator[RigUnderTest]:
-    """The running rig-sim + rigd; RIGD_SOCKET points at this rigd for the whole session."""
-    rig = RigUnderTest()
+@contextlib.contextmanager
+def running(rig: RigUnderTest, *, compensate: bool = True) -> Iterator[RigUnderTest]:
+    """Starts `rig` (its INS compensated unless told not to); RIGD_SOCKET points at its rigd
+    until the end, when both are stopped."""
     previous = os.environ.get("RIGD_SOCKET")
     try:
         rig.start()
-        rig.compensate_ins()
+        if compensate:
+            rig.compensate_ins()
         os.environ["RIGD_SOCKET"] = str(rig.socket)
         yield rig
     finally:
@@ -160,3 +162,10 @@ def rig_under_test() -> Iterator[RigUnderTest]:
         else:
             os.environ["RIGD_SOCKET"] = previous
         rig.stop()
+
+
+@pytest.fixture(scope="session", autouse=True)
+def rig_under_test() -> Iterator[RigUnderTest]:
+    """The running rig-sim + rigd; RIGD_SOCKET points at this rigd for the whole session."""
+    with running(RigUnderTest()) as rig:
+        yield rig
