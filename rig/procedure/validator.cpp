@@ -112,6 +112,13 @@ class Checker {
   }
   void on(const WaitInsStep&) {}
   void on(const PromptStep& s) {
+    if (s.fixture && drives_on_ && !drives_refused_) {
+      drives_refused_ = true;  // once: the first station off the table says it
+      error("station on fixture '" + s.fixture->fixture +
+            "': the table's drives are on while the operator's hands are at the INS: add "
+            "'- drives: {on: false}' before the first station on a fixture, and '- drives: {on: "
+            "true}' after the prompt that puts the INS back on the table");
+    }
     if (s.fixture) on_fixture_ = true;
     if (!s.fixture || !limits_.fixtures) return;
     const auto& name = s.fixture->fixture;
@@ -334,6 +341,7 @@ class Checker {
   bool on_fixture_ = false;                 ///< since the last fixture station's prompt
   std::set<std::string> fixture_captures_;  ///< captures taken on a manual fixture
   bool drives_on_ = false;                  ///< after the last drives step so far
+  bool drives_refused_ = false;             ///< a fixture station with the drives on, said
 };
 
 }  // namespace

@@ -158,6 +158,32 @@ TEST(FixtureStation, TheValidatorKnowsTheRigsFixturesAndWhetherItHasATable) {
       << method1;
 }
 
+TEST(FixtureStation, TheValidatorRefusesAStationOnAFixtureWhileTheDrivesAreOn) {
+  // The operator's hands at the INS beside a table that may move: drives off first.
+  const std::string drives_on =
+      "name: plate\ndefaults:\n  capture: {duration_s: 2}\nsetup:\n  - drives: {on: true}\n"
+      "main:\n"
+      "  - station: {name: h0, fixture: surface-plate, pose: {roll: 0, pitch: 0, heading: 0},\n"
+      "              prompt: \"Put the INS on the plate\"}\n"
+      "  - station: {name: h180, fixture: surface-plate, pose: {roll: 0, pitch: 0, heading: "
+      "180},\n              prompt: \"Turn it\"}\n";
+  const auto refused = messages(rp::validate(load(drives_on), rp::RigLimits{}));
+  EXPECT_NE(refused.find("station on fixture 'surface-plate': the table's drives are on while "
+                         "the operator's hands are at the INS: add '- drives: {on: false}'"),
+            std::string::npos)
+      << refused;
+  EXPECT_EQ(refused.find("drives are on", refused.find("drives are on") + 1), std::string::npos)
+      << "said once: " << refused;
+  const std::string off_then_on =
+      "name: plate\ndefaults:\n  capture: {duration_s: 2}\nsetup:\n  - drives: {on: true}\n"
+      "main:\n  - drives: {on: false}\n"
+      "  - station: {name: h0, fixture: surface-plate, pose: {roll: 0, pitch: 0, heading: 0},\n"
+      "              prompt: \"Put the INS on the plate\"}\n"
+      "  - prompt: {text: \"Put the INS back on the table\"}\n  - drives: {on: true}\n"
+      "  - station: {name: t, pose: {roll: 0, pitch: 0, heading: 90}}\n";
+  EXPECT_EQ(messages(rp::validate(load(off_then_on), rp::RigLimits{})), "");
+}
+
 TEST(FixtureStation, A184DegTurnPassesAndMethod2ComputesAsOnTheTable) {
   const auto p = load(kPlate);
   rp::testing::FakeRig rig;

@@ -57,6 +57,9 @@ TEST(ShippedProcedures, AllValidateOnTheLabExampleLimits) {
   lab.travel[1] = {.min_deg = -92, .max_deg = 92};
   lab.max_speed_dps = 20;
   lab.max_accel_dps2 = 10;
+  lab.fixtures = std::map<std::string, rp::FixtureSpec>{
+      {"surface-plate", {.kind = "manual", .flatness_sigma_deg = 0.001, .reseat_sigma_deg = 0.002}},
+      {"airframe", {.kind = "manual", .flatness_sigma_deg = 0.002, .reseat_sigma_deg = 0.003}}};
   for (const auto& entry : fs::directory_iterator(std::string(RIG_SOURCE_DIR) + "/procedures")) {
     if (entry.path().extension() != ".yaml") continue;
     auto v = rp::validate_file(entry.path().string(), {}, lab);
@@ -131,6 +134,52 @@ TEST(ShippedRun, TheProceduresByHandPassWithAnOperatorWhoTurnsAsAsked) {
       EXPECT_NEAR(*m.yaw, rig.true_misalignment.heading_deg, 2e-3) << name;
     }
   }
+}
+
+TEST(ShippedRun, TheFullCalibrationByHandKeepsTheTableStillWhileTheInsIsOffIt) {
+  auto v = rp::validate_file(path("full-calibration-by-hand.yaml"), {}, sim_limits());
+  ASSERT_TRUE(v.ok()) << v.message();
+  rp::testing::FakeRig rig;
+  rig.true_misalignment = {-0.3, 0.25, -0.4};
+  // Plate (tilted, at azimuth 40) heading 5.44 then +184; airframe roll 0 then 184; the table.
+  const std::vector<std::optional<Eigen::Matrix3d>> at = {
+      rig::math::dcm_from_euler({0.01, -0.02, 40}) * rig::math::dcm_from_euler({0, 0, 5.44}),
+      rig::math::dcm_from_euler({0.01, -0.02, 40}) * rig::math::dcm_from_euler({0, 0, 189.44}),
+      rig::math::dcm_from_euler({0, 0, 0}), rig::math::dcm_from_euler({184, 0, 0}), std::nullopt};
+  std::size_t next = 0;
+  std::vector<std::size_t> prompted_at;  // rig.calls.size() at each prompt
+  rig.hands = [&rig, &next, &at, &prompted_at](const rp::PromptRequest&) {
+    prompted_at.push_back(rig.calls.size());
+    if (next < at.size()) rig.fixture_attitude = at[next++];
+  };
+  const auto record = rp::run_procedure(*v.procedure, rig, {});
+  ASSERT_EQ(record.outcome, rp::Outcome::pass) << record.reason;
+  ASSERT_EQ(prompted_at.size(), 5u);
+  // From the first prompt (off the table) to the last (back on it): nothing moves the table.
+  ASSERT_GT(prompted_at.front(), 0u);
+  EXPECT_EQ(rig.calls[prompted_at.front() - 2], "drives off");
+  for (std::size_t i = prompted_at.front(); i < prompted_at.back(); ++i)
+    EXPECT_TRUE(rig.calls[i].rfind("move", 0) && rig.calls[i] != "drives on") << rig.calls[i];
+  EXPECT_EQ(rig.calls[prompted_at.back()], "drives on");
+  EXPECT_EQ(record.prompts.size(), 5u);
+  ASSERT_TRUE(record.best && record.best->ok());
+  EXPECT_EQ(record.best->chosen, "m1");
+  EXPECT_EQ(record.uploads.back().from, "m1");
+  EXPECT_EQ(record.comparison.size(), 3u);  // m1-m2, m1-m4, m2-m4
+  for (const auto& c : record.comparison)
+    EXPECT_TRUE(c.agree) << c.a << " vs " << c.b;
+  for (const char* name : {"m2", "m4"}) {
+    const auto* r = record.result(name);
+    ASSERT_NE(r, nullptr) << name;
+    EXPECT_EQ(r->details["fixture"]["name"],
+              name == std::string("m2") ? "surface-plate" : "airframe");
+  }
+  ASSERT_EQ(record.verifies.size(), 2u);
+  for (const auto& check : record.verifies)
+    EXPECT_TRUE(check.pass) << check.name;
+  EXPECT_NEAR(rig.stored.roll_deg, -0.3, 1e-3);
+  EXPECT_NEAR(rig.stored.pitch_deg, 0.25, 1e-3);
+  EXPECT_NEAR(rig.stored.yaw_deg, -0.4, 1e-3);
 }
 
 TEST(ShippedRun, FullCalibrationUploadsTheBestResultAndVerifies) {
