@@ -1,7 +1,8 @@
 # The Python client (python/rigclient) under Debian's Python with pytest, against a real rigd and
 # rig-sim started by rig_under_test.py; and its types under mypy --strict. Both are `slow`; the
-# methods by hand (e2e_by_hand.py) are `e2e` and `slow`: scripts/test runs them once, and under
-# the sanitizers their C++ path runs in tests/procedure/fixture_test.cpp.
+# methods by hand (e2e_by_hand.py) and the full calibration by hand (e2e_full_by_hand.py) are
+# `e2e` and `slow`: scripts/test runs them once, and under the sanitizers their C++ path runs in
+# tests/procedure/fixture_test.cpp and shipped_test.cpp.
 set(RIG_SYSTEM_PYTHON /usr/bin/python3 CACHE FILEPATH "Debian's Python, for the Python client's tests")
 if(TARGET rig-sim AND TARGET rigd)
   set(python_env
@@ -25,6 +26,14 @@ if(TARGET rig-sim AND TARGET rigd)
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(e2e.by_hand PROPERTIES LABELS "e2e;slow" TIMEOUT 300
                                               ENVIRONMENT "${python_env}")
+  # The full calibration by hand: method 1 on the table, 2 and 4 on their fixtures, the best
+  # uploaded and verified back on the table (about a minute on rig-sim).
+  add_test(NAME e2e.full_by_hand
+           COMMAND ${RIG_SYSTEM_PYTHON} -m pytest -p rig_under_test -p no:cacheprovider -q
+                   ${CMAKE_CURRENT_SOURCE_DIR}/e2e_full_by_hand.py
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(e2e.full_by_hand PROPERTIES LABELS "e2e;slow" TIMEOUT 400
+                                                   ENVIRONMENT "${python_env}")
 endif()
 add_test(NAME python.mypy
          COMMAND ${RIG_SYSTEM_PYTHON} -m mypy --strict --cache-dir ${CMAKE_CURRENT_BINARY_DIR}/mypy-cache

@@ -6,6 +6,7 @@ Each prompt gets the next action of the script, one per prompt in order:
 
     {"do": "place", "fixture": "surface-plate", "heading": 5.44}   # fixture.place, then confirm
     {"do": "turn", "heading": 184, "reseat_sigma_deg": 0.0005}     # fixture.turn, then confirm
+    {"do": "table"}               # fixture.table (the INS back on the table), then confirm
     {"do": "confirm"}             # confirms without touching the INS (a turn forgotten)
     {"do": "abort", "note": ...}  # answers abort
     {"do": "stop"}                # aborts the run (procedure.abort) while the prompt is open
@@ -17,8 +18,9 @@ Each prompt gets the next action of the script, one per prompt in order:
     operator.join()
     operator.answered   # [(prompt, action), ...]
 
-A place or turn waits until rig-sim says the hands let go (``fixture.state``), then confirms
-with a note saying what it did.
+A place, turn or table waits until rig-sim says the hands let go (``fixture.state``), then
+confirms with a note saying what it did. ``SCRIPTS`` holds the script that does what each
+shipped procedure by hand asks, in its prompts' order.
 """
 
 from __future__ import annotations
@@ -38,6 +40,22 @@ Action = dict[str, Any]
 _PLACE_KEYS = ("fixture", "roll", "pitch", "heading", "tilt_roll", "tilt_pitch", "azimuth",
                "reseat_sigma_deg", "seconds")  # fmt: skip
 _TURN_KEYS = ("roll", "pitch", "heading", "reseat_sigma_deg", "seconds")
+_KEYS = {"place": _PLACE_KEYS, "turn": _TURN_KEYS, "table": ("seconds",)}
+
+# What each shipped procedure by hand asks, prompt by prompt, done as the study's technician did
+# it: the plate (tilted, its stop at heading 5.44) turned 184 deg, the airframe rolled 184 deg.
+PLATE = {"do": "place", "fixture": "surface-plate", "heading": 5.44, "tilt_roll": 0.01,
+         "tilt_pitch": -0.02, "reseat_sigma_deg": 0.0005}  # fmt: skip
+PLATE_TURN = {"do": "turn", "heading": 184, "reseat_sigma_deg": 0.0005}
+AIRFRAME = {"do": "place", "fixture": "airframe", "tilt_roll": -0.01, "tilt_pitch": 0.015,
+            "azimuth": 30, "reseat_sigma_deg": 0.001}  # fmt: skip
+AIRFRAME_ROLL = {"do": "turn", "roll": 184, "reseat_sigma_deg": 0.001}
+TABLE = {"do": "table"}
+SCRIPTS: dict[str, list[Action]] = {
+    "method2-surface-plate.yaml": [PLATE, PLATE_TURN],
+    "method4-airframe.yaml": [AIRFRAME, AIRFRAME_ROLL],
+    "full-calibration-by-hand.yaml": [PLATE, PLATE_TURN, AIRFRAME, AIRFRAME_ROLL, TABLE],
+}
 
 
 def sim_request(control: str | Path, cmd: str, **args: Any) -> Any:
@@ -116,9 +134,8 @@ class ScriptedOperator:
             rig.answer(prompt["prompt_id"], "abort", note=action.get("note"))
             return False
         note = "confirmed without touching it"
-        if do in ("place", "turn"):
-            keys = _PLACE_KEYS if do == "place" else _TURN_KEYS
-            args = {k: action[k] for k in keys if k in action}
+        if do in _KEYS:
+            args = {k: action[k] for k in _KEYS[do] if k in action}
             sim_request(self.control, f"fixture.{do}", **args)
             self._wait_still(float(action.get("seconds", 2)) + 10)
             note = f"fixture.{do} " + json.dumps(args, sort_keys=True)

@@ -10,9 +10,13 @@ reconnects after rigd restarts; a page of another name that resolves to the rig 
 through Chromium's --host-resolver-rules) is refused (421) and cannot open the WebSocket (403),
 while a name listed in web.hostnames opens the dashboard; bound to a non-loopback address, a
 request without the token is refused (HTTP and WebSocket) and one with it is served; a
-procedure's prompt is shown read-only ("answer with rigctl confirm") without a token, and on the
-token listener its Confirm button confirms it (the session records the answer via web). Every
-wait has a deadline. Exit 0 when all pass; the first failure is printed and exits 1.
+procedure's prompt is shown with its text and picture's name, read-only ("answer with rigctl
+confirm") without a token, where an answer sent over the page's WebSocket anyway is refused and
+the header's Abort ends the run as aborted; on the token listener a browser without the token
+(or with a wrong one) gets only the login page and cannot open the WebSocket, so the prompt stays
+open, while the token's browser clicks Confirm and the run goes on to a pass (the session
+records the answer via web), and the prompt's Abort ends the next run as aborted. Every wait has
+a deadline. Exit 0 when all pass; the first failure is printed and exits 1.
 """
 import argparse
 import json
@@ -53,6 +57,10 @@ main:
       text: "Turn the INS 180 deg on the plate, then confirm."
       picture: plate-turn.png
       timeout_s: 120
+  - power: {on: true}                  # the run goes on after the answer
+  - wait_ins: {until: booted, timeout_s: 30}
+teardown:
+  - power: {on: false}
 """
 
 # A 1x1 PNG: the prompt's picture, which rigd checks is a PNG or a JPEG.
@@ -229,6 +237,40 @@ def shown_prompt(driver):
     return panel.is_displayed() and "Turn the INS 180 deg" in panel.text
 
 
+def open_prompt_id(rig):
+    return (rig.api("procedure.prompt").get("result") or {}).get("prompt_id")
+
+
+def ended(rig, session):
+    """The session's result once its run has ended (None while it runs)."""
+    if rig.api("procedure.status")["result"].get("running"):
+        return None
+    return rig.api("sessions.show", {"id": session}).get("result")
+
+
+def check_prompt_shown(driver):
+    wait_for("the prompt in the page", lambda: shown_prompt(driver), 10)
+    text = driver.find_element(By.ID, "prompt-text").text
+    check(text == "Turn the INS 180 deg on the plate, then confirm.",
+          f"the prompt's text in the page: {text!r}")
+    picture = driver.find_element(By.ID, "prompt-picture")
+    check(picture.is_displayed() and "plate-turn.png" in picture.text,
+          f"the prompt's picture is not named: {picture.text!r}")
+
+
+# An answer sent over a WebSocket the page opens itself: what a page without the buttons, or a
+# script on the rig's computer, would try. Resolves with the reply, or "error".
+ANSWER_FROM_PAGE = """
+    const done = arguments[arguments.length - 1];
+    const ws = new WebSocket("ws://" + location.host + "/ws");
+    ws.onopen = () => ws.send(JSON.stringify({jsonrpc: "2.0", id: 1, method: "procedure.answer",
+                                              params: {prompt_id: arguments[0],
+                                                       answer: "confirm"}}));
+    ws.onmessage = (e) => { const m = JSON.parse(e.data); if (m.id === 1) { done(e.data);
+                                                                            ws.close(); } };
+    ws.onerror = () => done("error");"""
+
+
 def run(args):
     tmp = tempfile.mkdtemp(prefix="rig-web-test.")
     rig = Rig(os.path.abspath(args.bin), tmp)
@@ -320,19 +362,29 @@ def run(args):
             By.ID, "verdict").text != "–", 5)
         print(f"ok: the page reconnects after rigd restarts (plot kept {n1} points)")
 
-        run_prompt(rig, tmp)
-        wait_for("the prompt in the page", lambda: shown_prompt(driver), 10)
+        session = run_prompt(rig, tmp)
+        check_prompt_shown(driver)
         panel = driver.find_element(By.ID, "prompt-panel").text
-        check("plate-turn.png" in panel, f"the prompt's picture is not named: {panel!r}")
         check("answer with rigctl confirm" in panel, f"no read-only note without a token: {panel!r}")
         check(not driver.find_element(By.ID, "prompt-confirm").is_enabled(),
               "Confirm is enabled on a dashboard without a token")
-        rig.api("procedure.abort")
+        check(not driver.find_element(By.ID, "prompt-abort").is_enabled(),
+              "the prompt's Abort is enabled on a dashboard without a token")
+        prompt_id = open_prompt_id(rig)
+        said = driver.execute_async_script(ANSWER_FROM_PAGE, prompt_id)
+        check('"error"' in said and "answer with rigctl confirm on the rig's computer" in said,
+              f"an answer over the page's WebSocket without a token was not refused: {said}")
+        check(open_prompt_id(rig) == prompt_id, "the refused answer closed the prompt")
+        print("ok: without a token the prompt is shown read-only (answer with rigctl confirm), "
+              "and an answer sent anyway is refused")
+        driver.find_element(By.ID, "abort").click()
         wait_for("the prompt to close in the page", lambda: not driver.find_element(
             By.ID, "prompt-panel").is_displayed(), 10)
-        wait_for("the prompt's run to end", lambda: not rig.api("procedure.status")["result"]
-                 .get("running"), 30)
-        print("ok: without a token the prompt is shown read-only (answer with rigctl confirm)")
+        result = wait_for("the prompt's run to end", lambda: ended(rig, session), 30)
+        check(result["outcome"] == "aborted" and not result.get("prompts"),
+              f"the header's Abort during a prompt: outcome {result['outcome']}, prompts "
+              f"{result.get('prompts')}")
+        print("ok: the header's Abort during a prompt ends the run as aborted")
         driver.quit()
         driver = None
 
@@ -398,16 +450,42 @@ def run(args):
                  .get_attribute("data-connected") == "true", 15)
         console_errors(driver)  # the log so far (the login page's): only the dashboard's count
         session = run_prompt(rig, tmp)
-        wait_for("the prompt in the page", lambda: shown_prompt(driver), 10)
+        check_prompt_shown(driver)
         wait_for("Confirm to be enabled", lambda: driver.find_element(
             By.ID, "prompt-confirm").is_enabled(), 5)
+
+        # A second browser without the token, then with a wrong one: the login page only.
+        prompt_id = open_prompt_id(rig)
+        stranger = browser()
+        try:
+            stranger.get(f"http://127.0.0.1:{rig.port}/")
+            body = stranger.find_element(By.TAG_NAME, "body").text
+            check("needs the token" in body and not stranger.find_elements(By.ID, "prompt-panel"),
+                  f"a browser without the token was served more than the login page: {body!r}")
+            said = stranger.execute_async_script(ANSWER_FROM_PAGE, prompt_id)
+            check(said == "error", f"a browser without the token opened the WebSocket: {said}")
+            stranger.get(f"http://127.0.0.1:{rig.port}/login")
+            stranger.find_element(By.NAME, "token").send_keys("not-the-token")
+            stranger.find_element(By.CSS_SELECTOR, "button[type=submit]").click()
+            wait_for("the login page again after a wrong token", lambda: "needs the token" in
+                     stranger.find_element(By.TAG_NAME, "body").text, 10)
+            said = stranger.execute_async_script(ANSWER_FROM_PAGE, prompt_id)
+            check(said == "error", f"a browser with a wrong token opened the WebSocket: {said}")
+        finally:
+            stranger.quit()
+        check(open_prompt_id(rig) == prompt_id, "the prompt closed without the token's answer")
+        print("ok: on the token listener a browser without the token (or a wrong one) gets the "
+              "login page and cannot answer; the prompt stays open")
         driver.find_element(By.ID, "prompt-note").send_keys("turned by the browser test")
         driver.find_element(By.ID, "prompt-confirm").click()
-        wait_for("the prompt's run to end", lambda: not rig.api("procedure.status")["result"]
-                 .get("running"), 30)
-        shown = wait_for("the session's result", lambda: rig.api(
-            "sessions.show", {"id": session}).get("result", {}).get("prompts"), 10)
-        answer = shown[0]
+        result = wait_for("the prompt's run to end", lambda: ended(rig, session), 60)
+        check(result["outcome"] == "pass", f"the run after the browser's confirm: "
+              f"{result['outcome']} ({result.get('reason')})")
+        steps = [(s["name"], s["outcome"]) for s in result["steps"]]
+        after = steps[[n.startswith("prompt") for n, _ in steps].index(True) + 1:]
+        check(("power on", "pass") in after and all(o == "pass" for _, o in after),
+              f"the steps after the prompt: {after}")
+        answer = result["prompts"][0]
         check(answer["answer"] == "confirm" and answer["via"] == "web" and
               "dashboard, web 127.0.0.1:" in answer["by"] and
               answer["note"] == "turned by the browser test",
@@ -415,7 +493,20 @@ def run(args):
         wait_for("the prompt to close in the page", lambda: not driver.find_element(
             By.ID, "prompt-panel").is_displayed(), 10)
         check(not console_errors(driver), f"console errors: {console_errors(driver)}")
-        print(f"ok: on the token listener Confirm confirms the prompt ({answer['by']}, via web)")
+        print(f"ok: on the token listener Confirm confirms the prompt ({answer['by']}, via web) "
+              f"and the run goes on to a pass ({len(after)} steps)")
+
+        session = run_prompt(rig, tmp)
+        check_prompt_shown(driver)
+        wait_for("the prompt's Abort to be enabled", lambda: driver.find_element(
+            By.ID, "prompt-abort").is_enabled(), 5)
+        driver.find_element(By.ID, "prompt-abort").click()
+        result = wait_for("the prompt's run to end", lambda: ended(rig, session), 30)
+        answer = (result.get("prompts") or [{}])[0]
+        check(result["outcome"] == "aborted" and answer.get("answer") == "abort" and
+              answer.get("via") == "web", f"the prompt's Abort in the browser: outcome "
+              f"{result['outcome']}, answer {answer}")
+        print("ok: the prompt's Abort in the browser ends the run as aborted (answer recorded)")
         return 0
     except Failure as e:
         print("FAIL: " + str(e))
