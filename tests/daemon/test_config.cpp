@@ -439,7 +439,7 @@ TEST(ShippedConfig, TheProceduresByHandValidateAgainstTheLabExample) {
   EXPECT_EQ(cfg->fixtures.count("surface-plate"), 1u);
   EXPECT_EQ(cfg->fixtures.count("airframe"), 1u);
   for (const char* name : {"method2-surface-plate.yaml", "method3-standing-reversal-by-hand.yaml",
-                           "method4-airframe.yaml"}) {
+                           "method4-airframe.yaml", "full-calibration-by-hand.yaml"}) {
     const auto v = rig::procedure::validate_file(std::string(RIG_SOURCE_DIR "/procedures/") + name,
                                                  {}, cfg->rig_limits());
     EXPECT_TRUE(v.ok()) << name << ":\n" << v.message();

@@ -19,21 +19,17 @@ if(TARGET rig-sim AND TARGET rigd)
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(python.rigclient PROPERTIES LABELS slow TIMEOUT 300
                                                    ENVIRONMENT "${python_env}")
-  # Methods 2-4 by hand: the scripted operator on rig-sim's hands (short captures, seconds).
-  add_test(NAME e2e.by_hand
-           COMMAND ${RIG_SYSTEM_PYTHON} -m pytest -p rig_under_test -p no:cacheprovider -q
-                   ${CMAKE_CURRENT_SOURCE_DIR}/e2e_by_hand.py
-           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  set_tests_properties(e2e.by_hand PROPERTIES LABELS "e2e;slow" TIMEOUT 300
-                                              ENVIRONMENT "${python_env}")
-  # The full calibration by hand: method 1 on the table, 2 and 4 on their fixtures, the best
-  # uploaded and verified back on the table (about a minute on rig-sim).
-  add_test(NAME e2e.full_by_hand
-           COMMAND ${RIG_SYSTEM_PYTHON} -m pytest -p rig_under_test -p no:cacheprovider -q
-                   ${CMAKE_CURRENT_SOURCE_DIR}/e2e_full_by_hand.py
-           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  set_tests_properties(e2e.full_by_hand PROPERTIES LABELS "e2e;slow" TIMEOUT 400
-                                                   ENVIRONMENT "${python_env}")
+  # Methods 2-4 by hand (by_hand), and the full calibration by hand (full_by_hand: method 1 on
+  # the table, 2 and 4 on their fixtures, the best uploaded and verified back on the table): the
+  # scripted operator on rig-sim's hands, short captures, under a minute each.
+  foreach(name by_hand full_by_hand)
+    add_test(NAME e2e.${name}
+             COMMAND ${RIG_SYSTEM_PYTHON} -m pytest -p rig_under_test -p no:cacheprovider -q
+                     ${CMAKE_CURRENT_SOURCE_DIR}/e2e_${name}.py
+             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(e2e.${name} PROPERTIES LABELS "e2e;slow" TIMEOUT 400
+                                                ENVIRONMENT "${python_env}")
+  endforeach()
 endif()
 add_test(NAME python.mypy
          COMMAND ${RIG_SYSTEM_PYTHON} -m mypy --strict --cache-dir ${CMAKE_CURRENT_BINARY_DIR}/mypy-cache

@@ -14,14 +14,13 @@ import pytest
 
 import rigclient
 from rig_under_test import SOURCE_DIR, RigUnderTest
-from scripted_operator import ScriptedOperator
+from scripted_operator import PLATE, PLATE_TURN, ScriptedOperator
 
 PROCEDURES = SOURCE_DIR / "procedures"
 FAST: dict[str, float] = {"capture_s": 0.5}
 # The study's plate: heading 5.44 before the turn, -178.56 after it: a turn of 184 deg.
-PLACE = {"do": "place", "fixture": "surface-plate", "heading": 5.44, "tilt_roll": 0.01,
-         "tilt_pitch": -0.02, "reseat_sigma_deg": 0.0005, "seconds": 1}  # fmt: skip
-TURN_184 = {"do": "turn", "heading": 184, "reseat_sigma_deg": 0.0005, "seconds": 1}
+PLACE: dict[str, Any] = {**PLATE, "seconds": 1}
+TURN_184: dict[str, Any] = {**PLATE_TURN, "seconds": 1}
 
 
 @pytest.fixture(autouse=True)

@@ -44,13 +44,13 @@ _KEYS = {"place": _PLACE_KEYS, "turn": _TURN_KEYS, "table": ("seconds",)}
 
 # What each shipped procedure by hand asks, prompt by prompt, done as the study's technician did
 # it: the plate (tilted, its stop at heading 5.44) turned 184 deg, the airframe rolled 184 deg.
-PLATE = {"do": "place", "fixture": "surface-plate", "heading": 5.44, "tilt_roll": 0.01,
-         "tilt_pitch": -0.02, "reseat_sigma_deg": 0.0005}  # fmt: skip
-PLATE_TURN = {"do": "turn", "heading": 184, "reseat_sigma_deg": 0.0005}
-AIRFRAME = {"do": "place", "fixture": "airframe", "tilt_roll": -0.01, "tilt_pitch": 0.015,
-            "azimuth": 30, "reseat_sigma_deg": 0.001}  # fmt: skip
-AIRFRAME_ROLL = {"do": "turn", "roll": 184, "reseat_sigma_deg": 0.001}
-TABLE = {"do": "table"}
+PLATE: Action = {"do": "place", "fixture": "surface-plate", "heading": 5.44,
+                 "tilt_roll": 0.01, "tilt_pitch": -0.02, "reseat_sigma_deg": 0.0005}  # fmt: skip
+PLATE_TURN: Action = {"do": "turn", "heading": 184, "reseat_sigma_deg": 0.0005}
+AIRFRAME: Action = {"do": "place", "fixture": "airframe", "tilt_roll": -0.01,
+                    "tilt_pitch": 0.015, "azimuth": 30, "reseat_sigma_deg": 0.001}  # fmt: skip
+AIRFRAME_ROLL: Action = {"do": "turn", "roll": 184, "reseat_sigma_deg": 0.001}
+TABLE: Action = {"do": "table"}
 SCRIPTS: dict[str, list[Action]] = {
     "method2-surface-plate.yaml": [PLATE, PLATE_TURN],
     "method4-airframe.yaml": [AIRFRAME, AIRFRAME_ROLL],
