@@ -502,7 +502,7 @@ class Rig:
 
     def prompt(self) -> Prompt | None:
         """The running procedure's open prompt ``{prompt_id, step, name, text, picture,
-        opened_at, timeout_s}``, or ``None`` when none is open."""
+        opened_at, timeout_s, fixture, pose}``, or ``None`` when none is open."""
         return cast("Prompt | None", self.call("procedure.prompt"))
 
     def wait_prompt(self, *, timeout: float | None = None, poll_s: float = 1.0) -> Prompt:

@@ -368,6 +368,8 @@ class Prompt(TypedDict):
     picture: str | None  # its name in the procedure's directory, None without one
     opened_at: str
     timeout_s: float  # after this the run ends as an error naming the step
+    fixture: str | None  # a station on a manual fixture's prompt: the fixture, None otherwise
+    pose: Pose | None  # and the housing's pose asked for on it
 
 
 class Answered(TypedDict):

@@ -1067,7 +1067,12 @@ json Daemon::prompt_json() const {
           {"text", r.text},
           {"picture", r.picture.empty() ? json(nullptr) : json(r.picture)},
           {"opened_at", iso_time(prompt_->opened)},
-          {"timeout_s", r.timeout.count()}};
+          {"timeout_s", r.timeout.count()},
+          {"fixture", r.fixture.empty() ? json(nullptr) : json(r.fixture)},
+          {"pose", r.pose ? json{{"roll", r.pose->roll_deg},
+                                 {"pitch", r.pose->pitch_deg},
+                                 {"heading", r.pose->heading_deg}}
+                          : json(nullptr)}};
 }
 
 void Daemon::open_prompt(const procedure::PromptRequest& request, std::string id,

@@ -407,7 +407,9 @@ class Runner {
                           .text = text,
                           .picture = s.picture,
                           .picture_path = s.picture_path,
-                          .timeout = s.timeout});
+                          .timeout = s.timeout,
+                          .fixture = s.fixture ? s.fixture->fixture : std::string(),
+                          .pose = s.fixture ? std::optional(s.fixture->pose) : std::nullopt});
     if (!a) {
       failed_call(rec, a.error());
       return false;

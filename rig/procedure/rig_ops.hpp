@@ -133,6 +133,10 @@ struct PromptRequest {
   std::string picture;       ///< the picture's name as the procedure gives it ("" = none)
   std::string picture_path;  ///< its canonical file beside the procedure
   Seconds timeout{600};
+  /// A station on a manual fixture's prompt: the fixture and the housing's pose asked for on it
+  /// ("" and unset for a plain prompt), what a front end or a scripted operator acts on.
+  std::string fixture;
+  std::optional<math::Euler> pose;
 };
 
 /// How the operator answered a prompt. `by` is the client as the control API knows it

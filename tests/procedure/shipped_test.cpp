@@ -162,6 +162,16 @@ TEST(ShippedRun, TheFullCalibrationByHandKeepsTheTableStillWhileTheInsIsOffIt) {
     EXPECT_TRUE(rig.calls[i].rfind("move", 0) && rig.calls[i] != "drives on") << rig.calls[i];
   EXPECT_EQ(rig.calls[prompted_at.back()], "drives on");
   EXPECT_EQ(record.prompts.size(), 5u);
+  // Each prompt says on what and in which pose, for a front end or a scripted operator.
+  ASSERT_EQ(rig.prompts_shown.size(), 5u);
+  const std::vector<std::string> fixtures = {"surface-plate", "surface-plate", "airframe",
+                                             "airframe", ""};
+  for (std::size_t i = 0; i < 5; ++i)
+    EXPECT_EQ(rig.prompts_shown[i].fixture, fixtures[i]) << i;
+  ASSERT_TRUE(rig.prompts_shown[1].pose && rig.prompts_shown[3].pose);
+  EXPECT_EQ(rig.prompts_shown[1].pose->heading_deg, 180);
+  EXPECT_EQ(rig.prompts_shown[3].pose->roll_deg, 180);
+  EXPECT_FALSE(rig.prompts_shown[4].pose.has_value());
   ASSERT_TRUE(record.best && record.best->ok());
   EXPECT_EQ(record.best->chosen, "m1");
   EXPECT_EQ(record.uploads.back().from, "m1");

@@ -1,6 +1,7 @@
 """The full calibration as the study did it, end to end on rig-sim: method 1 on the table, the
 scripted operator puts the INS on the surface plate (method 2) and in the airframe (method 4)
-and back on the table, rigd uploads the best result, re-powers and verifies. Run by ctest as
+and back on the table, as each prompt's fixture and pose ask, rigd uploads the best result,
+re-powers and verifies; and method 3 by hand, the operator acting on its prompts alike. Run by ctest as
 ``e2e.full_by_hand`` (labels e2e, slow):
 
     PYTHONPATH=python:tests/python /usr/bin/python3 -m pytest -p rig_under_test \
@@ -41,7 +42,15 @@ def test_methods_1_2_and_4_by_hand_upload_the_best_and_verify(
             result = dict(failed.result)
     operator.join()
     assert result["outcome"] == "pass", result.get("reason")
-    assert [a for _, a in operator.answered] == script
+    # The operator did what each prompt's fixture and pose asked: on the plate, turned 184 deg
+    # about the vertical, into the airframe, rolled 184 deg, back on the table.
+    done = [(a["do"], a.get("fixture"), a.get("heading"), a.get("roll")) for _, a in
+            operator.answered]  # fmt: skip
+    assert done == [("place", "surface-plate", 5.44, 0), ("turn", None, 184, None),
+                    ("place", "airframe", 0, 0), ("turn", None, None, 184),
+                    ("table", None, None, None)], done  # fmt: skip
+    assert [p["fixture"] for p, _ in operator.answered] == [
+        "surface-plate", "surface-plate", "airframe", "airframe", None]
     assert [p["answer"] for p in result["prompts"]] == ["confirm"] * 5
 
     # Each method from its own place: the table, the plate, the airframe.
@@ -79,3 +88,22 @@ def test_methods_1_2_and_4_by_hand_upload_the_best_and_verify(
     assert all(c["pass"] for c in checks), checks
     assert rig_under_test.sim("fixture.state")["on"] == "table"
     assert rig_under_test.sim("state")["relay"]["coil"] is False  # teardown powered it off
+
+
+def test_method_3_by_hand_as_its_prompts_ask(rig_under_test: RigUnderTest) -> None:
+    name = "method3-standing-reversal-by-hand.yaml"
+    script = [{**a, "seconds": 1} for a in SCRIPTS[name]]
+    operator = ScriptedOperator(rig_under_test.control, script)
+    operator.start()
+    with rigclient.connect(name="pytest-run") as rig:
+        started = rig.start(SOURCE_DIR / "procedures" / name, capture_s=1)
+        result: dict[str, Any] = dict(rig.wait(started["session"], timeout=120))
+    operator.join()
+    assert result["outcome"] == "pass", result.get("reason")
+    assert [(a["do"], a.get("pitch"), a.get("heading")) for _, a in operator.answered] == [
+        ("place", 90, 5.44), ("turn", None, 184)]
+    truth = dict(zip(AXES, rig_under_test.sim("truth")["ins"]["misalignment_deg"]))
+    m3 = result["methods"]["m3"]
+    for axis, value in m3["misalignment_deg"].items():
+        if value is not None:
+            assert abs(value - truth[axis]) <= 2 * m3["uncertainty_deg"][axis], (axis, value)

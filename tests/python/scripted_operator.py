@@ -4,6 +4,9 @@ by hand, and ``scripts/demo --by-hand``).
 
 Each prompt gets the next action of the script, one per prompt in order:
 
+    {"do": "as_asked", "hands": STUDY_HANDS, "error_deg": 4}      # what the prompt asks:
+                                  # from its fixture and pose (and where rig-sim's INS is), a
+                                  # place, a turn, the table or a confirm, as below
     {"do": "place", "fixture": "surface-plate", "heading": 5.44}   # fixture.place, then confirm
     {"do": "turn", "heading": 184, "reseat_sigma_deg": 0.0005}     # fixture.turn, then confirm
     {"do": "table"}               # fixture.table (the INS back on the table), then confirm
@@ -19,8 +22,14 @@ Each prompt gets the next action of the script, one per prompt in order:
     operator.answered   # [(prompt, action), ...]
 
 A place, turn or table waits until rig-sim says the hands let go (``fixture.state``), then
-confirms with a note saying what it did. ``SCRIPTS`` holds the script that does what each
-shipped procedure by hand asks, in its prompts' order.
+confirms with a note saying what it did. ``as_asked`` reads the prompt's ``fixture`` and
+``pose`` (docs/api.md, Prompts): the INS not on that fixture yet is placed on it in that pose
+(plus the fixture's offset in ``hands``: where its stop puts the housing, its tilt, azimuth and
+re-seat); already on it, it is turned by the difference from the pose this operator last put it
+in, overshooting by ``error_deg`` on the axis turned most (a turn by hand); a prompt without a
+fixture while the INS is on one puts it back on the table (the one thing a plain prompt of a
+procedure by hand asks then), and on the table is confirmed. It never reads the prompt's text.
+``SCRIPTS`` holds the script of each shipped procedure by hand.
 """
 
 from __future__ import annotations
@@ -42,19 +51,23 @@ _PLACE_KEYS = ("fixture", "roll", "pitch", "heading", "tilt_roll", "tilt_pitch",
 _TURN_KEYS = ("roll", "pitch", "heading", "reseat_sigma_deg", "seconds")
 _KEYS = {"place": _PLACE_KEYS, "turn": _TURN_KEYS, "table": ("seconds",)}
 
-# What each shipped procedure by hand asks, prompt by prompt, done as the study's technician did
-# it: the plate (tilted, its stop at heading 5.44) turned 184 deg, the airframe rolled 184 deg.
+# The study's fixtures, as its technician handled them: the plate tilted, its stop at heading
+# 5.44; the airframe's cradle tilted, at azimuth 30; the turns by hand 184 deg (error_deg 4).
+STUDY_HANDS: dict[str, Action] = {
+    "surface-plate": {"heading": 5.44, "tilt_roll": 0.01, "tilt_pitch": -0.02,
+                      "reseat_sigma_deg": 0.0005},
+    "airframe": {"tilt_roll": -0.01, "tilt_pitch": 0.015, "azimuth": 30, "reseat_sigma_deg": 0.001},
+}  # fmt: skip
+AS_ASKED: Action = {"do": "as_asked", "hands": STUDY_HANDS, "error_deg": 4}
+# method 2 by hand spelled out: what AS_ASKED does at its two prompts.
 PLATE: Action = {"do": "place", "fixture": "surface-plate", "heading": 5.44,
                  "tilt_roll": 0.01, "tilt_pitch": -0.02, "reseat_sigma_deg": 0.0005}  # fmt: skip
 PLATE_TURN: Action = {"do": "turn", "heading": 184, "reseat_sigma_deg": 0.0005}
-AIRFRAME: Action = {"do": "place", "fixture": "airframe", "tilt_roll": -0.01,
-                    "tilt_pitch": 0.015, "azimuth": 30, "reseat_sigma_deg": 0.001}  # fmt: skip
-AIRFRAME_ROLL: Action = {"do": "turn", "roll": 184, "reseat_sigma_deg": 0.001}
-TABLE: Action = {"do": "table"}
 SCRIPTS: dict[str, list[Action]] = {
-    "method2-surface-plate.yaml": [PLATE, PLATE_TURN],
-    "method4-airframe.yaml": [AIRFRAME, AIRFRAME_ROLL],
-    "full-calibration-by-hand.yaml": [PLATE, PLATE_TURN, AIRFRAME, AIRFRAME_ROLL, TABLE],
+    "method2-surface-plate.yaml": [AS_ASKED] * 2,
+    "method3-standing-reversal-by-hand.yaml": [AS_ASKED] * 2,
+    "method4-airframe.yaml": [AS_ASKED] * 2,
+    "full-calibration-by-hand.yaml": [AS_ASKED] * 5,
 }
 
 
@@ -96,6 +109,7 @@ class ScriptedOperator:
         self.answered: list[tuple[Prompt, Action]] = []
         self.error: BaseException | None = None
         self._thread: threading.Thread | None = None
+        self._posed: dict[str, dict[str, float]] = {}  # per fixture: the pose it last put
 
     def start(self) -> None:
         self._thread = threading.Thread(target=self._run, name=self.name, daemon=True)
@@ -115,6 +129,8 @@ class ScriptedOperator:
             with rigclient.connect(self.socket_path, name=self.name) as rig:
                 for action in self.script:
                     prompt = rig.wait_prompt(timeout=self.prompt_timeout)
+                    if action.get("do") == "as_asked":
+                        action = self._as_asked(prompt, action)
                     self.answered.append((prompt, action))
                     if not self._act(rig, prompt, action):
                         return
@@ -143,6 +159,37 @@ class ScriptedOperator:
             raise ValueError(f"{self.name}: unknown action {action!r}")
         rig.answer(prompt["prompt_id"], note=note)
         return True
+
+    def _as_asked(self, prompt: Prompt, action: Action) -> Action:
+        """The place, turn, table or confirm that does what the prompt asks."""
+        fixture, pose = prompt.get("fixture"), prompt.get("pose")
+        timing = {k: action[k] for k in ("seconds",) if k in action}
+        on = sim_request(self.control, "fixture.state")["on"]
+        if fixture is None or pose is None:
+            return {"do": "table", **timing} if on != "table" else {"do": "confirm"}
+        hands = dict(action.get("hands", {}).get(fixture, {}))
+        asked = {"roll": float(pose["roll"]), "pitch": float(pose["pitch"]),
+                 "heading": float(pose["heading"])}  # fmt: skip
+        last = self._posed.get(fixture)
+        self._posed[fixture] = asked
+        if on != fixture or last is None:
+            place: Action = {"do": "place", "fixture": fixture, **timing}
+            for k in ("tilt_roll", "tilt_pitch", "azimuth", "reseat_sigma_deg"):
+                if k in hands:
+                    place[k] = hands[k]
+            for axis, value in asked.items():
+                place[axis] = value + float(hands.get(axis, 0))
+            return place
+        turn = {axis: asked[axis] - last[axis] for axis in asked}
+        most = max(turn, key=lambda axis: abs(turn[axis]))
+        if turn[most] == 0:
+            return {"do": "confirm"}
+        error = float(action.get("error_deg", 0))
+        turn[most] += error if turn[most] > 0 else -error
+        out: Action = {"do": "turn", **{k: v for k, v in turn.items() if v != 0}, **timing}
+        if "reseat_sigma_deg" in hands:
+            out["reseat_sigma_deg"] = hands["reseat_sigma_deg"]
+        return out
 
     def _wait_still(self, seconds: float) -> None:
         deadline = time.monotonic() + seconds
