@@ -1,8 +1,8 @@
 """The full calibration as the study did it, end to end on rig-sim: method 1 on the table, the
 scripted operator puts the INS on the surface plate (method 2) and in the airframe (method 4)
 and back on the table, as each prompt's fixture and pose ask, rigd uploads the best result,
-re-powers and verifies; and method 3 by hand, the operator acting on its prompts alike. Run by ctest as
-``e2e.full_by_hand`` (labels e2e, slow):
+re-powers and verifies; and method 3 by hand, the operator acting on its prompts alike. Run
+by ctest as ``e2e.full_by_hand`` (labels e2e, slow):
 
     PYTHONPATH=python:tests/python /usr/bin/python3 -m pytest -p rig_under_test \
         tests/python/e2e_full_by_hand.py
