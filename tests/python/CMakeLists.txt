@@ -1,8 +1,9 @@
 # The Python client (python/rigclient) under Debian's Python with pytest, against a real rigd and
 # rig-sim started by rig_under_test.py; and its types under mypy --strict. Both are `slow`; the
-# methods by hand (e2e_by_hand.py) are `e2e` and `slow`: scripts/test runs them once, and under
-# the sanitizers their C++ path runs in tests/procedure/fixture_test.cpp; the bench without a
-# table (e2e_bench.py) likewise, its supervisor's part in tests/daemon/test_supervisor.cpp.
+# methods by hand (e2e_by_hand.py) and the full calibration by hand (e2e_full_by_hand.py) are
+# `e2e` and `slow`: scripts/test runs them once, and under the sanitizers their C++ path runs in
+# tests/procedure/fixture_test.cpp and shipped_test.cpp; the bench without a table
+# (e2e_bench.py) likewise, its supervisor's part in tests/daemon/test_supervisor.cpp.
 set(RIG_SYSTEM_PYTHON /usr/bin/python3 CACHE FILEPATH "Debian's Python, for the Python client's tests")
 if(TARGET rig-sim AND TARGET rigd AND TARGET rigctl)
   set(python_env
@@ -20,13 +21,17 @@ if(TARGET rig-sim AND TARGET rigd AND TARGET rigctl)
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(python.rigclient PROPERTIES LABELS slow TIMEOUT 300
                                                    ENVIRONMENT "${python_env}")
-  # Methods 2-4 by hand: the scripted operator on rig-sim's hands (short captures, seconds).
-  add_test(NAME e2e.by_hand
-           COMMAND ${RIG_SYSTEM_PYTHON} -m pytest -p rig_under_test -p no:cacheprovider -q
-                   ${CMAKE_CURRENT_SOURCE_DIR}/e2e_by_hand.py
-           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  set_tests_properties(e2e.by_hand PROPERTIES LABELS "e2e;slow" TIMEOUT 300
-                                              ENVIRONMENT "${python_env}")
+  # Methods 2-4 by hand (by_hand), and the full calibration by hand (full_by_hand: method 1 on
+  # the table, 2 and 4 on their fixtures, the best uploaded and verified back on the table): the
+  # scripted operator on rig-sim's hands, short captures, under a minute each.
+  foreach(name by_hand full_by_hand)
+    add_test(NAME e2e.${name}
+             COMMAND ${RIG_SYSTEM_PYTHON} -m pytest -p rig_under_test -p no:cacheprovider -q
+                     ${CMAKE_CURRENT_SOURCE_DIR}/e2e_${name}.py
+             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(e2e.${name} PROPERTIES LABELS "e2e;slow" TIMEOUT 400
+                                                ENVIRONMENT "${python_env}")
+  endforeach()
   # A bench without a table (table: none): status, the table's refusals, method 2 by hand.
   add_test(NAME e2e.bench
            COMMAND ${RIG_SYSTEM_PYTHON} -m pytest -p no:cacheprovider -q
