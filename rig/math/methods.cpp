@@ -156,6 +156,19 @@ MethodResult method4_roll_reversal(const Euler& a, const Euler& b, const SensorS
   return r;
 }
 
+double VerticalTurn::leak_deg() const {
+  return axis_tilt_deg * std::sin(deg_to_rad(turn_error_deg) / 2);
+}
+
+VerticalTurn vertical_turn(const Eigen::Matrix3d& before, const Eigen::Matrix3d& after) {
+  const Eigen::Vector3d rv = rotation_vector(quaternion_from_dcm(after * before.transpose()));
+  VerticalTurn t;
+  t.turn_error_deg = 180 - rad_to_deg(rv.norm());
+  if (rv.norm() > 1e-12)
+    t.axis_tilt_deg = rad_to_deg(std::acos(std::min(1.0, std::abs(rv.normalized().z()))));
+  return t;
+}
+
 ReversalCheck check_reversal(ReversalAxis axis, const Eigen::Matrix3d& before,
                              const Eigen::Matrix3d& after) {
   ReversalCheck check;

@@ -214,6 +214,25 @@ struct ReversalCheck {
 ReversalCheck check_reversal(ReversalAxis axis, const Eigen::Matrix3d& c_b_n_before,
                              const Eigen::Matrix3d& c_b_n_after);
 
+/// A reversal about the vertical by hand (methods 2 and 3 on a fixture), from its two readings
+/// (C_b^N): how far the turn was from a half turn, e (the turn was 180 +- e), and how far the
+/// axis it turned about, the fixture's normal, is from the vertical, t. Both come from the
+/// rotation between the readings, after * before^T: its angle is 180 - e, its axis the normal
+/// (the INS's own misalignment and bias ride along and do not enter). A turn of 180 + e leaves
+/// sin(e/2) of the tilt in the reversal's mean (docs/methods.md, "A turn of 184 deg instead of
+/// 180"): `leak_deg`, at most |t| sin(e/2). Unlike check_reversal's deviation, e does not count
+/// the tilt.
+///   auto plate = dcm_from_euler({0.1, 0, 30});       // a plate tilted by 0.1 deg in roll
+///   auto t = vertical_turn(plate * dcm_from_euler({0, 0, 0}),
+///                          plate * dcm_from_euler({0, 0, 184}));
+///   // t.turn_error_deg == 4, t.axis_tilt_deg == 0.1, t.leak_deg() == 0.1 * sin(2 deg)
+struct VerticalTurn {
+  double turn_error_deg = 0;
+  double axis_tilt_deg = 0;
+  double leak_deg() const;
+};
+VerticalTurn vertical_turn(const Eigen::Matrix3d& c_b_n_before, const Eigen::Matrix3d& c_b_n_after);
+
 /// Thresholds for the CLI and the procedures: warn beyond warn_deg, refuse beyond refuse_deg.
 enum class ReversalVerdict { ok, warn, refuse };
 ReversalVerdict classify_reversal(const ReversalCheck& check, double warn_deg = 2.0,

@@ -110,18 +110,19 @@ std::optional<math::SensorSpec> Calculator::fixture_spec(const CaptureResult& a,
   return spec;
 }
 
-void Calculator::add_turn_leak(double turn_error_deg, ResultRecord& r) const {
-  // A turn of 180 + e leaves (I - R(e)) t / 2 of the plate's tilt t in (a + b) / 2: |t| sin(e/2),
-  // at right angles to t (docs/methods.md, "A turn of 184 deg"). Added in quadrature to roll and
-  // pitch, bounded by the tilt the reversal itself measured.
-  double tilt2 = 0;
-  for (const auto& e : r.result.extra)
-    if (e.name == "plate_tilt_roll_deg" || e.name == "plate_tilt_pitch_deg")
-      tilt2 += e.value_deg * e.value_deg;
-  const double leak = std::sqrt(tilt2) * std::sin(math::deg_to_rad(turn_error_deg) / 2);
+void Calculator::add_turn_leak(const CaptureResult& a, const CaptureResult& b,
+                               ResultRecord& r) const {
+  // A turn of 180 + e about the fixture's normal, tilted by t, leaves up to |t| sin(e/2) of the
+  // tilt in the reversal's mean (docs/methods.md, "A turn of 184 deg"): in roll and pitch
+  // (method 2), in yaw through the elevation of the sensor's y axis (method 3). Added in
+  // quadrature to the observed axes.
+  const auto turn = math::vertical_turn(a.mean.toRotationMatrix(), b.mean.toRotationMatrix());
+  const double leak = turn.leak_deg();
   r.details["turn_leak_deg"] = leak;
+  r.details["turn_error_deg"] = turn.turn_error_deg;
+  r.details["turn_axis_tilt_deg"] = turn.axis_tilt_deg;
   auto& u = r.result.uncertainty_deg;
-  for (auto* axis : {&u.roll, &u.pitch})
+  for (auto* axis : {&u.roll, &u.pitch, &u.yaw})
     if (*axis) **axis = std::hypot(**axis, leak);
 }
 
@@ -162,12 +163,13 @@ void Calculator::compute(const ComputeStep& s, StepRecord& rec) {
       case Method::level_reversal:
         r.result = math::method2_level_reversal(math::euler_from_dcm(ca), math::euler_from_dcm(cb),
                                                 spec, unobserved);
-        if (!a->fixture.empty()) add_turn_leak(check.deviation_deg, r);
+        if (!a->fixture.empty()) add_turn_leak(*a, *b, r);
         break;
       case Method::standing_reversal:
         rec.measurements.push_back(
             Measurement::at_most("x_off_vertical_deg", math::x_off_vertical_deg(ca), 5, "deg"));
         r.result = math::method3_standing_reversal(a->mean, b->mean, s.x_up, spec);
+        if (!a->fixture.empty()) add_turn_leak(*a, *b, r);
         break;
       case Method::roll_reversal: {
         const auto readings = method4_readings(*a, *b);

@@ -34,9 +34,10 @@ class Calculator {
 
  private:
   const CaptureResult* need(const std::string& name, StepRecord& rec);
-  /// Method 2 by hand: how far the turn was from 180 deg lets that share of the plate's tilt
-  /// into roll and pitch; added to their uncertainty (and to `details` as turn_leak_deg).
-  void add_turn_leak(double turn_error_deg, ResultRecord& r) const;
+  /// Methods 2 and 3 by hand: how far the turn from `a` to `b` was from 180 deg lets that share
+  /// of the fixture's tilt into the observed axes; added to their uncertainty (and to `details`
+  /// as turn_leak_deg, with turn_error_deg and turn_axis_tilt_deg).
+  void add_turn_leak(const CaptureResult& a, const CaptureResult& b, ResultRecord& r) const;
   /// The sensor spec a reversal of `a` and `b` on a manual fixture computes with: the fixture's
   /// flatness and re-seat terms in place of the table's pose terms (written into `details`);
   /// nullopt for captures on the table.

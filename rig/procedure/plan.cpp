@@ -218,6 +218,9 @@ Synthesis synthesise(const Procedure& p, const PlanOptions& o) {
   tl.axes = reported(o.start_axes, o.limits);
   if (switches_ins_on_first(p)) tl.powered = false, tl.booted_at = tl.aligned_at = kInf;
   bool compensated = false;
+  // A station on a manual fixture: its captures are at the station's pose on the fixture, and
+  // say so (as the engine records them), until a move puts the housing back on the table.
+  std::optional<std::pair<std::string, math::Euler>> on_fixture;
   std::vector<std::string> notes;
   auto at = [](double t) {
     return std::chrono::system_clock::time_point(
@@ -229,11 +232,16 @@ Synthesis synthesise(const Procedure& p, const PlanOptions& o) {
       const auto& step = steps[i];
       if (const auto* u = std::get_if<UploadStep>(&step.action))
         compensated = !u->disable && !(u->set && !u->set->enabled);
+      if (const auto* pr = std::get_if<PromptStep>(&step.action); pr && pr->fixture)
+        on_fixture = {pr->fixture->fixture, pr->fixture->pose};
+      if (std::holds_alternative<MoveStep>(step.action)) on_fixture.reset();
       if (const auto* c = std::get_if<CaptureStep>(&step.action)) {
         CaptureResult r;
         r.name = c->options.name;
         r.axes = tl.axes;
-        r.pose = math::housing_attitude(o.limits.geometry, tl.axes);
+        r.pose = on_fixture ? math::dcm_from_euler(on_fixture->second)
+                            : math::housing_attitude(o.limits.geometry, tl.axes);
+        if (on_fixture) r.fixture = on_fixture->first;
         r.mean = math::quaternion_from_dcm(r.pose);
         r.samples = static_cast<std::size_t>(
             std::max(1.0, c->options.duration.count() * o.sensor.sample_rate_hz));
@@ -271,6 +279,7 @@ RunOptions run_options(const PlanOptions& o) {
   r.sensor = o.sensor;
   r.table = o.limits.geometry;
   r.misalignment_limit_deg = o.limits.misalignment_limit_deg;
+  if (o.limits.fixtures) r.fixtures = *o.limits.fixtures;
   return r;
 }
 

@@ -4,7 +4,9 @@
 // again when not, and computes a reversal with the fixture's terms.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
+#include <numbers>
 
 #include "fake_rig.hpp"
 #include "rig/math/methods.hpp"
@@ -259,4 +261,97 @@ TEST(FixtureStation, AbortAndTimeoutAtAFixturesPromptEndTheRun) {
   EXPECT_NE(timed_out.reason.find("(station h180)' at main/5 was not answered within 300 s"),
             std::string::npos)
       << timed_out.reason;
+}
+
+namespace {
+
+// The operator's hands on a plate tilted by (roll, pitch) `tilt`, its azimuth 30 deg.
+std::function<void(const rp::PromptRequest&)> hands_on(rp::testing::FakeRig& rig,
+                                                       rig::math::Euler tilt,
+                                                       std::vector<rig::math::Euler> poses) {
+  return [&rig, tilt, poses, next = std::size_t(0)](const rp::PromptRequest&) mutable {
+    if (next >= poses.size()) return;
+    const Eigen::Matrix3d plate = rig::math::dcm_from_euler({tilt.roll_deg, tilt.pitch_deg, 30});
+    rig.fixture_attitude = plate * rig::math::dcm_from_euler(poses[next++]);
+  };
+}
+
+// The leak computed independently: the plate's normal is its z axis, R e_z, whose down
+// component is cos(roll) cos(pitch) for a 321 rotation; a turn of 180 + e lets sin(e/2) of
+// the tilt through.
+double expected_leak(double tilt_roll, double tilt_pitch, double e) {
+  const double d = std::numbers::pi / 180;
+  const double tilt = std::acos(std::cos(tilt_roll * d) * std::cos(tilt_pitch * d)) / d;
+  return tilt * std::sin(e * d / 2);
+}
+
+const std::string kStanding =
+    "name: standing\n"
+    "defaults:\n  capture: {duration_s: 2}\n"
+    "setup:\n  - power: {on: true}\n"
+    "main:\n"
+    "  - station: {name: s0, fixture: surface-plate, pose: {roll: 0, pitch: 90, heading: 0},\n"
+    "              prompt: \"Stand the INS on the plate\"}\n"
+    "  - station: {name: s180, fixture: surface-plate, pose: {roll: 0, pitch: 90, heading: 180},\n"
+    "              prompt: \"Turn it 180 deg about the vertical\"}\n"
+    "  - compute: {method: standing-reversal, name: m3, before: s0, after: s180, x_up: true}\n";
+
+}  // namespace
+
+TEST(FixtureStation, AStandingTurnOf184DegLeaksSinHalfEOfThePlatesTiltIntoYaw) {
+  const auto p = load(kStanding);
+  rp::testing::FakeRig rig;
+  rig.true_misalignment = {0.3, -0.4, 0.5};
+  rp::RunOptions options;
+  options.fixtures["surface-plate"] = {
+      .kind = "manual", .flatness_sigma_deg = 0.001, .reseat_sigma_deg = 0.0005};
+  // Level plate, exact half turn: no leak, the sigma without it.
+  rig.hands = hands_on(rig, {0, 0, 0}, {{0, 90, 0}, {0, 90, 180}});
+  const auto level = rp::run_procedure(p, rig, options);
+  ASSERT_EQ(level.outcome, rp::Outcome::pass) << level.reason;
+  const auto* m3level = level.result("m3");
+  ASSERT_NE(m3level, nullptr);
+  EXPECT_NEAR(m3level->details["turn_leak_deg"].get<double>(), 0, 1e-9);
+  const double u0 = *m3level->result.uncertainty_deg.yaw;
+  // The plate tilted by (0.2, -0.25) deg and a turn of 184: the yaw is off by up to the leak,
+  // which the uncertainty now carries.
+  rig.fixture_attitude.reset();
+  rig.hands = hands_on(rig, {0.2, -0.25, 0}, {{0, 90, 0}, {0, 90, 184}});
+  const auto tilted = rp::run_procedure(p, rig, options);
+  ASSERT_EQ(tilted.outcome, rp::Outcome::pass) << tilted.reason;
+  const auto* m3 = tilted.result("m3");
+  ASSERT_NE(m3, nullptr);
+  const double leak = expected_leak(0.2, -0.25, 4);  // 0.0112 deg
+  EXPECT_NEAR(m3->details["turn_error_deg"].get<double>(), 4, 1e-6);
+  EXPECT_NEAR(m3->details["turn_leak_deg"].get<double>(), leak, 1e-6);
+  const double u1 = *m3->result.uncertainty_deg.yaw;
+  EXPECT_NEAR(u1 * u1 - u0 * u0, leak * leak, 1e-9);
+  const double error = *m3->result.misalignment_deg.yaw - rig.true_misalignment.heading_deg;
+  EXPECT_GT(std::abs(error), 0.3 * leak);   // the leak is real: not a term that cannot matter
+  EXPECT_LT(std::abs(error), leak + 5e-4);  // ... and bounded by it (second order: 5e-4)
+}
+
+TEST(FixtureStation, ALevelTurnLeaksSinHalfEOfTheTiltWithETheTurnNotTheTilt) {
+  const auto p = load(kPlate);
+  rp::testing::FakeRig rig;
+  rig.true_misalignment = {0.3, -0.4, 0.5};
+  rp::RunOptions options;
+  options.fixtures["surface-plate"] = {
+      .kind = "manual", .flatness_sigma_deg = 0.001, .reseat_sigma_deg = 0.0005};
+  rig.hands = hands_on(rig, {0.15, 0.2, 0}, {{0, 0, 0}, {0, 0, 183}});
+  const auto r = rp::run_procedure(p, rig, options);
+  ASSERT_EQ(r.outcome, rp::Outcome::pass) << r.reason;
+  const auto* m2 = r.result("m2");
+  ASSERT_NE(m2, nullptr);
+  // A deviation from the half turn counts the tilt twice over (about 3.2 deg here), e only the
+  // turn: 3 deg.
+  EXPECT_NEAR(m2->details["turn_error_deg"].get<double>(), 3, 1e-6);
+  EXPECT_NEAR(m2->details["turn_axis_tilt_deg"].get<double>(), expected_leak(0.15, 0.2, 180),
+              1e-6);  // sin(90 deg) = 1: the tilt itself
+  const double leak = expected_leak(0.15, 0.2, 3);
+  EXPECT_NEAR(m2->details["turn_leak_deg"].get<double>(), leak, 1e-6);
+  for (auto [value, truth] :
+       {std::pair{*m2->result.misalignment_deg.roll, rig.true_misalignment.roll_deg},
+        std::pair{*m2->result.misalignment_deg.pitch, rig.true_misalignment.pitch_deg}})
+    EXPECT_LT(std::abs(value - truth), leak + 3e-3);  // + the second-order terms of 0.5 deg
 }

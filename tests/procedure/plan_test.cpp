@@ -360,3 +360,37 @@ TEST(PlanShipped, EveryShippedProcedurePlans) {
     EXPECT_FALSE(rp::to_json(*planned.plan).dump().empty());
   }
 }
+
+// A station on a manual fixture: the table holds nothing, so the plan predicts the fixture's
+// flatness and re-seat terms where a station on the table has the table's pose terms, as the run
+// reports (docs/methods.md, "Methods 2-4 by hand").
+TEST(PlanSigma, AStationOnAFixtureTakesTheFixturesTermsNotTheTables) {
+  auto o = sim_options();
+  o.sensor.table_pose_sigma_deg = 0.05;  // would dominate, were it counted
+  o.limits.fixtures = std::map<std::string, rp::FixtureSpec>{
+      {"surface-plate", {.kind = "manual", .flatness_sigma_deg = 0.004, .reseat_sigma_deg = 0.003}},
+      {"airframe", {.kind = "manual", .flatness_sigma_deg = 0.002, .reseat_sigma_deg = 0.001}}};
+  const auto u = rig::math::reading_uncertainty(o.sensor);
+  const double level2 =
+      u.level_bias_deg * u.level_bias_deg + u.level_noise_deg * u.level_noise_deg / 2;
+  // Independently: half of each reading's variance, (flatness^2 + reseat^2) / 2.
+  const double plate2 = (0.004 * 0.004 + 0.003 * 0.003) / 2;
+  for (const char* name : {"method2-surface-plate.yaml", "method3-standing-reversal-by-hand.yaml",
+                           "method4-airframe.yaml"}) {
+    auto planned = rp::plan_file(path(name), {}, o);
+    ASSERT_TRUE(planned.plan) << name << ": " << rp::to_string(planned.diagnostics);
+    ASSERT_EQ(planned.plan->sigmas.size(), 1u) << name;
+    const auto& s = planned.plan->sigmas[0].sigma_deg;
+    if (std::string(name).find("method2") == 0) {
+      EXPECT_NEAR(*s.roll, std::sqrt(level2 + plate2), 1e-9);
+      EXPECT_NEAR(*s.pitch, std::sqrt(level2 + plate2), 1e-9);
+    } else if (std::string(name).find("method3") == 0) {
+      EXPECT_NEAR(*s.yaw, std::sqrt(level2 + plate2), 1e-9);
+    } else {
+      // One alignment for both readings: the INS's terms are tiny, the airframe's set it.
+      EXPECT_NEAR(*s.pitch, std::sqrt((0.002 * 0.002 + 0.001 * 0.001) / 2), 2e-4);
+      EXPECT_NEAR(*s.yaw, std::sqrt((0.002 * 0.002 + 0.001 * 0.001) / 2), 2e-4);
+      EXPECT_LT(*s.yaw, 0.01);
+    }
+  }
+}
