@@ -384,3 +384,28 @@ TEST(MisalignmentLimit, RefusesAMountingFault) {
   EXPECT_NE(r.error().message().find("pitch misalignment -1.300"), std::string::npos);
   EXPECT_FALSE(rm::check_misalignment_limit({std::nullopt, std::nullopt, 0.3}, 0.2));
 }
+
+// The turn of a reversal by hand: e and the tilt of the axis it turned about, from the pair alone
+// (the misalignment and the INS's heading error ride along with both readings).
+TEST(VerticalTurn, GivesTheTurnsErrorAndTheFixturesTiltButNotTheMisalignment) {
+  const Eigen::Matrix3d plate = rm::dcm_from_euler({0.1, 0, 30});  // its normal 0.1 deg off
+  const Eigen::Matrix3d c_box_b = rm::dcm_from_euler({0.5, -0.7, 0.9});
+  const Eigen::Matrix3d ins_error = rm::dcm_from_euler({0.004, -0.003, 0.05});
+  for (double turn : {184.0, 176.0}) {
+    const auto t = rm::vertical_turn(
+        ins_error * plate * rm::dcm_from_euler({0, 0, 0}) * c_box_b.transpose(),
+        ins_error * plate * rm::dcm_from_euler({0, 0, turn}) * c_box_b.transpose());
+    EXPECT_NEAR(t.turn_error_deg, 4, 1e-9) << turn;
+    EXPECT_NEAR(t.axis_tilt_deg, 0.1, 0.006) << turn;  // the level error (0.005 deg) tilts it
+    EXPECT_NEAR(t.leak_deg(), t.axis_tilt_deg * std::sin(2 * rm::kPi / 180), 1e-12);
+  }
+  // Standing on its rear face: the same turn about the plate's normal.
+  const auto s = rm::vertical_turn(plate * rm::dcm_from_euler({0, 90, 0}),
+                                   plate * rm::dcm_from_euler({0, 90, 183}));
+  EXPECT_NEAR(s.turn_error_deg, 3, 1e-9);
+  EXPECT_NEAR(s.axis_tilt_deg, 0.1, 1e-9);
+  // A perfect half turn on a level plate: no leak.
+  EXPECT_NEAR(
+      rm::vertical_turn(rm::dcm_from_euler({0, 0, 10}), rm::dcm_from_euler({0, 0, 190})).leak_deg(),
+      0, 1e-12);
+}
