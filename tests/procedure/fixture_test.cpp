@@ -285,6 +285,14 @@ double expected_leak(double tilt_roll, double tilt_pitch, double e) {
   return tilt * std::sin(e * d / 2);
 }
 
+// The rig's surface plate, as config/rig-sim.yaml declares it.
+rp::RunOptions with_the_plate() {
+  rp::RunOptions options;
+  options.fixtures["surface-plate"] = {
+      .kind = "manual", .flatness_sigma_deg = 0.001, .reseat_sigma_deg = 0.0005};
+  return options;
+}
+
 const std::string kStanding =
     "name: standing\n"
     "defaults:\n  capture: {duration_s: 2}\n"
@@ -302,9 +310,7 @@ TEST(FixtureStation, AStandingTurnOf184DegLeaksSinHalfEOfThePlatesTiltIntoYaw) {
   const auto p = load(kStanding);
   rp::testing::FakeRig rig;
   rig.true_misalignment = {0.3, -0.4, 0.5};
-  rp::RunOptions options;
-  options.fixtures["surface-plate"] = {
-      .kind = "manual", .flatness_sigma_deg = 0.001, .reseat_sigma_deg = 0.0005};
+  const rp::RunOptions options = with_the_plate();
   // Level plate, exact half turn: no leak, the sigma without it.
   rig.hands = hands_on(rig, {0, 0, 0}, {{0, 90, 0}, {0, 90, 180}});
   const auto level = rp::run_procedure(p, rig, options);
@@ -335,9 +341,7 @@ TEST(FixtureStation, ALevelTurnLeaksSinHalfEOfTheTiltWithETheTurnNotTheTilt) {
   const auto p = load(kPlate);
   rp::testing::FakeRig rig;
   rig.true_misalignment = {0.3, -0.4, 0.5};
-  rp::RunOptions options;
-  options.fixtures["surface-plate"] = {
-      .kind = "manual", .flatness_sigma_deg = 0.001, .reseat_sigma_deg = 0.0005};
+  const rp::RunOptions options = with_the_plate();
   rig.hands = hands_on(rig, {0.15, 0.2, 0}, {{0, 0, 0}, {0, 0, 183}});
   const auto r = rp::run_procedure(p, rig, options);
   ASSERT_EQ(r.outcome, rp::Outcome::pass) << r.reason;
