@@ -1,5 +1,7 @@
 #include "rig/records/session_record.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cctype>
 #include <sstream>
@@ -111,7 +113,138 @@ Result<void> read_identity(const Fields& f, SessionRecord& r) {
   return ok();
 }
 
+constexpr std::size_t kMaxImuEstimates = 64;
+constexpr std::size_t kMaxImuParameters = 1024;
+
+bool is_term(std::string_view t) {
+  static constexpr std::string_view kNamed[] = {"roll", "pitch", "yaw", "north", "east"};
+  if (std::find(std::begin(kNamed), std::end(kNamed), t) != std::end(kNamed)) return true;
+  return !t.empty() && t.size() <= 2 &&
+         std::all_of(t.begin(), t.end(), [](char c) { return c >= 'x' && c <= 'z'; });
+}
+
+// A parameter's name as the estimators write it: lower-case letters, digits and _ + - (the
+// orientation of a gyro bias, "gyro_bias_o+z_x"), at most 64 characters.
+bool is_parameter_name(std::string_view name) {
+  return !name.empty() && name.size() <= 64 && std::all_of(name.begin(), name.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' || c == '+' || c == '-';
+  });
+}
+
+Result<ImuEstimate> imu_estimate_of(const Fields& e) {
+  ImuEstimate out;
+  RIG_ASSIGN(auto name, e.string_or("name", ""));
+  RIG_ASSIGN(auto model, e.string_or("model", ""));
+  out.name = name;
+  out.model = model;
+  if (const json* captures = e.find("captures")) {
+    if (!captures->is_array())
+      return e.error("captures",
+                     "expected an array of capture names, got " + json_input::describe(*captures));
+    out.captures = static_cast<std::int64_t>(captures->size());
+  }
+  RIG_ASSIGN(auto chi2, e.optional_number("chi2", {.min = 0}));
+  RIG_ASSIGN(auto sigma0, e.optional_number("sigma0", {.min = 0}));
+  RIG_ASSIGN(auto dof, e.optional_integer("dof", 0, 1'000'000'000));
+  RIG_ASSIGN(auto worst, e.optional_number("worst_residual_sigma", {.min = 0}));
+  RIG_ASSIGN(auto limit, e.optional_number("max_residual_sigma", {.min = 0}));
+  RIG_ASSIGN(auto worst_at, e.string_or("worst_residual", ""));
+  RIG_ASSIGN(auto pass, e.optional_boolean("pass"));
+  out.chi2 = chi2;
+  out.sigma0 = sigma0;
+  out.dof = dof;
+  out.worst_residual_sigma = worst;
+  out.max_residual_sigma = limit;
+  out.worst_residual = worst_at;
+  out.pass = pass;
+  RIG_ASSIGN(auto parameters, e.optional_object("parameters"));
+  if (!parameters) return out;
+  if (parameters->value().size() > kMaxImuParameters)
+    return e.error("parameters", fmt::format("{} parameters, more than {}: not an estimate rigd "
+                                             "wrote; check the session's manifest",
+                                             parameters->value().size(), kMaxImuParameters));
+  for (auto it = parameters->value().begin(); it != parameters->value().end(); ++it) {
+    if (!is_parameter_name(it.key()))
+      return parameters->error("", "key " + json_input::quoted(it.key()) +
+                                       " is not a parameter name (lower-case letters, digits "
+                                       "and _ + -, at most 64 characters)");
+    RIG_ASSIGN(auto p, parameters->object(it.key()));
+    ImuParameter ip;
+    ip.parameter = it.key();
+    auto split = split_imu_parameter(ip.parameter);
+    ip.sensor = split.sensor;
+    ip.kind = split.kind;
+    ip.term = split.term;
+    RIG_ASSIGN(auto value, p.number("value"));
+    RIG_ASSIGN(auto sigma, p.number("sigma", {.min = 0}));
+    RIG_ASSIGN(auto expanded, p.number_or("expanded", 2 * sigma, {.min = 0}));
+    RIG_ASSIGN(auto unit, p.string_or("unit", ""));
+    RIG_ASSIGN(auto tolerance, p.optional_number("tolerance", {.min = 0}));
+    RIG_ASSIGN(auto judged, p.optional_boolean("pass"));
+    RIG_ASSIGN(auto near, p.boolean_or("near_limit", false));
+    ip.value = value;
+    ip.sigma = sigma;
+    ip.expanded = expanded;
+    ip.unit = unit;
+    ip.tolerance = tolerance;
+    // Without a tolerance nothing was judged, whatever `pass` says.
+    ip.pass = tolerance ? judged : std::nullopt;
+    ip.near_limit = tolerance && near;
+    out.parameters.push_back(std::move(ip));
+  }
+  return out;
+}
+
 }  // namespace
+
+ImuParameterName split_imu_parameter(std::string_view parameter) {
+  std::vector<std::string_view> tokens;
+  for (std::size_t at = 0;;) {
+    auto end = parameter.find('_', at);
+    tokens.push_back(parameter.substr(at, end == std::string_view::npos ? end : end - at));
+    if (end == std::string_view::npos) break;
+    at = end + 1;
+  }
+  ImuParameterName out;
+  std::size_t first = 0, last = tokens.size();
+  if (tokens.size() > 1 && (tokens[0] == "accel" || tokens[0] == "gyro")) {
+    out.sensor = tokens[0];
+    first = 1;
+  }
+  if (last - first > 1 && is_term(tokens[last - 1])) out.term = tokens[--last];
+  static constexpr std::pair<std::string_view, std::string_view> kKinds[] = {
+      {"sf", "scale_factor"},
+      {"asym", "scale_factor_asymmetry"},
+      {"nonorth", "nonorthogonality"},
+      {"box", "housing_misalignment"}};
+  for (std::size_t i = first; i < last; ++i) {
+    std::string_view t = tokens[i];
+    if (i == first && !out.sensor.empty())
+      for (const auto& [abbreviation, kind] : kKinds)
+        if (t == abbreviation) t = kind;
+    if (i > first) out.kind += '_';
+    out.kind += t;
+  }
+  return out;
+}
+
+Result<std::vector<ImuEstimate>> imu_estimates_of(const Fields& result) {
+  std::vector<ImuEstimate> out;
+  if (const json* list = result.find("imu_estimates");
+      list && list->is_array() && list->size() > kMaxImuEstimates)
+    return result.error("imu_estimates",
+                        fmt::format("{} estimates, more than {}: not a record rigd wrote; check "
+                                    "the session's manifest",
+                                    list->size(), kMaxImuEstimates));
+  RIG_ASSIGN(auto estimates, result.optional_array("imu_estimates"));
+  if (!estimates) return out;
+  for (const auto& e : *estimates) {
+    if (!e.is_object()) return e.error("", "expected an object");
+    RIG_ASSIGN(auto estimate, imu_estimate_of(e));
+    out.push_back(std::move(estimate));
+  }
+  return out;
+}
 
 Result<SessionRecord> parse_session(const std::string& id, const std::string& path,
                                     const std::string& result_json, const std::string& manifest,
@@ -223,6 +356,8 @@ Result<SessionRecord> parse_session(const std::string& id, const std::string& pa
         r.verifications.push_back(std::move(v));
       }
   }
+  RIG_ASSIGN(auto imu, imu_estimates_of(f));
+  r.imu_estimates = std::move(imu);
   return r;
 }
 
@@ -252,6 +387,35 @@ json to_json(const SessionRecord& r) {
                              {"residual_deg", axes_json(v.residual_deg)},
                              {"tolerance_deg", axes_json(v.tolerance_deg)},
                              {"pass", v.pass}});
+  auto optd = [](const std::optional<double>& v) { return v ? json(*v) : json(nullptr); };
+  auto optb = [](const std::optional<bool>& v) { return v ? json(*v) : json(nullptr); };
+  json imu = json::array();
+  for (const auto& e : r.imu_estimates) {
+    json parameters = json::array();
+    for (const auto& p : e.parameters)
+      parameters.push_back({{"parameter", p.parameter},
+                            {"sensor", p.sensor},
+                            {"kind", p.kind},
+                            {"term", p.term},
+                            {"value", p.value},
+                            {"unit", p.unit},
+                            {"sigma", p.sigma},
+                            {"expanded", p.expanded},
+                            {"tolerance", optd(p.tolerance)},
+                            {"pass", optb(p.pass)},
+                            {"near_limit", p.near_limit}});
+    imu.push_back({{"name", e.name},
+                   {"model", e.model},
+                   {"captures", e.captures},
+                   {"chi2", optd(e.chi2)},
+                   {"dof", opt(e.dof)},
+                   {"sigma0", optd(e.sigma0)},
+                   {"worst_residual", e.worst_residual},
+                   {"worst_residual_sigma", optd(e.worst_residual_sigma)},
+                   {"max_residual_sigma", optd(e.max_residual_sigma)},
+                   {"pass", optb(e.pass)},
+                   {"parameters", parameters}});
+  }
   return {{"session", r.session_id},
           {"path", r.path},
           {"ins",
@@ -285,7 +449,8 @@ json to_json(const SessionRecord& r) {
           {"manifest_sha256", r.manifest_sha256},
           {"methods", methods},
           {"uploads", uploads},
-          {"verifications", verifications}};
+          {"verifications", verifications},
+          {"imu_estimates", imu}};
 }
 
 }  // namespace rig::records

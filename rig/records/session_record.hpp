@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "rig/base/json_input.hpp"
 #include "rig/base/result.hpp"
 
 namespace rig::records {
@@ -69,6 +70,35 @@ struct VerifyResult {
   bool pass = false;
 };
 
+/// One parameter of an estimate of the sensors' own errors (result.json
+/// imu_estimates[].parameters): "accel_bias_x" is sensor "accel", kind "bias", term "x";
+/// "gyro_asym_y" is "gyro", "scale_factor_asymmetry", "y"; a parameter of the fit that is not a
+/// sensor's ("misalignment_roll", "base_tilt_north", "table_middle_zero") has sensor "".
+struct ImuParameter {
+  std::string parameter;  ///< the name as result.json gives it (the key within its estimate)
+  std::string sensor;     ///< "accel", "gyro" or ""
+  std::string kind;       ///< "bias", "scale_factor", "nonorthogonality", ... (any name)
+  std::string term;       ///< the axis or term: "x", "yx", "roll", "north"; "" when none
+  std::string unit;
+  double value = 0, sigma = 0, expanded = 0;  ///< sigma: 1 sigma; expanded: U (k = 2)
+  std::optional<double> tolerance;            ///< empty: reported, not judged
+  std::optional<bool> pass;                   ///< the simple-acceptance decision (empty: none)
+  bool near_limit = false;                    ///< passed, but |value| + U beyond the tolerance
+};
+
+/// One estimate of the sensors' own errors (an `estimate` step: imu-multiposition,
+/// gyro-rate-transfer, ...): its fit and its parameters in result.json's order (by name). The
+/// residuals per capture stay in the session's result.json.
+struct ImuEstimate {
+  std::string name, model;
+  std::int64_t captures = 0;  ///< how many captures the fit used
+  std::optional<double> chi2, sigma0, worst_residual_sigma, max_residual_sigma;
+  std::optional<std::int64_t> dof;
+  std::string worst_residual;  ///< "p07 specific_force z"
+  std::optional<bool> pass;
+  std::vector<ImuParameter> parameters;
+};
+
 struct SessionRecord {
   std::string session_id;
   std::string path;  ///< the session directory when it was recorded
@@ -85,6 +115,7 @@ struct SessionRecord {
   std::vector<UploadResult> uploads;
   std::vector<VerifyResult> verifications;
   std::optional<bool> verify_pass;
+  std::vector<ImuEstimate> imu_estimates;  ///< in result.json's order; empty without any
 
   const ParameterSet* as_found() const {
     return uploads.empty() || !uploads.front().before ? nullptr : &*uploads.front().before;
@@ -106,6 +137,26 @@ Result<SessionRecord> parse_session(const std::string& id, const std::string& pa
                                     const std::string& result_json, const std::string& manifest,
                                     const std::string& version, const std::string& manifest_digest,
                                     const std::string& run_json = "");
+
+/// The estimates of the sensors' own errors of a session's result.json (its `imu_estimates`;
+/// none when the key is absent). `where` is the Fields of the result.json object, so that errors
+/// name the file and key: "result.json: imu_estimates[0].parameters.accel_bias_x.sigma: expected
+/// a number, got string \"1\"". At most 64 estimates of at most 1024 parameters each.
+///
+///   json_input::Fields f(doc, "result.json");
+///   auto estimates = imu_estimates_of(f);
+///   if (!estimates) return estimates.error();
+///   (*estimates)[0].parameters[0].kind;   // "bias"
+Result<std::vector<ImuEstimate>> imu_estimates_of(const json_input::Fields& result);
+
+/// The sensor, kind and term of a parameter's name (see ImuParameter):
+///   split_imu_parameter("accel_nonorth_zx") -> {"accel", "nonorthogonality", "zx"}
+///   split_imu_parameter("gyro_bias_oz_down_x") -> {"gyro", "bias_oz_down", "x"}
+///   split_imu_parameter("table_middle_zero") -> {"", "table_middle_zero", ""}
+struct ImuParameterName {
+  std::string sensor, kind, term;
+};
+ImuParameterName split_imu_parameter(std::string_view parameter);
 
 /// The record as JSON (`rigctl history --json`).
 nlohmann::json to_json(const SessionRecord& r);

@@ -61,6 +61,26 @@ const std::vector<std::string>& migrations() {
            tolerance_yaw_deg DOUBLE PRECISION,
            pass INTEGER NOT NULL,
            PRIMARY KEY (session_id, seq)))",
+      // 2: the estimates of the sensors' own errors (issue #27), one row per estimate and one
+      // per parameter, generic over the parameter's kind.
+      R"(CREATE TABLE imu_estimates (
+           session_id TEXT NOT NULL REFERENCES sessions (session_id) ON DELETE CASCADE,
+           seq INTEGER NOT NULL, name TEXT NOT NULL, model TEXT NOT NULL,
+           captures INTEGER NOT NULL,
+           chi2 DOUBLE PRECISION, dof BIGINT, sigma0 DOUBLE PRECISION,
+           worst_residual TEXT NOT NULL, worst_residual_sigma DOUBLE PRECISION,
+           max_residual_sigma DOUBLE PRECISION, pass INTEGER,
+           PRIMARY KEY (session_id, seq));
+         CREATE TABLE imu_parameters (
+           session_id TEXT NOT NULL, estimate_seq INTEGER NOT NULL, seq INTEGER NOT NULL,
+           parameter TEXT NOT NULL, sensor TEXT NOT NULL, kind TEXT NOT NULL, term TEXT NOT NULL,
+           value DOUBLE PRECISION NOT NULL, unit TEXT NOT NULL,
+           sigma DOUBLE PRECISION NOT NULL, expanded DOUBLE PRECISION NOT NULL,
+           tolerance DOUBLE PRECISION, pass INTEGER, near_limit INTEGER NOT NULL,
+           PRIMARY KEY (session_id, estimate_seq, seq),
+           FOREIGN KEY (session_id, estimate_seq) REFERENCES imu_estimates (session_id, seq)
+             ON DELETE CASCADE);
+         CREATE INDEX imu_parameters_by_kind ON imu_parameters (sensor, kind, term))",
   };
   return steps;
 }
@@ -192,7 +212,8 @@ Result<void> Store::record(const SessionRecord& r) {
     (void)db_->exec("ROLLBACK");
     return e.context("recording a session in " + target_.describe());
   };
-  for (const char* table : {"method_results", "uploads", "verifications", "sessions"})
+  for (const char* table : {"imu_parameters", "imu_estimates", "method_results", "uploads",
+                            "verifications", "sessions"})
     if (auto del =
             db_->execute(fmt::format("DELETE FROM {} WHERE session_id = ?", table), {r.session_id});
         !del)
@@ -264,8 +285,64 @@ Result<void> Store::record(const SessionRecord& r) {
         !e)
       return rollback(e.error());
   }
+  for (std::size_t i = 0; i < r.imu_estimates.size(); ++i) {
+    const auto& e = r.imu_estimates[i];
+    const auto seq = static_cast<std::int64_t>(i);
+    if (auto x = db_->execute(
+            "INSERT INTO imu_estimates VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            {r.session_id, seq, e.name, e.model, e.captures, v(e.chi2), v(e.dof), v(e.sigma0),
+             e.worst_residual, v(e.worst_residual_sigma), v(e.max_residual_sigma), v(e.pass)});
+        !x)
+      return rollback(x.error());
+    for (std::size_t j = 0; j < e.parameters.size(); ++j) {
+      const auto& p = e.parameters[j];
+      if (auto x = db_->execute(
+              "INSERT INTO imu_parameters VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+              {r.session_id, seq, static_cast<std::int64_t>(j), p.parameter, p.sensor, p.kind,
+               p.term, p.value, p.unit, p.sigma, p.expanded, v(p.tolerance), v(p.pass),
+               v(p.near_limit)});
+          !x)
+        return rollback(x.error());
+    }
+  }
   if (auto c = db_->exec("COMMIT"); !c) return rollback(c.error());
   return ok();
+}
+
+Result<std::vector<ImuEstimate>> Store::imu_estimates_of_session(const std::string& session_id) {
+  auto estimates = db_->query(
+      "SELECT name, model, captures, chi2, dof, sigma0, worst_residual, worst_residual_sigma, "
+      "max_residual_sigma, pass FROM imu_estimates WHERE session_id = ? ORDER BY seq",
+      {session_id});
+  if (!estimates) return estimates.error();
+  std::vector<ImuEstimate> out;
+  if (estimates->empty()) return out;
+  for (const auto& e : *estimates)
+    out.push_back({s(e[0]),
+                   s(e[1]),
+                   n(e[2]).value_or(0),
+                   d(e[3]),
+                   d(e[5]),
+                   d(e[7]),
+                   d(e[8]),
+                   n(e[4]),
+                   s(e[6]),
+                   b(e[9]),
+                   {}});
+  auto parameters = db_->query(
+      "SELECT estimate_seq, parameter, sensor, kind, term, unit, value, sigma, expanded, "
+      "tolerance, pass, near_limit FROM imu_parameters WHERE session_id = ? "
+      "ORDER BY estimate_seq, seq",
+      {session_id});
+  if (!parameters) return parameters.error();
+  for (const auto& p : *parameters) {
+    auto at = n(p[0]);
+    if (!at || *at < 0 || static_cast<std::size_t>(*at) >= out.size()) continue;
+    out[static_cast<std::size_t>(*at)].parameters.push_back(
+        {s(p[1]), s(p[2]), s(p[3]), s(p[4]), s(p[5]), d(p[6]).value_or(0), d(p[7]).value_or(0),
+         d(p[8]).value_or(0), d(p[9]), b(p[10]), b(p[11]).value_or(false)});
+  }
+  return out;
 }
 
 bool Store::contains(const std::string& session_id) {
@@ -340,6 +417,8 @@ Result<std::vector<SessionRecord>> Store::history(std::optional<std::int64_t> se
     for (const auto& c : *checks)
       r.verifications.push_back(
           {s(c[0]), s(c[1]), axes_at(c, 2), axes_at(c, 5), b(c[8]).value_or(false)});
+    RIG_ASSIGN(auto imu, imu_estimates_of_session(r.session_id));
+    r.imu_estimates = std::move(imu);
     out.push_back(std::move(r));
   }
   return out;

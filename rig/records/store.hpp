@@ -40,6 +40,7 @@ class Store {
   Store(std::unique_ptr<Database> db, Target target)
       : db_(std::move(db)), target_(std::move(target)) {}
   Result<void> migrate();
+  Result<std::vector<ImuEstimate>> imu_estimates_of_session(const std::string& session_id);
   std::unique_ptr<Database> db_;
   Target target_;
 };

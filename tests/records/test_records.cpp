@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <fstream>
+#include <functional>
 #include <thread>
 
 #include "pg_server.hpp"
@@ -32,7 +33,7 @@ json set(double r, double p, double y) {
 
 // A finished session as rigd leaves it: result.json, procedure.yaml, version.txt, manifest.
 fs::path make_session(const fs::path& sessions, const std::string& started, std::int64_t serial,
-                      Measured m, json as_found, json as_left) {
+                      Measured m, json as_found, json as_left, json imu_estimates = nullptr) {
   auto t = std::chrono::sys_days(
                std::chrono::year_month_day{std::chrono::year(std::stoi(started.substr(0, 4))),
                                            std::chrono::month(std::stoi(started.substr(5, 2))),
@@ -80,11 +81,47 @@ fs::path make_session(const fs::path& sessions, const std::string& started, std:
         {"reference", {{"model", "AC3350"}, {"serial", "T-42"}, {"calibration_due", "2030-01-31"}}},
         {"reference_override", nullptr}}},
       {"operator", {{"user", "alice"}, {"uid", 1000}, {"client", "client 1 (rigctl)"}}}};
+  if (!imu_estimates.is_null()) result["imu_estimates"] = imu_estimates;
   EXPECT_TRUE((*s)->write_json("result.json", result).ok());
   EXPECT_TRUE((*s)->write_file("procedure.yaml", "name: full-calibration\n").ok());
   EXPECT_TRUE((*s)->write_file("version.txt", "1.2.3-test\n").ok());
   EXPECT_TRUE((*s)->finish().ok());
   return (*s)->path();
+}
+
+// result.json's imu_estimates as rigd writes them (rig/procedure/record.cpp): the calibration's
+// estimate (judged against tolerances, one parameter not judged) and a rate-transfer estimate
+// with a kind the multi-position one does not have.
+json imu_estimates(double accel_bias_x_ug) {
+  auto parameter = [](double value, double sigma, const char* unit, json tolerance, bool pass) {
+    return json{{"value", value},         {"sigma", sigma}, {"expanded", 2 * sigma}, {"unit", unit},
+                {"tolerance", tolerance}, {"pass", pass},   {"near_limit", false}};
+  };
+  json multi = {{"name", "imu"},
+                {"model", "imu-multiposition"},
+                {"captures", {"p00", "p01", "p02"}},
+                {"k", 2},
+                {"parameters",
+                 {{"accel_bias_x", parameter(accel_bias_x_ug, 4.5, "ug", 300.0, true)},
+                  {"accel_sf_y", parameter(-120.25, 6.0, "ppm", 100.0, false)},
+                  {"accel_nonorth_zx", parameter(15.5, 2.0, "urad", 500.0, true)},
+                  {"misalignment_roll", parameter(0.25, 0.001, "deg", nullptr, true)},
+                  {"gyro_bias_z", parameter(0.004, 0.0005, "deg/h", 0.03, true)}}},
+                {"residuals", json::array()},
+                {"chi2", 41.5},
+                {"dof", 39},
+                {"sigma0", 1.03},
+                {"iterations", 3},
+                {"worst_residual_sigma", 2.4},
+                {"worst_residual", "p01 specific_force z"},
+                {"max_residual_sigma", 5.0},
+                {"pass", false}};
+  json rate = {{"name", "rate"},
+               {"model", "gyro-rate-transfer"},
+               {"captures", {"r0"}},
+               {"parameters", {{"gyro_asym_y", parameter(3.5, 0.75, "ppm", nullptr, true)}}},
+               {"pass", true}};
+  return json::array({multi, rate});
 }
 
 class Records : public ::testing::Test {
@@ -328,6 +365,253 @@ TEST_F(Records, ARecorderKeepsSessionsQueuedWhileTheDatabaseIsAwayAndRecordsThem
   auto rows = store->history(12345);
   ASSERT_TRUE(rows.ok());
   EXPECT_EQ(rows->size(), 2u);
+}
+
+TEST_F(Records, TheImuEstimatesAreRecordedOneRowPerParameterAndReadBack) {
+  auto path =
+      make_session(dir_ / "sessions", "2026-03-01T10:00:00.000Z", 12345, {0.25, -0.15, 0.5, 0.002},
+                   set(0, 0, 0), set(0.25, -0.15, 0.5), imu_estimates(152.125));
+  auto rec = rig::daemon::load_session_record(path);
+  ASSERT_TRUE(rec.ok()) << rec.error().message();
+  auto store = Store::open(target_);
+  ASSERT_TRUE(store.ok()) << store.error().message();
+  ASSERT_TRUE(store->record(*rec).ok());
+  ASSERT_TRUE(store->record(*rec).ok());  // again: replaced, not doubled
+  auto db = rig::records::Database::open(target_);
+  ASSERT_TRUE(db.ok());
+  auto rows = (*db)->query(
+      "SELECT sensor, kind, term, parameter, value, unit, sigma, expanded, tolerance, pass "
+      "FROM imu_parameters WHERE session_id = ? ORDER BY estimate_seq, seq",
+      {path.filename().string()});
+  ASSERT_TRUE(rows.ok()) << rows.error().message();
+  ASSERT_EQ(rows->size(), 6u);
+  using Cells = std::vector<std::optional<std::string>>;
+  EXPECT_EQ((*rows)[0],
+            (Cells{"accel", "bias", "x", "accel_bias_x", "152.125", "ug", "4.5", "9", "300", "1"}));
+  // In result.json's order, which is by name.
+  EXPECT_EQ((*rows)[1][1], "nonorthogonality");
+  EXPECT_EQ((*rows)[1][2], "zx");
+  EXPECT_EQ((*rows)[2][1], "scale_factor");
+  EXPECT_EQ((*rows)[2][9], "0");  // failed
+  // Not a sensor's parameter, and not judged: no tolerance, no decision.
+  EXPECT_EQ((*rows)[4], (Cells{"", "misalignment", "roll", "misalignment_roll", "0.25", "deg",
+                               "0.001", "0.002", std::nullopt, std::nullopt}));
+  EXPECT_EQ((*rows)[5][1], "scale_factor_asymmetry");
+
+  auto history = store->history(12345);
+  ASSERT_TRUE(history.ok()) << history.error().message();
+  ASSERT_EQ(history->size(), 1u);
+  const auto& imu = history->front().imu_estimates;
+  ASSERT_EQ(imu.size(), 2u);
+  EXPECT_EQ(imu[0].name, "imu");
+  EXPECT_EQ(imu[0].model, "imu-multiposition");
+  EXPECT_EQ(imu[0].captures, 3);
+  EXPECT_EQ(imu[0].chi2, 41.5);
+  EXPECT_EQ(imu[0].dof, 39);
+  EXPECT_EQ(imu[0].worst_residual, "p01 specific_force z");
+  EXPECT_EQ(imu[0].pass, false);
+  ASSERT_EQ(imu[0].parameters.size(), 5u);
+  EXPECT_EQ(imu[0].parameters[0].value, 152.125);  // exactly
+  EXPECT_EQ(imu[0].parameters[3].parameter, "gyro_bias_z");
+  EXPECT_EQ(imu[0].parameters[3].sigma, 0.0005);
+  EXPECT_EQ(imu[1].model, "gyro-rate-transfer");
+  ASSERT_EQ(imu[1].parameters.size(), 1u);
+  EXPECT_FALSE(imu[1].parameters[0].pass.has_value());
+  // What `rigctl history --json` prints: the same as read from the session.
+  EXPECT_EQ(rig::records::to_json(history->front())["imu_estimates"],
+            rig::records::to_json(*rec)["imu_estimates"]);
+  EXPECT_EQ(rig::records::to_json(*rec)["imu_estimates"][0]["parameters"][2]["kind"],
+            "scale_factor");
+}
+
+// The schema of the first release (schema 1), as a rigd of that release left it: its database
+// must upgrade in place when a newer rigd or rigctl opens it, its records kept.
+TEST_F(Records, ADatabaseOfSchema1IsUpgradedInPlaceWithNothingLost) {
+  {
+    auto db = rig::records::Database::open(target_);
+    ASSERT_TRUE(db.ok()) << db.error().message();
+    ASSERT_TRUE((*db)
+                    ->exec(R"(CREATE TABLE schema_version (version INTEGER PRIMARY KEY,
+           applied TEXT NOT NULL);
+         CREATE TABLE sessions (
+           session_id TEXT PRIMARY KEY,
+           path TEXT NOT NULL,
+           ins_serial BIGINT, ins_vendor BIGINT, ins_product BIGINT, ins_revision BIGINT,
+           rig_id TEXT NOT NULL,
+           reference_model TEXT NOT NULL, reference_serial TEXT NOT NULL,
+           reference_calibration_due TEXT NOT NULL, reference_override TEXT NOT NULL,
+           procedure TEXT NOT NULL, procedure_sha256 TEXT NOT NULL,
+           software_version TEXT NOT NULL, operator TEXT NOT NULL,
+           started TEXT NOT NULL, finished TEXT NOT NULL,
+           outcome TEXT NOT NULL, reason TEXT NOT NULL,
+           final_method TEXT NOT NULL,
+           roll_deg DOUBLE PRECISION, pitch_deg DOUBLE PRECISION, yaw_deg DOUBLE PRECISION,
+           u_roll_deg DOUBLE PRECISION, u_pitch_deg DOUBLE PRECISION, u_yaw_deg DOUBLE PRECISION,
+           verify_pass INTEGER,
+           manifest_sha256 TEXT NOT NULL,
+           recorded_at TEXT NOT NULL);
+         CREATE INDEX sessions_by_serial ON sessions (ins_serial, started);
+         CREATE TABLE method_results (
+           session_id TEXT NOT NULL REFERENCES sessions (session_id) ON DELETE CASCADE,
+           name TEXT NOT NULL, method TEXT NOT NULL,
+           roll_deg DOUBLE PRECISION, pitch_deg DOUBLE PRECISION, yaw_deg DOUBLE PRECISION,
+           u_roll_deg DOUBLE PRECISION, u_pitch_deg DOUBLE PRECISION, u_yaw_deg DOUBLE PRECISION,
+           PRIMARY KEY (session_id, name));
+         CREATE TABLE uploads (
+           session_id TEXT NOT NULL REFERENCES sessions (session_id) ON DELETE CASCADE,
+           seq INTEGER NOT NULL, source TEXT NOT NULL,
+           before_roll_deg DOUBLE PRECISION, before_pitch_deg DOUBLE PRECISION,
+           before_yaw_deg DOUBLE PRECISION, before_enabled INTEGER,
+           written_roll_deg DOUBLE PRECISION, written_pitch_deg DOUBLE PRECISION,
+           written_yaw_deg DOUBLE PRECISION, written_enabled INTEGER,
+           after_roll_deg DOUBLE PRECISION, after_pitch_deg DOUBLE PRECISION,
+           after_yaw_deg DOUBLE PRECISION, after_enabled INTEGER,
+           crc BIGINT, expected_crc BIGINT, stored INTEGER NOT NULL, pass INTEGER NOT NULL,
+           message TEXT NOT NULL,
+           PRIMARY KEY (session_id, seq));
+         CREATE TABLE verifications (
+           session_id TEXT NOT NULL REFERENCES sessions (session_id) ON DELETE CASCADE,
+           seq INTEGER NOT NULL, name TEXT NOT NULL, capture TEXT NOT NULL,
+           residual_roll_deg DOUBLE PRECISION, residual_pitch_deg DOUBLE PRECISION,
+           residual_yaw_deg DOUBLE PRECISION,
+           tolerance_roll_deg DOUBLE PRECISION, tolerance_pitch_deg DOUBLE PRECISION,
+           tolerance_yaw_deg DOUBLE PRECISION,
+           pass INTEGER NOT NULL,
+           PRIMARY KEY (session_id, seq));
+         INSERT INTO schema_version VALUES (1, '2026-01-01T00:00:00Z');
+         INSERT INTO sessions VALUES ('S1', '/s/S1', 777, 4660, 7, 3, 'rig-7', 'AC3350', 'T-42',
+           '2030-01-31', '', 'full-calibration', 'ab', '1.0', 'alice',
+           '2026-01-01T10:00:00.000Z', '2026-01-01T11:00:00.000Z', 'pass', '', 'multi',
+           0.2, 0.1, -0.3, 0.002, 0.002, 0.002, 1, 'cd', '2026-01-01T11:00:01Z');
+         INSERT INTO method_results VALUES ('S1', 'multi', 'multi-pose', 0.2, 0.1, -0.3,
+           0.002, 0.002, 0.002);
+         INSERT INTO uploads VALUES ('S1', 0, 'multi', 0, 0, 0, 1, 0.2, 0.1, -0.3, 1,
+           0.2, 0.1, -0.3, 1, 3735928559, 3735928559, 1, 1, ''))")
+                    .ok());
+  }
+  auto store = Store::open(target_);
+  ASSERT_TRUE(store.ok()) << store.error().message();
+  auto db = rig::records::Database::open(target_);
+  ASSERT_TRUE(db.ok());
+  auto versions = (*db)->query("SELECT version FROM schema_version ORDER BY version");
+  ASSERT_TRUE(versions.ok());
+  ASSERT_EQ(versions->size(), static_cast<std::size_t>(rig::records::schema_version()));
+  EXPECT_EQ(rig::records::schema_version(), 2);
+  EXPECT_EQ(versions->back()[0], "2");
+  // The old record, whole, without estimates of the sensors.
+  auto old = store->history(777);
+  ASSERT_TRUE(old.ok()) << old.error().message();
+  ASSERT_EQ(old->size(), 1u);
+  EXPECT_EQ(old->front().session_id, "S1");
+  EXPECT_EQ(old->front().operator_name, "alice");
+  EXPECT_EQ(old->front().misalignment_deg.yaw, -0.3);
+  ASSERT_EQ(old->front().methods.size(), 1u);
+  ASSERT_NE(old->front().as_left(), nullptr);
+  EXPECT_EQ(old->front().as_left_crc(), 0xdeadbeefLL);
+  EXPECT_TRUE(old->front().imu_estimates.empty());
+  // And the upgraded database takes a session with estimates next to it.
+  auto path =
+      make_session(dir_ / "sessions", "2026-03-01T10:00:00.000Z", 777, {0.2, 0.1, -0.3, 0.002},
+                   set(0.2, 0.1, -0.3), set(0.2, 0.1, -0.3), imu_estimates(10));
+  auto rec = rig::daemon::load_session_record(path);
+  ASSERT_TRUE(rec.ok()) << rec.error().message();
+  ASSERT_TRUE(store->record(*rec).ok());
+  auto both = store->history(777);
+  ASSERT_TRUE(both.ok());
+  ASSERT_EQ(both->size(), 2u);
+  EXPECT_EQ(both->front().imu_estimates.size(), 2u);
+  EXPECT_TRUE(both->back().imu_estimates.empty());
+}
+
+// result.json as something other than rigd may have left it: every wrong value ends in an error
+// that names the file and the key, never in a throw or a record with made-up numbers.
+TEST(RecordsImu, AHostileImuEstimateIsAnErrorNamingTheFileAndKey) {
+  auto parse = [](const json& estimates) {
+    json result = {{"outcome", "pass"}, {"imu_estimates", estimates}};
+    return rig::records::parse_session("S", "/s/S", result.dump(), "", "", "");
+  };
+  auto error_of = [&](const json& estimates) {
+    auto r = parse(estimates);
+    return r.ok() ? std::string("(parsed)") : r.error().message();
+  };
+  json good = imu_estimates(1);
+  ASSERT_TRUE(parse(good).ok()) << parse(good).error().message();
+  auto with = [&](const std::function<void(json&)>& change) {
+    json e = good;
+    change(e);
+    return error_of(e);
+  };
+  auto contains = [](const std::string& message, const std::string& part) {
+    return message.find(part) != std::string::npos;
+  };
+  std::string m = error_of(json("many"));
+  EXPECT_TRUE(contains(m, "result.json: imu_estimates: expected an array")) << m;
+  m = with([](json& e) { e[0] = 42; });
+  EXPECT_TRUE(contains(m, "result.json: imu_estimates[0]: expected an object")) << m;
+  m = with([](json& e) { e[0]["parameters"]["accel_bias_x"]["sigma"] = "4.5"; });
+  EXPECT_TRUE(contains(m,
+                       "result.json: imu_estimates[0].parameters.accel_bias_x.sigma: expected "
+                       "a number"))
+      << m;
+  m = with([](json& e) { e[0]["parameters"]["accel_bias_x"]["value"] = nullptr; });
+  EXPECT_TRUE(contains(m, "imu_estimates[0].parameters.accel_bias_x.value: missing")) << m;
+  m = with([](json& e) { e[0]["parameters"]["accel_bias_x"]["sigma"] = -1; });
+  EXPECT_TRUE(contains(m, "imu_estimates[0].parameters.accel_bias_x.sigma")) << m;
+  m = with([](json& e) { e[0]["parameters"]["accel_bias_x"]["pass"] = "yes"; });
+  EXPECT_TRUE(contains(m, "imu_estimates[0].parameters.accel_bias_x.pass")) << m;
+  m = with([](json& e) { e[1]["parameters"] = json::array({1, 2}); });
+  EXPECT_TRUE(contains(m, "result.json: imu_estimates[1].parameters: expected an object")) << m;
+  m = with([](json& e) { e[0]["parameters"]["Bad Name\n<x>"] = e[0]["parameters"]["accel_sf_y"]; });
+  EXPECT_TRUE(contains(m,
+                       "imu_estimates[0].parameters: key 'Bad Name\\n<x>' is not a "
+                       "parameter name"))
+      << m;
+  m = with([](json& e) { e[0]["captures"] = 3; });
+  EXPECT_TRUE(contains(m, "imu_estimates[0].captures: expected an array")) << m;
+  m = with([](json& e) { e[0]["dof"] = 1.5; });
+  EXPECT_TRUE(contains(m, "imu_estimates[0].dof")) << m;
+  // Huge: refused by their count, linear in the text.
+  m = error_of(json(std::vector<json>(65, good[1])));
+  EXPECT_TRUE(contains(m, "result.json: imu_estimates: 65 estimates, more than 64")) << m;
+  m = with([](json& e) {
+    for (int i = 0; i < 1025; ++i)
+      e[1]["parameters"]["gyro_p" + std::to_string(i)] = e[1]["parameters"]["gyro_asym_y"];
+  });
+  EXPECT_TRUE(contains(m, "imu_estimates[1].parameters: 1026 parameters, more than 1024")) << m;
+  // Not JSON at all (NaN is no JSON number): the parser's error, naming the file.
+  auto nan = rig::records::parse_session(
+      "S", "/s/S",
+      R"({"outcome": "pass", "imu_estimates": [{"parameters": {"accel_bias_x": )"
+      R"({"value": NaN, "sigma": 1}}}]})",
+      "", "", "");
+  ASSERT_FALSE(nan.ok());
+  EXPECT_TRUE(contains(nan.error().message(), "result.json: not JSON")) << nan.error().message();
+  // Absent or null: no estimates.
+  auto none = parse(nullptr);
+  ASSERT_TRUE(none.ok()) << none.error().message();
+  EXPECT_TRUE(none->imu_estimates.empty());
+}
+
+TEST(RecordsImu, AParameterNameSplitsIntoSensorKindAndTerm) {
+  auto split = [](std::string_view name) {
+    auto s = rig::records::split_imu_parameter(name);
+    return s.sensor + "|" + s.kind + "|" + s.term;
+  };
+  EXPECT_EQ(split("accel_bias_x"), "accel|bias|x");
+  EXPECT_EQ(split("accel_sf_z"), "accel|scale_factor|z");
+  EXPECT_EQ(split("accel_nonorth_yx"), "accel|nonorthogonality|yx");
+  EXPECT_EQ(split("gyro_bias_y"), "gyro|bias|y");
+  EXPECT_EQ(split("gyro_sf_x"), "gyro|scale_factor|x");
+  EXPECT_EQ(split("gyro_asym_z"), "gyro|scale_factor_asymmetry|z");
+  EXPECT_EQ(split("gyro_box_xz"), "gyro|housing_misalignment|xz");
+  EXPECT_EQ(split("gyro_misalignment_zy"), "gyro|misalignment|zy");
+  EXPECT_EQ(split("gyro_bias_oz_down_x"), "gyro|bias_oz_down|x");
+  EXPECT_EQ(split("misalignment_roll"), "|misalignment|roll");
+  EXPECT_EQ(split("base_tilt_north"), "|base_tilt|north");
+  EXPECT_EQ(split("table_middle_zero"), "|table_middle_zero|");
+  EXPECT_EQ(split("gyro_g_sensitivity_xz"), "gyro|g_sensitivity|xz");  // a kind not known here
+  EXPECT_EQ(split("gyro_x"), "gyro|x|");  // no kind left: the name is the kind
+  EXPECT_EQ(split("x"), "|x|");
 }
 
 TEST(RecordsTarget, ThePasswordOfAConnectionStringIsNeverShown) {
