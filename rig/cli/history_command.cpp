@@ -23,7 +23,7 @@ using records::Axes;
 
 struct HistoryOptions {
   std::string serial, db, config, reindex, html;
-  bool as_json = false, as_csv = false, drift = false;
+  bool as_json = false, as_csv = false, drift = false, imu = false;
 };
 
 std::string num(const std::optional<double>& v, int digits = 4) {
@@ -139,6 +139,60 @@ void print_history(const std::vector<records::SessionRecord>& rows, const Histor
         r.rig.id.empty() ? "-" : r.rig.id);
 }
 
+// Text from the database for a terminal column: control characters and non-ASCII as '?', cut.
+std::string column_text(std::string_view text, std::size_t max) {
+  const std::string quoted = shown_text(text, max);
+  return quoted.substr(1, quoted.size() - 2);
+}
+
+std::string decision_text(const records::ImuParameter& p) {
+  if (!p.pass) return "not judged";
+  if (!*p.pass) return "FAIL";
+  return p.near_limit ? "pass (near limit)" : "pass";
+}
+
+// The estimates of the sensors' own errors, one line (CSV: one row) per parameter, the sessions
+// newest first as the history is.
+void print_imu(const std::vector<records::SessionRecord>& rows, const HistoryOptions& o) {
+  if (o.as_csv) {
+    std::cout << "started,session,serial,estimate,model,parameter,sensor,kind,term,value,unit,"
+                 "sigma,expanded,tolerance,decision\n";
+    for (const auto& r : rows)
+      for (const auto& e : r.imu_estimates)
+        for (const auto& p : e.parameters)
+          std::cout << csv_cell(r.started) << ',' << csv_cell(r.session_id) << ','
+                    << (r.ins_serial ? std::to_string(*r.ins_serial) : "") << ','
+                    << csv_cell(e.name) << ',' << csv_cell(e.model) << ',' << p.parameter << ','
+                    << p.sensor << ',' << p.kind << ',' << p.term << ','
+                    << number_text::shortest(p.value) << ',' << csv_cell(p.unit) << ','
+                    << number_text::shortest(p.sigma) << ',' << number_text::shortest(p.expanded)
+                    << ',' << (p.tolerance ? number_text::shortest(*p.tolerance) : "") << ','
+                    << (p.pass ? (*p.pass ? "pass" : "fail") : "") << '\n';
+    return;
+  }
+  std::size_t count = 0;
+  for (const auto& r : rows)
+    count += r.imu_estimates.size();
+  if (count == 0) {
+    std::cout << "no estimates of the sensors' own errors recorded"
+              << (o.serial.empty() ? "" : " for " + o.serial)
+              << " (an imu-multiposition or gyro-rate-transfer run records them)\n";
+    return;
+  }
+  std::cout << fmt::format("{:<24} {:>10} {:<12} {:<26} {:>14} {:<7} {:>10} {:>10} {:>10} {}\n",
+                           "date", "serial", "estimate", "parameter", "value", "unit", "1σ",
+                           "U (k=2)", "tolerance", "decision");
+  for (const auto& r : rows)
+    for (const auto& e : r.imu_estimates)
+      for (const auto& p : e.parameters)
+        std::cout << fmt::format(
+            "{:<24} {:>10} {:<12} {:<26} {:>14} {:<7} {:>10} {:>10} {:>10} {}\n", r.started,
+            r.ins_serial ? std::to_string(*r.ins_serial) : "-", column_text(e.name, 12),
+            p.parameter, number_text::significant(p.value, 7), column_text(p.unit, 7),
+            number_text::significant(p.sigma, 3), number_text::significant(p.expanded, 3),
+            p.tolerance ? number_text::significant(*p.tolerance, 6) : "-", decision_text(p));
+}
+
 int print_drift(const std::vector<records::SessionRecord>& rows, const HistoryOptions& o,
                 std::int64_t serial, const records::Target& target) {
   auto drifts = records::drift(rows);
@@ -211,6 +265,7 @@ void add_history_command(CLI::App& app, CommandStatus& status) {
       "  rigctl history 12345 --drift --db /var/lib/rig/sessions/results.sqlite\n"
       "  rigctl history 12345 --drift --html drift-12345.html --config /etc/rig/rig.yaml\n"
       "  rigctl history --db \"host=db.lab dbname=rig\" --csv > all.csv\n"
+      "  rigctl history 12345 --imu --config /etc/rig/rig.yaml   # the sensors' errors over time\n"
       "  rigctl history --reindex /var/lib/rig/sessions   # rebuild the records from the sessions");
   sub->add_option("serial", o->serial, "the INS serial number (all units when left out)");
   auto* json_flag = sub->add_flag("--json", o->as_json, "print JSON");
@@ -218,12 +273,19 @@ void add_history_command(CLI::App& app, CommandStatus& status) {
   sub->add_option("--db", o->db,
                   "SQLite file, or PostgreSQL \"host=... dbname=...\" / postgresql:// URL");
   sub->add_option("--config", o->config, "read the database from this rig configuration");
-  sub->add_flag("--drift", o->drift,
-                "per axis: this calibration's result against the previous as-left, flagged "
-                "beyond 2 x their combined uncertainty (exit 1 when flagged)");
+  auto* drift_flag =
+      sub->add_flag("--drift", o->drift,
+                    "per axis: this calibration's result against the previous as-left, flagged "
+                    "beyond 2 x their combined uncertainty (exit 1 when flagged)");
   sub->add_option("--html", o->html,
                   "with --drift: also write the unit's history per axis as a self-contained "
                   "HTML page with plots (as-found, as-left, drift bound, flagged points)");
+  sub->add_flag(
+         "--imu", o->imu,
+         "the estimates of the sensors' own errors (bias, scale factor, non-orthogonality, ...): "
+         "one "
+         "line per parameter and session (with --csv one row each; --json holds them anyway)")
+      ->excludes(drift_flag);
   sub->add_option("--reindex", o->reindex,
                   "record every finished session under DIR again (manifests are checked)");
   sub->callback([o, &status] {
@@ -256,6 +318,7 @@ void add_history_command(CLI::App& app, CommandStatus& status) {
       status.exit_code = print_drift(*rows, *o, *serial, store->target());
       return;
     }
+    if (o->imu && !o->as_json) return print_imu(*rows, *o);
     print_history(*rows, *o);
   });
 }

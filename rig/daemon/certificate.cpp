@@ -604,6 +604,66 @@ void captures_view(PageView& v, const fs::path& session, const json& result, jso
   v.set("capture_sheets", list_of(std::move(sheets)));
 }
 
+// The drift page's sheet of the sensors' own errors over time (the records' imu_estimates), or
+// false when no record has one: per parameter every session's value, U and decision, oldest
+// first, and their plot data (plot_data["imu"], only then).
+PageView imu_history_view(const std::vector<records::SessionRecord>& history, json& plot_data) {
+  struct Entry {
+    const records::SessionRecord* record;
+    const records::ImuEstimate* estimate;
+    const records::ImuParameter* parameter;
+  };
+  std::vector<Entry> entries;
+  for (const auto& r : history)
+    for (const auto& e : r.imu_estimates)
+      for (const auto& p : e.parameters)
+        entries.push_back({&r, &e, &p});
+  if (entries.empty()) return PageView(false);
+  // By parameter, each oldest first (the history is sorted already).
+  std::stable_sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) {
+    return a.parameter->parameter < b.parameter->parameter;
+  });
+  auto num = [](double v, int digits) { return shown(number_text::significant(v, digits)); };
+  std::vector<PageView> rows;
+  std::size_t parameters = 0;
+  json points = json::array();
+  for (std::size_t i = 0; i < entries.size(); ++i) {
+    const auto& [r, e, p] = entries[i];
+    const bool first = i == 0 || entries[i - 1].parameter->parameter != p->parameter;
+    parameters += first ? 1 : 0;
+    PageView row;
+    row.set("parameter", first ? shown(p->parameter) : PageView(false));
+    row.set("started", text(r->started));
+    row.set("session", r->session_id);
+    row.set("estimate", text(e->name));
+    row.set("unit", text(p->unit));
+    row.set("estimate_value", num(p->value, 6));
+    row.set("expanded", num(p->expanded, 3));
+    row.set("tolerance", p->tolerance ? num(*p->tolerance, 6) : dash());
+    row.set("decision", !p->pass   ? shown("reported, not judged")
+                        : *p->pass ? shown("pass", "pass")
+                                   : shown("fail", "fail"));
+    row.set("near_limit", p->near_limit);
+    rows.push_back(row);
+    if (r->started.empty()) continue;
+    points.push_back({{"parameter", p->parameter},
+                      {"unit", p->unit},
+                      {"estimate", e->name},
+                      {"started", r->started},
+                      {"session", r->session_id},
+                      {"value", p->value},
+                      {"lo", p->value - p->expanded},
+                      {"hi", p->value + p->expanded},
+                      {"tolerance", p->tolerance ? json(*p->tolerance) : json()},
+                      {"pass", p->pass ? json(*p->pass) : json()}});
+  }
+  plot_data["imu"] = std::move(points);
+  PageView sheet;
+  sheet.set("parameter_count", std::to_string(parameters));
+  sheet.set("rows", list_of(std::move(rows)));
+  return sheet;
+}
+
 // The drift page's view: the unit, the calibrations and the drift (and their plot data).
 PageView drift_view(std::int64_t serial, const std::vector<records::SessionRecord>& history,
                     std::string_view database, json& plot_data) {
@@ -710,6 +770,7 @@ PageView drift_view(std::int64_t serial, const std::vector<records::SessionRecor
     drift_rows.push_back(row);
   }
   v.set("drifts", list_of(std::move(drift_rows)));
+  v.set("imu", imu_history_view(history, plot_data));
   return v;
 }
 

@@ -389,6 +389,81 @@ TEST(DriftPage, HoldsEachCalibrationPerAxisWithItsUncertaintyBoundAndFlag) {
   EXPECT_EQ(roll[1]["flagged"], false);
   EXPECT_EQ(pitch[2]["flagged"], false);
   EXPECT_NEAR(pitch[1]["blo"].get<double>(), 0.1 - bound, 1e-12);
+  // Records without estimates of the sensors' errors: no such sheet, no such plot data.
+  EXPECT_EQ(html.find("id=\"imu-history\""), std::string::npos);
+  EXPECT_EQ(html.find("id=\"imu-plots\""), std::string::npos);
+  EXPECT_FALSE(d.contains("imu")) << d.dump();
+}
+
+// An estimate of the sensors' own errors as the results database gives it back.
+rig::records::ImuParameter imu_parameter(const std::string& name, double value, double sigma,
+                                         const std::string& unit, std::optional<double> tolerance) {
+  rig::records::ImuParameter p;
+  p.parameter = name;
+  auto split = rig::records::split_imu_parameter(name);
+  p.sensor = split.sensor;
+  p.kind = split.kind;
+  p.term = split.term;
+  p.value = value;
+  p.sigma = sigma;
+  p.expanded = 2 * sigma;
+  p.unit = unit;
+  p.tolerance = tolerance;
+  if (tolerance) p.pass = std::abs(value) <= *tolerance;
+  return p;
+}
+
+TEST(DriftPage, ShowsTheSensorsOwnErrorsPerParameterOverTime) {
+  auto with_imu = [](rig::records::SessionRecord r, double bias_ug, double sf_ppm) {
+    rig::records::ImuEstimate e;
+    e.name = "imu";
+    e.model = "imu-multiposition";
+    e.parameters = {imu_parameter("accel_bias_x", bias_ug, 4.5, "ug", 300.0),
+                    imu_parameter("accel_sf_y", sf_ppm, 6.0, "ppm", 100.0),
+                    imu_parameter("misalignment_roll", 0.25, 0.001, "deg", std::nullopt)};
+    r.imu_estimates.push_back(e);
+    return r;
+  };
+  std::vector<rig::records::SessionRecord> rows = {
+      with_imu(calibration("S2", "2026-02-01T10:00:00.000Z", 0.2, 0.1, 0.002), 160.5, -130.25),
+      calibration("S0", "2025-12-01T10:00:00.000Z", 0.2, 0.1, 0.002),  // before the IMU runs
+      with_imu(calibration("S1", "2026-01-01T10:00:00.000Z", 0.2, 0.1, 0.002), 152.125, -20)};
+  const auto page = rig::daemon::drift_html(777, rows, "sqlite /tmp/r.sqlite");
+  ASSERT_TRUE(page.ok()) << page.error().message();
+  const std::string& html = *page;
+  EXPECT_NE(html.find("id=\"imu-history\""), std::string::npos);
+  EXPECT_NE(html.find("<div id=\"imu-plots\""), std::string::npos);
+  EXPECT_NE(html.find("3 parameters estimated"), std::string::npos);
+  // By parameter, each oldest first; the name once per parameter; the decision of each.
+  const auto bias_at = html.find("<td class=\"mono\">accel_bias_x</td>");
+  const auto sf_at = html.find("<td class=\"mono\">accel_sf_y</td>");
+  ASSERT_NE(bias_at, std::string::npos);
+  ASSERT_NE(sf_at, std::string::npos);
+  EXPECT_LT(bias_at, sf_at);
+  EXPECT_LT(html.find("152.125", bias_at), html.find("160.5", bias_at));
+  EXPECT_LT(html.find("160.5", bias_at), sf_at);
+  EXPECT_NE(html.find("<span class=\"fail\">fail</span>", sf_at), std::string::npos);  // -130 ppm
+  EXPECT_NE(html.find("reported, not judged"), std::string::npos);  // no tolerance
+  EXPECT_EQ(html.find("<td class=\"mono\">accel_bias_x</td>", bias_at + 1), std::string::npos);
+
+  const json d = CertificatePageData(html);
+  ASSERT_TRUE(d["imu"].is_array()) << d.dump();
+  ASSERT_EQ(d["imu"].size(), 6u);  // 3 parameters x 2 sessions; S0 has none
+  const json& first = d["imu"][0];
+  EXPECT_EQ(first["parameter"], "accel_bias_x");
+  EXPECT_EQ(first["session"], "S1");
+  EXPECT_EQ(first["estimate"], "imu");
+  EXPECT_EQ(first["unit"], "ug");
+  EXPECT_DOUBLE_EQ(first["value"].get<double>(), 152.125);
+  EXPECT_DOUBLE_EQ(first["lo"].get<double>(), 152.125 - 9);  // U = 2 sigma
+  EXPECT_DOUBLE_EQ(first["hi"].get<double>(), 152.125 + 9);
+  EXPECT_EQ(first["pass"], true);
+  EXPECT_EQ(d["imu"][3]["parameter"], "accel_sf_y");
+  EXPECT_EQ(d["imu"][3]["pass"], false);
+  EXPECT_TRUE(d["imu"][5]["pass"].is_null());  // not judged
+  EXPECT_TRUE(d["imu"][5]["tolerance"].is_null());
+  // The misalignment sheet is the same as without the estimates.
+  EXPECT_EQ(d["drift"].size(), 9u);
 }
 
 TEST(DriftPage, HostileTextIsEscapedAndAUnitWithoutHistorySaysSo) {

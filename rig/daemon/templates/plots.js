@@ -101,6 +101,37 @@
     place(host, svg, {kind: "drift", axis, points: found.length, left: left.length,
                       flagged: flagged.length});
   }
+  // The drift page: per parameter of the sensors' own errors, each session's estimate +- U over
+  // time, coloured by the estimate's name, an estimate beyond its tolerance ringed in red.
+  const imuHost = document.getElementById("imu-plots");
+  const imuRows = new Map();
+  for (const p of data.imu || []) {
+    if (!imuRows.has(p.parameter)) imuRows.set(p.parameter, []);
+    imuRows.get(p.parameter).push(Object.assign({date: new Date(p.started)}, p));
+  }
+  for (const [parameter, rows] of imuHost ? imuRows : []) {
+    const failed = rows.filter((d) => d.pass === false);
+    const estimates = new Set(rows.map((d) => d.estimate));
+    const svg = Plot.plot({
+      width: 340, height: 170, marginLeft: 70, marginRight: 12, marginTop: 14, marginBottom: 30,
+      style: {fontSize: "9px"},
+      x: {type: "utc", label: null, inset: 20, ticks: 3},
+      y: {label: parameter + " (" + rows[0].unit + ")", grid: true, ticks: 4},
+      color: {legend: estimates.size > 1},
+      marks: [
+        Plot.ruleX(rows, {x: "date", y1: "lo", y2: "hi", stroke: "#333"}),
+        Plot.dot(rows, {x: "date", y: "value", fill: "estimate", r: 3.5, stroke: "white",
+                        className: "imu-estimate"}),
+        Plot.dot(failed, {x: "date", y: "value", r: 8, stroke: "#d62728", strokeWidth: 1.5,
+                          fill: "none", className: "flagged"})
+      ]
+    });
+    const host = document.createElement("div");
+    host.id = "imu-plot-" + parameter;
+    host.className = "imu-plot";
+    imuHost.append(host);
+    place(host, svg, {kind: "imu", parameter, points: rows.length, failed: failed.length});
+  }
   // cert.html#only=method-plot-yaw shows that element alone (for a picture of one plot:
   // chromium --headless --screenshot=plot.png 'file:///.../cert.html#only=capture-plots-0').
   const only = location.hash.startsWith("#only=") &&
