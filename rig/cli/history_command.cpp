@@ -162,11 +162,12 @@ void print_imu(const std::vector<records::SessionRecord>& rows, const HistoryOpt
         for (const auto& p : e.parameters)
           std::cout << csv_cell(r.started) << ',' << csv_cell(r.session_id) << ','
                     << (r.ins_serial ? std::to_string(*r.ins_serial) : "") << ','
-                    << csv_cell(e.name) << ',' << csv_cell(e.model) << ',' << p.parameter << ','
-                    << p.sensor << ',' << p.kind << ',' << p.term << ','
-                    << number_text::shortest(p.value) << ',' << csv_cell(p.unit) << ','
-                    << number_text::shortest(p.sigma) << ',' << number_text::shortest(p.expanded)
-                    << ',' << (p.tolerance ? number_text::shortest(*p.tolerance) : "") << ','
+                    << csv_cell(e.name) << ',' << csv_cell(e.model) << ',' << csv_cell(p.parameter)
+                    << ',' << csv_cell(p.sensor) << ',' << csv_cell(p.kind) << ','
+                    << csv_cell(p.term) << ',' << number_text::shortest(p.value) << ','
+                    << csv_cell(p.unit) << ',' << number_text::shortest(p.sigma) << ','
+                    << number_text::shortest(p.expanded) << ','
+                    << (p.tolerance ? number_text::shortest(*p.tolerance) : "") << ','
                     << (p.pass ? (*p.pass ? "pass" : "fail") : "") << '\n';
     return;
   }
@@ -188,8 +189,9 @@ void print_imu(const std::vector<records::SessionRecord>& rows, const HistoryOpt
         std::cout << fmt::format(
             "{:<24} {:>10} {:<12} {:<26} {:>14} {:<7} {:>10} {:>10} {:>10} {}\n", r.started,
             r.ins_serial ? std::to_string(*r.ins_serial) : "-", column_text(e.name, 12),
-            p.parameter, number_text::significant(p.value, 7), column_text(p.unit, 7),
-            number_text::significant(p.sigma, 3), number_text::significant(p.expanded, 3),
+            column_text(p.parameter, 26), number_text::significant(p.value, 7),
+            column_text(p.unit, 7), number_text::significant(p.sigma, 3),
+            number_text::significant(p.expanded, 3),
             p.tolerance ? number_text::significant(*p.tolerance, 6) : "-", decision_text(p));
 }
 

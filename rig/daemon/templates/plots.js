@@ -109,15 +109,18 @@
     if (!imuRows.has(p.parameter)) imuRows.set(p.parameter, []);
     imuRows.get(p.parameter).push(Object.assign({date: new Date(p.started)}, p));
   }
+  // One colour per estimate on every plot, its legend on the first.
+  const estimates = [...new Set((data.imu || []).map((d) => d.estimate))];
   for (const [parameter, rows] of imuHost ? imuRows : []) {
     const failed = rows.filter((d) => d.pass === false);
-    const estimates = new Set(rows.map((d) => d.estimate));
     const svg = Plot.plot({
       width: 340, height: 170, marginLeft: 70, marginRight: 12, marginTop: 14, marginBottom: 30,
       style: {fontSize: "9px"},
       x: {type: "utc", label: null, inset: 20, ticks: 3},
-      y: {label: parameter + " (" + rows[0].unit + ")", grid: true, ticks: 4},
-      color: {legend: estimates.size > 1},
+      y: {label: parameter + " (" + rows[0].unit + ")", grid: true, ticks: 4, nice: true,
+          inset: 6},
+      color: {type: "categorical", domain: estimates, legend: estimates.length > 1 &&
+                                                          imuHost.childElementCount === 0},
       marks: [
         Plot.ruleX(rows, {x: "date", y1: "lo", y2: "hi", stroke: "#333"}),
         Plot.dot(rows, {x: "date", y: "value", fill: "estimate", r: 3.5, stroke: "white",
