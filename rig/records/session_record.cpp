@@ -39,8 +39,8 @@ Result<std::optional<std::int64_t>> crc_of(const Fields& upload, std::string_vie
   if (!*text) return std::optional<std::int64_t>();
   auto crc = parse_crc(**text);
   if (!crc)
-    return Error(Errc::invalid_argument,
-                 std::string(key) + ": expected a CRC like \"0x0f744682\", got \"" + **text + "\"");
+    return upload.error(key,
+                        "expected a CRC like \"0x0f744682\", got " + json_input::quoted(**text));
   return std::optional<std::int64_t>(*crc);
 }
 

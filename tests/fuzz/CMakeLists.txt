@@ -7,7 +7,7 @@
 # -fsanitize=fuzzer-no-link too: scripts/fuzz configures -DRIG_SANITIZE=address,undefined,fuzzer-no-link.
 option(RIG_FUZZ "Build the libFuzzer fuzz targets (clang only)" OFF)
 
-set(RIG_FUZZ_TARGETS socketcand candump canopen procedure api table web)
+set(RIG_FUZZ_TARGETS socketcand candump canopen procedure api table web records)
 set(rig_fuzz_libs_socketcand rig::can)
 set(rig_fuzz_libs_candump rig::can)
 set(rig_fuzz_libs_canopen rig::ins ZLIB::ZLIB)
@@ -15,6 +15,7 @@ set(rig_fuzz_libs_procedure rig::procedure)
 set(rig_fuzz_libs_api rig::api rig::daemon spdlog::spdlog Boost::headers fmt::fmt)
 set(rig_fuzz_libs_table rig::table rig::modbus PkgConfig::MODBUS)
 set(rig_fuzz_libs_web rig::web)
+set(rig_fuzz_libs_records rig::records)
 
 set(rig_fuzz_build OFF)
 if(RIG_FUZZ)
