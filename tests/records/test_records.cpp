@@ -13,6 +13,7 @@
 #include "rig/config/config.hpp"
 #include "rig/daemon/recorder.hpp"
 #include "rig/daemon/session.hpp"
+#include "rig/procedure/engine.hpp"
 #include "rig/records/store.hpp"
 
 namespace {
@@ -21,6 +22,7 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using rig::records::Store;
 using rig::records::Target;
+namespace rp = rig::procedure;
 using namespace std::chrono_literals;
 
 struct Measured {
@@ -590,6 +592,68 @@ TEST(RecordsImu, AHostileImuEstimateIsAnErrorNamingTheFileAndKey) {
   auto none = parse(nullptr);
   ASSERT_TRUE(none.ok()) << none.error().message();
   EXPECT_TRUE(none->imu_estimates.empty());
+}
+
+// What the engine writes (to_result_json) is what the records read: the writer and the reader
+// of result.json's imu_estimates agree, every parameter the estimators name included.
+TEST(RecordsImu, TheEnginesResultJsonReadsBackValueForValue) {
+  rp::RunRecord record;
+  record.outcome = rp::Outcome::pass;
+  rp::ImuEstimateRecord e;
+  e.name = "imu";
+  e.model = "imu-multiposition";
+  e.captures = {"p00", "p01", "p02", "p03", "p04", "p05"};
+  auto parameter = [](std::string name, std::string unit, double value, double sigma,
+                      std::optional<double> tolerance, bool pass, bool near_limit) {
+    rp::ImuParameterRecord p;
+    p.name = std::move(name);
+    p.unit = std::move(unit);
+    p.value = value;
+    p.sigma = sigma;
+    p.tolerance = tolerance;
+    p.pass = pass;
+    p.near_limit = near_limit;
+    return p;
+  };
+  e.parameters = {parameter("accel_bias_x", "ug", 40.5, 2.5, 42.0, true, true),
+                  parameter("gyro_bias_y", "deg/h", 0.0031, 0.0045, 0.0025, false, false),
+                  parameter("table_middle_zero", "deg", 0.0012, 0.0004, std::nullopt, true, false),
+                  parameter("gyro_box_zy", "urad", -12.5, 1.25, std::nullopt, true, false)};
+  e.chi2 = 30.5;
+  e.dof = 40;
+  e.sigma0 = 0.87;
+  e.worst_residual = "p03 specific_force y";
+  e.worst_residual_sigma = 0.3;
+  e.pass = false;
+  record.imu_estimates = {e};
+  auto rec =
+      rig::records::parse_session("S", "/s/S", rp::to_result_json(record).dump(), "", "", "");
+  ASSERT_TRUE(rec.ok()) << rec.error().message();
+  ASSERT_EQ(rec->imu_estimates.size(), 1u);
+  const auto& got = rec->imu_estimates[0];
+  EXPECT_EQ(got.name, "imu");
+  EXPECT_EQ(got.captures, 6);
+  EXPECT_EQ(got.chi2, 30.5);
+  EXPECT_EQ(got.dof, 40);
+  EXPECT_EQ(got.sigma0, 0.87);
+  EXPECT_EQ(got.worst_residual, "p03 specific_force y");
+  EXPECT_EQ(got.max_residual_sigma, 5.0);
+  EXPECT_EQ(got.pass, false);
+  ASSERT_EQ(got.parameters.size(), 4u);  // by name
+  const auto& bias = got.parameters[0];
+  EXPECT_EQ(bias.parameter, "accel_bias_x");
+  EXPECT_EQ(bias.value, 40.5);
+  EXPECT_EQ(bias.sigma, 2.5);
+  EXPECT_EQ(bias.expanded, 5.0);
+  EXPECT_EQ(bias.tolerance, 42.0);
+  EXPECT_EQ(bias.pass, true);
+  EXPECT_TRUE(bias.near_limit);
+  EXPECT_EQ(got.parameters[1].parameter, "gyro_bias_y");
+  EXPECT_EQ(got.parameters[1].pass, false);
+  EXPECT_EQ(got.parameters[2].kind, "housing_misalignment");
+  EXPECT_EQ(got.parameters[2].term, "zy");
+  EXPECT_EQ(got.parameters[3].sensor, "");
+  EXPECT_FALSE(got.parameters[3].pass.has_value());  // no tolerance: not judged
 }
 
 TEST(RecordsImu, AParameterNameSplitsIntoSensorKindAndTerm) {
