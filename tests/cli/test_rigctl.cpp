@@ -6,13 +6,17 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <regex>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
+
+#include "rig/records/store.hpp"
 
 namespace {
 
@@ -107,6 +111,84 @@ TEST(Rigctl, RateTableJsonIsTheSpecifiedObject) {
   EXPECT_NEAR(j.at("misalignment_deg").at("yaw").get<double>(), -0.019912710724, 1e-9);
   EXPECT_EQ(j.at("raw_deg").at("roll"), j.at("misalignment_deg").at("roll"));
   EXPECT_GT(j.at("uncertainty_deg").at("yaw").get<double>(), 0.04);
+}
+
+// `rigctl history SERIAL --imu`: the sensors' own errors of a unit from the results database,
+// one line per parameter and session; --csv one row each.
+TEST(RigctlHistory, ImuListsEveryParameterOfEverySessionNewestFirst) {
+  const std::string db =
+      testing::TempDir() + "rigctl_history_" + std::to_string(getpid()) + ".sqlite";
+  std::filesystem::remove(db);
+  {
+    auto store = rig::records::Store::open({rig::records::Target::Kind::sqlite, db});
+    ASSERT_TRUE(store.ok()) << store.error().message();
+    auto parameter = [](double value, double sigma, const char* unit, nlohmann::json tolerance,
+                        bool pass) {
+      return nlohmann::json{{"value", value}, {"sigma", sigma},         {"expanded", 2 * sigma},
+                            {"unit", unit},   {"tolerance", tolerance}, {"pass", pass}};
+    };
+    for (const auto& [id, started, sf] : {std::tuple{"S1", "2026-01-01T10:00:00.000Z", -20.0},
+                                          std::tuple{"S2", "2026-02-01T10:00:00.000Z", -130.25}}) {
+      nlohmann::json result = {
+          {"outcome", "pass"},
+          {"started", started},
+          {"ins", {{"serial", 777}}},
+          {"imu_estimates",
+           {{{"name", "imu"},
+             {"model", "imu-multiposition"},
+             {"parameters",
+              {{"accel_bias_x", parameter(152.125, 4.5, "ug", 300.0, true)},
+               {"accel_sf_y", parameter(sf, 6.0, "ppm", 100.0, std::abs(sf) <= 100)},
+               {"misalignment_roll", parameter(0.25, 0.001, "deg", nullptr, true)}}}}}}};
+      auto rec = rig::records::parse_session(id, "/s", result.dump(), "", "", "");
+      ASSERT_TRUE(rec.ok()) << rec.error().message();
+      ASSERT_TRUE(store->record(*rec).ok());
+    }
+    nlohmann::json plain = {{"outcome", "pass"}, {"ins", {{"serial", 778}}}};
+    ASSERT_TRUE(
+        store->record(*rig::records::parse_session("S3", "/s", plain.dump(), "", "", "")).ok());
+  }
+  auto text = rigctl({"history", "777", "--imu", "--db", db});
+  ASSERT_EQ(text.exit_code, 0) << text.err;
+  std::vector<std::string> lines;
+  std::istringstream in(text.out);
+  for (std::string line; std::getline(in, line);)
+    lines.push_back(line);
+  ASSERT_EQ(lines.size(), 7u) << text.out;  // a header and 3 parameters of 2 sessions
+  EXPECT_NE(lines[0].find("parameter"), std::string::npos) << lines[0];
+  EXPECT_NE(lines[0].find("decision"), std::string::npos) << lines[0];
+  EXPECT_EQ(lines[1].rfind("2026-02-01T10:00:00.000Z", 0), 0u) << lines[1];  // newest first
+  EXPECT_NE(lines[2].find("accel_sf_y"), std::string::npos) << lines[2];
+  EXPECT_NE(lines[2].find("-130.25"), std::string::npos) << lines[2];
+  EXPECT_NE(lines[2].find("FAIL"), std::string::npos) << lines[2];
+  EXPECT_NE(lines[3].find("not judged"), std::string::npos) << lines[3];
+  EXPECT_NE(lines[5].find("-20 ppm"), std::string::npos) << lines[5];
+  EXPECT_NE(lines[5].find(" pass"), std::string::npos) << lines[5];
+
+  auto csv = rigctl({"history", "777", "--imu", "--csv", "--db", db});
+  ASSERT_EQ(csv.exit_code, 0) << csv.err;
+  EXPECT_EQ(csv.out.rfind("started,session,serial,estimate,model,parameter,sensor,kind,term,"
+                          "value,unit,sigma,expanded,tolerance,decision\n",
+                          0),
+            0u)
+      << csv.out;
+  EXPECT_NE(csv.out.find("2026-02-01T10:00:00.000Z,S2,777,imu,imu-multiposition,accel_sf_y,"
+                         "accel,scale_factor,y,-130.25,ppm,6,12,100,fail\n"),
+            std::string::npos)
+      << csv.out;
+  EXPECT_NE(csv.out.find(",misalignment_roll,,misalignment,roll,0.25,deg,0.001,0.002,,\n"),
+            std::string::npos)
+      << csv.out;
+
+  auto none = rigctl({"history", "778", "--imu", "--db", db});
+  EXPECT_EQ(none.exit_code, 0) << none.err;
+  EXPECT_NE(none.out.find("no estimates of the sensors' own errors recorded for 778"),
+            std::string::npos)
+      << none.out;
+  auto both = rigctl({"history", "777", "--imu", "--drift", "--db", db});
+  EXPECT_EQ(both.exit_code, 2) << both.out;
+  for (const char* end : {"", "-wal", "-shm"})
+    std::filesystem::remove(db + end);
 }
 
 TEST(Rigctl, HeadingsInAnyRange) {
