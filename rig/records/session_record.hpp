@@ -1,9 +1,10 @@
 #pragma once
 // What the results database keeps of one finished session, read from the session's own files
 // (they stay the source of truth): result.json for the INS, the rig and its reference equipment,
-// the operator, the outcome, every method's result with its uncertainty, the uploads and the
-// verification (run.json for a session that ended without result.json); MANIFEST.sha256 for the
-// procedure's SHA-256 and the manifest's digest; version.txt for the software version.
+// the operator, the outcome, every method's result with its uncertainty, the uploads, the
+// verification and the estimates of the sensors' own errors (run.json for a session that ended
+// without result.json); MANIFEST.sha256 for the procedure's SHA-256 and the manifest's digest;
+// version.txt for the software version.
 // docs/records.md lists every column.
 //
 // Worked example:
@@ -14,6 +15,7 @@
 //   rec->ins_serial;                      // 12345
 //   rec->as_found();                      // the active set before the first upload, if any
 //   rec->as_left();                       // the active set after the last upload, with its CRC
+//   rec->imu_estimates;                   // imu-multiposition, rate transfer: every parameter
 #include <cstdint>
 #include <filesystem>
 #include <nlohmann/json.hpp>

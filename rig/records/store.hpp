@@ -1,7 +1,8 @@
 #pragma once
 // The results database: one row per finished session (the session id is the key) with its
-// method results, uploads and verification checks, under a schema that is migrated in numbered
-// steps (schema_version holds the steps applied). The same SQL serves SQLite and PostgreSQL.
+// method results, uploads, verification checks and the estimates of the sensors' own errors
+// (one row per estimated parameter), under a schema that is migrated in numbered steps
+// (schema_version holds the steps applied). The same SQL serves SQLite and PostgreSQL.
 //
 // Worked example:
 //
@@ -11,6 +12,7 @@
 //                                        // duplicates
 //   auto rows = store->history(12345);   // newest first
 //   auto drift = rig::records::drift(*rows);   // oldest first, one entry per later calibration
+//   (*rows)[0].imu_estimates[0].parameters[0].value;   // 152.125 (accel_bias_x, ug)
 #include <memory>
 #include <optional>
 #include <vector>
