@@ -2,12 +2,14 @@
 // multi-position test of the INS's sensors on rig-sim (1 s per position): every
 // capture records the raw IMU means beside the attitude, the estimate finds the simulated
 // sensor's accelerometer scale factor and bias and its gyro bias within their reported sigmas,
-// the upload puts them into the INS (active sets and CRCs after the re-power), and the check
-// after it finds what the simulator says is left.
+// the upload puts them into the INS (active sets and CRCs after the re-power), the check
+// after it finds what the simulator says is left, and rigd records every estimated parameter in
+// its results database.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <fstream>
+#include <thread>
 
 #include "rig_harness.hpp"
 
@@ -104,6 +106,35 @@ TEST(ImuProcedureEndToEnd, ShippedMultipositionCalibratesUploadsAndChecks) {
     EXPECT_EQ(b["crc"], b["expected_crc"]) << b["key"];
   }
   EXPECT_TRUE(imu["calibration_applied"]["accel"]["enabled"].get<bool>());
+
+  // rigd recorded the session in its results database, every estimated parameter a row:
+  // `rigctl history --json` gives back result.json's estimates value for value.
+  const std::string db = (rig.sessions() / "results.sqlite").string();
+  const fs::path out = rig.dir() / "history.json";
+  json record;
+  for (auto deadline = steady_clock::now() + seconds(60);
+       record.is_null() && steady_clock::now() < deadline;
+       std::this_thread::sleep_for(milliseconds(200))) {
+    const std::string cmd = std::string(RIGCTL_BIN) + " history --json --db '" + db + "' >" +
+                            out.string() + " 2>/dev/null";
+    if (std::system(cmd.c_str()) != 0) continue;
+    for (const auto& r : read_json(out))
+      if (r.value("session", "") == session.filename().string()) record = r;
+  }
+  ASSERT_TRUE(record.is_object()) << "session not recorded in " << db;
+  ASSERT_EQ(record["imu_estimates"].size(), 2u) << record.dump(1).substr(0, 2000);
+  for (std::size_t i = 0; i < 2; ++i) {
+    const auto& recorded = record["imu_estimates"][i];
+    const auto& written = result["imu_estimates"][i];
+    EXPECT_EQ(recorded["name"], written["name"]);
+    ASSERT_EQ(recorded["parameters"].size(), written["parameters"].size());
+    for (const auto& p : recorded["parameters"]) {
+      const auto& w = written["parameters"][p["parameter"].get<std::string>()];
+      EXPECT_EQ(p["value"], w["value"]) << p["parameter"];
+      EXPECT_EQ(p["sigma"], w["sigma"]) << p["parameter"];
+      EXPECT_EQ(p["pass"], w["tolerance"].is_null() ? json(nullptr) : w["pass"]) << p["parameter"];
+    }
+  }
 }
 
 }  // namespace
