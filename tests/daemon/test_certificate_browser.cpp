@@ -92,15 +92,15 @@ TEST(CertificateInChromium, ASessionsCertificateAndCanLogReadByOutsideTools) {
   ASSERT_EQ(run(std::string(RIGCTL_BIN) + " report " + session.string() + " --html " +
                 html.string() + " --pdf " + pdf.string()),
             0);
-  EXPECT_EQ(run("/usr/bin/python3 " RIG_REPORT_TESTS "/check_certificate.py " + html.string() +
+  EXPECT_EQ(run("/usr/bin/python3 " RIG_TESTS_DAEMON_DIR "/check_certificate.py " + html.string() +
                 " " + pdf.string() + " " + session.string()),
             0);
-  EXPECT_EQ(run("/usr/bin/python3 " RIG_REPORT_TESTS "/decode_can_log.py " + session.string() +
+  EXPECT_EQ(run("/usr/bin/python3 " RIG_TESTS_DAEMON_DIR "/decode_can_log.py " + session.string() +
                 " 2>/dev/null"),
             0);
-  EXPECT_EQ(
-      run("/usr/bin/python3 " RIG_REPORT_TESTS "/check_eds.py " + (session / "ins.eds").string()),
-      0);
+  EXPECT_EQ(run("/usr/bin/python3 " RIG_TESTS_DAEMON_DIR "/check_eds.py " +
+                (session / "ins.eds").string()),
+            0);
   // The unit's drift page: the session as rigd recorded it, after two earlier calibrations of
   // the same unit, the first of which left a set 0.05 deg away in roll (the second's drift is
   // flagged).
@@ -129,7 +129,7 @@ TEST(CertificateInChromium, ASessionsCertificateAndCanLogReadByOutsideTools) {
   ASSERT_EQ(run(history_cmd + " --json > " + history.string()), 0);
   EXPECT_EQ(run(history_cmd + " --drift --json > " + drift.string()), 1);  // 1: flagged
   EXPECT_EQ(run(history_cmd + " --drift --html " + page.string() + " > /dev/null"), 1);
-  EXPECT_EQ(run("/usr/bin/python3 " RIG_REPORT_TESTS "/check_certificate.py --drift " +
+  EXPECT_EQ(run("/usr/bin/python3 " RIG_TESTS_DAEMON_DIR "/check_certificate.py --drift " +
                 page.string() + " " + history.string() + " " + drift.string()),
             0);
 

@@ -1,4 +1,5 @@
-// The daemon's configuration: every error names file:line; the shipped configurations load.
+// The rig configuration (rig/config/config.hpp): every error names file:line; the shipped
+// configurations load.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -12,97 +13,15 @@
 
 #include "rig/base/text_file.hpp"
 #include "rig/config/config.hpp"
-#include "rig/daemon/daemon.hpp"
 #include "tests/base/special_files.hpp"
+#include "tests/config/config_fixture.hpp"
 
 namespace fs = std::filesystem;
 using rig::config::load_config;
 using rig::config::parse_config;
+using rig::test::ConfigTest;
 
 namespace {
-
-class ConfigTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("rig-config-test-" + std::to_string(::getpid()));
-    fs::create_directories(dir_ / "tables");
-    // The configuration loads its table profile (the axis count comes from it).
-    fs::copy_file(fs::path(RIG_SOURCE_DIR) / "config/tables/generic-3axis.yaml",
-                  dir_ / "tables" / "t.yaml", fs::copy_options::overwrite_existing);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  // A complete, valid configuration; tests edit one line of it.
-  std::string good() const {
-    return R"(table:
-  profile: tables/t.yaml
-  endpoint: {tcp: {host: 127.0.0.1, port: 1502}, unit_id: 1}
-  watchdog_ms: 1000
-  heartbeat_ms: 200
-  poll_ms: 100
-  move: {speed_dps: 20, accel_dps2: 20}
-  survey: {base_azimuth_deg: 1.5, base_tilt_roll_deg: 0.01, base_tilt_pitch_deg: -0.02}
-relay:
-  endpoint: {tcp: {host: 127.0.0.1, port: 1502}, unit_id: 2}
-can:
-  transport: socketcand
-  host: 127.0.0.1
-  port: 29536
-  bus: vcan0
-ins:
-  node_id: 0x10
-  sdo_timeout_ms: 500
-  heartbeat_period_ms: 100
-  heartbeat_timeout_ms: 350
-limits:
-  inner: {travel_deg: continuous, max_rate_dps: 60, max_accel_dps2: 60}
-  middle: {travel_deg: [-95, 95], max_rate_dps: 50, max_accel_dps2: 40}
-  outer: {travel_deg: continuous, max_rate_dps: 60, max_accel_dps2: 60}
-  misalignment_limit_deg: 1.0
-sensor:
-  accel_bias_ug: 80
-  latitude_deg: 48
-api:
-  socket: rigd.sock
-  mode: "0660"
-sessions:
-  dir: sessions
-)";
-  }
-
-  rig::Result<rig::config::RigConfig> parse(const std::string& text) {
-    return parse_config(text, dir_ / "rig.yaml");
-  }
-
-  std::string replace(std::string text, const std::string& from, const std::string& to) {
-    auto at = text.find(from);
-    EXPECT_NE(at, std::string::npos) << from;
-    return text.replace(at, from.size(), to);
-  }
-
-  void expect_error(const std::string& text, int line, const std::string& words) {
-    auto cfg = parse(text);
-    ASSERT_FALSE(cfg.ok());
-    const std::string& msg = cfg.error().message();
-    std::string where = (dir_ / "rig.yaml").string() + ":" + std::to_string(line) + ":";
-    EXPECT_EQ(msg.rfind(where, 0), 0u) << msg;
-    EXPECT_NE(msg.find(words), std::string::npos) << msg;
-  }
-
-  // `command`'s exit status (stdout and stderr into `out`); -1 when it did not exit.
-  static int run(const std::string& command, std::string& out) {
-    out.clear();
-    FILE* pipe = ::popen(command.c_str(), "r");
-    if (pipe == nullptr) return -1;
-    char buf[4096];
-    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, pipe)) > 0;)
-      out.append(buf, n);
-    const int status = ::pclose(pipe);
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  }
-
-  fs::path dir_;
-};
 
 TEST_F(ConfigTest, GoodConfigLoadsEveryValue) {
   auto cfg = parse(good());
@@ -156,13 +75,7 @@ TEST_F(ConfigTest, FixturesAreCheckedWithMessagesThatSayWhatToWrite) {
 }
 
 TEST_F(ConfigTest, TableNoneIsABenchWithoutATable) {
-  std::string text = good();
-  text.replace(0, text.find("relay:"), "table: none\n");
-  text = replace(text,
-                 "  inner: {travel_deg: continuous, max_rate_dps: 60, max_accel_dps2: 60}\n"
-                 "  middle: {travel_deg: [-95, 95], max_rate_dps: 50, max_accel_dps2: 40}\n"
-                 "  outer: {travel_deg: continuous, max_rate_dps: 60, max_accel_dps2: 60}\n",
-                 "");
+  const std::string text = table_none();
   auto cfg = parse(text + "fixtures:\n  surface-plate: {kind: manual}\n");
   ASSERT_TRUE(cfg.ok()) << cfg.error().message();
   EXPECT_FALSE(cfg->table.present);
@@ -183,14 +96,6 @@ TEST_F(ConfigTest, TableNoneIsABenchWithoutATable) {
   expect_error(nothing.replace(0, nothing.find("relay:"), "table: nothing\n"), 1,
                "table: 'nothing' is not a table: give its section (profile, endpoint, ...) or "
                "'none' for a bench without a table");
-  // rigd checks it but does not run it yet, and says so.
-  boost::asio::io_context io;
-  rig::daemon::Daemon daemon(io, std::move(*cfg));
-  const auto started = daemon.start();
-  ASSERT_FALSE(started.ok());
-  EXPECT_NE(started.error().message().find("table: none: rigd does not run without a table yet"),
-            std::string::npos)
-      << started.error().message();
 }
 
 TEST_F(ConfigTest, WebSectionIsOptionalAndResolvesTheTokenFile) {
@@ -254,23 +159,6 @@ TEST_F(ConfigTest, CheckSummaryNamesTheProcedureDirectoriesOrSaysThereAreNone) {
       << said;
   EXPECT_NE(said.find("add procedure_dirs: [DIR, ...] to " + inside.string()), std::string::npos)
       << said;
-}
-
-// rigd --check-config prints that summary (and exits 0), and a bad file's error (exit 2).
-TEST_F(ConfigTest, RigdCheckConfigPrintsTheSummary) {
-  fs::create_directories(dir_ / "mine");
-  const fs::path file = dir_ / "rig.yaml";
-  std::ofstream(file) << good() << "procedure_dirs: [mine]\n";
-  std::string out;
-  ASSERT_EQ(run(std::string(RIGD_BIN) + " --check-config '" + file.string() + "' 2>&1", out), 0)
-      << out;
-  auto cfg = load_config(file);
-  ASSERT_TRUE(cfg.ok()) << cfg.error().message();
-  EXPECT_EQ(out, rig::config::check_summary(file, *cfg));
-  EXPECT_NE(out.find("procedure directories: " + (dir_ / "mine").string()), std::string::npos);
-  std::ofstream(file) << good() << "procedure_dirs: [nowhere]\n";
-  EXPECT_EQ(run(std::string(RIGD_BIN) + " --check-config '" + file.string() + "' 2>&1", out), 2);
-  EXPECT_NE(out.find("procedure_dirs: 'nowhere' is not a directory"), std::string::npos) << out;
 }
 
 TEST_F(ConfigTest, UnknownKeyNamesItsLine) {
@@ -386,24 +274,6 @@ TEST_F(ConfigTest, EveryFileItNamesMustBeARegularFileWithinItsCap) {
   }
 }
 
-// The probe's reproducer: `table: {profile: /dev/zero}` ended rigd --check-config with
-// std::bad_alloc (exit 134). Now every special file is exit 2 with the message, within seconds.
-TEST_F(ConfigTest, RigdCheckConfigRefusesASpecialProfileWithExit2) {
-  rig::test::SpecialFiles special(dir_ / "special", rig::file_kind::table_profile.max_bytes + 1);
-  const fs::path file = dir_ / "rig.yaml";
-  for (const auto& c : special.cases()) {
-    std::ofstream(file) << replace(good(), "profile: tables/t.yaml", "profile: " + c.path.string());
-    std::string out;
-    EXPECT_EQ(
-        run("timeout 20 " + std::string(RIGD_BIN) + " --check-config '" + file.string() + "' 2>&1",
-            out),
-        2)
-        << c.name << ": " << out;
-    EXPECT_NE(out.find(c.says), std::string::npos) << c.name << ": " << out;
-    EXPECT_EQ(out.find("terminate called"), std::string::npos) << out;
-  }
-}
-
 TEST_F(ConfigTest, WebHostnamesAreNamesOfThisComputer) {
   auto named =
       parse(good() + "web: {hostnames: [rig-pc, rig-pc.lab.example, 10.0.0.5, \"[fe80::1]\"]}\n");
@@ -463,68 +333,6 @@ TEST(ShippedConfig, LabExampleLoads) {
   EXPECT_TRUE(std::holds_alternative<rig::modbus::RtuLink>(cfg->relay.endpoint.link));
   EXPECT_NE(cfg->table.base_azimuth_deg, 0);
   EXPECT_DOUBLE_EQ(*cfg->limits.axes[1].max_deg, 92);
-}
-
-}  // namespace
-
-namespace {
-
-class StartTest : public ConfigTest {};
-
-// A group named in api.allowed_groups that this machine lacks stops rigd at start with the
-// file:line of the name and the fix, not only "no group named 'rig'".
-TEST_F(StartTest, AnUnknownAllowedGroupNamesItsLineAndTheFix) {
-  std::string text = replace(good(), "  mode: \"0660\"\n",
-                             "  mode: \"0660\"\n  allowed_groups: [no-such-group-rig12]\n");
-  int line = 1;
-  for (std::size_t i = 0; i < text.find("allowed_groups"); ++i)
-    line += text[i] == '\n';
-  auto cfg = parse(text);
-  ASSERT_TRUE(cfg.ok()) << cfg.error().message();
-  boost::asio::io_context io;
-  rig::daemon::Daemon daemon(io, *cfg);
-  auto started = daemon.start();
-  ASSERT_FALSE(started.ok());
-  const std::string& msg = started.error().message();
-  EXPECT_EQ(msg.rfind((dir_ / "rig.yaml").string() + ":" + std::to_string(line) + ": ", 0), 0u)
-      << msg;
-  EXPECT_NE(msg.find("api.allowed_groups: no group named 'no-such-group-rig12'"), std::string::npos)
-      << msg;
-  EXPECT_NE(msg.find("sudo groupadd no-such-group-rig12"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("or remove it from the list"), std::string::npos) << msg;
-}
-
-}  // namespace
-
-namespace {
-
-// A table and a relay nobody answers for: rigd starts, and status says which device is
-// unreachable, since when and why, instead of guessed values.
-TEST_F(StartTest, StatusNamesTheUnreachableDevicesAndSinceWhen) {
-  std::string text = good();
-  for (int i = 0; i < 2; ++i)
-    text = replace(text, "port: 1502}", "port: 1}");
-  auto cfg = parse(text);
-  ASSERT_TRUE(cfg.ok()) << cfg.error().message();
-  boost::asio::io_context io;
-  rig::daemon::Daemon daemon(io, *cfg);
-  ASSERT_TRUE(daemon.start().ok());
-  io.run_for(std::chrono::milliseconds(1500));
-  const auto s = daemon.status_json();
-  EXPECT_EQ(s["table"]["connected"], false) << s.dump();
-  ASSERT_TRUE(s["table"]["unreachable"].is_object()) << s.dump();
-  EXPECT_TRUE(s["table"]["unreachable"]["since"].is_string());
-  EXPECT_NE(s["table"]["unreachable"]["error"].get<std::string>().find("127.0.0.1:1"),
-            std::string::npos)
-      << s.dump();
-  EXPECT_FALSE(s["table"].contains("interlock_closed")) << "guessed: " << s.dump();
-  ASSERT_TRUE(s["power"]["unreachable"].is_object()) << s.dump();
-  EXPECT_FALSE(s["power"].contains("on")) << s.dump();
-  bool closed = false;
-  daemon.shutdown("test", [&] { closed = true; });
-  for (int i = 0; i < 100 && !closed; ++i)
-    io.run_for(std::chrono::milliseconds(50));
-  EXPECT_TRUE(closed);
 }
 
 }  // namespace
