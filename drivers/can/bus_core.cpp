@@ -12,7 +12,7 @@ bool passes_filters(const Frame& frame, const std::vector<Filter>& filters) {
   });
 }
 
-ListenerId BusCore::add_listener(Listener listener) {
+ListenerId BusDelivery::add_listener(Listener listener) {
   const ListenerId id = next_id_++;
   auto next = std::make_shared<Listeners>(*listeners_);
   next->emplace_back(id, std::make_shared<Listener>(std::move(listener)));
@@ -20,26 +20,26 @@ ListenerId BusCore::add_listener(Listener listener) {
   return id;
 }
 
-ListenerId BusCore::add_event_listener(EventListener listener) {
+ListenerId BusDelivery::add_event_listener(EventListener listener) {
   const ListenerId id = next_id_++;
   event_listeners_.emplace_back(id, std::make_shared<EventListener>(std::move(listener)));
   return id;
 }
 
-void BusCore::remove_listener(ListenerId id) {
+void BusDelivery::remove_listener(ListenerId id) {
   auto next = std::make_shared<Listeners>(*listeners_);
   std::erase_if(*next, [id](const auto& p) { return p.first == id; });
   listeners_ = std::move(next);
   std::erase_if(event_listeners_, [id](const auto& p) { return p.first == id; });
 }
 
-void BusCore::call_listeners(const Frame& frame, TimePoint t, Direction d) {
+void BusDelivery::call_listeners(const Frame& frame, TimePoint t, Direction d) {
   const auto snapshot = listeners_;
   for (const auto& [id, fn] : *snapshot)
     (*fn)(frame, t, d);
 }
 
-bool BusCore::deliver_rx(const Frame& frame, TimePoint t) {
+bool BusDelivery::deliver_rx(const Frame& frame, TimePoint t) {
   if (!passes_filters(frame, filters_)) return false;
   if (frame.error) {
     ++counters_.error_frames;
@@ -57,16 +57,54 @@ bool BusCore::deliver_rx(const Frame& frame, TimePoint t) {
   return true;
 }
 
-void BusCore::deliver_tx(const Frame& frame, TimePoint t) {
+void BusDelivery::deliver_tx(const Frame& frame, TimePoint t) {
   ++counters_.tx_frames;
   call_listeners(frame, t, Direction::tx);
 }
 
-void BusCore::emit(BusEvent::Kind kind, std::string message) {
+void BusDelivery::emit(BusEvent::Kind kind, std::string message) {
   const BusEvent event{kind, std::move(message)};
   const auto snapshot = event_listeners_;
   for (const auto& [id, fn] : snapshot)
     (*fn)(event);
+}
+
+BusCore::BusCore(std::shared_ptr<BusBackend> backend) : backend_(std::move(backend)) {}
+
+BusCore::~BusCore() {
+  backend_->close();
+}
+
+std::string BusCore::name() const {
+  return backend_->name();
+}
+void BusCore::open(std::function<void(Result<void>)> done) {
+  backend_->open(std::move(done));
+}
+void BusCore::close() {
+  backend_->close();
+}
+bool BusCore::is_open() const {
+  return backend_->is_open();
+}
+void BusCore::send(const Frame& frame) {
+  backend_->send(frame);
+}
+void BusCore::set_filters(std::vector<Filter> filters) {
+  backend_->delivery().set_filters(std::move(filters));
+  backend_->filters_changed();
+}
+ListenerId BusCore::add_listener(Listener listener) {
+  return backend_->delivery().add_listener(std::move(listener));
+}
+ListenerId BusCore::add_event_listener(EventListener listener) {
+  return backend_->delivery().add_event_listener(std::move(listener));
+}
+void BusCore::remove_listener(ListenerId id) {
+  backend_->delivery().remove_listener(id);
+}
+BusCounters BusCore::counters() const {
+  return backend_->delivery().counters();
 }
 
 }  // namespace rig::can

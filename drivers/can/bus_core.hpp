@@ -1,11 +1,19 @@
 #pragma once
-// The bookkeeping every CanBus backend shares: listeners, event listeners, receive filters and
-// counters. A backend owns one `BusCore` and forwards the listener/filter/counter part of the
-// CanBus interface to it; its transport code calls `deliver_rx`, `deliver_tx` and `emit`.
+// `BusCore`: the CanBus that every backend fills in, the way libmodbus's generic `modbus_t` holds
+// what all transports share and calls a `modbus_backend_t` table that each backend (TCP, RTU)
+// fills in. BusCore owns the shared half of the CanBus interface, once for every backend: the
+// frame and event listeners, the receive filters and the counters (`BusDelivery`). A backend
+// supplies only its transport primitives (`BusBackend`: name, open, close, is_open, send, and,
+// where the transport filters by itself, filters_changed) and feeds what its transport sees into
+// its `delivery()`. No backend re-implements or forwards the listener, filter or counter calls.
+//
+// The backend lives in a shared_ptr: its transport's callbacks hold it (and its delivery) after
+// the bus is gone, and return on their own (a backend's generation check). The bus closes its
+// backend when it is destroyed.
 //
 // Not thread-safe: like the backend, it lives on one executor's thread.
 //
-// Rules it implements (the same for every backend):
+// Rules BusDelivery implements (the same for every backend):
 //   - Receive filters apply to received frames only; frames this bus sent are always reported as
 //     `Direction::tx`. An error frame passes every filter.
 //   - An error frame is delivered to the frame listeners (with `Frame::error` set), counted in
@@ -13,15 +21,32 @@
 //   - A listener may add or remove listeners from inside its callback; the change takes effect
 //     from the next frame.
 //
-// Worked example (inside a backend):
+// Worked example (a backend; SocketCanBus, SocketcandBus and the simulator's VirtualBus ports
+// are built this way):
 //
-//   BusCore core;
-//   auto id = core.add_listener([](const Frame& f, TimePoint, Direction d) { ... });
-//   core.set_filters({{.id = 0x190, .mask = 0x7FF}});
-//   core.deliver_rx(Frame::standard(0x190, {1}), std::chrono::system_clock::now());  // delivered
-//   core.deliver_rx(Frame::standard(0x191, {1}), std::chrono::system_clock::now());  // filtered
-//   core.counters().rx_frames;  // 1
+//   struct LoopBackend final : BusBackend {           // sends come back as received frames
+//     bool up = false;
+//     std::string name() const override { return "loop0"; }
+//     void open(std::function<void(Result<void>)> done) override { up = true; done(rig::ok()); }
+//     void close() override { up = false; }
+//     bool is_open() const override { return up; }
+//     void send(const Frame& f) override {
+//       delivery().deliver_tx(f, std::chrono::system_clock::now());
+//       delivery().deliver_rx(f, std::chrono::system_clock::now());
+//     }
+//   };
+//   class LoopBus final : public BusCore {
+//    public:
+//     LoopBus() : BusCore(std::make_shared<LoopBackend>()) {}
+//   };
+//   LoopBus bus;
+//   bus.set_filters({{.id = 0x190, .mask = 0x7FF}});
+//   bus.add_listener([](const Frame& f, TimePoint, Direction d) { ... });
+//   bus.send(Frame::standard(0x190, {1}));  // the listener sees it as tx, then as rx
+//   bus.send(Frame::standard(0x191, {1}));  // as tx only: the filter keeps the rx out
+//   bus.counters().rx_frames;               // 1
 #include <memory>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -32,7 +57,9 @@ namespace rig::can {
 /// True when `frame` passes `filters` (see `Filter`; an empty list passes everything).
 bool passes_filters(const Frame& frame, const std::vector<Filter>& filters);
 
-class BusCore {
+/// Where a backend hands what its transport saw: frames to the listeners through the filters,
+/// events to the event listeners, and the counters.
+class BusDelivery {
  public:
   ListenerId add_listener(Listener listener);
   ListenerId add_event_listener(EventListener listener);
@@ -62,6 +89,53 @@ class BusCore {
   std::vector<Filter> filters_;
   BusCounters counters_;
   ListenerId next_id_ = 1;
+};
+
+/// The transport primitives a backend fills in (the CanBus calls of the same names: their
+/// contracts are can_bus.hpp's), and the delivery its transport feeds.
+class BusBackend {
+ public:
+  virtual ~BusBackend() = default;
+  virtual std::string name() const = 0;
+  virtual void open(std::function<void(Result<void>)> done) = 0;
+  virtual void close() = 0;
+  virtual bool is_open() const = 0;
+  virtual void send(const Frame& frame) = 0;
+  /// The receive filters changed (`delivery().filters()`): a transport that filters by itself
+  /// (the kernel's CAN_RAW_FILTER) installs them. The delivery applies them in any case.
+  virtual void filters_changed() {}
+
+  BusDelivery& delivery() { return delivery_; }
+  const BusDelivery& delivery() const { return delivery_; }
+
+ private:
+  BusDelivery delivery_;
+};
+
+/// The CanBus of a backend: the transport calls go to the backend, the rest is the delivery's.
+class BusCore : public CanBus {
+ public:
+  ~BusCore() override;
+  BusCore(const BusCore&) = delete;
+  BusCore& operator=(const BusCore&) = delete;
+
+  std::string name() const final;
+  void open(std::function<void(Result<void>)> done) final;
+  void close() final;
+  bool is_open() const final;
+  void send(const Frame& frame) final;
+  void set_filters(std::vector<Filter> filters) final;
+  ListenerId add_listener(Listener listener) final;
+  ListenerId add_event_listener(EventListener listener) final;
+  void remove_listener(ListenerId id) final;
+  BusCounters counters() const final;
+
+ protected:
+  explicit BusCore(std::shared_ptr<BusBackend> backend);
+  BusBackend& backend() const { return *backend_; }
+
+ private:
+  std::shared_ptr<BusBackend> backend_;
 };
 
 }  // namespace rig::can

@@ -52,7 +52,7 @@ Frame decode_can_frame(const std::array<std::uint8_t, 16>& bytes) {
   return f;
 }
 
-struct SocketCanBus::Impl : std::enable_shared_from_this<SocketCanBus::Impl> {
+struct SocketCanBus::Impl final : BusBackend, std::enable_shared_from_this<SocketCanBus::Impl> {
   Impl(asio::any_io_executor ex, SocketCanConfig cfg)
       : executor(ex), config(std::move(cfg)), socket(ex) {}
 
@@ -60,10 +60,9 @@ struct SocketCanBus::Impl : std::enable_shared_from_this<SocketCanBus::Impl> {
   SocketCanConfig config;
   raw::socket socket;
   bool adopted = false;
-  bool open = false;
+  bool opened = false;
   bool kernel_filters = false;
   std::uint64_t generation = 0;
-  BusCore core;
   std::array<std::uint8_t, 64> rx{};  // larger than can_frame, to see oversize datagrams
   std::deque<std::pair<std::array<std::uint8_t, 16>, Frame>> queue;
   bool writing = false;
@@ -99,10 +98,13 @@ struct SocketCanBus::Impl : std::enable_shared_from_this<SocketCanBus::Impl> {
     return rig::ok();
   }
 
-  void apply_filters() {
+  std::string name() const override { return config.interface; }
+  bool is_open() const override { return opened; }
+
+  void filters_changed() override {
     if (!socket.is_open()) return;
     std::vector<can_filter> kf;
-    for (const auto& f : core.filters()) {
+    for (const auto& f : delivery().filters()) {
       can_filter k{};
       k.can_id = f.extended ? (f.id & CAN_EFF_MASK) | CAN_EFF_FLAG : f.id & CAN_SFF_MASK;
       k.can_mask = (f.mask & (f.extended ? CAN_EFF_MASK : CAN_SFF_MASK)) | CAN_EFF_FLAG;
@@ -117,8 +119,8 @@ struct SocketCanBus::Impl : std::enable_shared_from_this<SocketCanBus::Impl> {
         setsockopt(socket.native_handle(), SOL_CAN_RAW, CAN_RAW_FILTER, data, size) == 0;
   }
 
-  void start(std::function<void(Result<void>)> done) {
-    if (open) {
+  void open(std::function<void(Result<void>)> done) override {
+    if (opened) {
       asio::post(executor, [done = std::move(done), w = where()] {
         done(Error(Errc::busy, w + ": already open"));
       });
@@ -134,30 +136,30 @@ struct SocketCanBus::Impl : std::enable_shared_from_this<SocketCanBus::Impl> {
       r = open_interface();
     }
     if (r) {
-      open = true;
+      opened = true;
       ++generation;
-      apply_filters();
+      filters_changed();
       read();
-      core.emit(BusEvent::Kind::link_up, where() + ": open");
+      delivery().emit(BusEvent::Kind::link_up, where() + ": open");
     }
     asio::post(executor, [done = std::move(done), r] { done(r); });
   }
 
-  void stop() {
+  void close() override {
     ++generation;
-    open = false;
+    opened = false;
     error_code ignored;
     socket.close(ignored);
     for (std::size_t i = 0; i < queue.size(); ++i)
-      ++core.counters().tx_dropped;
+      ++delivery().counters().tx_dropped;
     queue.clear();
     writing = false;
   }
 
   void fail(const std::string& why) {
-    stop();
-    core.emit(BusEvent::Kind::link_down,
-              where() + ": " + why + "; the bus is closed, open() again");
+    close();
+    delivery().emit(BusEvent::Kind::link_down,
+                    where() + ": " + why + "; the bus is closed, open() again");
   }
 
   void read() {
@@ -168,31 +170,33 @@ struct SocketCanBus::Impl : std::enable_shared_from_this<SocketCanBus::Impl> {
       if (ec) return self->fail("receive failed: " + ec.message());
       if (n == 0) return self->fail("the socket's peer closed it");
       if (n != sizeof(can_frame)) {
-        ++self->core.counters().rx_dropped;
-        self->core.emit(BusEvent::Kind::protocol_error,
-                        self->where() + ": datagram of " + std::to_string(n) +
-                            " bytes is not a struct can_frame (16); CAN FD frames are not used");
+        ++self->delivery().counters().rx_dropped;
+        self->delivery().emit(
+            BusEvent::Kind::protocol_error,
+            self->where() + ": datagram of " + std::to_string(n) +
+                " bytes is not a struct can_frame (16); CAN FD frames are not used");
       } else {
         std::array<std::uint8_t, 16> bytes{};
         std::memcpy(bytes.data(), self->rx.data(), 16);
-        self->core.deliver_rx(decode_can_frame(bytes), std::chrono::system_clock::now());
+        self->delivery().deliver_rx(decode_can_frame(bytes), std::chrono::system_clock::now());
       }
       if (gen == self->generation) self->read();
     });
   }
 
-  void send(const Frame& frame) {
-    if (!open) {
-      ++core.counters().tx_dropped;
-      core.emit(BusEvent::Kind::link_down, where() + ": frame not sent, the bus is not open");
+  void send(const Frame& frame) override {
+    if (!opened) {
+      ++delivery().counters().tx_dropped;
+      delivery().emit(BusEvent::Kind::link_down, where() + ": frame not sent, the bus is not open");
       return;
     }
     if (queue.size() >= config.max_tx_queue) {
-      ++core.counters().tx_dropped;
+      ++delivery().counters().tx_dropped;
       if (!reported_overflow) {
         reported_overflow = true;
-        core.emit(BusEvent::Kind::overflow, where() + ": send queue full (" +
-                                                std::to_string(config.max_tx_queue) + " frames)");
+        delivery().emit(
+            BusEvent::Kind::overflow,
+            where() + ": send queue full (" + std::to_string(config.max_tx_queue) + " frames)");
       }
       return;
     }
@@ -205,32 +209,32 @@ struct SocketCanBus::Impl : std::enable_shared_from_this<SocketCanBus::Impl> {
     writing = true;
     const auto gen = generation;
     auto self = shared_from_this();
-    socket.async_send(
-        asio::buffer(queue.front().first), [self, gen](const error_code& ec, std::size_t) {
-          if (gen != self->generation) return;
-          self->writing = false;
-          auto item = std::move(self->queue.front());
-          self->queue.pop_front();
-          if (ec == asio::error::no_buffer_space) {
-            ++self->core.counters().tx_dropped;
-            self->core.emit(BusEvent::Kind::overflow,
-                            self->where() + ": interface tx queue full (ENOBUFS); frame dropped");
-          } else if (ec) {
-            ++self->core.counters().tx_dropped;
-            return self->fail("send failed: " + ec.message());
-          } else {
-            if (self->queue.size() < self->config.max_tx_queue / 2) self->reported_overflow = false;
-            self->core.deliver_tx(item.second, std::chrono::system_clock::now());
-          }
-          self->flush();
-        });
+    socket.async_send(asio::buffer(queue.front().first), [self, gen](const error_code& ec,
+                                                                     std::size_t) {
+      if (gen != self->generation) return;
+      self->writing = false;
+      auto item = std::move(self->queue.front());
+      self->queue.pop_front();
+      if (ec == asio::error::no_buffer_space) {
+        ++self->delivery().counters().tx_dropped;
+        self->delivery().emit(BusEvent::Kind::overflow,
+                              self->where() + ": interface tx queue full (ENOBUFS); frame dropped");
+      } else if (ec) {
+        ++self->delivery().counters().tx_dropped;
+        return self->fail("send failed: " + ec.message());
+      } else {
+        if (self->queue.size() < self->config.max_tx_queue / 2) self->reported_overflow = false;
+        self->delivery().deliver_tx(item.second, std::chrono::system_clock::now());
+      }
+      self->flush();
+    });
   }
 };
 
 SocketCanBus::SocketCanBus(asio::any_io_executor executor, SocketCanConfig config)
-    : impl_(std::make_shared<Impl>(std::move(executor), std::move(config))) {}
+    : SocketCanBus(std::make_shared<Impl>(std::move(executor), std::move(config))) {}
 
-SocketCanBus::SocketCanBus(std::shared_ptr<Impl> impl) : impl_(std::move(impl)) {}
+SocketCanBus::SocketCanBus(std::shared_ptr<Impl> impl) : BusCore(impl), impl_(std::move(impl)) {}
 
 std::unique_ptr<SocketCanBus> SocketCanBus::adopt(asio::any_io_executor executor, int fd,
                                                   int family, int protocol, std::string name) {
@@ -242,41 +246,6 @@ std::unique_ptr<SocketCanBus> SocketCanBus::adopt(asio::any_io_executor executor
   return std::unique_ptr<SocketCanBus>(new SocketCanBus(std::move(impl)));
 }
 
-SocketCanBus::~SocketCanBus() {
-  impl_->stop();
-}
-
-std::string SocketCanBus::name() const {
-  return impl_->config.interface;
-}
-void SocketCanBus::open(std::function<void(Result<void>)> done) {
-  impl_->start(std::move(done));
-}
-void SocketCanBus::close() {
-  impl_->stop();
-}
-bool SocketCanBus::is_open() const {
-  return impl_->open;
-}
-void SocketCanBus::send(const Frame& frame) {
-  impl_->send(frame);
-}
-void SocketCanBus::set_filters(std::vector<Filter> filters) {
-  impl_->core.set_filters(std::move(filters));
-  impl_->apply_filters();
-}
-ListenerId SocketCanBus::add_listener(Listener listener) {
-  return impl_->core.add_listener(std::move(listener));
-}
-ListenerId SocketCanBus::add_event_listener(EventListener listener) {
-  return impl_->core.add_event_listener(std::move(listener));
-}
-void SocketCanBus::remove_listener(ListenerId id) {
-  impl_->core.remove_listener(id);
-}
-BusCounters SocketCanBus::counters() const {
-  return impl_->core.counters();
-}
 bool SocketCanBus::kernel_filters() const {
   return impl_->kernel_filters;
 }

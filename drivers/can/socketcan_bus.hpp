@@ -42,7 +42,7 @@
 #include <memory>
 #include <string>
 
-#include "drivers/can/can_bus.hpp"
+#include "drivers/can/bus_core.hpp"
 
 namespace rig::can {
 
@@ -51,7 +51,7 @@ struct SocketCanConfig {
   std::size_t max_tx_queue = 1024;
 };
 
-class SocketCanBus final : public CanBus {
+class SocketCanBus final : public BusCore {
  public:
   /// A bus on `config.interface`; the socket is created by open().
   SocketCanBus(boost::asio::any_io_executor executor, SocketCanConfig config);
@@ -60,29 +60,14 @@ class SocketCanBus final : public CanBus {
   /// open() starts reading; after close() it cannot be reopened.
   static std::unique_ptr<SocketCanBus> adopt(boost::asio::any_io_executor executor, int fd,
                                              int family, int protocol, std::string name);
-  ~SocketCanBus() override;
-  SocketCanBus(const SocketCanBus&) = delete;
-  SocketCanBus& operator=(const SocketCanBus&) = delete;
-
-  std::string name() const override;
-  void open(std::function<void(Result<void>)> done) override;
-  void close() override;
-  bool is_open() const override;
-  void send(const Frame& frame) override;
-  void set_filters(std::vector<Filter> filters) override;
-  ListenerId add_listener(Listener listener) override;
-  ListenerId add_event_listener(EventListener listener) override;
-  void remove_listener(ListenerId id) override;
-  BusCounters counters() const override;
-
   /// True when the last set_filters() went into the kernel (CAN_RAW_FILTER accepted).
   bool kernel_filters() const;
 
-  struct Impl;
+  struct Impl;  ///< its BusBackend
 
  private:
   explicit SocketCanBus(std::shared_ptr<Impl> impl);
-  std::shared_ptr<Impl> impl_;
+  std::shared_ptr<Impl> impl_;  ///< the backend BusCore holds, for kernel_filters()
 };
 
 /// Conversions between `Frame` and the kernel's `struct can_frame` (as 16 raw bytes), used by

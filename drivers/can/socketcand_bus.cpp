@@ -21,7 +21,7 @@ using tcp = asio::ip::tcp;
 using boost::system::error_code;
 using Clock = std::chrono::steady_clock;
 
-struct SocketcandBus::Impl : std::enable_shared_from_this<SocketcandBus::Impl> {
+struct SocketcandBus::Impl final : BusBackend, std::enable_shared_from_this<SocketcandBus::Impl> {
   enum class State { closed, connecting, wait_hi, wait_open_ok, wait_raw_ok, up, backoff };
 
   Impl(asio::any_io_executor ex, SocketcandConfig cfg)
@@ -42,7 +42,6 @@ struct SocketcandBus::Impl : std::enable_shared_from_this<SocketcandBus::Impl> {
   std::uint64_t generation = 0;  // bumps on every (re)connect and close; stale handlers return
   bool ever_up = false;          // false until the first open() completed
   std::function<void(Result<void>)> open_done;
-  BusCore core;
   socketcand::Framer framer;
   std::array<char, 65536> read_buffer{};  // ~1,400 frame elements per read
   struct Pending {
@@ -63,7 +62,11 @@ struct SocketcandBus::Impl : std::enable_shared_from_this<SocketcandBus::Impl> {
     return "socketcand " + config.host + ":" + std::to_string(config.port) + " bus " + config.bus;
   }
 
-  void open(std::function<void(Result<void>)> done) {
+  std::string name() const override { return config.bus; }
+  /// True while frames flow (handshake complete, link up).
+  bool is_open() const override { return state == State::up; }
+
+  void open(std::function<void(Result<void>)> done) override {
     if (state != State::closed) {
       asio::post(executor, [done = std::move(done), w = where()] {
         done(Error(Errc::busy, w + ": open() called while already open or opening; close() first"));
@@ -83,7 +86,7 @@ struct SocketcandBus::Impl : std::enable_shared_from_this<SocketcandBus::Impl> {
     asio::post(executor, [done = std::move(done), r] { done(r); });
   }
 
-  void close() {
+  void close() override {
     ++generation;
     const bool was_opening = static_cast<bool>(open_done);
     state = State::closed;
@@ -101,7 +104,7 @@ struct SocketcandBus::Impl : std::enable_shared_from_this<SocketcandBus::Impl> {
     socket.close(ignored);
     framer.reset();
     for (const auto& p : write_queue)
-      if (p.frame) ++core.counters().tx_dropped;
+      if (p.frame) ++delivery().counters().tx_dropped;
     write_queue.clear();
     in_flight = 0;
     writing = false;
@@ -170,9 +173,9 @@ struct SocketcandBus::Impl : std::enable_shared_from_this<SocketcandBus::Impl> {
   }
 
   void protocol_problem(const std::string& message) {
-    ++core.counters().rx_dropped;
+    ++delivery().counters().rx_dropped;
     if (state == State::up) {
-      core.emit(BusEvent::Kind::protocol_error, where() + ": " + message);
+      delivery().emit(BusEvent::Kind::protocol_error, where() + ": " + message);
     } else {
       link_failed("handshake: " + message, Errc::protocol);
     }
@@ -207,19 +210,19 @@ struct SocketcandBus::Impl : std::enable_shared_from_this<SocketcandBus::Impl> {
     }
     const auto now = chunk_time;  // the frames of one read arrived together
     if (m.kind == K::frame) {
-      core.deliver_rx(m.frame, now);
+      delivery().deliver_rx(m.frame, now);
     } else if (m.kind == K::error) {
       if (m.frame.error) {
-        core.deliver_rx(m.frame, now);
+        delivery().deliver_rx(m.frame, now);
       } else {
-        ++core.counters().error_frames;
-        core.emit(BusEvent::Kind::error_frame,
-                  where() + ": server reports error " + shown_text(m.text, 120));
+        ++delivery().counters().error_frames;
+        delivery().emit(BusEvent::Kind::error_frame,
+                        where() + ": server reports error " + shown_text(m.text, 120));
       }
     } else {
-      ++core.counters().rx_dropped;
-      core.emit(BusEvent::Kind::protocol_error,
-                where() + ": unexpected element " + shown_text(text, 120) + " in raw mode");
+      ++delivery().counters().rx_dropped;
+      delivery().emit(BusEvent::Kind::protocol_error,
+                      where() + ": unexpected element " + shown_text(text, 120) + " in raw mode");
     }
   }
 
@@ -233,10 +236,10 @@ struct SocketcandBus::Impl : std::enable_shared_from_this<SocketcandBus::Impl> {
     reported_drop = false;
     reported_overflow = false;
     attempts = 0;
-    if (ever_up) ++core.counters().reconnects;
+    if (ever_up) ++delivery().counters().reconnects;
     ever_up = true;
     finish_open(rig::ok());
-    core.emit(BusEvent::Kind::link_up, where() + ": link up (raw mode)");
+    delivery().emit(BusEvent::Kind::link_up, where() + ": link up (raw mode)");
     if (config.keepalive_interval.count() > 0) keepalive_tick();
     flush();
   }
@@ -270,7 +273,7 @@ struct SocketcandBus::Impl : std::enable_shared_from_this<SocketcandBus::Impl> {
       finish_open(Error(code, message));
       return;
     }
-    if (was_up) core.emit(BusEvent::Kind::link_down, message + "; reconnecting");
+    if (was_up) delivery().emit(BusEvent::Kind::link_down, message + "; reconnecting");
     schedule_reconnect();
   }
 
@@ -295,23 +298,23 @@ struct SocketcandBus::Impl : std::enable_shared_from_this<SocketcandBus::Impl> {
     flush();
   }
 
-  void send(const Frame& frame) {
+  void send(const Frame& frame) override {
     if (state != State::up) {
-      ++core.counters().tx_dropped;
+      ++delivery().counters().tx_dropped;
       if (!reported_drop) {
         reported_drop = true;
-        core.emit(BusEvent::Kind::link_down,
-                  where() + ": frames not sent, the link is down (counted in tx_dropped)");
+        delivery().emit(BusEvent::Kind::link_down,
+                        where() + ": frames not sent, the link is down (counted in tx_dropped)");
       }
       return;
     }
     if (write_queue.size() >= config.max_tx_queue) {
-      ++core.counters().tx_dropped;
+      ++delivery().counters().tx_dropped;
       if (!reported_overflow) {
         reported_overflow = true;
-        core.emit(BusEvent::Kind::overflow, where() + ": send queue full (" +
-                                                std::to_string(config.max_tx_queue) +
-                                                " frames); the server or the network is too slow");
+        delivery().emit(BusEvent::Kind::overflow,
+                        where() + ": send queue full (" + std::to_string(config.max_tx_queue) +
+                            " frames); the server or the network is too slow");
       }
       return;
     }
@@ -345,7 +348,7 @@ struct SocketcandBus::Impl : std::enable_shared_from_this<SocketcandBus::Impl> {
       const auto now = std::chrono::system_clock::now();
       for (const auto& f : sent) {
         if (gen != self->generation) return;
-        self->core.deliver_tx(f, now);
+        self->delivery().deliver_tx(f, now);
       }
       self->flush();
     });
@@ -353,41 +356,6 @@ struct SocketcandBus::Impl : std::enable_shared_from_this<SocketcandBus::Impl> {
 };
 
 SocketcandBus::SocketcandBus(asio::any_io_executor executor, SocketcandConfig config)
-    : impl_(std::make_shared<Impl>(std::move(executor), std::move(config))) {}
-
-SocketcandBus::~SocketcandBus() {
-  impl_->close();
-}
-
-std::string SocketcandBus::name() const {
-  return impl_->config.bus;
-}
-void SocketcandBus::open(std::function<void(Result<void>)> done) {
-  impl_->open(std::move(done));
-}
-void SocketcandBus::close() {
-  impl_->close();
-}
-bool SocketcandBus::is_open() const {
-  return impl_->state == Impl::State::up;
-}
-void SocketcandBus::send(const Frame& frame) {
-  impl_->send(frame);
-}
-void SocketcandBus::set_filters(std::vector<Filter> filters) {
-  impl_->core.set_filters(std::move(filters));
-}
-ListenerId SocketcandBus::add_listener(Listener listener) {
-  return impl_->core.add_listener(std::move(listener));
-}
-ListenerId SocketcandBus::add_event_listener(EventListener listener) {
-  return impl_->core.add_event_listener(std::move(listener));
-}
-void SocketcandBus::remove_listener(ListenerId id) {
-  impl_->core.remove_listener(id);
-}
-BusCounters SocketcandBus::counters() const {
-  return impl_->core.counters();
-}
+    : BusCore(std::make_shared<Impl>(std::move(executor), std::move(config))) {}
 
 }  // namespace rig::can

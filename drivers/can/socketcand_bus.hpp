@@ -44,7 +44,7 @@
 #include <memory>
 #include <string>
 
-#include "drivers/can/can_bus.hpp"
+#include "drivers/can/bus_core.hpp"
 
 namespace rig::can {
 
@@ -61,30 +61,13 @@ struct SocketcandConfig {
   std::size_t max_tx_queue = 1024;
 };
 
-class SocketcandBus final : public CanBus {
+class SocketcandBus final : public BusCore {
  public:
   SocketcandBus(boost::asio::any_io_executor executor, SocketcandConfig config);
-  ~SocketcandBus() override;
-  SocketcandBus(const SocketcandBus&) = delete;
-  SocketcandBus& operator=(const SocketcandBus&) = delete;
+  /// name(): the server-side bus name (config.bus), e.g. "vcan0"; is_open(): true while frames
+  /// flow (handshake complete, link up).
 
-  /// The server-side bus name (config.bus), e.g. "vcan0".
-  std::string name() const override;
-  void open(std::function<void(Result<void>)> done) override;
-  void close() override;
-  /// True while frames flow (handshake complete, link up).
-  bool is_open() const override;
-  void send(const Frame& frame) override;
-  void set_filters(std::vector<Filter> filters) override;
-  ListenerId add_listener(Listener listener) override;
-  ListenerId add_event_listener(EventListener listener) override;
-  void remove_listener(ListenerId id) override;
-  BusCounters counters() const override;
-
-  struct Impl;
-
- private:
-  std::shared_ptr<Impl> impl_;
+  struct Impl;  ///< its BusBackend
 };
 
 }  // namespace rig::can

@@ -16,12 +16,20 @@ using rig::can::Frame;
 
 namespace {
 
-struct PortState {
+// A port's backend (drivers/can/bus_core.hpp): the hub routes its sends and delivers into it.
+struct PortState final : rig::can::BusBackend, std::enable_shared_from_this<PortState> {
   std::uint64_t number = 0;
-  std::string name;
+  std::string port_name;
   std::string label;
-  bool open = false;
-  rig::can::BusCore core;
+  bool opened = false;
+  std::weak_ptr<VirtualBus::Hub> hub;
+  asio::any_io_executor executor;
+
+  std::string name() const override { return port_name; }
+  void open(std::function<void(Result<void>)> done) override;
+  void close() override { opened = false; }
+  bool is_open() const override { return opened; }
+  void send(const Frame& frame) override;
 };
 
 }  // namespace
@@ -46,12 +54,12 @@ struct VirtualBus::Hub : std::enable_shared_from_this<VirtualBus::Hub> {
     {
       std::lock_guard lock(mutex);
       for (const auto& p : ports)
-        if (p->open && p->number != sender) receivers.push_back(p);
+        if (p->opened && p->number != sender) receivers.push_back(p);
       counters.deliveries += receivers.size();
     }
     const auto now = std::chrono::system_clock::now();
     for (const auto& p : receivers)
-      if (p->open) p->core.deliver_rx(frame, now);
+      if (p->opened) p->delivery().deliver_rx(frame, now);
   }
 
   // Runs on the executor (from a port's send or inject): applies the faults and schedules
@@ -113,65 +121,47 @@ struct VirtualBus::Hub : std::enable_shared_from_this<VirtualBus::Hub> {
 
 namespace {
 
-class VirtualPort final : public rig::can::CanBus {
- public:
-  VirtualPort(std::shared_ptr<VirtualBus::Hub> hub, std::shared_ptr<PortState> state)
-      : hub_(hub), executor_(hub->executor), state_(std::move(state)) {}
-  ~VirtualPort() override {
-    state_->open = false;
-    if (auto hub = hub_.lock()) hub->detach(state_->number);
-  }
+void PortState::open(std::function<void(Result<void>)> done) {
+  Result<void> result = rig::ok();
+  if (hub.expired())
+    result = Error(Errc::disconnected,
+                   "virtual bus port '" + label + "' outlived its bus; attach a new port");
+  else
+    opened = true;
+  asio::post(executor, [done = std::move(done), result] { done(result); });
+}
 
-  std::string name() const override { return state_->name; }
-
-  void open(std::function<void(Result<void>)> done) override {
-    Result<void> result = rig::ok();
-    if (hub_.expired())
-      result = Error(Errc::disconnected, "virtual bus port '" + state_->label +
-                                             "' outlived its bus; attach a new port");
-    else
-      state_->open = true;
-    asio::post(executor_, [done = std::move(done), result] { done(result); });
-  }
-
-  void close() override { state_->open = false; }
-  bool is_open() const override { return state_->open; }
-
-  void send(const Frame& frame) override {
-    auto hub = hub_.lock();
-    if (!state_->open || !hub) {
-      ++state_->core.counters().tx_dropped;
-      std::weak_ptr<PortState> weak = state_;
-      asio::post(executor_, [weak] {
-        if (auto s = weak.lock())
-          s->core.emit(BusEvent::Kind::link_down, "frame not sent: virtual bus port '" + s->label +
-                                                      "' is not open; call open() first");
-      });
-      return;
-    }
-    std::weak_ptr<PortState> weak = state_;
-    asio::post(executor_, [weak, frame] {
-      if (auto s = weak.lock(); s && s->open)
-        s->core.deliver_tx(frame, std::chrono::system_clock::now());
+void PortState::send(const Frame& frame) {
+  auto h = hub.lock();
+  std::weak_ptr<PortState> weak = shared_from_this();
+  if (!opened || !h) {
+    ++delivery().counters().tx_dropped;
+    asio::post(executor, [weak] {
+      if (auto s = weak.lock())
+        s->delivery().emit(
+            BusEvent::Kind::link_down,
+            "frame not sent: virtual bus port '" + s->label + "' is not open; call open() first");
     });
-    hub->route(state_->number, state_->label, frame);
+    return;
   }
+  asio::post(executor, [weak, frame] {
+    if (auto s = weak.lock(); s && s->opened)
+      s->delivery().deliver_tx(frame, std::chrono::system_clock::now());
+  });
+  h->route(number, label, frame);
+}
 
-  void set_filters(std::vector<rig::can::Filter> filters) override {
-    state_->core.set_filters(std::move(filters));
+// A port: its backend is the PortState the hub keeps; it leaves the hub when destroyed.
+class VirtualPort final : public rig::can::BusCore {
+ public:
+  explicit VirtualPort(std::shared_ptr<PortState> state)
+      : BusCore(state), state_(std::move(state)) {}
+  ~VirtualPort() override {
+    close();
+    if (auto hub = state_->hub.lock()) hub->detach(state_->number);
   }
-  rig::can::ListenerId add_listener(rig::can::Listener l) override {
-    return state_->core.add_listener(std::move(l));
-  }
-  rig::can::ListenerId add_event_listener(rig::can::EventListener l) override {
-    return state_->core.add_event_listener(std::move(l));
-  }
-  void remove_listener(rig::can::ListenerId id) override { state_->core.remove_listener(id); }
-  rig::can::BusCounters counters() const override { return state_->core.counters(); }
 
  private:
-  std::weak_ptr<VirtualBus::Hub> hub_;
-  asio::any_io_executor executor_;
   std::shared_ptr<PortState> state_;
 };
 
@@ -185,19 +175,21 @@ VirtualBus::~VirtualBus() {
   for (auto& w : hub_->timers)
     if (auto t = w.lock()) t->cancel();
   for (auto& p : hub_->ports)
-    p->open = false;
+    p->opened = false;
 }
 
 std::unique_ptr<rig::can::CanBus> VirtualBus::attach(std::string name, std::string label) {
   auto state = std::make_shared<PortState>();
+  state->hub = hub_;
+  state->executor = hub_->executor;
   {
     std::lock_guard lock(hub_->mutex);
     state->number = hub_->next_number++;
-    state->name = std::move(name);
+    state->port_name = std::move(name);
     state->label = label.empty() ? "port" + std::to_string(state->number) : std::move(label);
     hub_->ports.push_back(state);
   }
-  return std::make_unique<VirtualPort>(hub_, state);
+  return std::make_unique<VirtualPort>(state);
 }
 
 void VirtualBus::inject(const rig::can::Frame& frame) {

@@ -26,3 +26,8 @@ gtest_discover_tests(test_candump_log DISCOVERY_TIMEOUT 30)
 add_executable(test_socketcand_server test_socketcand_server.cpp)
 target_link_libraries(test_socketcand_server PRIVATE rig::sim_can GTest::gtest_main)
 gtest_discover_tests(test_socketcand_server DISCOVERY_TIMEOUT 30)
+
+# BusCore, the CanBus half every backend shares, on a loop backend.
+add_executable(test_bus_core test_bus_core.cpp)
+target_link_libraries(test_bus_core PRIVATE rig::can GTest::gtest_main)
+gtest_discover_tests(test_bus_core DISCOVERY_TIMEOUT 30)
