@@ -1,7 +1,9 @@
 #pragma once
 // The CAN bus as the rig sees it: one interface, several backends (the way libmodbus has one
 // `modbus_backend_t` and a TCP and an RTU backend). The protocol code above it (the CANopen INS,
-// the session recorder) never knows which transport carries the frames.
+// the session recorder) never knows which transport carries the frames. Every backend is a
+// `BusCore` (bus_core.hpp), which implements the listeners, filters and counters once; a
+// backend fills in only its transport (open, close, is_open, send).
 //
 // Backends:
 //   - `SocketCanBus`   (socketcan_bus.hpp): CAN_RAW on a Linux interface such as can0, through

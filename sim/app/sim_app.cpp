@@ -32,9 +32,12 @@ using boost::system::error_code;
 
 namespace {
 
-struct BadRequest {
-  std::string message;
-};
+// A refused control request: the message the client reads in "error".
+Error bad_request(std::string message) {
+  return Error(Errc::invalid_argument, std::move(message));
+}
+
+const json kDone = json::object();
 
 json vec3(const Eigen::Vector3d& v) {
   return json::array({v.x(), v.y(), v.z()});
@@ -51,7 +54,7 @@ json triad(const rig::math::TriadErrors& t, double bias_unit, const char* bias_k
           {"misalignment_urad", terms}};
 }
 
-int parse_axis(const json& v) {
+Result<int> parse_axis(const json& v) {
   if (v.is_number_integer()) {
     const int k = v.get<int>();
     if (k >= 0 && k <= 2) return k;
@@ -61,13 +64,12 @@ int parse_axis(const json& v) {
     if (s == "middle") return 1;
     if (s == "outer") return 2;
   }
-  throw BadRequest{"'axis' must be 0, 1, 2 or \"inner\", \"middle\", \"outer\", got " + v.dump()};
+  return bad_request("'axis' must be 0, 1, 2 or \"inner\", \"middle\", \"outer\", got " + v.dump());
 }
 
-// A request's argument through the guarded reader (rig/base/json_input.hpp), its error turned
-// into the BadRequest this file answers with.
+// A request's argument through the guarded reader (rig/base/json_input.hpp).
 template <class T>
-T arg(const json& req, const char* key) {
+Result<T> arg(const json& req, const char* key) {
   const rig::json_input::Fields f(req, "request", rig::json_input::Naming::parameter);
   auto value = [&] {
     if constexpr (std::is_same_v<T, bool>)
@@ -80,43 +82,69 @@ T arg(const json& req, const char* key) {
     else
       return f.number(key);
   }();
-  if (!value) throw BadRequest{value.error().message()};
+  if (!value) return bad_request(value.error().message());
   return static_cast<T>(*value);
 }
 
 template <class T>
-T arg_or(const json& req, const char* key, T fallback) {
-  return req.contains(key) ? arg<T>(req, key) : fallback;
+Result<T> arg_or(const json& req, const char* key, T fallback) {
+  if (!req.contains(key)) return fallback;
+  return arg<T>(req, key);
 }
 
 // An angle argument in degrees, finite and within +-720 (a turn and more, by hand).
-double angle_or(const json& req, const char* key, double fallback) {
-  const double v = arg_or<double>(req, key, fallback);
+Result<double> angle_or(const json& req, const char* key, double fallback) {
+  RIG_ASSIGN(const double v, arg_or<double>(req, key, fallback));
   if (!(std::abs(v) <= 720))
-    throw BadRequest{"'" + std::string(key) + "' must be an angle in degrees, -720..720"};
+    return bad_request("'" + std::string(key) + "' must be an angle in degrees, -720..720");
   return v;
 }
 
 // A 1-sigma in degrees (a re-seat error), 0..1.
-double sigma_or(const json& req, const char* key) {
-  const double v = arg_or<double>(req, key, 0.0);
-  if (!(v >= 0 && v <= 1)) throw BadRequest{"'" + std::string(key) + "' must be 0..1 deg"};
+Result<double> sigma_or(const json& req, const char* key) {
+  RIG_ASSIGN(const double v, arg_or<double>(req, key, 0.0));
+  if (!(v >= 0 && v <= 1)) return bad_request("'" + std::string(key) + "' must be 0..1 deg");
   return v;
 }
 
-FaultScope scope_of(const json& req) {
+// A delay in milliseconds, 0..60000.
+Result<std::chrono::milliseconds> delay_ms(const json& req) {
+  RIG_ASSIGN(const auto ms, arg<int>(req, "ms"));
+  if (ms < 0 || ms > 60000) return bad_request("'ms' must be 0..60000");
+  return std::chrono::milliseconds(ms);
+}
+
+// A roll, pitch and heading in degrees, each defaulting to 0.
+Result<rig::math::Euler> euler_or_zero(const json& req) {
+  RIG_ASSIGN(const double roll, angle_or(req, "roll", 0));
+  RIG_ASSIGN(const double pitch, angle_or(req, "pitch", 0));
+  RIG_ASSIGN(const double heading, angle_or(req, "heading", 0));
+  return rig::math::Euler{roll, pitch, heading};
+}
+
+Result<FaultScope> scope_of(const json& req) {
   FaultScope s;
-  if (req.contains("port")) s.port = arg<std::string>(req, "port");
-  s.id_min = arg_or<std::uint32_t>(req, "id_min", 0);
-  s.id_max = arg_or<std::uint32_t>(req, "id_max", 0x1FFFFFFF);
-  if (s.id_min > s.id_max) throw BadRequest{"id_min is above id_max"};
+  if (req.contains("port")) {
+    RIG_ASSIGN(s.port, arg<std::string>(req, "port"));
+  }
+  RIG_ASSIGN(s.id_min, arg_or<std::uint32_t>(req, "id_min", 0));
+  RIG_ASSIGN(s.id_max, arg_or<std::uint32_t>(req, "id_max", 0x1FFFFFFF));
+  if (s.id_min > s.id_max) return bad_request("id_min is above id_max");
   return s;
 }
 
-double probability(const json& req) {
-  const double p = arg<double>(req, "probability");
-  if (!(p >= 0 && p <= 1)) throw BadRequest{"'probability' must be in [0, 1]"};
+Result<double> probability(const json& req) {
+  RIG_ASSIGN(const double p, arg<double>(req, "probability"));
+  if (!(p >= 0 && p <= 1)) return bad_request("'probability' must be in [0, 1]");
   return p;
+}
+
+// A fault switched by "on" (true by default; false clears it): `set(on)`, then the empty reply.
+template <class Set>
+Result<json> switched(const json& req, Set set) {
+  RIG_ASSIGN(const bool on, arg_or<bool>(req, "on", true));
+  set(on);
+  return kDone;
 }
 
 }  // namespace
@@ -219,12 +247,22 @@ struct SimApp::Impl {
   bool started = false;
   bool stopped = false;
 
-  VirtualBus& need_hub() {
+  Result<VirtualBus*> need_hub() {
     if (!hub)
-      throw BadRequest{
+      return bad_request(
           "CAN faults need can.transport socketcand (the INS is on a kernel "
-          "interface; use tc/netem there)"};
-    return *hub;
+          "interface; use tc/netem there)");
+    return hub.get();
+  }
+
+  // A Modbus link fault's "unit": N (the fault applies to that unit only), or none given.
+  static Result<std::optional<int>> fault_unit(const json& req) {
+    if (!req.contains("unit")) return std::optional<int>();
+    RIG_ASSIGN(const int unit, arg<int>(req, "unit"));
+    return std::optional<int>(unit);
+  }
+  void set_fault_unit(std::optional<int> unit) {
+    if (unit) modbus->set_fault_unit(*unit);
   }
 
   void accept() {
@@ -380,187 +418,263 @@ struct SimApp::Impl {
             {"can", can_stats()}};
   }
 
-  json dispatch(const std::string& cmd, const json& req) {
-    const json done = json::object();
-    // CAN hub
-    if (cmd == "can.drop") {
-      auto& h = need_hub();
-      const auto scope = scope_of(req);
-      if (req.contains("next"))
-        h.drop_next(arg<std::uint64_t>(req, "next"), scope);
-      else if (req.contains("probability"))
-        h.drop_probability(probability(req), scope);
-      else
-        throw BadRequest{"can.drop needs 'probability' (0..1) or 'next' (a frame count)"};
-      return done;
-    }
-    if (cmd == "can.delay") {
-      const auto ms = arg<int>(req, "ms");
-      if (ms < 0 || ms > 60000) throw BadRequest{"'ms' must be 0..60000"};
-      need_hub().delay(std::chrono::milliseconds(ms), scope_of(req));
-      return done;
-    }
-    if (cmd == "can.corrupt") {
-      need_hub().corrupt(probability(req), scope_of(req));
-      return done;
-    }
-    if (cmd == "can.clear") {
-      auto& h = need_hub();
-      const auto what = arg_or<std::string>(req, "fault", "all");
-      if (what == "all")
-        h.clear_faults();
-      else if (what == "drop")
-        h.clear_drop();
-      else if (what == "delay")
-        h.clear_delay();
-      else if (what == "corrupt")
-        h.clear_corrupt();
-      else
-        throw BadRequest{"'fault' must be drop, delay, corrupt or all"};
-      return done;
-    }
-    if (cmd == "can.stats") return can_stats();
-    // INS
-    const bool on = arg_or<bool>(req, "on", true);
-    if (cmd == "ins.stop_stream") return ins->stop_stream(on), done;
-    if (cmd == "ins.reboot") return ins->reboot(), done;
-    if (cmd == "ins.fail_next_store") return ins->fail_next_store(on), done;
-    if (cmd == "ins.reboot_at_next_upload") return ins->reboot_at_next_upload(on), done;
-    if (cmd == "ins.freeze") return ins->freeze(on), done;
-    if (cmd == "ins.wrong_sdo_index") return ins->answer_wrong_index(on), done;
-    if (cmd == "ins.sensor_fault") return ins->sensor_fault(on), done;
-    if (cmd == "ins.corrupt_stored_set") {
-      const auto block = arg_or<std::string>(req, "block", "misalignment");
-      if (!ins->corrupt_stored_set(block))
-        throw BadRequest{"'block' must be \"misalignment\", \"gyro\" or \"accel\", got \"" + block +
-                         "\""};
-      return done;
-    }
-    if (cmd == "ins.clear") return ins->clear_faults(), done;
-    // Modbus link
-    if (cmd.rfind("modbus.", 0) == 0) {
-      if (req.contains("unit")) modbus->set_fault_unit(arg<int>(req, "unit"));
-      if (cmd == "modbus.delay") {
-        const auto ms = arg<int>(req, "ms");
-        if (ms < 0 || ms > 60000) throw BadRequest{"'ms' must be 0..60000"};
-        return modbus->set_reply_delay(std::chrono::milliseconds(ms)), done;
-      }
-      if (cmd == "modbus.timeout") return modbus->set_no_reply(on), done;
-      if (cmd == "modbus.exception") {
-        if (!req.contains("code") || req["code"].is_null())
-          return modbus->set_exception_reply(std::nullopt), done;
-        const auto code = arg<int>(req, "code");
-        if (code < 1 || code > 255) throw BadRequest{"'code' must be a Modbus exception 1..255"};
-        return modbus->set_exception_reply(static_cast<std::uint8_t>(code)), done;
-      }
-      if (cmd == "modbus.garbage") return modbus->set_garbage_reply(on), done;
-      if (cmd == "modbus.drop_connection") return modbus->set_drop_connection(on), done;
-      if (cmd == "modbus.clear")
-        return modbus->clear_link_faults(), modbus->set_fault_unit(0), done;
-    }
-    // Table and relay
-    if (cmd == "table.fault") {
-      const int axis = parse_axis(req.contains("axis") ? req["axis"] : json());
-      const auto code = arg<int>(req, "code");
-      if (code < 1 || code > 7) throw BadRequest{"'code' must be an ICD A fault code 1..7"};
-      if (!table.snapshot().axes[axis].present)
-        throw BadRequest{"this table has no middle axis (2-axis table)"};
-      table.latch_fault(axis, static_cast<table::FaultCode>(code));
-      return done;
-    }
-    if (cmd == "table.interlock") return table.set_interlock_closed(arg<bool>(req, "closed")), done;
-    if (cmd == "table.estop") return table.set_estop_pressed(arg<bool>(req, "pressed")), done;
-    if (cmd == "table.remote") return table.set_remote(arg<bool>(req, "remote")), done;
-    if (cmd == "table.heartbeats") {
-      const auto r = table.heartbeat_record(arg_or<bool>(req, "reset", false));
-      using ms = std::chrono::duration<double, std::milli>;
-      return {{"writes", r.writes},
+  // The control request `request` (its "cmd" a string) through the command table below.
+  Result<json> run(const json& request);
+};
+
+namespace {
+
+using Impl = SimApp::Impl;
+
+// One control command: its name and its handler, registered in one table as rigd registers its
+// API methods (rig/api/method_spec.hpp). sim/ may not include rig/api (README, layers), and
+// the control protocol is JSON lines with its own replies, not JSON-RPC: so a table of its own,
+// in the same shape. A handler's error is the reply's "error".
+struct Command {
+  std::string_view name;
+  Result<json> (*run)(Impl& sim, const json& request);
+};
+
+Result<json> can_drop(Impl& sim, const json& req) {
+  RIG_ASSIGN(auto* hub, sim.need_hub());
+  RIG_ASSIGN(const auto scope, scope_of(req));
+  if (req.contains("next")) {
+    RIG_ASSIGN(const auto next, arg<std::uint64_t>(req, "next"));
+    hub->drop_next(next, scope);
+  } else if (req.contains("probability")) {
+    RIG_ASSIGN(const double p, probability(req));
+    hub->drop_probability(p, scope);
+  } else {
+    return bad_request("can.drop needs 'probability' (0..1) or 'next' (a frame count)");
+  }
+  return kDone;
+}
+
+Result<json> can_delay(Impl& sim, const json& req) {
+  RIG_ASSIGN(const auto delay, delay_ms(req));
+  RIG_ASSIGN(auto* hub, sim.need_hub());
+  RIG_ASSIGN(const auto scope, scope_of(req));
+  hub->delay(delay, scope);
+  return kDone;
+}
+
+Result<json> can_corrupt(Impl& sim, const json& req) {
+  RIG_ASSIGN(auto* hub, sim.need_hub());
+  RIG_ASSIGN(const double p, probability(req));
+  RIG_ASSIGN(const auto scope, scope_of(req));
+  hub->corrupt(p, scope);
+  return kDone;
+}
+
+Result<json> can_clear(Impl& sim, const json& req) {
+  RIG_ASSIGN(auto* hub, sim.need_hub());
+  RIG_ASSIGN(const auto what, arg_or<std::string>(req, "fault", "all"));
+  if (what == "all")
+    hub->clear_faults();
+  else if (what == "drop")
+    hub->clear_drop();
+  else if (what == "delay")
+    hub->clear_delay();
+  else if (what == "corrupt")
+    hub->clear_corrupt();
+  else
+    return bad_request("'fault' must be drop, delay, corrupt or all");
+  return kDone;
+}
+
+Result<json> ins_corrupt_stored_set(Impl& sim, const json& req) {
+  RIG_ASSIGN(const auto block, arg_or<std::string>(req, "block", "misalignment"));
+  if (!sim.ins->corrupt_stored_set(block))
+    return bad_request("'block' must be \"misalignment\", \"gyro\" or \"accel\", got \"" + block +
+                       "\"");
+  return kDone;
+}
+
+// An INS fault switched by "on": {"cmd": "ins.freeze", "on": true}.
+template <void (SimulatedIns::*set)(bool)>
+Result<json> ins_switch(Impl& sim, const json& req) {
+  return switched(req, [&](bool on) { (sim.ins.get()->*set)(on); });
+}
+
+// A Modbus link fault switched by "on", for all units or "unit".
+template <void (ModbusSimServer::*set)(bool)>
+Result<json> modbus_switch(Impl& sim, const json& req) {
+  RIG_ASSIGN(const bool on, arg_or<bool>(req, "on", true));
+  RIG_ASSIGN(const auto unit, Impl::fault_unit(req));
+  sim.set_fault_unit(unit);
+  (sim.modbus.get()->*set)(on);
+  return kDone;
+}
+
+Result<json> modbus_delay(Impl& sim, const json& req) {
+  RIG_ASSIGN(const auto unit, Impl::fault_unit(req));
+  RIG_ASSIGN(const auto delay, delay_ms(req));
+  sim.set_fault_unit(unit);
+  sim.modbus->set_reply_delay(delay);
+  return kDone;
+}
+
+Result<json> modbus_exception(Impl& sim, const json& req) {
+  RIG_ASSIGN(const auto unit, Impl::fault_unit(req));
+  std::optional<std::uint8_t> reply;
+  if (req.contains("code") && !req["code"].is_null()) {
+    RIG_ASSIGN(const auto code, arg<int>(req, "code"));
+    if (code < 1 || code > 255) return bad_request("'code' must be a Modbus exception 1..255");
+    reply = static_cast<std::uint8_t>(code);
+  }
+  sim.set_fault_unit(unit);
+  sim.modbus->set_exception_reply(reply);
+  return kDone;
+}
+
+Result<json> table_fault(Impl& sim, const json& req) {
+  RIG_ASSIGN(const int axis, parse_axis(req.contains("axis") ? req["axis"] : json()));
+  RIG_ASSIGN(const auto code, arg<int>(req, "code"));
+  if (code < 1 || code > 7) return bad_request("'code' must be an ICD A fault code 1..7");
+  if (!sim.table.snapshot().axes[axis].present)
+    return bad_request("this table has no middle axis (2-axis table)");
+  sim.table.latch_fault(axis, static_cast<table::FaultCode>(code));
+  return kDone;
+}
+
+// A front-panel switch of the table: `set(value of key)`.
+template <class Set>
+Result<json> table_switch(const json& req, const char* key, Set set) {
+  RIG_ASSIGN(const bool value, arg<bool>(req, key));
+  set(value);
+  return kDone;
+}
+
+Result<json> table_heartbeats(Impl& sim, const json& req) {
+  RIG_ASSIGN(const bool reset, arg_or<bool>(req, "reset", false));
+  const auto r = sim.table.heartbeat_record(reset);
+  using ms = std::chrono::duration<double, std::milli>;
+  return json{{"writes", r.writes},
               {"worst_gap_ms", ms(r.worst_gap).count()},
               {"since_s", std::chrono::duration<double>(r.since).count()}};
-    }
-    if (cmd == "relay.supply_fault") return relay.set_supply_fault(on), done;
-    // The operator's hands
-    if (cmd == "fixture.place") {
-      Hands::Place p;
-      p.fixture = arg<std::string>(req, "fixture");
-      if (p.fixture.empty() || p.fixture.size() > 64 || p.fixture == "table")
-        throw BadRequest{"'fixture' must name a fixture (1 to 64 characters, not \"table\")"};
-      p.pose = {angle_or(req, "roll", 0), angle_or(req, "pitch", 0), angle_or(req, "heading", 0)};
-      p.tilt_roll_deg = angle_or(req, "tilt_roll", 0);
-      p.tilt_pitch_deg = angle_or(req, "tilt_pitch", 0);
-      p.azimuth_deg = angle_or(req, "azimuth", 0);
-      p.reseat_sigma_deg = sigma_or(req, "reseat_sigma_deg");
-      p.seconds = arg_or<double>(req, "seconds", 2);
-      if (auto r = hands.place(p); !r) throw BadRequest{r.error().message()};
-      return done;
-    }
-    if (cmd == "fixture.turn") {
-      Hands::Turn t;
-      t.delta = {angle_or(req, "roll", 0), angle_or(req, "pitch", 0), angle_or(req, "heading", 0)};
-      t.reseat_sigma_deg = sigma_or(req, "reseat_sigma_deg");
-      t.seconds = arg_or<double>(req, "seconds", 2);
-      if (auto r = hands.turn(t); !r) throw BadRequest{r.error().message()};
-      return done;
-    }
-    if (cmd == "fixture.table") {
-      const double seconds = arg_or<double>(req, "seconds", 2);
-      if (!(seconds >= 0 && seconds <= 600)) throw BadRequest{"'seconds' must be 0..600"};
-      return hands.to_table(seconds), done;
-    }
-    if (cmd == "fixture.state") return hands.state();
-    // Everything
-    if (cmd == "clear") {
-      if (hub) hub->clear_faults();
-      ins->clear_faults();
-      modbus->clear_link_faults();
-      modbus->set_fault_unit(0);
-      relay.set_supply_fault(false);
-      table.set_interlock_closed(true);
-      table.set_estop_pressed(false);
-      table.set_remote(true);
-      return done;
-    }
-    if (cmd == "truth") return truth();
-    if (cmd == "state") return state();
-    if (cmd == "help")
-      return {{"commands",
-               {"can.drop",
-                "can.delay",
-                "can.corrupt",
-                "can.clear",
-                "can.stats",
-                "ins.stop_stream",
-                "ins.reboot",
-                "ins.fail_next_store",
-                "ins.reboot_at_next_upload",
-                "ins.freeze",
-                "ins.wrong_sdo_index",
-                "ins.sensor_fault",
-                "ins.corrupt_stored_set",
-                "ins.clear",
-                "modbus.delay",
-                "modbus.timeout",
-                "modbus.exception",
-                "modbus.garbage",
-                "modbus.drop_connection",
-                "modbus.clear",
-                "table.fault",
-                "table.interlock",
-                "table.estop",
-                "table.remote",
-                "table.heartbeats",
-                "relay.supply_fault",
-                "fixture.place",
-                "fixture.turn",
-                "fixture.table",
-                "fixture.state",
-                "clear",
-                "truth",
-                "state",
-                "help"}}};
-    throw BadRequest{"unknown command " + shown_text(cmd, 64) + "; {\"cmd\":\"help\"} lists them"};
-  }
+}
+
+Result<json> fixture_place(Impl& sim, const json& req) {
+  Hands::Place p;
+  RIG_ASSIGN(p.fixture, arg<std::string>(req, "fixture"));
+  if (p.fixture.empty() || p.fixture.size() > 64 || p.fixture == "table")
+    return bad_request("'fixture' must name a fixture (1 to 64 characters, not \"table\")");
+  RIG_ASSIGN(p.pose, euler_or_zero(req));
+  RIG_ASSIGN(p.tilt_roll_deg, angle_or(req, "tilt_roll", 0));
+  RIG_ASSIGN(p.tilt_pitch_deg, angle_or(req, "tilt_pitch", 0));
+  RIG_ASSIGN(p.azimuth_deg, angle_or(req, "azimuth", 0));
+  RIG_ASSIGN(p.reseat_sigma_deg, sigma_or(req, "reseat_sigma_deg"));
+  RIG_ASSIGN(p.seconds, arg_or<double>(req, "seconds", 2));
+  if (auto r = sim.hands.place(p); !r) return bad_request(r.error().message());
+  return kDone;
+}
+
+Result<json> fixture_turn(Impl& sim, const json& req) {
+  Hands::Turn t;
+  RIG_ASSIGN(t.delta, euler_or_zero(req));
+  RIG_ASSIGN(t.reseat_sigma_deg, sigma_or(req, "reseat_sigma_deg"));
+  RIG_ASSIGN(t.seconds, arg_or<double>(req, "seconds", 2));
+  if (auto r = sim.hands.turn(t); !r) return bad_request(r.error().message());
+  return kDone;
+}
+
+Result<json> fixture_table(Impl& sim, const json& req) {
+  RIG_ASSIGN(const double seconds, arg_or<double>(req, "seconds", 2));
+  if (!(seconds >= 0 && seconds <= 600)) return bad_request("'seconds' must be 0..600");
+  sim.hands.to_table(seconds);
+  return kDone;
+}
+
+// Every fault cleared; interlock closed, e-stop released, remote on (latched axis faults stay).
+Result<json> clear_all(Impl& sim, const json&) {
+  if (sim.hub) sim.hub->clear_faults();
+  sim.ins->clear_faults();
+  sim.modbus->clear_link_faults();
+  sim.modbus->set_fault_unit(0);
+  sim.relay.set_supply_fault(false);
+  sim.table.set_interlock_closed(true);
+  sim.table.set_estop_pressed(false);
+  sim.table.set_remote(true);
+  return kDone;
+}
+
+Result<json> help(Impl&, const json&);
+
+// The commands, in the order `help` lists them (sim_app.hpp documents each).
+constexpr Command kCommands[] = {
+    {"can.drop", can_drop},
+    {"can.delay", can_delay},
+    {"can.corrupt", can_corrupt},
+    {"can.clear", can_clear},
+    {"can.stats", [](Impl& sim, const json&) -> Result<json> { return sim.can_stats(); }},
+    {"ins.stop_stream", ins_switch<&SimulatedIns::stop_stream>},
+    {"ins.reboot", [](Impl& sim, const json&) -> Result<json> { return sim.ins->reboot(), kDone; }},
+    {"ins.fail_next_store", ins_switch<&SimulatedIns::fail_next_store>},
+    {"ins.reboot_at_next_upload", ins_switch<&SimulatedIns::reboot_at_next_upload>},
+    {"ins.freeze", ins_switch<&SimulatedIns::freeze>},
+    {"ins.wrong_sdo_index", ins_switch<&SimulatedIns::answer_wrong_index>},
+    {"ins.sensor_fault", ins_switch<&SimulatedIns::sensor_fault>},
+    {"ins.corrupt_stored_set", ins_corrupt_stored_set},
+    {"ins.clear",
+     [](Impl& sim, const json&) -> Result<json> { return sim.ins->clear_faults(), kDone; }},
+    {"modbus.delay", modbus_delay},
+    {"modbus.timeout", modbus_switch<&ModbusSimServer::set_no_reply>},
+    {"modbus.exception", modbus_exception},
+    {"modbus.garbage", modbus_switch<&ModbusSimServer::set_garbage_reply>},
+    {"modbus.drop_connection", modbus_switch<&ModbusSimServer::set_drop_connection>},
+    {"modbus.clear",
+     [](Impl& sim, const json& r) -> Result<json> {
+       RIG_TRY(Impl::fault_unit(r));  // checked; the clear is for every unit
+       sim.modbus->clear_link_faults();
+       sim.modbus->set_fault_unit(0);
+       return kDone;
+     }},
+    {"table.fault", table_fault},
+    {"table.interlock",
+     [](Impl& sim, const json& r) {
+       return table_switch(r, "closed", [&](bool v) { sim.table.set_interlock_closed(v); });
+     }},
+    {"table.estop",
+     [](Impl& sim, const json& r) {
+       return table_switch(r, "pressed", [&](bool v) { sim.table.set_estop_pressed(v); });
+     }},
+    {"table.remote",
+     [](Impl& sim, const json& r) {
+       return table_switch(r, "remote", [&](bool v) { sim.table.set_remote(v); });
+     }},
+    {"table.heartbeats", table_heartbeats},
+    {"relay.supply_fault",
+     [](Impl& sim, const json& r) {
+       return switched(r, [&](bool on) { sim.relay.set_supply_fault(on); });
+     }},
+    {"fixture.place", fixture_place},
+    {"fixture.turn", fixture_turn},
+    {"fixture.table", fixture_table},
+    {"fixture.state", [](Impl& sim, const json&) -> Result<json> { return sim.hands.state(); }},
+    {"clear", clear_all},
+    {"truth", [](Impl& sim, const json&) -> Result<json> { return sim.truth(); }},
+    {"state", [](Impl& sim, const json&) -> Result<json> { return sim.state(); }},
+    {"help", help},
 };
+
+Result<json> help(Impl&, const json&) {
+  json names = json::array();
+  for (const auto& c : kCommands)
+    names.push_back(c.name);
+  return json{{"commands", names}};
+}
+
+}  // namespace
+
+Result<json> SimApp::Impl::run(const json& request) {
+  if (!request.contains("cmd") || !request["cmd"].is_string())
+    return bad_request("missing \"cmd\" (a string); {\"cmd\":\"help\"} lists the commands");
+  if (!started || stopped) return bad_request("rig-sim is not running");
+  const auto& cmd = request["cmd"].get_ref<const std::string&>();
+  for (const auto& c : kCommands)
+    if (c.name == cmd) return c.run(*this, request);
+  return bad_request("unknown command " + shown_text(cmd, 64) + "; {\"cmd\":\"help\"} lists them");
+}
 
 SimApp::SimApp(asio::io_context& io, SimAppConfig config, SimAppOptions options) {
   if (options.modbus_port) config.modbus.port = *options.modbus_port;
@@ -691,19 +805,19 @@ const std::filesystem::path& SimApp::control_path() const {
 
 json SimApp::handle(const json& request) {
   json reply = {{"id", request.contains("id") ? request["id"] : json(nullptr)}};
+  // A library's exception (a JSON type error, memory) is still an answer, never the end of
+  // rig-sim; the handlers' own refusals are values.
+  Result<json> result = json();
   try {
-    if (!request.contains("cmd") || !request["cmd"].is_string())
-      throw BadRequest{"missing \"cmd\" (a string); {\"cmd\":\"help\"} lists the commands"};
-    if (!impl_->started || impl_->stopped) throw BadRequest{"rig-sim is not running"};
-    reply["result"] = impl_->dispatch(request["cmd"].get<std::string>(), request);
-    reply["ok"] = true;
-  } catch (const BadRequest& e) {
-    reply["ok"] = false;
-    reply["error"] = e.message;
+    result = impl_->run(request);
   } catch (const std::exception& e) {
-    reply["ok"] = false;
-    reply["error"] = std::string("internal error: ") + e.what();
+    result = Error(Errc::failed, std::string("internal error: ") + e.what());
   }
+  reply["ok"] = result.ok();
+  if (result)
+    reply["result"] = std::move(*result);
+  else
+    reply["error"] = result.error().message();
   return reply;
 }
 

@@ -17,6 +17,8 @@
 //   {"id": ..., "ok": true, "result": {...}}
 //   {"id": ..., "ok": false, "error": "<what went wrong and what to do>"}
 // A line that is not a JSON object gets {"id": null, "ok": false, "error": "..."}.
+// Each command is one entry of a command table (sim_app.cpp): it reads only its own arguments,
+// its refusal is the reply's "error", and a refused request changes nothing.
 //
 // CAN bus (the virtual bus; errors under transport socketcan). Optional scope on drop, delay,
 // corrupt: "port" (label: "ins", "tcp1", "tcp2", ... in connection order), "id_min", "id_max".

@@ -281,6 +281,33 @@ TEST(RigSim, SameSeedSameTurnOnBiases) {
   EXPECT_NE(a[0].get<double>(), 0.0);
 }
 
+// The control protocol's command table: every command `help` lists answers (none is an unknown
+// command), a command reads only its own arguments, and a refused request changes nothing.
+TEST(RigSim, EveryCommandHelpListsAnswersAndReadsOnlyItsOwnArguments) {
+  RigSim sim(fresh_dir("table"));
+  auto ready = sim.wait_ready();
+  ASSERT_TRUE(ready) << sim.child.output();
+  Control control(ready->control);
+  const auto commands = control.ok({{"cmd", "help"}})["commands"];
+  ASSERT_EQ(commands.size(), 34u) << commands.dump();
+  for (const auto& name : commands) {
+    if (name == "ins.reboot" || name == "fixture.table") continue;  // slow to settle; below
+    const auto reply = control.call({{"cmd", name}});
+    EXPECT_EQ(reply.value("error", "").find("unknown command"), std::string::npos)
+        << name << " -> " << reply.dump();
+  }
+  EXPECT_TRUE(control.call({{"cmd", "truth"}, {"on", "x"}})["ok"]) << "'on' is not truth's";
+  EXPECT_EQ(control.call({{"cmd", "modbus.nope"}, {"unit", "x"}})["error"],
+            "unknown command 'modbus.nope'; {\"cmd\":\"help\"} lists them");
+  // A refused delay leaves the link as it was: reads still answer at once.
+  EXPECT_EQ(control.call({{"cmd", "modbus.delay"}, {"unit", 1}, {"ms", -1}})["error"],
+            "'ms' must be 0..60000");
+  EXPECT_EQ(control.call({{"cmd", "can.delay"}, {"ms", 5}, {"id_min", 9}, {"id_max", 1}})["error"],
+            "id_min is above id_max");
+  EXPECT_EQ(control.ok({{"cmd", "can.stats"}})["faults"]["delay_ms"], 0);
+  control.ok({{"cmd", "clear"}});
+}
+
 TEST(RigSim, BadConfigIsAClearErrorAndExit2) {
   const auto config = fresh_dir("bad") / "sim.yaml";
   {
