@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "rig/base/procedure_path.hpp"
+#include "tests/base/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 
@@ -15,8 +16,6 @@ namespace {
 class ProcedurePath : public ::testing::Test {
  protected:
   void SetUp() override {
-    root = fs::temp_directory_path() / ("rig_procedure_path_" + std::to_string(::getpid()));
-    fs::remove_all(root);
     fs::create_directories(first);
     fs::create_directories(second / "sub");
     fs::create_directories(root / "elsewhere");
@@ -30,18 +29,15 @@ class ProcedurePath : public ::testing::Test {
     std::ofstream(first / "notes.txt") << "x\n";
     std::ofstream(first / "big.yaml") << std::string(rig::kMaxProcedureFileBytes + 1, '#');
   }
-  void TearDown() override { fs::remove_all(root); }
   rig::Result<fs::path> resolve(const std::string& path) {
     return rig::resolve_procedure_path(dirs, path);
   }
   static std::string message(const rig::Result<fs::path>& r) {
     return r ? std::string("accepted ") + r->string() : r.error().message();
   }
-  fs::path root;
-  fs::path first = fs::temp_directory_path() /
-                   ("rig_procedure_path_" + std::to_string(::getpid())) / "procedures";
-  fs::path second =
-      fs::temp_directory_path() / ("rig_procedure_path_" + std::to_string(::getpid())) / "more";
+  rig::test::TempDir root{"rig_procedure_path"};
+  fs::path first = root / "procedures";
+  fs::path second = root / "more";
   std::vector<fs::path> dirs{first, second, root / "missing"};
 };
 

@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "rig/base/session_id.hpp"
+#include "tests/base/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 
@@ -14,16 +15,13 @@ namespace {
 class SessionId : public ::testing::Test {
  protected:
   void SetUp() override {
-    root = fs::temp_directory_path() / ("rig_session_id_" + std::to_string(::getpid()));
-    fs::remove_all(root);
     fs::create_directories(root / "sessions" / good);
     fs::create_directories(root / "elsewhere");
     std::ofstream(root / "elsewhere" / "result.json") << "{}";
     fs::create_directory_symlink(root / "elsewhere", root / "sessions" / linked);
     std::ofstream(root / "sessions" / file_id) << "x";
   }
-  void TearDown() override { fs::remove_all(root); }
-  fs::path root;
+  rig::test::TempDir root{"rig_session_id"};
   const std::string good = "20261213T004725Z-full-calibration-12345678";
   const std::string linked = "20261213T004726Z-full-calibration-12345678";
   const std::string file_id = "20261213T004727Z-full-calibration-12345678";

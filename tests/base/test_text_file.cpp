@@ -13,6 +13,7 @@
 
 #include "rig/base/text_file.hpp"
 #include "tests/base/special_files.hpp"
+#include "tests/base/temp_dir.hpp"
 
 namespace {
 
@@ -25,17 +26,11 @@ constexpr FileKind kSmall{"test file", 100, "name a test file"};
 
 class TextFile : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("rig_text_file_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
   fs::path write(const std::string& name, const std::string& text) {
     std::ofstream(dir_ / name, std::ios::binary) << text;
     return dir_ / name;
   }
-  fs::path dir_;
+  rig::test::TempDir dir_{"rig_text_file"};
 };
 
 TEST_F(TextFile, ReadsARegularFile) {

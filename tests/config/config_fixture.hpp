@@ -15,6 +15,7 @@
 #include <string>
 
 #include "rig/config/config.hpp"
+#include "tests/base/temp_dir.hpp"
 
 namespace rig::test {
 
@@ -23,13 +24,11 @@ namespace fs = std::filesystem;
 class ConfigTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("rig-config-test-" + std::to_string(::getpid()));
     fs::create_directories(dir_ / "tables");
     // The configuration loads its table profile (the axis count comes from it).
     fs::copy_file(fs::path(RIG_SOURCE_DIR) / "config/tables/generic-3axis.yaml",
                   dir_ / "tables" / "t.yaml", fs::copy_options::overwrite_existing);
   }
-  void TearDown() override { fs::remove_all(dir_); }
 
   // A complete, valid configuration; tests edit one line of it.
   std::string good() const {
@@ -111,7 +110,7 @@ sessions:
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   }
 
-  fs::path dir_;
+  TempDir dir_{"rig-config-test"};
 };
 
 }  // namespace rig::test

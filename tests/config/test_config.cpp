@@ -1,15 +1,13 @@
 // The rig configuration (rig/config/config.hpp): every error names file:line; the shipped
 // configurations load.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <chrono>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <future>
-#include <regex>
+#include <string>
+#include <utility>
 
 #include "rig/base/text_file.hpp"
 #include "rig/config/config.hpp"
@@ -60,18 +58,19 @@ TEST_F(ConfigTest, FixturesAreCheckedWithMessagesThatSayWhatToWrite) {
   EXPECT_EQ(limits.fixtures->count("airframe"), 1u);
   EXPECT_TRUE(limits.has_table);
   EXPECT_TRUE(parse(good())->fixtures.empty());
-  expect_error(good() + "fixtures:\n  plate: {kind: manual, flatness: 0.001}\n", 35,
-               "unknown key 'flatness' (known: kind, flatness_sigma_deg, reseat_sigma_deg)");
-  expect_error(good() + "fixtures:\n  plate: {kind: manual, reseat_sigma_deg: -0.001}\n", 35,
-               "reseat_sigma_deg: -0.001 must be a 1-sigma in degrees, 0 to 1");
-  expect_error(good() + "fixtures:\n  plate: {kind: robot}\n", 35,
-               "kind: 'robot' is not a fixture kind; the kind there is: manual");
-  expect_error(good() + "fixtures:\n  plate: {flatness_sigma_deg: 0.001}\n", 35,
-               "missing key 'kind'");
-  expect_error(good() + "fixtures:\n  table: {kind: manual}\n", 35,
-               "'table' is the rate table's own name");
-  expect_error(good() + "fixtures:\n  \"my plate\": {kind: manual}\n", 35,
-               "is not a fixture name: 1 to 64 letters, digits, '-' or '_'");
+  const std::pair<const char*, const char*> refused[] = {
+      {"plate: {kind: manual, flatness: 0.001}",
+       "unknown key 'flatness' (known: kind, flatness_sigma_deg, reseat_sigma_deg)"},
+      {"plate: {kind: manual, reseat_sigma_deg: -0.001}",
+       "reseat_sigma_deg: -0.001 must be a 1-sigma in degrees, 0 to 1"},
+      {"plate: {kind: robot}", "kind: 'robot' is not a fixture kind; the kind there is: manual"},
+      {"plate: {flatness_sigma_deg: 0.001}", "missing key 'kind'"},
+      {"table: {kind: manual}", "'table' is the rate table's own name"},
+      {"\"my plate\": {kind: manual}",
+       "is not a fixture name: 1 to 64 letters, digits, '-' or '_'"},
+  };
+  for (const auto& [fixture, says] : refused)
+    expect_error(good() + "fixtures:\n  " + fixture + "\n", 35, says);
 }
 
 TEST_F(ConfigTest, TableNoneIsABenchWithoutATable) {

@@ -15,6 +15,7 @@
 #include "rig/config/sensor_spec.hpp"
 #include "rig/config/session_inputs.hpp"
 #include "tests/base/special_files.hpp"
+#include "tests/base/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 
@@ -22,13 +23,6 @@ namespace {
 
 class HostileFiles : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("rig-config-hostile-" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
   /// Runs `read` on another thread: a FIFO must not block it.
   template <class F>
   auto bounded(F read) {
@@ -37,7 +31,7 @@ class HostileFiles : public ::testing::Test {
     return done.get();
   }
 
-  fs::path dir_;
+  rig::test::TempDir dir_{"rig-config-hostile"};
 };
 
 TEST_F(HostileFiles, AMultiPoseInputOrSensorSpecMustBeARegularFile) {

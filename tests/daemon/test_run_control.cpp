@@ -11,6 +11,7 @@
 #include "rig/base/json_input.hpp"
 #include "rig/daemon/run_control.hpp"
 #include "rig/procedure/procedure.hpp"
+#include "tests/base/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace rig;
@@ -57,14 +58,9 @@ class HeldRig : public procedure::testing::FakeRig {
 class RunControlTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("rig-run-control-test-" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
     config_.sessions_dir = dir_;
     config_.text = "# the rig's configuration\n";
   }
-  void TearDown() override { fs::remove_all(dir_); }
-
   std::unique_ptr<RunControl> make(bool hold) {
     RunControl::Rig rig;
     rig.make_ops = [this, hold]() -> std::unique_ptr<procedure::RigOps> {
@@ -100,7 +96,7 @@ class RunControlTest : public ::testing::Test {
     return result;
   }
 
-  fs::path dir_;
+  rig::test::TempDir dir_{"rig-run-control-test"};
   config::RigConfig config_;
   boost::asio::io_context io_;
   std::unique_ptr<RunControl> runs_;

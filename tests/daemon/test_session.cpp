@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "rig/daemon/session.hpp"
+#include "tests/base/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace rig::daemon;
@@ -15,12 +16,7 @@ namespace {
 
 class SessionTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("rig-session-test-" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  fs::path dir_;
+  rig::test::TempDir dir_{"rig-session-test"};
 };
 
 std::string read(const fs::path& p) {
@@ -29,7 +25,6 @@ std::string read(const fs::path& p) {
 }
 
 TEST_F(SessionTest, Sha256MatchesKnownVectors) {
-  fs::create_directories(dir_);
   std::ofstream(dir_ / "empty").close();
   std::ofstream(dir_ / "abc") << "abc";
   EXPECT_EQ(*sha256_file(dir_ / "empty"),
@@ -39,7 +34,6 @@ TEST_F(SessionTest, Sha256MatchesKnownVectors) {
 }
 
 TEST_F(SessionTest, AtomicWriteReplacesWholeFileAndLeavesNoTemp) {
-  fs::create_directories(dir_);
   ASSERT_TRUE(write_file_atomic(dir_ / "r.json", "old\n").ok());
   ASSERT_TRUE(write_file_atomic(dir_ / "r.json", "new contents\n").ok());
   EXPECT_EQ(read(dir_ / "r.json"), "new contents\n");
@@ -204,7 +198,6 @@ TEST_F(SessionTest, RawLogsAreBufferedAndNothingIsLostAtACleanEnd) {
 
 TEST_F(SessionTest, AppendLogWritesItsBufferWhenDestroyed) {
   const fs::path p = dir_ / "raw.log";
-  fs::create_directories(dir_);
   {
     auto log = AppendLog::open(p);
     ASSERT_TRUE(log.ok());
@@ -216,7 +209,6 @@ TEST_F(SessionTest, AppendLogWritesItsBufferWhenDestroyed) {
 
 TEST_F(SessionTest, AppendLogWritesTextThatIsASecondOldOnTheNextAppend) {
   const fs::path p = dir_ / "slow.log";
-  fs::create_directories(dir_);
   auto log = AppendLog::open(p);
   ASSERT_TRUE(log.ok());
   (*log)->append("first\n");

@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "rig/daemon/session.hpp"
+#include "tests/base/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace rig::daemon;
@@ -15,13 +16,6 @@ namespace {
 
 class SessionIndexTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("rig-session-index-test-" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
   /// A finished session (result.json with `outcome`) named like rigd names them.
   std::string add(int n, const std::string& outcome = "pass") {
     char id[64];
@@ -45,7 +39,7 @@ class SessionIndexTest : public ::testing::Test {
     return out;
   }
 
-  fs::path dir_;
+  rig::test::TempDir dir_{"rig-session-index-test"};
 };
 
 TEST_F(SessionIndexTest, APageIsTheLatestSessionsOldestFirst) {
