@@ -284,13 +284,9 @@ TEST(SocketcandParse, Handshake) {
   auto other = must_parse("< bcmmode >");
   EXPECT_EQ(other.kind, Message::Kind::other);
   EXPECT_EQ(other.text, "bcmmode");
-  must_fail("< hi there >");
-  must_fail("< open >");
-  must_fail("< open a b >");
-  must_fail("< open v<an0 >");
-  must_fail("< >");
-  must_fail("hi");
-  must_fail("<");
+  for (const char* text :
+       {"< hi there >", "< open >", "< open a b >", "< open v<an0 >", "< >", "hi", "<"})
+    must_fail(text);
 }
 
 TEST(SocketcandParse, FrameStandardSpaced) {
@@ -327,16 +323,15 @@ TEST(SocketcandParse, MalformedFrames) {
   EXPECT_NE(must_fail("< frame 3FFFFFFF 1.0 >").find("0x1FFFFFFF"), std::string::npos);
   must_fail("< frame 12G 1.0 >");
   EXPECT_NE(must_fail("< frame 123 1 >").find("timestamp"), std::string::npos);
-  must_fail("< frame 123 .5 >");
-  must_fail("< frame 123 1.1234567 >");
-  must_fail("< frame 123 99999999999999999999999.0 >");
+  for (const char* text :
+       {"< frame 123 .5 >", "< frame 123 1.1234567 >", "< frame 123 99999999999999999999999.0 >"})
+    must_fail(text);
   EXPECT_NE(must_fail("< frame 123 1.0 112 >").find("odd"), std::string::npos);
   EXPECT_NE(must_fail("< frame 123 1.0 112233445566778899 >").find("more than 8"),
             std::string::npos);
-  must_fail("< frame 123 1.0 1 2 3 4 5 6 7 8 9 >");
-  must_fail("< frame 123 1.0 zz >");
-  must_fail("< frame 123 >");
-  must_fail("< frame >");
+  for (const char* text : {"< frame 123 1.0 1 2 3 4 5 6 7 8 9 >", "< frame 123 1.0 zz >",
+                           "< frame 123 >", "< frame >"})
+    must_fail(text);
 }
 
 TEST(SocketcandParse, Send) {
@@ -348,9 +343,8 @@ TEST(SocketcandParse, Send) {
   EXPECT_EQ(x.frame.len, 8);
   EXPECT_EQ(must_parse("< send 123 0 >").frame.len, 0);
   EXPECT_NE(must_fail("< send 123 3 11 22 >").find("LEN 3 but 2"), std::string::npos);
-  must_fail("< send 123 9 1 2 3 4 5 6 7 8 9 >");
-  must_fail("< send 123 >");
-  must_fail("< send 123 x >");
+  for (const char* text : {"< send 123 9 1 2 3 4 5 6 7 8 9 >", "< send 123 >", "< send 123 x >"})
+    must_fail(text);
 }
 
 TEST(SocketcandParse, Error) {

@@ -101,14 +101,18 @@ struct ServerThread : ::testing::Test {
 
 }  // namespace
 
+void join_raw(RawClient& c) {
+  ASSERT_TRUE(c.ok());
+  ASSERT_EQ(c.recv_once(), "< hi >");
+  c.send("< open vcan0 >");
+  ASSERT_EQ(c.recv_once(), "< ok >");
+  c.send("< rawmode >");
+  ASSERT_EQ(c.recv_once(), "< ok >");
+}
+
 TEST_F(ServerThread, HandshakeRepliesAreSeparateWritesWithoutNewline) {
   RawClient c(server.port());
-  ASSERT_TRUE(c.ok());
-  EXPECT_EQ(c.recv_once(), "< hi >");
-  c.send("< open vcan0 >");
-  EXPECT_EQ(c.recv_once(), "< ok >");
-  c.send("< rawmode >");
-  EXPECT_EQ(c.recv_once(), "< ok >");
+  join_raw(c);  // each reply one read, without a newline
   c.send("< echo >");
   EXPECT_EQ(c.recv_once(), "< echo >");
   on_loop([&] {
@@ -213,15 +217,6 @@ rig::can::Frame numbered(std::uint32_t i) {
   return rig::can::Frame::standard(
       0x100 + (i % 0x100), {static_cast<std::uint8_t>(i >> 8), static_cast<std::uint8_t>(i), 0x5A,
                             0xA5, 0x01, 0x23, 0x45, 0x67});
-}
-
-void join_raw(RawClient& c) {
-  ASSERT_TRUE(c.ok());
-  ASSERT_EQ(c.recv_once(), "< hi >");
-  c.send("< open vcan0 >");
-  ASSERT_EQ(c.recv_once(), "< ok >");
-  c.send("< rawmode >");
-  ASSERT_EQ(c.recv_once(), "< ok >");
 }
 
 }  // namespace
