@@ -91,16 +91,10 @@ class BusDelivery {
   ListenerId next_id_ = 1;
 };
 
-/// The transport primitives a backend fills in (the CanBus calls of the same names: their
-/// contracts are can_bus.hpp's), and the delivery its transport feeds.
-class BusBackend {
+/// What a backend fills in: the transport calls (CanTransport, whose contracts are
+/// can_bus.hpp's), and the delivery its transport feeds.
+class BusBackend : public CanTransport {
  public:
-  virtual ~BusBackend() = default;
-  virtual std::string name() const = 0;
-  virtual void open(std::function<void(Result<void>)> done) = 0;
-  virtual void close() = 0;
-  virtual bool is_open() const = 0;
-  virtual void send(const Frame& frame) = 0;
   /// The receive filters changed (`delivery().filters()`): a transport that filters by itself
   /// (the kernel's CAN_RAW_FILTER) installs them. The delivery applies them in any case.
   virtual void filters_changed() {}

@@ -98,9 +98,11 @@ using Listener = std::function<void(const Frame&, TimePoint, Direction)>;
 using EventListener = std::function<void(const BusEvent&)>;
 using ListenerId = std::uint64_t;
 
-class CanBus {
+/// The transport half of a CAN bus: the calls a backend fills in (bus_core.hpp's `BusBackend`)
+/// and that every CanBus offers.
+class CanTransport {
  public:
-  virtual ~CanBus() = default;
+  virtual ~CanTransport() = default;
 
   /// The name used in candump logs and messages ("can0", "vcan0", ...).
   virtual std::string name() const = 0;
@@ -114,7 +116,11 @@ class CanBus {
   /// Queues a frame for sending. Never blocks; a frame that cannot be sent is counted in
   /// `tx_dropped` and reported as an event.
   virtual void send(const Frame& frame) = 0;
+};
 
+/// A CAN bus: its transport, and the listeners, filters and counters every backend shares.
+class CanBus : public CanTransport {
+ public:
   /// Replaces the receive filters (see `Filter`).
   virtual void set_filters(std::vector<Filter> filters) = 0;
 
