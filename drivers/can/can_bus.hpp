@@ -1,7 +1,9 @@
 #pragma once
 // The CAN bus as the rig sees it: one interface, several backends (the way libmodbus has one
 // `modbus_backend_t` and a TCP and an RTU backend). The protocol code above it (the CANopen INS,
-// the session recorder) never knows which transport carries the frames.
+// the session recorder) never knows which transport carries the frames. Every backend is a
+// `BusCore` (bus_core.hpp), which implements the listeners, filters and counters once; a
+// backend fills in only its transport (open, close, is_open, send).
 //
 // Backends:
 //   - `SocketCanBus`   (socketcan_bus.hpp): CAN_RAW on a Linux interface such as can0, through
@@ -96,9 +98,11 @@ using Listener = std::function<void(const Frame&, TimePoint, Direction)>;
 using EventListener = std::function<void(const BusEvent&)>;
 using ListenerId = std::uint64_t;
 
-class CanBus {
+/// The transport half of a CAN bus: the calls a backend fills in (bus_core.hpp's `BusBackend`)
+/// and that every CanBus offers.
+class CanTransport {
  public:
-  virtual ~CanBus() = default;
+  virtual ~CanTransport() = default;
 
   /// The name used in candump logs and messages ("can0", "vcan0", ...).
   virtual std::string name() const = 0;
@@ -112,7 +116,11 @@ class CanBus {
   /// Queues a frame for sending. Never blocks; a frame that cannot be sent is counted in
   /// `tx_dropped` and reported as an event.
   virtual void send(const Frame& frame) = 0;
+};
 
+/// A CAN bus: its transport, and the listeners, filters and counters every backend shares.
+class CanBus : public CanTransport {
+ public:
   /// Replaces the receive filters (see `Filter`).
   virtual void set_filters(std::vector<Filter> filters) = 0;
 
