@@ -438,7 +438,7 @@ procedure::RigLimits RigConfig::rig_limits() const {
   for (table::Axis a : table::table_axes(table.axis_count)) {
     const auto k = static_cast<std::size_t>(a);
     const auto& axis = limits.axes[k];
-    l.travel[k] = {axis.min_deg, axis.max_deg};
+    l.travel[k] = {axis.min_deg, axis.max_deg, axis.max_rate_dps, axis.max_accel_dps2};
     l.max_speed_dps = std::min(l.max_speed_dps, axis.max_rate_dps);
     l.max_accel_dps2 = std::min(l.max_accel_dps2, axis.max_accel_dps2);
   }

@@ -782,6 +782,66 @@ void Daemon::settle(const procedure::SettleOptions& options, Done<procedure::Set
 
 void Daemon::capture(const procedure::CaptureOptions& options,
                      Done<procedure::CaptureResult> done) {
+  if (options.rotate) return capture_at_rate(options, std::move(done));
+  capture_here(options, std::move(done));
+}
+
+void Daemon::capture_at_rate(const procedure::CaptureOptions& options,
+                             Done<procedure::CaptureResult> done) {
+  if (auto named = procedure::check_capture_name(options.name); !named) return done(named.error());
+  if (capture_) return done(Error(Errc::busy, "a capture is already running"));
+  if (!supervisor_->connected())
+    return done(
+        Error(Errc::unsafe, "the table is not connected: " + supervisor_->last_stop_reason()));
+  if (runs_->abort_requested()) return done(Error(Errc::aborted, runs_->abort_reason()));
+  const procedure::CaptureRotation r = *options.rotate;
+  const double accel = r.accel_dps2.value_or(config_.table.accel_dps2);
+  const auto ramp = to_ms(Seconds(std::abs(r.rate_dps) / accel + 10));
+  const std::string axis(table::to_string(r.axis));
+  const std::string what =
+      fmt::format("capture {}: the {} axis at {:.3f} deg/s", options.name, axis, r.rate_dps);
+  event("capture", what + ": spinning up");
+  // After the window (or a failure): brake and hold, and wait until the axis stands.
+  auto stand = [this, r, ramp, what, done](Result<procedure::CaptureResult> c) mutable {
+    supervisor_->hold(
+        r.axis,
+        [this, what, c = std::move(c), done = std::move(done)](Result<void> held) mutable {
+          if (c && !held) return done(held.error().context(what + ": stopping the axis"));
+          if (c) event("capture", what + ": the axis stands again");
+          done(std::move(c));
+        },
+        ramp);
+  };
+  supervisor_->set_rate(
+      r.axis, r.rate_dps, accel,
+      [this, options, r, what, stand](Result<void> at) mutable {
+        // The supervisor stopped the table itself when the rate did not come (or a fault).
+        if (!at) return stand(at.error().context(what + ": spinning up"));
+        auto timer = std::make_shared<boost::asio::steady_timer>(io_, to_ms(r.settle));
+        timer->async_wait([this, timer, options, r, what,
+                           stand](const boost::system::error_code&) mutable {
+          if (runs_->abort_requested()) return stand(Error(Errc::aborted, runs_->abort_reason()));
+          if (runs_->safety_stopped())
+            return stand(Error(Errc::unsafe, runs_->safety_stop_reason()));
+          const auto status = supervisor_->status();
+          const auto* a = status ? status->find(r.axis) : nullptr;
+          if (!a || !at_rate(*a, r.rate_dps))
+            return stand(Error(
+                Errc::device_fault,
+                what + ": the table no longer turns at the rate after the settle (" +
+                    (a ? fmt::format("{:.3f} deg/s, {}", a->rate_dps, table::describe(a->state))
+                       : std::string("no status")) +
+                    ")"));
+          event("capture", what + fmt::format(": at the rate, averaging {} revolutions ({:.2f} s)",
+                                              r.revolutions, r.window().count()));
+          capture_here(options, std::move(stand));
+        });
+      },
+      ramp);
+}
+
+void Daemon::capture_here(const procedure::CaptureOptions& options,
+                          Done<procedure::CaptureResult> done) {
   if (auto named = procedure::check_capture_name(options.name); !named) {
     done(named.error());
     return;
@@ -870,7 +930,22 @@ void Daemon::start_capture(const std::shared_ptr<Capture>& cap,
     c.last_sample = r->last_sample;
     c.alignment = r->alignment;
     c.imu = r->imu;
-    if (const auto status_end = supervisor_->status()) {
+    c.rotation = options.rotate;
+    const auto status_end = supervisor_->status();
+    if (const auto* a =
+            status_end && options.rotate ? status_end->find(options.rotate->axis) : nullptr;
+        options.rotate && (!a || !at_rate(*a, options.rotate->rate_dps))) {
+      ended();
+      done(Error(
+          Errc::device_fault,
+          fmt::format("capture {}: the table did not hold {:.3f} deg/s to the window's end "
+                      "({}): repeat the capture",
+                      options.name, options.rotate->rate_dps,
+                      a ? fmt::format("{:.3f} deg/s, {}", a->rate_dps, table::describe(a->state))
+                        : std::string("no status"))));
+      return;
+    }
+    if (status_end && !options.rotate) {
       auto end = axes_of(*status_end);
       double moved = std::max({std::abs(math::angle_difference(end.inner_deg, c.axes.inner_deg)),
                                std::abs(math::angle_difference(end.middle_deg, c.axes.middle_deg)),

@@ -85,6 +85,7 @@ class Daemon {
   /// Switches the table's drives on or off (`rigctl enable on|off`, a `drives` step).
   void set_drives(bool on, Done<void> done);
   void settle(const procedure::SettleOptions& options, Done<procedure::SettleResult> done);
+  /// A capture; with options.rotate one at a constant rate (capture_at_rate).
   void capture(const procedure::CaptureOptions& options, Done<procedure::CaptureResult> done);
   void stop_table(std::string reason, Done<void> done);
   void power_cycle(procedure::Seconds off, procedure::Seconds boot_timeout, Done<void> done);
@@ -204,6 +205,15 @@ class Daemon {
   void connect_table();
   void connect_relay();
   void on_sample(const ins::AttitudeSample& sample);
+  /// A capture where the table stands.
+  void capture_here(const procedure::CaptureOptions& options, Done<procedure::CaptureResult> done);
+  /// A capture while an axis turns (procedure::CaptureRotation): through the supervisor the
+  /// axis spins up and `done` waits until it turns at the rate, then `settle`, then the window
+  /// (capture_here, of whole revolutions), then the axis brakes and holds (the supervisor
+  /// waits for the standstill). An abort, a stop or a fault stops the table at once (the
+  /// supervisor), the capture ends with its reason.
+  void capture_at_rate(const procedure::CaptureOptions& options,
+                       Done<procedure::CaptureResult> done);
   /// The capture's window, once the devices it needs are ready (the raw IMU stream on).
   void start_capture(const std::shared_ptr<Capture>& cap, const procedure::CaptureOptions& options,
                      const std::shared_ptr<Session>& session,

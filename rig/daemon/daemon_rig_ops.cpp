@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <boost/asio/post.hpp>
+#include <cmath>
 #include <mutex>
 #include <optional>
 
@@ -108,9 +109,15 @@ Result<procedure::SettleResult> DaemonRigOps::settle(const procedure::SettleOpti
 
 Result<procedure::CaptureResult> DaemonRigOps::capture(const procedure::CaptureOptions& options) {
   if (daemon_.runs().abort_requested()) return Error(Errc::aborted, daemon_.runs().abort_reason());
+  // At a rate: the spin-up, the settle and the stop too (the daemon's own waits bound them).
+  Seconds deadline = options.duration + options.stale_after;
+  if (const auto& r = options.rotate)
+    deadline +=
+        r->settle + Seconds(2 * (std::abs(r->rate_dps) /
+                                     r->accel_dps2.value_or(daemon_.config().table.accel_dps2) +
+                                 10));
   return safety_gated_call<procedure::CaptureResult>(
-      [this, options](Done<procedure::CaptureResult> d) { daemon_.capture(options, d); },
-      options.duration + options.stale_after);
+      [this, options](Done<procedure::CaptureResult> d) { daemon_.capture(options, d); }, deadline);
 }
 
 Result<void> DaemonRigOps::stop_table() {

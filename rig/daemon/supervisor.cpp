@@ -128,6 +128,11 @@ Result<void> check_rate(const TableStatus& s, const LimitsConfig& limits, Axis a
 
 struct Supervisor::MoveWait {
   std::vector<Axis> axes;
+  /// When an axis counts as arrived: in position (a move), at its rate (set_rate), stopped (hold).
+  std::function<bool(const table::AxisStatus&)> reached = [](const table::AxisStatus& a) {
+    return a.state == AxisState::in_position;
+  };
+  std::string what = "reach its position";  ///< for the timeout's message
   std::function<void(Result<void>)> done;
   std::unique_ptr<boost::asio::steady_timer> timer;
   bool seen_moving = false;
@@ -474,9 +479,8 @@ void Supervisor::check_waiters() {
     for (Axis a : w->axes) {
       const auto* axis = status_->find(a);
       if (!axis) continue;
-      auto st = axis->state;
-      if (st == AxisState::moving) w->seen_moving = true;
-      if (st != AxisState::in_position) all_in = false;
+      if (axis->state == AxisState::moving) w->seen_moving = true;
+      if (!w->reached(*axis)) all_in = false;
     }
     if (all_in) {
       if (w->timer) w->timer->cancel();
@@ -568,26 +572,37 @@ void Supervisor::move_axes(const math::AxisAngles& target, table::MoveProfile pr
     for (auto& c : commands)
       w->axes.push_back(c.first);
     w->done = std::move(done);
-    w->timer = std::make_unique<boost::asio::steady_timer>(io_, wait_timeout);
-    w->timer->async_wait([this, weak = std::weak_ptr<MoveWait>(w),
-                          wait_timeout](const boost::system::error_code& ec) {
-      if (ec) return;
-      auto w = weak.lock();
-      if (!w) return;
-      std::erase(waiters_, w);
-      std::string reason = fmt::format("the table did not reach its position within {:.1f} s",
-                                       wait_timeout.count() / 1000.0);
-      command_stop(reason, {});
-      answer(std::move(w->done), Error(Errc::timeout, reason + " (table stopped)"));
-    });
     // The controller latched the blocks already; wait for the next polls to see them.
-    waiters_.push_back(std::move(w));
+    wait_for(std::move(w), wait_timeout);
   });
 }
 
+void Supervisor::wait_for(std::shared_ptr<MoveWait> w, std::chrono::milliseconds wait_timeout) {
+  w->timer = std::make_unique<boost::asio::steady_timer>(io_, wait_timeout);
+  w->timer->async_wait([this, weak = std::weak_ptr<MoveWait>(w),
+                        wait_timeout](const boost::system::error_code& ec) {
+    if (ec) return;
+    auto w = weak.lock();
+    if (!w) return;
+    std::erase(waiters_, w);
+    std::string reason =
+        fmt::format("the table did not {} within {:.1f} s", w->what, wait_timeout.count() / 1000.0);
+    command_stop(reason, {});
+    answer(std::move(w->done), Error(Errc::timeout, reason + " (table stopped)"));
+  });
+  waiters_.push_back(std::move(w));
+}
+
+bool at_rate(const table::AxisStatus& a, double rate_dps) {
+  return a.state == AxisState::rate &&
+         std::abs(a.rate_dps - rate_dps) <=
+             std::max(kRateSteadyFraction * std::abs(rate_dps), kRateSteadyDps);
+}
+
 void Supervisor::set_rate(Axis axis, double rate_dps, double accel_dps2,
-                          std::function<void(Result<void>)> done) {
-  on_safety([this, axis, rate_dps, accel_dps2, done = std::move(done)]() mutable {
+                          std::function<void(Result<void>)> done,
+                          std::chrono::milliseconds wait_timeout) {
+  on_safety([this, axis, rate_dps, accel_dps2, wait_timeout, done = std::move(done)]() mutable {
     if (auto refused = refuse_motion(); !refused) return answer(std::move(done), refused);
     auto* t = table_.get();
     std::optional<TableStatus> seen;
@@ -596,24 +611,53 @@ void Supervisor::set_rate(Axis axis, double rate_dps, double accel_dps2,
       if (!s) return s.error();
       seen = *s;
       if (auto c = check_rate(*s, options_.limits, axis, rate_dps, accel_dps2); !c) return c;
-      return t->set_rate(axis, rate_dps, accel_dps2);
+      if (auto sent = t->set_rate(axis, rate_dps, accel_dps2); !sent) {
+        (void)t->stop();
+        return sent.error().context("table stopped");
+      }
+      return ok();
     }();
     if (seen) on_status(std::move(*seen));
     if (!r && r.error() == Errc::unsafe) emit(SupervisorEvent::Kind::refused, r.error().message());
-    answer(std::move(done), std::move(r));
+    if (!r || wait_timeout.count() <= 0) return answer(std::move(done), std::move(r));
+    auto w = std::make_shared<MoveWait>();
+    w->axes = {axis};
+    w->reached = [rate_dps](const table::AxisStatus& a) { return at_rate(a, rate_dps); };
+    w->what = fmt::format("reach {:.3f} deg/s on the {} axis", rate_dps, table::to_string(axis));
+    w->done = std::move(done);
+    wait_for(std::move(w), wait_timeout);
   });
 }
 
-void Supervisor::hold(std::optional<Axis> axis, std::function<void(Result<void>)> done) {
-  on_safety([this, axis, done = std::move(done)]() mutable {
+void Supervisor::hold(std::optional<Axis> axis, std::function<void(Result<void>)> done,
+                      std::chrono::milliseconds wait_timeout) {
+  on_safety([this, axis, wait_timeout, done = std::move(done)]() mutable {
+    std::vector<Axis> axes;
+    if (axis)
+      axes = {*axis};
+    else
+      for (Axis a : table::table_axes(axis_count_))
+        axes.push_back(a);
+    // Answered on the safety thread: a wait for the standstill starts right there.
+    auto answered = [this, axes, wait_timeout, done](const Result<void>& r) {
+      if (!r || wait_timeout.count() <= 0) return answer(done, r);
+      auto w = std::make_shared<MoveWait>();
+      w->axes = axes;
+      w->reached = [](const table::AxisStatus& a) {
+        return (a.state == AxisState::holding || a.state == AxisState::in_position) &&
+               std::abs(a.rate_dps) <= kRateSteadyDps;
+      };
+      w->what = "come to a standstill";
+      w->done = done;
+      wait_for(std::move(w), wait_timeout);
+    };
     command(
-        [axis, count = axis_count_](table::RateTable& t) -> Result<void> {
-          if (axis) return t.hold(*axis);
-          for (Axis a : table::table_axes(count))
+        [axes](table::RateTable& t) -> Result<void> {
+          for (Axis a : axes)
             if (auto h = t.hold(a); !h) return h;
           return ok();
         },
-        std::move(done));
+        {}, {}, std::move(answered));
   });
 }
 

@@ -74,6 +74,13 @@ Result<void> check_move(const table::TableStatus& status, const LimitsConfig& li
 Result<void> check_rate(const table::TableStatus& status, const LimitsConfig& limits,
                         table::Axis axis, double rate_dps, double accel_dps2);
 
+/// When a commanded rate counts as reached (Supervisor::set_rate's wait, a rotating capture's
+/// check that the rate held): within this fraction of the rate, or kRateSteadyDps.
+inline constexpr double kRateSteadyFraction = 1e-3;
+inline constexpr double kRateSteadyDps = 0.01;
+/// Whether `axis` turns at `rate_dps` by that rule (state rate).
+bool at_rate(const table::AxisStatus& axis, double rate_dps);
+
 struct SupervisorEvent {
   enum class Kind { connected, link_lost, link_restored, fault, stop, refused, status };
   Kind kind;
@@ -126,9 +133,20 @@ class Supervisor {
   /// error; the timeout also stops the table).
   void move_axes(const math::AxisAngles& target, table::MoveProfile profile,
                  std::chrono::milliseconds wait_timeout, std::function<void(Result<void>)> done);
+  /// Rate mode on a continuous axis (check_rate first). With a wait_timeout > 0 `done` waits
+  /// until the axis turns at the rate (state rate, within kRateSteadyFraction of it or
+  /// kRateSteadyDps): a stop, a fault or the timeout ends the wait with an error (the timeout
+  /// also stops the table). The heartbeat, the polls and every stop reason hold meanwhile, and
+  /// afterwards while the axis keeps turning.
+  ///   sup.set_rate(Axis::outer, 30, 20, [](Result<void> r) { /* at 30 deg/s */ }, 10s);
   void set_rate(table::Axis axis, double rate_dps, double accel_dps2,
-                std::function<void(Result<void>)> done);
-  void hold(std::optional<table::Axis> axis, std::function<void(Result<void>)> done);
+                std::function<void(Result<void>)> done,
+                std::chrono::milliseconds wait_timeout = std::chrono::milliseconds(0));
+  /// Hold (one axis, or every axis): the axes brake at the acceleration they were commanded
+  /// with. With a wait_timeout > 0 `done` waits until they stand still (holding, |rate| at most
+  /// kRateSteadyDps), the timeout stopping the table.
+  void hold(std::optional<table::Axis> axis, std::function<void(Result<void>)> done,
+            std::chrono::milliseconds wait_timeout = std::chrono::milliseconds(0));
   /// Controlled stop, always allowed; `reason` is recorded as the last stop reason.
   void stop(std::string reason, std::function<void(Result<void>)> done);
   void fault_reset(std::function<void(Result<void>)> done);
@@ -169,6 +187,8 @@ class Supervisor {
   void on_status(Result<table::TableStatus> status);
   void fail_waiters(const Error& error);
   void check_waiters();
+  /// Waits (on the safety thread) until every axis of `w` has reached, at most `timeout`.
+  void wait_for(std::shared_ptr<MoveWait> w, std::chrono::milliseconds timeout);
   void command_stop(std::string reason, std::function<void(Result<void>)> done);
   /// Runs `job` on the safety thread (posted from the loop).
   void on_safety(std::function<void()> job);

@@ -1,5 +1,6 @@
 #include "rig/math/table_kinematics.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -114,6 +115,21 @@ rig::Result<AxisAngles> axes_for_housing_attitude(const TableGeometry& g,
                       (g.axes == 3 && g.middle_outer_nonorthogonality_deg != 0);
   if (skewed) reported = refine(g, target, reported);
   return normalised(reported);
+}
+
+RotationAxis rotation_axis(const TableGeometry& g, const AxisAngles& at, int axis) {
+  constexpr double kStepDeg = 1e-3;
+  AxisAngles turned = at;
+  double* angle[3] = {&turned.inner_deg, &turned.middle_deg, &turned.outer_deg};
+  *angle[std::clamp(axis, 0, 2)] += kStepDeg;
+  const Eigen::Matrix3d c0 = housing_attitude(g, at), c1 = housing_attitude(g, turned);
+  // C1 = R_n C0 = C0 R_box: R_n turns about the axis in N, R_box about it in the housing.
+  const Eigen::AngleAxisd in_n(Eigen::Matrix3d(c1 * c0.transpose()));
+  const Eigen::AngleAxisd in_box(Eigen::Matrix3d(c0.transpose() * c1));
+  RotationAxis r;
+  r.n = in_n.axis() * (in_n.angle() >= 0 ? 1.0 : -1.0);
+  r.box = in_box.axis() * (in_box.angle() >= 0 ? 1.0 : -1.0);
+  return r;
 }
 
 }  // namespace rig::math

@@ -92,4 +92,15 @@ rig::Result<AxisAngles> axes_for_housing_attitude(const TableGeometry& g,
                                                   const Eigen::Matrix3d& c_box_n,
                                                   double two_axis_tolerance_deg);
 
+/// The direction of one table axis (0 inner, 1 middle, 2 outer) at the reported angles `at`,
+/// in the housing's axes (`box`) and in N (`n`), unit vectors signed so that a positive rate of
+/// that axis turns the housing right-handed about them: from housing_attitude at `at` and at the
+/// axis turned a little further (every error in `g` applied). What a rate run turns about.
+///   auto d = rotation_axis({}, {0, 0, 0}, 2);   // the outer axis, level pose: d.n == d.box
+struct RotationAxis {
+  Eigen::Vector3d box = Eigen::Vector3d::UnitZ();
+  Eigen::Vector3d n = Eigen::Vector3d::UnitZ();
+};
+RotationAxis rotation_axis(const TableGeometry& g, const AxisAngles& at, int axis);
+
 }  // namespace rig::math

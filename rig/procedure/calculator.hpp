@@ -42,8 +42,16 @@ class Calculator {
   /// nullopt for captures on the table.
   std::optional<math::SensorSpec> fixture_spec(const CaptureResult& a, const CaptureResult& b,
                                                nlohmann::json& details) const;
-  /// estimate with model imu-multiposition (calculator_imu.cpp).
+  /// estimate with model imu-multiposition or gyro-rate-transfer (calculator_imu.cpp).
   void estimate_imu(const EstimateStep& step, StepRecord& rec);
+  void estimate_rate_transfer(const EstimateStep& step, StepRecord& rec);
+  /// The captures of an IMU estimate, each with its raw IMU means (else the step errs).
+  std::optional<std::vector<const CaptureResult*>> imu_captures(const EstimateStep& step,
+                                                                StepRecord& rec);
+  /// An IMU fit into the record: parameters with their budget and tolerance decision, the
+  /// residuals and the worst of them against max_residual_sigma.
+  void record_imu_fit(const EstimateStep& step, const math::ImuFit& fit, ImuEstimateRecord r,
+                      StepRecord& rec);
   /// record.capture(name) and record.result(name) through an index of the names (an estimate
   /// over every capture of a long sweep looked each one up in the whole list). The records only
   /// grow at their end; the index takes in what was added since it last looked.

@@ -287,8 +287,11 @@ class Runner {
     rec.measurements.push_back(Measurement::count_at_least("samples", capture.samples, 1));
     rec.measurements.push_back(Measurement::at_most(
         "lost_fraction", total > 0 ? capture.lost / total : 1.0, s.options.max_lost_fraction, ""));
-    rec.measurements.push_back(
-        Measurement::at_most("spread_deg", capture.spread_deg, s.max_spread_deg, "deg"));
+    // At a rate the attitude turns: its spread says nothing (the raw IMU means are the data).
+    capture.rotation = s.options.rotate;
+    if (!s.options.rotate)
+      rec.measurements.push_back(
+          Measurement::at_most("spread_deg", capture.spread_deg, s.max_spread_deg, "deg"));
     if (s.options.until_sigma_deg) judge_precision(s.options, capture, rec);
     record_.captures.push_back(std::move(capture));
   }
@@ -459,7 +462,13 @@ class Runner {
       plan.write_misalignment = s.set.has_value();
       if (s.set) plan.set = *s.set;
       plan.blocks = s.blocks;
-    } else if (const auto* imu = record_.imu_estimate(s.from)) {
+    } else if (const auto* imu = record_.imu_estimate(s.from); imu && imu->gyro_box) {
+      // The validator refuses it too: a rate test's gyro terms are against the housing.
+      rec.outcome = StepOutcome::error;
+      rec.message = "upload: '" + s.from + "' is a gyro-rate-transfer estimate, which is not " +
+                    "uploaded (docs/procedures.md, gyro-rate-transfer)";
+      return;
+    } else if (imu) {
       // The sensors' calibration: the accelerometers' bias, scale factor and non-orthogonality,
       // the gyros' bias (their scale factor and misalignment nominal: a rate test measures
       // them); the misalignment set is left as it is.
@@ -556,6 +565,7 @@ Result<nlohmann::json> recompute_results(const Procedure& procedure,
         }
         record.captures.push_back(found->second);
         record.captures.back().name = c->options.name;
+        record.captures.back().rotation = c->options.rotate;
         continue;
       }
       StepRecord rec;

@@ -187,12 +187,16 @@ struct ImuParameterRecord {
   std::optional<double> tolerance;
   bool pass = true;
   bool near_limit = false;
+  /// The uncertainty budget: each error source's 1-sigma on this parameter (math::ImuFit's
+  /// sources: "noise", "table rate", "table axis", ...), in the parameter's unit.
+  std::vector<std::pair<std::string, double>> budget;
 };
 
-/// An estimate of the sensors' own errors (EstimateStep model imu-multiposition).
+/// An estimate of the sensors' own errors (EstimateStep model imu-multiposition or
+/// gyro-rate-transfer).
 struct ImuEstimateRecord {
   std::string name;
-  std::string model;  ///< "imu-multiposition"
+  std::string model;  ///< "imu-multiposition", "gyro-rate-transfer"
   std::vector<std::string> captures;
   std::vector<ImuParameterRecord> parameters;  ///< in the fit's order
   std::vector<math::ImuResidual> residuals;    ///< per capture, specific force and angular rate
@@ -207,6 +211,9 @@ struct ImuEstimateRecord {
   /// misalignment stay as they are (a rate test measures them).
   math::TriadErrors accel;
   Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero();
+  /// gyro-rate-transfer: the gyros' scale factor, asymmetry and misalignment against the
+  /// housing (K_g^box; bias zero: the per-orientation biases are in `parameters`).
+  std::optional<math::TriadErrors> gyro_box;
 };
 
 struct RunRecord {

@@ -65,7 +65,15 @@ std::string_view to_string(ParameterType type) {
 }
 
 std::string_view to_string(EstimateModel model) {
-  return model == EstimateModel::imu_multiposition ? "imu-multiposition" : "misalignment";
+  switch (model) {
+    case EstimateModel::imu_multiposition:
+      return "imu-multiposition";
+    case EstimateModel::gyro_rate_transfer:
+      return "gyro-rate-transfer";
+    case EstimateModel::misalignment:
+      break;
+  }
+  return "misalignment";
 }
 
 std::string_view to_string(Method method) {
@@ -549,6 +557,64 @@ class Parser {
     }
   }
 
+  // A capture at a constant rate: its window is whole revolutions, so it takes no length.
+  void parse_rotation(const Body& body, const YAML::Node& node, const std::string& w,
+                      CaptureOptions& o) {
+    for (const char* key : {"duration_s", "until_sigma_deg", "max_s", "min_s"})
+      if (optional(body, key).IsDefined())
+        error(body[key], w + ": " + key + " does not apply with rotate (the capture lasts its " +
+                             "revolutions: revolutions * 360 / |rate_dps| s)");
+    const std::string what = w + ": rotate";
+    if (!check_map(node, what)) return;
+    check_keys(node, what, {"axis", "rate_dps", "revolutions", "accel_dps2", "settle_s"});
+    CaptureRotation r;
+    bool good = true;
+    if (auto a = need_string(node, "axis", what)) {
+      if (auto axis = table::axis_from_name(*a))
+        r.axis = *axis;
+      else {
+        error(node["axis"], what + ": axis " + shown_text(*a, 64) +
+                                " is not a table axis (inner, middle or outer)");
+        good = false;
+      }
+    } else {
+      good = false;
+    }
+    if (auto v = need_number(node, "rate_dps", what)) {
+      if (*v == 0) {
+        error(node["rate_dps"], what + ": rate_dps must not be 0 (signed deg/s: + or - turns)");
+        good = false;
+      }
+      r.rate_dps = *v;
+    } else {
+      good = false;
+    }
+    if (auto v = need_number(node, "revolutions", what)) {
+      if (*v < 1 || *v > 1000 || *v != std::floor(*v)) {
+        error(node["revolutions"], what + ": revolutions must be a whole number from 1 to " +
+                                       "1000 (whole revolutions cancel the Earth rate and " +
+                                       "gravity across the axis), got " +
+                                       number_text::significant(*v, 12));
+        good = false;
+      } else {
+        r.revolutions = int(*v);
+      }
+    } else {
+      good = false;
+    }
+    if (auto v = opt_number(node, "accel_dps2", what)) {
+      if (*v <= 0) {
+        error(node["accel_dps2"], what + ": accel_dps2 must be above 0");
+        good = false;
+      }
+      r.accel_dps2 = *v;
+    }
+    if (auto t = opt_seconds_or_off(node, "settle_s", what)) r.settle = *t;
+    if (!good) return;
+    o.rotate = r;
+    o.duration = r.window();
+  }
+
   /// A map of numbers (a pose's roll, pitch, heading; a table's axes), or nothing when a value
   /// is not a number (said).
   std::optional<table::TargetValues> target_values(const YAML::Node& target,
@@ -897,7 +963,7 @@ Body Parser::with_defaults(const std::string& kind, Body body) const {
   // Keys that are one choice of several (a capture's fixed length or its until-sigma form):
   // a step that makes the choice takes none of the defaults' other choice.
   static const std::map<std::string, std::vector<std::vector<std::string>>> kChoices = {
-      {"capture", {{"duration_s"}, {"until_sigma_deg", "max_s", "min_s"}}}};
+      {"capture", {{"duration_s"}, {"until_sigma_deg", "max_s", "min_s"}, {"rotate"}}}};
   std::set<std::string> excluded;
   if (auto c = kChoices.find(kind); c != kChoices.end())
     for (const auto& group : c->second) {
@@ -1212,16 +1278,20 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const Bo
     return s;
   }
   if (kind == kStepKindOf<CaptureStep>) {
-    check_keys(body, w,
-               {"name", "duration_s", "until_sigma_deg", "max_s", "min_s", "max_lost_fraction",
-                "max_spread_deg", "stale_after_s", "frozen_after_s", "require_aligned", "imu"});
+    check_keys(
+        body, w,
+        {"name", "duration_s", "until_sigma_deg", "max_s", "min_s", "max_lost_fraction",
+         "max_spread_deg", "stale_after_s", "frozen_after_s", "require_aligned", "imu", "rotate"});
     CaptureStep s;
     if (auto n = need_string(body, "name", w)) {
       s.options.name = *n;
       if (auto named = check_capture_name(*n); !named)
         error(body["name"], w + ": " + named.error().message());
     }
-    parse_capture_length(body, w, s.options);
+    if (auto r = optional(body, "rotate"); r.IsDefined())
+      parse_rotation(body, r, w, s.options);
+    else
+      parse_capture_length(body, w, s.options);
     if (auto v = opt_number(body, "max_lost_fraction", w)) s.options.max_lost_fraction = *v;
     if (auto v = opt_number(body, "max_spread_deg", w)) s.max_spread_deg = *v;
     if (auto t = opt_seconds(body, "stale_after_s", w)) s.options.stale_after = *t;
@@ -1230,6 +1300,8 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const Bo
       if (auto v = as_bool(b, w + ": require_aligned")) s.options.require_aligned = *v;
     if (auto b = optional(body, "imu"); b.IsDefined())
       if (auto v = as_bool(b, w + ": imu")) s.options.imu = *v;
+    if (s.options.rotate && !s.options.imu)
+      error(body["rotate"], w + ": rotate averages the raw IMU stream: give the capture imu: true");
     label = "capture " + s.options.name;
     return s;
   }
@@ -1277,26 +1349,28 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const Bo
       if (auto text = as_string(m, w + ": model")) {
         if (*text == to_string(EstimateModel::imu_multiposition))
           s.model = EstimateModel::imu_multiposition;
+        else if (*text == to_string(EstimateModel::gyro_rate_transfer))
+          s.model = EstimateModel::gyro_rate_transfer;
         else if (*text != to_string(EstimateModel::misalignment))
           error(m, w + ": unknown model '" + *text +
-                       "'; models: misalignment (the default), imu-multiposition");
+                       "'; models: misalignment (the default), imu-multiposition, "
+                       "gyro-rate-transfer");
       }
     }
-    const bool imu = s.model == EstimateModel::imu_multiposition;
+    const bool imu = is_imu_model(s.model);
+    const std::string groups = capped_list(kImuToleranceGroups, 20);
     if (auto t = optional(body, "tolerance"); t.IsDefined()) {
       if (!imu) {
-        error(t, w + ": 'tolerance' applies to model imu-multiposition only");
+        error(t, w + ": 'tolerance' applies to the models imu-multiposition and "
+                     "gyro-rate-transfer only");
       } else if (!t.IsMap()) {
-        error(t, w + ": tolerance must be a map of group: limit (accel_bias_ug, accel_sf_ppm, "
-                     "accel_nonorth_urad, gyro_bias_dph)");
+        error(t, w + ": tolerance must be a map of group: limit (" + groups + ")");
       } else {
         for (auto it = t.begin(); it != t.end(); ++it) {
           const auto key = it->first.Scalar();
           if (std::find(kImuToleranceGroups.begin(), kImuToleranceGroups.end(), key) ==
               kImuToleranceGroups.end()) {
-            error(it->first, w + ": tolerance: unknown group '" + key +
-                                 "'; groups: accel_bias_ug, accel_sf_ppm, accel_nonorth_urad, "
-                                 "gyro_bias_dph");
+            error(it->first, w + ": tolerance: unknown group '" + key + "'; groups: " + groups);
             continue;
           }
           if (auto v = as_number(it->second, w + ": tolerance " + key)) {
@@ -1310,7 +1384,8 @@ std::optional<StepAction> Parser::parse_action(const std::string& kind, const Bo
     }
     if (auto r = optional(body, "max_residual_sigma"); r.IsDefined()) {
       if (!imu)
-        error(r, w + ": 'max_residual_sigma' applies to model imu-multiposition only");
+        error(r, w + ": 'max_residual_sigma' applies to the models imu-multiposition and "
+                     "gyro-rate-transfer only");
       else if (auto v = as_number(r, w + ": max_residual_sigma"); v && !(*v > 0))
         error(r, w + ": max_residual_sigma must be above 0");
       else if (v)

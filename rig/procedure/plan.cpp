@@ -180,7 +180,20 @@ double advance(Timeline& tl, const Step& step, std::string& detail, std::vector<
           }
           return wait;
         } else if constexpr (std::is_same_v<T, CaptureStep>) {
-          return s.options.duration.count();
+          if (!s.options.rotate) return s.options.duration.count();
+          // Spin up, settle at the rate, whole revolutions, brake; the axis stops where the
+          // turning left it.
+          const auto& r = *s.options.rotate;
+          const double accel = r.accel_dps2.value_or(o.limits.move_accel_dps2);
+          const double ramp = std::abs(r.rate_dps) / accel;
+          const double at_rate = r.settle.count() + r.window().count();
+          double* angle[3] = {&tl.axes.inner_deg, &tl.axes.middle_deg, &tl.axes.outer_deg};
+          double& turning = *angle[static_cast<int>(r.axis)];
+          turning = math::wrap_180(turning + r.rate_dps * (ramp + at_rate));
+          detail = std::string(kAxisNames[static_cast<int>(r.axis)]) +
+                   fmt(" axis at %.1f deg/s", r.rate_dps) +
+                   fmt(": %.1f s at the rate, %.1f s spin-up and stop", at_rate, 2 * ramp);
+          return 2 * ramp + at_rate;
         } else if constexpr (std::is_same_v<T, PromptStep>) {
           // Operator time: the table stands, so an aligning INS keeps aligning meanwhile.
           detail = s.expected ? fmt("operator, expected %.0f s", s.expected->count())
@@ -255,6 +268,22 @@ Synthesis synthesise(const Procedure& p, const PlanOptions& o) {
           m.samples = static_cast<std::size_t>(
               std::max(1.0, c->options.duration.count() * 1000.0 / ins::raw_imu_period_ms));
           m.duration_s = c->options.duration.count();
+          if (c->options.rotate) {
+            // At a rate: an ideal gyro's mean over whole revolutions about the turning axis.
+            const auto& rot = *c->options.rotate;
+            const auto axis = math::rotation_axis(o.limits.geometry, r.axes, int(rot.axis));
+            math::RatePlan plan;
+            plan.name = r.name;
+            plan.axis_box = axis.box;
+            plan.axis_n = axis.n;
+            plan.rate_dps = rot.rate_dps;
+            plan.revolutions = rot.revolutions;
+            const auto run = math::ideal_runs({plan}, math::imu_test_spec(o.sensor));
+            m.angular_rate = run[0].angular_rate;
+            m.angular_rate_sigma = run[0].angular_rate_sigma;
+            m.duration_s = run[0].duration_s;
+            r.rotation = rot;
+          }
           r.imu = m;
         }
         out.captures[r.name] = r;

@@ -173,14 +173,21 @@ struct ComputeStep {
 /// What an estimate fits: the misalignment from the attitude of many poses (multi-pose,
 /// rig/math/multipose.hpp), or the sensors' own errors from the raw IMU means of static
 /// positions (imu-multiposition, rig/math/imu_calibration.hpp, docs/methods.md §8).
-enum class EstimateModel { misalignment, imu_multiposition };
-/// "misalignment", "imu-multiposition" (the YAML spelling of `model:`).
+/// gyro-rate-transfer: the gyros' scale factor, its asymmetry and their misalignment against the
+/// housing from the raw IMU means of captures at constant rates (capture `rotate:`).
+enum class EstimateModel { misalignment, imu_multiposition, gyro_rate_transfer };
+/// "misalignment", "imu-multiposition", "gyro-rate-transfer" (the YAML spelling of `model:`).
 std::string_view to_string(EstimateModel model);
 
 /// The groups of an IMU estimate's parameters a tolerance applies to (each to x, y, z, or the
 /// three non-orthogonality terms), with their units: the keys of an estimate's `tolerance:`.
-inline constexpr std::array<std::string_view, 4> kImuToleranceGroups = {
-    "accel_bias_ug", "accel_sf_ppm", "accel_nonorth_urad", "gyro_bias_dph"};
+inline constexpr std::array<std::string_view, 7> kImuToleranceGroups = {
+    "accel_bias_ug", "accel_sf_ppm",  "accel_nonorth_urad",    "gyro_bias_dph",
+    "gyro_sf_ppm",   "gyro_asym_ppm", "gyro_misalignment_urad"};
+/// Whether `model` estimates the sensors' own errors (an IMU estimate, ImuEstimateRecord).
+constexpr bool is_imu_model(EstimateModel model) {
+  return model == EstimateModel::imu_multiposition || model == EstimateModel::gyro_rate_transfer;
+}
 
 struct EstimateStep {
   std::string name;
@@ -375,6 +382,8 @@ Result<Procedure> load_procedure(const std::string& path, const Overrides& overr
 struct AxisTravel {
   std::optional<double> min_deg;
   std::optional<double> max_deg;
+  /// The axis' own rate and acceleration limits (limits.axes); unset: RigLimits' lowest.
+  std::optional<double> max_rate_dps, max_accel_dps2;
 };
 
 /// A fixture other than the table (`fixtures:` in the rig configuration): a surface plate, an

@@ -132,14 +132,19 @@ json imu_estimates_json(const std::vector<ImuEstimateRecord>& estimates) {
   json out = json::array();
   for (const auto& e : estimates) {
     json parameters = json::object();
-    for (const auto& p : e.parameters)
+    for (const auto& p : e.parameters) {
+      json budget = json::object();
+      for (const auto& [source, sigma] : p.budget)
+        budget[source] = sigma;
       parameters[p.name] = {{"value", p.value},
                             {"sigma", p.sigma},
                             {"expanded", 2 * p.sigma},
                             {"unit", p.unit},
                             {"tolerance", p.tolerance ? json(*p.tolerance) : json(nullptr)},
                             {"pass", p.pass},
-                            {"near_limit", p.near_limit}};
+                            {"near_limit", p.near_limit},
+                            {"budget", budget}};
+    }
     json residuals = json::array();
     for (const auto& res : e.residuals)
       residuals.push_back({{"capture", res.observation},
@@ -282,6 +287,11 @@ json to_json(const CaptureResult& c) {
         {"finished_us", us(c.finished)}}},
       {"imu", c.imu ? imu_json(*c.imu) : json(nullptr)}};
   if (!c.fixture.empty()) j["fixture"] = c.fixture;  // a capture on a manual fixture
+  if (c.rotation)                                    // a capture at a constant rate
+    j["rotation"] = {{"axis", std::string(table::to_string(c.rotation->axis))},
+                     {"rate_dps", c.rotation->rate_dps},
+                     {"revolutions", c.rotation->revolutions},
+                     {"window_s", c.rotation->window().count()}};
   return j;
 }
 

@@ -18,6 +18,7 @@
 //   // the table kinematics give for the axes during the capture.
 #include <Eigen/Geometry>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <optional>
@@ -25,6 +26,7 @@
 #include <vector>
 
 #include "drivers/ins/ins_types.hpp"
+#include "drivers/table/axes.hpp"
 #include "rig/base/result.hpp"
 #include "rig/math/attitude.hpp"
 #include "rig/math/table_kinematics.hpp"
@@ -57,6 +59,26 @@ struct SettleResult {
   std::optional<Eigen::Quaterniond> mean;
 };
 
+/// A capture while one table axis turns at a constant rate: the rate-transfer test's run
+/// (docs/methods.md §8). Through the supervisor (the one path to motion) the axis spins up at
+/// `accel_dps2` (unset: the rig's move acceleration), the run waits until the table reports the
+/// rate (state rate, within 0.1 %), then `settle` longer, and averages the raw IMU stream over
+/// exactly `revolutions` * 360 / |rate_dps| seconds (whole revolutions: the Earth rate and
+/// gravity across the axis cancel); then the axis brakes and holds. Only a continuous axis may
+/// turn (the validator refuses a limited one, the supervisor too), within its rate limit.
+///   capture: {name: z_p30, imu: true, rotate: {axis: outer, rate_dps: 30, revolutions: 2}}
+struct CaptureRotation {
+  table::Axis axis = table::Axis::outer;
+  double rate_dps = 0;  ///< signed: right-handed about the axis' positive direction
+  int revolutions = 1;
+  std::optional<double> accel_dps2;
+  Seconds settle{1};
+  /// The averaging window: revolutions * 360 / |rate_dps|.
+  Seconds window() const {
+    return Seconds(rate_dps != 0 ? revolutions * 360.0 / std::abs(rate_dps) : 0.0);
+  }
+};
+
 /// A capture lasts `duration`; with `until_sigma_deg` it ends as soon as the standard error of
 /// its mean (batch means, rig/math/batch_means.hpp) is at most that on every axis, but not
 /// before `min_duration`, and `duration` is then the longest it may take (max_s: it ends there
@@ -74,6 +96,8 @@ struct CaptureOptions {
   /// stream on (0x1804/5 = 5 ms) if it is not already flowing, and the capture fails when it
   /// stays silent for stale_after or loses more than max_lost_fraction of its samples.
   bool imu = false;
+  /// Set: the capture is a run at a constant rate (CaptureRotation); `duration` is its window.
+  std::optional<CaptureRotation> rotate;
 };
 
 /// The raw IMU stream averaged over a capture (rig/math/imu_window.hpp): the mean of the
@@ -123,6 +147,9 @@ struct CaptureResult {
   std::string fixture;
   /// With CaptureOptions::imu: the raw IMU means over the same window.
   std::optional<ImuCaptureResult> imu;
+  /// A capture at a constant rate: the rotation it was taken at (`axes` are the angles where
+  /// the window opened; the turning axis' own angle says nothing).
+  std::optional<CaptureRotation> rotation;
 };
 
 /// What a `prompt` step asks the operator (procedure.hpp PromptStep, with where it is).

@@ -181,6 +181,35 @@ class Checker {
     captures_order_.push_back(name);
     if (on_fixture_) fixture_captures_.insert(name);
     if (s.options.imu) imu_captures_.insert(name);
+    if (s.options.rotate) check_rotation(name, *s.options.rotate);
+  }
+  /// A capture at a constant rate: a continuous axis the table has, within its limits.
+  void check_rotation(const std::string& name, const CaptureRotation& r) {
+    rotating_captures_.insert(name);
+    const std::string what = who(name) + ": rotate";
+    if (!limits_.has_table) return no_table("capture with rotate");
+    if (on_fixture_)
+      error(what + ": the housing stands on a manual fixture here; move it onto the table first");
+    if (!drives_on_)
+      error(what + ": the drives are not switched on before this capture: add '- drives: " +
+            "{on: true}' before it");
+    const auto i = static_cast<std::size_t>(r.axis);
+    const std::string axis = std::string(table::to_string(r.axis));
+    if (r.axis == table::Axis::middle && limits_.geometry.axes == 2)
+      return error(what + ": this is a 2-axis table: it has no middle axis");
+    const auto& t = limits_.travel[i];
+    if (t.min_deg || t.max_deg)
+      error(what + ": the " + axis + " axis has limited travel " + range_text(t) +
+            ": only a continuous axis (no min_deg/max_deg in limits.axes) may turn " +
+            "continuously; turn the outer axis (or another continuous one)");
+    const double rate_limit = t.max_rate_dps.value_or(limits_.max_speed_dps);
+    if (!(std::abs(r.rate_dps) <= rate_limit))
+      error(what + ": rate_dps " + num(r.rate_dps) + " is over the " + axis +
+            " axis' rate limit of " + num(rate_limit) + " deg/s: give at most that");
+    const double accel_limit = t.max_accel_dps2.value_or(limits_.max_accel_dps2);
+    if (r.accel_dps2 && !(*r.accel_dps2 > 0 && *r.accel_dps2 <= accel_limit))
+      error(what + ": accel_dps2 " + num(*r.accel_dps2) + " is outside (0, " + num(accel_limit) +
+            "], the " + axis + " axis' acceleration limit");
   }
   /// Method 1, a multi-pose estimate and a verify trust the table's pose of a capture: one on a
   /// manual fixture has none.
@@ -220,6 +249,24 @@ class Checker {
     define_result(s.name, observed_axes(s.method), std::string(to_string(s.method)));
   }
   void on(const EstimateStep& s) {
+    if (s.model == EstimateModel::gyro_rate_transfer) {
+      // Each housing axis turned about both ways at two rates: 12 runs at the least (the
+      // estimator says what else a set cannot tell apart).
+      std::set<std::string> seen;
+      for (const auto& c : s.captures) {
+        if (!seen.insert(c).second) error(who(s.name) + ": capture '" + c + "' is listed twice");
+        if (need_capture(who(s.name), c) && !rotating_captures_.count(c))
+          error(who(s.name) + ": capture '" + c +
+                "' is not taken at a rate; gyro-rate-transfer takes captures with rotate: " +
+                "{axis: ..., rate_dps: ..., revolutions: ...}");
+      }
+      if (s.captures.size() < 4)
+        error(who(s.name) + ": gyro-rate-transfer needs at least 4 captures (two rates both " +
+              "ways about an axis), got " + std::to_string(s.captures.size()));
+      define_result(s.name, {false, false, false}, "gyro-rate-transfer estimate");
+      rate_results_.insert(s.name);
+      return;
+    }
     if (s.model == EstimateModel::imu_multiposition) {
       // Six positions (gravity along each axis both ways) are the least that observe the
       // twelve accelerometer terms; the estimator says what else a set cannot tell apart.
@@ -277,7 +324,11 @@ class Checker {
     return true;
   }
   void on(const UploadStep& s) {
-    if (!s.disable && !s.set && s.blocks.empty() && !imu_results_.count(s.from))
+    if (!s.disable && !s.set && s.blocks.empty() && rate_results_.count(s.from))
+      error("upload: '" + s.from + "' is a gyro-rate-transfer estimate: its misalignment terms " +
+            "are the gyros' against the housing, not against the sensor axes the INS " +
+            "compensates in, so it is recorded and reported, not uploaded (docs/procedures.md)");
+    else if (!s.disable && !s.set && s.blocks.empty() && !imu_results_.count(s.from))
       need_full_result("upload", s.from);
     if (s.set) {
       const double limit = s.limit_deg.value_or(limits_.misalignment_limit_deg);
@@ -322,8 +373,10 @@ class Checker {
   std::vector<Diagnostic>& out_;
   const Step* step_ = nullptr;
   std::set<std::string> captures_;
-  std::set<std::string> imu_captures_;  ///< captures with imu: true
-  std::set<std::string> imu_results_;   ///< imu-multiposition estimates (an upload's source)
+  std::set<std::string> imu_captures_;       ///< captures with imu: true
+  std::set<std::string> rotating_captures_;  ///< captures with rotate:
+  std::set<std::string> rate_results_;       ///< gyro-rate-transfer estimates (not uploaded)
+  std::set<std::string> imu_results_;        ///< imu-multiposition estimates (an upload's source)
   std::vector<std::string> captures_order_;
   std::map<std::string, ResultInfo> results_;
   std::vector<std::string> results_order_;  ///< as defined, for messages
