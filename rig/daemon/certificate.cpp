@@ -499,6 +499,13 @@ PageView imu_estimates_view(const json& result) {
                 !tolerance ? shown("reported, not judged") : pass_text(at(p, {"pass"})));
         const json* near = at(p, {"near_limit"});
         row.set("near_limit", tolerance && near && near->is_boolean() && near->get<bool>());
+        std::string budget;
+        if (const json* b = at(p, {"budget"}); b && b->is_object())
+          for (auto s = b->begin(); s != b->end(); ++s)
+            if (auto d = number(&s.value()))
+              budget += (budget.empty() ? "" : ", ") + s.key().substr(0, 40) + " " +
+                        number_text::significant(*d, 2);
+        row.set("budget", budget.empty() ? dash() : shown(budget));
         rows.push_back(row);
       }
     ev.set("parameters", list_of(std::move(rows)));

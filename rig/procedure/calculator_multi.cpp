@@ -17,7 +17,7 @@ std::string join_names(const std::vector<std::string>& names) {
 }  // namespace
 
 void Calculator::estimate(const EstimateStep& s, StepRecord& rec) {
-  if (s.model == EstimateModel::imu_multiposition) {
+  if (is_imu_model(s.model)) {
     estimate_imu(s, rec);
     return;
   }
