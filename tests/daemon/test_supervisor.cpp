@@ -312,3 +312,70 @@ TEST_F(SupervisorTest, LostModbusLinkIsAStopReason) {
 }
 
 }  // namespace
+
+namespace {
+
+using rig::table::AxisState;
+
+// Continuous rotation (a rate-transfer run): set_rate waits until the axis turns at the rate,
+// the heartbeat keeps the controller's watchdog fed while it turns, and a stop (what an operator
+// abort sends) ends it at once.
+TEST_F(SupervisorTest, ARotationWaitsForItsRateKeepsTheWatchdogFedAndAStopEndsIt) {
+  ASSERT_TRUE(wait([&](auto d) { sup_->enable_drives(true, d); }).ok());
+  ASSERT_TRUE(wait([&](auto d) { sup_->set_rate(Axis::outer, 30, 60, d, seconds(10)); }).ok());
+  auto outer = table_.snapshot().axes[2];
+  EXPECT_EQ(outer.state, AxisState::rate);
+  EXPECT_NEAR(outer.rate_dps, 30, 0.03);
+  // Three watchdog periods of turning: no watchdog fault, still at the rate.
+  const auto until_t = steady_clock::now() + milliseconds(1500);
+  while (steady_clock::now() < until_t)
+    io_.run_for(milliseconds(10));
+  outer = table_.snapshot().axes[2];
+  EXPECT_EQ(outer.fault, rig::table::FaultCode::none);
+  EXPECT_EQ(outer.state, AxisState::rate);
+  EXPECT_NEAR(outer.rate_dps, 30, 0.03);
+  const auto stops = sup_->stop_count();
+  ASSERT_TRUE(wait([&](auto d) { sup_->stop("operator abort", d); }).ok());
+  EXPECT_GT(sup_->stop_count(), stops);
+  EXPECT_EQ(sup_->last_stop_reason(), "operator abort");
+  EXPECT_NE(table_.snapshot().axes[2].state, AxisState::rate);
+  EXPECT_TRUE(until([&] { return table_.snapshot().all_stopped; }));
+}
+
+TEST_F(SupervisorTest, AStopDuringTheSpinUpEndsTheWaitForTheRate) {
+  ASSERT_TRUE(wait([&](auto d) { sup_->enable_drives(true, d); }).ok());
+  std::optional<rig::Result<void>> at;
+  // 3 s to reach 30 deg/s at 10 deg/s^2.
+  sup_->set_rate(
+      Axis::outer, 30, 10, [&](rig::Result<void> r) { at = r; }, seconds(20));
+  ASSERT_TRUE(until([&] { return table_.snapshot().axes[2].rate_dps > 2; }));
+  EXPECT_FALSE(at.has_value());
+  sup_->stop("operator abort", [](rig::Result<void>) {});
+  ASSERT_TRUE(until([&] { return at.has_value(); }));
+  ASSERT_FALSE(at->ok());
+  EXPECT_TRUE(at->error() == Errc::aborted) << at->error().message();
+  EXPECT_NE(at->error().message().find("operator abort"), std::string::npos);
+  EXPECT_TRUE(until([&] { return table_.snapshot().all_stopped; }));
+}
+
+TEST_F(SupervisorTest, AHoldAfterARotationWaitsUntilTheAxisStands) {
+  ASSERT_TRUE(wait([&](auto d) { sup_->enable_drives(true, d); }).ok());
+  ASSERT_TRUE(wait([&](auto d) { sup_->set_rate(Axis::outer, -40, 60, d, seconds(10)); }).ok());
+  const auto stops = sup_->stop_count();
+  ASSERT_TRUE(wait([&](auto d) { sup_->hold(Axis::outer, d, seconds(10)); }).ok());
+  const auto outer = table_.snapshot().axes[2];
+  EXPECT_EQ(outer.state, AxisState::holding);
+  EXPECT_NEAR(outer.rate_dps, 0, 1e-9);
+  EXPECT_EQ(sup_->stop_count(), stops);  // a hold is no safety stop
+}
+
+TEST_F(SupervisorTest, RateModeIsRefusedOnALimitedAxisAndOverTheAxisLimit) {
+  ASSERT_TRUE(wait([&](auto d) { sup_->enable_drives(true, d); }).ok());
+  auto limited = wait([&](auto d) { sup_->set_rate(Axis::middle, 10, 20, d, seconds(5)); });
+  EXPECT_NE(refusal(limited).find("only allowed on a continuous axis"), std::string::npos);
+  auto fast = wait([&](auto d) { sup_->set_rate(Axis::inner, 50, 20, d, seconds(5)); });
+  EXPECT_NE(refusal(fast).find("over its limit 40"), std::string::npos) << refusal(fast);
+  EXPECT_TRUE(table_.snapshot().all_stopped);
+}
+
+}  // namespace
