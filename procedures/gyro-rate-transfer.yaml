@@ -13,12 +13,12 @@ description: >
   gyros as found (what the INS outputs with the calibration it applies) and uploads nothing
   (docs/procedures.md says why). `rigctl plan` on the simulated rig: about 9 min.
 parameters:
-  rate1_dps: {default: 15, type: number, unit: deg/s, min: 0.1, description: the lowest rate}
-  rate2_dps: {default: 30, type: number, unit: deg/s, min: 0.1, description: the middle rate}
-  rate3_dps: {default: 60, type: number, unit: deg/s, min: 0.1, description: the highest rate (within the outer axis' limit)}
+  rate1_dps: {default: 10, type: number, unit: deg/s, min: 0.1, description: the lowest rate}
+  rate2_dps: {default: 20, type: number, unit: deg/s, min: 0.1, description: the middle rate}
+  rate3_dps: {default: 30, type: number, unit: deg/s, min: 0.1, description: the highest rate (within the outer axis' limit)}
   revolutions1: {default: 1, type: number, min: 1, max: 1000, description: whole revolutions averaged at rate1}
   revolutions2: {default: 2, type: number, min: 1, max: 1000, description: whole revolutions averaged at rate2}
-  revolutions3: {default: 4, type: number, min: 1, max: 1000, description: whole revolutions averaged at rate3}
+  revolutions3: {default: 3, type: number, min: 1, max: 1000, description: whole revolutions averaged at rate3}
   align_timeout_s: {default: 600, type: number, unit: s, description: until the INS has aligned after its boot}
   gyro_sf_ppm: {default: 500, type: number, unit: ppm, min: 0.001, description: acceptance limit of |gyro scale factor error|}
   gyro_asym_ppm: {default: 100, type: number, unit: ppm, min: 0.001, description: acceptance limit of |gyro scale factor asymmetry|}

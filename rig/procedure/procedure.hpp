@@ -383,7 +383,7 @@ struct AxisTravel {
   std::optional<double> min_deg;
   std::optional<double> max_deg;
   /// The axis' own rate and acceleration limits (limits.axes); unset: RigLimits' lowest.
-  std::optional<double> max_rate_dps, max_accel_dps2;
+  std::optional<double> max_rate_dps{}, max_accel_dps2{};
 };
 
 /// A fixture other than the table (`fixtures:` in the rig configuration): a surface plate, an

@@ -8,6 +8,7 @@ add_executable(test_procedure
   prompt_test.cpp
   fixture_test.cpp
   imu_estimate_test.cpp
+  rate_transfer_test.cpp
 )
 target_link_libraries(test_procedure PRIVATE rig::procedure GTest::gtest_main)
 target_compile_definitions(test_procedure PRIVATE RIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -231,7 +231,7 @@ TEST(ImuEstimate, LoaderAndValidatorRefuseWhatCannotRun) {
       << v.message();
   v = rp::validate_text(head + "  - estimate: {name: e, captures: [a, b], tolerance: {}}\n",
                         "t.yaml", {}, sim_limits());
-  EXPECT_NE(v.message().find("'tolerance' applies to model imu-multiposition only"),
+  EXPECT_NE(v.message().find("'tolerance' applies to the models imu-multiposition and gyro-rate-transfer only"),
             std::string::npos)
       << v.message();
   v = rp::validate_text(head + "  - capture: {name: c, duration_s: 1, imu: 3}\n", "t.yaml", {},

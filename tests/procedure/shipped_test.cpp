@@ -57,6 +57,8 @@ TEST(ShippedProcedures, AllValidateOnTheLabExampleLimits) {
   lab.travel[1] = {.min_deg = -92, .max_deg = 92};
   lab.max_speed_dps = 20;
   lab.max_accel_dps2 = 10;
+  lab.travel[0].max_rate_dps = lab.travel[2].max_rate_dps = 30;  // the continuous axes' own
+  lab.travel[0].max_accel_dps2 = lab.travel[2].max_accel_dps2 = 20;
   for (const auto& entry : fs::directory_iterator(std::string(RIG_SOURCE_DIR) + "/procedures")) {
     if (entry.path().extension() != ".yaml") continue;
     auto v = rp::validate_file(entry.path().string(), {}, lab);
