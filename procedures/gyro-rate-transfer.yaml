@@ -19,6 +19,7 @@ parameters:
   revolutions1: {default: 1, type: number, min: 1, max: 1000, description: whole revolutions averaged at rate1}
   revolutions2: {default: 2, type: number, min: 1, max: 1000, description: whole revolutions averaged at rate2}
   revolutions3: {default: 3, type: number, min: 1, max: 1000, description: whole revolutions averaged at rate3}
+  accel_dps2: {default: 10, type: number, unit: deg/s^2, min: 0.1, description: spin-up and braking of the outer axis (within its limit)}
   align_timeout_s: {default: 600, type: number, unit: s, description: until the INS has aligned after its boot}
   gyro_sf_ppm: {default: 500, type: number, unit: ppm, min: 0.001, description: acceptance limit of |gyro scale factor error|}
   gyro_asym_ppm: {default: 100, type: number, unit: ppm, min: 0.001, description: acceptance limit of |gyro scale factor asymmetry|}
@@ -34,28 +35,28 @@ setup:
 main:
   # Housing z along the vertical outer axis: its gyro sees the table's rate.
   - move: {pose: {roll: 0, pitch: 0, heading: 0}}
-  - capture: {name: z_down_rate1_plus, rotate: {axis: outer, rate_dps: "${rate1_dps}", revolutions: "${revolutions1}"}}
-  - capture: {name: z_down_rate1_minus, rotate: {axis: outer, rate_dps: "-${rate1_dps}", revolutions: "${revolutions1}"}}
-  - capture: {name: z_down_rate2_plus, rotate: {axis: outer, rate_dps: "${rate2_dps}", revolutions: "${revolutions2}"}}
-  - capture: {name: z_down_rate2_minus, rotate: {axis: outer, rate_dps: "-${rate2_dps}", revolutions: "${revolutions2}"}}
-  - capture: {name: z_down_rate3_plus, rotate: {axis: outer, rate_dps: "${rate3_dps}", revolutions: "${revolutions3}"}}
-  - capture: {name: z_down_rate3_minus, rotate: {axis: outer, rate_dps: "-${rate3_dps}", revolutions: "${revolutions3}"}}
+  - capture: {name: z_down_rate1_plus, rotate: {axis: outer, rate_dps: "${rate1_dps}", revolutions: "${revolutions1}", accel_dps2: "${accel_dps2}"}}
+  - capture: {name: z_down_rate1_minus, rotate: {axis: outer, rate_dps: "-${rate1_dps}", revolutions: "${revolutions1}", accel_dps2: "${accel_dps2}"}}
+  - capture: {name: z_down_rate2_plus, rotate: {axis: outer, rate_dps: "${rate2_dps}", revolutions: "${revolutions2}", accel_dps2: "${accel_dps2}"}}
+  - capture: {name: z_down_rate2_minus, rotate: {axis: outer, rate_dps: "-${rate2_dps}", revolutions: "${revolutions2}", accel_dps2: "${accel_dps2}"}}
+  - capture: {name: z_down_rate3_plus, rotate: {axis: outer, rate_dps: "${rate3_dps}", revolutions: "${revolutions3}", accel_dps2: "${accel_dps2}"}}
+  - capture: {name: z_down_rate3_minus, rotate: {axis: outer, rate_dps: "-${rate3_dps}", revolutions: "${revolutions3}", accel_dps2: "${accel_dps2}"}}
   # Housing y along the vertical outer axis: its gyro sees the table's rate.
   - move: {pose: {roll: 90, pitch: 0, heading: 0}}
-  - capture: {name: y_down_rate1_plus, rotate: {axis: outer, rate_dps: "${rate1_dps}", revolutions: "${revolutions1}"}}
-  - capture: {name: y_down_rate1_minus, rotate: {axis: outer, rate_dps: "-${rate1_dps}", revolutions: "${revolutions1}"}}
-  - capture: {name: y_down_rate2_plus, rotate: {axis: outer, rate_dps: "${rate2_dps}", revolutions: "${revolutions2}"}}
-  - capture: {name: y_down_rate2_minus, rotate: {axis: outer, rate_dps: "-${rate2_dps}", revolutions: "${revolutions2}"}}
-  - capture: {name: y_down_rate3_plus, rotate: {axis: outer, rate_dps: "${rate3_dps}", revolutions: "${revolutions3}"}}
-  - capture: {name: y_down_rate3_minus, rotate: {axis: outer, rate_dps: "-${rate3_dps}", revolutions: "${revolutions3}"}}
+  - capture: {name: y_down_rate1_plus, rotate: {axis: outer, rate_dps: "${rate1_dps}", revolutions: "${revolutions1}", accel_dps2: "${accel_dps2}"}}
+  - capture: {name: y_down_rate1_minus, rotate: {axis: outer, rate_dps: "-${rate1_dps}", revolutions: "${revolutions1}", accel_dps2: "${accel_dps2}"}}
+  - capture: {name: y_down_rate2_plus, rotate: {axis: outer, rate_dps: "${rate2_dps}", revolutions: "${revolutions2}", accel_dps2: "${accel_dps2}"}}
+  - capture: {name: y_down_rate2_minus, rotate: {axis: outer, rate_dps: "-${rate2_dps}", revolutions: "${revolutions2}", accel_dps2: "${accel_dps2}"}}
+  - capture: {name: y_down_rate3_plus, rotate: {axis: outer, rate_dps: "${rate3_dps}", revolutions: "${revolutions3}", accel_dps2: "${accel_dps2}"}}
+  - capture: {name: y_down_rate3_minus, rotate: {axis: outer, rate_dps: "-${rate3_dps}", revolutions: "${revolutions3}", accel_dps2: "${accel_dps2}"}}
   # Housing x along the vertical outer axis: its gyro sees the table's rate.
   - move: {pose: {roll: 0, pitch: -90, heading: 0}}
-  - capture: {name: x_down_rate1_plus, rotate: {axis: outer, rate_dps: "${rate1_dps}", revolutions: "${revolutions1}"}}
-  - capture: {name: x_down_rate1_minus, rotate: {axis: outer, rate_dps: "-${rate1_dps}", revolutions: "${revolutions1}"}}
-  - capture: {name: x_down_rate2_plus, rotate: {axis: outer, rate_dps: "${rate2_dps}", revolutions: "${revolutions2}"}}
-  - capture: {name: x_down_rate2_minus, rotate: {axis: outer, rate_dps: "-${rate2_dps}", revolutions: "${revolutions2}"}}
-  - capture: {name: x_down_rate3_plus, rotate: {axis: outer, rate_dps: "${rate3_dps}", revolutions: "${revolutions3}"}}
-  - capture: {name: x_down_rate3_minus, rotate: {axis: outer, rate_dps: "-${rate3_dps}", revolutions: "${revolutions3}"}}
+  - capture: {name: x_down_rate1_plus, rotate: {axis: outer, rate_dps: "${rate1_dps}", revolutions: "${revolutions1}", accel_dps2: "${accel_dps2}"}}
+  - capture: {name: x_down_rate1_minus, rotate: {axis: outer, rate_dps: "-${rate1_dps}", revolutions: "${revolutions1}", accel_dps2: "${accel_dps2}"}}
+  - capture: {name: x_down_rate2_plus, rotate: {axis: outer, rate_dps: "${rate2_dps}", revolutions: "${revolutions2}", accel_dps2: "${accel_dps2}"}}
+  - capture: {name: x_down_rate2_minus, rotate: {axis: outer, rate_dps: "-${rate2_dps}", revolutions: "${revolutions2}", accel_dps2: "${accel_dps2}"}}
+  - capture: {name: x_down_rate3_plus, rotate: {axis: outer, rate_dps: "${rate3_dps}", revolutions: "${revolutions3}", accel_dps2: "${accel_dps2}"}}
+  - capture: {name: x_down_rate3_minus, rotate: {axis: outer, rate_dps: "-${rate3_dps}", revolutions: "${revolutions3}", accel_dps2: "${accel_dps2}"}}
   - estimate:
       name: gyro
       model: gyro-rate-transfer

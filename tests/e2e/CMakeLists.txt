@@ -45,6 +45,13 @@ if(TARGET rig-sim AND TARGET rigd AND TARGET rigctl)
   target_link_libraries(test_imu_procedure_e2e PRIVATE rig_e2e_harness GTest::gtest_main)
   gtest_discover_tests(test_imu_procedure_e2e DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
   rig_test_labels(test_imu_procedure_e2e e2e slow)
+  # The gyro-rate-transfer procedure at rates (18 runs, about 4 min: slow).
+  add_executable(test_rate_transfer_e2e test_rate_transfer_e2e.cpp)
+  target_link_libraries(test_rate_transfer_e2e PRIVATE rig_e2e_harness rig::sim_ins
+                                                       GTest::gtest_main)
+  gtest_discover_tests(test_rate_transfer_e2e DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 700
+                                                                  RUN_SERIAL TRUE)
+  rig_test_labels(test_rate_transfer_e2e e2e slow)
 
   # Hostile clients against a real rigd, generated from its method table (api.methods).
   add_executable(test_hostile test_hostile.cpp)
