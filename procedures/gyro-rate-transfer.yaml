@@ -11,7 +11,7 @@ description: >
   covariance, residuals and an uncertainty budget (noise, the table's rate accuracy
   sensor.table_rate_accuracy_ppm, the time base, the table axis' direction). It measures the
   gyros as found (what the INS outputs with the calibration it applies) and uploads nothing
-  (docs/procedures.md says why). `rigctl plan` on the simulated rig: about 9 min.
+  (docs/procedures.md says why). `rigctl plan` on the simulated rig: 12 min 26 s.
 parameters:
   rate1_dps: {default: 10, type: number, unit: deg/s, min: 0.1, description: the lowest rate}
   rate2_dps: {default: 20, type: number, unit: deg/s, min: 0.1, description: the middle rate}

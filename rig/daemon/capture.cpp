@@ -70,8 +70,9 @@ void Capture::start(std::function<void(Result<Outcome>)> done) {
     samples_log_->append(sample_csv_header());
   }
   auto self = shared_from_this();
-  end_timer_.expires_after(
-      std::chrono::duration_cast<std::chrono::steady_clock::duration>(options_.duration));
+  // At a rate the window ends on the INS's own time (add_raw); the timer is its deadline then.
+  end_timer_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      options_.duration + (options_.rotate ? procedure::Seconds(2) : procedure::Seconds(0))));
   end_timer_.async_wait([self](const boost::system::error_code& ec) {
     if (!ec) self->complete();
   });
@@ -161,6 +162,11 @@ void Capture::add_raw(const ins::RawImuSample& sample) {
   raw_temperature_sum_ += sample.temperature_c;
   raw_status_and_ &= sample.status;
   ++raw_count_;
+  // At a rate: whole revolutions of the INS's time, to half a sample (frames that a busy host
+  // delays would cut a wall-clock window short of them).
+  if (options_.rotate &&
+      raw_.duration_s() >= options_.rotate->window().count() - 0.5e-3 * ins::raw_imu_period_ms)
+    complete();
 }
 
 Result<procedure::ImuCaptureResult> Capture::imu_outcome() const {

@@ -17,7 +17,9 @@
 // constant work per sample, the means from the running totals); it fails when the raw stream is
 // silent for `stale_after` (without stopping the table: the attitude still says the INS is
 // there), reports a sensor fault, or loses more than `max_lost_fraction` of its samples. The raw
-// frames themselves are in the session's can.log.
+// frames themselves are in the session's can.log. A capture at a rate (options.rotate) ends on
+// the INS's time instead: at the first raw sample whose increments cover the whole revolutions
+// (procedure::CaptureRotation::window) to half a sample, at the latest 2 s after the window.
 //
 // Each sample comes with the alignment it belongs to (AlignmentCounter, below); the outcome
 // names the one all its samples share. A realignment inside a capture cannot go unseen: the INS

@@ -54,6 +54,8 @@ class ImuWindow {
   /// Null until some segment has two samples.
   std::optional<ImuMean> mean() const;
   std::size_t segments() const { return segments_; }
+  /// The time the increments cover so far (what mean()->duration_s will say), s.
+  double duration_s() const { return time_sum_; }
 
  private:
   bool have_last_ = false;

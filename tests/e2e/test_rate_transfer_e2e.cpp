@@ -8,7 +8,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 
 #include "rig/math/imu_model.hpp"
 #include "rig_harness.hpp"
@@ -18,13 +17,9 @@ namespace {
 
 using namespace std::chrono;
 using rig::e2e::json;
+using rig::e2e::read_json;
 using rig::e2e::RigHarness;
 namespace fs = std::filesystem;
-
-json read_json(const fs::path& p) {
-  std::ifstream in(p);
-  return json::parse(in, nullptr, false);
-}
 
 Eigen::Vector3d vec(const json& j) {
   return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
@@ -82,23 +77,21 @@ TEST(RateTransferEndToEnd, ShippedProcedureFindsTheGyrosScaleFactorAndMisalignme
   auto within_2_sigma = [&](const std::string& name, double expected) {
     const double v = p[name]["value"].get<double>(), s = p[name]["sigma"].get<double>();
     EXPECT_GT(s, 0) << name;
-    EXPECT_LT(std::abs(v - expected), 2 * s) << name << " " << v << " truth " << expected
-                                             << " sigma " << s;
+    EXPECT_LT(std::abs(v - expected), 2 * s)
+        << name << " " << v << " truth " << expected << " sigma " << s;
   };
   static constexpr const char* kAxis[] = {"x", "y", "z"};
   Eigen::Matrix3d k_est;
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j)
-      k_est(i, j) = i == j ? 1 + p[std::string("gyro_sf_") + kAxis[i]]["value"].get<double>() * 1e-6
-                           : p[std::string("gyro_box_") + kAxis[i] + kAxis[j]]["value"]
-                                     .get<double>() *
-                                 1e-6;
+      k_est(i, j) =
+          i == j ? 1 + p[std::string("gyro_sf_") + kAxis[i]]["value"].get<double>() * 1e-6
+                 : p[std::string("gyro_box_") + kAxis[i] + kAxis[j]]["value"].get<double>() * 1e-6;
   for (int i = 0; i < 3; ++i) {
     within_2_sigma(std::string("gyro_sf_") + kAxis[i], (k_box(i, i) - 1) * 1e6);
     within_2_sigma(std::string("gyro_asym_") + kAxis[i], asym[i]);
     for (int j = 0; j < 3; ++j)
-      if (i != j)
-        within_2_sigma(std::string("gyro_box_") + kAxis[i] + kAxis[j], k_box(i, j) * 1e6);
+      if (i != j) within_2_sigma(std::string("gyro_box_") + kAxis[i] + kAxis[j], k_box(i, j) * 1e6);
     // The figure: each gyro's scale factor (its row's norm: the housing misalignment
     // only turns the row) within 10 ppm of the sensor's.
     const double sf = (k_est.row(i).norm() - 1) * 1e6;
