@@ -97,7 +97,7 @@ struct CaptureOptions {
   /// stays silent for stale_after or loses more than max_lost_fraction of its samples.
   bool imu = false;
   /// Set: the capture is a run at a constant rate (CaptureRotation); `duration` is its window.
-  std::optional<CaptureRotation> rotate;
+  std::optional<CaptureRotation> rotate{};
 };
 
 /// The raw IMU stream averaged over a capture (rig/math/imu_window.hpp): the mean of the
@@ -149,7 +149,7 @@ struct CaptureResult {
   std::optional<ImuCaptureResult> imu;
   /// A capture at a constant rate: the rotation it was taken at (`axes` are the angles where
   /// the window opened; the turning axis' own angle says nothing).
-  std::optional<CaptureRotation> rotation;
+  std::optional<CaptureRotation> rotation{};
 };
 
 /// What a `prompt` step asks the operator (procedure.hpp PromptStep, with where it is).
