@@ -23,7 +23,7 @@ parameters:
   align_timeout_s: {default: 600, type: number, unit: s, description: until the INS has aligned after its boot}
   gyro_sf_ppm: {default: 500, type: number, unit: ppm, min: 0.001, description: acceptance limit of |gyro scale factor error|}
   gyro_asym_ppm: {default: 100, type: number, unit: ppm, min: 0.001, description: acceptance limit of |gyro scale factor asymmetry|}
-  gyro_misalignment_urad: {default: 1000, type: number, unit: urad, min: 0.001, description: "acceptance limit of |gyro misalignment| against the housing (the housing misalignment included)"}
+  gyro_misalignment_urad: {default: 20000, type: number, unit: urad, min: 0.001, description: "acceptance limit of |gyro misalignment| against the housing: the housing misalignment is in it (the rig's 1 deg misalignment limit is 17453 urad)"}
   max_residual_sigma: {default: 5, type: number, min: 1, max: 100, description: largest normalised residual of a run}
 defaults:
   wait_ins: {until: aligned, timeout_s: "${align_timeout_s}"}
