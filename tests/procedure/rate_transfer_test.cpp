@@ -215,9 +215,9 @@ TEST(RateTransfer, PlanTimesEachRotationAndPredictsTheScaleFactorSigma) {
   auto planned = rp::plan_file(kFile, {}, o);
   ASSERT_TRUE(planned.plan) << rp::to_string(planned.diagnostics);
   const auto& plan = *planned.plan;
-  // 18 runs of 36 s (the revolutions) + 1 s settle each, spin-up and stop at 20 deg/s^2 (the
-  // rig's move acceleration): 2 x (0.5 + 1 + 1.5) s per orientation and direction.
-  const double runs = 18 * 37.0 + 3 * 2 * 2 * (0.5 + 1 + 1.5);
+  // 18 runs of 36 s (the revolutions) + 1 s settle each, spin-up and stop at the procedure's
+  // 10 deg/s^2: 2 x (1 + 2 + 3) s per orientation and direction.
+  const double runs = 18 * 37.0 + 3 * 2 * 2 * (1 + 2 + 3);
   EXPECT_GT(plan.total_s, runs);
   EXPECT_LT(plan.total_s, runs + 30);
   const rp::PredictedImuSigma* sf = nullptr;
