@@ -100,6 +100,7 @@ TEST(RateTransferEndToEnd, ShippedProcedureFindsTheGyrosScaleFactorAndMisalignme
                 kAxis[i], sf, true_sf, sf - true_sf);
     EXPECT_LT(std::abs(sf - true_sf), 10) << kAxis[i];
   }
+  std::printf("%d of %d terms within their 2 sigma\n", within_2, terms);
 }
 
 }  // namespace
