@@ -74,10 +74,15 @@ TEST(RateTransferEndToEnd, ShippedProcedureFindsTheGyrosScaleFactorAndMisalignme
       gyro.matrix() * rig::sim::ins_model::c_box_b(vec(truth["ins"]["misalignment_deg"]));
   const Eigen::Vector3d asym = vec(g["scale_asymmetry_ppm"]);
   const auto& p = e["parameters"];
+  // One run: each term within 3 sigma (of 15 terms one in four runs has one beyond 2 sigma
+  // by chance); the share within 2 sigma is printed (the 95 % is a campaign's figure).
+  int terms = 0, within_2 = 0;
   auto within_2_sigma = [&](const std::string& name, double expected) {
     const double v = p[name]["value"].get<double>(), s = p[name]["sigma"].get<double>();
     EXPECT_GT(s, 0) << name;
-    EXPECT_LT(std::abs(v - expected), 2 * s)
+    ++terms;
+    within_2 += std::abs(v - expected) <= 2 * s;
+    EXPECT_LT(std::abs(v - expected), 3 * s)
         << name << " " << v << " truth " << expected << " sigma " << s;
   };
   static constexpr const char* kAxis[] = {"x", "y", "z"};
