@@ -225,21 +225,24 @@ TEST_F(CertificatePage, ShowsTheSensorsErrorsWithTheirDecisions) {
                    .sigma = 2.5,
                    .tolerance = 42.0,
                    .pass = true,
-                   .near_limit = true},
+                   .near_limit = true,
+                   .budget = {}},
                   {.name = "gyro_bias_y",
                    .unit = "deg/h",
                    .value = 0.0031,
                    .sigma = 0.0045,
                    .tolerance = 0.0025,
                    .pass = false,
-                   .near_limit = false},
+                   .near_limit = false,
+                   .budget = {}},
                   {.name = "misalignment_roll",
                    .unit = "deg",
                    .value = 0.12,
                    .sigma = 0.001,
                    .tolerance = std::nullopt,
                    .pass = true,
-                   .near_limit = false}};
+                   .near_limit = false,
+                   .budget = {}}};
   rig::math::ImuResidual r;
   r.observation = "z_up_h120";
   r.quantity = "specific_force";

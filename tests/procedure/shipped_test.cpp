@@ -60,6 +60,8 @@ TEST(ShippedProcedures, AllValidateOnTheLabExampleLimits) {
   lab.fixtures = std::map<std::string, rp::FixtureSpec>{
       {"surface-plate", {.kind = "manual", .flatness_sigma_deg = 0.001, .reseat_sigma_deg = 0.002}},
       {"airframe", {.kind = "manual", .flatness_sigma_deg = 0.002, .reseat_sigma_deg = 0.003}}};
+  lab.travel[0].max_rate_dps = lab.travel[2].max_rate_dps = 30;  // the continuous axes' own
+  lab.travel[0].max_accel_dps2 = lab.travel[2].max_accel_dps2 = 20;
   for (const auto& entry : fs::directory_iterator(std::string(RIG_SOURCE_DIR) + "/procedures")) {
     if (entry.path().extension() != ".yaml") continue;
     auto v = rp::validate_file(entry.path().string(), {}, lab);
