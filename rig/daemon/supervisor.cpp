@@ -521,7 +521,10 @@ void Supervisor::command(std::function<Result<void>(table::RateTable&)> send,
                          std::function<void(Result<void>)> done,
                          std::function<Result<void>(const TableStatus&)> check,
                          std::function<void(const Result<void>&)> answered) {
-  if (!table_) return answer(std::move(done), no_table());
+  if (!table_) {
+    if (answered) answered(no_table());
+    return answer(std::move(done), no_table());
+  }
   auto* t = table_.get();
   std::optional<TableStatus> seen;
   auto r = [&]() -> Result<void> {

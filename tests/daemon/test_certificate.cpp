@@ -263,13 +263,15 @@ TEST_F(CertificatePage, ShowsTheSensorsErrorsWithTheirDecisions) {
   EXPECT_NE(html->find("<section class=\"sheet\" id=\"imu-estimates\">"), std::string::npos);
   EXPECT_NE(html->find("<h3>imu (imu-multiposition): <span class=\"fail\">fail</span></h3>"),
             std::string::npos);
-  EXPECT_NE(html->find("<tr><td>accel_bias_x</td><td>ug</td><td class=\"n\">40.5</td><td "
-                       "class=\"n\">2.5</td><td class=\"n\">5</td><td class=\"n\">42</td><td><span "
-                       "class=\"pass\">pass</span> (within U of the limit)</td></tr>"),
-            std::string::npos)
+  EXPECT_NE(
+      html->find("<tr><td>accel_bias_x</td><td>ug</td><td class=\"n\">40.5</td><td "
+                 "class=\"n\">2.5</td><td class=\"n\">5</td><td class=\"n\">42</td><td><span "
+                 "class=\"pass\">pass</span> (within U of the limit)</td><td>&mdash;</td></tr>"),
+      std::string::npos)
       << *html;
   EXPECT_NE(html->find("<td>gyro_bias_y</td>"), std::string::npos);
-  EXPECT_NE(html->find("<span class=\"fail\">fail</span></td></tr>"), std::string::npos);
+  EXPECT_NE(html->find("<span class=\"fail\">fail</span></td><td>&mdash;</td></tr>"),
+            std::string::npos);
   EXPECT_NE(html->find("<td>misalignment_roll</td><td>deg</td><td class=\"n\">0.12</td><td "
                        "class=\"n\">0.001</td><td class=\"n\">0.002</td><td class=\"n\">&mdash;"),
             std::string::npos);
