@@ -1,16 +1,12 @@
 #include "sim/ins/sim_ins.hpp"
 
-#include <fmt/format.h>
-
 #include <boost/asio/dispatch.hpp>
 #include <boost/asio/post.hpp>
 #include <cmath>
-#include <filesystem>
-#include <fstream>
-#include <sstream>
+#include <functional>
+#include <optional>
 
 #include "drivers/ins/calibration_blocks.hpp"
-#include "rig/base/text_file.hpp"
 #include "rig/math/attitude.hpp"
 #include "sim/ins/error_model.hpp"
 
@@ -91,6 +87,40 @@ void accumulate(std::int64_t& total, double& remainder, double increment) {
   const double whole = std::floor(remainder);
   total += static_cast<std::int64_t>(whole);
   remainder -= whole;
+}
+
+using Next = std::optional<Clock::time_point>;
+
+/// One period after `at`, or one period from now when the loop fell behind.
+Clock::time_point after(Clock::time_point at, std::chrono::milliseconds period) {
+  auto next = at + period;
+  return next < Clock::now() ? Clock::now() + period : next;
+}
+
+/// A periodic timer loop: its timer, the generation it was started in, and its step.
+struct Periodic {
+  asio::steady_timer& timer;
+  const std::uint64_t& generation;
+  std::uint64_t started;
+  std::weak_ptr<int> alive;
+  std::function<Next(Clock::time_point)> step;
+};
+
+void arm(std::shared_ptr<Periodic> loop, Clock::time_point at) {
+  loop->timer.expires_at(at);
+  loop->timer.async_wait([loop, at](const boost::system::error_code& ec) mutable {
+    if (ec || loop->alive.expired() || loop->generation != loop->started) return;
+    if (auto next = loop->step(at)) arm(std::move(loop), *next);
+  });
+}
+
+/// Runs `step(at)` on `timer` at `first` and then at each instant it returns (nullopt stops),
+/// while the simulator lives (`alive`) and `generation` stays what it is now (a restart bumps it).
+void every(asio::steady_timer& timer, const std::uint64_t& generation, std::weak_ptr<int> alive,
+           Clock::time_point first, std::function<Next(Clock::time_point)> step) {
+  arm(std::make_shared<Periodic>(
+          Periodic{timer, generation, generation, std::move(alive), std::move(step)}),
+      first);
 }
 
 }  // namespace
@@ -301,74 +331,50 @@ void SimulatedIns::reset_communication() {
 }
 
 void SimulatedIns::start_heartbeat() {
-  const std::uint64_t generation = ++heartbeat_generation_;
+  ++heartbeat_generation_;
   heartbeat_timer_.cancel();
   if (heartbeat_ms_ == 0) return;
-  auto loop = std::make_shared<std::function<void(Clock::time_point)>>();
-  *loop = [this, generation, alive = std::weak_ptr<int>(alive_),
-           weak_loop = std::weak_ptr(loop)](Clock::time_point at) {
-    heartbeat_timer_.expires_at(at);
-    heartbeat_timer_.async_wait([this, generation, alive, at,
-                                 loop = weak_loop.lock()](const boost::system::error_code& ec) {
-      if (ec || alive.expired() || generation != heartbeat_generation_) return;
-      if (phase_ != Phase::running) return;
-      send(encode_heartbeat(config_.node_id, nmt_));
-      auto next = at + std::chrono::milliseconds(heartbeat_ms_);
-      if (next < Clock::now()) next = Clock::now() + std::chrono::milliseconds(heartbeat_ms_);
-      (*loop)(next);
-    });
-  };
-  (*loop)(Clock::now() + std::chrono::milliseconds(heartbeat_ms_));
+  const auto first = Clock::now() + std::chrono::milliseconds(heartbeat_ms_);
+  every(heartbeat_timer_, heartbeat_generation_, alive_, first,
+        [this](Clock::time_point at) -> Next {
+          if (phase_ != Phase::running) return std::nullopt;
+          send(encode_heartbeat(config_.node_id, nmt_));
+          return after(at, std::chrono::milliseconds(heartbeat_ms_));
+        });
 }
 
 void SimulatedIns::start_stream() {
-  const std::uint64_t generation = ++stream_generation_;
+  ++stream_generation_;
   stream_timer_.cancel();
-  auto loop = std::make_shared<std::function<void(Clock::time_point)>>();
-  *loop = [this, generation, alive = std::weak_ptr<int>(alive_),
-           weak_loop = std::weak_ptr(loop)](Clock::time_point at) {
-    stream_timer_.expires_at(at);
-    stream_timer_.async_wait([this, generation, alive, at,
-                              loop = weak_loop.lock()](const boost::system::error_code& ec) {
-      if (ec || alive.expired() || generation != stream_generation_) return;
-      if (phase_ != Phase::running) return;
-      if (nmt_ == NmtState::operational && !stream_stopped_.load()) send_sample();
-      auto next = at + std::chrono::milliseconds(period_ms_);
-      if (next < Clock::now()) next = Clock::now() + std::chrono::milliseconds(period_ms_);
-      (*loop)(next);
-    });
-  };
-  (*loop)(Clock::now() + std::chrono::milliseconds(period_ms_));
+  const auto first = Clock::now() + std::chrono::milliseconds(period_ms_);
+  every(stream_timer_, stream_generation_, alive_, first, [this](Clock::time_point at) -> Next {
+    if (phase_ != Phase::running) return std::nullopt;
+    if (nmt_ == NmtState::operational && !stream_stopped_.load()) send_sample();
+    return after(at, std::chrono::milliseconds(period_ms_));
+  });
 }
 
 void SimulatedIns::start_raw_stream() {
-  const std::uint64_t generation = ++raw_generation_;
+  ++raw_generation_;
   raw_timer_.cancel();
   raw_.have_previous = false;
   if (raw_period_ms_ == 0) return;
-  auto loop = std::make_shared<std::function<void(Clock::time_point)>>();
-  *loop = [this, generation, alive = std::weak_ptr<int>(alive_),
-           weak_loop = std::weak_ptr(loop)](Clock::time_point at) {
-    raw_timer_.expires_at(at);
-    raw_timer_.async_wait([this, generation, alive, at,
-                           loop = weak_loop.lock()](const boost::system::error_code& ec) {
-      if (ec || alive.expired() || generation != raw_generation_) return;
-      if (phase_ != Phase::running || raw_period_ms_ == 0) return;
-      if (nmt_ == NmtState::operational && !stream_stopped_.load())
-        send_raw_sample(at);
-      else
-        raw_.have_previous = false;  // the totals hold still while nothing is sent
-      // The sample clock keeps its grid; instants the simulation fell behind are skipped.
-      const auto period = std::chrono::milliseconds(raw_period_ms_);
-      auto next = at + period;
-      while (next < Clock::now())
-        next += period;
-      (*loop)(next);
-    });
-  };
   // Samples on a grid of whole periods since the boot, as an IMU's sample clock.
   const auto period = std::chrono::milliseconds(raw_period_ms_);
-  (*loop)(raw_.boot + ((Clock::now() - raw_.boot) / period + 1) * period);
+  const auto first = raw_.boot + ((Clock::now() - raw_.boot) / period + 1) * period;
+  every(raw_timer_, raw_generation_, alive_, first, [this](Clock::time_point at) -> Next {
+    if (phase_ != Phase::running || raw_period_ms_ == 0) return std::nullopt;
+    if (nmt_ == NmtState::operational && !stream_stopped_.load())
+      send_raw_sample(at);
+    else
+      raw_.have_previous = false;  // the totals hold still while nothing is sent
+    // The sample clock keeps its grid; instants the simulation fell behind are skipped.
+    const auto period = std::chrono::milliseconds(raw_period_ms_);
+    auto next = at + period;
+    while (next < Clock::now())
+      next += period;
+    return next;
+  });
 }
 
 std::uint8_t SimulatedIns::status_bits(bool moving) const {
@@ -716,134 +722,6 @@ std::uint32_t SimulatedIns::od_write(std::uint16_t index, std::uint8_t sub, std:
   if (as_i32 < field.min || as_i32 > field.max) return abort_code::value_out_of_range;
   set.values[sub - 1u] = as_i32;
   return 0;
-}
-
-std::uint32_t SimulatedIns::store() {
-  if (fail_next_store_.exchange(false)) return abort_code::cannot_store;
-  NvMemory nv;
-  nv.sets = pending_;
-  for (std::size_t b = 0; b < kBlocks; ++b)
-    nv.crcs[b] = rig::ins::block_crc(pending_[b]);
-  nv.latitude = latitude_;
-  return save_nv(nv) ? 0 : abort_code::cannot_store;
-}
-
-std::uint32_t SimulatedIns::restore_defaults() {
-  return save_nv(fresh_nv()) ? 0 : abort_code::cannot_store;
-}
-
-// ---- non-volatile memory ----
-
-SimulatedIns::NvMemory SimulatedIns::fresh_nv() const {
-  NvMemory fresh;
-  for (std::size_t b = 0; b < kBlocks; ++b) {
-    fresh.sets[b] = rig::ins::default_values(blocks()[b]);
-    fresh.crcs[b] = rig::ins::block_crc(fresh.sets[b]);
-  }
-  fresh.latitude = to_micro_deg(config_.latitude_deg);
-  return fresh;
-}
-
-// The file: the misalignment block and the latitude as key-value lines (the format before the
-// sensor blocks), then one line per sensor block: "<key> <values...> <enable> <crc hex>".
-SimulatedIns::NvMemory SimulatedIns::load_nv() const {
-  const NvMemory fresh = fresh_nv();
-  if (config_.state_file.empty()) return nv_in_memory_.value_or(fresh);
-  auto unreadable = [&] {
-    NvMemory bad = fresh;
-    bad.readable = {false, false, false};
-    return bad;
-  };
-  auto text = read_text_file(config_.state_file, file_kind::ins_state);
-  if (!text && text.error() == Errc::not_found) return fresh;  // never stored: factory defaults
-  if (!text) return unreadable();  // a directory, a device, too big: the memory reads as damaged
-  std::istringstream in(*text);
-  NvMemory nv = fresh;
-  std::string line;
-  int seen = 0;
-  auto& m = nv.sets[0].values;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream fields(line);
-    std::string key;
-    fields >> key;
-    if (const auto* block = rig::ins::parameter_block(key); block && key != "misalignment") {
-      const std::size_t b = static_cast<std::size_t>(block - blocks().data());
-      rig::ins::BlockValues v = rig::ins::default_values(*block);
-      long long x = 0;
-      bool good = true;
-      for (auto& value : v.values) {
-        good = good && static_cast<bool>(fields >> x) && x >= INT32_MIN && x <= INT32_MAX;
-        value = static_cast<std::int32_t>(x);
-      }
-      long long enable = 0;
-      unsigned long long crc = 0;
-      good = good && static_cast<bool>(fields >> enable >> std::hex >> crc) &&
-             (enable == 0 || enable == 1);
-      nv.sets[b] = v;
-      nv.sets[b].enabled = enable == 1;
-      nv.crcs[b] = static_cast<std::uint32_t>(crc);
-      nv.readable[b] = good;
-      continue;
-    }
-    long long v = 0;
-    if (key == "crc")
-      fields >> std::hex >> v;
-    else
-      fields >> v;
-    if (!fields) return unreadable();
-    if (key == "roll_udeg")
-      m[0] = static_cast<std::int32_t>(v), seen |= 1;
-    else if (key == "pitch_udeg")
-      m[1] = static_cast<std::int32_t>(v), seen |= 2;
-    else if (key == "yaw_udeg")
-      m[2] = static_cast<std::int32_t>(v), seen |= 4;
-    else if (key == "enable")
-      nv.sets[0].enabled = v == 1, seen |= v == 0 || v == 1 ? 8 : 0;
-    else if (key == "latitude_udeg")
-      nv.latitude = static_cast<std::int32_t>(v), seen |= 16;
-    else if (key == "crc")
-      nv.crcs[0] = static_cast<std::uint32_t>(v), seen |= 32;
-    else
-      return unreadable();
-  }
-  nv.readable[0] = seen == 63;
-  if (!nv.readable[0]) nv.latitude = fresh.latitude;
-  return nv;
-}
-
-bool SimulatedIns::save_nv(const NvMemory& nv) {
-  if (config_.state_file.empty()) {
-    nv_in_memory_ = nv;
-    return true;
-  }
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  const fs::path path(config_.state_file);
-  if (path.has_parent_path()) fs::create_directories(path.parent_path(), ec);
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    if (!out) return false;
-    const auto& m = nv.sets[0];
-    out << "# rig-sim INS non-volatile memory (ICD B 0x1010 store). Written by rig-sim.\n"
-        << "roll_udeg " << m.values[0] << "\n"
-        << "pitch_udeg " << m.values[1] << "\n"
-        << "yaw_udeg " << m.values[2] << "\n"
-        << "enable " << (m.enabled ? 1 : 0) << "\n"
-        << "latitude_udeg " << nv.latitude << "\n"
-        << fmt::format("crc {:08x}\n", nv.crcs[0]);
-    for (std::size_t b = 1; b < kBlocks; ++b) {
-      out << blocks()[b].key;
-      for (std::int32_t v : nv.sets[b].values)
-        out << ' ' << v;
-      out << ' ' << (nv.sets[b].enabled ? 1 : 0) << fmt::format(" {:08x}\n", nv.crcs[b]);
-    }
-    out.flush();
-    if (!out) return false;
-  }
-  fs::rename(tmp, path, ec);
-  return !ec;
 }
 
 // ---- truth and faults ----
