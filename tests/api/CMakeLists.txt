@@ -1,7 +1,7 @@
-add_executable(api_server_test server_test.cpp)
-target_link_libraries(api_server_test PRIVATE rig::api GTest::gtest_main)
-gtest_discover_tests(api_server_test DISCOVERY_TIMEOUT 30)
+add_executable(test_api_server test_server.cpp)
+target_link_libraries(test_api_server PRIVATE rig::api GTest::gtest_main)
+gtest_discover_tests(test_api_server DISCOVERY_TIMEOUT 30)
 
-add_executable(api_job_pool_test job_pool_test.cpp)
-target_link_libraries(api_job_pool_test PRIVATE rig::api GTest::gtest_main)
-gtest_discover_tests(api_job_pool_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS threaded)
+add_executable(test_api_job_pool test_job_pool.cpp)
+target_link_libraries(test_api_job_pool PRIVATE rig::api GTest::gtest_main)
+gtest_discover_tests(test_api_job_pool DISCOVERY_TIMEOUT 30 PROPERTIES LABELS threaded)
