@@ -70,19 +70,26 @@ struct Problem {
     }
     return out;
   }
+
+  // r = (observed - predicted)/sigma; H = d(predicted/sigma)/dx, so r(x + dx) ~ r - H dx.
+  void linearise(const Vector8& x, const std::vector<int>& params, Eigen::MatrixXd& h,
+                 Eigen::VectorXd& r) const {
+    h.resize(static_cast<Eigen::Index>(rows.size()), static_cast<Eigen::Index>(params.size()));
+    r = residuals(x);
+    const double step = 1e-7;
+    for (std::size_t j = 0; j < params.size(); ++j) {
+      Vector8 plus = x, minus = x;
+      plus(params[j]) += step;
+      minus(params[j]) -= step;
+      h.col(static_cast<Eigen::Index>(j)) = -(residuals(plus) - residuals(minus)) / (2 * step);
+    }
+  }
 };
 
-}  // namespace
-
-const std::array<std::string, 8>& multipose_parameter_names() {
-  static const std::array<std::string, 8> names = {
-      "roll",         "pitch",           "yaw",           "accel_bias_x", "accel_bias_y",
-      "accel_bias_z", "base_tilt_north", "base_tilt_east"};
-  return names;
-}
-
-rig::Result<MultiPoseResult> estimate_multipose(const std::vector<PoseObservation>& poses,
-                                                const MultiPoseOptions& options) {
+// Checks the options and every pose, and gives each pose its rows: two level components, and the
+// heading when the pose has a heading sigma.
+rig::Result<void> build_rows(Problem& problem, const MultiPoseOptions& options) {
+  const auto& poses = problem.poses;
   if (poses.size() < 2)
     return rig::Error(rig::Errc::invalid_argument,
                       "multi-pose needs at least 2 poses, got " + std::to_string(poses.size()));
@@ -91,7 +98,6 @@ rig::Result<MultiPoseResult> estimate_multipose(const std::vector<PoseObservatio
   if (!(options.common_rotation_sigma_deg >= 0) ||
       !std::isfinite(options.common_rotation_sigma_deg))
     return rig::Error(rig::Errc::invalid_argument, "common rotation sigma must be >= 0 deg");
-  Problem problem{poses, {}, {}, {}, {}};
   for (std::size_t k = 0; k < poses.size(); ++k) {
     const PoseObservation& p = poses[k];
     const std::string which = "pose " + std::to_string(k);
@@ -121,32 +127,16 @@ rig::Result<MultiPoseResult> estimate_multipose(const std::vector<PoseObservatio
       problem.rows.push_back({k, 2, deg_to_rad(*p.heading_sigma_deg)});
     }
   }
+  return rig::ok();
+}
 
-  std::vector<int> estimated = {0, 1, 2};
-  if (options.estimate_accel_bias) estimated.insert(estimated.end(), {3, 4, 5});
-  if (options.estimate_base_tilt) estimated.insert(estimated.end(), {6, 7});
-
-  const std::size_t n_rows = problem.rows.size();
-  // r = (observed - predicted)/sigma; H = d(predicted/sigma)/dx, so r(x + dx) ~ r - H dx.
-  auto linearise = [&](const Vector8& x, const std::vector<int>& params, Eigen::MatrixXd& h,
-                       Eigen::VectorXd& r) {
-    h.resize(static_cast<Eigen::Index>(n_rows), static_cast<Eigen::Index>(params.size()));
-    r = problem.residuals(x);
-    const double step = 1e-7;
-    for (std::size_t j = 0; j < params.size(); ++j) {
-      Vector8 plus = x, minus = x;
-      plus(params[j]) += step;
-      minus(params[j]) -= step;
-      h.col(static_cast<Eigen::Index>(j)) =
-          -(problem.residuals(plus) - problem.residuals(minus)) / (2 * step);
-    }
-  };
-
-  // Observability at the starting point.
-  Vector8 x = Vector8::Zero();
+// Which of the `estimated` parameters the poses cannot observe, at the starting point: no
+// information at all, or a share of a near-null direction of the normalised information matrix.
+std::vector<bool> unobservable_at_start(const Problem& problem, const std::vector<int>& estimated,
+                                        double threshold) {
   Eigen::MatrixXd h;
   Eigen::VectorXd r;
-  linearise(x, estimated, h, r);
+  problem.linearise(Vector8::Zero(), estimated, h, r);
   const Eigen::MatrixXd info = h.transpose() * h;
   std::vector<bool> unobservable(estimated.size(), false);
   Eigen::VectorXd scale(static_cast<Eigen::Index>(estimated.size()));
@@ -157,24 +147,21 @@ rig::Result<MultiPoseResult> estimate_multipose(const std::vector<PoseObservatio
   const Eigen::MatrixXd normalised = scale.asDiagonal() * info * scale.asDiagonal();
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(normalised);
   for (Eigen::Index e = 0; e < eig.eigenvalues().size(); ++e) {
-    if (eig.eigenvalues()(e) >= options.unobservable_threshold) continue;
+    if (eig.eigenvalues()(e) >= threshold) continue;
     for (Eigen::Index j = 0; j < scale.size(); ++j)
       if (std::abs(eig.eigenvectors()(j, e)) > 0.05 && scale(j) > 0)
         unobservable[static_cast<std::size_t>(j)] = true;
   }
-  std::vector<int> free;
-  MultiPoseResult result;
-  for (std::size_t j = 0; j < estimated.size(); ++j) {
-    if (unobservable[j])
-      result.unobservable.push_back(multipose_parameter_names()[estimated[j]]);
-    else
-      free.push_back(estimated[j]);
-  }
+  return unobservable;
+}
 
-  Eigen::MatrixXd cov_free;
+// Gauss-Newton on the `free` parameters of x; the number of iterations it took.
+int solve(const Problem& problem, const std::vector<int>& free, int max_iterations, Vector8& x) {
+  Eigen::MatrixXd h;
+  Eigen::VectorXd r;
   int iteration = 0;
-  for (; iteration < options.max_iterations && !free.empty(); ++iteration) {
-    linearise(x, free, h, r);
+  for (; iteration < max_iterations && !free.empty(); ++iteration) {
+    problem.linearise(x, free, h, r);
     const Eigen::MatrixXd n = h.transpose() * h;
     const Eigen::VectorXd dx = n.ldlt().solve(h.transpose() * r);
     for (std::size_t j = 0; j < free.size(); ++j)
@@ -184,11 +171,20 @@ rig::Result<MultiPoseResult> estimate_multipose(const std::vector<PoseObservatio
       break;
     }
   }
-  linearise(x, free, h, r);
-  result.iterations = iteration;
+  return iteration;
+}
+
+// The covariance of the free parameters (plus the common rotation's on the angles) and the fit's
+// residual figures, at the solution x.
+void fill_fit(const Problem& problem, const std::vector<int>& free, const Vector8& x,
+              const MultiPoseOptions& options, MultiPoseResult& result) {
+  Eigen::MatrixXd h;
+  Eigen::VectorXd r;
+  problem.linearise(x, free, h, r);
+  const std::size_t n_rows = problem.rows.size();
   result.residuals = n_rows;
   if (!free.empty()) {
-    cov_free = (h.transpose() * h).inverse();
+    const Eigen::MatrixXd cov_free = (h.transpose() * h).inverse();
     for (std::size_t a = 0; a < free.size(); ++a)
       for (std::size_t b = 0; b < free.size(); ++b)
         result.covariance(free[a], free[b]) =
@@ -204,7 +200,10 @@ rig::Result<MultiPoseResult> estimate_multipose(const std::vector<PoseObservatio
   result.rms_residual_deg = std::sqrt(sum_sq_deg / static_cast<double>(n_rows));
   const double dof = static_cast<double>(n_rows) - static_cast<double>(free.size());
   result.sigma0 = dof > 0 ? std::sqrt(r.squaredNorm() / dof) : 0.0;
+}
 
+// The free parameters of x, with their sigmas, in the result's and the method's units.
+void fill_parameters(const std::vector<int>& free, const Vector8& x, MultiPoseResult& result) {
   auto is_free = [&](int p) { return std::find(free.begin(), free.end(), p) != free.end(); };
   auto sigma = [&](int p) { return std::sqrt(result.covariance(p, p)); };
   const Euler m = euler_from_dcm(exp_so3(x.head<3>()));
@@ -236,6 +235,40 @@ rig::Result<MultiPoseResult> estimate_multipose(const std::vector<PoseObservatio
     result.method.extra.push_back({a == 0 ? "base_tilt_north_deg" : "base_tilt_east_deg",
                                    rad_to_deg(x(6 + a)), rad_to_deg(sigma(6 + a))});
   }
+}
+
+}  // namespace
+
+const std::array<std::string, 8>& multipose_parameter_names() {
+  static const std::array<std::string, 8> names = {
+      "roll",         "pitch",           "yaw",           "accel_bias_x", "accel_bias_y",
+      "accel_bias_z", "base_tilt_north", "base_tilt_east"};
+  return names;
+}
+
+rig::Result<MultiPoseResult> estimate_multipose(const std::vector<PoseObservation>& poses,
+                                                const MultiPoseOptions& options) {
+  Problem problem{poses, {}, {}, {}, {}};
+  if (auto built = build_rows(problem, options); !built) return built.error();
+
+  std::vector<int> estimated = {0, 1, 2};
+  if (options.estimate_accel_bias) estimated.insert(estimated.end(), {3, 4, 5});
+  if (options.estimate_base_tilt) estimated.insert(estimated.end(), {6, 7});
+  const std::vector<bool> unobservable =
+      unobservable_at_start(problem, estimated, options.unobservable_threshold);
+  std::vector<int> free;
+  MultiPoseResult result;
+  for (std::size_t j = 0; j < estimated.size(); ++j) {
+    if (unobservable[j])
+      result.unobservable.push_back(multipose_parameter_names()[estimated[j]]);
+    else
+      free.push_back(estimated[j]);
+  }
+
+  Vector8 x = Vector8::Zero();
+  result.iterations = solve(problem, free, options.max_iterations, x);
+  fill_fit(problem, free, x, options, result);
+  fill_parameters(free, x, result);
   return result;
 }
 
