@@ -39,6 +39,18 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using Seen = std::vector<std::pair<long long, long long>>;
 
+// Writes each notification's index and arrival time (ns) to `times_path`, prints the counts.
+int report(const std::string& times_path, const Seen& seen, std::uint64_t dropped) {
+  if (std::FILE* out = std::fopen(times_path.c_str(), "w")) {
+    for (const auto& [index, t] : seen)
+      std::fprintf(out, "%lld %lld\n", index, t);
+    std::fclose(out);
+  }
+  std::printf("{\"notifications\":%zu,\"dropped\":%llu}\n", seen.size(),
+              static_cast<unsigned long long>(dropped));
+  return 0;
+}
+
 long long ns(Clock::time_point t) {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
 }
@@ -168,16 +180,8 @@ int main(int argc, char** argv) {
   if (!ws.empty()) {
     Seen seen;
     std::uint64_t dropped = 0;
-    if (int rc = run_ws(ws, max_rate_hz, expect, idle_ms, max_s, seen, dropped); rc != 0)
-      return rc;
-    if (std::FILE* out = std::fopen(times_path.c_str(), "w")) {
-      for (const auto& [index, t] : seen)
-        std::fprintf(out, "%lld %lld\n", index, t);
-      std::fclose(out);
-    }
-    std::printf("{\"notifications\":%zu,\"dropped\":%llu}\n", seen.size(),
-                static_cast<unsigned long long>(dropped));
-    return 0;
+    if (int rc = run_ws(ws, max_rate_hz, expect, idle_ms, max_s, seen, dropped); rc != 0) return rc;
+    return report(times_path, seen, dropped);
   }
   auto client = rig::api::Client::connect(socket_path);
   if (!client) {
@@ -193,7 +197,7 @@ int main(int argc, char** argv) {
   }
   std::cout << "ready" << std::endl;
 
-  std::vector<std::pair<long long, long long>> seen;
+  Seen seen;
   seen.reserve(expect ? expect : 100000);
   std::uint64_t dropped = 0;
   const auto limit = Clock::now() + std::chrono::duration_cast<Clock::duration>(
@@ -214,16 +218,7 @@ int main(int argc, char** argv) {
     if ((*n)->method != "attitude") continue;
     last = now;
     const auto index = std::llround((*n)->params.value("roll", 0.0) * 1e6);
-    seen.emplace_back(
-        index,
-        std::chrono::duration_cast<std::chrono::nanoseconds>(now.time_since_epoch()).count());
+    seen.emplace_back(index, ns(now));
   }
-  if (std::FILE* out = std::fopen(times_path.c_str(), "w")) {
-    for (const auto& [index, t] : seen)
-      std::fprintf(out, "%lld %lld\n", index, t);
-    std::fclose(out);
-  }
-  std::printf("{\"notifications\":%zu,\"dropped\":%llu}\n", seen.size(),
-              static_cast<unsigned long long>(dropped));
-  return 0;
+  return report(times_path, seen, dropped);
 }

@@ -273,24 +273,33 @@ class Bench:
                 "lag_s": lag_s, "cpu_s": got.get("cpu_s"), "cpu_us_per_frame": cpu_us,
                 "pass": ok}
 
-    def sweep(self, kind, port, rates, duration):
+    @staticmethod
+    def ramp(label, rates, trial, describe):
+        """Runs trial(rate) at each rate in turn (a failed one once more: the machine is shared),
+        logs each result as "  ingest <label> <rate> fps: ok (describe(t))", and stops at the
+        first rate that fails twice."""
         best, trials = None, []
         for rate in rates:
-            t = self.ingest_trial(kind, port, rate, duration)
-            if not t["pass"]:  # one retry: the machine is shared
-                t2 = self.ingest_trial(kind, port, rate, duration)
+            t = trial(rate)
+            if not t["pass"]:
+                t2 = trial(rate)
                 t2["retry"] = True
                 t = t2 if t2["pass"] else t
             trials.append(t)
-            cpu_us = t.get("cpu_us_per_frame")
-            log(f"  ingest {kind} {rate} fps: {'ok' if t['pass'] else 'LOSS'} "
-                f"(achieved {t.get('achieved_fps', 0):.0f}, lost {t.get('lost')}, "
-                f"lag {t.get('lag_s')}, cpu {cpu_us if cpu_us is None else round(cpu_us, 2)} "
-                f"us/frame)")
+            log(f"  ingest {label} {rate} fps: {'ok' if t['pass'] else 'LOSS'} ({describe(t)})")
             if not t["pass"]:
                 break
             best = t
         return {"max_zero_loss_fps": best["achieved_fps"] if best else 0, "trials": trials}
+
+    def sweep(self, kind, port, rates, duration):
+        def describe(t):
+            cpu_us = t.get("cpu_us_per_frame")
+            return (f"achieved {t.get('achieved_fps', 0):.0f}, lost {t.get('lost')}, "
+                    f"lag {t.get('lag_s')}, "
+                    f"cpu {cpu_us if cpu_us is None else round(cpu_us, 2)} us/frame")
+        return self.ramp(kind, rates, lambda rate: self.ingest_trial(kind, port, rate, duration),
+                         describe)
 
     # ---- ingest capacity: each receiver fed as fast as it reads -------------------------------
     def capacity_trial(self, kind, frames):
@@ -374,21 +383,12 @@ class Bench:
                 "outcome": status.get("outcome"), "reason": status.get("reason"), "pass": ok}
 
     def rigd_sweep(self, rigd, port, rates, duration):
-        best, trials = None, []
-        for rate in rates:
-            t = self.rigd_ingest_trial(rigd, port, rate, duration)
-            if not t["pass"]:
-                t2 = self.rigd_ingest_trial(rigd, port, rate, duration)
-                t2["retry"] = True
-                t = t2 if t2["pass"] else t
-            trials.append(t)
-            log(f"  ingest rigd {rate} fps: {'ok' if t['pass'] else 'LOSS'} "
-                f"(achieved {t['achieved_fps']:.0f}, lost {t['lost']}, gaps {t['counter_gaps']}, "
-                f"dropped {t['dropped']}, recorded {t['recorded_lines']}, outcome {t['outcome']})")
-            if not t["pass"]:
-                break
-            best = t
-        return {"max_zero_loss_fps": best["achieved_fps"] if best else 0, "trials": trials}
+        def describe(t):
+            return (f"achieved {t['achieved_fps']:.0f}, lost {t['lost']}, "
+                    f"gaps {t['counter_gaps']}, dropped {t['dropped']}, "
+                    f"recorded {t['recorded_lines']}, outcome {t['outcome']}")
+        return self.ramp("rigd", rates, lambda rate: self.rigd_ingest_trial(rigd, port, rate, duration),
+                         describe)
 
     # ---- streaming at 100 Hz: latency, CPU -----------------------------------------------------
     def stream_cpp(self, port, seconds, window):

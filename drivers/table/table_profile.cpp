@@ -53,54 +53,56 @@ Result<void> read_header(const yamlcfg::Section& s, TableProfile& p) {
   return ok();
 }
 
-// A section's axis_block {base, stride}.
-Result<void> read_axis_block(const yamlcfg::Section& sec, int& base, int& stride) {
+// A register section: its own fields, its axis_block {base, stride}, then each axis's fields.
+Result<void> read_register_section(const yamlcfg::Section& sec,
+                                   std::initializer_list<std::string_view> keys,
+                                   std::initializer_list<Field> fields, int& base, int& stride,
+                                   std::initializer_list<std::string_view> axis_keys,
+                                   std::initializer_list<Field> axis_fields) {
+  if (auto r = read_fields(sec, keys, fields); !r) return r;
   if (!sec.has("axis_block")) return sec.error("missing key 'axis_block'");
-  return read_fields(sec.child("axis_block"), {"base", "stride"},
-                     {{"base", &base}, {"stride", &stride}});
+  if (auto r = read_fields(sec.child("axis_block"), {"base", "stride"},
+                           {{"base", &base}, {"stride", &stride}});
+      !r)
+    return r;
+  if (!sec.has("axis")) return sec.error("missing key 'axis'");
+  return read_fields(sec.child("axis"), axis_keys, axis_fields);
 }
 
 Result<void> read_input_registers(const yamlcfg::Section& in, TableProfile& p) {
   auto& i = p.input;
-  if (auto r = read_fields(
-          in, {"axis_block", "axis", "heartbeat_echo", "profile_version", "controller_time_ms"},
-          {{"heartbeat_echo", &i.heartbeat_echo},
-           {"profile_version", &i.profile_version},
-           {"controller_time_ms", &i.controller_time_ms}});
-      !r)
-    return r;
-  if (auto r = read_axis_block(in, i.base, i.stride); !r) return r;
-  if (!in.has("axis")) return in.error("missing key 'axis'");
-  return read_fields(in.child("axis"),
-                     {"position_deg", "rate_dps", "state", "fault_code", "ack_seq", "reject_code"},
-                     {{"position_deg", &i.position_deg},
-                      {"rate_dps", &i.rate_dps},
-                      {"state", &i.state},
-                      {"fault_code", &i.fault_code},
-                      {"ack_seq", &i.ack_seq},
-                      {"reject_code", &i.reject_code}});
+  return read_register_section(
+      in, {"axis_block", "axis", "heartbeat_echo", "profile_version", "controller_time_ms"},
+      {{"heartbeat_echo", &i.heartbeat_echo},
+       {"profile_version", &i.profile_version},
+       {"controller_time_ms", &i.controller_time_ms}},
+      i.base, i.stride,
+      {"position_deg", "rate_dps", "state", "fault_code", "ack_seq", "reject_code"},
+      {{"position_deg", &i.position_deg},
+       {"rate_dps", &i.rate_dps},
+       {"state", &i.state},
+       {"fault_code", &i.fault_code},
+       {"ack_seq", &i.ack_seq},
+       {"reject_code", &i.reject_code}});
 }
 
 Result<void> read_holding_registers(const yamlcfg::Section& hs, TableProfile& p) {
   auto& h = p.holding;
-  if (auto r = read_fields(hs, {"axis_block", "axis", "heartbeat", "watchdog_ms"},
-                           {{"heartbeat", &h.heartbeat}, {"watchdog_ms", &h.watchdog_ms}});
-      !r)
-    return r;
-  if (auto r = read_axis_block(hs, h.base, h.stride); !r) return r;
-  if (!hs.has("axis")) return hs.error("missing key 'axis'");
-  auto ax = hs.child("axis");
-  if (auto r = read_fields(ax, {"mode", "target_deg", "rate_dps", "accel_dps2", "seq"},
-                           {{"mode", &h.mode},
-                            {"target_deg", &h.target_deg},
-                            {"rate_dps", &h.rate_dps},
-                            {"accel_dps2", &h.accel_dps2},
-                            {"seq", &h.seq}});
+  if (auto r = read_register_section(hs, {"axis_block", "axis", "heartbeat", "watchdog_ms"},
+                                     {{"heartbeat", &h.heartbeat}, {"watchdog_ms", &h.watchdog_ms}},
+                                     h.base, h.stride,
+                                     {"mode", "target_deg", "rate_dps", "accel_dps2", "seq"},
+                                     {{"mode", &h.mode},
+                                      {"target_deg", &h.target_deg},
+                                      {"rate_dps", &h.rate_dps},
+                                      {"accel_dps2", &h.accel_dps2},
+                                      {"seq", &h.seq}});
       !r)
     return r;
   const int span = std::max({h.mode, h.target_deg + 1, h.rate_dps + 1, h.accel_dps2 + 1, h.seq}) -
                    std::min({h.mode, h.target_deg, h.rate_dps, h.accel_dps2, h.seq}) + 1;
-  if (span > 16) return ax.error("the command block must fit in 16 registers (one FC16 write)");
+  if (span > 16)
+    return hs.child("axis").error("the command block must fit in 16 registers (one FC16 write)");
   return ok();
 }
 

@@ -40,10 +40,19 @@ std::string_view to_string(ParamType type) {
   return "number";
 }
 
-Param Param::number(std::string name, NumberRange range) {
+namespace {
+
+Param named(std::string name, ParamType type) {
   Param p;
   p.name = std::move(name);
-  p.type = ParamType::number;
+  p.type = type;
+  return p;
+}
+
+}  // namespace
+
+Param Param::number(std::string name, NumberRange range) {
+  Param p = named(std::move(name), ParamType::number);
   p.range = range;
   return p;
 }
@@ -53,9 +62,7 @@ Param Param::integer(std::string name, NumberRange range) {
   return p;
 }
 Param Param::string(std::string name, std::size_t max_length) {
-  Param p;
-  p.name = std::move(name);
-  p.type = ParamType::string;
+  Param p = named(std::move(name), ParamType::string);
   p.max_length = max_length;
   return p;
 }
@@ -65,31 +72,21 @@ Param Param::choice(std::string name, std::vector<std::string> choices) {
   return p;
 }
 Param Param::boolean(std::string name) {
-  Param p;
-  p.name = std::move(name);
-  p.type = ParamType::boolean;
-  return p;
+  return named(std::move(name), ParamType::boolean);
 }
 Param Param::object(std::string name, std::vector<Param> fields) {
-  Param p;
-  p.name = std::move(name);
-  p.type = ParamType::object;
+  Param p = named(std::move(name), ParamType::object);
   p.fields = std::move(fields);
   return p;
 }
 Param Param::strings(std::string name, std::vector<std::string> choices, std::size_t max_items) {
-  Param p;
-  p.name = std::move(name);
-  p.type = ParamType::strings;
+  Param p = named(std::move(name), ParamType::strings);
   p.choices = std::move(choices);
   p.max_items = max_items;
   return p;
 }
 Param Param::values(std::string name) {
-  Param p;
-  p.name = std::move(name);
-  p.type = ParamType::values;
-  return p;
+  return named(std::move(name), ParamType::values);
 }
 Param Param::required() && {
   is_required = true;

@@ -1,6 +1,7 @@
 #include "sim/table/sim_table.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "rig/base/yaml_input.hpp"
@@ -35,6 +36,17 @@ void brake(double& pos, double& vel, double accel, double dt) {
 
 const char* axis_key(int k) {
   return k == 0 ? "inner" : k == 1 ? "middle" : "outer";
+}
+
+// A map of three angles in degrees keyed by `names`, each 0 when left out.
+Result<std::array<double, 3>> three_angles(const yamlcfg::Section& sec,
+                                           const std::array<const char*, 3>& names) {
+  RIG_TRY(sec.only({names[0], names[1], names[2]}));
+  std::array<double, 3> v{};
+  for (std::size_t k = 0; k < 3; ++k) {
+    RIG_ASSIGN(v[k], sec.get<double>(names[k], 0.0));
+  }
+  return v;
 }
 
 }  // namespace
@@ -517,20 +529,14 @@ Result<SimTableConfig> load_sim_table_config(const YAML::Node& node, std::string
     RIG_ASSIGN(g.middle_outer_nonorthogonality_deg,
                sec.get<double>("middle_outer_nonorthogonality_deg", 0.0));
     if (sec.has("encoder_offset_deg")) {
-      auto enc = sec.child("encoder_offset_deg");
-      RIG_TRY(enc.only({"inner", "middle", "outer"}));
-      RIG_ASSIGN(auto i, enc.get<double>("inner", 0.0));
-      RIG_ASSIGN(auto m, enc.get<double>("middle", 0.0));
-      RIG_ASSIGN(auto o, enc.get<double>("outer", 0.0));
-      g.encoder_offset_deg = {i, m, o};
+      RIG_ASSIGN(auto e,
+                 three_angles(sec.child("encoder_offset_deg"), {"inner", "middle", "outer"}));
+      g.encoder_offset_deg = {e[0], e[1], e[2]};
     }
     if (sec.has("fixture_error_deg")) {
-      auto fix = sec.child("fixture_error_deg");
-      RIG_TRY(fix.only({"roll", "pitch", "heading"}));
-      RIG_ASSIGN(auto r, fix.get<double>("roll", 0.0));
-      RIG_ASSIGN(auto p, fix.get<double>("pitch", 0.0));
-      RIG_ASSIGN(auto h, fix.get<double>("heading", 0.0));
-      g.fixture_error = {r, p, h};
+      RIG_ASSIGN(auto f,
+                 three_angles(sec.child("fixture_error_deg"), {"roll", "pitch", "heading"}));
+      g.fixture_error = {f[0], f[1], f[2]};
     }
   }
   c.geometry.axes = c.axes;

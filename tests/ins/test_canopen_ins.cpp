@@ -1,13 +1,11 @@
 // CanopenIns against a scripted peer on the virtual bus: answers docs/icd.md does not allow must
 // give clear errors, never a hang.
-#include "drivers/ins/canopen_ins.hpp"
-
 #include <gtest/gtest.h>
 
-#include <boost/asio/io_context.hpp>
 #include <deque>
 
-#include "sim/can/virtual_bus.hpp"
+#include "drivers/ins/canopen_ins.hpp"
+#include "tests/ins/virtual_bus_fixture.hpp"
 
 namespace {
 
@@ -16,12 +14,10 @@ using namespace rig::ins;
 namespace canopen = rig::ins::canopen;
 using rig::can::Frame;
 
-class ScriptedPeer : public ::testing::Test {
+class ScriptedPeer : public rig::test::OnVirtualBus {
  protected:
-  boost::asio::io_context io;
-  rig::sim::VirtualBus hub{io.get_executor(), 3};
-  std::unique_ptr<rig::can::CanBus> peer = hub.attach("vcan0", "peer");
-  std::unique_ptr<rig::can::CanBus> rig_port = hub.attach("vcan0", "rig");
+  ScriptedPeer() : OnVirtualBus(3, "peer") {}
+  std::unique_ptr<rig::can::CanBus>& peer = ins_port;
   std::unique_ptr<CanopenIns> ins;
   // For each SDO request the peer receives: the frames it answers with.
   std::deque<std::vector<Frame>> script;
@@ -45,30 +41,10 @@ class ScriptedPeer : public ::testing::Test {
                                        CanopenInsConfig{.sdo_timeout = 100ms});
     ins->add_event_listener([this](const InsEvent& e) { events.push_back(e); });
   }
-
-  template <class Pred>
-  bool run_until(Pred pred, std::chrono::milliseconds deadline) {
-    const auto end = std::chrono::steady_clock::now() + deadline;
-    while (!pred()) {
-      if (std::chrono::steady_clock::now() > end) return false;
-      if (io.stopped()) io.restart();
-      io.run_one_for(5ms);
-    }
-    return true;
-  }
-  template <class T, class Op>
-  std::pair<rig::Result<T>, std::chrono::steady_clock::duration> wait(Op op) {
-    std::optional<rig::Result<T>> result;
-    const auto t0 = std::chrono::steady_clock::now();
-    op([&](rig::Result<T> r) { result.emplace(std::move(r)); });
-    if (!run_until([&] { return result.has_value(); }, 3s))
-      return {rig::Error(rig::Errc::failed, "test: did not complete"), 3s};
-    return {std::move(*result), std::chrono::steady_clock::now() - t0};
-  }
 };
 
 TEST_F(ScriptedPeer, NotStartedIsDisconnected) {
-  auto [r, took] = wait<std::uint32_t>([&](auto h) { ins->sdo_upload(0x1018, 1, h); });
+  auto [r, took] = timed<std::uint32_t>([&](auto h) { ins->sdo_upload(0x1018, 1, h); });
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error(), rig::Errc::disconnected);
   EXPECT_NE(r.error().message().find("start()"), std::string::npos);
@@ -79,7 +55,7 @@ TEST_F(ScriptedPeer, MalformedAnswerFailsAtOnce) {
   Frame short_answer = canopen::encode_sdo_upload_response(0x10, 0x1018, 1, 5, 4);
   short_answer.len = 7;
   script.push_back({short_answer});
-  auto [r, took] = wait<std::uint32_t>([&](auto h) { ins->sdo_upload(0x1018, 1, h); });
+  auto [r, took] = timed<std::uint32_t>([&](auto h) { ins->sdo_upload(0x1018, 1, h); });
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error(), rig::Errc::protocol);
   EXPECT_NE(r.error().message().find("malformed"), std::string::npos) << r.error().message();
@@ -92,7 +68,7 @@ TEST_F(ScriptedPeer, WrongSizeAndWrongKindAreProtocolErrors) {
   for (std::uint8_t sub = 1; sub <= 3; ++sub)
     script.push_back({canopen::encode_sdo_upload_response(0x10, 0x2100, sub, 1000, 4)});
   script.push_back({canopen::encode_sdo_upload_response(0x10, 0x2100, 4, 1, 4)});
-  auto [set, t1] = wait<ParameterSet>([&](auto h) { ins->read_pending(h); });
+  auto [set, t1] = timed<ParameterSet>([&](auto h) { ins->read_pending(h); });
   ASSERT_FALSE(set);
   EXPECT_EQ(set.error(), rig::Errc::protocol);
   EXPECT_NE(set.error().message().find("sent 4 byte(s), ICD B has 1"), std::string::npos)
@@ -100,7 +76,7 @@ TEST_F(ScriptedPeer, WrongSizeAndWrongKindAreProtocolErrors) {
   EXPECT_NE(set.error().message().find("pending parameter set"), std::string::npos);
   // a write answered like a read
   script.push_back({canopen::encode_sdo_upload_response(0x10, 0x1010, 1, 1, 4)});
-  auto [stored, t2] = wait<void>([&](auto h) { ins->store(h); });
+  auto [stored, t2] = timed<void>([&](auto h) { ins->store(h); });
   ASSERT_FALSE(stored);
   EXPECT_EQ(stored.error(), rig::Errc::protocol);
   EXPECT_NE(stored.error().message().find("\"save\""), std::string::npos);
@@ -110,7 +86,7 @@ TEST_F(ScriptedPeer, StaleWrongObjectAnswerIsSkipped) {
   ins->start();
   script.push_back({canopen::encode_sdo_upload_response(0x10, 0x1018, 4, 99, 4),
                     canopen::encode_sdo_upload_response(0x10, 0x1018, 1, 0x1234, 4)});
-  auto [r, took] = wait<std::uint32_t>([&](auto h) { ins->sdo_upload(0x1018, 1, h); });
+  auto [r, took] = timed<std::uint32_t>([&](auto h) { ins->sdo_upload(0x1018, 1, h); });
   ASSERT_TRUE(r) << r.error().message();
   EXPECT_EQ(*r, 0x1234u);
 }
@@ -119,7 +95,7 @@ TEST_F(ScriptedPeer, AbortForWrongObjectThenSilenceIsAProtocolError) {
   ins->start();
   script.push_back(
       {canopen::encode_sdo_abort(0x10, 0x1017, 0, 0x06090030, canopen::SdoChannel::response)});
-  auto [r, took] = wait<void>([&](auto h) { ins->sdo_download(0x1800, 5, 20, 2, h); });
+  auto [r, took] = timed<void>([&](auto h) { ins->sdo_download(0x1800, 5, 20, 2, h); });
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error(), rig::Errc::protocol);
   EXPECT_NE(r.error().message().find("answered for 0x1017/00 instead of 0x1800/05"),
@@ -131,7 +107,7 @@ TEST_F(ScriptedPeer, AbortForWrongObjectThenSilenceIsAProtocolError) {
 
 TEST_F(ScriptedPeer, TimeoutSendsAnAbortToThePeer) {
   ins->start();
-  auto [r, took] = wait<std::uint32_t>([&](auto h) { ins->sdo_upload(0x2200, 1, h); });
+  auto [r, took] = timed<std::uint32_t>([&](auto h) { ins->sdo_upload(0x2200, 1, h); });
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error(), rig::Errc::timeout);
   ASSERT_TRUE(run_until([&] { return requests.size() == 2; }, 1s));
@@ -241,7 +217,7 @@ TEST_F(ScriptedPeer, ParameterBlocksAreRangeCheckedBeforeAnythingIsSent) {
   ins->start();
   const auto& gyro = *parameter_block("gyro");
   auto values = block_from_units(gyro, {0, 0, 0, 0, 20000}, true);  // 20000 ppm on y
-  auto [r, took] = wait<void>([&](auto done) { ins->write_block(gyro, values, done); });
+  auto [r, took] = timed<void>([&](auto done) { ins->write_block(gyro, values, done); });
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error(), rig::Errc::out_of_range);
   EXPECT_NE(r.error().message().find("scale_factor_y 20000 ppm is outside [-10000, 10000] ppm "
@@ -258,7 +234,7 @@ TEST_F(ScriptedPeer, ParameterBlockWriteSendsEveryValueThenTheEnable) {
   for (std::size_t i = 0; i <= accel.fields.size(); ++i)
     script.push_back(
         {canopen::encode_sdo_download_response(0x10, 0x2120, static_cast<std::uint8_t>(i + 1))});
-  auto [r, took] = wait<void>([&](auto done) { ins->write_block(accel, values, done); });
+  auto [r, took] = timed<void>([&](auto done) { ins->write_block(accel, values, done); });
   ASSERT_TRUE(r) << r.error().message();
   ASSERT_EQ(requests.size(), accel.fields.size() + 1);
   EXPECT_EQ(requests[0], canopen::encode_sdo_download_request(0x10, 0x2120, 1, 100000, 4));
@@ -270,7 +246,7 @@ TEST_F(ScriptedPeer, ParameterBlockWriteSendsEveryValueThenTheEnable) {
   script.push_back({canopen::encode_sdo_download_response(0x10, 0x2120, 1)});
   script.push_back({canopen::encode_sdo_abort(
       0x10, 0x2120, 2, canopen::abort_code::value_out_of_range, canopen::SdoChannel::response)});
-  auto [refused, t2] = wait<void>([&](auto done) { ins->write_block(accel, values, done); });
+  auto [refused, t2] = timed<void>([&](auto done) { ins->write_block(accel, values, done); });
   ASSERT_FALSE(refused);
   EXPECT_NE(refused.error().message().find("writing accelerometer calibration bias_y (0x2120/02)"),
             std::string::npos)
@@ -287,18 +263,18 @@ TEST_F(ScriptedPeer, ParameterBlockReadTakesTheDeclaredSizes) {
   script.push_back({canopen::encode_sdo_upload_response(0x10, 0x2101, 3, 200000, 4)});
   script.push_back({canopen::encode_sdo_upload_response(0x10, 0x2101, 4, 1, 1)});
   auto [r, took] =
-      wait<BlockValues>([&](auto done) { ins->read_block(m, BlockSet::active, done); });
+      timed<BlockValues>([&](auto done) { ins->read_block(m, BlockSet::active, done); });
   ASSERT_TRUE(r) << r.error().message();
   EXPECT_EQ(*r, (BlockValues{{120000, -50000, 200000}, true}));
   script.push_back({canopen::encode_sdo_upload_response(0x10, 0x2100, 5, 0xBF8B4A65u, 4)});
-  auto [crc, t2] = wait<std::uint32_t>([&](auto done) { ins->read_block_crc(m, done); });
+  auto [crc, t2] = timed<std::uint32_t>([&](auto done) { ins->read_block_crc(m, done); });
   ASSERT_TRUE(crc);
   EXPECT_EQ(*crc, block_crc(*r));
   // A value of the wrong size is a protocol error naming the block.
   script.push_back({canopen::encode_sdo_upload_response(0x10, 0x2110, 1, 7, 2)});
   const auto& gyro = *parameter_block("gyro");
   auto [bad, t3] =
-      wait<BlockValues>([&](auto done) { ins->read_block(gyro, BlockSet::pending, done); });
+      timed<BlockValues>([&](auto done) { ins->read_block(gyro, BlockSet::pending, done); });
   ASSERT_FALSE(bad);
   EXPECT_EQ(bad.error(), rig::Errc::protocol);
   EXPECT_NE(bad.error().message().find("gyro calibration"), std::string::npos)

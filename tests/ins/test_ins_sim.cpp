@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <boost/asio/io_context.hpp>
 #include <cmath>
 #include <filesystem>
@@ -10,10 +11,10 @@
 
 #include "drivers/ins/calibration_blocks.hpp"
 #include "drivers/ins/canopen_ins.hpp"
-#include "sim/can/virtual_bus.hpp"
 #include "sim/ins/error_model.hpp"
 #include "sim/ins/sim_ins.hpp"
 #include "sim/table/sim_table.hpp"
+#include "tests/ins/virtual_bus_fixture.hpp"
 
 namespace {
 
@@ -47,12 +48,8 @@ Eigen::Vector3d error_deg(const Eigen::Quaterniond& a, const Eigen::Quaterniond&
   return v / d2r;
 }
 
-class InsSim : public ::testing::Test {
+class InsSim : public rig::test::OnVirtualBus {
  protected:
-  boost::asio::io_context io;
-  rig::sim::VirtualBus hub{io.get_executor(), 1};
-  std::unique_ptr<rig::can::CanBus> ins_port = hub.attach("vcan0", "ins");
-  std::unique_ptr<rig::can::CanBus> rig_port = hub.attach("vcan0", "rig");
   TestHousing housing;
   TestPower power;
   SimInsConfig config = fast_config();
@@ -91,26 +88,6 @@ class InsSim : public ::testing::Test {
     std::filesystem::remove_all(dir);
   }
 
-  template <class Pred>
-  bool run_until(Pred pred, std::chrono::milliseconds deadline) {
-    const auto end = std::chrono::steady_clock::now() + deadline;
-    while (!pred()) {
-      if (std::chrono::steady_clock::now() > end) return false;
-      if (io.stopped()) io.restart();
-      io.run_one_for(5ms);
-    }
-    return true;
-  }
-
-  template <class T, class Op>
-  rig::Result<T> wait(Op op, std::chrono::milliseconds deadline = 3s) {
-    std::optional<rig::Result<T>> result;
-    op([&](rig::Result<T> r) { result.emplace(std::move(r)); });
-    if (!run_until([&] { return result.has_value(); }, deadline))
-      return rig::Error(rig::Errc::failed, "test: the operation did not complete in time");
-    return std::move(*result);
-  }
-
   void start_node() {
     node = std::make_unique<SimulatedIns>(io.get_executor(), *ins_port, housing, power, config);
     node->start();
@@ -126,6 +103,14 @@ class InsSim : public ::testing::Test {
     for (std::size_t i = from; i < events.size(); ++i)
       if (events[i].kind == kind) return true;
     return false;
+  }
+  // Reboots the node and waits for the EMCY it sends on the way up: that event, or none in 2 s.
+  std::optional<InsEvent> reboot_for_emcy() {
+    const auto n = events.size();
+    node->reboot();
+    if (!run_until([&] { return saw(InsEvent::Kind::emcy, n); }, 2s)) return std::nullopt;
+    return *std::find_if(events.begin() + static_cast<std::ptrdiff_t>(n), events.end(),
+                         [](const InsEvent& e) { return e.kind == InsEvent::Kind::emcy; });
   }
   // Boot (if needed), NMT start, wait for an aligned sample.
   AttitudeSample bring_up() {
@@ -462,11 +447,8 @@ TEST_F(InsSim, CorruptStoredSetIsNotApplied) {
       wait<void>([&](auto h) { ins->write_misalignment({.yaw_deg = 0.5, .enabled = true}, h); }));
   ASSERT_TRUE(wait<void>([&](auto h) { ins->store(h); }));
   node->corrupt_stored_set();
-  const auto n = events.size();
-  node->reboot();
-  ASSERT_TRUE(run_until([&] { return saw(InsEvent::Kind::emcy, n); }, 2s));
-  const auto emcy = std::find_if(events.begin() + n, events.end(),
-                                 [](const InsEvent& e) { return e.kind == InsEvent::Kind::emcy; });
+  const auto emcy = reboot_for_emcy();
+  ASSERT_TRUE(emcy);
   EXPECT_EQ(emcy->emcy_code, 0x5530);
   EXPECT_NE(emcy->message.find("CRC"), std::string::npos);
   const auto s = bring_up();
@@ -660,11 +642,8 @@ TEST_F(InsSim, CorruptStoredGyroCalibrationRaisesItsEmcyAndIsNotApplied) {
   EXPECT_FALSE(node->corrupt_stored_set("nope"));
   RawLog raw;
   ins->add_raw_imu_listener([&](const RawImuSample& r) { raw.samples.push_back(r); });
-  const auto n = events.size();
-  node->reboot();
-  ASSERT_TRUE(run_until([&] { return saw(InsEvent::Kind::emcy, n); }, 2s));
-  const auto emcy = std::find_if(events.begin() + n, events.end(),
-                                 [](const InsEvent& e) { return e.kind == InsEvent::Kind::emcy; });
+  const auto emcy = reboot_for_emcy();
+  ASSERT_TRUE(emcy);
   EXPECT_EQ(emcy->emcy_code, 0x5531);
   EXPECT_NE(emcy->message.find("gyro calibration"), std::string::npos) << emcy->message;
   const auto s = bring_up();

@@ -24,6 +24,16 @@ rm::TableGeometry random_errors(std::mt19937_64& rng, int axes) {
   return g;
 }
 
+// The table's axes for the housing attitude `housing`: each within 1e-9 deg of the expected.
+void expect_axes(const rm::TableGeometry& g, const rm::Euler& housing, double inner, double middle,
+                 double outer) {
+  auto axes = rm::axes_for_housing_attitude(g, rm::dcm_from_euler(housing));
+  ASSERT_TRUE(axes) << axes.error().message();
+  EXPECT_NEAR(axes->inner_deg, inner, 1e-9);
+  EXPECT_NEAR(axes->middle_deg, middle, 1e-9);
+  EXPECT_NEAR(axes->outer_deg, outer, 1e-9);
+}
+
 }  // namespace
 
 TEST(TableKinematics, ZeroErrorsMapPoseOntoAxes) {
@@ -35,11 +45,7 @@ TEST(TableKinematics, ZeroErrorsMapPoseOntoAxes) {
     const Eigen::Matrix3d c =
         rm::housing_attitude(g, {pose.roll_deg, pose.pitch_deg, pose.heading_deg});
     EXPECT_LT(angle_between(c, rm::dcm_from_euler(pose)), 1e-9);
-    auto axes = rm::axes_for_housing_attitude(g, rm::dcm_from_euler(pose));
-    ASSERT_TRUE(axes) << axes.error().message();
-    EXPECT_NEAR(axes->inner_deg, pose.roll_deg, 1e-9);
-    EXPECT_NEAR(axes->middle_deg, pose.pitch_deg, 1e-9);
-    EXPECT_NEAR(axes->outer_deg, pose.heading_deg, 1e-9);
+    expect_axes(g, pose, pose.roll_deg, pose.pitch_deg, pose.heading_deg);
   }
 }
 
@@ -48,11 +54,7 @@ TEST(TableKinematics, BaseAzimuthIsSubtractedFromOuter) {
   g.base_azimuth_deg = 10;
   const rm::Euler e = rm::euler_from_dcm(rm::housing_attitude(g, {0, 0, 20}));
   EXPECT_NEAR(e.heading_deg, 30, 1e-12);
-  auto axes = rm::axes_for_housing_attitude(g, rm::dcm_from_euler({5, 10, 50}));
-  ASSERT_TRUE(axes);
-  EXPECT_NEAR(axes->inner_deg, 5, 1e-9);
-  EXPECT_NEAR(axes->middle_deg, 10, 1e-9);
-  EXPECT_NEAR(axes->outer_deg, 40, 1e-9);
+  expect_axes(g, {5, 10, 50}, 5, 10, 40);
   auto wrapped = rm::axes_for_housing_attitude(g, rm::dcm_from_euler({0, 0, 5}));
   ASSERT_TRUE(wrapped);
   EXPECT_NEAR(wrapped->outer_deg, 355, 1e-9);  // outer reported in [0, 360)
@@ -60,19 +62,11 @@ TEST(TableKinematics, BaseAzimuthIsSubtractedFromOuter) {
 
 TEST(TableKinematics, NamedPoses) {
   rm::TableGeometry g;
-  auto roll180 = rm::axes_for_housing_attitude(g, rm::dcm_from_euler({180, 0, 0}));
-  ASSERT_TRUE(roll180);
-  EXPECT_NEAR(roll180->inner_deg, 180, 1e-9);
-  EXPECT_NEAR(roll180->middle_deg, 0, 1e-9);
-  EXPECT_NEAR(roll180->outer_deg, 0, 1e-9);
+  expect_axes(g, {180, 0, 0}, 180, 0, 0);
   Eigen::Matrix3d diag = Eigen::Vector3d(1, -1, -1).asDiagonal();
   EXPECT_LT(angle_between(rm::housing_attitude(g, {180, 0, 0}), diag), 1e-12);
 
-  auto standing = rm::axes_for_housing_attitude(g, rm::dcm_from_euler({0, 90, 0}));
-  ASSERT_TRUE(standing);
-  EXPECT_NEAR(standing->inner_deg, 0, 1e-9);
-  EXPECT_NEAR(standing->middle_deg, 90, 1e-9);
-  EXPECT_NEAR(standing->outer_deg, 0, 1e-9);
+  expect_axes(g, {0, 90, 0}, 0, 90, 0);
   // Standing and turned 180 about the vertical.
   auto turned = rm::axes_for_housing_attitude(g, rm::dcm_from_euler({0, 90, 180}));
   ASSERT_TRUE(turned);

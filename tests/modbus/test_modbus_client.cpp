@@ -1,13 +1,12 @@
 // ModbusClient against the simulated controller over loopback: codec, config, every link fault
 // seen as the right error within the deadline, and reconnection afterwards.
-#include "drivers/modbus/modbus_client.hpp"
-
 #include <gtest/gtest.h>
 #include <modbus/modbus.h>
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
 
+#include "drivers/modbus/modbus_client.hpp"
 #include "rig/base/yaml_input.hpp"
 #include "tests/modbus/sim_fixture.hpp"
 
@@ -47,44 +46,41 @@ TEST(FloatCodec, WordOrdersPlaceTheBytesAsLibmodbusNamesThem) {
     }
 }
 
+namespace {
+
+// An endpoint read from YAML text, its errors naming `file`.
+rig::Result<rig::modbus::ModbusEndpoint> endpoint(const std::string& text,
+                                                  const std::string& file) {
+  return rig::modbus::load_endpoint(rig::yamlcfg::parse(text, file).value(), file);
+}
+
+}  // namespace
+
 TEST(Endpoint, LoadsTcpAndRtuAndNamesTheLineOfAnUnknownKey) {
-  auto tcp = rig::modbus::load_endpoint(
-      rig::yamlcfg::parse(
-          "name: table\ntcp: {host: 127.0.0.1, port: 1502}\nunit_id: 1\nword_order: cdab\n",
-          "lab.yaml")
-          .value(),
-      "lab.yaml");
+  auto tcp =
+      endpoint("name: table\ntcp: {host: 127.0.0.1, port: 1502}\nunit_id: 1\nword_order: cdab\n",
+               "lab.yaml");
   ASSERT_TRUE(tcp) << tcp.error().message();
   EXPECT_EQ(tcp->describe(), "table at 127.0.0.1:1502 unit 1");
   EXPECT_EQ(tcp->word_order, WordOrder::cdab);
 
-  auto rtu = rig::modbus::load_endpoint(
-      rig::yamlcfg::parse(
-          "name: relay\nrtu: {device: /dev/ttyUSB0, baud: 19200, parity: E}\nunit_id: 2\n",
-          "lab.yaml")
-          .value(),
-      "lab.yaml");
+  auto rtu = endpoint(
+      "name: relay\nrtu: {device: /dev/ttyUSB0, baud: 19200, parity: E}\nunit_id: 2\n", "lab.yaml");
   ASSERT_TRUE(rtu) << rtu.error().message();
   EXPECT_EQ(rtu->describe(), "relay at /dev/ttyUSB0 (19200 8E1) unit 2");
 
-  auto bad = rig::modbus::load_endpoint(
-      rig::yamlcfg::parse("name: table\ntcp: {host: 127.0.0.1}\nbaudrate: 9600\n", "lab.yaml")
-          .value(),
-      "lab.yaml");
+  auto bad = endpoint("name: table\ntcp: {host: 127.0.0.1}\nbaudrate: 9600\n", "lab.yaml");
   ASSERT_FALSE(bad);
   EXPECT_NE(bad.error().message().find("lab.yaml:3"), std::string::npos) << bad.error().message();
   EXPECT_NE(bad.error().message().find("unknown key 'baudrate'"), std::string::npos);
 
-  auto order = rig::modbus::load_endpoint(
-      rig::yamlcfg::parse("tcp: {port: 1}\nword_order: abdc\n", "lab.yaml").value(), "x");
+  auto order = endpoint("tcp: {port: 1}\nword_order: abdc\n", "x");
   ASSERT_FALSE(order);
   EXPECT_NE(order.error().message().find("x:2"), std::string::npos) << order.error().message();
 
-  auto both = rig::modbus::load_endpoint(
-      rig::yamlcfg::parse("tcp: {port: 1}\nrtu: {device: a}\n", "lab.yaml").value(), "x");
+  auto both = endpoint("tcp: {port: 1}\nrtu: {device: a}\n", "x");
   EXPECT_FALSE(both);
-  auto range = rig::modbus::load_endpoint(
-      rig::yamlcfg::parse("tcp: {port: 1}\nunit_id: 300\n", "lab.yaml").value(), "x");
+  auto range = endpoint("tcp: {port: 1}\nunit_id: 300\n", "x");
   ASSERT_FALSE(range);
   EXPECT_NE(range.error().message().find("unit_id must be 1..247"), std::string::npos);
 }
