@@ -83,6 +83,19 @@ def rss_kb(pid):
     return None
 
 
+def rss_over_capture(pid, rate, seconds, points, early):
+    """`points` samples of pid's RSS spread over `seconds` (each `early` s before its point), each
+    with the capture samples recorded by then (a sample is 4 frames at `rate` frames/s)."""
+    samples = []
+    t0 = time.monotonic()
+    for k in range(1, points + 1):
+        target = t0 + seconds * k / points - early
+        time.sleep(max(0.0, target - time.monotonic()))
+        samples.append({"capture_samples": int(rate / 4 * (time.monotonic() - t0)),
+                        "rss_kb": rss_kb(pid)})
+    return samples
+
+
 def last_json(text):
     for line in reversed(text.splitlines()):
         line = line.strip()
@@ -354,13 +367,7 @@ class Bench:
         sent = self.finish(bl, duration + 20)
         if sent:
             self.rigd_next_index += sent["samples"]
-        deadline = time.monotonic() + duration + 20
-        status = {}
-        while time.monotonic() < deadline:
-            status = c.call("procedure.status")
-            if not status.get("running"):
-                break
-            time.sleep(0.1)
+        status = c.wait_procedure(duration + 20)
         time.sleep(0.3)
         after = c.call("status")["ins"]["counters"]
         c.close()
@@ -467,13 +474,7 @@ class Bench:
         sent = self.finish(bl, seconds + 20)
         if sent:
             self.rigd_next_index += sent["samples"]
-        status = {}
-        deadline = time.monotonic() + 20
-        while time.monotonic() < deadline:
-            status = c.call("procedure.status")
-            if not status.get("running"):
-                break
-            time.sleep(0.1)
+        status = c.wait_procedure(20)
         c.close()
         out = {"cpu_pct": cpu, "recording": status.get("outcome"), "subscriber": subscriber}
         if sub:
@@ -507,13 +508,7 @@ class Bench:
     def memory_cpp(self, port, rate, seconds, points):
         rx = self.receiver("cpp", port, 0, seconds + 10, idle_ms=1500)
         bl = self.blaster(port, rate, seconds)
-        samples = []
-        t0 = time.monotonic()
-        for k in range(1, points + 1):
-            target = t0 + seconds * k / points - 0.1
-            time.sleep(max(0.0, target - time.monotonic()))
-            samples.append({"capture_samples": int(rate / 4 * (time.monotonic() - t0)),
-                            "rss_kb": rss_kb(rx.pid)})
+        samples = rss_over_capture(rx.pid, rate, seconds, points, early=0.1)
         self.finish(bl, 20)
         self.finish(rx, 20)
         return flatness(samples)
@@ -524,17 +519,9 @@ class Bench:
         time.sleep(0.3)
         run = c.call("procedure.run", {"path": os.path.join(HERE, "procedures/record.yaml"),
                                        "set": {"duration_s": seconds}})
-        samples = []
-        t0 = time.monotonic()
-        for k in range(1, points + 1):
-            target = t0 + seconds * k / points - 0.2
-            time.sleep(max(0.0, target - time.monotonic()))
-            samples.append({"capture_samples": int(rate / 4 * (time.monotonic() - t0)),
-                            "rss_kb": rss_kb(rigd["proc"].pid)})
+        samples = rss_over_capture(rigd["proc"].pid, rate, seconds, points, early=0.2)
         self.finish(bl, 20)
-        deadline = time.monotonic() + 20
-        while time.monotonic() < deadline and c.call("procedure.status").get("running"):
-            time.sleep(0.1)
+        c.wait_procedure(20)
         c.close()
         out = flatness(samples)
         out["session"] = run.get("session")
@@ -555,13 +542,7 @@ class Bench:
         c = Rpc(rigd["socket"])
         run = c.call("procedure.run",
                      {"path": os.path.join(ROOT, "procedures/full-calibration.yaml")})
-        deadline = time.monotonic() + 600
-        status = {}
-        while time.monotonic() < deadline:
-            status = c.call("procedure.status")
-            if not status.get("running"):
-                break
-            time.sleep(0.5)
+        status = c.wait_procedure(600, poll=0.5)
         c.close()
         result_path = os.path.join(rigd["sessions"], run["session"], "result.json")
         if not os.path.exists(result_path):
@@ -633,6 +614,17 @@ class Rpc:
             self.buf += chunk
         line, self.buf = self.buf.split(b"\n", 1)
         return json.loads(line)
+
+    def wait_procedure(self, seconds, poll=0.1):
+        """Polls procedure.status until no procedure runs or `seconds` passed: the last status."""
+        deadline = time.monotonic() + seconds
+        status = {}
+        while time.monotonic() < deadline:
+            status = self.call("procedure.status")
+            if not status.get("running"):
+                break
+            time.sleep(poll)
+        return status
 
     def call(self, method, params=None, timeout=30):
         rid = self.next_id

@@ -256,14 +256,18 @@ void SimulatedIns::set_sensor_truth() {
   accel_truth_.misalignment(2, 1) = config_.accel_nonorthogonality_urad[2] * 1e-6;
 }
 
-void SimulatedIns::power_off() {
-  phase_ = Phase::off;
+void SimulatedIns::stop_streams() {
   ++heartbeat_generation_;
   ++stream_generation_;
   ++raw_generation_;
   heartbeat_timer_.cancel();
   stream_timer_.cancel();
   raw_timer_.cancel();
+}
+
+void SimulatedIns::power_off() {
+  phase_ = Phase::off;
+  stop_streams();
   for (std::size_t b = 0; b < kBlocks; ++b)
     pending_[b] = active_[b] = rig::ins::default_values(blocks()[b]);
   aligned_ = false;
@@ -275,12 +279,7 @@ void SimulatedIns::begin_reboot() {
   if (phase_ == Phase::off) return;
   phase_ = Phase::booting;
   boot_at_ = Clock::now() + config_.boot_delay;
-  ++heartbeat_generation_;
-  ++stream_generation_;
-  ++raw_generation_;
-  heartbeat_timer_.cancel();
-  stream_timer_.cancel();
-  raw_timer_.cancel();
+  stop_streams();
   aligned_ = false;
 }
 
@@ -763,26 +762,6 @@ void SimulatedIns::update_truth() {
 SimInsTruth SimulatedIns::truth() const {
   std::lock_guard lock(truth_mutex_);
   return truth_;
-}
-
-void SimulatedIns::stop_stream(bool on) {
-  stream_stopped_ = on;
-}
-void SimulatedIns::fail_next_store(bool on) {
-  fail_next_store_ = on;
-}
-void SimulatedIns::freeze(bool on) {
-  frozen_ = on;
-}
-void SimulatedIns::answer_wrong_index(bool on) {
-  wrong_index_ = on;
-}
-void SimulatedIns::sensor_fault(bool on) {
-  sensor_fault_ = on;
-}
-
-void SimulatedIns::reboot_at_next_upload(bool on) {
-  reboot_at_next_upload_ = on;
 }
 
 void SimulatedIns::reboot() {

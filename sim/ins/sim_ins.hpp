@@ -166,21 +166,21 @@ class SimulatedIns {
 
   // ---- faults (each clearable; callable from any thread) ----
   /// Stop / resume the attitude stream (heartbeat and SDO go on).
-  void stop_stream(bool on = true);
+  void stop_stream(bool on = true) { stream_stopped_ = on; }
   /// Reboot now, as NMT reset node would.
   void reboot();
   /// The next store (0x1010) gets abort 0x08000020 and stores nothing.
-  void fail_next_store(bool on = true);
+  void fail_next_store(bool on = true) { fail_next_store_ = on; }
   /// Reboot, without answering, at the rig's next write to a parameter block (0x2100, 0x2110,
   /// 0x2120): an INS that crashes as it is uploaded. The set written so far is lost with the
   /// reboot.
-  void reboot_at_next_upload(bool on = true);
+  void reboot_at_next_upload(bool on = true) { reboot_at_next_upload_ = on; }
   /// Keep sending the last sample's attitude and status (the counter still counts).
-  void freeze(bool on = true);
+  void freeze(bool on = true) { frozen_ = on; }
   /// Answer every SDO request for index + 1 instead of its own (a hostile or broken peer).
-  void answer_wrong_index(bool on = true);
+  void answer_wrong_index(bool on = true) { wrong_index_ = on; }
   /// Sensor fault: EMCY 0x5000 and status bit 4 while on; clearing sends EMCY 0x0000.
-  void sensor_fault(bool on = true);
+  void sensor_fault(bool on = true) { sensor_fault_ = on; }
   /// Damage a stored block (one bit of its first value) without fixing its CRC: the next boot
   /// finds it bad (its EMCY, status bit 5, that block not applied). `block`: "misalignment"
   /// (default), "gyro" or "accel"; false for another key.
@@ -218,6 +218,8 @@ class SimulatedIns {
   void power_on();
   void set_sensor_truth();  // from the configuration and this power-on's biases
   void power_off();
+  /// Ends the heartbeat, attitude and raw loops (a later start_* begins them again).
+  void stop_streams();
   void begin_reboot();
   void boot();
   void reset_communication();
