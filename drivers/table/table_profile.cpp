@@ -59,12 +59,10 @@ Result<void> read_register_section(const yamlcfg::Section& sec,
                                    std::initializer_list<Field> fields, int& base, int& stride,
                                    std::initializer_list<std::string_view> axis_keys,
                                    std::initializer_list<Field> axis_fields) {
-  if (auto r = read_fields(sec, keys, fields); !r) return r;
+  RIG_TRY(read_fields(sec, keys, fields));
   if (!sec.has("axis_block")) return sec.error("missing key 'axis_block'");
-  if (auto r = read_fields(sec.child("axis_block"), {"base", "stride"},
-                           {{"base", &base}, {"stride", &stride}});
-      !r)
-    return r;
+  RIG_TRY(read_fields(sec.child("axis_block"), {"base", "stride"},
+                      {{"base", &base}, {"stride", &stride}}));
   if (!sec.has("axis")) return sec.error("missing key 'axis'");
   return read_fields(sec.child("axis"), axis_keys, axis_fields);
 }
@@ -88,17 +86,15 @@ Result<void> read_input_registers(const yamlcfg::Section& in, TableProfile& p) {
 
 Result<void> read_holding_registers(const yamlcfg::Section& hs, TableProfile& p) {
   auto& h = p.holding;
-  if (auto r = read_register_section(hs, {"axis_block", "axis", "heartbeat", "watchdog_ms"},
-                                     {{"heartbeat", &h.heartbeat}, {"watchdog_ms", &h.watchdog_ms}},
-                                     h.base, h.stride,
-                                     {"mode", "target_deg", "rate_dps", "accel_dps2", "seq"},
-                                     {{"mode", &h.mode},
-                                      {"target_deg", &h.target_deg},
-                                      {"rate_dps", &h.rate_dps},
-                                      {"accel_dps2", &h.accel_dps2},
-                                      {"seq", &h.seq}});
-      !r)
-    return r;
+  RIG_TRY(read_register_section(hs, {"axis_block", "axis", "heartbeat", "watchdog_ms"},
+                                {{"heartbeat", &h.heartbeat}, {"watchdog_ms", &h.watchdog_ms}},
+                                h.base, h.stride,
+                                {"mode", "target_deg", "rate_dps", "accel_dps2", "seq"},
+                                {{"mode", &h.mode},
+                                 {"target_deg", &h.target_deg},
+                                 {"rate_dps", &h.rate_dps},
+                                 {"accel_dps2", &h.accel_dps2},
+                                 {"seq", &h.seq}}));
   const int span = std::max({h.mode, h.target_deg + 1, h.rate_dps + 1, h.accel_dps2 + 1, h.seq}) -
                    std::min({h.mode, h.target_deg, h.rate_dps, h.accel_dps2, h.seq}) + 1;
   if (span > 16)
@@ -111,23 +107,18 @@ Result<void> read_register_map(const yamlcfg::Section& s, TableProfile& p) {
   for (const char* sec : {"coils", "discrete_inputs", "input_registers", "holding_registers"})
     if (!s.has(sec)) return s.error("missing section '" + std::string(sec) + "'");
   auto& c = p.coils;
-  if (auto r = read_fields(s.child("coils"), {"drives_enable", "stop", "fault_reset"},
-                           {{"drives_enable", &c.drives_enable},
-                            {"stop", &c.stop},
-                            {"fault_reset", &c.fault_reset}});
-      !r)
-    return r;
+  RIG_TRY(read_fields(
+      s.child("coils"), {"drives_enable", "stop", "fault_reset"},
+      {{"drives_enable", &c.drives_enable}, {"stop", &c.stop}, {"fault_reset", &c.fault_reset}}));
   auto& d = p.discretes;
-  if (auto r = read_fields(s.child("discrete_inputs"),
-                           {"interlock_closed", "estop_ok", "drives_enabled", "fault", "remote"},
-                           {{"interlock_closed", &d.interlock_closed},
-                            {"estop_ok", &d.estop_ok},
-                            {"drives_enabled", &d.drives_enabled},
-                            {"fault", &d.fault},
-                            {"remote", &d.remote}});
-      !r)
-    return r;
-  if (auto r = read_input_registers(s.child("input_registers"), p); !r) return r;
+  RIG_TRY(read_fields(s.child("discrete_inputs"),
+                      {"interlock_closed", "estop_ok", "drives_enabled", "fault", "remote"},
+                      {{"interlock_closed", &d.interlock_closed},
+                       {"estop_ok", &d.estop_ok},
+                       {"drives_enabled", &d.drives_enabled},
+                       {"fault", &d.fault},
+                       {"remote", &d.remote}}));
+  RIG_TRY(read_input_registers(s.child("input_registers"), p));
   return read_holding_registers(s.child("holding_registers"), p);
 }
 
@@ -183,7 +174,7 @@ Result<AxisProfile> read_axis(const yamlcfg::Section& a, const TableProfile& p,
   ap.block = *blk;
   ap.max_rate_dps = *rate;
   ap.max_accel_dps2 = *acc;
-  if (auto r = read_travel(a, ap); !r) return r.error();
+  RIG_TRY(read_travel(a, ap));
   return ap;
 }
 
@@ -231,8 +222,8 @@ Result<TableProfile> TableProfile::parse(const std::string& yaml_text, std::stri
                        "holding_registers", "axes"});
       !r)
     return r.error();
-  if (auto r = read_header(s, p); !r) return r.error();
-  if (auto r = read_register_map(s, p); !r) return r.error();
+  RIG_TRY(read_header(s, p));
+  RIG_TRY(read_register_map(s, p));
 
   if (!s.has("axes") || !s["axes"].IsSequence() || s["axes"].size() < 2 || s["axes"].size() > 3)
     return s.error(s.has("axes") ? s["axes"] : root, "'axes' must list 2 or 3 axes");
