@@ -1,8 +1,6 @@
 // The pool of heavy requests: jobs run off the loop and come back on it, a full pool and a
 // client at its most are refused at once (1008) and say why, a client that leaves has its jobs
 // cancelled (waiting ones never run, running ones see it), the daemon's own work always runs.
-#include "rig/api/job_pool.hpp"
-
 #include <gtest/gtest.h>
 #include <sys/resource.h>
 #include <unistd.h>
@@ -15,6 +13,7 @@
 #include <mutex>
 #include <thread>
 
+#include "rig/api/job_pool.hpp"
 #include "rig/api/rpc.hpp"
 
 namespace {

@@ -1,10 +1,9 @@
-#include "sim/ins/sim_ins_config.hpp"
-
 #include <gtest/gtest.h>
 
 #include <filesystem>
 
 #include "rig/base/yaml_input.hpp"
+#include "sim/ins/sim_ins_config.hpp"
 #include "tests/base/special_files.hpp"
 
 namespace {

@@ -1,12 +1,11 @@
 // The simulated controller's physics and rules, on a manual clock (no sleeps).
-#include "sim/table/sim_table.hpp"
-
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
 #include "rig/base/yaml_input.hpp"
 #include "rig/math/attitude.hpp"
 #include "sim/table/sim_relay.hpp"
+#include "sim/table/sim_table.hpp"
 
 using namespace std::chrono_literals;
 using rig::sim::CommandBlock;
