@@ -32,7 +32,7 @@ rig_add_gtest(test_page_template test_page_template.cpp LINK rig::sessions)
 # target named before it is defined links all the same.
 if(TARGET rig-sim AND TARGET rigd AND TARGET rigctl)
   rig_add_gtest(test_certificate_browser test_certificate_browser.cpp LINK rig_e2e_harness
-                PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE LABELS slow)
+                PROPERTIES TIMEOUT 300 RESOURCE_LOCK rig_e2e_timing COST 30 LABELS slow)
   target_compile_definitions(test_certificate_browser PRIVATE
                              RIG_TESTS_DAEMON_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 endif()

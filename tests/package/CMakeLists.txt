@@ -7,5 +7,5 @@ if(RIG_LINTIAN AND RIG_SYSTEMD_ANALYZE AND TARGET rigd AND TARGET rigctl AND TAR
   add_test(NAME package.deb
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_package.sh ${PROJECT_SOURCE_DIR}
                    ${CMAKE_BINARY_DIR} ${PROJECT_VERSION})
-  set_tests_properties(package.deb PROPERTIES LABELS slow TIMEOUT 600)
+  set_tests_properties(package.deb PROPERTIES LABELS slow TIMEOUT 600 COST 90)
 endif()

@@ -19,7 +19,7 @@ if(TARGET rig-sim AND TARGET rigd AND TARGET rigctl)
            COMMAND ${RIG_SYSTEM_PYTHON} -m pytest -p rig_under_test -p no:cacheprovider -q
                    ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/python/examples
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  set_tests_properties(python.rigclient PROPERTIES LABELS slow TIMEOUT 300
+  set_tests_properties(python.rigclient PROPERTIES LABELS slow TIMEOUT 300 COST 50
                                                    ENVIRONMENT "${python_env}")
   # Methods 2-4 by hand (by_hand), and the full calibration by hand (full_by_hand: method 1 on
   # the table, 2 and 4 on their fixtures, the best uploaded and verified back on the table): the
@@ -29,7 +29,7 @@ if(TARGET rig-sim AND TARGET rigd AND TARGET rigctl)
              COMMAND ${RIG_SYSTEM_PYTHON} -m pytest -p rig_under_test -p no:cacheprovider -q
                      ${CMAKE_CURRENT_SOURCE_DIR}/e2e_${name}.py
              WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-    set_tests_properties(e2e.${name} PROPERTIES LABELS "e2e;slow" TIMEOUT 400
+    set_tests_properties(e2e.${name} PROPERTIES LABELS "e2e;slow" TIMEOUT 400 COST 50
                                                 ENVIRONMENT "${python_env}")
   endforeach()
   # A bench without a table (table: none): status, the table's refusals, method 2 by hand.
@@ -37,7 +37,7 @@ if(TARGET rig-sim AND TARGET rigd AND TARGET rigctl)
            COMMAND ${RIG_SYSTEM_PYTHON} -m pytest -p no:cacheprovider -q
                    ${CMAKE_CURRENT_SOURCE_DIR}/e2e_bench.py
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  set_tests_properties(e2e.bench PROPERTIES LABELS "e2e;slow" TIMEOUT 300
+  set_tests_properties(e2e.bench PROPERTIES LABELS "e2e;slow" TIMEOUT 300 COST 30
                                             ENVIRONMENT "${python_env}")
 endif()
 add_test(NAME python.mypy

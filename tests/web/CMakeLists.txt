@@ -16,5 +16,5 @@ if(TARGET rigd AND TARGET rig-sim)
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_dashboard.py
                    --bin ${PROJECT_BINARY_DIR}
                    --screenshot ${PROJECT_BINARY_DIR}/dashboard.png)
-  set_tests_properties(web.dashboard_browser PROPERTIES LABELS "slow;web" TIMEOUT 300)
+  set_tests_properties(web.dashboard_browser PROPERTIES LABELS "slow;web" TIMEOUT 300 COST 25)
 endif()
