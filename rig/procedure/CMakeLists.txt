@@ -1,6 +1,9 @@
 # rig::procedure: the procedure language (loader, validator), the engine and the run record.
 add_library(rig_procedure STATIC
   loader.cpp
+  loader_station.cpp
+  loader_steps.cpp
+  loader_steps_results.cpp
   validator.cpp
   engine.cpp
   calculator.cpp
