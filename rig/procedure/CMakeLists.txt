@@ -13,6 +13,9 @@ add_library(rig_procedure STATIC
   upload.cpp
   budget.cpp
   plan.cpp
+  plan_timeline.cpp
+  plan_sigma.cpp
+  plan_order.cpp
 )
 add_library(rig::procedure ALIAS rig_procedure)
 target_include_directories(rig_procedure PUBLIC ${PROJECT_SOURCE_DIR})
