@@ -2,7 +2,7 @@
 # rig-sim started by rig_under_test.py; and its types under mypy --strict. Both are `slow`; the
 # methods by hand (e2e_by_hand.py) and the full calibration by hand (e2e_full_by_hand.py) are
 # `e2e` and `slow`: scripts/test runs them once, and under the sanitizers their C++ path runs in
-# tests/procedure/fixture_test.cpp and shipped_test.cpp; the bench without a table
+# tests/procedure/test_fixture.cpp and test_shipped.cpp; the bench without a table
 # (e2e_bench.py) likewise, its supervisor's part in tests/daemon/test_supervisor.cpp.
 set(RIG_SYSTEM_PYTHON /usr/bin/python3 CACHE FILEPATH "Debian's Python, for the Python client's tests")
 if(TARGET rig-sim AND TARGET rigd AND TARGET rigctl)

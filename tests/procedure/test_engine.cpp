@@ -1,13 +1,12 @@
 // The engine against a rig modelled from the math (fake_rig.hpp): the calibration recovers the
 // configured truth, every upload failure fails the run with its reason, an abort runs teardown
 // and stops the table, verification catches a missing upload.
-#include "rig/procedure/engine.hpp"
-
 #include <gtest/gtest.h>
 
 #include <algorithm>
 
 #include "fake_rig.hpp"
+#include "rig/procedure/engine.hpp"
 
 namespace rp = rig::procedure;
 using rp::testing::FakeRig;

@@ -6,6 +6,7 @@
 
 #include <random>
 
+#include "estimate_of.hpp"
 #include "fake_rig.hpp"
 #include "rig/math/imu_model.hpp"
 #include "rig/math/table_kinematics.hpp"
@@ -92,18 +93,8 @@ std::map<std::string, rp::CaptureResult> captures_of(const rp::Procedure& proced
   return out;
 }
 
-nlohmann::json estimate_of(const rp::Procedure& p,
-                           const std::map<std::string, rp::CaptureResult>& captures) {
-  auto again = rp::recompute_results(p, captures);
-  EXPECT_TRUE(again) << (again ? "" : again.error().message());
-  if (!again) return {};
-  EXPECT_TRUE(again->contains("imu_estimates")) << again->dump(1);
-  return (*again)["imu_estimates"][0];
-}
-
-double value(const nlohmann::json& e, const std::string& name) {
-  return e["parameters"][name]["value"].get<double>();
-}
+using rp::testing::estimate_of;
+using rp::testing::value;
 double sigma(const nlohmann::json& e, const std::string& name) {
   return e["parameters"][name]["sigma"].get<double>();
 }
@@ -231,7 +222,8 @@ TEST(ImuEstimate, LoaderAndValidatorRefuseWhatCannotRun) {
       << v.message();
   v = rp::validate_text(head + "  - estimate: {name: e, captures: [a, b], tolerance: {}}\n",
                         "t.yaml", {}, sim_limits());
-  EXPECT_NE(v.message().find("'tolerance' applies to the models imu-multiposition and gyro-rate-transfer only"),
+  EXPECT_NE(v.message().find(
+                "'tolerance' applies to the models imu-multiposition and gyro-rate-transfer only"),
             std::string::npos)
       << v.message();
   v = rp::validate_text(head + "  - capture: {name: c, duration_s: 1, imu: 3}\n", "t.yaml", {},
@@ -274,18 +266,13 @@ TEST(ImuEstimate, CaptureSummaryKeepsTheRawMeans) {
 }
 
 TEST(ImuEstimate, PlanPredictsTheSigmasAndTheTableTime) {
-  rp::PlanOptions o;
-  o.limits = sim_limits();
-  o.timing.ins_align_s = 0;
-  auto planned = rp::plan_file(kFile, {}, o);
+  auto planned = rp::testing::plan_aligned_at_once(kFile, sim_limits());
   ASSERT_TRUE(planned.plan) << rp::to_string(planned.diagnostics);
   const auto& plan = *planned.plan;
   // 18 x 40 s of captures plus the moves and settles: under the 30 minutes.
   EXPECT_GT(plan.total_s, 18 * 40);
   EXPECT_LT(plan.total_s, 1800);
-  const rp::PredictedImuSigma* sf = nullptr;
-  for (const auto& s : plan.imu_sigmas)
-    if (s.result == "imu" && s.parameter == "accel_sf_x") sf = &s;
+  const auto* sf = rp::testing::imu_sigma(plan, "imu", "accel_sf_x");
   ASSERT_NE(sf, nullptr);
   EXPECT_NEAR(sf->sigma, 3.2, 0.4);
   EXPECT_EQ(sf->unit, "ppm");

@@ -8,6 +8,7 @@
 
 #include <cmath>
 
+#include "estimate_of.hpp"
 #include "rig/math/imu_model.hpp"
 #include "rig/math/table_kinematics.hpp"
 #include "rig/procedure/engine.hpp"
@@ -85,17 +86,8 @@ std::map<std::string, rp::CaptureResult> rate_captures(const rp::Procedure& proc
   return out;
 }
 
-nlohmann::json estimate_of(const rp::Procedure& p,
-                           const std::map<std::string, rp::CaptureResult>& captures) {
-  auto again = rp::recompute_results(p, captures);
-  EXPECT_TRUE(again) << (again ? "" : again.error().message());
-  if (!again || !again->contains("imu_estimates")) return {};
-  return (*again)["imu_estimates"][0];
-}
-
-double value(const nlohmann::json& e, const std::string& name) {
-  return e["parameters"][name]["value"].get<double>();
-}
+using rp::testing::estimate_of;
+using rp::testing::value;
 
 rp::Validation check(const std::string& capture, const rp::RigLimits& limits = sim_limits()) {
   return rp::validate_text(
@@ -209,10 +201,7 @@ TEST(RateTransfer, ItIsNotUploadedAndTakesOnlyCapturesAtARate) {
 }
 
 TEST(RateTransfer, PlanTimesEachRotationAndPredictsTheScaleFactorSigma) {
-  rp::PlanOptions o;
-  o.limits = sim_limits();
-  o.timing.ins_align_s = 0;
-  auto planned = rp::plan_file(kFile, {}, o);
+  auto planned = rp::testing::plan_aligned_at_once(kFile, sim_limits());
   ASSERT_TRUE(planned.plan) << rp::to_string(planned.diagnostics);
   const auto& plan = *planned.plan;
   // 18 runs of 36 s (the revolutions) + 1 s settle each, spin-up and stop at the procedure's
@@ -220,9 +209,7 @@ TEST(RateTransfer, PlanTimesEachRotationAndPredictsTheScaleFactorSigma) {
   const double runs = 18 * 37.0 + 3 * 2 * 2 * (1 + 2 + 3);
   EXPECT_GT(plan.total_s, runs);
   EXPECT_LT(plan.total_s, runs + 30);
-  const rp::PredictedImuSigma* sf = nullptr;
-  for (const auto& s : plan.imu_sigmas)
-    if (s.result == "gyro" && s.parameter == "gyro_sf_z") sf = &s;
+  const auto* sf = rp::testing::imu_sigma(plan, "gyro", "gyro_sf_z");
   ASSERT_NE(sf, nullptr);
   EXPECT_GT(sf->sigma, 0);
   EXPECT_LT(sf->sigma, 1);  // ppm: the ARW over whole revolutions, a perfect table

@@ -1,7 +1,5 @@
 // The plan: the motion-time model, the predicted sigmas against what a run reports, what each
 // pose contributes, the station order, and hostile input.
-#include "rig/procedure/plan.hpp"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -10,6 +8,7 @@
 
 #include "fake_rig.hpp"
 #include "rig/procedure/engine.hpp"
+#include "rig/procedure/plan.hpp"
 
 namespace rp = rig::procedure;
 
