@@ -9,6 +9,7 @@ add_executable(test_procedure
   test_fixture.cpp
   test_imu_estimate.cpp
   test_rate_transfer.cpp
+  test_upload.cpp
 )
 target_link_libraries(test_procedure PRIVATE rig::procedure GTest::gtest_main)
 target_compile_definitions(test_procedure PRIVATE RIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

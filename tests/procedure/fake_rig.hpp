@@ -51,11 +51,13 @@ class FakeRig : public RigOps {
   }
 
   // Knobs.
-  double corrupt_read_back_deg = 0;  ///< added to pending roll when read back
-  double corrupt_active_deg = 0;     ///< added to active roll after a power cycle
-  bool corrupt_crc = false;          ///< the stored CRC does not match
-  bool fail_store = false;           ///< store answers an SDO abort
-  std::string abort_on_capture;      ///< this capture returns Errc::aborted
+  double corrupt_read_back_deg = 0;   ///< added to pending roll when read back
+  double corrupt_active_deg = 0;      ///< added to active roll after a power cycle
+  bool corrupt_crc = false;           ///< the stored CRC does not match
+  bool fail_store = false;            ///< store answers an SDO abort
+  int fail_read = 0;                  ///< this INS parameter read (1, 2, ...; 0: none) times out
+  Errc fail_read_as = Errc::timeout;  ///< what the failing read answers
+  std::string abort_on_capture;       ///< this capture returns Errc::aborted
   bool abort_flag = false;
   /// Extra sensor rotation (Euler of a right-multiplied DCM) in the named capture only: an INS
   /// reading that disagrees with the others.
@@ -73,6 +75,7 @@ class FakeRig : public RigOps {
   std::vector<bool> interruptible_at;
   int stop_table_calls = 0;
   int writes = 0, stores = 0;
+  int reads = 0;  ///< INS parameter reads: pending, active, stored CRC, blocks and their CRCs
 
   const math::TableGeometry& table_geometry() const override { return geometry; }
 
@@ -238,12 +241,19 @@ class FakeRig : public RigOps {
     return ins::Identity{0x1234, 0x42, 3, 987654};
   }
   Result<ins::ParameterSet> read_pending() override {
+    RIG_TRY(count_read());
     auto p = pending;
     p.roll_deg += corrupt_read_back_deg;
     return p;
   }
-  Result<ins::ParameterSet> read_active() override { return active; }
-  Result<std::uint32_t> read_stored_crc() override { return stored_crc; }
+  Result<ins::ParameterSet> read_active() override {
+    RIG_TRY(count_read());
+    return active;
+  }
+  Result<std::uint32_t> read_stored_crc() override {
+    RIG_TRY(count_read());
+    return stored_crc;
+  }
   Result<void> write_misalignment(const ins::ParameterSet& set) override {
     calls.push_back("write");
     interruptible_at.push_back(interruptible());
@@ -262,6 +272,7 @@ class FakeRig : public RigOps {
     return ok();
   }
   Result<ins::BlockValues> read_block(const ins::ParameterBlock& block, bool active_set) override {
+    RIG_TRY(count_read());
     return (active_set ? active_blocks : pending_blocks).at(block.key);
   }
   Result<void> write_block(const ins::ParameterBlock& block,
@@ -275,6 +286,7 @@ class FakeRig : public RigOps {
     return ok();
   }
   Result<std::uint32_t> read_block_crc(const ins::ParameterBlock& block) override {
+    RIG_TRY(count_read());
     return ins::block_crc(stored_blocks.at(block.key)) ^ (corrupt_block_crc ? 1u : 0u);
   }
   Result<void> power_cycle(Seconds, Seconds) override {
@@ -290,6 +302,12 @@ class FakeRig : public RigOps {
   }
   bool abort_requested() const override { return abort_flag; }
   void report_progress(const Progress&) override {}
+
+ private:
+  Result<void> count_read() {
+    if (++reads == fail_read) return Error(fail_read_as, "SDO timeout after 500 ms");
+    return ok();
+  }
 };
 
 }  // namespace rig::procedure::testing
