@@ -77,22 +77,20 @@ class ParameterUpload {
   // 2. Keep the previous pending and active sets (as-found) of everything written.
   Ended keep_previous() {
     if (plan_.write_misalignment) {
-      auto pending = ops_.read_pending();
-      if (!pending) return call_failed(pending.error(), "reading the previous pending set");
-      up_.previous_pending = *pending;
-      auto active = ops_.read_active();
-      if (!active) return call_failed(active.error(), "reading the previous active set");
-      up_.previous_active = *active;
+      if (auto e =
+              keep(ops_.read_pending(), up_.previous_pending, "reading the previous pending set"))
+        return e;
+      if (auto e = keep(ops_.read_active(), up_.previous_active, "reading the previous active set"))
+        return e;
     }
     for (std::size_t i = 0; i < blocks_.size(); ++i) {
-      auto pending = ops_.read_block(*blocks_[i], false);
-      if (!pending)
-        return call_failed(pending.error(), "reading the previous pending " + blocks_[i]->name);
-      up_.blocks[i].previous_pending = *pending;
-      auto active = ops_.read_block(*blocks_[i], true);
-      if (!active)
-        return call_failed(active.error(), "reading the previous active " + blocks_[i]->name);
-      up_.blocks[i].previous_active = *active;
+      const auto& block = *blocks_[i];
+      if (auto e = keep(ops_.read_block(block, false), up_.blocks[i].previous_pending,
+                        "reading the previous pending " + block.name))
+        return e;
+      if (auto e = keep(ops_.read_block(block, true), up_.blocks[i].previous_active,
+                        "reading the previous active " + block.name))
+        return e;
     }
     return std::nullopt;
   }
@@ -146,48 +144,48 @@ class ParameterUpload {
   UploadOutcome read_active_and_crc() {
     std::string problem;
     if (plan_.write_misalignment) {
-      auto after = ops_.read_active();
-      if (!after) return call_failed(after.error(), "reading the active set after the re-power");
-      up_.active = *after;
-      auto crc = ops_.read_stored_crc();
-      if (!crc) return call_failed(crc.error(), "reading the stored CRC after the re-power");
-      up_.stored_crc = *crc;
-      const bool active_ok = *after == up_.written;
+      if (auto e =
+              keep(ops_.read_active(), up_.active, "reading the active set after the re-power"))
+        return *e;
+      if (auto e = keep(ops_.read_stored_crc(), up_.stored_crc,
+                        "reading the stored CRC after the re-power"))
+        return *e;
+      const auto& after = *up_.active;
+      const auto crc = *up_.stored_crc;
+      const bool active_ok = after == up_.written;
       measurements_.push_back(Measurement::equals("active_equal", active_ok, true));
       measurements_.push_back(
-          Measurement::equals("stored_crc", format_crc(*crc), format_crc(up_.expected_crc)));
+          Measurement::equals("stored_crc", format_crc(crc), format_crc(up_.expected_crc)));
       if (!active_ok)
-        problem = "after the re-power the active set " + after->text() +
+        problem = "after the re-power the active set " + after.text() +
                   " differs from the written " + up_.written.text();
-      else if (*crc != up_.expected_crc)
-        problem = "after the re-power the stored CRC " + format_crc(*crc) +
+      else if (crc != up_.expected_crc)
+        problem = "after the re-power the stored CRC " + format_crc(crc) +
                   " differs from the expected " + format_crc(up_.expected_crc) + " of " +
                   up_.written.text();
     }
     for (std::size_t i = 0; i < blocks_.size(); ++i) {
       auto& b = up_.blocks[i];
       const auto& block = *blocks_[i];
-      auto after = ops_.read_block(block, true);
-      if (!after)
-        return call_failed(after.error(),
-                           "reading the active " + block.name + " after the re-power");
-      b.active = *after;
-      auto crc = ops_.read_block_crc(block);
-      if (!crc)
-        return call_failed(crc.error(),
-                           "reading the stored " + block.name + " CRC after the re-power");
-      b.stored_crc = *crc;
-      const bool active_ok = *after == b.written;
+      if (auto e = keep(ops_.read_block(block, true), b.active,
+                        "reading the active " + block.name + " after the re-power"))
+        return *e;
+      if (auto e = keep(ops_.read_block_crc(block), b.stored_crc,
+                        "reading the stored " + block.name + " CRC after the re-power"))
+        return *e;
+      const auto& after = *b.active;
+      const auto crc = *b.stored_crc;
+      const bool active_ok = after == b.written;
       measurements_.push_back(Measurement::equals(block.key + "_active_equal", active_ok, true));
-      measurements_.push_back(Measurement::equals(block.key + "_stored_crc", format_crc(*crc),
+      measurements_.push_back(Measurement::equals(block.key + "_stored_crc", format_crc(crc),
                                                   format_crc(b.expected_crc)));
       if (!problem.empty()) continue;
       if (!active_ok)
         problem = "after the re-power the active " + block.name + " " +
-                  ins::block_text(block, *after) + " differs from the written " +
+                  ins::block_text(block, after) + " differs from the written " +
                   ins::block_text(block, b.written);
-      else if (*crc != b.expected_crc)
-        problem = "after the re-power the stored " + block.name + " CRC " + format_crc(*crc) +
+      else if (crc != b.expected_crc)
+        problem = "after the re-power the stored " + block.name + " CRC " + format_crc(crc) +
                   " differs from the expected " + format_crc(b.expected_crc);
     }
     if (!problem.empty()) return finish(StepOutcome::fail, problem);
@@ -195,6 +193,14 @@ class ParameterUpload {
   }
 
  private:
+  // Keeps what a read gave in `into`; a failed read ends the upload, saying what it was doing.
+  template <class T, class Into>
+  Ended keep(Result<T> read, Into& into, const std::string& doing) {
+    if (!read) return call_failed(read.error(), doing);
+    into = *read;
+    return std::nullopt;
+  }
+
   UploadOutcome call_failed(const Error& e, const std::string& doing) {
     return finish(e == Errc::aborted ? StepOutcome::aborted : StepOutcome::fail,
                   doing + ": " + e.message());
