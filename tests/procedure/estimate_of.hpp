@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "rig/math/table_kinematics.hpp"
 #include "rig/procedure/engine.hpp"
 #include "rig/procedure/plan.hpp"
 
@@ -28,6 +29,19 @@ inline nlohmann::json estimate_of(const Procedure& p,
 /// The value of the estimate's parameter `name` (e.g. "gyro_sf_x").
 inline double value(const nlohmann::json& e, const std::string& name) {
   return e["parameters"][name]["value"].get<double>();
+}
+
+/// A capture `name` with the table at `axes`: the housing's pose there and its mean, 100
+/// samples; the test adds the IMU means.
+inline CaptureResult capture_at(const std::string& name, const math::TableGeometry& table,
+                                const math::AxisAngles& axes) {
+  CaptureResult r;
+  r.name = name;
+  r.axes = axes;
+  r.pose = math::housing_attitude(table, axes);
+  r.mean = Eigen::Quaterniond(r.pose);
+  r.samples = 100;
+  return r;
 }
 
 /// The plan of `file` on `limits` with its sigmas, the INS aligned at once: the table's time.

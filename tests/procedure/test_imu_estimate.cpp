@@ -65,12 +65,7 @@ std::map<std::string, rp::CaptureResult> captures_of(const rp::Procedure& proced
       if (a) axes = *a;
     }
     if (const auto* c = std::get_if<rp::CaptureStep>(&step.action)) {
-      rp::CaptureResult r;
-      r.name = c->options.name;
-      r.axes = axes;
-      r.pose = rm::housing_attitude(table, axes);
-      r.mean = Eigen::Quaterniond(r.pose);
-      r.samples = 100;
+      auto r = rp::testing::capture_at(c->options.name, table, axes);
       r.started = std::chrono::system_clock::now();
       r.finished = r.started + std::chrono::seconds(static_cast<int>(capture_s));
       rp::ImuCaptureResult imu;

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <utility>
 
 #include "estimate_of.hpp"
 #include "rig/math/imu_model.hpp"
@@ -66,12 +67,7 @@ std::map<std::string, rp::CaptureResult> rate_captures(const rp::Procedure& proc
     const auto* c = std::get_if<rp::CaptureStep>(&step.action);
     if (!c || !c->options.rotate) continue;
     const auto& rot = *c->options.rotate;
-    rp::CaptureResult r;
-    r.name = c->options.name;
-    r.axes = axes;
-    r.pose = rm::housing_attitude(table, axes);
-    r.mean = Eigen::Quaterniond(r.pose);
-    r.samples = 100;
+    auto r = rp::testing::capture_at(c->options.name, table, axes);
     const Eigen::Vector3d down_box = r.pose.transpose() * Eigen::Vector3d::UnitZ();
     const double along = rot.rate_dps * kPi / 180 + rm::earth_rate_ned(lat).z();
     rp::ImuCaptureResult imu;
@@ -156,23 +152,22 @@ TEST(RateTransfer, TheValidatorRefusesALimitedAxisARateOverTheLimitAndNoTable) {
 }
 
 TEST(RateTransfer, TheLoaderRefusesWhatIsNotWholeRevolutionsOfTheRawStream) {
-  auto message = [](const std::string& capture) { return check(capture).message(); };
-  EXPECT_NE(message("{name: a, imu: true, rotate: {axis: outer, rate_dps: 30, revolutions: 1.5}}")
-                .find("revolutions must be a whole number"),
-            std::string::npos);
-  EXPECT_NE(message("{name: a, imu: true, rotate: {axis: outer, rate_dps: 0, revolutions: 1}}")
-                .find("rate_dps must not be 0"),
-            std::string::npos);
-  EXPECT_NE(message("{name: a, imu: true, duration_s: 5, rotate: {axis: outer, rate_dps: 30, "
-                    "revolutions: 1}}")
-                .find("duration_s does not apply with rotate"),
-            std::string::npos);
-  EXPECT_NE(message("{name: a, rotate: {axis: outer, rate_dps: 30, revolutions: 1}}")
-                .find("give the capture imu: true"),
-            std::string::npos);
-  EXPECT_NE(message("{name: a, imu: true, rotate: {axis: sideways, rate_dps: 30, revolutions: 1}}")
-                .find("is not a table axis"),
-            std::string::npos);
+  const std::pair<const char*, const char*> refused[] = {
+      {"{name: a, imu: true, rotate: {axis: outer, rate_dps: 30, revolutions: 1.5}}",
+       "revolutions must be a whole number"},
+      {"{name: a, imu: true, rotate: {axis: outer, rate_dps: 0, revolutions: 1}}",
+       "rate_dps must not be 0"},
+      {"{name: a, imu: true, duration_s: 5, rotate: {axis: outer, rate_dps: 30, revolutions: 1}}",
+       "duration_s does not apply with rotate"},
+      {"{name: a, rotate: {axis: outer, rate_dps: 30, revolutions: 1}}",
+       "give the capture imu: true"},
+      {"{name: a, imu: true, rotate: {axis: sideways, rate_dps: 30, revolutions: 1}}",
+       "is not a table axis"},
+  };
+  for (const auto& [capture, expected] : refused) {
+    const auto message = check(capture).message();
+    EXPECT_NE(message.find(expected), std::string::npos) << capture << "\n" << message;
+  }
   auto ok = check("{name: a, imu: true, rotate: {axis: outer, rate_dps: -30, revolutions: 3}}");
   ASSERT_TRUE(ok.ok()) << ok.message();
   const auto& c = std::get<rp::CaptureStep>(ok.procedure->main[0].action);
