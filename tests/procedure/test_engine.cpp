@@ -346,12 +346,22 @@ TEST(Engine, StoreFailureFails) {
   EXPECT_EQ(rig.calls.back(), "stop_table");
 }
 
-TEST(Engine, MisalignmentOverTheLimitIsNotWritten) {
+namespace {
+
+// The calibration on a rig whose INS is off by `misalignment`: the run fails, nothing written.
+rp::RunRecord run_refused(const rig::math::Euler& misalignment) {
   FakeRig rig;
-  rig.true_misalignment = {1.5, 0, 0};
-  const auto record = rp::run_procedure(load(kCalibration), rig, {});
+  rig.true_misalignment = misalignment;
+  auto record = rp::run_procedure(load(kCalibration), rig, {});
   EXPECT_EQ(record.outcome, rp::Outcome::fail);
   EXPECT_EQ(rig.writes, 0);
+  return record;
+}
+
+}  // namespace
+
+TEST(Engine, MisalignmentOverTheLimitIsNotWritten) {
+  const auto record = run_refused({1.5, 0, 0});
   // The compute already flags it (its measurement: the limit widened by the result's 2 sigma),
   // and stops the run before the upload.
   EXPECT_NE(record.reason.find("compute m1: roll_deg 1.5 deg is outside [-1.0"), std::string::npos)
@@ -361,11 +371,7 @@ TEST(Engine, MisalignmentOverTheLimitIsNotWritten) {
 // A result just over the limit, but inside it within its own 2 sigma, does not fail its compute;
 // the upload's own check is the limit itself, so nothing is written.
 TEST(Engine, AComputeJustOverTheLimitPassesTheUploadDoesNot) {
-  FakeRig rig;
-  rig.true_misalignment = {1.004, 0, 0};
-  const auto record = rp::run_procedure(load(kCalibration), rig, {});
-  EXPECT_EQ(record.outcome, rp::Outcome::fail);
-  EXPECT_EQ(rig.writes, 0);
+  const auto record = run_refused({1.004, 0, 0});
   EXPECT_EQ(record.reason.find("compute"), std::string::npos) << record.reason;
   EXPECT_NE(record.reason.find("upload m1: nothing written: roll misalignment 1.004 deg exceeds"),
             std::string::npos)

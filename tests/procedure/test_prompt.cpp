@@ -199,15 +199,27 @@ TEST(PromptStep, AConfirmedPromptLetsTheRunGoOnAndIsRecorded) {
   EXPECT_EQ(record.captures.size(), 2u);
 }
 
+namespace {
+
+// The by-hand run with turn-180 answered `answer`: it ends `outcome` saying `reason`, after the
+// one capture before the prompt.
+rp::RunRecord run_answered(rp::testing::FakeRig& rig, const std::string& answer,
+                           rp::Outcome outcome, const std::string& reason) {
+  rig.prompt_answers["turn-180"] = answer;
+  auto record = rp::run_procedure(by_hand(), rig, {});
+  EXPECT_EQ(record.outcome, outcome);
+  EXPECT_NE(record.reason.find(reason), std::string::npos) << record.reason;
+  EXPECT_EQ(record.captures.size(), 1u);
+  return record;
+}
+
+}  // namespace
+
 TEST(PromptStep, AnAbortAnswerAbortsTheRunAndTeardownRuns) {
   rp::testing::FakeRig rig;
-  rig.prompt_answers["turn-180"] = "abort";
-  const auto record = rp::run_procedure(by_hand(), rig, {});
-  EXPECT_EQ(record.outcome, rp::Outcome::aborted);
-  EXPECT_NE(record.reason.find("turn-180: the operator aborted the run at this prompt (uid 1000)"),
-            std::string::npos)
-      << record.reason;
-  EXPECT_EQ(record.captures.size(), 1u);
+  const auto record =
+      run_answered(rig, "abort", rp::Outcome::aborted,
+                   "turn-180: the operator aborted the run at this prompt (uid 1000)");
   EXPECT_NE(std::find(rig.calls.begin(), rig.calls.end(), "drives off"), rig.calls.end());
   EXPECT_TRUE(record.stop_table_called);
   EXPECT_EQ(rp::to_result_json(record)["prompts"][0]["answer"], "abort");
@@ -215,13 +227,8 @@ TEST(PromptStep, AnAbortAnswerAbortsTheRunAndTeardownRuns) {
 
 TEST(PromptStep, ATimedOutPromptEndsTheRunAsAnErrorNamingTheStep) {
   rp::testing::FakeRig rig;
-  rig.prompt_answers["turn-180"] = "timeout";
-  const auto record = rp::run_procedure(by_hand(), rig, {});
-  EXPECT_EQ(record.outcome, rp::Outcome::error);
-  EXPECT_NE(record.reason.find("prompt 'turn-180' at main/2 was not answered within 300 s"),
-            std::string::npos)
-      << record.reason;
-  EXPECT_EQ(record.captures.size(), 1u);
+  const auto record = run_answered(rig, "timeout", rp::Outcome::error,
+                                   "prompt 'turn-180' at main/2 was not answered within 300 s");
   EXPECT_FALSE(rp::to_result_json(record).contains("prompts"));
 }
 
