@@ -87,13 +87,6 @@ TEST(ProcedureLoad, OverridesAreTypedByTheDeclaredType) {
   EXPECT_TRUE(v.procedure->parameters[0].overridden);
 }
 
-TEST(ProcedureLoad, NotYaml) {
-  auto v = check("name: x\nmain:\n  - power: {on: true\n");
-  ASSERT_FALSE(v.ok());
-  EXPECT_NE(v.diagnostics[0].message.find("not valid YAML"), std::string::npos) << v.message();
-  EXPECT_GT(v.diagnostics[0].line, 0);
-}
-
 TEST(ProcedureLoad, EveryStepKindParsesToTheTypeKStepKindsNames) {
   // kStepKinds is the one list of kinds; a step of each kind must come back as that kind.
   static_assert(rp::kStepKindOf<rp::CaptureStep> == "capture");
@@ -117,10 +110,22 @@ TEST(ProcedureLoad, EveryStepKindParsesToTheTypeKStepKindsNames) {
   auto loaded = rp::parse_procedure(text, "x.yaml", {});
   ASSERT_TRUE(loaded.ok()) << loaded.diagnostics.front().message;
   ASSERT_EQ(loaded.procedure.main.size(), rp::kStepKinds.size());
+  // A step without a name is named by its reader's label; a reader that gives none, its kind.
+  const std::string labels[] = {
+      "power on", "drives on",   "wait_ins aligned", "move pose roll 0 pitch 0 heading 0",
+      "settle",   "capture a",   "compute c",        "estimate e",
+      "upload c", "power_cycle", "verify v",         "report",
+      "prompt"};
   for (std::size_t i = 0; i < rp::kStepKinds.size(); ++i) {
     EXPECT_EQ(loaded.procedure.main[i].kind(), rp::kStepKinds[i]);
     EXPECT_EQ(loaded.procedure.main[i].action.index(), i);
+    EXPECT_EQ(loaded.procedure.main[i].name, labels[i]);
   }
+  auto off = rp::parse_procedure(
+      "name: x\nmain:\n  - power: {on: false}\n  - drives: {on: false}\n", "x.yaml", {});
+  ASSERT_TRUE(off.ok());
+  EXPECT_EQ(off.procedure.main[0].name, "power off");
+  EXPECT_EQ(off.procedure.main[1].name, "drives off");
   auto unknown = check("name: x\nmain:\n  - rotate: {by: 90}\n");
   EXPECT_TRUE(has(unknown, 3,
                   "steps: power, drives, wait_ins, move, settle, capture, compute, estimate, "
@@ -312,6 +317,10 @@ const std::vector<ErrorCase>& error_cases() {
        .yaml = kGood,
        .expected = {{0, "not UTF-8"}},  // a --set is on no line of the file
        .overrides = {{"capture_s", "3\xFF"}}},
+      {.name = "NotYaml",
+       .yaml = "name: x\nmain:\n  - power: {on: true\n",
+       .expected = {{4, "not valid YAML"}},  // where the parser found the map unclosed
+       .count = 1},
       {.name = "TextNotUtf8",
        .yaml = "name: x\ndescription: a\nmain:\n  - power: {on: true}\n# caf\xE9\n",
        .expected = {{5, "not UTF-8 text (byte 0xE9)"}}},
