@@ -2,6 +2,12 @@
 // parameters, defaults, the phases' step lists), loader_station.cpp the station and repeat
 // forms, and loader_steps*.cpp the steps, one reader per step kind in Parser::readers().
 // Internal to rig/procedure: nothing outside includes it.
+//
+// A step kind's reader is Parser::read_<kind> (read_capture, read_upload, ...; power and
+// drives share read_switch). A new kind: its type in StepAction and its name in kStepKinds
+// (procedure.hpp), a read_<kind> here and in loader_steps*.cpp, its entry in readers() (a
+// static_assert keeps the table in kStepKinds' order), the validator's checks, the engine's
+// action and the plan's time.
 #pragma once
 
 #include <yaml-cpp/yaml.h>
