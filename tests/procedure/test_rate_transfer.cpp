@@ -7,7 +7,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <utility>
 
+#include "estimate_of.hpp"
 #include "rig/math/imu_model.hpp"
 #include "rig/math/table_kinematics.hpp"
 #include "rig/procedure/engine.hpp"
@@ -65,12 +67,7 @@ std::map<std::string, rp::CaptureResult> rate_captures(const rp::Procedure& proc
     const auto* c = std::get_if<rp::CaptureStep>(&step.action);
     if (!c || !c->options.rotate) continue;
     const auto& rot = *c->options.rotate;
-    rp::CaptureResult r;
-    r.name = c->options.name;
-    r.axes = axes;
-    r.pose = rm::housing_attitude(table, axes);
-    r.mean = Eigen::Quaterniond(r.pose);
-    r.samples = 100;
+    auto r = rp::testing::capture_at(c->options.name, table, axes);
     const Eigen::Vector3d down_box = r.pose.transpose() * Eigen::Vector3d::UnitZ();
     const double along = rot.rate_dps * kPi / 180 + rm::earth_rate_ned(lat).z();
     rp::ImuCaptureResult imu;
@@ -85,17 +82,8 @@ std::map<std::string, rp::CaptureResult> rate_captures(const rp::Procedure& proc
   return out;
 }
 
-nlohmann::json estimate_of(const rp::Procedure& p,
-                           const std::map<std::string, rp::CaptureResult>& captures) {
-  auto again = rp::recompute_results(p, captures);
-  EXPECT_TRUE(again) << (again ? "" : again.error().message());
-  if (!again || !again->contains("imu_estimates")) return {};
-  return (*again)["imu_estimates"][0];
-}
-
-double value(const nlohmann::json& e, const std::string& name) {
-  return e["parameters"][name]["value"].get<double>();
-}
+using rp::testing::estimate_of;
+using rp::testing::value;
 
 rp::Validation check(const std::string& capture, const rp::RigLimits& limits = sim_limits()) {
   return rp::validate_text(
@@ -164,23 +152,22 @@ TEST(RateTransfer, TheValidatorRefusesALimitedAxisARateOverTheLimitAndNoTable) {
 }
 
 TEST(RateTransfer, TheLoaderRefusesWhatIsNotWholeRevolutionsOfTheRawStream) {
-  auto message = [](const std::string& capture) { return check(capture).message(); };
-  EXPECT_NE(message("{name: a, imu: true, rotate: {axis: outer, rate_dps: 30, revolutions: 1.5}}")
-                .find("revolutions must be a whole number"),
-            std::string::npos);
-  EXPECT_NE(message("{name: a, imu: true, rotate: {axis: outer, rate_dps: 0, revolutions: 1}}")
-                .find("rate_dps must not be 0"),
-            std::string::npos);
-  EXPECT_NE(message("{name: a, imu: true, duration_s: 5, rotate: {axis: outer, rate_dps: 30, "
-                    "revolutions: 1}}")
-                .find("duration_s does not apply with rotate"),
-            std::string::npos);
-  EXPECT_NE(message("{name: a, rotate: {axis: outer, rate_dps: 30, revolutions: 1}}")
-                .find("give the capture imu: true"),
-            std::string::npos);
-  EXPECT_NE(message("{name: a, imu: true, rotate: {axis: sideways, rate_dps: 30, revolutions: 1}}")
-                .find("is not a table axis"),
-            std::string::npos);
+  const std::pair<const char*, const char*> refused[] = {
+      {"{name: a, imu: true, rotate: {axis: outer, rate_dps: 30, revolutions: 1.5}}",
+       "revolutions must be a whole number"},
+      {"{name: a, imu: true, rotate: {axis: outer, rate_dps: 0, revolutions: 1}}",
+       "rate_dps must not be 0"},
+      {"{name: a, imu: true, duration_s: 5, rotate: {axis: outer, rate_dps: 30, revolutions: 1}}",
+       "duration_s does not apply with rotate"},
+      {"{name: a, rotate: {axis: outer, rate_dps: 30, revolutions: 1}}",
+       "give the capture imu: true"},
+      {"{name: a, imu: true, rotate: {axis: sideways, rate_dps: 30, revolutions: 1}}",
+       "is not a table axis"},
+  };
+  for (const auto& [capture, expected] : refused) {
+    const auto message = check(capture).message();
+    EXPECT_NE(message.find(expected), std::string::npos) << capture << "\n" << message;
+  }
   auto ok = check("{name: a, imu: true, rotate: {axis: outer, rate_dps: -30, revolutions: 3}}");
   ASSERT_TRUE(ok.ok()) << ok.message();
   const auto& c = std::get<rp::CaptureStep>(ok.procedure->main[0].action);
@@ -209,10 +196,7 @@ TEST(RateTransfer, ItIsNotUploadedAndTakesOnlyCapturesAtARate) {
 }
 
 TEST(RateTransfer, PlanTimesEachRotationAndPredictsTheScaleFactorSigma) {
-  rp::PlanOptions o;
-  o.limits = sim_limits();
-  o.timing.ins_align_s = 0;
-  auto planned = rp::plan_file(kFile, {}, o);
+  auto planned = rp::testing::plan_aligned_at_once(kFile, sim_limits());
   ASSERT_TRUE(planned.plan) << rp::to_string(planned.diagnostics);
   const auto& plan = *planned.plan;
   // 18 runs of 36 s (the revolutions) + 1 s settle each, spin-up and stop at the procedure's
@@ -220,9 +204,7 @@ TEST(RateTransfer, PlanTimesEachRotationAndPredictsTheScaleFactorSigma) {
   const double runs = 18 * 37.0 + 3 * 2 * 2 * (1 + 2 + 3);
   EXPECT_GT(plan.total_s, runs);
   EXPECT_LT(plan.total_s, runs + 30);
-  const rp::PredictedImuSigma* sf = nullptr;
-  for (const auto& s : plan.imu_sigmas)
-    if (s.result == "gyro" && s.parameter == "gyro_sf_z") sf = &s;
+  const auto* sf = rp::testing::imu_sigma(plan, "gyro", "gyro_sf_z");
   ASSERT_NE(sf, nullptr);
   EXPECT_GT(sf->sigma, 0);
   EXPECT_LT(sf->sigma, 1);  // ppm: the ARW over whole revolutions, a perfect table
