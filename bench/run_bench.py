@@ -83,6 +83,19 @@ def rss_kb(pid):
     return None
 
 
+def rss_over_capture(pid, rate, seconds, points, early):
+    """`points` samples of pid's RSS spread over `seconds` (each `early` s before its point), each
+    with the capture samples recorded by then (a sample is 4 frames at `rate` frames/s)."""
+    samples = []
+    t0 = time.monotonic()
+    for k in range(1, points + 1):
+        target = t0 + seconds * k / points - early
+        time.sleep(max(0.0, target - time.monotonic()))
+        samples.append({"capture_samples": int(rate / 4 * (time.monotonic() - t0)),
+                        "rss_kb": rss_kb(pid)})
+    return samples
+
+
 def last_json(text):
     for line in reversed(text.splitlines()):
         line = line.strip()
@@ -273,24 +286,33 @@ class Bench:
                 "lag_s": lag_s, "cpu_s": got.get("cpu_s"), "cpu_us_per_frame": cpu_us,
                 "pass": ok}
 
-    def sweep(self, kind, port, rates, duration):
+    @staticmethod
+    def ramp(label, rates, trial, describe):
+        """Runs trial(rate) at each rate in turn (a failed one once more: the machine is shared),
+        logs each result as "  ingest <label> <rate> fps: ok (describe(t))", and stops at the
+        first rate that fails twice."""
         best, trials = None, []
         for rate in rates:
-            t = self.ingest_trial(kind, port, rate, duration)
-            if not t["pass"]:  # one retry: the machine is shared
-                t2 = self.ingest_trial(kind, port, rate, duration)
+            t = trial(rate)
+            if not t["pass"]:
+                t2 = trial(rate)
                 t2["retry"] = True
                 t = t2 if t2["pass"] else t
             trials.append(t)
-            cpu_us = t.get("cpu_us_per_frame")
-            log(f"  ingest {kind} {rate} fps: {'ok' if t['pass'] else 'LOSS'} "
-                f"(achieved {t.get('achieved_fps', 0):.0f}, lost {t.get('lost')}, "
-                f"lag {t.get('lag_s')}, cpu {cpu_us if cpu_us is None else round(cpu_us, 2)} "
-                f"us/frame)")
+            log(f"  ingest {label} {rate} fps: {'ok' if t['pass'] else 'LOSS'} ({describe(t)})")
             if not t["pass"]:
                 break
             best = t
         return {"max_zero_loss_fps": best["achieved_fps"] if best else 0, "trials": trials}
+
+    def sweep(self, kind, port, rates, duration):
+        def describe(t):
+            cpu_us = t.get("cpu_us_per_frame")
+            return (f"achieved {t.get('achieved_fps', 0):.0f}, lost {t.get('lost')}, "
+                    f"lag {t.get('lag_s')}, "
+                    f"cpu {cpu_us if cpu_us is None else round(cpu_us, 2)} us/frame")
+        return self.ramp(kind, rates, lambda rate: self.ingest_trial(kind, port, rate, duration),
+                         describe)
 
     # ---- ingest capacity: each receiver fed as fast as it reads -------------------------------
     def capacity_trial(self, kind, frames):
@@ -345,13 +367,7 @@ class Bench:
         sent = self.finish(bl, duration + 20)
         if sent:
             self.rigd_next_index += sent["samples"]
-        deadline = time.monotonic() + duration + 20
-        status = {}
-        while time.monotonic() < deadline:
-            status = c.call("procedure.status")
-            if not status.get("running"):
-                break
-            time.sleep(0.1)
+        status = c.wait_procedure(duration + 20)
         time.sleep(0.3)
         after = c.call("status")["ins"]["counters"]
         c.close()
@@ -374,21 +390,12 @@ class Bench:
                 "outcome": status.get("outcome"), "reason": status.get("reason"), "pass": ok}
 
     def rigd_sweep(self, rigd, port, rates, duration):
-        best, trials = None, []
-        for rate in rates:
-            t = self.rigd_ingest_trial(rigd, port, rate, duration)
-            if not t["pass"]:
-                t2 = self.rigd_ingest_trial(rigd, port, rate, duration)
-                t2["retry"] = True
-                t = t2 if t2["pass"] else t
-            trials.append(t)
-            log(f"  ingest rigd {rate} fps: {'ok' if t['pass'] else 'LOSS'} "
-                f"(achieved {t['achieved_fps']:.0f}, lost {t['lost']}, gaps {t['counter_gaps']}, "
-                f"dropped {t['dropped']}, recorded {t['recorded_lines']}, outcome {t['outcome']})")
-            if not t["pass"]:
-                break
-            best = t
-        return {"max_zero_loss_fps": best["achieved_fps"] if best else 0, "trials": trials}
+        def describe(t):
+            return (f"achieved {t['achieved_fps']:.0f}, lost {t['lost']}, "
+                    f"gaps {t['counter_gaps']}, dropped {t['dropped']}, "
+                    f"recorded {t['recorded_lines']}, outcome {t['outcome']}")
+        return self.ramp("rigd", rates, lambda rate: self.rigd_ingest_trial(rigd, port, rate, duration),
+                         describe)
 
     # ---- streaming at 100 Hz: latency, CPU -----------------------------------------------------
     def stream_cpp(self, port, seconds, window):
@@ -467,13 +474,7 @@ class Bench:
         sent = self.finish(bl, seconds + 20)
         if sent:
             self.rigd_next_index += sent["samples"]
-        status = {}
-        deadline = time.monotonic() + 20
-        while time.monotonic() < deadline:
-            status = c.call("procedure.status")
-            if not status.get("running"):
-                break
-            time.sleep(0.1)
+        status = c.wait_procedure(20)
         c.close()
         out = {"cpu_pct": cpu, "recording": status.get("outcome"), "subscriber": subscriber}
         if sub:
@@ -507,13 +508,7 @@ class Bench:
     def memory_cpp(self, port, rate, seconds, points):
         rx = self.receiver("cpp", port, 0, seconds + 10, idle_ms=1500)
         bl = self.blaster(port, rate, seconds)
-        samples = []
-        t0 = time.monotonic()
-        for k in range(1, points + 1):
-            target = t0 + seconds * k / points - 0.1
-            time.sleep(max(0.0, target - time.monotonic()))
-            samples.append({"capture_samples": int(rate / 4 * (time.monotonic() - t0)),
-                            "rss_kb": rss_kb(rx.pid)})
+        samples = rss_over_capture(rx.pid, rate, seconds, points, early=0.1)
         self.finish(bl, 20)
         self.finish(rx, 20)
         return flatness(samples)
@@ -524,17 +519,9 @@ class Bench:
         time.sleep(0.3)
         run = c.call("procedure.run", {"path": os.path.join(HERE, "procedures/record.yaml"),
                                        "set": {"duration_s": seconds}})
-        samples = []
-        t0 = time.monotonic()
-        for k in range(1, points + 1):
-            target = t0 + seconds * k / points - 0.2
-            time.sleep(max(0.0, target - time.monotonic()))
-            samples.append({"capture_samples": int(rate / 4 * (time.monotonic() - t0)),
-                            "rss_kb": rss_kb(rigd["proc"].pid)})
+        samples = rss_over_capture(rigd["proc"].pid, rate, seconds, points, early=0.2)
         self.finish(bl, 20)
-        deadline = time.monotonic() + 20
-        while time.monotonic() < deadline and c.call("procedure.status").get("running"):
-            time.sleep(0.1)
+        c.wait_procedure(20)
         c.close()
         out = flatness(samples)
         out["session"] = run.get("session")
@@ -555,13 +542,7 @@ class Bench:
         c = Rpc(rigd["socket"])
         run = c.call("procedure.run",
                      {"path": os.path.join(ROOT, "procedures/full-calibration.yaml")})
-        deadline = time.monotonic() + 600
-        status = {}
-        while time.monotonic() < deadline:
-            status = c.call("procedure.status")
-            if not status.get("running"):
-                break
-            time.sleep(0.5)
+        status = c.wait_procedure(600, poll=0.5)
         c.close()
         result_path = os.path.join(rigd["sessions"], run["session"], "result.json")
         if not os.path.exists(result_path):
@@ -633,6 +614,17 @@ class Rpc:
             self.buf += chunk
         line, self.buf = self.buf.split(b"\n", 1)
         return json.loads(line)
+
+    def wait_procedure(self, seconds, poll=0.1):
+        """Polls procedure.status until no procedure runs or `seconds` passed: the last status."""
+        deadline = time.monotonic() + seconds
+        status = {}
+        while time.monotonic() < deadline:
+            status = self.call("procedure.status")
+            if not status.get("running"):
+                break
+            time.sleep(poll)
+        return status
 
     def call(self, method, params=None, timeout=30):
         rid = self.next_id
