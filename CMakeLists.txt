@@ -58,7 +58,7 @@ find_package(CLI11 REQUIRED)
 find_package(GTest REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(OpenSSL REQUIRED)
-# kainjow Mustache (header-only): the session documents' templates (rig/daemon/page_template.hpp).
+# kainjow Mustache (header-only): the session documents' templates (rig/session/page_template.hpp).
 find_path(KAINJOW_MUSTACHE_INCLUDE_DIR kainjow/mustache.hpp)
 if(NOT KAINJOW_MUSTACHE_INCLUDE_DIR)
   message(FATAL_ERROR "kainjow/mustache.hpp not found: install libkainjow-mustache-dev "
@@ -98,6 +98,8 @@ set(RIG_COMPONENTS
 if(NOT RIG_BUILD_TESTS)
   list(REMOVE_ITEM RIG_COMPONENTS tests bench)
 endif()
+# The one embedder of files compiled in (rig/session, rig/web): rig_embed_files().
+include(${CMAKE_SOURCE_DIR}/cmake/embed_files.cmake)
 foreach(component IN LISTS RIG_COMPONENTS)
   if(EXISTS ${CMAKE_SOURCE_DIR}/${component}/CMakeLists.txt)
     add_subdirectory(${component})

@@ -14,4 +14,4 @@ target_sources(rigctl PRIVATE daemon_commands.cpp daemon_client.cpp status_comma
                               procedure_commands.cpp session_commands.cpp replay_command.cpp
                               report_command.cpp history_command.cpp)
 target_link_libraries(rigctl PRIVATE rig::api rig::procedure rig::records rig::config
-                                     rig::sessions rig::ins fmt::fmt)
+                                     rig::session rig::ins fmt::fmt)

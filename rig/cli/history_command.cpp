@@ -9,10 +9,10 @@
 #include "rig/base/number_text.hpp"
 #include "rig/base/shown_text.hpp"
 #include "rig/config/config.hpp"
-#include "rig/daemon/certificate.hpp"
-#include "rig/daemon/recorder.hpp"
-#include "rig/daemon/session.hpp"
 #include "rig/records/store.hpp"
+#include "rig/session/certificate.hpp"
+#include "rig/session/recorder.hpp"
+#include "rig/session/session.hpp"
 
 namespace rig::cli {
 

@@ -20,8 +20,8 @@
 
 #include "rig/base/shown_text.hpp"
 #include "rig/base/text_file.hpp"
-#include "rig/daemon/certificate.hpp"
-#include "rig/daemon/session.hpp"
+#include "rig/session/certificate.hpp"
+#include "rig/session/session.hpp"
 
 extern char** environ;
 

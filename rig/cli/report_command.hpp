@@ -1,6 +1,6 @@
 #pragma once
 // `rigctl report SESSION --html FILE --pdf FILE`: the calibration certificate of a finished
-// session (rig/daemon/certificate.hpp), offline: no daemon, no network. The HTML page is self-
+// session (rig/session/certificate.hpp), offline: no daemon, no network. The HTML page is self-
 // contained (styles, data, plotting library inline); the PDF is that page printed by headless
 // Chromium (Debian's `chromium`; another binary with RIG_CHROMIUM=PATH).
 //

@@ -6,7 +6,7 @@
 
 #include "rig/base/number_text.hpp"
 #include "rig/cli/daemon_client.hpp"
-#include "rig/daemon/session.hpp"
+#include "rig/session/session.hpp"
 
 namespace rig::cli::daemon_cli {
 

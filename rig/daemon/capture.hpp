@@ -52,10 +52,10 @@
 
 #include "drivers/ins/ins.hpp"
 #include "rig/base/result.hpp"
-#include "rig/daemon/session.hpp"
 #include "rig/math/capture_stats.hpp"
 #include "rig/math/imu_window.hpp"
 #include "rig/procedure/rig_ops.hpp"
+#include "rig/session/session.hpp"
 
 namespace rig::daemon {
 

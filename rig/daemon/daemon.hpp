@@ -42,13 +42,13 @@
 #include "rig/config/config.hpp"
 #include "rig/daemon/capture.hpp"
 #include "rig/daemon/modbus_worker.hpp"
-#include "rig/daemon/recorder.hpp"
 #include "rig/daemon/run_control.hpp"
-#include "rig/daemon/session.hpp"
 #include "rig/daemon/supervisor.hpp"
 #include "rig/math/methods.hpp"
 #include "rig/procedure/engine.hpp"
 #include "rig/procedure/rig_ops.hpp"
+#include "rig/session/recorder.hpp"
+#include "rig/session/session.hpp"
 #include "rig/web/web_server.hpp"
 
 namespace rig::daemon {

@@ -8,7 +8,7 @@
 #include "drivers/power/modbus_relay.hpp"
 #include "drivers/table/modbus_rate_table.hpp"
 #include "drivers/table/table_profile.hpp"
-#include "rig/daemon/session.hpp"
+#include "rig/session/session.hpp"
 
 namespace rig::daemon {
 

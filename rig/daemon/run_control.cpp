@@ -7,10 +7,10 @@
 #include <map>
 
 #include "rig/base/version.hpp"
-#include "rig/daemon/certificate.hpp"
-#include "rig/daemon/embedded_files.hpp"
-#include "rig/daemon/report_markdown.hpp"
 #include "rig/procedure/budget.hpp"
+#include "rig/session/certificate.hpp"
+#include "rig/session/embedded_files.hpp"
+#include "rig/session/report_markdown.hpp"
 
 namespace rig::daemon {
 

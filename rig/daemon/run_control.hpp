@@ -42,10 +42,10 @@
 #include "drivers/ins/ins_types.hpp"
 #include "rig/base/result.hpp"
 #include "rig/config/config.hpp"
-#include "rig/daemon/session.hpp"
 #include "rig/procedure/engine.hpp"
 #include "rig/procedure/plan.hpp"
 #include "rig/procedure/rig_ops.hpp"
+#include "rig/session/session.hpp"
 
 namespace rig::daemon {
 

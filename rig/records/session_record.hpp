@@ -1,6 +1,7 @@
 #pragma once
-// What the results database keeps of one finished session, read from the session's own files
-// (they stay the source of truth): result.json for the INS, the rig and its reference equipment,
+// What the results database keeps of one finished session (its rows), read by rig/session
+// (rig/session/session_record.hpp, parse_session) from the session's own files (they stay the
+// source of truth): result.json for the INS, the rig and its reference equipment,
 // the operator, the outcome, every method's result with its uncertainty, the uploads, the
 // verification and the estimates of the sensors' own errors (run.json for a session that ended
 // without result.json); MANIFEST.sha256 for the procedure's SHA-256 and the manifest's digest;
@@ -9,9 +10,7 @@
 //
 // Worked example:
 //
-//   auto rec = rig::records::parse_session(id, path, result_json_text, manifest_text,
-//                                          version_text, manifest_digest);
-//   if (!rec) return rec.error();        // "…/result.json: ins.serial: expected a number, ..."
+//   rig::records::SessionRecord rec = ...;  // rig::records::parse_session (rig/session)
 //   rec->ins_serial;                      // 12345
 //   rec->as_found();                      // the active set before the first upload, if any
 //   rec->as_left();                       // the active set after the last upload, with its CRC
@@ -23,7 +22,6 @@
 #include <string>
 #include <vector>
 
-#include "rig/base/json_input.hpp"
 #include "rig/base/result.hpp"
 
 namespace rig::records {
@@ -129,27 +127,6 @@ struct SessionRecord {
     return uploads.empty() ? std::nullopt : uploads.back().crc;
   }
 };
-
-/// Reads a record from the texts of a session's files. `manifest_digest` is the SHA-256 of
-/// MANIFEST.sha256. An empty `result_json` is a session that ended without a result
-/// (outcome "interrupted"): its procedure, start, INS, rig, reference equipment and operator
-/// then come from `run_json` (run.json, written when the run started; empty for sessions of
-/// older daemons). Errors name the file and key.
-Result<SessionRecord> parse_session(const std::string& id, const std::string& path,
-                                    const std::string& result_json, const std::string& manifest,
-                                    const std::string& version, const std::string& manifest_digest,
-                                    const std::string& run_json = "");
-
-/// The estimates of the sensors' own errors of a session's result.json (its `imu_estimates`;
-/// none when the key is absent). `where` is the Fields of the result.json object, so that errors
-/// name the file and key: "result.json: imu_estimates[0].parameters.accel_bias_x.sigma: expected
-/// a number, got string \"1\"". At most 64 estimates of at most 1024 parameters each.
-///
-///   json_input::Fields f(doc, "result.json");
-///   auto estimates = imu_estimates_of(f);
-///   if (!estimates) return estimates.error();
-///   (*estimates)[0].parameters[0].kind;   // "bias"
-Result<std::vector<ImuEstimate>> imu_estimates_of(const json_input::Fields& result);
 
 /// The sensor, kind and term of a parameter's name (see ImuParameter):
 ///   split_imu_parameter("accel_nonorth_zx") -> {"accel", "nonorthogonality", "zx"}

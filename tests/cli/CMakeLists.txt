@@ -2,7 +2,7 @@
 # the daemon commands run as a child against a server in the test process
 # (test_rigctl_daemon.cpp, with tests/api's server harness).
 add_executable(test_rigctl test_rigctl.cpp)
-target_link_libraries(test_rigctl PRIVATE rig::math rig::records nlohmann_json::nlohmann_json
+target_link_libraries(test_rigctl PRIVATE rig::math rig::records rig::session nlohmann_json::nlohmann_json
                                           GTest::gtest_main)
 target_compile_definitions(test_rigctl PRIVATE RIGCTL_PATH="$<TARGET_FILE:rigctl>"
                                               RIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "rig/records/store.hpp"
+#include "rig/session/session_record.hpp"
 
 namespace {
 

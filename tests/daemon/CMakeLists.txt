@@ -4,10 +4,9 @@ target_compile_definitions(test_daemon_start PRIVATE RIG_SOURCE_DIR="${PROJECT_S
                                                     RIGD_BIN="$<TARGET_FILE:rigd>")
 add_dependencies(test_daemon_start rigd)
 
-rig_add_gtest(test_daemon_session test_session.cpp test_session_index.cpp test_run_control.cpp
-              test_report_markdown.cpp LINK rig::daemon)
-target_include_directories(test_daemon_session PRIVATE ${PROJECT_SOURCE_DIR}/tests/procedure)
-target_compile_definitions(test_daemon_session PRIVATE RIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+rig_add_gtest(test_daemon_run_control test_run_control.cpp LINK rig::daemon)
+target_include_directories(test_daemon_run_control PRIVATE ${PROJECT_SOURCE_DIR}/tests/procedure)
+target_compile_definitions(test_daemon_run_control PRIVATE RIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 if(TARGET rig::sim_table)
   add_executable(test_daemon_supervisor test_supervisor.cpp)
@@ -18,21 +17,3 @@ if(TARGET rig::sim_table)
 endif()
 
 rig_add_gtest(test_daemon_capture test_capture.cpp LINK rig::daemon)
-
-# The calibration certificate (rig/daemon/certificate.hpp) and the files other tools read.
-rig_add_gtest(test_certificate test_certificate.cpp LINK rig::daemon)
-
-# The documents' templates (rig/daemon/page_template.hpp) from fixed views: parse, head, escaping.
-rig_add_gtest(test_page_template test_page_template.cpp LINK rig::sessions)
-
-# Slow (label slow): a short calibration on rig-sim, then its certificate in Debian's Chromium
-# (check_certificate.py: console, points per plot, PDF pages) and its can.log decoded with the
-# session's ins.dbc by canmatrix (decode_can_log.py). rig_e2e_harness is tests/e2e's, added
-# after this folder (tests/ adds its folders in name order), on the same condition as here: a
-# target named before it is defined links all the same.
-if(TARGET rig-sim AND TARGET rigd AND TARGET rigctl)
-  rig_add_gtest(test_certificate_browser test_certificate_browser.cpp LINK rig_e2e_harness
-                PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE LABELS slow)
-  target_compile_definitions(test_certificate_browser PRIVATE
-                             RIG_TESTS_DAEMON_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
-endif()

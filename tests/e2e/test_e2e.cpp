@@ -15,7 +15,7 @@
 
 #include "rig/api/rpc.hpp"
 #include "rig/config/config.hpp"
-#include "rig/daemon/session.hpp"
+#include "rig/session/session.hpp"
 #include "rig/math/table_kinematics.hpp"
 #include "rig/procedure/engine.hpp"
 #include "rig_harness.hpp"

@@ -11,7 +11,7 @@
 #include <thread>
 
 #include "rig/api/rpc.hpp"
-#include "rig/daemon/session.hpp"
+#include "rig/session/session.hpp"
 #include "rig_harness.hpp"
 
 namespace {

@@ -10,7 +10,7 @@
 
 #include "pg_server.hpp"
 #include "rig/base/json_input.hpp"
-#include "rig/daemon/session.hpp"
+#include "rig/session/session.hpp"
 #include "rig_harness.hpp"
 
 namespace {

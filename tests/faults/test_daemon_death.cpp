@@ -10,8 +10,8 @@
 #include <fstream>
 #include <thread>
 
-#include "rig/daemon/recorder.hpp"
-#include "rig/daemon/session.hpp"
+#include "rig/session/recorder.hpp"
+#include "rig/session/session.hpp"
 #include "rig/records/store.hpp"
 #include "rig_harness.hpp"
 

@@ -18,7 +18,7 @@
 #include <thread>
 
 #include "fault_matrix.hpp"
-#include "rig/daemon/session.hpp"
+#include "rig/session/session.hpp"
 #include "rig_harness.hpp"
 
 namespace {

@@ -15,7 +15,7 @@ set(rig_fuzz_libs_procedure rig::procedure)
 set(rig_fuzz_libs_api rig::api rig::daemon spdlog::spdlog Boost::headers fmt::fmt)
 set(rig_fuzz_libs_table rig::table rig::modbus PkgConfig::MODBUS)
 set(rig_fuzz_libs_web rig::web)
-set(rig_fuzz_libs_records rig::records)
+set(rig_fuzz_libs_records rig::records rig::session)
 
 set(rig_fuzz_build OFF)
 if(RIG_FUZZ)

@@ -1,5 +1,5 @@
 // Fuzz target: the results database's reader of a session's result.json
-// (rig/records/session_record.hpp, parse_session and its imu_estimates_of) and the record's way
+// (rig/session/session_record.hpp, parse_session and its imu_estimates_of) and the record's way
 // into the database and back (rig/records/store.hpp, on an in-memory SQLite database).
 //
 // Input: a result.json text. Invariants:
@@ -16,6 +16,7 @@
 #include <string>
 
 #include "rig/records/store.hpp"
+#include "rig/session/session_record.hpp"
 #include "tests/fuzz/fuzz_check.hpp"
 
 namespace rr = rig::records;

@@ -2,12 +2,12 @@
 #   cmake -DSOURCE_DIR=<repo> -P tests/layers/check_layers.cmake
 #
 # Lowest first: rig/base < rig/math < drivers < rig/procedure, rig/records, rig/api
-#   < rig/config, rig/web < rig/daemon < rig/cli;  sim beside rig/, on rig/base, rig/math, drivers.
+#   < rig/config, rig/web < rig/session < rig/daemon < rig/cli;  sim beside rig/, on rig/base, rig/math, drivers.
 # Each folder lists what it may include (its own folder always); README.md's layout table says the
 # same in words. Narrower rules: rig/math includes no parser and no file I/O (rig/config reads its
 # inputs); rig/procedure takes only the drivers' plain types, not their CAN, INS or Modbus stacks.
 set(folders rig/base rig/math drivers rig/procedure rig/records rig/api rig/config rig/web
-            rig/daemon rig/cli sim)
+            rig/session rig/daemon rig/cli sim)
 set(allow_rig/base)
 set(allow_rig/math rig/base)
 set(allow_drivers rig/base rig/math)
@@ -16,10 +16,11 @@ set(allow_rig/records rig/base)
 set(allow_rig/api rig/base)
 set(allow_rig/config rig/base rig/math drivers rig/procedure rig/records)
 set(allow_rig/web rig/base rig/api)
+set(allow_rig/session rig/base rig/math drivers rig/procedure rig/records rig/config)
 set(allow_rig/daemon rig/base rig/math drivers rig/procedure rig/records rig/api rig/config
-                     rig/web)
+                     rig/web rig/session)
 set(allow_rig/cli rig/base rig/math drivers rig/procedure rig/records rig/api rig/config rig/web
-                  rig/daemon)
+                  rig/session rig/daemon)
 set(allow_sim rig/base rig/math drivers)
 set(procedure_drivers drivers/ins/ins_types.hpp drivers/ins/calibration_blocks.hpp
                       drivers/table/axes.hpp)

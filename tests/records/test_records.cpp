@@ -11,12 +11,14 @@
 
 #include "pg_server.hpp"
 #include "rig/config/config.hpp"
-#include "rig/daemon/recorder.hpp"
-#include "rig/daemon/session.hpp"
 #include "rig/procedure/engine.hpp"
 #include "rig/records/store.hpp"
+#include "rig/session/recorder.hpp"
+#include "rig/session/session.hpp"
+#include "tests/session/session_fixtures.hpp"
 
 namespace {
+using rig::test::imu_estimates;
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -89,41 +91,6 @@ fs::path make_session(const fs::path& sessions, const std::string& started, std:
   EXPECT_TRUE((*s)->write_file("version.txt", "1.2.3-test\n").ok());
   EXPECT_TRUE((*s)->finish().ok());
   return (*s)->path();
-}
-
-// result.json's imu_estimates as rigd writes them (rig/procedure/record.cpp): the calibration's
-// estimate (judged against tolerances, one parameter not judged) and a rate-transfer estimate
-// with a kind the multi-position one does not have.
-json imu_estimates(double accel_bias_x_ug) {
-  auto parameter = [](double value, double sigma, const char* unit, json tolerance, bool pass) {
-    return json{{"value", value},         {"sigma", sigma}, {"expanded", 2 * sigma}, {"unit", unit},
-                {"tolerance", tolerance}, {"pass", pass},   {"near_limit", false}};
-  };
-  json multi = {{"name", "imu"},
-                {"model", "imu-multiposition"},
-                {"captures", {"p00", "p01", "p02"}},
-                {"k", 2},
-                {"parameters",
-                 {{"accel_bias_x", parameter(accel_bias_x_ug, 4.5, "ug", 300.0, true)},
-                  {"accel_sf_y", parameter(-120.25, 6.0, "ppm", 100.0, false)},
-                  {"accel_nonorth_zx", parameter(15.5, 2.0, "urad", 500.0, true)},
-                  {"misalignment_roll", parameter(0.25, 0.001, "deg", nullptr, true)},
-                  {"gyro_bias_z", parameter(0.004, 0.0005, "deg/h", 0.03, true)}}},
-                {"residuals", json::array()},
-                {"chi2", 41.5},
-                {"dof", 39},
-                {"sigma0", 1.03},
-                {"iterations", 3},
-                {"worst_residual_sigma", 2.4},
-                {"worst_residual", "p01 specific_force z"},
-                {"max_residual_sigma", 5.0},
-                {"pass", false}};
-  json rate = {{"name", "rate"},
-               {"model", "gyro-rate-transfer"},
-               {"captures", {"r0"}},
-               {"parameters", {{"gyro_asym_y", parameter(3.5, 0.75, "ppm", nullptr, true)}}},
-               {"pass", true}};
-  return json::array({multi, rate});
 }
 
 class Records : public ::testing::Test {
@@ -523,159 +490,6 @@ TEST_F(Records, ADatabaseOfSchema1IsUpgradedInPlaceWithNothingLost) {
   ASSERT_EQ(both->size(), 2u);
   EXPECT_EQ(both->front().imu_estimates.size(), 2u);
   EXPECT_TRUE(both->back().imu_estimates.empty());
-}
-
-// result.json as something other than rigd may have left it: every wrong value ends in an error
-// that names the file and the key, never in a throw or a record with made-up numbers.
-TEST(RecordsImu, AHostileImuEstimateIsAnErrorNamingTheFileAndKey) {
-  auto parse = [](const json& estimates) {
-    json result = {{"outcome", "pass"}, {"imu_estimates", estimates}};
-    return rig::records::parse_session("S", "/s/S", result.dump(), "", "", "");
-  };
-  auto error_of = [&](const json& estimates) {
-    auto r = parse(estimates);
-    return r.ok() ? std::string("(parsed)") : r.error().message();
-  };
-  json good = imu_estimates(1);
-  ASSERT_TRUE(parse(good).ok()) << parse(good).error().message();
-  auto with = [&](const std::function<void(json&)>& change) {
-    json e = good;
-    change(e);
-    return error_of(e);
-  };
-  auto contains = [](const std::string& message, const std::string& part) {
-    return message.find(part) != std::string::npos;
-  };
-  std::string m = error_of(json("many"));
-  EXPECT_TRUE(contains(m, "result.json: imu_estimates: expected an array")) << m;
-  m = with([](json& e) { e[0] = 42; });
-  EXPECT_TRUE(contains(m, "result.json: imu_estimates[0]: expected an object")) << m;
-  m = with([](json& e) { e[0]["parameters"]["accel_bias_x"]["sigma"] = "4.5"; });
-  EXPECT_TRUE(contains(m,
-                       "result.json: imu_estimates[0].parameters.accel_bias_x.sigma: expected "
-                       "a number"))
-      << m;
-  m = with([](json& e) { e[0]["parameters"]["accel_bias_x"]["value"] = nullptr; });
-  EXPECT_TRUE(contains(m, "imu_estimates[0].parameters.accel_bias_x.value: missing")) << m;
-  m = with([](json& e) { e[0]["parameters"]["accel_bias_x"]["sigma"] = -1; });
-  EXPECT_TRUE(contains(m, "imu_estimates[0].parameters.accel_bias_x.sigma")) << m;
-  m = with([](json& e) { e[0]["parameters"]["accel_bias_x"]["pass"] = "yes"; });
-  EXPECT_TRUE(contains(m, "imu_estimates[0].parameters.accel_bias_x.pass")) << m;
-  m = with([](json& e) { e[1]["parameters"] = json::array({1, 2}); });
-  EXPECT_TRUE(contains(m, "result.json: imu_estimates[1].parameters: expected an object")) << m;
-  m = with([](json& e) { e[0]["parameters"]["Bad Name\n<x>"] = e[0]["parameters"]["accel_sf_y"]; });
-  EXPECT_TRUE(contains(m,
-                       "imu_estimates[0].parameters: key 'Bad Name\\n<x>' is not a "
-                       "parameter name"))
-      << m;
-  m = with([](json& e) { e[0]["captures"] = 3; });
-  EXPECT_TRUE(contains(m, "imu_estimates[0].captures: expected an array")) << m;
-  m = with([](json& e) { e[0]["dof"] = 1.5; });
-  EXPECT_TRUE(contains(m, "imu_estimates[0].dof")) << m;
-  // Huge: refused by their count, linear in the text.
-  m = error_of(json(std::vector<json>(65, good[1])));
-  EXPECT_TRUE(contains(m, "result.json: imu_estimates: 65 estimates, more than 64")) << m;
-  m = with([](json& e) {
-    for (int i = 0; i < 1025; ++i)
-      e[1]["parameters"]["gyro_p" + std::to_string(i)] = e[1]["parameters"]["gyro_asym_y"];
-  });
-  EXPECT_TRUE(contains(m, "imu_estimates[1].parameters: 1026 parameters, more than 1024")) << m;
-  // Not JSON at all (NaN is no JSON number): the parser's error, naming the file.
-  auto nan = rig::records::parse_session(
-      "S", "/s/S",
-      R"({"outcome": "pass", "imu_estimates": [{"parameters": {"accel_bias_x": )"
-      R"({"value": NaN, "sigma": 1}}}]})",
-      "", "", "");
-  ASSERT_FALSE(nan.ok());
-  EXPECT_TRUE(contains(nan.error().message(), "result.json: not JSON")) << nan.error().message();
-  // Absent or null: no estimates.
-  auto none = parse(nullptr);
-  ASSERT_TRUE(none.ok()) << none.error().message();
-  EXPECT_TRUE(none->imu_estimates.empty());
-}
-
-// What the engine writes (to_result_json) is what the records read: the writer and the reader
-// of result.json's imu_estimates agree, every parameter the estimators name included.
-TEST(RecordsImu, TheEnginesResultJsonReadsBackValueForValue) {
-  rp::RunRecord record;
-  record.outcome = rp::Outcome::pass;
-  rp::ImuEstimateRecord e;
-  e.name = "imu";
-  e.model = "imu-multiposition";
-  e.captures = {"p00", "p01", "p02", "p03", "p04", "p05"};
-  auto parameter = [](std::string name, std::string unit, double value, double sigma,
-                      std::optional<double> tolerance, bool pass, bool near_limit) {
-    rp::ImuParameterRecord p;
-    p.name = std::move(name);
-    p.unit = std::move(unit);
-    p.value = value;
-    p.sigma = sigma;
-    p.tolerance = tolerance;
-    p.pass = pass;
-    p.near_limit = near_limit;
-    return p;
-  };
-  e.parameters = {parameter("accel_bias_x", "ug", 40.5, 2.5, 42.0, true, true),
-                  parameter("gyro_bias_y", "deg/h", 0.0031, 0.0045, 0.0025, false, false),
-                  parameter("table_middle_zero", "deg", 0.0012, 0.0004, std::nullopt, true, false),
-                  parameter("gyro_box_zy", "urad", -12.5, 1.25, std::nullopt, true, false)};
-  e.chi2 = 30.5;
-  e.dof = 40;
-  e.sigma0 = 0.87;
-  e.worst_residual = "p03 specific_force y";
-  e.worst_residual_sigma = 0.3;
-  e.pass = false;
-  record.imu_estimates = {e};
-  auto rec =
-      rig::records::parse_session("S", "/s/S", rp::to_result_json(record).dump(), "", "", "");
-  ASSERT_TRUE(rec.ok()) << rec.error().message();
-  ASSERT_EQ(rec->imu_estimates.size(), 1u);
-  const auto& got = rec->imu_estimates[0];
-  EXPECT_EQ(got.name, "imu");
-  EXPECT_EQ(got.captures, 6);
-  EXPECT_EQ(got.chi2, 30.5);
-  EXPECT_EQ(got.dof, 40);
-  EXPECT_EQ(got.sigma0, 0.87);
-  EXPECT_EQ(got.worst_residual, "p03 specific_force y");
-  EXPECT_EQ(got.max_residual_sigma, 5.0);
-  EXPECT_EQ(got.pass, false);
-  ASSERT_EQ(got.parameters.size(), 4u);  // by name
-  const auto& bias = got.parameters[0];
-  EXPECT_EQ(bias.parameter, "accel_bias_x");
-  EXPECT_EQ(bias.value, 40.5);
-  EXPECT_EQ(bias.sigma, 2.5);
-  EXPECT_EQ(bias.expanded, 5.0);
-  EXPECT_EQ(bias.tolerance, 42.0);
-  EXPECT_EQ(bias.pass, true);
-  EXPECT_TRUE(bias.near_limit);
-  EXPECT_EQ(got.parameters[1].parameter, "gyro_bias_y");
-  EXPECT_EQ(got.parameters[1].pass, false);
-  EXPECT_EQ(got.parameters[2].kind, "housing_misalignment");
-  EXPECT_EQ(got.parameters[2].term, "zy");
-  EXPECT_EQ(got.parameters[3].sensor, "");
-  EXPECT_FALSE(got.parameters[3].pass.has_value());  // no tolerance: not judged
-}
-
-TEST(RecordsImu, AParameterNameSplitsIntoSensorKindAndTerm) {
-  auto split = [](std::string_view name) {
-    auto s = rig::records::split_imu_parameter(name);
-    return s.sensor + "|" + s.kind + "|" + s.term;
-  };
-  EXPECT_EQ(split("accel_bias_x"), "accel|bias|x");
-  EXPECT_EQ(split("accel_sf_z"), "accel|scale_factor|z");
-  EXPECT_EQ(split("accel_nonorth_yx"), "accel|nonorthogonality|yx");
-  EXPECT_EQ(split("gyro_bias_y"), "gyro|bias|y");
-  EXPECT_EQ(split("gyro_sf_x"), "gyro|scale_factor|x");
-  EXPECT_EQ(split("gyro_asym_z"), "gyro|scale_factor_asymmetry|z");
-  EXPECT_EQ(split("gyro_box_xz"), "gyro|housing_misalignment|xz");
-  EXPECT_EQ(split("gyro_misalignment_zy"), "gyro|misalignment|zy");
-  EXPECT_EQ(split("gyro_bias_oz_down_x"), "gyro|bias_oz_down|x");
-  EXPECT_EQ(split("misalignment_roll"), "|misalignment|roll");
-  EXPECT_EQ(split("base_tilt_north"), "|base_tilt|north");
-  EXPECT_EQ(split("table_middle_zero"), "|table_middle_zero|");
-  EXPECT_EQ(split("gyro_g_sensitivity_xz"), "gyro|g_sensitivity|xz");  // a kind not known here
-  EXPECT_EQ(split("gyro_x"), "gyro|x|");  // no kind left: the name is the kind
-  EXPECT_EQ(split("x"), "|x|");
 }
 
 TEST(RecordsTarget, ThePasswordOfAConnectionStringIsNeverShown) {

@@ -6,7 +6,7 @@
 #include <fstream>
 #include <thread>
 
-#include "rig/daemon/session.hpp"
+#include "rig/session/session.hpp"
 #include "tests/base/temp_dir.hpp"
 
 namespace fs = std::filesystem;

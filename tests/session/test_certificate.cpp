@@ -9,11 +9,11 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "rig/daemon/certificate.hpp"
-#include "rig/daemon/embedded_files.hpp"
 #include "rig/math/attitude.hpp"
 #include "rig/procedure/budget.hpp"
 #include "rig/procedure/engine.hpp"
+#include "rig/session/certificate.hpp"
+#include "rig/session/embedded_files.hpp"
 
 namespace {
 

@@ -1,11 +1,11 @@
-// The session documents' templates (rig/daemon/page_template.hpp) rendered from fixed views:
+// The session documents' templates (rig/session/page_template.hpp) rendered from fixed views:
 // each parses, has the shared head and tail, and escapes the text a session brings.
 #include <gtest/gtest.h>
 
 #include <string>
 
-#include "rig/daemon/embedded_files.hpp"
-#include "rig/daemon/page_template.hpp"
+#include "rig/session/embedded_files.hpp"
+#include "rig/session/page_template.hpp"
 
 namespace {
 

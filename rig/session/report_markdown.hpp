@@ -1,6 +1,6 @@
 #pragma once
 // report.md, the report of a finished run a person reads (docs/procedures.md): rendered from
-// rig/daemon/templates/report.md (page_template.hpp) with a view built here from the run record
+// rig/session/templates/report.md (page_template.hpp) with a view built here from the run record
 // and nothing else. The header (procedure, INS, outcome, reason, times, the final
 // misalignment), the methods, their comparison, which result is final, the verification, every
 // upload, the steps, the operator's answers to the prompt steps (the certificate's view,

@@ -1,4 +1,4 @@
-#include "rig/daemon/session.hpp"
+#include "rig/session/session.hpp"
 
 #include <fcntl.h>
 #include <openssl/evp.h>

@@ -1,4 +1,4 @@
-#include "rig/daemon/report_markdown.hpp"
+#include "rig/session/report_markdown.hpp"
 
 #include <fmt/format.h>
 
@@ -7,9 +7,9 @@
 #include <vector>
 
 #include "rig/base/number_text.hpp"
-#include "rig/daemon/operator_answers.hpp"
-#include "rig/daemon/page_template.hpp"
 #include "rig/math/attitude.hpp"
+#include "rig/session/operator_answers.hpp"
+#include "rig/session/page_template.hpp"
 
 namespace rig::daemon {
 

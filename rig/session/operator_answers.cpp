@@ -1,4 +1,4 @@
-#include "rig/daemon/operator_answers.hpp"
+#include "rig/session/operator_answers.hpp"
 
 #include <vector>
 

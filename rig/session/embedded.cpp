@@ -2,7 +2,7 @@
 
 #include <regex>
 
-#include "rig/daemon/embedded_files.hpp"
+#include "rig/session/embedded_files.hpp"
 
 namespace rig::daemon {
 

@@ -1,4 +1,4 @@
-#include "rig/daemon/recorder.hpp"
+#include "rig/session/recorder.hpp"
 
 #include <spdlog/spdlog.h>
 
@@ -8,7 +8,8 @@
 #include "rig/base/json_input.hpp"
 #include "rig/base/session_id.hpp"
 #include "rig/base/text_file.hpp"
-#include "rig/daemon/session.hpp"
+#include "rig/session/session.hpp"
+#include "rig/session/session_record.hpp"
 
 namespace rig::daemon {
 

@@ -1,4 +1,4 @@
-#include "rig/daemon/certificate.hpp"
+#include "rig/session/certificate.hpp"
 
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
@@ -21,12 +21,12 @@
 #include "rig/base/version.hpp"
 #include "rig/base/yaml_input.hpp"
 #include "rig/config/session_inputs.hpp"
-#include "rig/daemon/operator_answers.hpp"
-#include "rig/daemon/page_template.hpp"
-#include "rig/daemon/session.hpp"
 #include "rig/procedure/budget.hpp"
 #include "rig/procedure/procedure.hpp"
 #include "rig/records/store.hpp"
+#include "rig/session/operator_answers.hpp"
+#include "rig/session/page_template.hpp"
+#include "rig/session/session.hpp"
 
 namespace rig::daemon {
 

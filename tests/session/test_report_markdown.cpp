@@ -1,5 +1,5 @@
-// report.md from its template (rig/daemon/report_markdown.hpp): pinned byte for byte against
-// the reports the hand-written renderer gave (tests/daemon/fixtures/report-*.md), the operator
+// report.md from its template (rig/session/report_markdown.hpp): pinned byte for byte against
+// the reports the hand-written renderer gave (tests/session/fixtures/report-*.md), the operator
 // answers section the certificate's model gives, and the shipped procedures' reports on a rig
 // modelled from the math.
 #include <gtest/gtest.h>
@@ -9,8 +9,8 @@
 #include "fake_rig.hpp"
 #include "report_records.hpp"
 #include "rig/base/text_file.hpp"
-#include "rig/daemon/report_markdown.hpp"
 #include "rig/procedure/engine.hpp"
+#include "rig/session/report_markdown.hpp"
 
 namespace rp = rig::procedure;
 namespace rd = rig::daemon;
@@ -18,7 +18,7 @@ namespace rd = rig::daemon;
 namespace {
 
 std::string fixture(const std::string& name) {
-  auto text = rig::read_text_file(std::string(RIG_SOURCE_DIR) + "/tests/daemon/fixtures/" + name,
+  auto text = rig::read_text_file(std::string(RIG_SOURCE_DIR) + "/tests/session/fixtures/" + name,
                                   rig::file_kind::session_file);
   EXPECT_TRUE(text) << text.error().message();
   return text ? *text : "";

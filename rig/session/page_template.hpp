@@ -1,6 +1,6 @@
 #pragma once
 // The session documents rendered from their templates (the certificate, the drift page and
-// report.md): Mustache files in rig/daemon/templates/, compiled in by the build
+// report.md): Mustache files in rig/session/templates/, compiled in by the build
 // (embedded_files.hpp). The HTML pages share the partials `head` (title, styles) and `tail` (the
 // plot data, the vendored plotting libraries and plots.js); every document has the partial
 // `value` (one value: its text, "not recorded" or a dash; value.html for the pages, value.md for

@@ -1,6 +1,6 @@
 #pragma once
 // The calibration certificate of a session, and the drift page of a unit: self-contained HTML
-// pages rendered from the templates in rig/daemon/templates/ (page_template.hpp); this file
+// pages rendered from the templates in rig/session/templates/ (page_template.hpp); this file
 // reads the session and builds the pages' views. The certificate is one page (styles, data, the
 // vendored plotting libraries and the script that draws the plots are inline; nothing is
 // fetched), read from the session's files alone, so `rigctl report` gives the same page offline
@@ -50,7 +50,7 @@ Result<std::string> certificate_html(const std::filesystem::path& session,
 /// drift bound (records::drift) about the previous as-left, flagged calibrations ringed; then
 /// the calibrations and the drift as tables. The same page, styles and plotting script as the
 /// certificate; `database` says where the records came from. Never throws; an error is a defect
-/// of the build's template (rig/daemon/templates/drift.html), named in the message.
+/// of the build's template (rig/session/templates/drift.html), named in the message.
 ///   auto rows = store->history(12345);
 ///   auto page = drift_html(12345, *rows, store->target().describe());
 ///   if (page) write_file_atomic("drift.html", *page);

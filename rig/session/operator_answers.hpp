@@ -12,7 +12,7 @@
 //   // report.md:        {{#operator_answers}}## Operator answers ...{{/operator_answers}}
 #include <nlohmann/json.hpp>
 
-#include "rig/daemon/page_template.hpp"
+#include "rig/session/page_template.hpp"
 
 namespace rig::daemon {
 

@@ -17,9 +17,9 @@
 #include <fstream>
 #include <string>
 
-#include "rig/daemon/recorder.hpp"
-#include "rig/daemon/session.hpp"
 #include "rig/records/store.hpp"
+#include "rig/session/recorder.hpp"
+#include "rig/session/session.hpp"
 #include "rig_harness.hpp"
 
 namespace {
@@ -92,13 +92,13 @@ TEST(CertificateInChromium, ASessionsCertificateAndCanLogReadByOutsideTools) {
   ASSERT_EQ(run(std::string(RIGCTL_BIN) + " report " + session.string() + " --html " +
                 html.string() + " --pdf " + pdf.string()),
             0);
-  EXPECT_EQ(run("/usr/bin/python3 " RIG_TESTS_DAEMON_DIR "/check_certificate.py " + html.string() +
+  EXPECT_EQ(run("/usr/bin/python3 " RIG_TESTS_SESSION_DIR "/check_certificate.py " + html.string() +
                 " " + pdf.string() + " " + session.string()),
             0);
-  EXPECT_EQ(run("/usr/bin/python3 " RIG_TESTS_DAEMON_DIR "/decode_can_log.py " + session.string() +
+  EXPECT_EQ(run("/usr/bin/python3 " RIG_TESTS_SESSION_DIR "/decode_can_log.py " + session.string() +
                 " 2>/dev/null"),
             0);
-  EXPECT_EQ(run("/usr/bin/python3 " RIG_TESTS_DAEMON_DIR "/check_eds.py " +
+  EXPECT_EQ(run("/usr/bin/python3 " RIG_TESTS_SESSION_DIR "/check_eds.py " +
                 (session / "ins.eds").string()),
             0);
   // The unit's drift page: the session as rigd recorded it, after two earlier calibrations of
@@ -129,7 +129,7 @@ TEST(CertificateInChromium, ASessionsCertificateAndCanLogReadByOutsideTools) {
   ASSERT_EQ(run(history_cmd + " --json > " + history.string()), 0);
   EXPECT_EQ(run(history_cmd + " --drift --json > " + drift.string()), 1);  // 1: flagged
   EXPECT_EQ(run(history_cmd + " --drift --html " + page.string() + " > /dev/null"), 1);
-  EXPECT_EQ(run("/usr/bin/python3 " RIG_TESTS_DAEMON_DIR "/check_certificate.py --drift " +
+  EXPECT_EQ(run("/usr/bin/python3 " RIG_TESTS_SESSION_DIR "/check_certificate.py --drift " +
                 page.string() + " " + history.string() + " " + drift.string()),
             0);
 

@@ -1,6 +1,6 @@
-#include "rig/daemon/page_template.hpp"
+#include "rig/session/page_template.hpp"
 
-#include "rig/daemon/embedded_files.hpp"
+#include "rig/session/embedded_files.hpp"
 
 namespace rig::daemon {
 
@@ -124,7 +124,7 @@ Result<std::string> render_page(Page page, PageView view) {
   try {
     mu::mustache tmpl{std::string(doc.text)};
     if (!tmpl.is_valid())
-      return Error(Errc::failed, "rig/daemon/templates/" + name + ": " + tmpl.error_message() +
+      return Error(Errc::failed, "rig/session/templates/" + name + ": " + tmpl.error_message() +
                                      " (a defect of this build: report it)");
     if (doc.html)
       tmpl.set_custom_escape([](const std::string& s) { return escape_html(s); });
@@ -132,11 +132,11 @@ Result<std::string> render_page(Page page, PageView view) {
       tmpl.set_custom_escape([](const std::string& s) { return escape_markdown_cell(s); });
     std::string out = tmpl.render(view);
     if (!tmpl.is_valid())
-      return Error(Errc::failed, "rig/daemon/templates/" + name + ": " + tmpl.error_message() +
+      return Error(Errc::failed, "rig/session/templates/" + name + ": " + tmpl.error_message() +
                                      " (a defect of this build: report it)");
     return out;
   } catch (const std::exception& e) {
-    return Error(Errc::failed, "rendering rig/daemon/templates/" + name + ": " + e.what());
+    return Error(Errc::failed, "rendering rig/session/templates/" + name + ": " + e.what());
   }
 }
 

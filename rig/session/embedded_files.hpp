@@ -3,7 +3,8 @@
 // the templates of the session documents and the vendored plotting libraries they inline
 // (third_party/, npm packages with their licences) and the INS description files other tools read
 // (config/ins/ins-node16.dbc, config/ins/ins.eds), copied into every session as ins.dbc and
-// ins.eds.
+// ins.eds. The one embedder (cmake/embed_files.cmake) writes their definitions from the list in
+// rig/session/CMakeLists.txt, byte for byte, at build time.
 //
 // Worked example:
 //
@@ -22,7 +23,8 @@ std::string_view plot_js();         ///< third_party/observablehq-plot/plot.umd.
 std::string_view plot_license();    ///< third_party/observablehq-plot/LICENSE
 std::string_view ins_dbc_node16();  ///< config/ins/ins-node16.dbc, the INS at node 0x10
 std::string_view ins_eds();         ///< config/ins/ins.eds
-// The session documents' templates and what they inline (rig/daemon/templates/, page_template.hpp).
+// The session documents' templates and what they inline (rig/session/templates/,
+// page_template.hpp).
 std::string_view page_css();          ///< page.css, the certificate's and drift page's styles
 std::string_view plots_js();          ///< plots.js, draws every plot from the #rig-data block
 std::string_view head_html();         ///< head.html, partial: <head> with the title and styles
