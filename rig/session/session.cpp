@@ -17,6 +17,7 @@
 #include "rig/base/session_id.hpp"
 #include "rig/base/shown_text.hpp"
 #include "rig/base/text_file.hpp"
+#include "rig/session/session_record.hpp"
 
 namespace rig::daemon {
 
@@ -395,12 +396,11 @@ SessionInfo read_session_info(const fs::path& session_dir) {
     info.outcome = "interrupted";
   } else {
     // A result.json that is missing, damaged or edited by hand lists as "unknown".
-    if (auto j = json_input::read_file(session_dir / "result.json", file_kind::session_file);
-        j && j->is_object()) {
-      json_input::Fields result(*j, "result.json");
-      info.outcome = result.string_or("outcome", "").value_or("");
-      if (auto name = result.string_or("procedure", ""); name && !name->empty())
-        info.procedure = *name;
+    if (auto j = json_input::read_file(session_dir / "result.json", file_kind::session_file)) {
+      if (auto result = records::from_result_json(*j, "result.json")) {
+        info.outcome = result->outcome;
+        if (!result->procedure.empty()) info.procedure = result->procedure;
+      }
     }
     if (info.outcome.empty()) info.outcome = "unknown";
   }

@@ -221,7 +221,18 @@ Result<SessionRecord> parse_session(const std::string& id, const std::string& pa
     return r;
   }
   RIG_ASSIGN(auto doc, json_input::parse(result_json, "result.json"));
-  Fields f(doc, "result.json");
+  RIG_ASSIGN(auto result, from_result_json(doc, "result.json"));
+  result.session_id = r.session_id;
+  result.path = r.path;
+  result.software_version = r.software_version;
+  result.manifest_sha256 = r.manifest_sha256;
+  result.procedure_sha256 = r.procedure_sha256;
+  return result;
+}
+
+Result<SessionRecord> from_result_json(const json& doc, std::string_view file) {
+  SessionRecord r;
+  Fields f(doc, std::string(file));
   if (!f.is_object()) return f.error("", "expected an object");
   RIG_ASSIGN(auto procedure, f.string_or("procedure", ""));
   r.procedure = procedure;

@@ -13,7 +13,9 @@
 //   if (!rec) return rec.error();        // "…/result.json: ins.serial: expected a number, ..."
 //   rec->ins_serial;                      // 12345
 //   rec->as_found();                      // the active set before the first upload, if any
+#include <nlohmann/json.hpp>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "rig/base/json_input.hpp"
@@ -31,6 +33,20 @@ Result<SessionRecord> parse_session(const std::string& id, const std::string& pa
                                     const std::string& result_json, const std::string& manifest,
                                     const std::string& version, const std::string& manifest_digest,
                                     const std::string& run_json = "");
+
+/// The one reader of a session's result.json (the writer is rig::procedure::to_result_json):
+/// what it holds as a typed record (the outcome, the procedure, the INS, the rig and its
+/// reference, the operator, the answer and every method's result, the uploads with their
+/// as-found and as-left sets and CRCs, the verification, the estimates of the sensors' own
+/// errors), every field read through the guarded readers. Errors name `file` and the key;
+/// unknown keys are ignored; older sessions' forms still read (a CRC as an integer). The
+/// fields result.json does not hold (session id, path, digests, version) stay empty.
+///
+///   RIG_ASSIGN(auto doc, json_input::read_file(dir / "result.json", file_kind::session_file));
+///   auto result = from_result_json(doc, "S/result.json");
+///   if (!result) return result.error();  // "S/result.json: outcome: expected a string, ..."
+///   result->outcome;                      // "pass"
+Result<SessionRecord> from_result_json(const nlohmann::json& doc, std::string_view file);
 
 /// The estimates of the sensors' own errors of a session's result.json (its `imu_estimates`;
 /// none when the key is absent). `where` is the Fields of the result.json object, so that errors

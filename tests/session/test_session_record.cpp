@@ -169,4 +169,96 @@ TEST(RecordsImu, AParameterNameSplitsIntoSensorKindAndTerm) {
   EXPECT_EQ(split("x"), "|x|");
 }
 
+// The one reader beside the writer: a run record written by to_result_json reads back field for
+// field through from_result_json (the INS, the outcome, the uploads' sets and CRCs, the checks).
+TEST(FromResultJson, TheWritersResultJsonReadsBackFieldForField) {
+  rp::RunRecord record;
+  record.procedure = "full-calibration";
+  record.outcome = rp::Outcome::pass;
+  record.reason = "all checks passed";
+  record.ins =
+      rig::ins::Identity{.vendor_id = 0x1234, .product_code = 7, .revision = 3, .serial = 12345};
+  rp::UploadRecord u;
+  u.from = "m1";
+  u.written = {.roll_deg = 0.1, .pitch_deg = -0.05, .yaw_deg = 0.2, .enabled = true};
+  u.active = u.written;
+  u.previous_active = rig::ins::ParameterSet{};
+  u.stored_crc = 0xdeadbeef;
+  u.expected_crc = 0xdeadbeef;
+  u.stored = true;
+  u.pass = true;
+  record.uploads.push_back(u);
+  rp::VerifyRecord v;
+  v.name = "v0";
+  v.capture = "v0";
+  v.residual_deg = {0.001, -0.002, 0.003};
+  v.tolerance_deg = {0.01, 0.01, 0.05};
+  v.pass = true;
+  record.verifies.push_back(v);
+  auto r = rig::records::from_result_json(rp::to_result_json(record), "S/result.json");
+  ASSERT_TRUE(r.ok()) << r.error().message();
+  EXPECT_EQ(r->procedure, "full-calibration");
+  EXPECT_EQ(r->outcome, "pass");
+  EXPECT_EQ(r->reason, "all checks passed");
+  EXPECT_EQ(r->ins_serial, 12345);
+  EXPECT_EQ(r->ins_vendor, 0x1234);
+  EXPECT_EQ(r->ins_product, 7);
+  EXPECT_EQ(r->ins_revision, 3);
+  ASSERT_EQ(r->uploads.size(), 1u);
+  EXPECT_EQ(r->uploads[0].from, "m1");
+  EXPECT_EQ(r->uploads[0].crc, 0xdeadbeefLL);
+  EXPECT_EQ(r->uploads[0].expected_crc, 0xdeadbeefLL);
+  EXPECT_TRUE(r->uploads[0].stored);
+  ASSERT_NE(r->as_left(), nullptr);
+  EXPECT_DOUBLE_EQ(*r->as_left()->deg.yaw, 0.2);
+  ASSERT_NE(r->as_found(), nullptr);
+  EXPECT_DOUBLE_EQ(*r->as_found()->deg.roll, 0.0);
+  ASSERT_EQ(r->verifications.size(), 1u);
+  EXPECT_DOUBLE_EQ(*r->verifications[0].residual_deg.yaw, 0.003);
+  EXPECT_TRUE(r->session_id.empty());  // not result.json's to say
+}
+
+// Older sessions' forms: a CRC as an integer; keys it does not know are ignored.
+TEST(FromResultJson, OlderFormsAndUnknownKeysStillRead) {
+  json doc = {{"outcome", "pass"},
+              {"a_key_of_tomorrow", {{"nested", json::array({1, 2})}}},
+              {"uploads", json::array({{{"crc", 3735928559LL}, {"expected_crc", "0xdeadbeef"}}})}};
+  auto r = rig::records::from_result_json(doc, "result.json");
+  ASSERT_TRUE(r.ok()) << r.error().message();
+  EXPECT_EQ(r->uploads.at(0).crc, 0xdeadbeefLL);
+  EXPECT_EQ(r->uploads.at(0).expected_crc, 0xdeadbeefLL);
+}
+
+// A hostile result.json ends in an error naming the file and the key, never in a throw.
+TEST(FromResultJson, AHostileResultJsonIsAnErrorNamingTheFileAndKey) {
+  auto error_of = [](const json& doc) {
+    auto r = rig::records::from_result_json(doc, "S/result.json");
+    return r.ok() ? std::string("(parsed)") : r.error().message();
+  };
+  auto has = [](const std::string& m, const std::string& part) {
+    return m.find(part) != std::string::npos;
+  };
+  std::string m = error_of(json::array());
+  EXPECT_TRUE(has(m, "S/result.json")) << m;
+  m = error_of(json::object());
+  EXPECT_TRUE(has(m, "S/result.json") && has(m, "outcome")) << m;
+  m = error_of({{"outcome", 7}});
+  EXPECT_TRUE(has(m, "outcome")) << m;
+  m = error_of({{"outcome", "pass"}, {"ins", {{"serial", 1e300}}}});
+  EXPECT_TRUE(has(m, "ins.serial")) << m;
+  m = error_of({{"outcome", "pass"}, {"ins", {{"serial", -1}}}});
+  EXPECT_TRUE(has(m, "ins.serial")) << m;
+  m = error_of({{"outcome", "pass"}, {"uploads", {{"from", "m1"}}}});
+  EXPECT_TRUE(has(m, "uploads")) << m;
+  m = error_of({{"outcome", "pass"}, {"uploads", json::array({{{"crc", "0xZZ"}}})}});
+  EXPECT_TRUE(has(m, "uploads[0].crc")) << m;
+  m = error_of({{"outcome", "pass"}, {"methods", {{"m1", {{"misalignment_deg", "big"}}}}}});
+  EXPECT_TRUE(has(m, "methods.m1.misalignment_deg")) << m;
+  json deep = json::object();
+  for (int i = 0; i < 200; ++i)
+    deep = json{{"verify", deep}};
+  m = error_of({{"outcome", "pass"}, {"verify", {{"checks", deep}}}});
+  EXPECT_TRUE(has(m, "verify.checks")) << m;
+}
+
 }  // namespace
