@@ -289,7 +289,7 @@ TEST(Docs, TheCompleteExampleValidatesAndRuns) {
 
 // A procedure that computes without uploading still records its answer: method 2 gives roll
 // and pitch, which result.json carries (yaw not observable), with the final named; report.md
-// says so too (tests/daemon/test_report_markdown.cpp).
+// says so too (tests/session/test_report_markdown.cpp).
 TEST(ShippedRun, LevelReversalRecordsRollAndPitchWithoutAnUpload) {
   auto v = rp::validate_file(path("method2-level-reversal.yaml"), {}, sim_limits());
   ASSERT_TRUE(v.ok()) << v.message();
