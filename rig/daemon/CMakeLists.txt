@@ -55,6 +55,9 @@ add_library(rig_daemon STATIC
   daemon.cpp
   daemon_api.cpp
   daemon_rig_ops.cpp
+  ins_machine.cpp
+  session_taps.cpp
+  attitude_publisher.cpp
   run_control.cpp
   service_notify.cpp
   journal_log.cpp

@@ -8,9 +8,7 @@
 #include <boost/asio/post.hpp>
 #include <cmath>
 #include <deque>
-#include <iterator>
 
-#include "drivers/can/candump_log.hpp"
 #include "rig/api/server.hpp"
 #include "rig/base/number_text.hpp"
 #include "rig/base/shown_text.hpp"
@@ -67,34 +65,38 @@ Daemon::Daemon(boost::asio::io_context& io, RigConfig config)
   sensor_ = config_.sensor;
   runs_ = std::make_unique<RunControl>(
       io_, config_,
-      RunControl::Rig{
-          .make_ops = [this] { return std::make_unique<DaemonRigOps>(*this); },
-          .run_options = run_options(),
-          .ins_identity = [this] { return identity_; },
-          .stop_count = [this] { return supervisor_->stop_count(); },
-          .record_into = [this](std::shared_ptr<Session> s) { set_recording(std::move(s)); },
-          .event = [this](const std::string& kind,
-                          const std::string& message) { event(kind, message); },
-          .publish_progress =
-              [this](const json& p) {
-                if (server_) server_->publish("progress", p);
-              },
-          .record_session = [this](const std::filesystem::path& dir) -> Result<void> {
-            if (!recorder_) return ok();
-            return recorder_->submit(dir);
-          },
-          .off_loop =
-              [this](std::function<void()> job, std::function<void()> done) {
-                // A run's end (its files, the manifest) waits for a capture still writing
-                // into the session (an abort ends the run without waiting for the capture).
-                auto end = [this, job = std::move(job), done = std::move(done)]() mutable {
-                  jobs_->run(std::move(job), std::move(done));
-                };
-                if (capture_)
-                  after_capture_.push_back(std::move(end));
-                else
-                  end();
-              }});
+      RunControl::Rig{.make_ops = [this] { return std::make_unique<DaemonRigOps>(*this); },
+                      .run_options = run_options(),
+                      .ins_identity = [this] { return identity_; },
+                      .stop_count = [this] { return supervisor_->stop_count(); },
+                      .record_into =
+                          [this](std::shared_ptr<Session> s) {
+                            taps_.record_into(std::move(s), bus_ ? bus_->name() : std::string());
+                          },
+                      .event = [this](const std::string& kind,
+                                      const std::string& message) { event(kind, message); },
+                      .publish_progress =
+                          [this](const json& p) {
+                            if (server_) server_->publish("progress", p);
+                          },
+                      .record_session = [this](const std::filesystem::path& dir) -> Result<void> {
+                        if (!recorder_) return ok();
+                        return recorder_->submit(dir);
+                      },
+                      .off_loop =
+                          [this](std::function<void()> job, std::function<void()> done) {
+                            // A run's end (its files, the manifest) waits for a capture still
+                            // writing into the session (an abort ends the run without waiting for
+                            // the capture).
+                            auto end = [this, job = std::move(job),
+                                        done = std::move(done)]() mutable {
+                              jobs_->run(std::move(job), std::move(done));
+                            };
+                            if (capture_)
+                              after_capture_.push_back(std::move(end));
+                            else
+                              end();
+                          }});
 }
 
 Daemon::~Daemon() {
@@ -139,12 +141,7 @@ void Daemon::event(json e, Severity severity) {
   else
     spdlog::info("{}: {}", kind, message);
   if (server_) server_->publish("events", e);
-  std::shared_ptr<Session> s;
-  {
-    std::lock_guard lock(recording_mutex_);
-    s = recording_;
-  }
-  if (s) s->append_event(e);
+  taps_.event(e);
 }
 
 void Daemon::device_failed(Unreachable& d, const std::string& kind, const std::string& device,
@@ -178,45 +175,17 @@ json Daemon::unreachable_json(const Unreachable& d) const {
       {"error", d.error}};
 }
 
-void Daemon::drain_table_log() {
-  std::vector<std::string> lines;
-  std::uint64_t dropped = 0;
-  {
-    std::lock_guard lock(table_log_->mutex);
-    lines.swap(table_log_->lines);
-    table_log_->bytes = 0;
-    dropped = std::exchange(table_log_->dropped, 0);
-  }
-  if (lines.empty() && dropped == 0) return;
-  std::lock_guard lock(recording_mutex_);
-  if (!recording_) return;
-  auto& log = recording_->log("modbus.log");
-  for (const auto& line : lines)
-    log.append(line);
-  if (dropped > 0)
-    log.append(
-        fmt::format("{} table lines dropped: rigd's loop did not write them in time\n", dropped));
-}
-
-void Daemon::set_recording(std::shared_ptr<Session> session) {
-  drain_table_log();  // what the table said until now belongs to the recording until now
-  std::lock_guard lock(recording_mutex_);
-  table_log_->recording = session != nullptr;
-  recording_ = std::move(session);
-  can_log_ = recording_ ? &recording_->log("can.log") : nullptr;
-  can_interface_ = bus_ ? bus_->name() : std::string();
-}
-
-void Daemon::record_can(const can::Frame& frame, can::TimePoint t, can::Direction) {
-  std::lock_guard lock(recording_mutex_);
-  if (!can_log_) return;
-  can_line_.clear();
-  can::append_candump_line(can_line_, frame, t, can_interface_);
-  can_line_ += '\n';
-  can_log_->append(can_line_);
-}
-
 Result<void> Daemon::start() {
+  open_recorder();
+  RIG_TRY(make_supervisor());
+  RIG_TRY(make_ins_devices());
+  RIG_TRY(start_api());
+  RIG_TRY(start_web());
+  connect_devices();
+  return ok();
+}
+
+void Daemon::open_recorder() {
   recorder_ = std::make_unique<Recorder>(Recorder::Options{
       .target = config_.results_target(), .queue_dir = config_.sessions_dir / ".records-queue"});
   sessions_ = std::make_unique<SessionIndex>(config_.sessions_dir);
@@ -225,27 +194,14 @@ Result<void> Daemon::start() {
                  p.string());
     (void)recorder_->submit(p);
   }
+}
 
-  auto sink = [this](const std::string& device, const modbus::Transaction& t) {
-    std::lock_guard lock(recording_mutex_);
-    if (recording_) recording_->log("modbus.log").append(modbus_log_line(device, t));
-  };
-  // The table's transactions happen on the safety thread: queued, never written from there.
-  auto table_sink = [log = table_log_](const std::string& device, const modbus::Transaction& t) {
-    if (!log->recording.load()) return;
-    std::string line = modbus_log_line(device, t);
-    std::lock_guard lock(log->mutex);
-    if (log->bytes + line.size() > TableLog::kMaxBytes) {
-      ++log->dropped;
-      return;
-    }
-    log->bytes += line.size();
-    log->lines.push_back(std::move(line));
-  };
+Result<void> Daemon::make_supervisor() {
   // A bench without a table (table: none) gives the supervisor none: its "no table" state.
+  // The table's transactions happen on the safety thread: queued, never written from there.
   std::unique_ptr<table::RateTable> table;
   if (config_.table.present) {
-    auto made = make_table(config_.table, table_sink);
+    auto made = make_table(config_.table, taps_.table_sink());
     if (!made) return made.error().context("loading the table profile");
     table = std::move(*made);
     geometry_.axes = table->axis_count();
@@ -257,55 +213,62 @@ Result<void> Daemon::start() {
   so.loop_stall = config_.table.loop_stall;
   so.limits = config_.limits;
   supervisor_ = std::make_unique<Supervisor>(io_.get_executor(), std::move(table), so);
-  supervisor_->add_event_listener([this](const SupervisorEvent& e) {
-    if (e.kind == SupervisorEvent::Kind::status) {
-      drain_table_log();
-      const auto status = server_ && server_->wants("table") ? supervisor_->status() : std::nullopt;
-      if (status) {
-        json axes = json::array();
-        for (const auto& a : status->axes)
-          axes.push_back({{"axis", table::to_string(a.axis)},
-                          {"position_deg", a.position_deg},
-                          {"rate_dps", a.rate_dps},
-                          {"state", table::name(a.state)}});
-        server_->publish("table", {{"axes", axes},
-                                   {"drives_enabled", status->drives_enabled},
-                                   {"interlock_closed", status->interlock_closed}});
-      }
-      return;
-    }
-    // The run's step returns at once with this reason; the measurement it waited for ends
-    // here too, so that nothing more is written to the session after the run has finished.
-    if ((e.kind == SupervisorEvent::Kind::fault || e.kind == SupervisorEvent::Kind::link_lost) &&
-        runs_->safety_stop(e.message) && capture_)
-      capture_->safety_stop(e.message);
-    // The table's link: status says since when it is down; the events keep their kinds.
-    if (e.kind == SupervisorEvent::Kind::link_lost) {
-      if (!table_down_.since) table_down_.since = std::chrono::system_clock::now();
-      table_down_.error = e.message;
-    }
-    if (e.kind == SupervisorEvent::Kind::link_restored ||
-        e.kind == SupervisorEvent::Kind::connected)
-      table_down_ = Unreachable{};
-    const char* kind = "supervisor";
-    Severity severity = Severity::info;
-    if (e.kind == SupervisorEvent::Kind::stop) kind = "supervisor_stop";
-    if (e.kind == SupervisorEvent::Kind::fault) kind = "table_fault", severity = Severity::error;
-    if (e.kind == SupervisorEvent::Kind::refused) kind = "supervisor_refused";
-    if (e.kind == SupervisorEvent::Kind::link_lost)
-      kind = "table_link_lost", severity = Severity::warn;
-    event(kind, e.message, severity);
-  });
+  supervisor_->add_event_listener([this](const SupervisorEvent& e) { on_supervisor_event(e); });
+  return ok();
+}
 
-  relay_ = make_relay(config_.relay, sink);
+void Daemon::on_supervisor_event(const SupervisorEvent& e) {
+  if (e.kind == SupervisorEvent::Kind::status) {
+    taps_.drain_table_log();
+    if (publisher_) publisher_->table([this] { return supervisor_->status(); });
+    return;
+  }
+  // The run's step returns at once with this reason; the measurement it waited for ends
+  // here too, so that nothing more is written to the session after the run has finished.
+  if ((e.kind == SupervisorEvent::Kind::fault || e.kind == SupervisorEvent::Kind::link_lost) &&
+      runs_->safety_stop(e.message) && capture_)
+    capture_->safety_stop(e.message);
+  // The table's link: status says since when it is down; the events keep their kinds.
+  if (e.kind == SupervisorEvent::Kind::link_lost) {
+    if (!table_down_.since) table_down_.since = std::chrono::system_clock::now();
+    table_down_.error = e.message;
+  }
+  if (e.kind == SupervisorEvent::Kind::link_restored || e.kind == SupervisorEvent::Kind::connected)
+    table_down_ = Unreachable{};
+  const char* kind = "supervisor";
+  Severity severity = Severity::info;
+  if (e.kind == SupervisorEvent::Kind::stop) kind = "supervisor_stop";
+  if (e.kind == SupervisorEvent::Kind::fault) kind = "table_fault", severity = Severity::error;
+  if (e.kind == SupervisorEvent::Kind::refused) kind = "supervisor_refused";
+  if (e.kind == SupervisorEvent::Kind::link_lost)
+    kind = "table_link_lost", severity = Severity::warn;
+  event(kind, e.message, severity);
+}
+
+Result<void> Daemon::make_ins_devices() {
+  relay_ = make_relay(config_.relay, taps_.modbus_sink());
   relay_worker_ = std::make_unique<ModbusWorker>(io_.get_executor(), "relay");
 
   auto bus = make_bus(io_.get_executor(), config_.can);
   if (!bus) return bus.error();
   bus_ = std::move(*bus);
   ins_ = make_ins(io_.get_executor(), *bus_, config_.ins);
+  ins_machine_ = std::make_unique<InsMachine>(
+      io_, *ins_,
+      InsMachine::Options{.bus = bus_->name(),
+                          .bus_down = [this]() -> std::optional<std::string> {
+                            if (bus_->is_open()) return std::nullopt;
+                            return can_down_.error;
+                          },
+                          .can_check = can_check_for(config_.can),
+                          .aborted = [this]() -> std::optional<std::string> {
+                            if (!runs_->abort_requested()) return std::nullopt;
+                            return runs_->abort_reason();
+                          },
+                          .event = [this](const std::string& kind, const std::string& message,
+                                          Severity severity) { event(kind, message, severity); }});
   bus_->add_listener(
-      [this](const can::Frame& f, can::TimePoint t, can::Direction d) { record_can(f, t, d); });
+      [this](const can::Frame& f, can::TimePoint t, can::Direction) { taps_.can_frame(f, t); });
   bus_->add_event_listener([this](const can::BusEvent& e) {
     if (e.kind == can::BusEvent::Kind::link_down)
       device_failed(can_down_, "can", "CAN bus", e.message, can_check_for(config_.can));
@@ -317,7 +280,10 @@ Result<void> Daemon::start() {
   ins_->add_raw_imu_listener([this](const ins::RawImuSample& s) {
     if (auto c = capture_) c->add_raw(s);
   });
+  return ok();
+}
 
+Result<void> Daemon::start_api() {
   api::ServerOptions ao;
   ao.socket_path = config_.api.socket.string();
   ao.socket_mode = static_cast<mode_t>(config_.api.mode);
@@ -344,25 +310,30 @@ Result<void> Daemon::start() {
     ao.allowed_gids.push_back(*gid);
   }
   server_ = std::make_unique<api::Server>(io_.get_executor(), ao);
+  publisher_ = std::make_unique<AttitudePublisher>(*server_);
   // A client that leaves takes its heavy requests with it.
   server_->on_disconnect([this](const api::ClientInfo& c) { jobs_->cancel(c.id); });
   register_api();
-  if (auto r = server_->start(); !r) return r;
-  if (config_.web.enabled) {
-    web::WebOptions wo;
-    wo.listen = config_.web.listen;
-    wo.hostnames = config_.web.hostnames;
-    wo.sessions_dir = config_.sessions_dir;
-    if (!config_.web.token_file.empty()) {
-      auto token = web::read_token_file(config_.web.token_file);
-      if (!token) return token.error();
-      wo.token = *token;
-    }
-    wo.jobs = jobs_.get();
-    web_ = std::make_unique<web::WebServer>(io_.get_executor(), *server_, wo);
-    if (auto r = web_->start(); !r) return r;
-  }
+  return server_->start();
+}
 
+Result<void> Daemon::start_web() {
+  if (!config_.web.enabled) return ok();
+  web::WebOptions wo;
+  wo.listen = config_.web.listen;
+  wo.hostnames = config_.web.hostnames;
+  wo.sessions_dir = config_.sessions_dir;
+  if (!config_.web.token_file.empty()) {
+    auto token = web::read_token_file(config_.web.token_file);
+    if (!token) return token.error();
+    wo.token = *token;
+  }
+  wo.jobs = jobs_.get();
+  web_ = std::make_unique<web::WebServer>(io_.get_executor(), *server_, wo);
+  return web_->start();
+}
+
+void Daemon::connect_devices() {
   bus_->open([this](Result<void> r) {
     if (!r) {
       device_failed(can_down_, "can", "CAN bus", r.error().message(), can_check_for(config_.can));
@@ -373,7 +344,6 @@ Result<void> Daemon::start() {
   ins_->start();
   connect_table();
   connect_relay();
-  return ok();
 }
 
 void Daemon::connect_table() {
@@ -401,16 +371,14 @@ void Daemon::connect_relay() {
       [this](Result<power::PowerStatus> r) {
         if (shutting_down_) return;
         if (r) {
-          if (!relay_connected_) device_ok(relay_down_, "relay", "INS power relay connected");
-          relay_connected_ = true;
-          relay_state_ = DeviceState::active;
-          power_status_ = *r;
+          if (!ins_machine_->relay_connected())
+            device_ok(relay_down_, "relay", "INS power relay connected");
+          ins_machine_->relay_read(*r);
         } else {
           device_failed(relay_down_, "relay", "INS power relay", r.error().message(),
                         "that the power relay is on, its cable, and relay.endpoint in the "
                         "configuration");
-          relay_connected_ = false;
-          relay_state_ = DeviceState::inactive;
+          ins_machine_->relay_unreachable();
         }
         // Poll the relay every second; reconnect through the same path after a failure.
         relay_poll_timer_.expires_after(std::chrono::seconds(1));
@@ -425,60 +393,12 @@ void Daemon::on_sample(const ins::AttitudeSample& s) {
   // Copies: a capture or settle that ends here clears the member it is called through.
   if (auto c = capture_) c->add(s, alignment);
   if (auto l = settle_listener_) l(s);
-  // Only when a client takes this sample (a client at max_rate_hz skips most): written
-  // straight into a reused buffer, the same fields and values as iso_time and fmt's "{}" give,
-  // non-finite angles as null, with no allocation per sample.
-  if (server_ && server_->wants("attitude")) {
-    auto& out = attitude_text_;
-    auto number = [&out](double v) {
-      if (std::isfinite(v))
-        fmt::format_to(std::back_inserter(out), "{}", v);
-      else
-        out += "null";
-    };
-    const auto ms =
-        std::chrono::floor<std::chrono::milliseconds>(s.time.time_since_epoch()).count();
-    const auto second = ms >= 0 ? ms / 1000 : (ms - 999) / 1000;
-    if (second != attitude_second_ || attitude_second_text_.empty()) {
-      // "2026-12-19T22:40:41" once a second; the milliseconds are appended per sample.
-      const std::string full = iso_time(std::chrono::system_clock::time_point(
-          std::chrono::duration_cast<std::chrono::system_clock::duration>(
-              std::chrono::seconds(second))));
-      attitude_second_ = second;
-      attitude_second_text_ = full.substr(0, full.find('.'));
-    }
-    out.clear();
-    out += R"({"time":")";
-    out += attitude_second_text_;
-    fmt::format_to(std::back_inserter(out),
-                   ".{:03d}Z\",\"roll\":", static_cast<int>(ms - second * 1000));
-    number(s.roll_deg);
-    out += R"(,"pitch":)";
-    number(s.pitch_deg);
-    out += R"(,"heading":)";
-    number(s.heading_deg);
-    fmt::format_to(std::back_inserter(out),
-                   R"(,"status":{},"counter":{},"aligned":{},)"
-                   R"("compensated":{}}})",
-                   s.status, s.counter, s.aligned(), s.compensated());
-    server_->publish_text("attitude", out);
-  }
+  publisher_->sample(s);
 }
 
 void Daemon::on_ins_event(const ins::InsEvent& e) {
-  if (e.kind == ins::InsEvent::Kind::boot_up) {
-    ++boot_ups_;
-    alignments_.restart();
-  }
-  const bool known_off = power_status_ && relay_connected_ && !power_status_->on;
-  if (e.kind == ins::InsEvent::Kind::heartbeat_lost && power_off_intended_)
-    event("ins", "the INS fell silent after rigd switched its power off (expected)");
-  else if (e.kind == ins::InsEvent::Kind::heartbeat_lost && known_off)
-    event("ins", "no heartbeat from the INS: its power is off (expected; rigctl power on)");
-  else if (e.kind == ins::InsEvent::Kind::heartbeat_lost)
-    event("ins", e.message, Severity::warn);
-  else if (e.kind != ins::InsEvent::Kind::sample_dropped)
-    event("ins", e.message);
+  if (e.kind == ins::InsEvent::Kind::boot_up) alignments_.restart();
+  ins_machine_->on_event(e);
   if (auto c = capture_) c->ins_event(e);
 }
 
@@ -495,166 +415,9 @@ void Daemon::set_ins_power(bool on, Done<void> done) {
               r.error().context(on ? "switching the INS power on" : "switching the INS power off"));
           return;
         }
-        power_status_ = *r;
-        relay_connected_ = true;
-        relay_state_ = DeviceState::active;
-        power_off_intended_ = !on;
-        if (on) {
-          powered_on_at_ = std::chrono::steady_clock::now();
-          boot_ups_at_power_on_ = boot_ups_;
-        } else {
-          powered_on_at_.reset();
-        }
-        event("power", on ? "INS power on" : "INS power off");
+        ins_machine_->switched(on, *r);
         done(ok());
       });
-}
-
-void Daemon::wait_ins(procedure::InsCondition condition, Seconds timeout, Done<void> done) {
-  struct Wait {
-    boost::asio::steady_timer timer;
-    std::chrono::steady_clock::time_point deadline, last_nmt{};
-    Done<void> done;
-    explicit Wait(boost::asio::io_context& io) : timer(io) {}
-  };
-  auto w = std::make_shared<Wait>(io_);
-  w->deadline = std::chrono::steady_clock::now() + to_ms(timeout);
-  w->done = std::move(done);
-  auto check = std::make_shared<std::function<void()>>();
-  *check = [this, w, condition, timeout, weak = std::weak_ptr(check)]() {
-    using procedure::InsCondition;
-    auto state = ins_->node_state();
-    auto now = std::chrono::steady_clock::now();
-    bool met = false;
-    if (condition == InsCondition::booted)
-      met = state == ins::NodeState::pre_operational || state == ins::NodeState::operational;
-    else {
-      if (state == ins::NodeState::pre_operational && now - w->last_nmt > std::chrono::seconds(1)) {
-        ins_->nmt(ins::NmtCommand::start);
-        w->last_nmt = now;
-      }
-      if (condition == InsCondition::operational)
-        met = state == ins::NodeState::operational;
-      else {
-        auto s = ins_->latest_sample();
-        met = state == ins::NodeState::operational && s && s->aligned() &&
-              std::chrono::system_clock::now() - s->time < std::chrono::milliseconds(500);
-      }
-    }
-    if (met) {
-      w->done(ok());
-      return;
-    }
-    if (runs_->abort_requested()) {
-      w->done(Error(Errc::aborted, runs_->abort_reason()));
-      return;
-    }
-    if (now >= w->deadline) {
-      const char* what = condition == InsCondition::booted        ? "booted"
-                         : condition == InsCondition::operational ? "operational"
-                                                                  : "aligned";
-      std::string detail = "node state " + ins::describe(state);
-      if (auto s = ins_->latest_sample())
-        detail += fmt::format(", last status 0x{:02x}", static_cast<int>(s->status));
-      w->done(Error(Errc::timeout, fmt::format("the INS was not {} within {:.0f} s ({}); is it "
-                                               "powered and on the bus?",
-                                               what, timeout.count(), detail)));
-      return;
-    }
-    w->timer.expires_after(std::chrono::milliseconds(50));
-    w->timer.async_wait([self = weak.lock()](const boost::system::error_code& ec) {
-      if (!ec && self) (*self)();
-    });
-  };
-  (*check)();
-}
-
-Daemon::InsState Daemon::ins_state() const {
-  const auto node = ins_ ? ins_->node_state() : ins::NodeState::unknown;
-  const std::string bus = bus_ ? bus_->name() : std::string("the CAN bus");
-  if (power_status_ && relay_connected_ && !power_status_->on)
-    return {"off",
-            "the INS is powered off: switch it on (rigctl power on), then start it "
-            "(rigctl ins start --until aligned)"};
-  if (bus_ && !bus_->is_open())
-    return {"silent", fmt::format("the CAN bus {} is not open ({}): check {}", bus,
-                                  can_down_.error.empty() ? "not yet" : can_down_.error,
-                                  can_check_for(config_.can))};
-  switch (node) {
-    case ins::NodeState::booting:
-      return {"booting",
-              "the INS is booting: wait for its boot-up, then start it (rigctl ins "
-              "start --until aligned)"};
-    case ins::NodeState::pre_operational:
-      return {"pre-operational",
-              "the INS is pre-operational, so it sends no attitude: start it "
-              "(rigctl ins start --until aligned)"};
-    case ins::NodeState::stopped:
-      return {"stopped", "the INS is stopped (NMT): start it (rigctl ins start --until aligned)"};
-    case ins::NodeState::unknown:
-    case ins::NodeState::lost:
-      if (powered_on_at_ && boot_ups_ == boot_ups_at_power_on_ &&
-          std::chrono::steady_clock::now() - *powered_on_at_ < std::chrono::seconds(30))
-        return {"booting",
-                "the INS was just switched on and has not announced its boot-up yet: "
-                "wait a moment, then start it (rigctl ins start --until aligned)"};
-      return {"silent",
-              fmt::format("the INS is silent: no heartbeat on {}{}; check its power (rigctl "
-                          "status), its node id (ins.node_id) and the CAN link",
-                          bus, relay_connected_ ? "" : " and the power relay is not reachable")};
-    case ins::NodeState::operational:
-      break;
-  }
-  auto sample = ins_->latest_sample();
-  const auto age = sample ? std::chrono::system_clock::now() - sample->time
-                          : std::chrono::system_clock::duration::max();
-  if (!sample || age > std::chrono::seconds(1))
-    return {"not streaming",
-            sample ? fmt::format("the INS is operational but its last attitude sample is "
-                                 "{:.1f} s old: check the CAN link and the bus load",
-                                 std::chrono::duration<double>(age).count())
-                   : std::string("the INS is operational but has sent no attitude yet: check "
-                                 "its PDO configuration and the CAN link")};
-  if (!sample->aligned())
-    return {"not aligned",
-            fmt::format("the INS is not aligned yet (status 0x{:02x}): wait for its alignment "
-                        "(rigctl ins start --until aligned waits for it)",
-                        static_cast<int>(sample->status))};
-  return {"ready", "", true};
-}
-
-void Daemon::start_ins(bool aligned, Seconds timeout, Done<void> done) {
-  if (power_status_ && relay_connected_ && !power_status_->on) {
-    done(Error(Errc::failed, "the INS is powered off: switch it on first (rigctl power on)"));
-    return;
-  }
-  event("ins", aligned ? "starting the INS (NMT start), waiting until it is aligned"
-                       : "starting the INS (NMT start)");
-  if (ins_->node_state() != ins::NodeState::operational) ins_->nmt(ins::NmtCommand::start);
-  wait_ins(aligned ? procedure::InsCondition::aligned : procedure::InsCondition::operational,
-           timeout, std::move(done));
-}
-
-void Daemon::stop_ins(Done<void> done) {
-  event("ins", "stopping the INS's attitude stream (NMT enter pre-operational)");
-  ins_->nmt(ins::NmtCommand::pre_operational);
-  // Answered once its heartbeat says pre-operational, so that a status after it is true.
-  auto timer = std::make_shared<boost::asio::steady_timer>(io_);
-  auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
-  auto check = std::make_shared<std::function<void()>>();
-  *check = [this, timer, deadline, done = std::move(done), weak = std::weak_ptr(check)]() {
-    const auto state = ins_->node_state();
-    if (state == ins::NodeState::pre_operational) return done(ok());
-    if (std::chrono::steady_clock::now() > deadline)
-      return done(
-          Error(Errc::timeout, "the INS did not report pre-operational within 5 s (node state " +
-                                   ins::describe(state) + "); check its power and the CAN link"));
-    timer->expires_after(std::chrono::milliseconds(20));
-    timer->async_wait([self = weak.lock()](const boost::system::error_code& ec) {
-      if (!ec && self) (*self)();
-    });
-  };
-  (*check)();
 }
 
 void Daemon::move_axes(const math::AxisAngles& axes, const procedure::MoveOptions& options,
@@ -847,11 +610,7 @@ void Daemon::capture_here(const procedure::CaptureOptions& options,
     done(Error(Errc::unsafe, "no table status: the table is not connected"));
     return;
   }
-  std::shared_ptr<Session> session;
-  {
-    std::lock_guard lock(recording_mutex_);
-    session = recording_;
-  }
+  const std::shared_ptr<Session> session = taps_.recording();
   auto cap = std::make_shared<Capture>(io_.get_executor(), *ins_, session.get(), options);
   cap->on_trip = [this](const std::string& why) { supervisor_->trip(why); };
   cap->off_loop = [this](std::function<void()> job, std::function<void()> then) {
@@ -966,7 +725,7 @@ void Daemon::start_capture(const std::shared_ptr<Capture>& cap,
                                                c.mean_sigma_deg->x(), c.mean_sigma_deg->y(),
                                                c.mean_sigma_deg->z())
                                  : std::string()));
-      if (server_ && server_->wants("captures")) server_->publish("captures", summary);
+      publisher_->capture(summary);
       done(c);
     };
     if (!session) return report();
@@ -1015,31 +774,10 @@ void Daemon::power_cycle(Seconds off, Seconds boot_timeout, Done<void> done) {
     }
     auto timer = std::make_shared<boost::asio::steady_timer>(io_, to_ms(off));
     timer->async_wait([this, timer, boot_timeout, done](const boost::system::error_code&) {
-      auto boots_before = boot_ups_;
+      const auto boots_before = ins_machine_->boot_ups();
       set_ins_power(true, [this, boots_before, boot_timeout, done](Result<void> r) {
-        if (!r) {
-          done(r);
-          return;
-        }
-        auto deadline = std::chrono::steady_clock::now() + to_ms(boot_timeout);
-        auto poll = std::make_shared<boost::asio::steady_timer>(io_);
-        auto check = std::make_shared<std::function<void()>>();
-        *check = [this, poll, weak = std::weak_ptr(check), boots_before, deadline, boot_timeout,
-                  done]() {
-          if (boot_ups_ > boots_before) {
-            done(ok());
-          } else if (std::chrono::steady_clock::now() > deadline) {
-            done(Error(Errc::timeout,
-                       fmt::format("no boot-up from the INS within {:.0f} s after power on",
-                                   boot_timeout.count())));
-          } else {
-            poll->expires_after(std::chrono::milliseconds(20));
-            poll->async_wait([self = weak.lock()](const boost::system::error_code& ec) {
-              if (!ec && self) (*self)();
-            });
-          }
-        };
-        (*check)();
+        if (!r) return done(r);
+        ins_machine_->wait_boot(boots_before, boot_timeout, done);
       });
     });
   });
@@ -1072,7 +810,7 @@ json Daemon::status_json() const {
   }
   json ins = {{"node_state", ins_ ? ins::describe(ins_->node_state()) : "unknown"}};
   if (ins_) {
-    const auto state = ins_state();
+    const auto state = ins_machine_->state();
     ins["state"] = state.word;
     ins["ready"] = state.ready;
     ins["hint"] = state.ready ? json(nullptr) : json(state.detail);
@@ -1098,14 +836,10 @@ json Daemon::status_json() const {
                   {"open", bus_->is_open()},
                   {"unreachable", unreachable_json(can_down_)}};
   }
-  json power = {{"connected", relay_connected_},
-                {"state", to_string(relay_state_)},
-                {"unreachable", unreachable_json(relay_down_)}};
-  if (power_status_ && relay_connected_) {
-    power["on"] = power_status_->on;
-    power["power_good"] = power_status_->power_good;
-    power["load_current_ma"] = power_status_->load_current_ma;
-  }
+  json power = ins_machine_
+                   ? ins_machine_->power_json()
+                   : json{{"connected", false}, {"state", to_string(DeviceState::configured)}};
+  power["unreachable"] = unreachable_json(relay_down_);
   json supervisor = {
       {"motion_allowed", supervisor_ && supervisor_->motion_allowed()},
       {"refusal", supervisor_ ? supervisor_->motion_refusal() : "not started"},

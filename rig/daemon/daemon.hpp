@@ -20,13 +20,11 @@
 //   // SIGTERM/SIGINT: daemon.shutdown("SIGTERM") aborts a run, stops the table, finishes the
 //   // session (outcome aborted, reason SIGTERM), closes the devices; then io.run() returns.
 //   io.run();
-#include <atomic>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <filesystem>
 #include <functional>
 #include <memory>
-#include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -40,11 +38,15 @@
 #include "rig/api/server.hpp"
 #include "rig/base/result.hpp"
 #include "rig/config/config.hpp"
+#include "rig/daemon/attitude_publisher.hpp"
 #include "rig/daemon/capture.hpp"
+#include "rig/daemon/event_sink.hpp"
+#include "rig/daemon/ins_machine.hpp"
 #include "rig/daemon/modbus_worker.hpp"
 #include "rig/daemon/recorder.hpp"
 #include "rig/daemon/run_control.hpp"
 #include "rig/daemon/session.hpp"
+#include "rig/daemon/session_taps.hpp"
 #include "rig/daemon/supervisor.hpp"
 #include "rig/math/methods.hpp"
 #include "rig/procedure/engine.hpp"
@@ -76,8 +78,8 @@ class Daemon {
   void shutdown(std::string reason, std::function<void()> done);
 
   // ---- The rig's operations, on the loop (used by the API handlers and DaemonRigOps). ----
+  /// Switches the INS's power relay (on its worker) and tells the INS machine.
   void set_ins_power(bool on, Done<void> done);
-  void wait_ins(procedure::InsCondition condition, procedure::Seconds timeout, Done<void> done);
   /// Moves through the supervisor. Never switches the drives on: with the drives off it is
   /// refused (Errc::unsafe) with the command that switches them on.
   void move_axes(const math::AxisAngles& axes, const procedure::MoveOptions& options,
@@ -119,8 +121,8 @@ class Daemon {
   /// and a capture in progress. Nothing without a run.
   void abort_procedure(std::string reason);
 
-  /// How much an event matters to whoever reads rigd's log (the API stream carries them all).
-  enum class Severity { info, warn, error };
+  /// How much an event matters to whoever reads rigd's log (event_sink.hpp).
+  using Severity = rig::daemon::Severity;
   /// Publishes an event to the API `events` stream and the running session, and logs it.
   void event(const std::string& kind, const std::string& message,
              Severity severity = Severity::info);
@@ -128,21 +130,9 @@ class Daemon {
   /// added).
   void event(nlohmann::json e, Severity severity = Severity::info);
 
-  /// What the INS is doing, in the operator's words: `word` is one of off, booting,
-  /// pre-operational, stopped, silent, not streaming, not aligned, ready; `detail` says what to
-  /// do when it is not ready. A manual capture is refused with it unless `ready`.
-  ///   auto s = daemon.ins_state();  // {"pre-operational", "it does not stream attitude: ...",
-  ///   false}
-  struct InsState {
-    std::string word;
-    std::string detail;
-    bool ready = false;
-  };
-  InsState ins_state() const;
-  /// Sends NMT start and answers once the INS is operational (or aligned, with `aligned`).
-  void start_ins(bool aligned, procedure::Seconds timeout, Done<void> done);
-  /// Sends NMT enter-pre-operational (the stream stops, parameters stay readable).
-  void stop_ins(Done<void> done);
+  /// The INS's state and its start, stop and waits (ins_machine.hpp), after start().
+  ///   daemon.ins_machine().state().word;  // "pre-operational"
+  InsMachine& ins_machine() { return *ins_machine_; }
 
   // For DaemonRigOps.
   boost::asio::io_context& io() { return io_; }
@@ -202,6 +192,15 @@ class Daemon {
   /// What every run's result.json records about who ran it where: {operator, rig}.
   nlohmann::json run_annotations(const api::ClientInfo& c,
                                  const std::string& reference_override) const;
+  // ---- start()'s steps (daemon.cpp), in its order. ----
+  void open_recorder();
+  Result<void> make_supervisor();
+  void on_supervisor_event(const SupervisorEvent& e);
+  Result<void> make_ins_devices();
+  Result<void> start_api();
+  Result<void> start_web();
+  void connect_devices();
+
   void connect_table();
   void connect_relay();
   void on_sample(const ins::AttitudeSample& sample);
@@ -220,16 +219,16 @@ class Daemon {
                      const std::optional<table::TableStatus>& status_at_start,
                      Done<procedure::CaptureResult> done);
   void on_ins_event(const ins::InsEvent& event);
-  void record_can(const can::Frame& frame, can::TimePoint t, can::Direction d);
-  void set_recording(std::shared_ptr<Session> session);
-  /// The table's modbus.log lines into the recording session (on the loop).
-  void drain_table_log();
 
   boost::asio::io_context& io_;
   RigConfig config_;
   math::TableGeometry geometry_;
   math::SensorSpec sensor_;
+  /// The devices' traffic into the recording session; declared before the devices, so that
+  /// it outlives their threads' sinks.
+  SessionTaps taps_;
   std::unique_ptr<api::Server> server_;
+  std::unique_ptr<AttitudePublisher> publisher_;  ///< the live streams (after start())
   std::unique_ptr<web::WebServer> web_;
 
   std::unique_ptr<can::CanBus> bus_;
@@ -237,7 +236,7 @@ class Daemon {
   std::unique_ptr<Supervisor> supervisor_;
   std::unique_ptr<power::PowerSwitch> relay_;
   std::unique_ptr<ModbusWorker> relay_worker_;
-  bool relay_connected_ = false;
+  std::unique_ptr<InsMachine> ins_machine_;  ///< the INS's state, power and waits
   /// A device that could not be reached: what failed and since when (status shows it; the
   /// first failure is logged at warn with what to check, the retries at debug).
   struct Unreachable {
@@ -249,13 +248,6 @@ class Daemon {
                      const std::string& error, const std::string& check);
   void device_ok(Unreachable& d, const std::string& kind, const std::string& message);
   nlohmann::json unreachable_json(const Unreachable& d) const;
-  bool power_off_intended_ = false;  ///< the INS was switched off by rigd (heartbeat loss expected)
-  /// When rigd last switched the INS on, and the boot-ups counted then: until the next boot-up
-  /// the INS is booting, not silent.
-  std::optional<std::chrono::steady_clock::time_point> powered_on_at_;
-  std::uint64_t boot_ups_at_power_on_ = 0;
-  DeviceState relay_state_ = DeviceState::configured;
-  std::optional<power::PowerStatus> power_status_;
   boost::asio::steady_timer retry_timer_, relay_poll_timer_, table_stream_timer_;
   std::optional<ins::Identity> identity_;
 
@@ -275,35 +267,8 @@ class Daemon {
   std::shared_ptr<OpenPrompt> prompt_;
   nlohmann::json prompt_json() const;
   void finish_prompt(Result<procedure::PromptAnswer> answer);
-  std::uint64_t boot_ups_ = 0;
 
   std::unique_ptr<RunControl> runs_;
-
-  /// The table's modbus.log lines: its Modbus I/O runs on the supervisor's safety thread, which
-  /// must not wait for a session's file, so each line is queued here (the lock is held for a
-  /// move of the line only) and written into the session on the loop (drain_table_log: at each
-  /// table status and whenever the recording changes). Bounded: beyond kMaxBytes lines are
-  /// counted, not kept (a loop stalled for minutes).
-  struct TableLog {
-    static constexpr std::size_t kMaxBytes = 4 << 20;
-    std::mutex mutex;
-    std::vector<std::string> lines;
-    std::size_t bytes = 0;
-    std::uint64_t dropped = 0;
-    std::atomic<bool> recording{false};
-  };
-  std::shared_ptr<TableLog> table_log_ = std::make_shared<TableLog>();
-  std::mutex recording_mutex_;  ///< guards recording_ and can_* (the relay's observer runs on its
-                                ///< worker)
-  std::shared_ptr<Session> recording_;
-  AppendLog* can_log_ = nullptr;  ///< recording_'s can.log (every frame goes there)
-  std::string can_interface_;     ///< the bus's name, as can.log lines carry it
-  std::string can_line_;          ///< reused for each can.log line
-  std::string attitude_text_;     ///< reused for each attitude notification
-
-  // The attitude's time stamp up to the second, formatted once a second.
-  std::int64_t attitude_second_ = 0;
-  std::string attitude_second_text_;  ///< "2026-12-19T22:40:41"
 
   bool shutting_down_ = false;
   std::unique_ptr<Recorder> recorder_;      ///< finished sessions into the results database

@@ -608,16 +608,18 @@ void Daemon::api_ins_start(ApiArgs p, const ClientInfo&, Reply reply) {
   auto f = api::fields(p);
   const bool aligned = f.string_or("until", "operational").value_or("operational") == "aligned";
   const double timeout = f.number_or("timeout_s", 60).value_or(60);
-  start_ins(aligned, procedure::Seconds(timeout), [this, reply](Result<void> r) mutable {
+  ins_machine_->start(aligned, procedure::Seconds(timeout), [this, reply](Result<void> r) mutable {
     if (!r) return reply.fail(r.error());
-    reply.result({{"state", ins_state().word}, {"node_state", ins::describe(ins_->node_state())}});
+    reply.result(
+        {{"state", ins_machine_->state().word}, {"node_state", ins::describe(ins_->node_state())}});
   });
 }
 
 void Daemon::api_ins_stop(ApiArgs, const ClientInfo&, Reply reply) {
-  stop_ins([this, reply](Result<void> r) mutable {
+  ins_machine_->stop([this, reply](Result<void> r) mutable {
     if (!r) return reply.fail(r.error());
-    reply.result({{"state", ins_state().word}, {"node_state", ins::describe(ins_->node_state())}});
+    reply.result(
+        {{"state", ins_machine_->state().word}, {"node_state", ins::describe(ins_->node_state())}});
   });
 }
 
@@ -768,7 +770,7 @@ void Daemon::api_capture(ApiArgs p, const ClientInfo&, Reply reply) {
   o.imu = p.value("imu", false);
   // Refused with what the INS really is doing (off, booting, pre-operational, not aligned,
   // silent), not later with a stale-attitude timeout that blames the CAN link.
-  if (auto state = ins_state(); !state.ready)
+  if (auto state = ins_machine_->state(); !state.ready)
     return reply.fail(Error(Errc::failed, "capture refused: " + state.detail));
   capture(o, [reply, until = o.until_sigma_deg](Result<procedure::CaptureResult> r) mutable {
     if (!r) return reply.fail(r.error());

@@ -82,7 +82,9 @@ Result<void> DaemonRigOps::set_drives(bool on) {
 
 Result<void> DaemonRigOps::wait_ins(procedure::InsCondition condition, Seconds timeout) {
   return safety_gated_call<void>(
-      [this, condition, timeout](Done<void> d) { daemon_.wait_ins(condition, timeout, d); },
+      [this, condition, timeout](Done<void> d) {
+        daemon_.ins_machine().wait(condition, timeout, d);
+      },
       timeout);
 }
 
