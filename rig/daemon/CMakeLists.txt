@@ -54,6 +54,10 @@ add_library(rig_daemon STATIC
   devices.cpp
   daemon.cpp
   daemon_api.cpp
+  daemon_api_capture.cpp
+  daemon_api_procedure.cpp
+  daemon_api_sessions.cpp
+  daemon_api_table.cpp
   daemon_rig_ops.cpp
   ins_machine.cpp
   session_taps.cpp

@@ -151,6 +151,7 @@ class Daemon {
  private:
   // ---- One named handler per API method (daemon_api.cpp), registered from api_table(). ----
   struct ApiEntry;
+  struct ApiTables;  ///< the method table of each noun (daemon_api_detail.hpp)
   static const std::vector<ApiEntry>& api_table();
   using ApiArgs = const nlohmann::json&;
   void api_status(ApiArgs p, const api::ClientInfo& c, api::Reply reply);

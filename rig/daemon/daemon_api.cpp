@@ -18,6 +18,7 @@
 #include "rig/base/session_id.hpp"
 #include "rig/base/shown_text.hpp"
 #include "rig/daemon/daemon.hpp"
+#include "rig/daemon/daemon_api_detail.hpp"
 #include "rig/math/table_kinematics.hpp"
 #include "rig/procedure/plan.hpp"
 #include "rig/procedure/procedure.hpp"
@@ -31,21 +32,7 @@ using api::ClientInfo;
 using api::Param;
 using api::Reply;
 
-/// A method of the table: its spec, its handler, and whether it is manual motion (refused
-/// while a procedure runs, 1007).
-struct Daemon::ApiEntry {
-  api::MethodSpec spec;
-  void (Daemon::*handle)(ApiArgs, const ClientInfo&, Reply);
-  bool manual = false;
-};
-
-namespace {
-
-constexpr api::NumberRange kSpeed{.min = 0.001, .max = 1000};
-constexpr api::NumberRange kAccel{.min = 0.001, .max = 1000};
-constexpr api::NumberRange kAngle{.min = table::kTargetMinDeg, .max = table::kTargetMaxDeg};
-constexpr api::NumberRange kPitch{.min = table::kPitchMinDeg, .max = table::kPitchMaxDeg};
-constexpr api::NumberRange kCaptureSeconds{.min = 0.1, .max = 3600};
+namespace api_detail {
 
 Param axis_param() {
   return Param::choice("axis", {"inner", "middle", "outer"});
@@ -292,7 +279,9 @@ std::optional<procedure::Plan> timeline_of(const procedure::Procedure& procedure
   return std::move(*plan);
 }
 
-}  // namespace
+}  // namespace api_detail
+
+using namespace api_detail;
 
 json Daemon::run_annotations(const ClientInfo& c, const std::string& reference_override) const {
   std::string user = "uid " + std::to_string(c.uid);
@@ -310,56 +299,25 @@ json Daemon::run_annotations(const ClientInfo& c, const std::string& reference_o
 }
 
 const std::vector<Daemon::ApiEntry>& Daemon::api_table() {
-  static const std::vector<ApiEntry> table = {
-      {{.name = "status",
-        .summary = "the rig's state: table, INS, power, supervisor, procedure, owner"},
-       &Daemon::api_status},
-      {{.name = "table.enable",
-        .summary = "switches the table's drives on or off (moves never switch them on)",
-        .access = Access::motion,
-        .params = {Param::boolean("on").required()}},
-       &Daemon::api_table_enable,
-       true},
-      {{.name = "table.move",
-        .summary = "moves the housing to a pose, or the axes to angles (continuous axes take "
-                   "the shortest way); waits until in position unless wait is false",
-        .access = Access::motion,
-        .params = {Param::object("pose", {Param::number("roll", kAngle).required(),
-                                          Param::number("pitch", kPitch).required(),
-                                          Param::number("heading", kAngle).required()})
-                       .doc("housing attitude, deg"),
-                   Param::object("axes", {Param::number("inner", kAngle).required(),
-                                          Param::number("middle", kAngle),
-                                          Param::number("outer", kAngle).required()})
-                       .doc("table axis angles, deg"),
-                   Param::number("speed_dps", kSpeed), Param::number("accel_dps2", kAccel),
-                   Param::boolean("wait"), Param::number("timeout_s", {.min = 0.1, .max = 86400})},
-        .exactly_one_of = {{"pose", "axes"}}},
-       &Daemon::api_table_move,
-       true},
-      {{.name = "table.rate",
-        .summary = "turns one continuous axis at a constant rate",
-        .access = Access::motion,
-        .params = {axis_param().required(),
-                   Param::number("rate_dps", {.min = -1000, .max = 1000}).required(),
-                   Param::number("accel_dps2", kAccel)}},
-       &Daemon::api_table_rate,
-       true},
-      {{.name = "table.hold",
-        .summary = "stops and holds one axis, or all",
-        .access = Access::motion,
-        .params = {axis_param()}},
-       &Daemon::api_table_hold,
-       true},
-      {{.name = "table.stop",
-        .summary = "controlled stop of every axis; aborts a running procedure (anyone may)",
-        .access = Access::safety},
-       &Daemon::api_table_stop},
-      {{.name = "table.fault_reset",
-        .summary = "clears the table's latched faults whose cause is gone",
-        .access = Access::motion},
-       &Daemon::api_table_fault_reset,
-       true},
+  // One table per noun, each beside its handlers (daemon_api_<noun>.cpp), in the order of
+  // docs/api.md.
+  static const std::vector<ApiEntry> table = [] {
+    std::vector<ApiEntry> all = {
+        {{.name = "status",
+          .summary = "the rig's state: table, INS, power, supervisor, procedure, owner"},
+         &Daemon::api_status},
+    };
+    for (auto part : {ApiTables::table(), ApiTables::ins(), ApiTables::capture(),
+                      ApiTables::procedure(), ApiTables::sessions()})
+      all.insert(all.end(), std::make_move_iterator(part.begin()),
+                 std::make_move_iterator(part.end()));
+    return all;
+  }();
+  return table;
+}
+
+std::vector<Daemon::ApiEntry> Daemon::ApiTables::ins() {
+  return {
       {{.name = "ins.power",
         .summary = "switches the INS's power relay",
         .access = Access::motion,
@@ -395,75 +353,7 @@ const std::vector<Daemon::ApiEntry>& Daemon::api_table() {
                             "(recorded)")}},
        &Daemon::api_ins_restore,
        true},
-      {{.name = "capture",
-        .summary = "averages the INS's attitude for a while (a manual capture): for duration_s, "
-                   "or until the mean is until_sigma_deg precise, within max_s",
-        .access = Access::motion,
-        .params = {Param::number("duration_s", kCaptureSeconds).doc("a fixed length"),
-                   Param::number("until_sigma_deg", {.min = 0, .max = procedure::kMaxUntilSigmaDeg})
-                       .doc("end once the standard error of the mean is at most this on every "
-                            "axis (above 0); needs max_s"),
-                   Param::number("max_s", kCaptureSeconds)
-                       .doc("with until_sigma_deg: the longest it may take"),
-                   Param::number("min_s", {.min = 0, .max = kCaptureSeconds.max})
-                       .doc("with until_sigma_deg: never end before (default 1 s)"),
-                   Param::string("name", 64),
-                   Param::boolean("imu").doc(
-                       "also average the raw IMU stream (rigd switches it on); default false")},
-        .exactly_one_of = {{"duration_s", "until_sigma_deg"}}},
-       &Daemon::api_capture,
-       true},
-      {{.name = "procedure.validate",
-        .summary = "checks a procedure file against this rig without moving anything",
-        .params = {Param::string("path").required(), Param::values("set")}},
-       &Daemon::api_procedure_validate},
-      {{.name = "procedure.plan",
-        .summary = "predicts a procedure's duration, result sigmas and pose contributions "
-                   "without moving anything",
-        .params = {Param::string("path").required(), Param::values("set"),
-                   Param::boolean("order").doc(
-                       "also find the station order with the least travel (the file is not "
-                       "rewritten)")}},
-       &Daemon::api_procedure_plan},
-      {{.name = "procedure.run",
-        .summary = "starts a procedure; answers {session, path} at once",
-        .access = Access::motion,
-        .params = {Param::string("path").required(), Param::values("set"),
-                   Param::string("override_calibration_due")
-                       .doc("why a supervised run goes ahead with the reference equipment past "
-                            "its calibration due date (recorded)")}},
-       &Daemon::api_procedure_run},
-      {{.name = "procedure.abort",
-        .summary = "aborts the running procedure (anyone may)",
-        .access = Access::safety},
-       &Daemon::api_procedure_abort},
-      {{.name = "procedure.status", .summary = "the running or last procedure and its step"},
-       &Daemon::api_procedure_status},
-      {{.name = "procedure.prompt",
-        .summary = "the running procedure's open prompt, or null when none is open"},
-       &Daemon::api_procedure_prompt},
-      {{.name = "procedure.answer",
-        .summary = "answers the open prompt: confirm (the run goes on) or abort (the run is "
-                   "aborted)",
-        .access = Access::answer,
-        .params = {Param::string("prompt_id", 64).required().doc("the open prompt's prompt_id"),
-                   Param::choice("answer", {"confirm", "abort"}).required(),
-                   Param::string("note", 500).doc("recorded with the answer")}},
-       &Daemon::api_procedure_answer},
-      {{.name = "sessions.list",
-        .summary = "the latest sessions with their outcome, a page at a time (oldest first)",
-        .params = {Param::integer("limit", {.min = 1, .max = static_cast<double>(kMaxSessionPage)})
-                       .doc("sessions in the page (default 50)"),
-                   Param::string("before", kSessionIdMaxLength)
-                       .doc("only sessions older than this session id (the last page's "
-                            "next_before)")}},
-       &Daemon::api_sessions_list},
-      {{.name = "sessions.show",
-        .summary = "a session's result.json (or, for a run that did not finish, what it left)",
-        .params = {Param::string("id", 1024).required().doc("a session id")}},
-       &Daemon::api_sessions_show},
   };
-  return table;
 }
 
 std::vector<api::MethodSpec> Daemon::api_methods() {
@@ -538,66 +428,6 @@ void Daemon::heavy_then(const ClientInfo& c, const std::string& what, Reply repl
 
 void Daemon::api_status(ApiArgs, const ClientInfo&, Reply reply) {
   reply.result(status_json());
-}
-
-void Daemon::api_table_enable(ApiArgs p, const ClientInfo&, Reply reply) {
-  set_drives(p["on"].get<bool>(), done_reply(reply));
-}
-
-void Daemon::api_table_move(ApiArgs p, const ClientInfo&, Reply reply) {
-  math::AxisAngles target;
-  if (p.contains("pose")) {
-    auto pose = table::pose_from(target_values(p["pose"]));
-    if (!pose) return reply.fail(api::bad_params("parameter 'pose': " + pose.error().message()));
-    auto axes = math::axes_for_housing_attitude(geometry_, math::dcm_from_euler(*pose));
-    if (!axes) return reply.fail(Error(Errc::unsafe, axes.error().message()));
-    target = *axes;
-  } else {
-    auto axes = table::axes_from(target_values(p["axes"]));
-    if (!axes) return reply.fail(api::bad_params("parameter 'axes': " + axes.error().message()));
-    if (auto fits = table::check_table_axes(*axes, geometry_.axes); !fits)
-      return reply.fail(api::bad_params("parameter 'axes': " + fits.error().message()));
-    target = *axes;
-  }
-  auto f = api::fields(p);
-  procedure::MoveOptions o;
-  o.speed_dps = f.optional_number("speed_dps").value_or(std::nullopt);
-  o.accel_dps2 = f.optional_number("accel_dps2").value_or(std::nullopt);
-  const bool wait = f.boolean_or("wait", true).value_or(true);
-  o.timeout = wait ? procedure::Seconds(f.number_or("timeout_s", 120).value_or(120))
-                   : procedure::Seconds(0);
-  move_axes(target, o, [this, reply, target](Result<void> r) mutable {
-    if (!r) return reply.fail(r.error());
-    json out = {{"target", axes_json(target)}};
-    // Where the axes are (a continuous axis reads in (-180, 180] after the shortest way).
-    if (const auto status = supervisor_->status()) out["position"] = axes_json(status->positions());
-    reply.result(out);
-  });
-}
-
-void Daemon::api_table_rate(ApiArgs p, const ClientInfo&, Reply reply) {
-  auto f = api::fields(p);
-  const auto axis = table::axis_from_name(p["axis"].get<std::string>());
-  supervisor_->set_rate(*axis, p["rate_dps"].get<double>(),
-                        f.number_or("accel_dps2", config_.table.accel_dps2).value_or(1),
-                        done_reply(reply));
-}
-
-void Daemon::api_table_hold(ApiArgs p, const ClientInfo&, Reply reply) {
-  std::optional<table::Axis> axis;
-  if (p.contains("axis")) axis = table::axis_from_name(p["axis"].get<std::string>());
-  supervisor_->hold(axis, done_reply(reply));
-}
-
-void Daemon::api_table_stop(ApiArgs, const ClientInfo& c, Reply reply) {
-  // Safety first: every client may stop the table, and a stop also aborts a running procedure.
-  std::string reason = "table.stop by " + c.describe();
-  if (runs_->running()) abort_procedure(reason);
-  supervisor_->stop(reason, done_reply(reply));
-}
-
-void Daemon::api_table_fault_reset(ApiArgs, const ClientInfo&, Reply reply) {
-  supervisor_->fault_reset(done_reply(reply));
 }
 
 void Daemon::api_ins_power(ApiArgs p, const ClientInfo&, Reply reply) {
@@ -758,190 +588,6 @@ void Daemon::api_ins_restore(ApiArgs p, const ClientInfo& c, Reply reply) {
           reply.result(out);
         });
       });
-}
-
-void Daemon::api_capture(ApiArgs p, const ClientInfo&, Reply reply) {
-  auto f = api::fields(p);
-  procedure::CaptureOptions o;
-  o.name = f.string_or("name", "manual").value_or("manual");
-  if (auto named = procedure::check_capture_name(o.name); !named)
-    return reply.fail(api::bad_params("parameter 'name': " + named.error().message()));
-  if (auto length = capture_length(p, o); !length) return reply.fail(length.error());
-  o.imu = p.value("imu", false);
-  // Refused with what the INS really is doing (off, booting, pre-operational, not aligned,
-  // silent), not later with a stale-attitude timeout that blames the CAN link.
-  if (auto state = ins_machine_->state(); !state.ready)
-    return reply.fail(Error(Errc::failed, "capture refused: " + state.detail));
-  capture(o, [reply, until = o.until_sigma_deg](Result<procedure::CaptureResult> r) mutable {
-    if (!r) return reply.fail(r.error());
-    json out = procedure::to_json(*r);
-    // The caller judges an until-sigma capture that ended at max_s (a procedure's step fails).
-    if (until) out["sigma_reached"] = r->mean_sigma_deg && r->mean_sigma_deg->maxCoeff() <= *until;
-    reply.result(out);
-  });
-}
-
-void Daemon::api_procedure_validate(ApiArgs p, const ClientInfo& c, Reply reply) {
-  auto file = procedure_file(p, config_);
-  if (!file) return reply.fail(file.error());
-  heavy(c, "procedure.validate", std::move(reply),
-        [file = *file, overrides = overrides_of(p),
-         limits = rig_limits()](const api::JobPool::Cancel&) -> HeavyAnswer {
-          auto v = procedure::validate_file(file, overrides, limits);
-          if (!v.ok()) return invalid(v.diagnostics);
-          std::size_t steps =
-              v.procedure->setup.size() + v.procedure->main.size() + v.procedure->teardown.size();
-          return json{{"valid", true}, {"name", v.procedure->name}, {"steps", steps}};
-        });
-}
-
-void Daemon::api_procedure_plan(ApiArgs p, const ClientInfo& c, Reply reply) {
-  auto file = procedure_file(p, config_);
-  if (!file) return reply.fail(file.error());
-  auto options = plan_options();  // where the table stands now, copied for the job
-  options.order = api::fields(p).boolean_or("order", false).value_or(false);
-  heavy(c, "procedure.plan", std::move(reply),
-        [file = *file, overrides = overrides_of(p),
-         options](const api::JobPool::Cancel& cancel) -> HeavyAnswer {
-          auto planned = procedure::plan_file(file, overrides, options);
-          if (cancel.requested()) return api::to_rpc_error(cancel.check().error());
-          if (!planned.plan) return invalid(planned.diagnostics);
-          return procedure::to_json(*planned.plan);
-        });
-}
-
-/// What a run's start needs from the pool: the validated procedure and its timeline.
-struct Daemon::Checked {
-  procedure::Validation validation;
-  std::optional<procedure::Plan> timeline;
-};
-
-void Daemon::api_procedure_run(ApiArgs p, const ClientInfo& c, Reply reply) {
-  if (const auto* running = runs_->procedure())
-    return reply.fail(Error(api::Code::procedure_running,
-                            "procedure " + running->name +
-                                " is already running: wait for it or abort it (rigctl abort)"));
-  auto file = procedure_file(p, config_);
-  if (!file) return reply.fail(file.error());
-  // Measured against reference equipment out of calibration, a result is not traceable:
-  // refused before anything moves, unless a supervisor says why it goes ahead.
-  std::string override_reason;
-  if (auto it = p.find("override_calibration_due"); it != p.end() && it->is_string())
-    override_reason = it->get<std::string>();
-  auto in_date = reference_in_date(config_.rig, utc_date_today());
-  if (in_date) override_reason.clear();  // nothing was overridden
-  auto overrides = overrides_of(p);
-  // Validated and timed on the pool; started back on the loop.
-  auto checked = std::make_shared<Checked>();
-  heavy_then(
-      c, "procedure.run", reply,
-      [checked, file = *file, overrides, limits = rig_limits(), options = plan_options()] {
-        checked->validation = procedure::validate_file(file, overrides, limits);
-        if (checked->validation.ok())
-          checked->timeline = timeline_of(*checked->validation.procedure, options);
-      },
-      [this, checked, overrides, override_reason, in_date, c, reply]() mutable {
-        auto& v = checked->validation;
-        if (!v.ok()) return reply.fail(invalid(v.diagnostics));
-        if (!in_date) {
-          if (override_reason.find_first_not_of(" \t") == std::string::npos)
-            return reply.fail(in_date.error());
-          event("calibration_due_override",
-                fmt::format("{} runs {} with the reference equipment past its calibration due "
-                            "date {}: {}",
-                            c.describe(), v.procedure->name, config_.rig.calibration_due,
-                            override_reason));
-        }
-        reply.finish(runs_->start(std::move(*v.procedure), overrides,
-                                  run_annotations(c, override_reason),
-                                  std::move(checked->timeline)));
-      });
-}
-
-void Daemon::api_procedure_abort(ApiArgs, const ClientInfo& c, Reply reply) {
-  if (!runs_->running()) return reply.fail(Error(Errc::not_found, "no procedure is running"));
-  abort_procedure("procedure.abort by " + c.describe());
-  reply.result(json::object());
-}
-
-void Daemon::api_procedure_status(ApiArgs, const ClientInfo&, Reply reply) {
-  reply.result(runs_->status_json());
-}
-
-void Daemon::api_procedure_prompt(ApiArgs, const ClientInfo&, Reply reply) {
-  reply.result(prompt_json());
-}
-
-void Daemon::api_procedure_answer(ApiArgs p, const ClientInfo& c, Reply reply) {
-  const std::string id = p["prompt_id"].get<std::string>();
-  if (!prompt_)
-    return reply.fail(Error(Errc::not_found,
-                            "no prompt is open (it was answered, timed out or its run ended): "
-                            "rigctl prompt shows the open one"));
-  if (prompt_->id != id)
-    return reply.fail(Error(Errc::not_found, "prompt " + shown_text(id, 64) +
-                                                 " is not the open one: the open prompt is '" +
-                                                 prompt_->id + "' at " + prompt_->request.step +
-                                                 " (rigctl prompt shows it)"));
-  procedure::PromptAnswer a;
-  a.prompt_id = id;
-  a.confirmed = p["answer"].get<std::string>() == "confirm";
-  a.note = p.contains("note") ? p["note"].get<std::string>() : "";
-  a.by = c.describe();
-  a.via = c.address.empty() ? "unix" : "web";
-  a.opened = prompt_->opened;
-  a.answered = std::chrono::system_clock::now();
-  const auto step = prompt_->request.step, name = prompt_->request.name;
-  event(json{{"kind", "prompt_answered"},
-             {"prompt_id", id},
-             {"step", step},
-             {"answer", a.confirmed ? "confirm" : "abort"},
-             {"note", a.note},
-             {"by", a.by},
-             {"via", a.via},
-             {"message", step + " " + name + ": " + (a.confirmed ? "confirmed" : "aborted") +
-                             " by " + a.by + (a.note.empty() ? "" : ": " + a.note)}});
-  json out = {{"prompt_id", id}, {"step", step}, {"answer", a.confirmed ? "confirm" : "abort"}};
-  finish_prompt(std::move(a));
-  reply.result(std::move(out));
-}
-
-void Daemon::api_sessions_list(ApiArgs p, const ClientInfo& c, Reply reply) {
-  auto request = session_page_request(p);
-  if (!request) return reply.fail(api::bad_params(request.error().message()));
-  heavy(c, "sessions.list", std::move(reply),
-        [index = sessions_.get(), request = *request](const api::JobPool::Cancel&) -> HeavyAnswer {
-          return to_json(index->page(request.limit, request.before));
-        });
-}
-
-void Daemon::api_sessions_show(ApiArgs p, const ClientInfo& c, Reply reply) {
-  heavy(c, "sessions.show", std::move(reply),
-        [sessions_dir = config_.sessions_dir, index = sessions_.get(),
-         id = p["id"].get<std::string>()](const api::JobPool::Cancel&) -> HeavyAnswer {
-          auto dir = resolve_session_dir(sessions_dir, id);
-          if (!dir) {
-            if (dir.error() == Errc::invalid_argument)
-              return api::to_rpc_error(api::bad_params("parameter 'id': " + dir.error().message()));
-            return api::to_rpc_error(dir.error());
-          }
-          auto result = json_input::read_file(*dir / "result.json", file_kind::session_file);
-          if (result) return std::move(*result);
-          if (result.error() != Errc::not_found) return api::to_rpc_error(result.error());
-          // A run that did not finish has no result: say what it left instead.
-          if (auto info = index->find(id)) {
-            json out = {{"session", id},
-                        {"procedure", info->procedure},
-                        {"outcome", info->outcome},
-                        {"started", info->started},
-                        {"path", info->path.string()}};
-            if (auto note = json_input::read_file(*dir / "interrupted", file_kind::session_file);
-                note && note->is_object())
-              out["interrupted"] = *note;
-            return out;
-          }
-          return api::to_rpc_error(Error(Errc::not_found, "session " + id + " has no result.json"));
-        });
 }
 
 }  // namespace rig::daemon

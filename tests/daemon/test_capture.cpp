@@ -21,6 +21,7 @@
 #include "rig/api/job_pool.hpp"
 #include "rig/daemon/capture.hpp"
 #include "rig/math/attitude.hpp"
+#include "scripted_ins.hpp"
 
 namespace {
 
@@ -61,36 +62,7 @@ using namespace std::chrono;
 using rig::Errc;
 using rig::daemon::Capture;
 
-// Only the parts a capture reads: the counters.
-class ScriptedIns final : public rig::ins::Ins {
- public:
-  rig::ins::InsCounters counters_now;
-  void start() override {}
-  void stop() override {}
-  rig::ins::NodeState node_state() const override { return rig::ins::NodeState::operational; }
-  std::optional<rig::ins::AttitudeSample> latest_sample() const override { return std::nullopt; }
-  rig::ins::InsCounters counters() const override { return counters_now; }
-  void add_sample_listener(std::function<void(const rig::ins::AttitudeSample&)>) override {}
-  void add_event_listener(std::function<void(const rig::ins::InsEvent&)>) override {}
-  void nmt(rig::ins::NmtCommand) override {}
-  void read_identity(rig::ins::Handler<rig::ins::Identity>) override {}
-  void read_pending(rig::ins::Handler<rig::ins::ParameterSet>) override {}
-  void read_active(rig::ins::Handler<rig::ins::ParameterSet>) override {}
-  void read_stored_crc(rig::ins::Handler<std::uint32_t>) override {}
-  void write_misalignment(const rig::ins::ParameterSet&, rig::ins::Handler<void>) override {}
-  void store(rig::ins::Handler<void>) override {}
-  void restore_defaults(rig::ins::Handler<void>) override {}
-  void write_latitude(double, rig::ins::Handler<void>) override {}
-  void add_raw_imu_listener(std::function<void(const rig::ins::RawImuSample&)>) override {}
-  void read_block(const rig::ins::ParameterBlock&, rig::ins::BlockSet,
-                  rig::ins::Handler<rig::ins::BlockValues>) override {}
-  void write_block(const rig::ins::ParameterBlock&, const rig::ins::BlockValues&,
-                   rig::ins::Handler<void>) override {}
-  void read_block_crc(const rig::ins::ParameterBlock&, rig::ins::Handler<std::uint32_t>) override {}
-  void sdo_upload(std::uint16_t, std::uint8_t, rig::ins::Handler<std::uint32_t>) override {}
-  void sdo_download(std::uint16_t, std::uint8_t, std::uint32_t, std::uint8_t,
-                    rig::ins::Handler<void>) override {}
-};
+using rig::daemon::test::ScriptedIns;  // a capture reads only its counters
 
 class CaptureTest : public ::testing::Test {
  protected:
