@@ -58,6 +58,7 @@ add_library(rig_daemon STATIC
   daemon_api_procedure.cpp
   daemon_api_sessions.cpp
   daemon_api_table.cpp
+  daemon_capture.cpp
   daemon_rig_ops.cpp
   ins_machine.cpp
   session_taps.cpp

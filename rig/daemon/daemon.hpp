@@ -63,6 +63,11 @@ using config::utc_date_today;
 template <class T>
 using Done = std::function<void(Result<T>)>;
 
+/// A step's seconds as a timer's milliseconds (truncated): to_ms(Seconds(1.5)) == 1500ms.
+inline std::chrono::milliseconds to_ms(procedure::Seconds s) {
+  return std::chrono::milliseconds(static_cast<long long>(s.count() * 1000.0));
+}
+
 class DaemonRigOps;
 
 class Daemon {
