@@ -60,6 +60,8 @@ add_library(rig_daemon STATIC
   daemon_api_table.cpp
   daemon_capture.cpp
   daemon_rig_ops.cpp
+  prompt_desk.cpp
+  reachability.cpp
   ins_machine.cpp
   session_taps.cpp
   attitude_publisher.cpp

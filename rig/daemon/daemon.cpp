@@ -51,7 +51,7 @@ Daemon::Daemon(boost::asio::io_context& io, RigConfig config)
       config_(std::move(config)),
       retry_timer_(io),
       relay_poll_timer_(io),
-      table_stream_timer_(io),
+      prompts_(io, [this](json e, Severity severity) { event(std::move(e), severity); }),
       jobs_(std::make_unique<api::JobPool>(io.get_executor(), api::JobPool::Options{})) {
   geometry_ = config_.geometry();
   sensor_ = config_.sensor;
@@ -136,35 +136,13 @@ void Daemon::event(json e, Severity severity) {
   taps_.event(e);
 }
 
-void Daemon::device_failed(Unreachable& d, const std::string& kind, const std::string& device,
+void Daemon::device_failed(Reachability& d, const std::string& kind, const std::string& device,
                            const std::string& error, const std::string& check) {
-  const bool first = !d.since;
-  if (first) d.since = std::chrono::system_clock::now();
-  const bool changed = d.error != error;
-  d.error = error;
-  // The first failure is worth a warning that says what to check; retries only at debug.
-  if (first)
-    event(kind,
-          fmt::format("{} unreachable: {}; check {} (rigd keeps retrying)", device, error, check),
-          Severity::warn);
-  else if (changed)
-    spdlog::debug("{} still unreachable: {}", device, error);
+  if (auto warning = d.failed(device, error, check)) event(kind, *warning, Severity::warn);
 }
 
-void Daemon::device_ok(Unreachable& d, const std::string& kind, const std::string& message) {
-  if (d.since)
-    event(kind, fmt::format("{} (unreachable since {})", message, iso_time(*d.since)));
-  else
-    event(kind, message);
-  d = Unreachable{};
-}
-
-json Daemon::unreachable_json(const Unreachable& d) const {
-  if (!d.since) return nullptr;
-  return {
-      {"since", iso_time(*d.since)},
-      {"for_s", std::chrono::duration<double>(std::chrono::system_clock::now() - *d.since).count()},
-      {"error", d.error}};
+void Daemon::device_ok(Reachability& d, const std::string& kind, const std::string& message) {
+  event(kind, d.reached(message));
 }
 
 Result<void> Daemon::start() {
@@ -222,11 +200,10 @@ void Daemon::on_supervisor_event(const SupervisorEvent& e) {
     capture_->safety_stop(e.message);
   // The table's link: status says since when it is down; the events keep their kinds.
   if (e.kind == SupervisorEvent::Kind::link_lost) {
-    if (!table_down_.since) table_down_.since = std::chrono::system_clock::now();
-    table_down_.error = e.message;
+    table_down_.lost(e.message);
   }
   if (e.kind == SupervisorEvent::Kind::link_restored || e.kind == SupervisorEvent::Kind::connected)
-    table_down_ = Unreachable{};
+    table_down_.clear();
   const char* kind = "supervisor";
   Severity severity = Severity::info;
   if (e.kind == SupervisorEvent::Kind::stop) kind = "supervisor_stop";
@@ -250,7 +227,7 @@ Result<void> Daemon::make_ins_devices() {
       InsMachine::Options{.bus = bus_->name(),
                           .bus_down = [this]() -> std::optional<std::string> {
                             if (bus_->is_open()) return std::nullopt;
-                            return can_down_.error;
+                            return can_down_.error();
                           },
                           .can_check = can_check_for(config_.can),
                           .aborted = [this]() -> std::optional<std::string> {
@@ -477,7 +454,7 @@ json Daemon::status_json() const {
   json table = {{"present", config_.table.present},
                 {"connected", known.connected},
                 {"state", to_string(known.state)}};
-  table["unreachable"] = unreachable_json(table_down_);
+  table["unreachable"] = table_down_.to_json();
   // Without a link the last status read is not the table's state: nothing is guessed.
   if (known.connected && known.status) {
     const auto& s = *known.status;
@@ -519,14 +496,13 @@ json Daemon::status_json() const {
                        {"counter_gaps", c.counter_gaps}, {"heartbeats", c.heartbeats},
                        {"boot_ups", c.boot_ups},         {"emcy", c.emcy},
                        {"sdo_timeouts", c.sdo_timeouts}, {"sdo_aborts", c.sdo_aborts}};
-    ins["can"] = {{"bus", bus_->name()},
-                  {"open", bus_->is_open()},
-                  {"unreachable", unreachable_json(can_down_)}};
+    ins["can"] = {
+        {"bus", bus_->name()}, {"open", bus_->is_open()}, {"unreachable", can_down_.to_json()}};
   }
   json power = ins_machine_
                    ? ins_machine_->power_json()
                    : json{{"connected", false}, {"state", to_string(DeviceState::configured)}};
-  power["unreachable"] = unreachable_json(relay_down_);
+  power["unreachable"] = relay_down_.to_json();
   json supervisor = {
       {"motion_allowed", supervisor_ && supervisor_->motion_allowed()},
       {"refusal", supervisor_ ? supervisor_->motion_refusal() : "not started"},
@@ -548,68 +524,8 @@ json Daemon::status_json() const {
 void Daemon::abort_procedure(std::string reason) {
   if (!runs_->abort(reason)) return;
   if (capture_) capture_->abort(reason);
-  close_prompt("", reason);
+  prompts_.close("", reason);
   if (supervisor_) supervisor_->stop(reason, [](Result<void>) {});
-}
-
-json Daemon::prompt_json() const {
-  if (!prompt_) return nullptr;
-  const auto& r = prompt_->request;
-  return {{"prompt_id", prompt_->id},
-          {"step", r.step},
-          {"name", r.name},
-          {"text", r.text},
-          {"picture", r.picture.empty() ? json(nullptr) : json(r.picture)},
-          {"opened_at", iso_time(prompt_->opened)},
-          {"timeout_s", r.timeout.count()},
-          {"fixture", r.fixture.empty() ? json(nullptr) : json(r.fixture)},
-          {"pose", r.pose ? json{{"roll", r.pose->roll_deg},
-                                 {"pitch", r.pose->pitch_deg},
-                                 {"heading", r.pose->heading_deg}}
-                          : json(nullptr)}};
-}
-
-void Daemon::open_prompt(const procedure::PromptRequest& request, std::string id,
-                         Done<procedure::PromptAnswer> done) {
-  if (prompt_) {
-    done(Error(Errc::busy, "prompt '" + prompt_->request.name + "' at " + prompt_->request.step +
-                               " is still open"));
-    return;
-  }
-  auto p = std::make_shared<OpenPrompt>(io_);
-  p->id = std::move(id);
-  p->request = request;
-  p->opened = std::chrono::system_clock::now();
-  p->done = std::move(done);
-  prompt_ = p;
-  json e = prompt_json();
-  e["kind"] = "prompt";
-  e["message"] = request.step + " " + request.name + ": " + request.text;
-  event(std::move(e), Severity::warn);
-  p->timer.expires_after(to_ms(request.timeout));
-  p->timer.async_wait([this, p](const boost::system::error_code& ec) {
-    if (ec || prompt_ != p) return;
-    const std::string why =
-        fmt::format("prompt '{}' at {} was not answered within {} s", p->request.name,
-                    p->request.step, number_text::significant(p->request.timeout.count(), 6));
-    event(json{{"kind", "prompt_timeout"}, {"prompt_id", p->id}, {"message", why}},
-          Severity::error);
-    finish_prompt(Error(Errc::timeout, why));
-  });
-}
-
-void Daemon::finish_prompt(Result<procedure::PromptAnswer> answer) {
-  auto p = std::move(prompt_);
-  if (!p) return;
-  p->timer.cancel();
-  auto d = std::move(p->done);
-  if (d) d(std::move(answer));
-}
-
-void Daemon::close_prompt(const std::string& id, const std::string& reason) {
-  if (!prompt_ || (!id.empty() && prompt_->id != id)) return;
-  event(json{{"kind", "prompt_closed"}, {"prompt_id", prompt_->id}, {"message", reason}});
-  finish_prompt(Error(Errc::aborted, reason));
 }
 
 void Daemon::shutdown(std::string reason, std::function<void()> done) {

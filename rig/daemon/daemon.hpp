@@ -43,6 +43,8 @@
 #include "rig/daemon/event_sink.hpp"
 #include "rig/daemon/ins_machine.hpp"
 #include "rig/daemon/modbus_worker.hpp"
+#include "rig/daemon/prompt_desk.hpp"
+#include "rig/daemon/reachability.hpp"
 #include "rig/daemon/recorder.hpp"
 #include "rig/daemon/run_control.hpp"
 #include "rig/daemon/session.hpp"
@@ -96,15 +98,8 @@ class Daemon {
   void capture(const procedure::CaptureOptions& options, Done<procedure::CaptureResult> done);
   void stop_table(std::string reason, Done<void> done);
   void power_cycle(procedure::Seconds off, procedure::Seconds boot_timeout, Done<void> done);
-  /// Opens the run's prompt `id` (at most one is open) and answers `done` with the operator's
-  /// answer (procedure.answer), or Errc::timeout naming the step when `request.timeout` runs
-  /// out, or Errc::aborted when the run is aborted (close_prompt). Only a timer waits: the loop
-  /// and the supervisor go on.
-  void open_prompt(const procedure::PromptRequest& request, std::string id,
-                   Done<procedure::PromptAnswer> done);
-  /// Closes the prompt `id` if it is still open ("" closes whichever is), answering its waiter
-  /// with Errc::aborted `reason`.
-  void close_prompt(const std::string& id, const std::string& reason);
+  /// The run's one open prompt, its timeout and answer (prompt_desk.hpp).
+  PromptDesk& prompts() { return prompts_; }
   ins::Ins& ins() { return *ins_; }
   /// Reads the INS identity and keeps it (the session name uses its serial).
   void read_identity(Done<ins::Identity> done);
@@ -243,36 +238,20 @@ class Daemon {
   std::unique_ptr<power::PowerSwitch> relay_;
   std::unique_ptr<ModbusWorker> relay_worker_;
   std::unique_ptr<InsMachine> ins_machine_;  ///< the INS's state, power and waits
-  /// A device that could not be reached: what failed and since when (status shows it; the
-  /// first failure is logged at warn with what to check, the retries at debug).
-  struct Unreachable {
-    std::string error;
-    std::optional<std::chrono::system_clock::time_point> since;
-  };
-  Unreachable table_down_, relay_down_, can_down_;
-  void device_failed(Unreachable& d, const std::string& kind, const std::string& device,
+  /// The devices that could not be reached, and since when (reachability.hpp).
+  Reachability table_down_, relay_down_, can_down_;
+  /// The events of a device that failed (a warning the first time) or is back.
+  void device_failed(Reachability& d, const std::string& kind, const std::string& device,
                      const std::string& error, const std::string& check);
-  void device_ok(Unreachable& d, const std::string& kind, const std::string& message);
-  nlohmann::json unreachable_json(const Unreachable& d) const;
-  boost::asio::steady_timer retry_timer_, relay_poll_timer_, table_stream_timer_;
+  void device_ok(Reachability& d, const std::string& kind, const std::string& message);
+  boost::asio::steady_timer retry_timer_, relay_poll_timer_;
+  PromptDesk prompts_;  ///< the run's open prompt
   std::optional<ins::Identity> identity_;
 
   std::shared_ptr<Capture> capture_;                  ///< set until the capture's files are written
   std::vector<std::function<void()>> after_capture_;  ///< a run's end, waiting for them
   AlignmentCounter alignments_;  ///< every sample's alignment, for the captures
   std::function<void(const ins::AttitudeSample&)> settle_listener_;
-  /// The open prompt of the run (loop thread only); null when none.
-  struct OpenPrompt {
-    std::string id;
-    procedure::PromptRequest request;
-    std::chrono::system_clock::time_point opened;
-    boost::asio::steady_timer timer;
-    Done<procedure::PromptAnswer> done;
-    explicit OpenPrompt(boost::asio::io_context& io) : timer(io) {}
-  };
-  std::shared_ptr<OpenPrompt> prompt_;
-  nlohmann::json prompt_json() const;
-  void finish_prompt(Result<procedure::PromptAnswer> answer);
 
   std::unique_ptr<RunControl> runs_;
 

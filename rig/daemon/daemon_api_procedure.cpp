@@ -145,41 +145,19 @@ void Daemon::api_procedure_status(ApiArgs, const ClientInfo&, Reply reply) {
 }
 
 void Daemon::api_procedure_prompt(ApiArgs, const ClientInfo&, Reply reply) {
-  reply.result(prompt_json());
+  reply.result(prompts_.to_json());
 }
 
 void Daemon::api_procedure_answer(ApiArgs p, const ClientInfo& c, Reply reply) {
-  const std::string id = p["prompt_id"].get<std::string>();
-  if (!prompt_)
-    return reply.fail(Error(Errc::not_found,
-                            "no prompt is open (it was answered, timed out or its run ended): "
-                            "rigctl prompt shows the open one"));
-  if (prompt_->id != id)
-    return reply.fail(Error(Errc::not_found, "prompt " + shown_text(id, 64) +
-                                                 " is not the open one: the open prompt is '" +
-                                                 prompt_->id + "' at " + prompt_->request.step +
-                                                 " (rigctl prompt shows it)"));
   procedure::PromptAnswer a;
-  a.prompt_id = id;
+  a.prompt_id = p["prompt_id"].get<std::string>();
   a.confirmed = p["answer"].get<std::string>() == "confirm";
   a.note = p.contains("note") ? p["note"].get<std::string>() : "";
   a.by = c.describe();
   a.via = c.address.empty() ? "unix" : "web";
-  a.opened = prompt_->opened;
-  a.answered = std::chrono::system_clock::now();
-  const auto step = prompt_->request.step, name = prompt_->request.name;
-  event(json{{"kind", "prompt_answered"},
-             {"prompt_id", id},
-             {"step", step},
-             {"answer", a.confirmed ? "confirm" : "abort"},
-             {"note", a.note},
-             {"by", a.by},
-             {"via", a.via},
-             {"message", step + " " + name + ": " + (a.confirmed ? "confirmed" : "aborted") +
-                             " by " + a.by + (a.note.empty() ? "" : ": " + a.note)}});
-  json out = {{"prompt_id", id}, {"step", step}, {"answer", a.confirmed ? "confirm" : "abort"}};
-  finish_prompt(std::move(a));
-  reply.result(std::move(out));
+  auto answered = prompts_.answer(std::move(a));
+  if (!answered) return reply.fail(answered.error());
+  reply.result(std::move(*answered));
 }
 
 }  // namespace rig::daemon

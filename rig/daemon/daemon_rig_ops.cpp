@@ -196,14 +196,14 @@ Result<procedure::PromptAnswer> DaemonRigOps::prompt(const procedure::PromptRequ
   const std::string id = fmt::format("p{:x}-{}", epoch, ++counter);
   auto answer = safety_gated_call<procedure::PromptAnswer>(
       [this, request, id](Done<procedure::PromptAnswer> d) {
-        daemon_.open_prompt(request, id, std::move(d));
+        daemon_.prompts().open(request, id, std::move(d));
       },
       request.timeout);
   if (!answer) {
     // Whatever ended the wait (an abort, a safety stop, the daemon's deadline): the prompt is
     // not left open for an answer that would go nowhere.
     boost::asio::post(daemon_.io(), [this, id, why = answer.error().message()] {
-      daemon_.close_prompt(id, why);
+      daemon_.prompts().close(id, why);
     });
   }
   return answer;

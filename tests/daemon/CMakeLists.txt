@@ -37,8 +37,9 @@ if(TARGET rig-sim AND TARGET rigd AND TARGET rigctl)
                              RIG_TESTS_DAEMON_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 endif()
 
-# The daemon's parts on their own: the INS state machine, the session taps and the attitude
-# publisher (on a real API server; its test client is tests/api's).
+# The daemon's parts on their own: the INS state machine, the session taps, the prompt desk and the
+# attitude publisher (on a real API server; its test client is tests/api's).
 rig_add_gtest(test_daemon_parts test_ins_machine.cpp test_session_taps.cpp
-              test_attitude_publisher.cpp LINK rig::daemon)
+              test_attitude_publisher.cpp test_prompt_desk.cpp test_reachability.cpp
+              LINK rig::daemon)
 target_include_directories(test_daemon_parts PRIVATE ${PROJECT_SOURCE_DIR}/tests/api)
