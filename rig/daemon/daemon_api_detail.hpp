@@ -40,6 +40,13 @@ struct Daemon::ApiTables {
 
 namespace api_detail {
 
+// The words of every handler file (each says `using namespace api_detail;`).
+using json = nlohmann::json;
+using api::Access;
+using api::ClientInfo;
+using api::Param;
+using api::Reply;
+
 inline constexpr api::NumberRange kSpeed{.min = 0.001, .max = 1000};
 inline constexpr api::NumberRange kAccel{.min = 0.001, .max = 1000};
 inline constexpr api::NumberRange kAngle{.min = table::kTargetMinDeg, .max = table::kTargetMaxDeg};

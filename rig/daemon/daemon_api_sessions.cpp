@@ -9,11 +9,6 @@
 
 namespace rig::daemon {
 
-using json = nlohmann::json;
-using api::Access;
-using api::ClientInfo;
-using api::Param;
-using api::Reply;
 using namespace api_detail;
 
 std::vector<Daemon::ApiEntry> Daemon::ApiTables::sessions() {

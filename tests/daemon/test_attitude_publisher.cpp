@@ -47,10 +47,10 @@ TEST(AttitudePublisher, TextIsTheSampleAsJson) {
   EXPECT_TRUE(b["roll"].is_null());
   auto c = json::parse(publisher.attitude_text(sample_at(t + 800ms, 2)));
   EXPECT_EQ(c["time"], rig::daemon::iso_time(t + 800ms));
-  // Before the epoch the second rounds down, as iso_time does.
+  // Before the epoch the second rounds down (a clock set wrong must not print nonsense).
   const auto before = std::chrono::system_clock::time_point(std::chrono::milliseconds(-1));
   EXPECT_EQ(json::parse(publisher.attitude_text(sample_at(before, 0)))["time"],
-            rig::daemon::iso_time(before));
+            "1969-12-31T23:59:59.999Z");
 }
 
 TEST(AttitudePublisher, PublishesToSubscribersOnly) {

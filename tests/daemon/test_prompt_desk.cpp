@@ -2,6 +2,7 @@
 // answer (confirm, abort, a wrong id), its timeout, its close, and the events of each.
 #include <gtest/gtest.h>
 
+#include <boost/asio/executor_work_guard.hpp>
 #include <boost/asio/io_context.hpp>
 
 #include "rig/daemon/prompt_desk.hpp"
@@ -39,6 +40,8 @@ class PromptDeskTest : public ::testing::Test {
   }
 
   boost::asio::io_context io_;
+  boost::asio::executor_work_guard<boost::asio::io_context::executor_type> guard_ =
+      boost::asio::make_work_guard(io_);
   std::vector<std::pair<json, Severity>> events_;
   PromptDesk desk_{io_, [this](json e, Severity s) { events_.emplace_back(std::move(e), s); }};
   std::optional<rig::Result<PromptAnswer>> got_;
