@@ -6,7 +6,17 @@ add_library(rig_daemon STATIC
   devices.cpp
   daemon.cpp
   daemon_api.cpp
+  daemon_api_capture.cpp
+  daemon_api_procedure.cpp
+  daemon_api_sessions.cpp
+  daemon_api_table.cpp
+  daemon_capture.cpp
   daemon_rig_ops.cpp
+  prompt_desk.cpp
+  reachability.cpp
+  ins_machine.cpp
+  session_taps.cpp
+  attitude_publisher.cpp
   run_control.cpp
   service_notify.cpp
   journal_log.cpp
