@@ -257,8 +257,13 @@ Result<MultiPositionResult> estimate_multiposition(const std::vector<StaticPosit
   if (!solved) return Error(solved.error().code(), "multi-position: " + solved.error().message());
   const lsq::Solution& accel = *solved;
 
-  // Gyros: the bias, with K_g^box known.
+  // Gyros: the bias, with K_g^box known: the rate test's, else the housing misalignment the
+  // accelerometers found (K_g^box = K_g C_box^b with K_g = I: at 1 deg of misalignment the Earth
+  // rate turned by it is 0.26 deg/h, 14 sigma of a 40 s position's mean).
   const Eigen::Matrix3d tilt = tilt_of(x, layout);
+  Eigen::Matrix3d accel_lower, c_box_b;
+  split_lower_rotation(k_of(x), accel_lower, c_box_b);
+  const Eigen::Matrix3d k_gyro = options.gyro_matrix_box.value_or(c_box_b);
   lsq::Problem gp;
   gp.names = {"gyro_bias_x", "gyro_bias_y", "gyro_bias_z"};
   gp.jacobian = Eigen::MatrixXd::Zero(np, 3);
@@ -270,10 +275,10 @@ Result<MultiPositionResult> estimate_multiposition(const std::vector<StaticPosit
     const Eigen::Index r0 = 3 * static_cast<Eigen::Index>(q);
     const Eigen::Vector3d w_box =
         pose_of(pos, options.table, x, layout).transpose() * tilt.transpose() * w_n;
-    gp.residual.segment<3>(r0) = pos.angular_rate - options.gyro_matrix_box * w_box;
+    gp.residual.segment<3>(r0) = pos.angular_rate - k_gyro * w_box;
     gp.jacobian.block<3, 3>(r0, 0).setIdentity();
     gnoise.block<3, 3>(r0, r0) = pos.angular_rate_sigma.array().square().matrix().asDiagonal();
-    const Eigen::Matrix3d d = options.gyro_matrix_box * skew(w_box);
+    const Eigen::Matrix3d d = k_gyro * skew(w_box);
     gtable.block<3, 3>(r0, r0) = p_rad * p_rad * d * d.transpose();
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 3; ++j)
@@ -384,8 +389,11 @@ Result<MultiPositionResult> estimate_multiposition(const std::vector<StaticPosit
 
 // ---- rate transfer ----
 
-Result<RateTransferResult> estimate_rate_transfer(const std::vector<RateRun>& runs,
-                                                  const RateTransferOptions& options) {
+namespace {
+
+// The runs' checks; the orientation ids in the order they first appear.
+Result<std::vector<int>> check_rate_runs(const std::vector<RateRun>& runs,
+                                         const RateTransferOptions& options) {
   if (runs.empty()) return Error(Errc::invalid_argument, "the rate-transfer test needs runs");
   std::vector<int> orientations;
   for (std::size_t k = 0; k < runs.size(); ++k) {
@@ -411,75 +419,200 @@ Result<RateTransferResult> estimate_rate_transfer(const std::vector<RateRun>& ru
     if (std::find(orientations.begin(), orientations.end(), r.orientation) == orientations.end())
       orientations.push_back(r.orientation);
   }
-  const ImuTestSpec& spec = options.spec;
-  const Eigen::Vector3d w_n = earth_rate_ned(spec.latitude_deg);
-  const bool asym = options.estimate_asymmetry;
-  const Eigen::Index na = asym ? 3 : 0, no = static_cast<Eigen::Index>(orientations.size());
-  const Eigen::Index n = 9 + na + 3 * no, m = 3 * static_cast<Eigen::Index>(runs.size());
-  auto orientation_index = [&](int o) {
-    return static_cast<Eigen::Index>(std::find(orientations.begin(), orientations.end(), o) -
-                                     orientations.begin());
-  };
+  return orientations;
+}
+
+// The rate test's unknowns: K_g^box row by row (9), the asymmetries (3, when estimated), a bias
+// per orientation (3 each).
+struct RateLayout {
+  bool asym = true;
+  Eigen::Index no = 0;
+  Eigen::Index na() const { return asym ? 3 : 0; }
+  Eigen::Index n() const { return 9 + na() + 3 * no; }
+  Eigen::Index bias_at(Eigen::Index o) const { return 9 + na() + 3 * o; }
+};
+
+// The housing axes some run turns about (the largest component of its axis).
+std::array<bool, 3> turned_axes(const std::vector<RateRun>& runs) {
+  std::array<bool, 3> turned{false, false, false};
+  for (const auto& r : runs) {
+    Eigen::Index j = 0;
+    r.axis_box.cwiseAbs().maxCoeff(&j);
+    turned[std::size_t(j)] = true;
+  }
+  return turned;
+}
+
+// The unknowns estimated: all of them, or (turned_axes_only) without K's columns and the
+// asymmetries of the housing axes no run turns about.
+std::vector<Eigen::Index> estimated_columns(const RateLayout& layout,
+                                            const std::array<bool, 3>& turned, bool subset) {
+  std::vector<Eigen::Index> out;
+  for (Eigen::Index c = 0; c < layout.n(); ++c) {
+    const bool k_column = c < 9 && !turned[std::size_t(c % 3)];
+    const bool asym = c >= 9 && c < 9 + layout.na() && !turned[std::size_t(c - 9)];
+    if (!subset || !(k_column || asym)) out.push_back(c);
+  }
+  return out;
+}
+
+std::vector<std::string> rate_names(const RateLayout& layout,
+                                    const std::vector<int>& orientations) {
   std::vector<std::string> names;
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j)
       names.push_back(i == j ? std::string("gyro_sf_") + kAxis[i]
                              : fmt::format("gyro_box_{}{}", kAxis[i], kAxis[j]));
-  if (asym)
+  if (layout.asym)
     for (int i = 0; i < 3; ++i)
       names.push_back(std::string("gyro_asym_") + kAxis[i]);
   for (int o : orientations)
     for (int i = 0; i < 3; ++i)
       names.push_back(fmt::format("gyro_bias_o{}_{}", o, kAxis[i]));
+  return names;
+}
 
-  std::vector<Eigen::Vector3d> inputs;
-  for (const auto& r : runs)
-    inputs.push_back((deg_to_rad(r.rate_dps) + w_n.dot(r.axis_n)) * r.axis_box);
-
+// The linear problem at K = I, a = 0, b = 0 over every unknown, with its sources: the noise, the
+// table's rate, the time base and, without axis angles, the direction of each orientation's axis.
+// A source moves the input; the gyros see it through K_g^box, so its effect on the outputs is
+// taken at `k_box` (the solution's): an axis tipped by d towards housing j changes gyro i's output
+// by K_ij w d too, which at a housing misalignment of 1 deg (K_ij 0.017) is 0.6 ppm of scale
+// factor per 0.002 deg of the axis' direction.
+lsq::Problem rate_problem(const std::vector<RateRun>& runs, const std::vector<int>& orientations,
+                          const RateLayout& layout, const RateTransferOptions& options,
+                          const Eigen::Matrix3d& k_box) {
+  const ImuTestSpec& spec = options.spec;
+  const Eigen::Vector3d w_n = earth_rate_ned(spec.latitude_deg);
+  const Eigen::Index n = layout.n(), m = 3 * static_cast<Eigen::Index>(runs.size());
+  auto orientation_index = [&](int o) {
+    return static_cast<Eigen::Index>(std::find(orientations.begin(), orientations.end(), o) -
+                                     orientations.begin());
+  };
   lsq::Problem p;
-  p.names = names;
+  p.names = rate_names(layout, orientations);
   p.unobservable_threshold = options.unobservable_threshold;
   p.jacobian = Eigen::MatrixXd::Zero(m, n);
   p.residual.resize(m);
   Eigen::MatrixXd noise = Eigen::MatrixXd::Zero(m, m);
   Eigen::VectorXd rate_scale(m), time_base(m);
-  const double p_rad = deg_to_rad(spec.table_position_sigma_deg);
   std::map<int, std::array<Eigen::VectorXd, 2>> axis_error;
   for (int o : orientations)
     axis_error[o] = {Eigen::VectorXd::Zero(m), Eigen::VectorXd::Zero(m)};
   for (std::size_t k = 0; k < runs.size(); ++k) {
     const auto& r = runs[k];
     const Eigen::Index r0 = 3 * static_cast<Eigen::Index>(k);
-    const Eigen::Vector3d& in = inputs[k];
-    p.residual.segment<3>(r0) = r.angular_rate - in;  // at K = I, a = 0, b = 0
+    const double w = deg_to_rad(r.rate_dps) + w_n.dot(r.axis_n);
+    const Eigen::Vector3d in = w * r.axis_box;
+    p.residual.segment<3>(r0) = r.angular_rate - in;
     for (int i = 0; i < 3; ++i) {
       for (int j = 0; j < 3; ++j)
         p.jacobian(r0 + i, 3 * i + j) = in(j);
-      if (asym) p.jacobian(r0 + i, 9 + i) = std::abs(in(i));
-      p.jacobian(r0 + i, 9 + na + 3 * orientation_index(r.orientation) + i) = 1;
+      if (layout.asym) p.jacobian(r0 + i, 9 + i) = std::abs(in(i));
+      p.jacobian(r0 + i, layout.bias_at(orientation_index(r.orientation)) + i) = 1;
     }
     noise.block<3, 3>(r0, r0) = r.angular_rate_sigma.array().square().matrix().asDiagonal();
-    rate_scale.segment<3>(r0) = deg_to_rad(r.rate_dps) * r.axis_box;
-    time_base.segment<3>(r0) = -in;
+    rate_scale.segment<3>(r0) = k_box * (deg_to_rad(r.rate_dps) * r.axis_box);
+    time_base.segment<3>(r0) = -(k_box * in);
     Eigen::Vector3d e1 = r.axis_box
                              .cross(std::abs(r.axis_box.x()) < 0.9 ? Eigen::Vector3d::UnitX()
                                                                    : Eigen::Vector3d::UnitY())
                              .normalized();
     const Eigen::Vector3d e2 = r.axis_box.cross(e1);
-    const double w = deg_to_rad(r.rate_dps) + w_n.dot(r.axis_n);
-    axis_error[r.orientation][0].segment<3>(r0) = w * e1;
-    axis_error[r.orientation][1].segment<3>(r0) = w * e2;
+    axis_error[r.orientation][0].segment<3>(r0) = k_box * (w * e1);
+    axis_error[r.orientation][1].segment<3>(r0) = k_box * (w * e2);
   }
   p.random = {{"noise", noise}};
   p.systematic = {{"table rate", rate_scale, spec.table_rate_accuracy_ppm * 1e-6},
                   {"time base", time_base, spec.time_base_ppm * 1e-6}};
   const bool with_axes =
       std::all_of(runs.begin(), runs.end(), [](const RateRun& r) { return r.axes.has_value(); });
+  const double p_rad = deg_to_rad(spec.table_position_sigma_deg);
   if (!with_axes)
     for (const auto& [o, v] : axis_error) {
       p.systematic.push_back({"table axis", v[0], p_rad});
       p.systematic.push_back({"table axis", v[1], p_rad});
     }
+  return p;
+}
+
+// The reported parameters (ppm, urad, deg/h) as map * x + offset over every unknown: linear but
+// for the sensors' scale factors, the rows' norms, linearised at x. With `columns` a subset, a
+// parameter that needs an unknown not estimated is left out (a row's norm needs its whole row).
+void rate_reported(const Eigen::VectorXd& x, const RateLayout& layout,
+                   const std::vector<int>& orientations, const std::vector<Eigen::Index>& columns,
+                   std::vector<std::pair<std::string, std::string>>& labels, Eigen::MatrixXd& map,
+                   Eigen::VectorXd& offset) {
+  const Eigen::Index n = layout.n();
+  std::vector<bool> known(std::size_t(n), false);
+  for (Eigen::Index c : columns)
+    known[std::size_t(c)] = true;
+  std::vector<Eigen::VectorXd> rows;
+  std::vector<double> offsets;
+  auto add = [&](std::string name, std::string unit, const std::vector<Eigen::Index>& uses,
+                 Eigen::VectorXd row, double off) {
+    for (Eigen::Index c : uses)
+      if (!known[std::size_t(c)]) return;
+    labels.push_back({std::move(name), std::move(unit)});
+    rows.push_back(std::move(row));
+    offsets.push_back(off);
+  };
+  auto unit_row = [&](Eigen::Index c, double scale) {
+    Eigen::VectorXd row = Eigen::VectorXd::Zero(n);
+    row(c) = scale;
+    return row;
+  };
+  for (int i = 0; i < 3; ++i)
+    add(std::string("gyro_sf_") + kAxis[i], "ppm", {4 * i}, unit_row(4 * i, 1e6), -1e6);
+  if (layout.asym)
+    for (int i = 0; i < 3; ++i)
+      add(std::string("gyro_asym_") + kAxis[i], "ppm", {9 + i}, unit_row(9 + i, 1e6), 0);
+  for (int t = 0; t < 6; ++t) {
+    const auto [i, j] = kMisalignmentTerms[std::size_t(t)];
+    add(std::string("gyro_box_") + misalignment_term_name(t), "urad", {3 * i + j},
+        unit_row(3 * i + j, 1e6), 0);
+  }
+  for (int i = 0; i < 3; ++i) {
+    const Eigen::Vector3d k_row = x.segment<3>(3 * i);
+    const double norm = k_row.norm();
+    Eigen::VectorXd row = Eigen::VectorXd::Zero(n);
+    row.segment<3>(3 * i) = 1e6 * k_row / norm;
+    add(std::string("gyro_sensor_sf_") + kAxis[i], "ppm", {3 * i, 3 * i + 1, 3 * i + 2}, row,
+        (norm - 1) * 1e6 - row.segment<3>(3 * i).dot(k_row));
+  }
+  for (Eigen::Index o = 0; o < layout.no; ++o)
+    for (int i = 0; i < 3; ++i)
+      add(fmt::format("gyro_bias_o{}_{}", orientations[std::size_t(o)], kAxis[i]), "deg/h",
+          {layout.bias_at(o) + i}, unit_row(layout.bias_at(o) + i, kDegPerHourPerRadPerSec), 0);
+  map.resize(static_cast<Eigen::Index>(rows.size()), n);
+  offset.resize(map.rows());
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    map.row(static_cast<Eigen::Index>(r)) = rows[r].transpose();
+    offset(static_cast<Eigen::Index>(r)) = offsets[r];
+  }
+}
+
+}  // namespace
+
+Result<RateTransferResult> estimate_rate_transfer(const std::vector<RateRun>& runs,
+                                                  const RateTransferOptions& options) {
+  RIG_ASSIGN(const std::vector<int> orientations, check_rate_runs(runs, options));
+  const RateLayout layout{options.estimate_asymmetry,
+                          static_cast<Eigen::Index>(orientations.size())};
+  const Eigen::Index n = layout.n(), m = 3 * static_cast<Eigen::Index>(runs.size());
+  lsq::Problem full =
+      rate_problem(runs, orientations, layout, options, Eigen::Matrix3d::Identity());
+  const std::vector<Eigen::Index> columns =
+      estimated_columns(layout, turned_axes(runs), options.turned_axes_only);
+  // The unknowns estimated: a selection of the problem's columns (all of them by default).
+  const auto nk = static_cast<Eigen::Index>(columns.size());
+  Eigen::MatrixXd select = Eigen::MatrixXd::Zero(n, nk);
+  lsq::Problem p = full;
+  p.names.clear();
+  for (Eigen::Index c = 0; c < nk; ++c) {
+    select(columns[std::size_t(c)], c) = 1;
+    p.names.push_back(full.names[std::size_t(columns[std::size_t(c)])]);
+  }
+  p.jacobian = full.jacobian * select;
   auto solved = lsq::solve(p);
   if (!solved)
     return Error(solved.error().code(),
@@ -488,68 +621,53 @@ Result<RateTransferResult> estimate_rate_transfer(const std::vector<RateRun>& ru
                      "rates or more when the asymmetry is estimated (docs/methods.md §8)");
   Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
   x(0) = x(4) = x(8) = 1;
-  x += solved->step;
+  x += select * solved->step;
+  // The sources through the solution's K_g^box (the step is the same: they weigh nothing).
+  Eigen::Matrix3d k = Eigen::Matrix3d::Identity();
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      k(i, j) = x(3 * i + j);
+  p.systematic = rate_problem(runs, orientations, layout, options, k).systematic;
+  solved = lsq::solve(p);
+  if (!solved) return Error(solved.error().code(), "rate transfer: " + solved.error().message());
   solved->sources = merged(solved->sources);
 
   RateTransferResult result;
   result.orientations = orientations;
+  const bool with_axes =
+      std::all_of(runs.begin(), runs.end(), [](const RateRun& r) { return r.axes.has_value(); });
   for (int o : orientations) {
     const auto it = std::find_if(runs.begin(), runs.end(),
                                  [&](const RateRun& r) { return r.orientation == o; });
     result.orientation_axis_box.push_back(it->axis_box);
     result.orientation_axes.push_back(with_axes ? it->axes : std::nullopt);
   }
-  Eigen::Matrix3d k;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j)
-      k(i, j) = x(3 * i + j);
   result.gyro_matrix_box = k;
-  if (asym) result.scale_asymmetry = x.segment<3>(9);
-  for (Eigen::Index o = 0; o < no; ++o)
-    result.bias_by_orientation.push_back(x.segment<3>(9 + na + 3 * o));
+  if (layout.asym) result.scale_asymmetry = x.segment<3>(9);
+  for (Eigen::Index o = 0; o < layout.no; ++o)
+    result.bias_by_orientation.push_back(x.segment<3>(layout.bias_at(o)));
 
-  // Reported: ppm, urad, deg/h; a linear map.
   std::vector<std::pair<std::string, std::string>> labels;
-  const Eigen::Index nr = n;
-  Eigen::MatrixXd map = Eigen::MatrixXd::Zero(nr, n);
-  Eigen::VectorXd offset = Eigen::VectorXd::Zero(nr);
-  Eigen::Index row = 0;
-  for (int i = 0; i < 3; ++i, ++row) {
-    labels.push_back({std::string("gyro_sf_") + kAxis[i], "ppm"});
-    map(row, 4 * i) = 1e6;
-    offset(row) = -1e6;
-  }
-  if (asym)
-    for (int i = 0; i < 3; ++i, ++row) {
-      labels.push_back({std::string("gyro_asym_") + kAxis[i], "ppm"});
-      map(row, 9 + i) = 1e6;
-    }
-  for (int t = 0; t < 6; ++t, ++row) {
-    const auto [i, j] = kMisalignmentTerms[std::size_t(t)];
-    labels.push_back({std::string("gyro_box_") + misalignment_term_name(t), "urad"});
-    map(row, 3 * i + j) = 1e6;
-  }
-  for (Eigen::Index o = 0; o < no; ++o)
-    for (int i = 0; i < 3; ++i, ++row) {
-      labels.push_back(
-          {fmt::format("gyro_bias_o{}_{}", orientations[std::size_t(o)], kAxis[i]), "deg/h"});
-      map(row, 9 + na + 3 * o + i) = kDegPerHourPerRadPerSec;
-    }
+  Eigen::MatrixXd map;
+  Eigen::VectorXd offset;
+  rate_reported(x, layout, orientations, columns, labels, map, offset);
+  const Eigen::MatrixXd map_k = map * select;  // over the estimated unknowns
   ImuFit& fit = result.fit;
-  fit.covariance = map * solved->covariance * map.transpose();
+  fit.covariance = map_k * solved->covariance * map_k.transpose();
   for (const auto& s : solved->sources)
-    fit.sources.push_back({s.name, map * s.covariance * map.transpose()});
+    fit.sources.push_back({s.name, map_k * s.covariance * map_k.transpose()});
   fill_parameters(fit, labels, map * x + offset);
 
   const Eigen::VectorXd r = p.residual - p.jacobian * solved->step;
   fit.chi2 = r.dot(solved->weight * r);
-  fit.dof = static_cast<int>(m - n);
+  fit.dof = static_cast<int>(m - nk);
   fit.sigma0 = fit.dof > 0 ? std::sqrt(fit.chi2 / fit.dof) : 0;
   fit.condition_number = solved->condition_number;
-  for (std::size_t k2 = 0; k2 < runs.size(); ++k2) {
-    const Eigen::Index r0 = 3 * static_cast<Eigen::Index>(k2);
+  const Eigen::MatrixXd& noise = p.random.front().covariance;
+  for (std::size_t k = 0; k < runs.size(); ++k) {
+    const Eigen::Index r0 = 3 * static_cast<Eigen::Index>(k);
     const Eigen::Vector3d v = r.segment<3>(r0);
-    fit.residuals.push_back({runs[k2].name.empty() ? fmt::format("run{}", k2) : runs[k2].name,
+    fit.residuals.push_back({runs[k].name.empty() ? fmt::format("run{}", k) : runs[k].name,
                              "angular_rate", "deg/h", v * kDegPerHourPerRadPerSec,
                              normalised(v, noise.block<3, 3>(r0, r0))});
   }

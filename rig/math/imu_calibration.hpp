@@ -64,7 +64,10 @@
 //     table_middle_zero, table_inner_middle_nonorth, table_middle_outer_nonorth (deg, with axis
 //     angles), gyro_bias_x/y/z (deg/h);
 //   rate transfer: gyro_sf_x/y/z (ppm), gyro_asym_x/y/z (ppm, when estimated),
-//     gyro_box_xy/xz/yx/yz/zx/zy (urad, against the housing), gyro_bias_o<k>_x/y/z (deg/h);
+//     gyro_box_xy/xz/yx/yz/zx/zy (urad, against the housing), gyro_sensor_sf_x/y/z (ppm: each
+//     gyro's own scale factor, the norm of its row of K_g^box less 1, which the housing
+//     misalignment does not change; its sigma linearised at the solution),
+//     gyro_bias_o<k>_x/y/z (deg/h);
 //   combined: the multi-position's accelerometer and misalignment terms, gyro_bias_x/y/z,
 //     gyro_sf_x/y/z, gyro_asym_x/y/z, gyro_misalignment_xy/xz/yx/yz/zx/zy (urad, sensor axes).
 //
@@ -115,8 +118,9 @@ struct MultiPositionOptions {
   /// With axis angles on every position: estimate the table's geometry terms (else P is taken
   /// as independent per position).
   bool estimate_table_geometry = true;
-  /// K_g^box taken as known: from a rate test (RateTransferResult::gyro_matrix_box), else I.
-  Eigen::Matrix3d gyro_matrix_box = Eigen::Matrix3d::Identity();
+  /// K_g^box taken as known: from a rate test (RateTransferResult::gyro_matrix_box), else the
+  /// housing misalignment the accelerometers give, C_box^b (the gyros' own K_g taken as I).
+  std::optional<Eigen::Matrix3d> gyro_matrix_box;
   /// 1-sigma of each entry of gyro_matrix_box (about 1e-4 for an uncalibrated gyro triad).
   double gyro_matrix_sigma = 0;
   int max_iterations = 10;
@@ -162,6 +166,11 @@ struct RateRun {
 struct RateTransferOptions {
   ImuTestSpec spec;
   bool estimate_asymmetry = true;
+  /// A rate check: K_g^box's columns and the asymmetries of the housing axes no run turns about
+  /// are neither estimated nor reported (they stay nominal), nor is a sensor scale factor whose
+  /// row is not whole. Runs that all turn about housing z give gyro_sf_z, gyro_box_xz,
+  /// gyro_box_yz, gyro_asym_z (two rates or more) and the orientation's bias.
+  bool turned_axes_only = false;
   double revolution_tolerance = 0.01;  ///< revolutions
   double unobservable_threshold = 1e-9;
 };

@@ -20,7 +20,8 @@ std::string_view tolerance_group(std::string_view parameter) {
   if (parameter.starts_with("accel_sf_")) return "accel_sf_ppm";
   if (parameter.starts_with("accel_nonorth_")) return "accel_nonorth_urad";
   if (parameter.starts_with("gyro_bias_")) return "gyro_bias_dph";
-  if (parameter.starts_with("gyro_sf_")) return "gyro_sf_ppm";
+  if (parameter.starts_with("gyro_sf_") || parameter.starts_with("gyro_sensor_sf_"))
+    return "gyro_sf_ppm";
   if (parameter.starts_with("gyro_asym_")) return "gyro_asym_ppm";
   if (parameter.starts_with("gyro_box_")) return "gyro_misalignment_urad";
   return "";
@@ -122,6 +123,8 @@ void Calculator::estimate_rate_transfer(const EstimateStep& s, StepRecord& rec) 
   }
   math::RateTransferOptions rt;
   rt.spec = math::imu_test_spec(options_.sensor);
+  // Runs in one orientation are a rate check of the axis they turn about (docs/procedures.md).
+  rt.turned_axes_only = orientations.size() == 1;
   auto estimated = math::estimate_rate_transfer(runs, rt);
   if (!estimated) {
     rec.outcome = StepOutcome::error;

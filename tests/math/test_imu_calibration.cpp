@@ -91,7 +91,8 @@ StaticPosition fixture_position(const char* name, Euler pose, Eigen::Vector3d f)
   p.c_box_n = dcm_from_euler(pose);
   p.specific_force = f;
   p.specific_force_sigma.setConstant(1e-6);
-  p.angular_rate = p.c_box_n.transpose() * earth_rate_ned(35);
+  // Error-free gyros in the sensor axes: they see the housing misalignment of the readings below.
+  p.angular_rate = dcm_from_euler({0.01, -0.02, 0.03}) * p.c_box_n.transpose() * earth_rate_ned(35);
   p.angular_rate_sigma.setConstant(1e-9);
   return p;
 }
@@ -188,6 +189,9 @@ TEST(RateTransfer, ClassicClosedFormForNoiseFreeData) {
   EXPECT_NEAR(value(f, "gyro_sf_x"), 0, 1e-5);
   EXPECT_NEAR(value(f, "gyro_box_xy"), 0, 1e-5);
   EXPECT_NEAR(r->scale_asymmetry.z(), 15e-6, 1e-11);
+  // The sensors' scale factors, the rows' norms: x's row (1, 0, 120e-6) is 0.0072 ppm long.
+  EXPECT_NEAR(value(f, "gyro_sensor_sf_z"), 79.999999999857963, 1e-5);
+  EXPECT_NEAR(value(f, "gyro_sensor_sf_x"), 0.0072, 1e-5);
 }
 
 // ---- whole revolutions ------------------------------------------------------------------------
@@ -408,6 +412,8 @@ TEST(RateTransfer, RandomTruthsAreInsideTwoSigmaAt95Percent) {
     ASSERT_TRUE(r) << r.error().message();
     Truth truth = gyro_matrix_truth(k, asym, "gyro_box_");
     const char* axes[] = {"x", "y", "z"};
+    for (int i = 0; i < 3; ++i)
+      truth.push_back({std::string("gyro_sensor_sf_") + axes[i], (k.row(i).norm() - 1) * 1e6});
     for (int o = 0; o < 3; ++o)
       for (int i = 0; i < 3; ++i)
         truth.push_back(
