@@ -1,10 +1,10 @@
-// End to end, the shipped procedure (slow: 24 stations, two re-powers, about 2 minutes): the
-// multi-position test of the INS's sensors on rig-sim (1 s per position): every
+// End to end, the shipped procedure (slow: 24 stations, 4 runs at a rate, two re-powers, about 3
+// minutes): the multi-position test of the INS's sensors on rig-sim (1 s per position): every
 // capture records the raw IMU means beside the attitude, the estimate finds the simulated
 // sensor's accelerometer scale factor and bias and its gyro bias within their reported sigmas,
-// the upload puts them into the INS (active sets and CRCs after the re-power), the check
-// after it finds what the simulator says is left, and rigd records every estimated parameter in
-// its results database.
+// the upload puts them into the INS (active sets and CRCs after the re-power), the check after
+// it finds what the simulator says is left, its rate check passes, and rigd records every
+// estimated parameter in its results database.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -41,7 +41,7 @@ TEST(ImuProcedureEndToEnd, ShippedMultipositionCalibratesUploadsAndChecks) {
                                {"verify_accel_nonorth_urad", "300"},
                                {"verify_gyro_bias_dph", "0.3"}}}});
   ASSERT_TRUE(run.ok()) << run.error().message();
-  auto end = rig.wait_procedure_end(seconds(240));
+  auto end = rig.wait_procedure_end(seconds(360));
   ASSERT_TRUE(end.has_value());
   const fs::path session = (*end)["path"].get<std::string>();
   auto result = read_json(session / "result.json");
@@ -53,11 +53,17 @@ TEST(ImuProcedureEndToEnd, ShippedMultipositionCalibratesUploadsAndChecks) {
   auto truth = rig.sim({{"cmd", "truth"}});
   const json& imu = truth["ins"]["imu"];
 
-  // Every capture: raw means beside the attitude, at 200 Hz for about a second; the 18 of the
-  // calibration on the raw sensors, the 6 of the check on the calibrated ones.
-  ASSERT_EQ(result["captures"].size(), 24u);
+  // Every capture: raw means beside the attitude, at 200 Hz; the 18 of the calibration on the
+  // raw sensors, the 6 positions of the check on the calibrated ones (about a second each) and
+  // the 4 runs of its rate check (whole revolutions).
+  ASSERT_EQ(result["captures"].size(), 28u);
   for (const auto& c : result["captures"]) {
     const bool check = c["name"].get<std::string>().starts_with("verify_");
+    if (c["name"].get<std::string>().starts_with("verify_rate")) {
+      ASSERT_TRUE(c["rotation"].is_object()) << c["name"];
+      EXPECT_TRUE(c["imu"]["gyro_calibrated"].get<bool>()) << c["name"];
+      continue;
+    }
     ASSERT_TRUE(c["imu"].is_object()) << c.dump();
     EXPECT_GT(c["imu"]["samples"].get<int>(), 100)
         << c["name"];  // 200 Hz, about 1 s (a busy host delays frames)
@@ -73,11 +79,14 @@ TEST(ImuProcedureEndToEnd, ShippedMultipositionCalibratesUploadsAndChecks) {
   }
 
   ASSERT_TRUE(result["imu_estimates"].is_array()) << result.dump(1).substr(0, 2000);
-  ASSERT_EQ(result["imu_estimates"].size(), 2u);
+  ASSERT_EQ(result["imu_estimates"].size(), 3u);
   const auto& e = result["imu_estimates"][0];
   const auto& check = result["imu_estimates"][1];
+  const auto& rate_check = result["imu_estimates"][2];
   EXPECT_TRUE(e["pass"].get<bool>()) << e["worst_residual"];
   EXPECT_TRUE(check["pass"].get<bool>()) << check["worst_residual"];
+  EXPECT_TRUE(rate_check["pass"].get<bool>()) << rate_check["worst_residual"];
+  EXPECT_EQ(rate_check["model"], "gyro-rate-transfer");
   auto within = [](const json& est, const std::string& name, double truth_value, double margin) {
     const auto& p = est["parameters"][name];
     const double v = p["value"].get<double>(), s = p["sigma"].get<double>();
@@ -123,8 +132,8 @@ TEST(ImuProcedureEndToEnd, ShippedMultipositionCalibratesUploadsAndChecks) {
       if (r.value("session", "") == session.filename().string()) record = r;
   }
   ASSERT_TRUE(record.is_object()) << "session not recorded in " << db;
-  ASSERT_EQ(record["imu_estimates"].size(), 2u) << record.dump(1).substr(0, 2000);
-  for (std::size_t i = 0; i < 2; ++i) {
+  ASSERT_EQ(record["imu_estimates"].size(), 3u) << record.dump(1).substr(0, 2000);
+  for (std::size_t i = 0; i < 3; ++i) {
     const auto& recorded = record["imu_estimates"][i];
     const auto& written = result["imu_estimates"][i];
     EXPECT_EQ(recorded["name"], written["name"]);

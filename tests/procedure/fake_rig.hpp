@@ -20,6 +20,7 @@
 #include "drivers/ins/calibration_blocks.hpp"
 #include "rig/math/compensation.hpp"
 #include "rig/math/imu_model.hpp"
+#include "rig/math/table_kinematics.hpp"
 #include "rig/procedure/plan.hpp"
 #include "rig/procedure/rig_ops.hpp"
 
@@ -206,7 +207,11 @@ class FakeRig : public RigOps {
       const math::SensorSpec spec{};
       const Eigen::Vector3d f_b =
           c_b_n.transpose() * Eigen::Vector3d(0, 0, -math::normal_gravity(spec.latitude_deg));
-      const Eigen::Vector3d w_b = c_b_n.transpose() * math::earth_rate_ned(spec.latitude_deg);
+      Eigen::Vector3d w_n = math::earth_rate_ned(spec.latitude_deg);
+      if (o.rotate)  // a run at a rate about the axis, over whole revolutions
+        w_n += o.rotate->rate_dps * (3.14159265358979 / 180) *
+               math::rotation_axis({}, axes, static_cast<int>(o.rotate->axis)).n;
+      const Eigen::Vector3d w_b = c_b_n.transpose() * w_n;
       ImuCaptureResult m;
       m.specific_force = true_accel.output(f_b);
       m.angular_rate = true_gyro.output(w_b);

@@ -231,7 +231,8 @@ TEST(ImuEstimate, LoaderAndValidatorRefuseWhatCannotRun) {
       << v.message();
   v = rp::validate_text(head + "  - estimate: {name: e, captures: [a, b], tolerance: {}}\n",
                         "t.yaml", {}, sim_limits());
-  EXPECT_NE(v.message().find("'tolerance' applies to the models imu-multiposition and gyro-rate-transfer only"),
+  EXPECT_NE(v.message().find(
+                "'tolerance' applies to the models imu-multiposition and gyro-rate-transfer only"),
             std::string::npos)
       << v.message();
   v = rp::validate_text(head + "  - capture: {name: c, duration_s: 1, imu: 3}\n", "t.yaml", {},
@@ -346,7 +347,7 @@ TEST(ImuUpload, TheCalibrationGoesInThroughTheOneWriterAndTheCheckAfterItPasses)
   EXPECT_EQ(rig.active_blocks.at("accel"), accel.written);
   EXPECT_EQ(rig.active, (rig::ins::ParameterSet{0, 0, 0, false}));  // misalignment untouched
   // The check after it: the compensated sensors show what the wire's rounding leaves.
-  ASSERT_EQ(record.imu_estimates.size(), 2u);
+  ASSERT_EQ(record.imu_estimates.size(), 3u);
   const auto& check = record.imu_estimates[1];
   EXPECT_EQ(check.name, "imu_verify");
   EXPECT_TRUE(check.pass);
@@ -354,6 +355,24 @@ TEST(ImuUpload, TheCalibrationGoesInThroughTheOneWriterAndTheCheckAfterItPasses)
     if (par.name.starts_with("accel_bias_")) {
       EXPECT_NEAR(par.value, 0, 0.01) << par.name;
     }
+  // The rate check: the z gyro (error-free but for its bias here) turns with the table; only
+  // the terms of housing z are estimated, against the housing: K_g^box = C_box^b.
+  const auto& rate = record.imu_estimates[2];
+  EXPECT_EQ(rate.name, "imu_verify_rate");
+  EXPECT_TRUE(rate.pass);
+  const Eigen::Matrix3d c_box_b = rm::dcm_from_euler(rig.true_misalignment);
+  std::vector<std::string> names;
+  for (const auto& par : rate.parameters) {
+    names.push_back(par.name);
+    const double expected = par.name == "gyro_sf_z"     ? (c_box_b(2, 2) - 1) * 1e6
+                            : par.name == "gyro_box_xz" ? c_box_b(0, 2) * 1e6
+                            : par.name == "gyro_box_yz" ? c_box_b(1, 2) * 1e6
+                                                        : par.value;
+    EXPECT_NEAR(par.value, par.name == "gyro_asym_z" ? 0 : expected, 1e-2) << par.name;
+  }
+  EXPECT_EQ(names,
+            (std::vector<std::string>{"gyro_sf_z", "gyro_asym_z", "gyro_box_xz", "gyro_box_yz",
+                                      "gyro_bias_o0_x", "gyro_bias_o0_y", "gyro_bias_o0_z"}));
   for (const auto& s : record.steps)
     if (s.kind == "upload") {
       EXPECT_EQ(s.outcome, rp::StepOutcome::pass) << s.message;
