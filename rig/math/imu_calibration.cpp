@@ -154,23 +154,8 @@ Result<void> check_positions(const std::vector<StaticPosition>& positions) {
   return ok();
 }
 
-}  // namespace
-
-Result<MultiPositionResult> estimate_multiposition(const std::vector<StaticPosition>& positions,
-                                                   const MultiPositionOptions& options) {
-  RIG_TRY(check_positions(positions));
-  const ImuTestSpec& spec = options.spec;
-  const double g = spec.gravity();
-  const Eigen::Vector3d f_n(0, 0, -g);
-  const Eigen::Vector3d w_n = earth_rate_ned(spec.latitude_deg);
-  const double p_rad = deg_to_rad(spec.table_position_sigma_deg);
-  const bool with_axes = std::all_of(positions.begin(), positions.end(),
-                                     [](const StaticPosition& p) { return p.axes.has_value(); });
-  // P = 0: a perfect table, its geometry terms fixed at 0.
-  const MpLayout layout{options.estimate_base_tilt,
-                        with_axes && options.estimate_table_geometry && p_rad > 0};
-  const Eigen::Index n = layout.n(), np = 3 * static_cast<Eigen::Index>(positions.size());
-  const Eigen::Index m = np + (layout.table ? 3 : 0);  // the table's priors: 3 more rows
+// The accelerometer fit's unknowns: b_a, K_a^box row by row, the base tilt, the table's terms.
+std::vector<std::string> accel_names(const MpLayout& layout) {
   std::vector<std::string> names;
   for (int i = 0; i < 3; ++i)
     names.push_back(std::string("accel_bias_") + kAxis[i]);
@@ -182,81 +167,86 @@ Result<MultiPositionResult> estimate_multiposition(const std::vector<StaticPosit
   if (layout.table)
     names.insert(names.end(),
                  {"table_middle_zero", "table_inner_middle_nonorth", "table_middle_outer_nonorth"});
+  return names;
+}
 
-  // Accelerometers: Gauss-Newton on (b, K, tau, table).
-  Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
-  for (int i = 0; i < 3; ++i)
-    x(3 + 4 * i) = 1;
-  auto build = [&](const Eigen::VectorXd& at) {
-    lsq::Problem p;
-    p.names = names;
-    p.unobservable_threshold = options.unobservable_threshold;
-    p.jacobian = Eigen::MatrixXd::Zero(m, n);
-    p.residual.resize(m);
-    Eigen::MatrixXd noise = Eigen::MatrixXd::Zero(m, m), table = Eigen::MatrixXd::Zero(m, m);
-    Eigen::VectorXd gravity = Eigen::VectorXd::Zero(m);
-    const Eigen::Matrix3d k = k_of(at), tilt = tilt_of(at, layout);
-    for (std::size_t q = 0; q < positions.size(); ++q) {
-      const auto& pos = positions[q];
-      const Eigen::Index r0 = 3 * static_cast<Eigen::Index>(q);
-      const Eigen::Matrix3d c = pose_of(pos, options.table, at, layout);
-      const Eigen::Vector3d f_box = c.transpose() * tilt.transpose() * f_n;
-      p.residual.segment<3>(r0) = pos.specific_force - (at.head<3>() + k * f_box);
-      p.jacobian.block<3, 3>(r0, 0).setIdentity();
-      for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j)
-          p.jacobian(r0 + i, 3 + 3 * i + j) = f_box(j);
-      if (layout.tilt)
-        p.jacobian.block<3, 2>(r0, layout.tilt_at()) =
-            (k * c.transpose() * tilt.transpose() * skew(f_n)).leftCols<2>();
-      if (layout.table) {
-        for (int t = 0; t < 3; ++t) {
-          const double h = 1e-6;
-          Eigen::VectorXd plus = at, minus = at;
-          plus(layout.table_at() + t) += h;
-          minus(layout.table_at() + t) -= h;
-          const Eigen::Vector3d d = (pose_of(pos, options.table, plus, layout).transpose() -
-                                     pose_of(pos, options.table, minus, layout).transpose()) *
-                                    tilt.transpose() * f_n / (2 * h);
-          p.jacobian.block<3, 1>(r0, layout.table_at() + t) = k * d;
-        }
-      } else {
-        const Eigen::Matrix3d d = k * skew(f_box);
-        table.block<3, 3>(r0, r0) = p_rad * p_rad * d * d.transpose();
-      }
-      noise.block<3, 3>(r0, r0) = pos.specific_force_sigma.array().square().matrix().asDiagonal();
-      gravity.segment<3>(r0) = k * f_box;
-    }
+// The accelerometers' problem linearised at `at`: residuals, Jacobian and sources (the noise,
+// the table's pose or geometry with its priors, gravity).
+lsq::Problem accel_problem(const std::vector<StaticPosition>& positions,
+                           const MultiPositionOptions& options, const MpLayout& layout,
+                           const std::vector<std::string>& names, const Eigen::VectorXd& at) {
+  const ImuTestSpec& spec = options.spec;
+  const Eigen::Vector3d f_n(0, 0, -spec.gravity());
+  const double p_rad = deg_to_rad(spec.table_position_sigma_deg);
+  const Eigen::Index n = layout.n(), np = 3 * static_cast<Eigen::Index>(positions.size());
+  const Eigen::Index m = np + (layout.table ? 3 : 0);
+  lsq::Problem p;
+  p.names = names;
+  p.unobservable_threshold = options.unobservable_threshold;
+  p.jacobian = Eigen::MatrixXd::Zero(m, n);
+  p.residual.resize(m);
+  Eigen::MatrixXd noise = Eigen::MatrixXd::Zero(m, m), table = Eigen::MatrixXd::Zero(m, m);
+  Eigen::VectorXd gravity = Eigen::VectorXd::Zero(m);
+  const Eigen::Matrix3d k = k_of(at), tilt = tilt_of(at, layout);
+  for (std::size_t q = 0; q < positions.size(); ++q) {
+    const auto& pos = positions[q];
+    const Eigen::Index r0 = 3 * static_cast<Eigen::Index>(q);
+    const Eigen::Matrix3d c = pose_of(pos, options.table, at, layout);
+    const Eigen::Vector3d f_box = c.transpose() * tilt.transpose() * f_n;
+    p.residual.segment<3>(r0) = pos.specific_force - (at.head<3>() + k * f_box);
+    p.jacobian.block<3, 3>(r0, 0).setIdentity();
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        p.jacobian(r0 + i, 3 + 3 * i + j) = f_box(j);
+    if (layout.tilt)
+      p.jacobian.block<3, 2>(r0, layout.tilt_at()) =
+          (k * c.transpose() * tilt.transpose() * skew(f_n)).leftCols<2>();
     if (layout.table) {
-      // The priors: each geometry term observed as 0 +- P.
       for (int t = 0; t < 3; ++t) {
-        p.residual(np + t) = -at(layout.table_at() + t);
-        p.jacobian(np + t, layout.table_at() + t) = 1;
-        table(np + t, np + t) = p_rad * p_rad;
+        const double h = 1e-6;
+        Eigen::VectorXd plus = at, minus = at;
+        plus(layout.table_at() + t) += h;
+        minus(layout.table_at() + t) -= h;
+        const Eigen::Vector3d d = (pose_of(pos, options.table, plus, layout).transpose() -
+                                   pose_of(pos, options.table, minus, layout).transpose()) *
+                                  tilt.transpose() * f_n / (2 * h);
+        p.jacobian.block<3, 1>(r0, layout.table_at() + t) = k * d;
       }
-      p.random = {{"noise", noise}, {"table geometry", table}};
     } else {
-      p.random = {{"noise", noise}, {"table position", table}};
+      const Eigen::Matrix3d d = k * skew(f_box);
+      table.block<3, 3>(r0, r0) = p_rad * p_rad * d * d.transpose();
     }
-    p.systematic = {{"gravity", gravity, spec.gravity_sigma_ppm * 1e-6}};
-    return p;
-  };
-  lsq::Problem problem;
-  int iteration = 0;
-  for (; iteration < std::max(1, options.max_iterations); ++iteration) {
-    problem = build(x);
-    auto solved = lsq::solve(problem);
-    if (!solved)
-      return Error(solved.error().code(),
-                   "multi-position: " + solved.error().message() + missing_hint_multiposition());
-    x += solved->step;
-    if (solved->step.cwiseAbs().maxCoeff() < 1e-13) break;
+    noise.block<3, 3>(r0, r0) = pos.specific_force_sigma.array().square().matrix().asDiagonal();
+    gravity.segment<3>(r0) = k * f_box;
   }
-  problem = build(x);
-  auto solved = lsq::solve(problem);
-  if (!solved) return Error(solved.error().code(), "multi-position: " + solved.error().message());
-  const lsq::Solution& accel = *solved;
+  if (layout.table) {
+    // The priors: each geometry term observed as 0 +- P.
+    for (int t = 0; t < 3; ++t) {
+      p.residual(np + t) = -at(layout.table_at() + t);
+      p.jacobian(np + t, layout.table_at() + t) = 1;
+      table(np + t, np + t) = p_rad * p_rad;
+    }
+    p.random = {{"noise", noise}, {"table geometry", table}};
+  } else {
+    p.random = {{"noise", noise}, {"table position", table}};
+  }
+  p.systematic = {{"gravity", gravity, spec.gravity_sigma_ppm * 1e-6}};
+  return p;
+}
 
+// The gyros' fit at the accelerometers' solution x: the bias alone, K_g^box known.
+struct GyroBiasFit {
+  lsq::Problem problem;
+  lsq::Solution solution;
+  Eigen::MatrixXd sigma;  ///< the residuals' covariance (noise and table position)
+};
+
+Result<GyroBiasFit> fit_gyro_bias(const std::vector<StaticPosition>& positions,
+                                  const MultiPositionOptions& options, const MpLayout& layout,
+                                  const Eigen::VectorXd& x) {
+  const Eigen::Vector3d w_n = earth_rate_ned(options.spec.latitude_deg);
+  const double p_rad = deg_to_rad(options.spec.table_position_sigma_deg);
+  const Eigen::Index np = 3 * static_cast<Eigen::Index>(positions.size());
   // Gyros: the bias, with K_g^box known: the rate test's, else the housing misalignment the
   // accelerometers found (K_g^box = K_g C_box^b with K_g = I: at 1 deg of misalignment the Earth
   // rate turned by it is 0.26 deg/h, 14 sigma of a 40 s position's mean).
@@ -291,6 +281,75 @@ Result<MultiPositionResult> estimate_multiposition(const std::vector<StaticPosit
   if (!gsolved)
     return Error(gsolved.error().code(), "multi-position, gyros: " + gsolved.error().message());
   gsolved->sources = merged(gsolved->sources);
+  return GyroBiasFit{std::move(gp), std::move(*gsolved), gnoise + gtable};
+}
+
+// The reported parameters' names and units, in the order of MultiPositionResult::fit.
+std::vector<std::pair<std::string, std::string>> multiposition_labels(const MpLayout& layout) {
+  std::vector<std::pair<std::string, std::string>> labels;
+  for (int i = 0; i < 3; ++i)
+    labels.push_back({std::string("accel_bias_") + kAxis[i], "ug"});
+  for (int i = 0; i < 3; ++i)
+    labels.push_back({std::string("accel_sf_") + kAxis[i], "ppm"});
+  for (const char* t : {"yx", "zx", "zy"})
+    labels.push_back({std::string("accel_nonorth_") + t, "urad"});
+  for (const char* a : {"roll", "pitch", "yaw"})
+    labels.push_back({std::string("misalignment_") + a, "deg"});
+  if (layout.tilt) {
+    labels.push_back({"base_tilt_north", "deg"});
+    labels.push_back({"base_tilt_east", "deg"});
+  }
+  if (layout.table)
+    for (const char* t :
+         {"table_middle_zero", "table_inner_middle_nonorth", "table_middle_outer_nonorth"})
+      labels.push_back({t, "deg"});
+  for (int i = 0; i < 3; ++i)
+    labels.push_back({std::string("gyro_bias_") + kAxis[i], "deg/h"});
+  return labels;
+}
+
+}  // namespace
+
+Result<MultiPositionResult> estimate_multiposition(const std::vector<StaticPosition>& positions,
+                                                   const MultiPositionOptions& options) {
+  RIG_TRY(check_positions(positions));
+  const ImuTestSpec& spec = options.spec;
+  const double p_rad = deg_to_rad(spec.table_position_sigma_deg);
+  const bool with_axes = std::all_of(positions.begin(), positions.end(),
+                                     [](const StaticPosition& p) { return p.axes.has_value(); });
+  // P = 0: a perfect table, its geometry terms fixed at 0.
+  const MpLayout layout{options.estimate_base_tilt,
+                        with_axes && options.estimate_table_geometry && p_rad > 0};
+  const Eigen::Index n = layout.n(), np = 3 * static_cast<Eigen::Index>(positions.size());
+  const Eigen::Index m = np + (layout.table ? 3 : 0);  // the table's priors: 3 more rows
+  const std::vector<std::string> names = accel_names(layout);
+
+  // Accelerometers: Gauss-Newton on (b, K, tau, table).
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
+  for (int i = 0; i < 3; ++i)
+    x(3 + 4 * i) = 1;
+  auto build = [&](const Eigen::VectorXd& at) {
+    return accel_problem(positions, options, layout, names, at);
+  };
+  lsq::Problem problem;
+  int iteration = 0;
+  for (; iteration < std::max(1, options.max_iterations); ++iteration) {
+    problem = build(x);
+    auto solved = lsq::solve(problem);
+    if (!solved)
+      return Error(solved.error().code(),
+                   "multi-position: " + solved.error().message() + missing_hint_multiposition());
+    x += solved->step;
+    if (solved->step.cwiseAbs().maxCoeff() < 1e-13) break;
+  }
+  problem = build(x);
+  auto solved = lsq::solve(problem);
+  if (!solved) return Error(solved.error().code(), "multi-position: " + solved.error().message());
+  const lsq::Solution& accel = *solved;
+
+  RIG_ASSIGN(GyroBiasFit gyro, fit_gyro_bias(positions, options, layout, x));
+  const lsq::Problem& gp = gyro.problem;
+  const lsq::Solution* gsolved = &gyro.solution;
   const Eigen::Vector3d gyro_bias = gsolved->step;
 
   // Reported parameters.
@@ -331,25 +390,7 @@ Result<MultiPositionResult> estimate_multiposition(const std::vector<StaticPosit
   fit.sources.push_back({"table mount", mount_cov});
   fit.sources = merged(fit.sources);
 
-  std::vector<std::pair<std::string, std::string>> labels;
-  for (int i = 0; i < 3; ++i)
-    labels.push_back({std::string("accel_bias_") + kAxis[i], "ug"});
-  for (int i = 0; i < 3; ++i)
-    labels.push_back({std::string("accel_sf_") + kAxis[i], "ppm"});
-  for (const char* t : {"yx", "zx", "zy"})
-    labels.push_back({std::string("accel_nonorth_") + t, "urad"});
-  for (const char* a : {"roll", "pitch", "yaw"})
-    labels.push_back({std::string("misalignment_") + a, "deg"});
-  if (layout.tilt) {
-    labels.push_back({"base_tilt_north", "deg"});
-    labels.push_back({"base_tilt_east", "deg"});
-  }
-  if (layout.table)
-    for (const char* t :
-         {"table_middle_zero", "table_inner_middle_nonorth", "table_middle_outer_nonorth"})
-      labels.push_back({t, "deg"});
-  for (int i = 0; i < 3; ++i)
-    labels.push_back({std::string("gyro_bias_") + kAxis[i], "deg/h"});
+  const auto labels = multiposition_labels(layout);
   Eigen::VectorXd all(nt);
   all.head(na) = values;
   all.tail<3>() = gyro_bias * to_dph;
@@ -357,7 +398,8 @@ Result<MultiPositionResult> estimate_multiposition(const std::vector<StaticPosit
 
   // Residuals, chi^2 (the accelerometers' residual at the solution).
   const Eigen::VectorXd r = problem.residual;
-  Eigen::MatrixXd sigma_a = Eigen::MatrixXd::Zero(m, m), sigma_g = gnoise + gtable;
+  Eigen::MatrixXd sigma_a = Eigen::MatrixXd::Zero(m, m);
+  const Eigen::MatrixXd& sigma_g = gyro.sigma;
   for (const auto& s : problem.random)
     sigma_a += s.covariance;
   const Eigen::VectorXd rg = gp.residual - gp.jacobian * gyro_bias;

@@ -82,6 +82,8 @@ TEST(RateTransferEndToEnd, ShippedProcedureFindsTheGyrosScaleFactorAndMisalignme
     EXPECT_GT(s, 0) << name;
     ++terms;
     within_2 += std::abs(v - expected) <= 2 * s;
+    std::printf("%-14s error %+.4f sigma %.4f (%+.2f sigma)\n", name.c_str(), v - expected, s,
+                (v - expected) / s);
     EXPECT_LT(std::abs(v - expected), 3 * s)
         << name << " " << v << " truth " << expected << " sigma " << s;
   };
