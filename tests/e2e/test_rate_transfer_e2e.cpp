@@ -74,8 +74,10 @@ TEST(RateTransferEndToEnd, ShippedProcedureFindsTheGyrosScaleFactorAndMisalignme
       gyro.matrix() * rig::sim::ins_model::c_box_b(vec(truth["ins"]["misalignment_deg"]));
   const Eigen::Vector3d asym = vec(g["scale_asymmetry_ppm"]);
   const auto& p = e["parameters"];
-  // One run: each term within 3 sigma (of 15 terms one in four runs has one beyond 2 sigma
-  // by chance); the share within 2 sigma is printed (the 95 % is a campaign's figure).
+  // Each term within its 2 sigma. The largest part of the errors is not chance but rig-sim's
+  // fixed table survey errors (the axis' direction, 0.9 sigma on the misalignment terms, which
+  // reaches the diagonal through the housing misalignment: docs/methods.md §8); the noise adds
+  // about 0.6 of a sigma. Every term's error is printed.
   int terms = 0, within_2 = 0;
   auto within_2_sigma = [&](const std::string& name, double expected) {
     const double v = p[name]["value"].get<double>(), s = p[name]["sigma"].get<double>();
@@ -84,7 +86,7 @@ TEST(RateTransferEndToEnd, ShippedProcedureFindsTheGyrosScaleFactorAndMisalignme
     within_2 += std::abs(v - expected) <= 2 * s;
     std::printf("%-14s error %+.4f sigma %.4f (%+.2f sigma)\n", name.c_str(), v - expected, s,
                 (v - expected) / s);
-    EXPECT_LT(std::abs(v - expected), 3 * s)
+    EXPECT_LT(std::abs(v - expected), 2 * s)
         << name << " " << v << " truth " << expected << " sigma " << s;
   };
   static constexpr const char* kAxis[] = {"x", "y", "z"};
@@ -103,6 +105,9 @@ TEST(RateTransferEndToEnd, ShippedProcedureFindsTheGyrosScaleFactorAndMisalignme
     // only turns the row) within 10 ppm of the sensor's.
     const double sf = (k_est.row(i).norm() - 1) * 1e6;
     const double true_sf = (gyro.matrix().row(i).norm() - 1) * 1e6;
+    // The estimate reports it, with its sigma.
+    within_2_sigma(std::string("gyro_sensor_sf_") + kAxis[i], true_sf);
+    EXPECT_NEAR(p[std::string("gyro_sensor_sf_") + kAxis[i]]["value"].get<double>(), sf, 1e-6);
     std::printf("gyro %s scale factor: estimated %.3f ppm, truth %.3f ppm, error %.3f ppm\n",
                 kAxis[i], sf, true_sf, sf - true_sf);
     EXPECT_LT(std::abs(sf - true_sf), 10) << kAxis[i];
