@@ -35,6 +35,13 @@ struct ReversalOptions {
   double refuse_deg = 10.0;
 };
 
+/// The options of a reversal command: the two readings, as the command's option texts.
+struct ReversalCommandOptions {
+  CommonOptions common;
+  ReversalOptions reversal;
+  std::string before, after;
+};
+
 std::string trim(const std::string& s) {
   const auto b = s.find_first_not_of(" \t");
   if (b == std::string::npos) return {};
@@ -243,12 +250,7 @@ void add_rate_table(CLI::App* compute, CommandStatus& status) {
 }
 
 void add_euler_reversal(CLI::App* compute, CommandStatus& status, bool level) {
-  struct Opts {
-    CommonOptions common;
-    ReversalOptions reversal;
-    std::string before, after;
-  };
-  auto o = std::make_shared<Opts>();
+  auto o = std::make_shared<ReversalCommandOptions>();
   auto* sub = compute->add_subcommand(
       level ? "level-reversal" : "roll-reversal",
       level ? "method 2: level, read, turned 180 deg about the vertical, read (roll, pitch)"
@@ -279,12 +281,7 @@ void add_euler_reversal(CLI::App* compute, CommandStatus& status, bool level) {
 }
 
 void add_standing_reversal(CLI::App* compute, CommandStatus& status) {
-  struct Opts {
-    CommonOptions common;
-    ReversalOptions reversal;
-    std::string before, after;
-  };
-  auto o = std::make_shared<Opts>();
+  auto o = std::make_shared<ReversalCommandOptions>();
   auto* sub = compute->add_subcommand(
       "standing-reversal",
       "method 3: standing with x vertical, read, turned 180 deg about the vertical, read (yaw)");
