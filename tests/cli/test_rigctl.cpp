@@ -33,25 +33,26 @@ std::string slurp(const std::string& path) {
   return s.str();
 }
 
-Outcome rigctl(const std::vector<std::string>& args) {
-  static int counter = 0;
-  const std::string base =
-      testing::TempDir() + "rigctl_" + std::to_string(getpid()) + "_" + std::to_string(counter++);
+// rigctl run with `args`, its output caught in files named after `base`; `in_source`: run in the
+// source tree (examples name procedures/..., config/...), without a daemon.
+Outcome run_rigctl(const std::vector<std::string>& args, const std::string& base, bool in_source) {
   const std::string out_path = base + ".out", err_path = base + ".err";
   const pid_t pid = fork();
   if (pid == 0) {
+    if (in_source) {
+      if (chdir(RIG_SOURCE_DIR) != 0) _exit(126);
+      setenv("RIGD_SOCKET", "/nonexistent/rigd.sock", 1);
+    }
     const int out = open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
     const int err = open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
     dup2(out, 1);
     dup2(err, 2);
-    std::vector<char*> argv;
-    std::string path = RIGCTL_PATH;
-    argv.push_back(path.data());
     std::vector<std::string> copy = args;
+    std::vector<char*> argv{const_cast<char*>(RIGCTL_PATH)};
     for (auto& a : copy)
       argv.push_back(a.data());
     argv.push_back(nullptr);
-    execv(path.c_str(), argv.data());
+    execv(RIGCTL_PATH, argv.data());
     _exit(127);
   }
   int status = 0;
@@ -63,6 +64,14 @@ Outcome rigctl(const std::vector<std::string>& args) {
   unlink(out_path.c_str());
   unlink(err_path.c_str());
   return r;
+}
+
+Outcome rigctl(const std::vector<std::string>& args) {
+  static int counter = 0;
+  return run_rigctl(
+      args,
+      testing::TempDir() + "rigctl_" + std::to_string(getpid()) + "_" + std::to_string(counter++),
+      false);
 }
 
 int lines(const std::string& s) {
@@ -468,33 +477,7 @@ TEST(Rigctl, MultiPoseBadInput) {
 
 // rigctl run in the source tree (examples name procedures/..., config/...), without a daemon.
 Outcome rigctl_in_source(const std::vector<std::string>& args) {
-  const std::string base = testing::TempDir() + "rigctl_src_" + std::to_string(getpid());
-  const std::string out_path = base + ".out", err_path = base + ".err";
-  const pid_t pid = fork();
-  if (pid == 0) {
-    if (chdir(RIG_SOURCE_DIR) != 0) _exit(126);
-    setenv("RIGD_SOCKET", "/nonexistent/rigd.sock", 1);
-    const int out = open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
-    const int err = open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
-    dup2(out, 1);
-    dup2(err, 2);
-    std::vector<std::string> copy = args;
-    std::vector<char*> argv{const_cast<char*>(RIGCTL_PATH)};
-    for (auto& a : copy)
-      argv.push_back(a.data());
-    argv.push_back(nullptr);
-    execv(RIGCTL_PATH, argv.data());
-    _exit(127);
-  }
-  int status = 0;
-  waitpid(pid, &status, 0);
-  Outcome r;
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  r.out = slurp(out_path);
-  r.err = slurp(err_path);
-  unlink(out_path.c_str());
-  unlink(err_path.c_str());
-  return r;
+  return run_rigctl(args, testing::TempDir() + "rigctl_src_" + std::to_string(getpid()), true);
 }
 
 std::vector<std::string> words(const std::string& s) {
