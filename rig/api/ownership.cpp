@@ -4,6 +4,8 @@
 
 #include <ctime>
 
+#include "rig/base/time_text.hpp"
+
 namespace rig::api {
 
 std::string ClientInfo::describe() const {
@@ -16,12 +18,7 @@ std::string ClientInfo::describe() const {
 namespace {
 
 std::string clock_time(std::chrono::system_clock::time_point t) {
-  std::time_t tt = std::chrono::system_clock::to_time_t(t);
-  std::tm tm{};
-  localtime_r(&tt, &tm);
-  char buf[16];
-  std::strftime(buf, sizeof buf, "%H:%M:%S", &tm);
-  return buf;
+  return rig::time_text(std::chrono::system_clock::to_time_t(t), "%H:%M:%S", rig::Clock::local);
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include "rig/base/number_text.hpp"
 #include "rig/base/shown_text.hpp"
 #include "rig/base/text_file.hpp"
+#include "rig/base/time_text.hpp"
 #include "rig/base/yaml_input.hpp"
 #include "rig/config/sensor_spec.hpp"
 
@@ -414,12 +415,7 @@ Result<void> reference_in_date(const records::RigInfo& rig, const std::string& t
 }
 
 std::string utc_date_today() {
-  std::time_t now = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&now, &tm);
-  char text[16];
-  std::strftime(text, sizeof text, "%Y-%m-%d", &tm);
-  return text;
+  return rig::time_text(std::time(nullptr), "%Y-%m-%d");
 }
 
 Result<std::size_t> read_max_steps(const yamlcfg::Section& limits) {

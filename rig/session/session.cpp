@@ -17,6 +17,7 @@
 #include "rig/base/session_id.hpp"
 #include "rig/base/shown_text.hpp"
 #include "rig/base/text_file.hpp"
+#include "rig/base/time_text.hpp"
 #include "rig/session/session_record.hpp"
 
 namespace rig::daemon {
@@ -62,12 +63,7 @@ Result<void> write_all(int fd, std::string_view data, const fs::path& path) {
 }
 
 std::string compact_time(std::chrono::system_clock::time_point t) {
-  std::time_t tt = std::chrono::system_clock::to_time_t(t);
-  std::tm tm{};
-  gmtime_r(&tt, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y%m%dT%H%M%SZ", &tm);
-  return buf;
+  return rig::time_text(std::chrono::system_clock::to_time_t(t), "%Y%m%dT%H%M%SZ");
 }
 
 std::string sanitize(std::string_view s) {
@@ -97,13 +93,10 @@ std::vector<fs::path> manifest_files(const fs::path& dir) {
 
 std::string iso_time(std::chrono::system_clock::time_point t) {
   auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(t.time_since_epoch()).count();
-  std::time_t tt = static_cast<std::time_t>(ms / 1000);
-  std::tm tm{};
-  gmtime_r(&tt, &tm);
-  char buf[48];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &tm);
+  const std::string seconds =
+      rig::time_text(static_cast<std::time_t>(ms / 1000), "%Y-%m-%dT%H:%M:%S");
   char out[64];
-  std::snprintf(out, sizeof out, "%s.%03dZ", buf, static_cast<int>(ms % 1000));
+  std::snprintf(out, sizeof out, "%s.%03dZ", seconds.c_str(), static_cast<int>(ms % 1000));
   return out;
 }
 
