@@ -92,11 +92,12 @@ std::vector<fs::path> manifest_files(const fs::path& dir) {
 }  // namespace
 
 std::string iso_time(std::chrono::system_clock::time_point t) {
-  auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(t.time_since_epoch()).count();
-  const std::string seconds =
-      rig::time_text(static_cast<std::time_t>(ms / 1000), "%Y-%m-%dT%H:%M:%S");
+  const auto ms = std::chrono::floor<std::chrono::milliseconds>(t.time_since_epoch()).count();
+  // Floored, so that a moment before 1970 reads 23:59:59.999, not 00:00:00.-01.
+  const auto s = ms >= 0 ? ms / 1000 : -((-ms + 999) / 1000);
+  const std::string seconds = rig::time_text(static_cast<std::time_t>(s), "%Y-%m-%dT%H:%M:%S");
   char out[64];
-  std::snprintf(out, sizeof out, "%s.%03dZ", seconds.c_str(), static_cast<int>(ms % 1000));
+  std::snprintf(out, sizeof out, "%s.%03dZ", seconds.c_str(), static_cast<int>(ms - s * 1000));
   return out;
 }
 

@@ -220,3 +220,14 @@ TEST_F(SessionTest, AppendLogWritesTextThatIsASecondOldOnTheNextAppend) {
   ASSERT_GT(fs::file_size(p), 0u) << "a slow writer's lines reach the file within about 1 s";
   EXPECT_EQ(read(p).rfind("first\n", 0), 0u);
 }
+
+TEST(IsoTime, MillisecondsAndMomentsBefore1970ReadAsTheClockShowsThem) {
+  using std::chrono::milliseconds;
+  using std::chrono::system_clock;
+  EXPECT_EQ(rig::daemon::iso_time(system_clock::time_point(milliseconds(1765586845123))),
+            "2025-12-13T00:47:25.123Z");
+  EXPECT_EQ(rig::daemon::iso_time(system_clock::time_point(milliseconds(-1))),
+            "1969-12-31T23:59:59.999Z");
+  EXPECT_EQ(rig::daemon::iso_time(system_clock::time_point(milliseconds(-1000))),
+            "1969-12-31T23:59:59.000Z");
+}
