@@ -11,6 +11,7 @@ add_library(rig_math STATIC
   imu_model.cpp
   imu_fit.cpp
   imu_calibration.cpp
+  imu_design.cpp
   imu_window.cpp
 )
 add_library(rig::math ALIAS rig_math)
